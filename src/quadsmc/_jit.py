@@ -1,0 +1,52 @@
+"""One place that configures numba for the package.
+
+numba's on-disk cache is invalidated only when the decorated function's own file changes,
+not when a function it calls (in another module) changes. The cache directory is therefore
+keyed by a hash of every compiled module's source, so a stale kernel can never be loaded.
+A read-only install works too because the cache lives under the user's cache directory
+unless ``NUMBA_CACHE_DIR`` is set.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+#: Modules whose functions are compiled; their sources key the cache.
+COMPILED_SOURCES = (
+    "_jit.py",
+    "plant.py",
+    "references.py",
+    "disturbances.py",
+    "controllers/asotbsmc.py",
+    "controllers/_dispatch.py",
+    "kernel.py",
+)
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for name in COMPILED_SOURCES:
+        p = _HERE / name
+        if p.exists():
+            h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "quadsmc", "numba", _source_hash())
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    os.environ["NUMBA_CACHE_DIR"] = _cache_dir()
+
+import numba  # noqa: E402  (after the cache directory is chosen)
+
+# numba may have been imported before us, having read its configuration already.
+numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+
+#: Compiled, cached, no Python objects; ``error_model='numpy'`` keeps divisions branch-free.
+jit = numba.njit(cache=True, error_model="numpy", fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})

@@ -1,0 +1,101 @@
+"""Field specifications and the one validator every configuration goes through.
+
+A :class:`Spec` says what a field may hold; :func:`check` turns a raw value into the typed
+value or raises :class:`ConfigError` naming the field, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+
+class ConfigError(ValueError):
+    """Invalid configuration; the message names the field, the value and the allowed range."""
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one field may hold.
+
+    kind: ``float``, ``int``, ``str``, ``bool`` or ``vec4`` (four floats, one per channel).
+    low/high: bounds (``None``: unbounded); ``low_open``/``high_open``: exclusive bounds.
+    choices: allowed strings for ``str``.
+    """
+
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple = ()
+    doc: str = ""
+
+    def describe(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.kind == "bool":
+            return "true or false"
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        left = "(" if (self.low_open or self.low is None) else "["
+        right = ")" if (self.high_open or self.high is None) else "]"
+        what = {"vec4": "four numbers, each in ", "int": "an integer in "}.get(self.kind,
+                                                                             "a number in ")
+        return f"{what}{left}{lo}, {hi}{right}"
+
+
+def _number(field: str, value, spec: Spec) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{field} = {value!r} has the wrong type: expected {spec.describe()}")
+    v = float(value)
+    bad = math.isnan(v)
+    if spec.low is not None:
+        bad |= v <= spec.low if spec.low_open else v < spec.low
+    if spec.high is not None:
+        bad |= v >= spec.high if spec.high_open else v > spec.high
+    if bad:
+        raise ConfigError(f"{field} = {value!r} is outside the allowed range: {spec.describe()}")
+    return v
+
+
+def check(field: str, value, spec: Spec):
+    """Validated, typed value of ``field``; raises :class:`ConfigError` otherwise."""
+    if spec.kind == "float":
+        return _number(field, value, spec)
+    if spec.kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{field} = {value!r} has the wrong type: expected "
+                              f"{spec.describe()}")
+        return int(_number(field, value, spec))
+    if spec.kind == "bool":
+        if not isinstance(value, bool):
+            raise ConfigError(f"{field} = {value!r} has the wrong type: expected true or false")
+        return value
+    if spec.kind == "str":
+        if not isinstance(value, str):
+            raise ConfigError(f"{field} = {value!r} has the wrong type: expected "
+                              f"{spec.describe()}")
+        if spec.choices and value not in spec.choices:
+            raise ConfigError(f"{field} = {value!r} is not allowed: expected {spec.describe()}")
+        return value
+    if spec.kind == "vec4":
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            value = [value] * 4  # one number applies to all four channels
+        if not isinstance(value, (list, tuple)) or len(value) != 4:
+            raise ConfigError(f"{field} = {value!r} must be a list of four numbers (roll, "
+                              f"pitch, yaw, altitude): {spec.describe()}")
+        one = replace(spec, kind="float")
+        return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
+    raise AssertionError(spec.kind)
+
+
+def check_section(section: str, raw: dict, specs: dict) -> dict:
+    """Validate every key of ``raw`` against ``specs``; unknown keys are errors."""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{section} must be a table of fields, got {raw!r}")
+    unknown = sorted(set(raw) - set(specs))
+    if unknown:
+        raise ConfigError(f"unknown field {section}.{unknown[0]}: allowed fields of "
+                          f"[{section}] are {', '.join(sorted(specs))}")
+    return {k: check(f"{section}.{k}", v, specs[k]) for k, v in raw.items()}

@@ -1,0 +1,32 @@
+"""Compiled dispatch from a controller's ``kernel_id`` to its output and derivative.
+
+A new controller adds one branch to each function here (and its id to the registry); the
+engine never changes. Signatures are shared by every controller:
+
+* ``output(t, y, ref, cp, u)``: plant input u from the closed-loop state y (no
+  feed-through of the acceleration, so the closed loop has no algebraic loop);
+* ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
+  part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations.
+
+Whole arrays and offsets are passed rather than slices, because every slice costs a
+reference count in the hot loop (measured: about half the step time).
+"""
+
+from .._jit import jit
+from . import asotbsmc
+
+#: Largest controller state, parameter vector and diagnostics block over all controllers.
+MAX_CSTATE = asotbsmc.N_CSTATE
+MAX_DIAG = asotbsmc.N_DIAG
+
+
+@jit
+def controller_output(cid, t, y, ref, cp, u):
+    if cid == 0:
+        asotbsmc.output(t, y, ref, cp, u)
+
+
+@jit
+def controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    if cid == 0:
+        asotbsmc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)

@@ -1,0 +1,517 @@
+"""Adaptive second-order terminal backstepping sliding-mode controller (the paper's, Section 4).
+
+Per channel i (roll, pitch, yaw, altitude), with the reference r and its derivatives
+r', r'', r''' and the channel acceleration a_i (from the chosen acceleration source)::
+
+    e      = y - r                              error, eq. (26)
+    zeta'  = e                                  integral state (NOTES item 6)
+    mu     = -zeta + r' - alpha e               virtual control, eq. (28)
+    z1     = x_{2i} - mu                        virtual-control error
+    z2     = a - mu'                            eq. (34)
+    s      = z1 + eta * integral(z1)            first layer, eq. (32)
+    s'     = z2 + eta z1                        eq. (33)
+    sigma  = s' + beta phi(s)                   second layer, eq. (35); phi(s) = |s|^gamma sgn s
+    g u'   = -f' - g' u + mu'' - eta z2 - beta phi'(s) s'
+             - k_hat sgn(sigma) - b sigma / (||sigma||^2 + eps)      eqs. (39)-(43)
+    k_hat' = v |sigma|                          eq. (42)
+
+with the sign of mu'' and f' corrected (NOTES item 9) and everything divided by g at the
+current time inside the integral (NOTES item 10). The control u itself is a state, so the
+plant input is a function of the state and the measured acceleration needs no algebraic loop.
+See docs/derivation.md for the derivation and every option.
+
+Controller state (24): zeta (4), integral of z1 (4), u (4), k_hat (4), and the robust
+exact differentiator's two states per channel (8; frozen unless
+``acceleration_source='estimated'``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .._jit import jit
+from .._schema import Spec
+from ..plant import (N_STATE, P_ARM, P_C, P_IX, P_IY, P_IZ, P_JP, P_K, P_MASS, drift_and_gain,
+                     signed_rotor_speed, thrusts_of)
+
+# ---- packed-parameter layout ---------------------------------------------------------
+C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
+C_LIP = 28  # differentiator Lipschitz constants (4)
+C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS = 32, 33, 34, 35, 36
+C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK = 37, 38, 39, 40
+C_ORATE, C_RED0, C_RED1 = 41, 42, 43
+C_USE_UN, C_USE_ADAPT = 44, 45
+C_MODEL = 46  # nominal plant parameters (9), the controller's design model
+N_CPARAM = C_MODEL + 9
+
+# ---- state layout (offsets from ZO, where the controller's states start in y) -------
+ZO = N_STATE
+Z_ZETA, Z_INT, Z_U, Z_K, Z_RED0, Z_RED1 = 0, 4, 8, 12, 16, 20
+N_CSTATE = 24
+
+# ---- diagnostics layout (per channel blocks of 4) --------------------------------------
+D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D_UDOT = (
+    0, 4, 8, 12, 16, 20, 24, 28, 32, 36, 40, 44)
+D_B, D_NORM2 = 48, 49
+N_DIAG = 50
+
+ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2}
+NORM_REGULARISATIONS = {"additive": 0, "floor": 1}
+SINGULARITY_REMEDIES = {"band": 0, "threshold": 1, "paper": 2}
+ADAPTATION_LAWS = {"paper": 0, "plestan": 1, "deadzone": 2, "leakage": 3}
+ROTOR_RATE_MODELS = {"neglect": 0, "exact": 1}
+INITIAL_CONTROLS = ("hover", "zero", "sliding")
+
+#: Rotor thrust below which d(omega)/df is evaluated at this floor (N) in the exact
+#: Omega-dot model, because the signed rotor speed has an infinite slope at zero thrust.
+ROTOR_THRUST_FLOOR = 1e-3
+
+
+POS = dict(low=0.0, low_open=True)
+NONNEG = dict(low=0.0)
+#: What each field of :class:`ASOTBSMC` may hold (checked by scenario validation).
+SPECS = {
+    "alpha": Spec("vec4", **POS),
+    "eta": Spec("vec4", **POS),
+    "beta": Spec("vec4", **POS),
+    "gamma": Spec("vec4", low=0.5, high=1.0, low_open=True, high_open=True),
+    "b1": Spec("vec4", **NONNEG),
+    "b2": Spec("vec4", **NONNEG),
+    "adaptation_rate": Spec("vec4", low=0.0, high=1.0, low_open=True, high_open=True),
+    "initial_gain": Spec("vec4", **NONNEG),
+    "adaptation_law": Spec("str", choices=tuple(ADAPTATION_LAWS)),
+    "adaptation_threshold": Spec("float", **POS),
+    "adaptation_floor": Spec("float", **NONNEG),
+    "adaptation_leakage": Spec("float", **NONNEG),
+    "acceleration_source": Spec("str", choices=tuple(ACC_SOURCES)),
+    "norm_regularisation": Spec("str", choices=tuple(NORM_REGULARISATIONS)),
+    "norm_epsilon": Spec("float", **POS),
+    "singularity_remedy": Spec("str", choices=tuple(SINGULARITY_REMEDIES)),
+    "singularity_epsilon": Spec("float", **POS),
+    "rotor_rate_model": Spec("str", choices=tuple(ROTOR_RATE_MODELS)),
+    "differentiator_lipschitz": Spec("vec4", **POS),
+    "differentiator_lambda0": Spec("float", **POS),
+    "differentiator_lambda1": Spec("float", **POS),
+    "initial_control": Spec("str", choices=INITIAL_CONTROLS),
+    "use_switching": Spec("bool"),
+    "use_adaptation": Spec("bool"),
+    "lyapunov_bound": Spec("vec4", **NONNEG),
+    "lyapunov_gamma": Spec("vec4", **POS),
+}
+
+
+def _four(v):
+    return tuple(float(x) for x in v)
+
+
+@dataclass(frozen=True)
+class ASOTBSMC:
+    """Gains and options of the proposed controller. Channel order: roll, pitch, yaw, altitude.
+
+    Attributes
+    ----------
+    alpha : tuple of 4 float
+        Backstepping gains alpha_i of the virtual control, eq. (28), 1/s. Range (0, inf).
+    eta : tuple of 4 float
+        First-layer sliding gains eta_i, eq. (32), 1/s. Range (0, inf).
+    beta : tuple of 4 float
+        Terminal gains beta_i, eq. (35), (unit of s)^(1-gamma)/s. Range (0, inf).
+    gamma : tuple of 4 float
+        Terminal exponents gamma_i, eq. (35), dimensionless. Range (0.5, 1).
+    b1, b2 : tuple of 4 float
+        Weights of |zeta_i| and |e_i| in b, eq. (45), 1/s^3 per unit. Range [0, inf).
+    adaptation_rate : tuple of 4 float
+        v_i of eq. (42), dimensionless rate of k_hat. Range (0, 1) as the paper requires.
+    initial_gain : tuple of 4 float
+        k_hat_i(0) of eq. (42) (not given by the paper), unit of sigma/s. Range [0, inf).
+    adaptation_law : str
+        ``paper`` (eq. 42, k_hat only grows), ``plestan`` (Plestan et al. 2010:
+        k_hat' = v|sigma| sgn(|sigma| - adaptation_threshold), never below
+        ``adaptation_floor``), ``deadzone`` (eq. 42 only while |sigma| >
+        adaptation_threshold) or ``leakage`` (eq. 42 minus
+        adaptation_leakage * (k_hat - adaptation_floor)).
+    adaptation_threshold : float
+        epsilon of the bounded laws, unit of sigma. Range (0, inf).
+    adaptation_floor : float
+        Lower bound (plestan) or rest value (leakage) of k_hat. Range [0, inf).
+    adaptation_leakage : float
+        Leakage rate, 1/s. Range [0, inf).
+    acceleration_source : str
+        Where the controller's channel acceleration x_{2i}' comes from (NOTES item 8):
+        ``measured`` (the plant's true acceleration, assumption A1 read literally),
+        ``nominal`` (f + g u of the design model, without Delta f + d) or ``estimated``
+        (Levant's first-order robust exact differentiator of the measured rates).
+    norm_regularisation : str
+        Regularisation of 1/||sigma||^2 in eq. (43) (NOTES item 12): ``additive``
+        (1/(||sigma||^2 + norm_epsilon)) or ``floor`` (1/max(||sigma||^2, norm_epsilon)).
+    norm_epsilon : float
+        epsilon of the regularisation, unit of sigma^2. Range (0, inf).
+    singularity_remedy : str
+        Remedy for |s|^(gamma-1) s' (NOTES item 13): ``band`` (inside |s| <
+        singularity_epsilon, phi(s) = |s|^gamma sgn s is replaced by the C^1 polynomial
+        r1 s + r2 s|s| of Zhao, Li & Gao 2009, in sigma and in its derivative alike),
+        ``threshold`` (|s| floored at singularity_epsilon in |s|^(gamma-1) only), or
+        ``paper`` (eq. 61 literally: switches only where s is exactly zero).
+    singularity_epsilon : float
+        Band half-width, unit of s. Range (0, inf).
+    rotor_rate_model : str
+        How f' treats the residual rotor speed Omega of the gyroscopic term: ``neglect``
+        (Omega' = 0; its effect is lumped into the bounded uncertainty of A2) or ``exact``
+        (Omega' from u' through the mixer, solved in closed form; singular where a rotor
+        thrust crosses zero, so evaluated with |f_j| floored at ROTOR_THRUST_FLOOR).
+    differentiator_lipschitz : tuple of 4 float
+        L_i of the robust exact differentiator: a bound on |d^2 x_{2i}/dt^2|, unit/s^3.
+        Range (0, inf).
+    differentiator_lambda0, differentiator_lambda1 : float
+        Differentiator coefficients (Levant 1998: 1.1 and 1.5). Range (0, inf).
+    initial_control : str
+        u(0): ``hover`` (torques 0, thrust m g / (cos theta0 cos phi0)), ``zero``, or
+        ``sliding`` (chosen so sigma(0) = 0 on every channel, for reaching-time checks).
+    use_switching, use_adaptation : bool
+        Keep the u_n term of eq. (43) / the adaptation of eq. (42); for ablations.
+    lyapunov_bound : tuple of 4 float
+        k_i of k_tilde = k_hat - k in V2 (eq. 47): the bound the analysis assumes.
+    lyapunov_gamma : tuple of 4 float
+        Gamma_i of V2 (eq. 47), which appears only in the proof. Range (0, inf).
+    """
+
+    alpha: tuple = (10.0, 2.0, 2.0, 3.0)
+    eta: tuple = (20.0, 2.0, 2.0, 20.0)
+    beta: tuple = (2.0, 2.0, 2.0, 20.0)
+    gamma: tuple = (0.6, 0.6, 0.6, 0.6)
+    b1: tuple = (1.0, 1.0, 1.0, 1.0)
+    b2: tuple = (1.0, 1.0, 1.0, 1.0)
+    adaptation_rate: tuple = (0.5, 0.5, 0.5, 0.5)
+    initial_gain: tuple = (1.0, 1.0, 1.0, 1.0)
+    adaptation_law: str = "paper"
+    adaptation_threshold: float = 0.05
+    adaptation_floor: float = 0.1
+    adaptation_leakage: float = 0.1
+    acceleration_source: str = "measured"
+    norm_regularisation: str = "additive"
+    norm_epsilon: float = 1e-2
+    singularity_remedy: str = "band"
+    singularity_epsilon: float = 1e-3
+    rotor_rate_model: str = "neglect"
+    differentiator_lipschitz: tuple = (200.0, 200.0, 200.0, 500.0)
+    differentiator_lambda0: float = 1.1
+    differentiator_lambda1: float = 1.5
+    initial_control: str = "hover"
+    use_switching: bool = True
+    use_adaptation: bool = True
+    lyapunov_bound: tuple = (0.0, 0.0, 0.0, 0.0)
+    lyapunov_gamma: tuple = (1.0, 1.0, 1.0, 1.0)
+
+    name = "asotbsmc"
+    kernel_id = 0
+    state_labels = None  # set below the class (needs the module constants)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        """Controller state at t0 for plant state ``x0`` and reference ``ref0`` (16,)."""
+        z = np.zeros(N_CSTATE)
+        z[Z_K:Z_K + 4] = _four(self.initial_gain)
+        z[Z_RED0:Z_RED0 + 4] = x0[6:10]
+        p = model_params
+        if self.initial_control == "hover":
+            z[Z_U + 3] = p.mass * p.gravity / (math.cos(x0[0]) * math.cos(x0[1]))
+        elif self.initial_control == "sliding":
+            z[Z_U:Z_U + 4] = _sliding_control(self, x0, ref0, model_params)
+        return z
+
+    def pack(self, model_params) -> np.ndarray:
+        """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
+        cp = np.zeros(N_CPARAM)
+        for off, name in ((C_ALPHA, "alpha"), (C_ETA, "eta"), (C_BETA, "beta"),
+                          (C_GAMMA, "gamma"), (C_B1, "b1"), (C_B2, "b2"),
+                          (C_V, "adaptation_rate"), (C_LIP, "differentiator_lipschitz")):
+            cp[off:off + 4] = _four(getattr(self, name))
+        cp[C_ACC] = ACC_SOURCES[self.acceleration_source]
+        cp[C_NREG] = NORM_REGULARISATIONS[self.norm_regularisation]
+        cp[C_NEPS] = self.norm_epsilon
+        cp[C_SING] = SINGULARITY_REMEDIES[self.singularity_remedy]
+        cp[C_SEPS] = self.singularity_epsilon
+        cp[C_ALAW] = ADAPTATION_LAWS[self.adaptation_law]
+        cp[C_ATHR] = self.adaptation_threshold
+        cp[C_AFLOOR] = self.adaptation_floor
+        cp[C_ALEAK] = self.adaptation_leakage
+        cp[C_ORATE] = ROTOR_RATE_MODELS[self.rotor_rate_model]
+        cp[C_RED0] = self.differentiator_lambda0
+        cp[C_RED1] = self.differentiator_lambda1
+        cp[C_USE_UN] = 1.0 if self.use_switching else 0.0
+        cp[C_USE_ADAPT] = 1.0 if self.use_adaptation else 0.0
+        cp[C_MODEL:C_MODEL + 9] = model_params.pack()
+        return cp
+
+
+@jit
+def _sgn(v):
+    if v > 0.0:
+        return 1.0
+    if v < 0.0:
+        return -1.0
+    return 0.0
+
+
+@jit
+def output(t, y, ref, cp, u):
+    """The plant input is the integrated control state (eq. 39): no feed-through."""
+    for i in range(4):
+        u[i] = y[ZO + Z_U + i]
+
+
+@jit
+def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    """Controller state derivative, written to ``dy[ZO:ZO+N_CSTATE]``; fills ``diag``.
+
+    ``y``/``dy`` are the whole closed-loop state and its derivative: ``dy[6:10]`` already
+    holds the plant's true channel accelerations at this instant (used when
+    acceleration_source is measured). ``trig`` = (s phi, c phi, s theta, c theta).
+    ``hold`` 0: evaluate sgn() here; 1: evaluate and store in ``sbuf``; 2: reuse ``sbuf``
+    (sgn held over an RK4 step). ``cw`` is a 16-entry work array.
+    """
+    m = C_MODEL
+    ix = cp[m + P_IX]
+    iy = cp[m + P_IY]
+    iz = cp[m + P_IZ]
+    jp = cp[m + P_JP]
+    mass = cp[m + P_MASS]
+    kth = cp[m + P_K]
+    u0 = y[ZO + Z_U]
+    u1 = y[ZO + Z_U + 1]
+    u2 = y[ZO + Z_U + 2]
+    u3 = y[ZO + Z_U + 3]
+
+    # Residual rotor speed of the design model, from the commanded u (a state).
+    f1, f2, f3, f4 = thrusts_of(u0, u1, u2, u3, cp, m)
+    omega = (signed_rotor_speed(f2, kth) + signed_rotor_speed(f4, kth)
+             - signed_rotor_speed(f1, kth) - signed_rotor_speed(f3, kth))
+    fn0, fn1, fn2, fn3, gn0, gn1, gn2, gn3 = drift_and_gain(y, omega, trig[1], trig[3], cp, m)
+
+    # Channel accelerations seen by the controller (NOTES item 8), kept in cw[0:4].
+    src = int(cp[C_ACC])
+    if src == 0:
+        for i in range(4):
+            cw[i] = dy[6 + i]
+    elif src == 1:
+        cw[0] = fn0 + gn0 * u0
+        cw[1] = fn1 + gn1 * u1
+        cw[2] = fn2 + gn2 * u2
+        cw[3] = fn3 + gn3 * u3
+    else:
+        for i in range(4):
+            cw[i] = y[ZO + Z_RED1 + i]
+    cw[4] = gn0
+    cw[5] = gn1
+    cw[6] = gn2
+    cw[7] = gn3
+
+    # Robust exact differentiator (Levant 1998) of the measured rates.
+    lam0 = cp[C_RED0]
+    lam1 = cp[C_RED1]
+    for i in range(4):
+        if src == 2:
+            err = y[ZO + Z_RED0 + i] - y[6 + i]
+            if hold == 2:
+                sg = sbuf[4 + i]
+            else:
+                sg = _sgn(err)
+                if hold == 1:
+                    sbuf[4 + i] = sg
+            lip = cp[C_LIP + i]
+            dy[ZO + Z_RED0 + i] = -lam1 * math.sqrt(lip * abs(err)) * sg + y[ZO + Z_RED1 + i]
+            dy[ZO + Z_RED1 + i] = -lam0 * lip * sg
+        else:
+            dy[ZO + Z_RED0 + i] = 0.0
+            dy[ZO + Z_RED1 + i] = 0.0
+
+    # Backstepping errors and the two sliding layers, eqs. (26)-(38).
+    sing = int(cp[C_SING])
+    eps_s = cp[C_SEPS]
+    bsum = 0.0
+    norm2 = 0.0
+    for i in range(4):
+        r0 = ref[4 * i]
+        r1 = ref[4 * i + 1]
+        r2 = ref[4 * i + 2]
+        r3 = ref[4 * i + 3]
+        alpha = cp[C_ALPHA + i]
+        eta = cp[C_ETA + i]
+        beta = cp[C_BETA + i]
+        gam = cp[C_GAMMA + i]
+        zeta = y[ZO + Z_ZETA + i]
+        acc = cw[i]
+        e = y[i] - r0
+        edot = y[6 + i] - r1
+        eddot = acc - r2
+        mu = -zeta + r1 - alpha * e
+        mudot = -e + r2 - alpha * edot
+        muddot = -edot + r3 - alpha * eddot
+        z1 = y[6 + i] - mu
+        z2 = acc - mudot
+        s = z1 + eta * y[ZO + Z_INT + i]
+        sdot = z2 + eta * z1
+        abs_s = abs(s)
+        if sing == 0 and abs_s < eps_s:
+            # Zhao-Li-Gao band: phi = r1 s + r2 s|s|, C^1 at |s| = eps_s.
+            r1c = (2.0 - gam) * eps_s ** (gam - 1.0)
+            r2c = (gam - 1.0) * eps_s ** (gam - 2.0)
+            phi = r1c * s + r2c * s * abs_s
+            dphi = r1c + 2.0 * r2c * abs_s
+        elif abs_s > 0.0:
+            pw = abs_s ** gam
+            phi = math.copysign(pw, s)
+            if sing == 1 and abs_s < eps_s:
+                dphi = gam * eps_s ** (gam - 1.0)
+            else:
+                dphi = gam * pw / abs_s
+        else:
+            phi = 0.0
+            dphi = 0.0
+        sigma = sdot + beta * phi
+        if sing == 2 and abs_s == 0.0 and sdot != 0.0 and sigma != 0.0:
+            # Eq. (61) literally: |sigma|^(gamma-1) replaces |s|^(gamma-1) at s = 0.
+            dphi = gam * abs(sigma) ** (gam - 1.0)
+        diag[D_E + i] = e
+        diag[D_EDOT + i] = edot
+        diag[D_Z1 + i] = z1
+        diag[D_Z2 + i] = z2
+        diag[D_S + i] = s
+        diag[D_SDOT + i] = sdot
+        diag[D_SIGMA + i] = sigma
+        diag[D_MU + i] = mu
+        diag[D_MUDOT + i] = mudot
+        diag[D_MUDDOT + i] = muddot
+        diag[D_ACC + i] = acc
+        # The bracket of eq. (40) without -f' - g'u and the switching terms.
+        cw[12 + i] = muddot - eta * z2 - beta * dphi * sdot
+        bsum += cp[C_B1 + i] * abs(zeta) + cp[C_B2 + i] * abs(e)
+        norm2 += sigma * sigma
+        dy[ZO + Z_ZETA + i] = e
+        dy[ZO + Z_INT + i] = z1
+    diag[D_B] = bsum
+    diag[D_NORM2] = norm2
+
+    if int(cp[C_NREG]) == 0:
+        inv_norm = 1.0 / (norm2 + cp[C_NEPS])
+    else:
+        inv_norm = 1.0 / max(norm2, cp[C_NEPS])
+    use_un = cp[C_USE_UN]
+
+    # f' of eq. (18) along the motion (NOTES item 9), Omega held (Omega' handled below).
+    dphi_ = y[6]
+    dth = y[7]
+    dps = y[8]
+    a0 = cw[0]
+    a1 = cw[1]
+    a2 = cw[2]
+    cw[8] = -((a1 * dps + dth * a2) * (iy - iz) / ix - jp / ix * a1 * omega)
+    cw[9] = -((a0 * dps + dphi_ * a2) * (iz - ix) / iy + jp / iy * a0 * omega)
+    cw[10] = -(a0 * dth + dphi_ * a1) * (ix - iy) / iz
+    # g_4' = d/dt (c theta c phi / m); g_1..g_3 are constant (remark under eq. 40).
+    cw[11] = (trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) / mass * u3
+
+    law = int(cp[C_ALAW])
+    for i in range(4):
+        sigma = diag[D_SIGMA + i]
+        if hold == 2:
+            sg = sbuf[i]
+        else:
+            sg = _sgn(sigma)
+            if hold == 1:
+                sbuf[i] = sg
+        khat = y[ZO + Z_K + i]
+        bracket = cw[8 + i] + cw[12 + i] - khat * sg - use_un * bsum * sigma * inv_norm
+        dy[ZO + Z_U + i] = bracket / cw[4 + i]
+        # Adaptation, eq. (42) and its bounded variants (NOTES item 11).
+        asig = abs(sigma)
+        v = cp[C_V + i]
+        if cp[C_USE_ADAPT] == 0.0:
+            dk = 0.0
+        elif law == 0:
+            dk = v * asig
+        elif law == 1:
+            dk = v * asig * _sgn(asig - cp[C_ATHR])
+            if khat <= cp[C_AFLOOR] and dk < 0.0:
+                dk = 0.0
+        elif law == 2:
+            dk = v * asig if asig > cp[C_ATHR] else 0.0
+        else:
+            dk = v * asig - cp[C_ALEAK] * (khat - cp[C_AFLOOR])
+        dy[ZO + Z_K + i] = dk
+
+    if int(cp[C_ORATE]) == 1:
+        # Omega' = w . u' with w from the mixer; g1 u1' and g2 u2' contain +/- Jp Omega'
+        # terms, so u' = u0' + q Omega' and Omega' = w.u0' / (1 - w.q) (Sherman-Morrison).
+        fl = ROTOR_THRUST_FLOOR
+        d1 = 0.5 / math.sqrt(kth * max(abs(f1), fl))
+        d2 = 0.5 / math.sqrt(kth * max(abs(f2), fl))
+        d3 = 0.5 / math.sqrt(kth * max(abs(f3), fl))
+        d4 = 0.5 / math.sqrt(kth * max(abs(f4), fl))
+        inv2l = 0.5 / cp[m + P_ARM]
+        inv4c = 0.25 / cp[m + P_C]
+        # Omega = -w1 + w2 - w3 + w4; columns of df/du for u = (tau_phi, tau_theta, tau_psi, T).
+        w_phi = d1 * inv2l - d3 * inv2l
+        w_th = d2 * inv2l - d4 * inv2l
+        w_psi = -(d1 + d2 + d3 + d4) * inv4c
+        w_t = 0.25 * (-d1 + d2 - d3 + d4)
+        q0 = (jp / ix * dth) / gn0
+        q1 = (-jp / iy * dphi_) / gn1
+        wu0 = (w_phi * dy[ZO + Z_U] + w_th * dy[ZO + Z_U + 1] + w_psi * dy[ZO + Z_U + 2]
+               + w_t * dy[ZO + Z_U + 3])
+        den = 1.0 - (w_phi * q0 + w_th * q1)
+        if abs(den) > 1e-9:
+            omega_dot = wu0 / den
+            dy[ZO + Z_U] += q0 * omega_dot
+            dy[ZO + Z_U + 1] += q1 * omega_dot
+    for i in range(4):
+        diag[D_UDOT + i] = dy[ZO + Z_U + i]
+
+
+def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
+    """u(0) that puts every channel on sigma = 0 for the undisturbed design model.
+
+    sigma = 0 asks for the acceleration a = mu' - eta z1 - beta phi(s); u follows from
+    a = f + g u by a few fixed-point sweeps (f depends on u through Omega only weakly).
+    """
+    pm = model_params.pack()
+    cp = ctrl.pack(model_params)
+    u = np.zeros(4)
+    u[3] = model_params.mass * model_params.gravity
+    from ..plant import residual_rotor_speed
+
+    for _ in range(20):
+        omega = residual_rotor_speed(u[0], u[1], u[2], u[3], pm, 0)
+        fg = drift_and_gain(x0, omega, math.cos(x0[0]), math.cos(x0[1]), pm, 0)
+        fbuf, gbuf = fg[:4], fg[4:]
+        for i in range(4):
+            r0, r1, r2 = ref0[4 * i], ref0[4 * i + 1], ref0[4 * i + 2]
+            alpha, eta, beta, gam = (cp[C_ALPHA + i], cp[C_ETA + i], cp[C_BETA + i],
+                                     cp[C_GAMMA + i])
+            e = x0[i] - r0
+            edot = x0[6 + i] - r1
+            mu = r1 - alpha * e  # zeta(0) = 0
+            mudot = -e + r2 - alpha * edot
+            z1 = x0[6 + i] - mu
+            s = z1  # integral of z1 starts at 0
+            target = mudot - eta * z1 - beta * math.copysign(abs(s) ** gam, s)
+            u[i] = (target - fbuf[i]) / gbuf[i]
+    return u
+
+
+STATE_LABELS = (
+    tuple(f"zeta_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
+    + tuple(f"int_z1_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
+    + tuple(f"u_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
+    + tuple(f"k_hat_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
+    + tuple(f"red_rate_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
+    + tuple(f"red_acc_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
+)
+
+ASOTBSMC.state_labels = STATE_LABELS
+ASOTBSMC.specs = SPECS

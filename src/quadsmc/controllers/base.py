@@ -1,0 +1,37 @@
+"""The interface every controller implements (a structural protocol, no base class needed)."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+
+class Controller(Protocol):
+    """A controller is a system: its internal states are advanced by the engine's integrator.
+
+    Attributes
+    ----------
+    name : str
+        Registry name, as written in a scenario's ``controller.kind``.
+    kernel_id : int
+        Branch of :mod:`quadsmc.controllers._dispatch` that evaluates it.
+    state_labels : tuple of str
+        Names of the controller's internal states, in order.
+    specs : dict
+        Field name -> :class:`quadsmc._schema.Spec`, used by scenario validation.
+    """
+
+    name: str
+    kernel_id: int
+    state_labels: tuple
+    specs: dict
+
+    def pack(self, model_params) -> np.ndarray:
+        """Flat float parameters for the kernel; ``model_params`` is the design model."""
+
+    def initial_state(self, x0: np.ndarray, ref0: np.ndarray, model_params) -> np.ndarray:
+        """Internal states at the initial time."""
+
+    def to_dict(self) -> dict:
+        """Parameters as given, for provenance and TOML output."""

@@ -1,0 +1,186 @@
+"""The single entry point that turns scenarios into results.
+
+``simulate(scenario)`` runs one scenario; ``simulate_batch(scenarios)`` runs many with one
+call of the same compiled kernel (a single run is a batch of one). ``method='rk4'`` uses the
+compiled fixed-step integrator; scipy's methods integrate the same compiled right-hand side
+through :func:`scipy.integrate.solve_ivp`, for cross-checks.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernel
+from .disturbances import pack_disturbances
+from .plant import N_STATE, STATE_NAMES
+from .references import evaluate_reference, pack_reference
+from .results import Result
+
+__all__ = ["simulate", "simulate_batch", "pack", "Packed"]
+
+
+@dataclass(frozen=True)
+class Packed:
+    """A scenario as flat float arrays for the kernel."""
+
+    y0: np.ndarray
+    cid: int
+    pp: np.ndarray
+    cp: np.ndarray
+    rtab: np.ndarray
+    dtab: np.ndarray
+    limits: np.ndarray
+    labels: tuple
+
+
+def pack(scenario) -> Packed:
+    """Pack a scenario's plant, controller, reference, disturbances and limits."""
+    x0 = np.asarray(scenario.initial, dtype=np.float64)
+    rtab = pack_reference(scenario.reference)
+    ref0 = evaluate_reference(rtab, scenario.solver.t_start)[0].ravel()
+    ctrl = scenario.controller
+    z0 = ctrl.initial_state(x0, ref0, scenario.model)
+    y0 = np.concatenate([x0, z0])
+    limits = np.full(y0.size, scenario.solver.divergence_limit)
+    limits[0:2] = scenario.solver.attitude_limit
+    return Packed(y0, ctrl.kernel_id, scenario.plant.pack(), ctrl.pack(scenario.model), rtab,
+                  pack_disturbances(scenario.disturbances), limits,
+                  STATE_NAMES + tuple(ctrl.state_labels))
+
+
+def _stack_tables(tables, inert_row):
+    n = max(t.shape[0] for t in tables)
+    out = np.empty((len(tables), n, tables[0].shape[1]))
+    for r, t in enumerate(tables):
+        out[r, : t.shape[0]] = t
+        out[r, t.shape[0]:] = inert_row
+    return out
+
+
+def _common_solver(scenarios):
+    first = scenarios[0]
+    for s in scenarios[1:]:
+        if s.controller.kernel_id != first.controller.kernel_id:
+            raise ValueError("simulate_batch: every scenario must use the same controller kind "
+                             f"({first.controller.name!r} vs {s.controller.name!r})")
+        for f in ("dt", "t_start", "t_final", "save_every", "sign_evaluation", "method"):
+            if getattr(s.solver, f) != getattr(first.solver, f):
+                raise ValueError(f"simulate_batch: every scenario must share solver.{f} "
+                                 f"({getattr(first.solver, f)!r} vs {getattr(s.solver, f)!r})")
+    return first.solver
+
+
+def run_kernel(packs, solver, save_every=None):
+    """Integrate packed runs with the compiled RK4 kernel.
+
+    Returns (saved states (runs, n_save, ny), info (runs, 4), wall time in s).
+    """
+    save_every = save_every or solver.save_every
+    n_steps = solver.n_steps
+    y0 = np.stack([p.y0 for p in packs])
+    pp = np.stack([p.pp for p in packs])
+    cp = np.stack([p.cp for p in packs])
+    rtab = _stack_tables([p.rtab for p in packs], pack_reference([])[0])
+    dtab = _stack_tables([p.dtab for p in packs], pack_disturbances([])[0])
+    n_save = n_steps // save_every + 1
+    saved = np.full((len(packs), n_save, y0.shape[1]), np.nan)
+    info = np.zeros((len(packs), 4))
+    t0 = time.perf_counter()
+    kernel.integrate_batch(y0, packs[0].cid, pp, cp, rtab, dtab, float(solver.t_start),
+                           float(solver.dt), n_steps, save_every,
+                           solver.sign_evaluation == "held", packs[0].limits, saved, info)
+    return saved, info, time.perf_counter() - t0
+
+
+def simulate(scenario, method: str | None = None) -> Result:
+    """Simulate one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to simulate (see :func:`quadsmc.load_scenario`).
+    method : str, optional
+        Override ``scenario.solver.method``: ``rk4``, ``RK45``, ``DOP853`` or ``LSODA``.
+
+    Returns
+    -------
+    Result
+        With ``status`` ``'ok'`` or ``'diverged'`` (and a message naming the state and time).
+
+    Examples
+    --------
+    >>> from quadsmc import load_scenario, simulate
+    >>> r = simulate(load_scenario("paper", ["solver.t_final=1"]))
+    >>> r.status, round(float(r["roll"][0]), 3)
+    ('ok', 0.1)
+    """
+    method = method or scenario.solver.method
+    if method == "rk4":
+        return simulate_batch([scenario])[0]
+    return _simulate_scipy(scenario, method)
+
+
+def simulate_batch(scenarios, save_every: int | None = None) -> list:
+    """Simulate several scenarios in one kernel call (runs spread over the cores).
+
+    All scenarios must share the controller kind and solver settings; plant, controller
+    gains, reference, disturbances and initial state may differ. ``save_every`` overrides
+    the output decimation (use ``solver.n_steps`` to keep only the first and last state).
+    """
+    scenarios = list(scenarios)
+    if not scenarios:
+        return []
+    solver = _common_solver(scenarios)
+    if solver.method != "rk4":
+        raise ValueError("simulate_batch runs the compiled RK4 kernel; solver.method is "
+                         f"{solver.method!r}")
+    packs = [pack(s) for s in scenarios]
+    every = save_every or solver.save_every
+    saved, info, wall = run_kernel(packs, solver, every)
+    t = solver.t_start + np.arange(saved.shape[1]) * solver.dt * every
+    per_run = wall / len(scenarios)
+    return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4")
+            for r, (s, p) in enumerate(zip(scenarios, packs))]
+
+
+def _simulate_scipy(scenario, method: str) -> Result:
+    from scipy.integrate import solve_ivp
+
+    if method == "LSODA":
+        warnings.warn("LSODA switches to its stiff method on the discontinuous sgn() "
+                      "right-hand side and can take hours; prefer RK45 or DOP853",
+                      RuntimeWarning, stacklevel=3)
+    p = pack(scenario)
+    sv = scenario.solver
+    n_save = sv.n_steps // sv.save_every + 1
+    t_eval = sv.t_start + np.arange(n_save) * sv.dt * sv.save_every
+    t_eval = t_eval[t_eval <= sv.t_final + 1e-12]
+    t_eval[-1] = min(t_eval[-1], sv.t_final)
+    args = (p.cid, p.pp, p.cp, p.rtab, p.dtab)
+
+    def fun(t, y):
+        return kernel.rhs_single(t, y, *args)
+
+    def escape(t, y):
+        return float(np.min(p.limits - np.abs(y))) if np.all(np.isfinite(y)) else -1.0
+
+    escape.terminal = True
+    t0 = time.perf_counter()
+    sol = solve_ivp(fun, (sv.t_start, sv.t_final), p.y0, method=method, t_eval=t_eval,
+                    rtol=sv.rtol, atol=sv.atol, max_step=sv.max_step or sv.dt, events=escape)
+    wall = time.perf_counter() - t0
+    saved = np.full((t_eval.size, p.y0.size), np.nan)
+    saved[: sol.y.shape[1]] = sol.y.T
+    info = np.array([kernel.STATUS_OK, -1.0, np.nan, float(sol.nfev)])
+    if sol.status == 1 and sol.t_events[0].size:
+        yev = sol.y_events[0][0]
+        bad = int(np.argmax(~(np.abs(yev) < p.limits)))
+        info[:3] = (kernel.STATUS_LIMIT, bad, sol.t_events[0][0])
+    elif sol.status < 0:
+        info[:3] = (kernel.STATUS_NONFINITE, 0, sol.t[-1])
+    return Result.from_run(scenario, p, t_eval, saved, info, wall, method,
+                           extra={"nfev": int(sol.nfev), "solver_message": sol.message})

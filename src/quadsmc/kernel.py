@@ -1,0 +1,136 @@
+"""The compiled closed loop and its fixed-step RK4 integrator over a batch of runs.
+
+Closed-loop state y = [plant x (12), controller z (n_z)]. A single run is a batch of one:
+every entry point takes arrays with a leading run axis. Parameters arrive packed into flat
+float arrays (one row per run) so no Python object enters the hot loop.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ._jit import jit
+from .controllers._dispatch import MAX_DIAG, controller_derivative, controller_output
+from .disturbances import disturbance
+from .plant import attitude_trig, plant_rhs
+from .references import reference
+
+N_X = 12
+STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
+
+
+@jit
+def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw, sbuf, diag,
+                    dy):
+    """dy/dt of the closed loop. Leaves the reference, attitude trig, input, disturbance and
+    controller diagnostics in the work arrays ``ref`` (16), ``trig`` (4), ``u`` (4),
+    ``dist`` (6), ``diag``; ``cw`` (16) and ``sbuf`` (8) are the controller's scratch and
+    held signs. ``hold`` selects how sgn() is evaluated (see the controller)."""
+    reference(t, rtab, ref)
+    attitude_trig(y, trig)
+    controller_output(cid, t, y, ref, cp, u)
+    disturbance(t, y, dtab, dist)
+    plant_rhs(y, u, dist, pp, trig, dy)
+    # The controller sees the plant's true channel accelerations dy[6:10] at this instant.
+    controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+
+
+@jit
+def _check(y, limits):
+    """Index of the first state outside its limit (or not finite), -1 if none."""
+    for j in range(y.shape[0]):
+        if not (abs(y[j]) <= limits[j]):
+            return j
+    return -1
+
+
+@jit
+def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
+                  saved, info):
+    """Classical RK4 over ``n_steps`` of ``dt``; saves every ``save_every``-th state.
+
+    ``info`` returns (status, failing state index, failing time, steps taken).
+    """
+    ny = y0.shape[0]
+    y = y0.copy()
+    ytmp = np.empty(ny)
+    k1 = np.empty(ny)
+    k2 = np.empty(ny)
+    k3 = np.empty(ny)
+    k4 = np.empty(ny)
+    ref = np.zeros(16)
+    trig = np.zeros(4)
+    u = np.zeros(4)
+    dist = np.zeros(6)
+    cw = np.zeros(16)
+    sbuf = np.zeros(8)
+    diag = np.zeros(MAX_DIAG)
+    saved[0, :] = y
+    info[0] = STATUS_OK
+    info[1] = -1.0
+    info[2] = np.nan
+    info[3] = 0.0
+    h1 = 1 if held else 0
+    h2 = 2 if held else 0
+    half = 0.5 * dt
+    for n in range(n_steps):
+        t = t0 + n * dt
+        closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf,
+                        diag, k1)
+        for j in range(ny):
+            ytmp[j] = y[j] + half * k1[j]
+        closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
+                        diag, k2)
+        for j in range(ny):
+            ytmp[j] = y[j] + half * k2[j]
+        closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
+                        diag, k3)
+        for j in range(ny):
+            ytmp[j] = y[j] + dt * k3[j]
+        closed_loop_rhs(t + dt, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
+                        diag, k4)
+        for j in range(ny):
+            y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        bad = _check(y, limits)
+        if bad >= 0:
+            info[0] = STATUS_NONFINITE if not np.isfinite(y[bad]) else STATUS_LIMIT
+            info[1] = bad
+            info[2] = t + dt
+            info[3] = n + 1
+            return
+        if (n + 1) % save_every == 0:
+            saved[(n + 1) // save_every, :] = y
+    info[3] = n_steps
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
+                    saved, info):
+    """:func:`integrate_one` for every run of the batch, runs spread over the cores."""
+    for r in numba.prange(y0.shape[0]):
+        integrate_one(y0[r], cid, pp[r], cp[r], rtab[r], dtab[r], t0, dt, n_steps,
+                      save_every, held, limits, saved[r], info[r])
+
+
+@jit
+def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags):
+    """Re-evaluate the closed loop at saved points: derivative, reference, input,
+    disturbance and controller diagnostics for each row (sgn evaluated afresh)."""
+    trig = np.zeros(4)
+    cw = np.zeros(16)
+    sbuf = np.zeros(8)
+    for n in range(ts.shape[0]):
+        if not np.isfinite(ys[n, 0]):
+            continue
+        closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 0, refs[n], trig, us[n],
+                        dists[n], cw, sbuf, diags[n], dys[n])
+
+
+@jit
+def rhs_single(t, y, cid, pp, cp, rtab, dtab):
+    """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
+    dy = np.empty(y.shape[0])
+    closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, np.zeros(16), np.zeros(4), np.zeros(4),
+                    np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG), dy)
+    return dy

@@ -1,0 +1,119 @@
+"""Physical parameters of the quadrotor, with units, and named presets.
+
+The controller gains live with their controller (``quadsmc.controllers``); this module holds
+only what describes the vehicle. Every field is in SI units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+__all__ = ["PlantParams", "PAPER_2015", "PLANT_PRESETS"]
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Rigid-body and rotor parameters of the paper's quadrotor model (eqs. 10, 16-20).
+
+    Attributes
+    ----------
+    mass : float
+        Vehicle mass m, kg. Allowed range (0, inf).
+    arm_length : float
+        Distance l from the centre of mass to each rotor axis, m (eq. 10). Range (0, inf).
+    gravity : float
+        Gravitational acceleration g, m/s^2. Range [0, inf).
+    inertia_x, inertia_y, inertia_z : float
+        Body moments of inertia I_x, I_y, I_z, kg m^2 (eq. 18, printed there as l_x, l_y,
+        l_z; NOTES item 3). Range (0, inf).
+    rotor_inertia : float
+        Propeller/rotor inertia J_p about its spin axis, kg m^2 (eq. 18's l_p). Range [0, inf).
+    thrust_factor : float
+        Rotor thrust factor k in f_i = k w_i^2, N s^2 (eq. 3). Not given by the paper: the
+        OS4 value b = 3.13e-5 of Bouabdallah et al. (NOTES item 2). Range (0, inf).
+    drag_factor : float
+        Rotor drag (reaction-moment) factor d in tau_i = d w_i^2, N m s^2. Not given by the
+        paper: the OS4 value 7.5e-7 (NOTES item 2). Range (0, inf).
+
+    Examples
+    --------
+    >>> from quadsmc import PAPER_2015
+    >>> round(PAPER_2015.moment_factor, 4)
+    0.024
+    """
+
+    mass: float = 0.65
+    arm_length: float = 0.23
+    gravity: float = 9.81
+    inertia_x: float = 7.5e-3
+    inertia_y: float = 7.5e-3
+    inertia_z: float = 1.3e-2
+    rotor_inertia: float = 6.5e-5
+    thrust_factor: float = 3.13e-5
+    drag_factor: float = 7.5e-7
+
+    @property
+    def moment_factor(self) -> float:
+        """Force-to-moment factor c = d / k of the mixer (eq. 10), m."""
+        return self.drag_factor / self.thrust_factor
+
+    @property
+    def hover_thrust(self) -> float:
+        """Total thrust m g that holds the vehicle level, N."""
+        return self.mass * self.gravity
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self) -> np.ndarray:
+        """Flat float array in the layout of :data:`PLANT_LAYOUT` for the compiled kernel."""
+        return np.array(
+            [
+                self.mass,
+                self.arm_length,
+                self.gravity,
+                self.inertia_x,
+                self.inertia_y,
+                self.inertia_z,
+                self.rotor_inertia,
+                self.thrust_factor,
+                self.moment_factor,
+            ],
+            dtype=np.float64,
+        )
+
+
+#: Names of the entries of :meth:`PlantParams.pack`, in order.
+PLANT_LAYOUT = (
+    "mass",
+    "arm_length",
+    "gravity",
+    "inertia_x",
+    "inertia_y",
+    "inertia_z",
+    "rotor_inertia",
+    "thrust_factor",
+    "moment_factor",
+)
+
+#: Allowed ranges (low, high, low_inclusive) used by scenario validation.
+PLANT_RANGES = {
+    "mass": (0.0, np.inf, False),
+    "arm_length": (0.0, np.inf, False),
+    "gravity": (0.0, np.inf, True),
+    "inertia_x": (0.0, np.inf, False),
+    "inertia_y": (0.0, np.inf, False),
+    "inertia_z": (0.0, np.inf, False),
+    "rotor_inertia": (0.0, np.inf, True),
+    "thrust_factor": (0.0, np.inf, False),
+    "drag_factor": (0.0, np.inf, False),
+}
+
+#: Table 1 of the paper, completed with the OS4 thrust and drag factors (NOTES item 2).
+PAPER_2015 = PlantParams()
+
+PLANT_PRESETS = {"PAPER_2015": PAPER_2015}
+
+PLANT_FIELDS = tuple(f.name for f in fields(PlantParams))

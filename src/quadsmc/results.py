@@ -1,0 +1,240 @@
+"""The result object: named signals, status, the scenario that made it and its provenance.
+
+Signals are 1-D arrays over the saved times, indexable by name (``result["roll"]``,
+``result["sigma_altitude"]``, ``result["thrust_1"]``); ``result.names`` lists them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import kernel
+from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES, rotor_thrusts
+from .provenance import provenance
+
+DIAG_FIELDS = ("e", "edot", "z1", "z2", "s", "sdot", "sigma", "mu", "mudot", "muddot",
+               "accel_used", "udot")
+DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
+
+
+def atomic_write(path, write) -> None:
+    """Write a file through ``write(tmp_path)`` then move it into place, so an interrupted
+    run never leaves a half-written file under the final name."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text: str) -> None:
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+@dataclass
+class Result:
+    """Outcome of one simulation.
+
+    Attributes
+    ----------
+    t : ndarray
+        Saved times, s.
+    signals : dict of str -> ndarray
+        Every named signal at the saved times (see :attr:`names`).
+    status : str
+        ``ok`` or ``diverged``.
+    message : str
+        What diverged and when, or ``''``.
+    scenario : Scenario
+        The validated scenario that produced the result.
+    provenance : dict
+        Package version, git commit, versions, wall time, steps, seed, method.
+    """
+
+    t: np.ndarray
+    signals: dict
+    status: str
+    message: str
+    scenario: object
+    provenance: dict = field(default_factory=dict)
+
+    # -------------------------------------------------------------- construction
+    @classmethod
+    def from_run(cls, scenario, packed, t, saved, info, wall, method, extra=None):
+        status_code, bad, t_fail, steps = info
+        n_ok = saved.shape[0]
+        status, message = "ok", ""
+        if int(status_code) != kernel.STATUS_OK:
+            name = packed.labels[int(bad)] if bad >= 0 else "state"
+            finite = np.all(np.isfinite(saved), axis=1)
+            n_ok = int(np.argmin(finite)) if not finite.all() else saved.shape[0]
+            # Keep only the saved rows before the failure: no NaN reaches a figure.
+            n_ok = min(n_ok, int(np.searchsorted(t, t_fail, side="left")))
+            status = "diverged"
+            if int(status_code) == kernel.STATUS_NONFINITE:
+                message = f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
+            else:
+                lim = packed.limits[int(bad)]
+                message = (f"diverged: |{name}| exceeded its limit {lim:g} at "
+                           f"t = {t_fail:.4f} s")
+        t = t[:n_ok]
+        ys = np.ascontiguousarray(saved[:n_ok])
+        signals = _derive(scenario, packed, t, ys)
+        prov = provenance(scenario) | {
+            "method": method,
+            "dt": scenario.solver.dt,
+            "steps": int(steps),
+            "wall_time_s": float(wall),
+            "status": status,
+            "message": message,
+        }
+        if extra:
+            prov |= extra
+        return cls(t, signals, status, message, scenario, prov)
+
+    # -------------------------------------------------------------- access
+    @property
+    def names(self) -> list:
+        return list(self.signals)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in ("t", "time"):
+            return self.t
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r}; signals are: {', '.join(self.signals)}") \
+                from None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def channel(self, field: str) -> np.ndarray:
+        """(n, 4) array of ``field`` over the controlled channels, e.g. ``'sigma'``."""
+        return np.column_stack([self.signals[f"{field}_{c}"] for c in CHANNELS])
+
+    def to_pandas(self):
+        """Every signal as a column of a DataFrame indexed by time ``t`` (s)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
+
+    # -------------------------------------------------------------- persistence
+    def save(self, out_dir, formats=("npz", "csv", "mat")) -> list:
+        """Write the result (each file atomically) into ``out_dir``; returns the paths."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        meta = json.dumps(self.provenance, indent=2, default=str)
+        if "npz" in formats:
+            atomic_write(out / "result.npz", lambda p: _save_npz(p, self, meta))
+            written.append(out / "result.npz")
+        if "csv" in formats:
+            atomic_write(out / "result.csv", lambda p: self.to_pandas().to_csv(
+                p, float_format="%.9g", lineterminator="\n"))
+            written.append(out / "result.csv")
+        if "mat" in formats:
+            from scipy.io import savemat
+
+            def _mat(p):
+                with open(p, "wb") as fh:
+                    savemat(fh, {"t": self.t, **self.signals,
+                                 "status": self.status, "message": self.message,
+                                 "provenance": meta}, do_compression=True)
+
+            atomic_write(out / "result.mat", _mat)
+            written.append(out / "result.mat")
+        atomic_write_text(out / "scenario.toml", self.scenario.to_toml())
+        atomic_write_text(out / "provenance.json", meta + "\n")
+        return written + [out / "scenario.toml", out / "provenance.json"]
+
+    @classmethod
+    def load(cls, out_dir) -> "Result":
+        """Read a result written by :meth:`save` (its NPZ and scenario)."""
+        from .scenario import Scenario, read_scenario_file
+
+        out = Path(out_dir)
+        npz = out / "result.npz"
+        if not npz.is_file():
+            raise FileNotFoundError(f"{out} holds no result.npz (run 'quadsmc run' first)")
+        with np.load(npz, allow_pickle=False) as data:
+            t = data["t"]
+            meta = json.loads(str(data["__provenance__"]))
+            signals = {k: data[k] for k in data.files if not k.startswith("__") and k != "t"}
+        scenario = Scenario.from_dict(read_scenario_file(str(out / "scenario.toml")))
+        return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario,
+                   meta)
+
+
+def _save_npz(path, result, meta):
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, t=result.t, __provenance__=np.array(meta), **result.signals)
+
+
+def _derive(scenario, packed, t, ys) -> dict:
+    """All named signals from the saved closed-loop states (re-evaluating the closed loop)."""
+    n = t.size
+    ny = ys.shape[1]
+    dys = np.zeros((n, ny))
+    refs = np.zeros((n, 16))
+    us = np.zeros((n, 4))
+    dists = np.zeros((n, 6))
+    diags = np.zeros((n, kernel.MAX_DIAG))
+    if n:
+        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
+                       refs, us, dists, diags)
+    sig = {}
+    for j, name in enumerate(packed.labels):
+        sig[name] = ys[:, j]
+    for j, name in enumerate(INPUT_NAMES):
+        sig[name] = us[:, j]
+    thrusts = rotor_thrusts(us, scenario.plant) if n else np.zeros((0, 4))
+    k = scenario.plant.thrust_factor
+    speeds = np.sign(thrusts) * np.sqrt(np.abs(thrusts) / k)  # as plant.signed_rotor_speed
+    for j in range(4):
+        sig[f"thrust_{j + 1}"] = thrusts[:, j]
+        sig[f"rotor_speed_{j + 1}"] = speeds[:, j]
+    sig["residual_rotor_speed"] = speeds[:, 1] + speeds[:, 3] - speeds[:, 0] - speeds[:, 2]
+    for i, c in enumerate(CHANNELS):
+        for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
+            sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
+        sig[f"accel_{c}"] = dys[:, 6 + i]
+    for j, c in enumerate(DIST_NAMES):
+        sig[f"dist_{c}"] = dists[:, j]
+    if scenario.controller.name == "asotbsmc":
+        for f_idx, fname in enumerate(DIAG_FIELDS):
+            for i, c in enumerate(CHANNELS):
+                sig[f"{fname}_{c}"] = diags[:, 4 * f_idx + i]
+        from .controllers.asotbsmc import D_B, D_NORM2
+
+        sig["b"] = diags[:, D_B]
+        sig["sigma_norm2"] = diags[:, D_NORM2]
+        ctrl = scenario.controller
+        zeta = np.column_stack([sig[f"zeta_{c}"] for c in CHANNELS])
+        e = np.column_stack([sig[f"e_{c}"] for c in CHANNELS])
+        sigma = np.column_stack([sig[f"sigma_{c}"] for c in CHANNELS])
+        khat = np.column_stack([sig[f"k_hat_{c}"] for c in CHANNELS])
+        ktil = khat - np.asarray(ctrl.lyapunov_bound)
+        sig["V1"] = 0.5 * np.sum(zeta**2 + e**2, axis=1)  # eq. (27)
+        sig["V3"] = 0.5 * np.sum(sigma**2 + ktil**2 / np.asarray(ctrl.lyapunov_gamma), axis=1)
+        sig["V2"] = sig["V1"] + sig["V3"]  # eq. (47)
+    return sig
+
+
+__all__ = ["Result", "atomic_write", "atomic_write_text", "STATE_NAMES"]

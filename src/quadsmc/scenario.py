@@ -1,0 +1,379 @@
+"""Scenarios: what to simulate, as a TOML file, validated in one place before any work.
+
+A scenario is plant + design model + controller + initial state + reference + disturbances +
+solver settings. Built-in scenarios ship in ``quadsmc/scenarios/*.toml``; any user TOML file
+works the same way, and ``--set field=value`` overrides a field (dotted path, list entries
+by index: ``controller.alpha=[1,2,2,3]``, ``disturbance.3.amplitude=10``).
+
+Examples
+--------
+>>> from quadsmc.scenario import load_scenario
+>>> s = load_scenario("paper", overrides=["solver.dt=5e-4"])
+>>> s.solver.dt, s.controller.acceleration_source
+(0.0005, 'measured')
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import sys
+from dataclasses import asdict, dataclass, field, replace
+from importlib import resources
+from pathlib import Path
+
+import tomli_w
+
+from ._schema import ConfigError, Spec, check, check_section
+from .controllers import CONTROLLERS
+from .disturbances import DIST_CHANNELS, DisturbanceTerm
+from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
+from .plant import STATE_NAMES
+from .references import REF_CHANNELS, ReferenceTerm
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Scenario", "SolverSettings", "load_scenario", "builtin_scenarios", "ConfigError"]
+
+
+@dataclass(frozen=True)
+class SolverSettings:
+    """How to integrate.
+
+    Attributes
+    ----------
+    method : str
+        ``rk4`` (fixed-step classical Runge-Kutta, compiled; the default because the control
+        derivative contains sgn()), or scipy's ``RK45``, ``DOP853``, ``LSODA`` (reference
+        path for cross-checks; LSODA stalls on the discontinuous right-hand side).
+    dt : float
+        RK4 step, s. Range (0, inf).
+    t_start, t_final : float
+        Simulated interval, s; t_final > t_start.
+    save_every : int
+        Keep every k-th RK4 step (scipy: output spacing dt * save_every). Range [1, inf).
+    sign_evaluation : str
+        ``per_stage``: sgn(sigma) evaluated at each RK4 stage; ``held``: evaluated at the
+        step's start and held over its four stages (what a sampled implementation does).
+    rtol, atol : float
+        scipy tolerances. Range (0, inf).
+    max_step : float
+        scipy's largest step, s; 0 means ``dt``. Range [0, inf).
+    divergence_limit : float
+        A run stops with status ``diverged`` when any state's magnitude exceeds this.
+    attitude_limit : float
+        ... or when |roll| or |pitch| exceeds this, rad (the thrust gain cos(theta)cos(phi)
+        of eq. (20) vanishes at pi/2). Range (0, pi/2].
+    """
+
+    method: str = "rk4"
+    dt: float = 1e-3
+    t_start: float = 0.0
+    t_final: float = 40.0
+    save_every: int = 2
+    sign_evaluation: str = "per_stage"
+    rtol: float = 1e-6
+    atol: float = 1e-9
+    max_step: float = 0.0
+    divergence_limit: float = 1e6
+    attitude_limit: float = 1.5
+
+    @property
+    def n_steps(self) -> int:
+        return int(round((self.t_final - self.t_start) / self.dt))
+
+
+SOLVER_SPECS = {
+    "method": Spec("str", choices=("rk4", "RK45", "DOP853", "LSODA")),
+    "dt": Spec("float", low=0.0, low_open=True),
+    "t_start": Spec("float"),
+    "t_final": Spec("float"),
+    "save_every": Spec("int", low=1),
+    "sign_evaluation": Spec("str", choices=("per_stage", "held")),
+    "rtol": Spec("float", low=0.0, low_open=True),
+    "atol": Spec("float", low=0.0, low_open=True),
+    "max_step": Spec("float", low=0.0),
+    "divergence_limit": Spec("float", low=0.0, low_open=True),
+    "attitude_limit": Spec("float", low=0.0, high=math.pi / 2, low_open=True),
+}
+
+PLANT_SPECS = {"preset": Spec("str", choices=tuple(PLANT_PRESETS))} | {
+    k: Spec("float", low=lo, high=None if math.isinf(hi) else hi, low_open=not inc)
+    for k, (lo, hi, inc) in PLANT_RANGES.items()
+}
+INITIAL_SPECS = {k: Spec("float") for k in STATE_NAMES}
+
+_REF_SPECS = {
+    "channel": Spec("str", choices=REF_CHANNELS),
+    "kind": Spec("str", choices=tuple(ReferenceTerm.KINDS)),
+    "amplitude": Spec("float"),
+    "t_start": Spec("float"),
+    "t_end": Spec("float"),
+    "angular_frequency": Spec("float", low=0.0),
+    "phase": Spec("float"),
+    "duration": Spec("float", low=0.0),
+}
+_DIST_SPECS = {
+    "channel": Spec("str", choices=DIST_CHANNELS),
+    "kind": Spec("str", choices=tuple(DisturbanceTerm.KINDS)),
+    "amplitude": Spec("float"),
+    "t_start": Spec("float"),
+    "t_end": Spec("float"),
+    "angular_frequency": Spec("float"),
+    "phase": Spec("float"),
+    "period": Spec("float", low=0.0, low_open=True),
+    "width": Spec("float", low=0.0),
+}
+_TOP = ("name", "description", "seed", "plant", "model", "controller", "initial", "reference",
+        "disturbance", "solver", "report")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete, validated simulation set-up. Build with :func:`load_scenario` or
+    :meth:`Scenario.from_dict`; ``source`` keeps the configuration as given."""
+
+    name: str
+    description: str
+    seed: int
+    plant: PlantParams
+    model: PlantParams
+    controller: object
+    initial: tuple
+    reference: tuple
+    disturbances: tuple
+    solver: SolverSettings
+    report: dict = field(default_factory=dict)
+    source: dict = field(default_factory=dict, compare=False, repr=False)
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_dict(cls, raw: dict) -> "Scenario":
+        """Validate a raw configuration (as parsed from TOML) and build the scenario."""
+        raw = copy.deepcopy(raw)
+        unknown = sorted(set(raw) - set(_TOP))
+        if unknown:
+            raise ConfigError(f"unknown field {unknown[0]!r}: allowed top-level fields are "
+                              f"{', '.join(_TOP)}")
+        name = check("name", raw.get("name", "unnamed"), Spec("str"))
+        description = check("description", raw.get("description", ""), Spec("str"))
+        seed = check("seed", raw.get("seed", 0), Spec("int", low=0))
+
+        plant = _plant("plant", raw.get("plant", {}), PlantParams())
+        model = _plant("model", raw.get("model", {}), plant) if "model" in raw else plant
+
+        craw = dict(raw.get("controller", {}))
+        if not isinstance(craw, dict):
+            raise ConfigError("controller must be a table of fields")
+        kind = check("controller.kind", craw.pop("kind", "asotbsmc"),
+                     Spec("str", choices=tuple(CONTROLLERS)))
+        ccls = CONTROLLERS[kind]
+        controller = ccls(**check_section("controller", craw, ccls.specs))
+
+        init = check_section("initial", raw.get("initial", {}), INITIAL_SPECS)
+        initial = tuple(init.get(k, 0.0) for k in STATE_NAMES)
+
+        reference = tuple(ReferenceTerm(**_term(f"reference.{i}", t, _REF_SPECS))
+                          for i, t in enumerate(_list("reference", raw.get("reference", []))))
+        disturbances = tuple(
+            DisturbanceTerm(**_term(f"disturbance.{i}", t, _DIST_SPECS))
+            for i, t in enumerate(_list("disturbance", raw.get("disturbance", []))))
+
+        solver = SolverSettings(**check_section("solver", raw.get("solver", {}), SOLVER_SPECS))
+        if solver.t_final <= solver.t_start:
+            raise ConfigError(f"solver.t_final = {solver.t_final!r} must exceed solver.t_start"
+                              f" = {solver.t_start!r}")
+        if solver.n_steps < solver.save_every:
+            raise ConfigError(f"solver.save_every = {solver.save_every} exceeds the number of "
+                              f"steps ({solver.n_steps})")
+        for i, r in enumerate(reference):
+            if r.kind == "smooth_step" and r.duration <= 0:
+                raise ConfigError(f"reference.{i}.duration = {r.duration!r} must be > 0 for a "
+                                  "smooth_step")
+            if r.kind == "sinusoid" and 2 * r.duration > r.t_end - r.t_start:
+                raise ConfigError(f"reference.{i}.duration = {r.duration!r}: the fade-in and "
+                                  "fade-out must fit in [t_start, t_end]")
+        report = _report(raw.get("report", {}))
+        return cls(name, description, seed, plant, model, controller, initial, reference,
+                   disturbances, solver, report, source=raw)
+
+    def with_overrides(self, overrides) -> "Scenario":
+        return Scenario.from_dict(apply_overrides(self.source, overrides))
+
+    def replace_controller(self, **changes) -> "Scenario":
+        """Same scenario with controller fields changed (validated again)."""
+        raw = copy.deepcopy(self.source)
+        raw.setdefault("controller", {}).update(changes)
+        return Scenario.from_dict(raw)
+
+    # ---------------------------------------------------------------- output
+    def to_dict(self) -> dict:
+        """The complete resolved configuration (every default made explicit)."""
+        ctrl = {"kind": self.controller.name} | {
+            k: list(v) if isinstance(v, tuple) else v
+            for k, v in self.controller.to_dict().items()}
+        out = {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "plant": self.plant.to_dict(),
+            "model": self.model.to_dict(),
+            "controller": ctrl,
+            "initial": dict(zip(STATE_NAMES, self.initial)),
+            "reference": [_clean(asdict(r)) for r in self.reference],
+            "disturbance": [_clean(asdict(d)) for d in self.disturbances],
+            "solver": asdict(self.solver),
+            "report": self.report,
+        }
+        return out
+
+    def to_toml(self) -> str:
+        return tomli_w.dumps(_tomlable(self.to_dict()))
+
+
+def _clean(d: dict) -> dict:
+    return {k: v for k, v in d.items() if not (isinstance(v, float) and math.isinf(v))}
+
+
+def _tomlable(obj):
+    if isinstance(obj, dict):
+        return {k: _tomlable(v) for k, v in obj.items() if v is not None}
+    if isinstance(obj, (list, tuple)):
+        return [_tomlable(v) for v in obj]
+    return obj
+
+
+def _list(name: str, value) -> list:
+    if not isinstance(value, list):
+        raise ConfigError(f"{name} must be an array of tables ([[{name}]]), got {value!r}")
+    return value
+
+
+def _term(name: str, raw, specs) -> dict:
+    vals = check_section(name, raw, specs)
+    for req in ("channel", "kind"):
+        if req not in vals:
+            raise ConfigError(f"{name}.{req} is missing: expected {specs[req].describe()}")
+    return vals
+
+
+def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
+    vals = check_section(section, raw, PLANT_SPECS)
+    preset = vals.pop("preset", None)
+    start = PLANT_PRESETS[preset] if preset else base
+    return replace(start, **vals)
+
+
+def _report(raw: dict) -> dict:
+    if not isinstance(raw, dict):
+        raise ConfigError("report must be a table of fields")
+    allowed = {"acceleration_sources", "metrics_window", "claims"}
+    unknown = sorted(set(raw) - allowed)
+    if unknown:
+        raise ConfigError(f"unknown field report.{unknown[0]}: allowed fields of [report] are "
+                          f"{', '.join(sorted(allowed))}")
+    from .controllers.asotbsmc import ACC_SOURCES
+
+    out = dict(raw)
+    for i, src in enumerate(out.get("acceleration_sources", [])):
+        check(f"report.acceleration_sources[{i}]", src, Spec("str", choices=tuple(ACC_SOURCES)))
+    win = out.get("metrics_window")
+    if win is not None and (not isinstance(win, list) or len(win) != 2 or win[0] >= win[1]):
+        raise ConfigError(f"report.metrics_window = {win!r} must be [t0, t1] with t0 < t1")
+    return out
+
+
+# -------------------------------------------------------------------- loading
+def builtin_scenarios() -> dict:
+    """Name -> description of the scenarios shipped with the package."""
+    out = {}
+    for p in sorted(resources.files("quadsmc.scenarios").iterdir(), key=lambda p: p.name):
+        if p.name.endswith(".toml"):
+            raw = tomllib.loads(p.read_text())
+            out[p.name[:-5]] = raw.get("description", "")
+    return out
+
+
+def read_scenario_file(name_or_path: str) -> dict:
+    """Raw configuration of a built-in scenario name or a TOML file path."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise ConfigError(f"scenario file {name_or_path!r} does not exist")
+        text = p.read_text()
+    else:
+        res = resources.files("quadsmc.scenarios") / f"{name_or_path}.toml"
+        if not res.is_file():
+            raise ConfigError(f"unknown scenario {name_or_path!r}: built-in scenarios are "
+                              f"{', '.join(builtin_scenarios())}, or give a .toml file path")
+        text = res.read_text()
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"scenario {name_or_path!r} is not valid TOML: {exc}") from None
+
+
+def load_scenario(name_or_path: str, overrides=()) -> Scenario:
+    """Load, override and validate a scenario (built-in name or TOML path)."""
+    raw = read_scenario_file(name_or_path)
+    return Scenario.from_dict(apply_overrides(raw, overrides))
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # bare words (nominal, band, ...) are strings
+
+
+def apply_overrides(raw: dict, overrides) -> dict:
+    """Apply ``FIELD=VALUE`` strings to a raw configuration (a new dict is returned)."""
+    raw = copy.deepcopy(raw)
+    for item in overrides or ():
+        if "=" not in item:
+            raise ConfigError(f"--set {item!r} must have the form FIELD=VALUE")
+        path, text = item.split("=", 1)
+        keys = path.strip().split(".")
+        if not all(keys):
+            raise ConfigError(f"--set {item!r}: empty field name")
+        node = raw
+        for depth, key in enumerate(keys[:-1]):
+            here = ".".join(keys[:depth + 1])
+            if isinstance(node, list):
+                node = _index(node, key, here)
+            else:
+                if key not in _TOP and depth == 0:
+                    raise ConfigError(f"unknown field {key!r} in --set {item!r}: allowed "
+                                      f"top-level fields are {', '.join(_TOP)}")
+                node = node.setdefault(key, {})
+        last = keys[-1]
+        value = _parse_value(text.strip())
+        if isinstance(node, list):
+            idx = int(_index_number(last, path))
+            if idx >= len(node):
+                raise ConfigError(f"--set {item!r}: index {idx} out of range (have "
+                                  f"{len(node)})")
+            node[idx] = value
+        else:
+            if len(keys) == 1 and last not in _TOP:
+                raise ConfigError(f"unknown field {last!r} in --set {item!r}: allowed "
+                                  f"top-level fields are {', '.join(_TOP)}")
+            node[last] = value
+    return raw
+
+
+def _index_number(key: str, path: str) -> int:
+    if not key.isdigit():
+        raise ConfigError(f"--set {path}: {key!r} must be a list index")
+    return int(key)
+
+
+def _index(node: list, key: str, path: str):
+    idx = _index_number(key, path)
+    if idx >= len(node):
+        raise ConfigError(f"--set {path}: index {idx} out of range (the list has "
+                          f"{len(node)} entries)")
+    return node[idx]
