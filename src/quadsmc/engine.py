@@ -74,6 +74,25 @@ def _common_solver(scenarios):
     return first.solver
 
 
+_COMPILE = {}
+
+
+def _warm_up(packs, held, cid):
+    """Compile (or load from numba's cache) the kernel once per process with a one-step
+    run, so a run's ``wall_time_s`` measures integration only; the time this took is
+    reported as ``compile_or_load_s`` in the provenance."""
+    key = (cid, held)
+    if key in _COMPILE:
+        return _COMPILE[key]
+    p = packs[0]
+    t0 = time.perf_counter()
+    kernel.integrate_batch(p.y0[None], cid, p.pp[None], p.cp[None], p.rtab[None],
+                           p.dtab[None], 0.0, 1e-6, 1, 1, held, p.limits,
+                           np.zeros((1, 2, p.y0.size)), np.zeros((1, 4)))
+    _COMPILE[key] = time.perf_counter() - t0
+    return _COMPILE[key]
+
+
 def run_kernel(packs, solver, save_every=None):
     """Integrate packed runs with the compiled RK4 kernel.
 
@@ -89,10 +108,12 @@ def run_kernel(packs, solver, save_every=None):
     n_save = n_steps // save_every + 1
     saved = np.full((len(packs), n_save, y0.shape[1]), np.nan)
     info = np.zeros((len(packs), 4))
+    held = solver.sign_evaluation == "held"
+    _warm_up(packs, held, packs[0].cid)
     t0 = time.perf_counter()
     kernel.integrate_batch(y0, packs[0].cid, pp, cp, rtab, dtab, float(solver.t_start),
-                           float(solver.dt), n_steps, save_every,
-                           solver.sign_evaluation == "held", packs[0].limits, saved, info)
+                           float(solver.dt), n_steps, save_every, held, packs[0].limits,
+                           saved, info)
     return saved, info, time.perf_counter() - t0
 
 
@@ -143,7 +164,9 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     saved, info, wall = run_kernel(packs, solver, every)
     t = solver.t_start + np.arange(saved.shape[1]) * solver.dt * every
     per_run = wall / len(scenarios)
-    return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4")
+    extra = {"batch_size": len(scenarios), "batch_wall_time_s": wall,
+             "compile_or_load_s": _COMPILE[(packs[0].cid, solver.sign_evaluation == "held")]}
+    return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra)
             for r, (s, p) in enumerate(zip(scenarios, packs))]
 
 

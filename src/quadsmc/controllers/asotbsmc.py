@@ -96,7 +96,7 @@ SPECS = {
     "differentiator_lambda0": Spec("float", **POS),
     "differentiator_lambda1": Spec("float", **POS),
     "initial_control": Spec("str", choices=INITIAL_CONTROLS),
-    "use_switching": Spec("bool"),
+    "use_norm_term": Spec("bool"),
     "use_adaptation": Spec("bool"),
     "lyapunov_bound": Spec("vec4", **NONNEG),
     "lyapunov_gamma": Spec("vec4", **POS),
@@ -169,9 +169,13 @@ class ASOTBSMC:
         Differentiator coefficients (Levant 1998: 1.1 and 1.5). Range (0, inf).
     initial_control : str
         u(0): ``hover`` (torques 0, thrust m g / (cos theta0 cos phi0)), ``zero``, or
-        ``sliding`` (chosen so sigma(0) = 0 on every channel, for reaching-time checks).
-    use_switching, use_adaptation : bool
-        Keep the u_n term of eq. (43) / the adaptation of eq. (42); for ablations.
+        ``sliding`` (chosen so sigma(0) = 0 on every channel when the plant is the design
+        model, no disturbance acts at t0 and the acceleration is measured or nominal; for
+        reaching-time checks).
+    use_norm_term : bool
+        Keep the term u_n = -g^-1 integral(b sigma / ||sigma||^2) of eq. (43); for ablations.
+    use_adaptation : bool
+        Keep the adaptation of eq. (42) (false: k_hat stays at initial_gain); for ablations.
     lyapunov_bound : tuple of 4 float
         k_i of k_tilde = k_hat - k in V2 (eq. 47): the bound the analysis assumes.
     lyapunov_gamma : tuple of 4 float
@@ -200,7 +204,7 @@ class ASOTBSMC:
     differentiator_lambda0: float = 1.1
     differentiator_lambda1: float = 1.5
     initial_control: str = "hover"
-    use_switching: bool = True
+    use_norm_term: bool = True
     use_adaptation: bool = True
     lyapunov_bound: tuple = (0.0, 0.0, 0.0, 0.0)
     lyapunov_gamma: tuple = (1.0, 1.0, 1.0, 1.0)
@@ -222,6 +226,8 @@ class ASOTBSMC:
             z[Z_U + 3] = p.mass * p.gravity / (math.cos(x0[0]) * math.cos(x0[1]))
         elif self.initial_control == "sliding":
             z[Z_U:Z_U + 4] = _sliding_control(self, x0, ref0, model_params)
+        # The differentiator starts from the design model's acceleration at t0.
+        z[Z_RED1:Z_RED1 + 4] = _nominal_acceleration(x0, z[Z_U:Z_U + 4], model_params)
         return z
 
     def pack(self, model_params) -> np.ndarray:
@@ -243,7 +249,7 @@ class ASOTBSMC:
         cp[C_ORATE] = ROTOR_RATE_MODELS[self.rotor_rate_model]
         cp[C_RED0] = self.differentiator_lambda0
         cp[C_RED1] = self.differentiator_lambda1
-        cp[C_USE_UN] = 1.0 if self.use_switching else 0.0
+        cp[C_USE_UN] = 1.0 if self.use_norm_term else 0.0
         cp[C_USE_ADAPT] = 1.0 if self.use_adaptation else 0.0
         cp[C_MODEL:C_MODEL + 9] = model_params.pack()
         return cp
@@ -372,7 +378,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
                 dphi = gam * pw / abs_s
         else:
             phi = 0.0
-            dphi = 0.0
+            dphi = gam * eps_s ** (gam - 1.0) if sing == 1 else 0.0
         sigma = sdot + beta * phi
         if sing == 2 and abs_s == 0.0 and sdot != 0.0 and sigma != 0.0:
             # Eq. (61) literally: |sigma|^(gamma-1) replaces |s|^(gamma-1) at s = 0.
@@ -413,7 +419,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     cw[8] = -((a1 * dps + dth * a2) * (iy - iz) / ix - jp / ix * a1 * omega)
     cw[9] = -((a0 * dps + dphi_ * a2) * (iz - ix) / iy + jp / iy * a0 * omega)
     cw[10] = -(a0 * dth + dphi_ * a1) * (ix - iy) / iz
-    # g_4' = d/dt (c theta c phi / m); g_1..g_3 are constant (remark under eq. 40).
+    # -g_4' u_4 with g_4 = c theta c phi / m; g_1..g_3 are constant (remark under eq. 40).
     cw[11] = (trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) / mass * u3
 
     law = int(cp[C_ALAW])
@@ -499,9 +505,27 @@ def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
             mudot = -e + r2 - alpha * edot
             z1 = x0[6 + i] - mu
             s = z1  # integral of z1 starts at 0
-            target = mudot - eta * z1 - beta * math.copysign(abs(s) ** gam, s)
+            target = mudot - eta * z1 - beta * _phi(s, gam, ctrl)
             u[i] = (target - fbuf[i]) / gbuf[i]
     return u
+
+
+def _phi(s, gam, ctrl):
+    """phi(s) as the kernel evaluates it (band polynomial inside the band)."""
+    eps = ctrl.singularity_epsilon
+    if ctrl.singularity_remedy == "band" and abs(s) < eps:
+        return (2.0 - gam) * eps ** (gam - 1.0) * s + (gam - 1.0) * eps ** (gam - 2.0) * s * abs(s)
+    return math.copysign(abs(s) ** gam, s)
+
+
+def _nominal_acceleration(x0, u, model_params) -> np.ndarray:
+    """f + g u of the design model (eq. 20 without Delta f + d)."""
+    from ..plant import residual_rotor_speed
+
+    pm = model_params.pack()
+    omega = residual_rotor_speed(u[0], u[1], u[2], u[3], pm, 0)
+    fg = drift_and_gain(x0, omega, math.cos(x0[0]), math.cos(x0[1]), pm, 0)
+    return np.array([fg[i] + fg[4 + i] * u[i] for i in range(4)])
 
 
 STATE_LABELS = (

@@ -1,0 +1,164 @@
+"""Command-line interface: parse, validate, call the library, write files.
+
+Exit status: 0 success, 2 bad input (one line on stderr), 3 a diverged run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+EXIT_DIVERGED = 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="quadsmc",
+        description="Adaptive second-order terminal backstepping sliding-mode control of "
+                    "quadrotors: reproduce the paper, simulate, measure.")
+    p.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", help="simulate a scenario; write result, figures, "
+                                     "metrics.json and report.md",
+                         description="Simulate SCENARIO (a built-in name or a TOML file) and "
+                                     "write result.{npz,csv,mat}, figures/, metrics.json and "
+                                     "report.md into DIR. The report also reruns the scenario "
+                                     "under the other acceleration sources (subfolders), at "
+                                     "several step sizes, and through scipy for a short "
+                                     "horizon.")
+    run.add_argument("scenario", help="built-in scenario name (see 'quadsmc scenarios') or a "
+                                      "path to a TOML file")
+    run.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    _add_set(run)
+    run.add_argument("--method", choices=("rk4", "RK45", "DOP853", "LSODA"),
+                     help="integrator (default: the scenario's solver.method)")
+    run.add_argument("--quick", action="store_true",
+                     help="only the scenario itself: no other acceleration sources, no "
+                          "step-size study, no scipy cross-check")
+    run.add_argument("--scipy-seconds", type=float, default=2.0, metavar="T",
+                     help="horizon of the scipy cross-check in s (0 skips it; default 2)")
+
+    met = sub.add_parser("metrics", help="print metrics of a saved run as JSON",
+                         description="Print {channel: {metric: value}} for the run saved in "
+                                     "DIR over a time window.")
+    met.add_argument("dir", help="directory written by 'quadsmc run'")
+    met.add_argument("--window", metavar="T0:T1",
+                     help="time window in s (default: the whole run)")
+
+    sc = sub.add_parser("scenarios", help="list the built-in scenarios",
+                        description="List the scenarios shipped with quadsmc.")
+    sc.set_defaults()
+
+    show = sub.add_parser("show", help="print a scenario's full configuration as TOML",
+                          description="Validate SCENARIO (with overrides) and print every "
+                                      "field, defaults included, as TOML.")
+    show.add_argument("scenario")
+    _add_set(show)
+    return p
+
+
+def _add_set(p):
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override a scenario field, e.g. --set controller.acceleration_source="
+                        "nominal, --set solver.dt=5e-4, --set disturbance.3.amplitude=10 "
+                        "(repeatable)")
+
+
+def _fail(msg: str, code: int = EXIT_BAD_INPUT) -> int:
+    print(f"quadsmc: error: {msg}", file=sys.stderr)
+    return code
+
+
+def _window(text):
+    if text is None:
+        return None
+    try:
+        t0, t1 = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise ValueError(f"--window {text!r} must be T0:T1 in seconds, e.g. 20:30") from None
+    if not t0 < t1:
+        raise ValueError(f"--window {text!r}: T0 must be smaller than T1")
+    return t0, t1
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    if args.version:
+        from . import __version__
+
+        print(__version__)
+        return 0
+    if args.command is None:
+        _parser().print_help()
+        return 0
+    from ._schema import ConfigError
+
+    try:
+        return _dispatch(args, argv)
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        return _fail(str(exc).splitlines()[0])
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+
+
+def _dispatch(args, argv) -> int:
+    from . import scenario as sc
+
+    if args.command == "scenarios":
+        for name, desc in sc.builtin_scenarios().items():
+            print(f"{name:16s} {desc}")
+        return 0
+    if args.command == "show":
+        print(sc.load_scenario(args.scenario, args.set).to_toml(), end="")
+        return 0
+    if args.command == "metrics":
+        from .metrics import channel_metrics, jsonable
+        from .results import Result
+
+        window = _window(args.window)
+        result = Result.load(args.dir)
+        print(json.dumps(jsonable(channel_metrics(result, window)), indent=2))
+        return 0
+    if args.command == "run":
+        # Validate everything before any work starts.
+        scenario = sc.load_scenario(args.scenario, args.set)
+        if args.method:
+            scenario = scenario.with_overrides([f"solver.method={args.method}"])
+        if args.scipy_seconds < 0:
+            raise ValueError(f"--scipy-seconds = {args.scipy_seconds} must be >= 0")
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out {args.out!r} exists and is not a directory")
+        text = ""
+        path = Path(args.scenario)
+        if path.suffix == ".toml" or path.exists():
+            text = path.read_text()
+        else:
+            from importlib import resources
+
+            text = (resources.files("quadsmc.scenarios") / f"{args.scenario}.toml").read_text()
+        from .runner import run_and_report
+
+        command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+        quick = args.quick or scenario.solver.method != "rk4"
+        results = run_and_report(scenario, out, scenario_text=text, command=command,
+                                 variants=not quick, steps=not quick,
+                                 scipy_seconds=0 if quick else args.scipy_seconds,
+                                 log=lambda m: print(m, file=sys.stderr))
+        bad = [r for r in results if not r.ok]
+        if bad:
+            names = "; ".join(
+                f"{r.scenario.name} ({getattr(r.scenario.controller, 'acceleration_source', '')})"
+                f" {r.message}" for r in bad)
+            return _fail(names, EXIT_DIVERGED)
+        return 0
+    raise AssertionError(args.command)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
