@@ -20,7 +20,7 @@ from .plant import N_STATE, STATE_NAMES
 from .references import evaluate_reference, pack_reference
 from .results import Result
 
-__all__ = ["simulate", "simulate_batch", "pack", "Packed"]
+__all__ = ["simulate", "simulate_batch", "evaluate", "pack", "Packed"]
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,24 @@ def pack(scenario) -> Packed:
     return Packed(y0, ctrl.kernel_id, scenario.plant.pack(), ctrl.pack(scenario.model), rtab,
                   pack_disturbances(scenario.disturbances), limits,
                   STATE_NAMES + tuple(ctrl.state_labels))
+
+
+def evaluate(scenario, t, y) -> dict:
+    """Every named signal of the closed loop at given times and closed-loop states.
+
+    ``y`` has shape (n, 12 + n_controller_states) in the order of :func:`pack`'s labels
+    (plant states, then ``controller.state_labels``); the controller's internals (sigma,
+    mu-dot, f-dot, ...) are evaluated as the kernel does, with sgn() per call. Used to
+    check the controller's derivatives against finite differences.
+    """
+    from .results import derive_signals
+
+    p = pack(scenario)
+    t = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=np.float64)))
+    y = np.ascontiguousarray(np.atleast_2d(np.asarray(y, dtype=np.float64)))
+    if y.shape != (t.size, p.y0.size):
+        raise ValueError(f"evaluate: y must have shape ({t.size}, {p.y0.size}), got {y.shape}")
+    return derive_signals(scenario, p, t, y)
 
 
 def _stack_tables(tables, inert_row):

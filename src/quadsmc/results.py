@@ -19,7 +19,7 @@ from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES, rotor_thrusts
 from .provenance import provenance
 
 DIAG_FIELDS = ("e", "edot", "z1", "z2", "s", "sdot", "sigma", "mu", "mudot", "muddot",
-               "accel_used", "udot")
+               "accel_used", "udot", "f", "g", "fdot", "gdot")
 DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
 
 
@@ -94,7 +94,7 @@ class Result:
                            f"t = {t_fail:.4f} s")
         t = t[:n_ok]
         ys = np.ascontiguousarray(saved[:n_ok])
-        signals = _derive(scenario, packed, t, ys)
+        signals = derive_signals(scenario, packed, t, ys)
         prov = provenance(scenario) | {
             "method": method,
             "dt": scenario.solver.dt,
@@ -187,7 +187,7 @@ def _save_npz(path, result, meta):
         np.savez_compressed(fh, t=result.t, __provenance__=np.array(meta), **result.signals)
 
 
-def _derive(scenario, packed, t, ys) -> dict:
+def derive_signals(scenario, packed, t, ys) -> dict:
     """All named signals from the saved closed-loop states (re-evaluating the closed loop)."""
     n = t.size
     ny = ys.shape[1]

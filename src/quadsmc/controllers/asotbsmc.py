@@ -55,8 +55,9 @@ N_CSTATE = 24
 # ---- diagnostics layout (per channel blocks of 4) --------------------------------------
 D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D_UDOT = (
     0, 4, 8, 12, 16, 20, 24, 28, 32, 36, 40, 44)
-D_B, D_NORM2 = 48, 49
-N_DIAG = 50
+D_F, D_G, D_FDOT, D_GDOT = 48, 52, 56, 60
+D_B, D_NORM2 = 64, 65
+N_DIAG = 66
 
 ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2}
 NORM_REGULARISATIONS = {"additive": 0, "floor": 1}
@@ -316,6 +317,10 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     cw[5] = gn1
     cw[6] = gn2
     cw[7] = gn3
+    diag[D_F] = fn0
+    diag[D_F + 1] = fn1
+    diag[D_F + 2] = fn2
+    diag[D_F + 3] = fn3
 
     # Robust exact differentiator (Levant 1998) of the measured rates.
     lam0 = cp[C_RED0]
@@ -451,6 +456,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
             dk = v * asig - cp[C_ALEAK] * (khat - cp[C_AFLOOR])
         dy[ZO + Z_K + i] = dk
 
+    omega_dot = 0.0
     if int(cp[C_ORATE]) == 1:
         # Omega' = w . u' with w from the mixer; g1 u1' and g2 u2' contain +/- Jp Omega'
         # terms, so u' = u0' + q Omega' and Omega' = w.u0' / (1 - w.q) (Sherman-Morrison).
@@ -477,6 +483,14 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
             dy[ZO + Z_U + 1] += q1 * omega_dot
     for i in range(4):
         diag[D_UDOT + i] = dy[ZO + Z_U + i]
+        diag[D_G + i] = cw[4 + i]
+        diag[D_GDOT + i] = 0.0
+    # f' and g' as used above (Omega' included when rotor_rate_model is exact).
+    diag[D_FDOT] = -cw[8] - jp / ix * dth * omega_dot
+    diag[D_FDOT + 1] = -cw[9] + jp / iy * dphi_ * omega_dot
+    diag[D_FDOT + 2] = -cw[10]
+    diag[D_FDOT + 3] = 0.0
+    diag[D_GDOT + 3] = -(trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) / mass
 
 
 def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
