@@ -62,7 +62,33 @@ def _write_run(result, out_dir, windows, figures=True):
         paths = save_paper_figures(result, out / "figures")
         for (_, (_, _, caption)), path in zip(PAPER_FIGURES.items(), paths):
             captions.append((caption, str(path.relative_to(out))))
+    # Written last: its presence marks the folder complete for a resumed rerun.
+    atomic_write_text(out / "complete.json", json.dumps(
+        {"scenario_toml": result.scenario.to_toml(),
+         "git_commit": result.provenance.get("git_commit"),
+         "version": result.provenance.get("version")}) + "\n")
     return metrics, captions
+
+
+def _finished(out_dir, scenario):
+    """The saved result in ``out_dir`` if a previous run of this very scenario (same
+    configuration, package version and commit) completed there, else None."""
+    from .provenance import git_commit, package_version
+    from .results import Result
+
+    marker = Path(out_dir) / "complete.json"
+    try:
+        done = json.loads(marker.read_text())
+    except (OSError, ValueError):
+        return None
+    if (done.get("scenario_toml") != scenario.to_toml() or "dirty" in git_commit()
+            or done.get("git_commit") != git_commit()
+            or done.get("version") != package_version()):
+        return None
+    try:
+        return Result.load(out_dir)
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def step_study(scenario, factors=STEP_FACTORS) -> dict:
@@ -114,17 +140,23 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
 
     extra = {}
     sources = scenario.report.get("acceleration_sources", []) if variants else []
-    others = [src for src in sources
-              if src != getattr(scenario.controller, "acceleration_source", None)]
+    main_source = getattr(scenario.controller, "acceleration_source", "main")
+    others = [src for src in sources if src != main_source]
     if others:
-        scen = [scenario.replace_controller(acceleration_source=src) for src in others]
-        for src, s, r in zip(others, scen, simulate_batch(scen)):
+        scen = {src: scenario.replace_controller(acceleration_source=src) for src in others}
+        done = {src: _finished(out / f"acceleration-{src}", s) for src, s in scen.items()}
+        todo = [src for src in others if done[src] is None]
+        fresh = dict(zip(todo, simulate_batch([scen[src] for src in todo])))
+        for src in others:
             folder = f"acceleration-{src}"
-            _write_run(r, out / folder, windows)
+            r = done[src] or fresh[src]
+            if done[src] is None:
+                _write_run(r, out / folder, windows)
             extra[src] = (r, folder)
             results.append(r)
-            log(f"  acceleration {src}: {r.status} {r.message}".rstrip())
-        fig = fig_source_comparison({"measured": main} | {k: v[0] for k, v in extra.items()})
+            log(f"  acceleration {src}: {r.status} {r.message}".rstrip()
+                + (" (kept from a previous run)" if done[src] is not None else ""))
+        fig = fig_source_comparison({main_source: main} | {k: v[0] for k, v in extra.items()})
         save_figure(fig, out / "figures" / "extra_source_comparison.png")
         captions.append(("Extra: tracking errors under each acceleration source (NOTES 8).",
                          "figures/extra_source_comparison.png"))
