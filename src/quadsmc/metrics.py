@@ -60,7 +60,8 @@ def tracking_metrics(t, y, r, u, udot=None, settling_fraction=0.02, settling_flo
         ``rmse``, ``iae``, ``ise``, ``itae`` (time from the window's start), ``max_abs_error``,
         ``settling_time`` (s after the window's start; NaN if never settled),
         ``overshoot`` (% of the reference change, or of the initial error when the
-        reference is constant; NaN when neither exceeds the settling band), ``control_energy`` (integral of u^2),
+        reference is constant; NaN when neither exceeds the settling band or when the
+        reference is not monotone in the window, e.g. a sinusoid), ``control_energy`` (integral of u^2),
         ``control_tv`` and ``control_rate_tv`` (total variations of u and du/dt).
 
     Examples
@@ -92,7 +93,12 @@ def tracking_metrics(t, y, r, u, udot=None, settling_fraction=0.02, settling_flo
     else:
         out["settling_time"] = float(t[outside[-1] + 1] - t[0])
     dr = float(r[-1] - r[0])
-    if abs(dr) > 1e-6 * (1.0 + float(np.abs(r).max())):
+    steps = np.diff(r)
+    tiny = 1e-9 * (1.0 + float(np.abs(r).max()))
+    monotone = bool(np.all(steps >= -tiny) or np.all(steps <= tiny))
+    if not monotone:
+        out["overshoot"] = float("nan")  # undefined for a reference that turns back
+    elif abs(dr) > 1e-6 * (1.0 + float(np.abs(r).max())):
         out["overshoot"] = max(0.0, float(np.max((y - r[-1]) * np.sign(dr))) / abs(dr) * 100)
     elif ae[0] > band:
         out["overshoot"] = max(0.0, float(np.max(-e * np.sign(e[0]))) / ae[0] * 100)

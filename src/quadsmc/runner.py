@@ -37,7 +37,19 @@ def metric_windows(scenario) -> dict:
     return win
 
 
+def clip_windows(windows, t) -> dict:
+    """The windows cut to the run's span (a diverged run stops early); windows left with
+    fewer than two samples are dropped."""
+    out = {}
+    for name, (t0, t1) in windows.items():
+        lo, hi = max(t0, float(t[0])) if t.size else t0, min(t1, float(t[-1])) if t.size else t0
+        if t.size >= 2 and np.count_nonzero((t >= lo) & (t <= hi)) >= 2 and hi > lo:
+            out[name] = (lo, hi)
+    return out
+
+
 def write_metrics(result, out_dir, windows) -> dict:
+    windows = clip_windows(windows, result.t)
     data = {
         "status": result.status,
         "message": result.message,
@@ -188,7 +200,9 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         log(f"  scipy {check['method']} cross-check over {check['t_final']:g} s: "
             f"{check['wall_s']:.1f} s")
 
-    text = build_report(main, metrics=metrics["metrics"], windows=windows, figures=captions,
+    text = build_report(main, metrics=metrics["metrics"],
+                        windows={k: tuple(v) for k, v in metrics["windows"].items()},
+                        figures=captions,
                         variants=extra, step_study=study, cross_check=check,
                         scenario_text=scenario_text, command=command)
     atomic_write_text(out / "report.md", text)

@@ -196,6 +196,12 @@ class Scenario:
             if r.kind == "sinusoid" and 2 * r.duration > r.t_end - r.t_start:
                 raise ConfigError(f"reference.{i}.duration = {r.duration!r}: the fade-in and "
                                   "fade-out must fit in [t_start, t_end]")
+        for state, value in zip(STATE_NAMES, initial):
+            which = "attitude_limit" if state in ("roll", "pitch") else "divergence_limit"
+            limit = getattr(solver, which)
+            if abs(value) > limit:
+                raise ConfigError(f"initial.{state} = {value!r} is outside the allowed range: "
+                                  f"|initial.{state}| <= solver.{which} = {limit:g}")
         report = _report(raw.get("report", {}))
         return cls(name, description, seed, plant, model, controller, initial, reference,
                    disturbances, solver, report, source=raw)

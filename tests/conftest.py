@@ -1,0 +1,59 @@
+"""Shared fixtures and helpers for the quadsmc test suite.
+
+The expensive objects (the 40 s paper run, compiled-kernel warm-up) are session-scoped so
+every test module reuses them; each module builds its own specialised runs with
+module-scoped fixtures.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+
+import numpy as np
+import pytest
+
+import quadsmc
+
+CHANNELS = ("roll", "pitch", "yaw", "altitude")
+ATTITUDE = ("roll", "pitch", "yaw")
+
+#: Overrides that switch off every disturbance of the paper scenario: the three rate_sine
+#: uncertainties of eq. (62) (entries 0..2) and d_z of eq. (63) (entry 3).
+NO_DISTURBANCE = tuple(f"disturbance.{i}.amplitude=0" for i in range(4))
+#: Overrides that hold every reference of the paper scenario at zero.
+NO_REFERENCE = tuple(f"reference.{i}.amplitude=0" for i in range(3))
+
+
+def paper(*overrides):
+    """The paper scenario with ``FIELD=VALUE`` overrides."""
+    return quadsmc.load_scenario("paper", list(overrides))
+
+
+def run_cli(argv):
+    """Run ``quadsmc.cli.main(argv)`` in-process; returns (exit code, stdout, stderr)."""
+    from quadsmc.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        rc = main(list(argv))
+    return rc, out.getvalue(), err.getvalue()
+
+
+def first_time(t, mask):
+    """First time at which ``mask`` holds, or ``None`` when it never does."""
+    idx = np.flatnonzero(mask)
+    return float(t[idx[0]]) if idx.size else None
+
+
+def window(result, t0, t1):
+    """Boolean mask of the saved samples in [t0, t1]."""
+    return (result.t >= t0 - 1e-12) & (result.t <= t1 + 1e-12)
+
+
+@pytest.fixture(scope="session")
+def paper_result():
+    """The paper scenario as shipped (measured acceleration, dt = 1e-3, 40 s)."""
+    r = quadsmc.simulate(paper())
+    assert r.status == "ok", r.message
+    return r
