@@ -26,6 +26,13 @@ _TWO_OVER_PI = 0.6366197723675814
 
 
 @lane_jit
+def vsqrt(x):
+    """sqrt(x) for x >= 0. The abs() proves the argument non-negative to LLVM, which can
+    then use the vector square-root instruction instead of libm's sqrt (errno)."""
+    return math.sqrt(abs(x))
+
+
+@lane_jit
 def vexp(y):
     """exp(y); 0 below -745, inf above 709.8."""
     yc = min(max(y, -745.0), 709.78)

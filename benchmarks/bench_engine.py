@@ -1,0 +1,140 @@
+"""Benchmark the compiled RK4 engine against scipy's RK45 on the same right-hand side.
+
+One run measures, on this machine:
+
+* kernel compile time on a cold numba cache (in a subprocess with a private cache
+  directory) and the load time from the warm cache (a second subprocess);
+* the paper scenario (40 s, dt = 1e-3, 40,000 RK4 steps): median of 5 runs after warm-up;
+* scipy RK45 (max_step = dt, the scenario's tolerances) on the same compiled right-hand
+  side over ``--scipy-seconds`` (default 2 s), extrapolated linearly to 40 s, since a full
+  40 s run takes minutes; the ratio RK4 / RK45 is per simulated second;
+* a batch of ``--batch`` randomised paper runs (mass +-20 %, d_z amplitude 10..30 m/s^2),
+  only the end state kept: closed-loop RK4 steps per second over all cores.
+
+Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
+scipy; batch >= 5e6 steps/s. The script prints each number, its target and the verdict.
+
+Usage: ``python benchmarks/bench_engine.py [--batch 1000] [--scipy-seconds 2] [--json F]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+TARGET_SINGLE_S = 0.050
+TARGET_SCIPY_RATIO = 30.0
+TARGET_BATCH_STEPS = 5e6
+
+
+def _compile_probe() -> float:
+    import quadsmc
+
+    t0 = time.perf_counter()
+    quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.002",
+                                                     "solver.save_every=1"]))
+    return time.perf_counter() - t0
+
+
+def _subprocess_compile(cache_dir: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    code = "import sys; sys.path.insert(0, %r); import bench_engine as b; print(b._compile_probe())"
+    out = subprocess.run([sys.executable, "-c", code % os.path.dirname(__file__)], env=env,
+                         capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def batch_overrides(n, seed=1):
+    """Overrides of the randomised batch: mass +-20 %, d_z amplitude in [10, 30] m/s^2."""
+    rng = np.random.default_rng(seed)
+    masses = 0.65 * (1.0 + 0.2 * (2.0 * rng.random(n) - 1.0))
+    amps = 10.0 + 20.0 * rng.random(n)
+    return [[f"plant.mass={m!r}", f"disturbance.3.amplitude={a!r}"]
+            for m, a in zip(masses.tolist(), amps.tolist())]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--scipy-seconds", type=float, default=2.0)
+    ap.add_argument("--skip-compile", action="store_true",
+                    help="do not measure the cold-cache compile time")
+    ap.add_argument("--json", help="also write the numbers to this file")
+    args = ap.parse_args(argv)
+
+    import quadsmc
+    from quadsmc import engine
+
+    res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    if not args.skip_compile:
+        with tempfile.TemporaryDirectory() as cache:
+            res["compile_cold_s"] = _subprocess_compile(cache)
+            res["load_cached_s"] = _subprocess_compile(cache)
+
+    paper = quadsmc.load_scenario("paper")
+    quadsmc.simulate(paper)  # warm-up (compiles or loads in this process)
+    packs = [engine.pack(paper)]
+    walls = []
+    for _ in range(5):
+        _, _, wall = engine.run_kernel(packs, paper.solver)
+        walls.append(wall)
+    single = float(np.median(walls))
+    res["paper_rk4_s"] = single
+    res["paper_steps"] = paper.solver.n_steps
+
+    short = paper.with_overrides([f"solver.t_final={args.scipy_seconds!r}"])
+    t0 = time.perf_counter()
+    ref = quadsmc.simulate(short, method="RK45")
+    scipy_wall = time.perf_counter() - t0
+    per_second = scipy_wall / args.scipy_seconds
+    res["scipy_rk45_s_measured"] = scipy_wall
+    res["scipy_rk45_horizon_s"] = args.scipy_seconds
+    res["scipy_rk45_nfev"] = ref.provenance.get("nfev")
+    res["scipy_rk45_s_per_40s_extrapolated"] = per_second * 40.0
+    res["ratio_scipy_over_rk4"] = per_second * (paper.solver.t_final - paper.solver.t_start) \
+        / single
+
+    scen = [paper.with_overrides(o) for o in batch_overrides(args.batch)]
+    bpacks = [engine.pack(s) for s in scen]
+    _, info, wall = engine.run_kernel(bpacks, paper.solver, save_every=paper.solver.n_steps)
+    res["batch_runs"] = args.batch
+    res["batch_wall_s"] = wall
+    res["batch_steps_per_s"] = args.batch * paper.solver.n_steps / wall
+    res["batch_diverged"] = int(np.sum(info[:, 0] != 0))
+
+    verdict = {
+        "paper run <= 50 ms": single <= TARGET_SINGLE_S,
+        "paper run >= 30x scipy RK45": res["ratio_scipy_over_rk4"] >= TARGET_SCIPY_RATIO,
+        "batch >= 5e6 steps/s": res["batch_steps_per_s"] >= TARGET_BATCH_STEPS,
+    }
+    res["verdict"] = verdict
+    print(f"quadsmc {quadsmc.__version__} on {os.cpu_count()} cores")
+    if "compile_cold_s" in res:
+        print(f"compile (cold cache)            {res['compile_cold_s']:8.2f} s;"
+              f" load (cached) {res['load_cached_s']:.2f} s")
+    print(f"paper run, {paper.solver.n_steps} RK4 steps    {single * 1e3:8.1f} ms   "
+          f"(target <= {TARGET_SINGLE_S * 1e3:.0f} ms)")
+    print(f"scipy RK45 over {args.scipy_seconds:g} s             {scipy_wall:8.2f} s   "
+          f"-> {res['scipy_rk45_s_per_40s_extrapolated']:.0f} s per 40 s (extrapolated)")
+    print(f"ratio scipy / RK4                {res['ratio_scipy_over_rk4']:8.0f} x   "
+          f"(target >= {TARGET_SCIPY_RATIO:.0f} x)")
+    print(f"batch {args.batch} runs x 40 s            {wall:8.2f} s   "
+          f"{res['batch_steps_per_s'] / 1e6:.2f}e6 steps/s (target >= "
+          f"{TARGET_BATCH_STEPS / 1e6:.0f}e6); {res['batch_diverged']} diverged")
+    for k, ok in verdict.items():
+        print(f"  {'PASS' if ok else 'MISS'}  {k}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

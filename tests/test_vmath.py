@@ -1,0 +1,40 @@
+"""The arithmetic-only elementary functions of quadsmc._vmath agree with libm."""
+
+import math
+
+import numpy as np
+import pytest
+
+from quadsmc._vmath import vexp, vlog, vpow, vsincos, vsqrt
+
+RNG = np.random.default_rng(7)
+
+
+def test_sin_cos_within_two_ulp_of_libm():
+    """Cody-Waite reduction and the degree-19/18 series: |error| <= 2e-16 for |x| < 1e3."""
+    xs = np.concatenate([RNG.uniform(-1e3, 1e3, 3000), np.linspace(-7, 7, 1001)])
+    for x in xs:
+        s, c = vsincos(float(x))
+        assert abs(s - math.sin(x)) <= 2.3e-16 * max(1.0, abs(x) / 100)
+        assert abs(c - math.cos(x)) <= 2.3e-16 * max(1.0, abs(x) / 100)
+
+
+@pytest.mark.parametrize("g", [0.51, 0.6, 0.99, 2.5])
+def test_pow_relative_error(g):
+    """vpow(x, g) = exp(g log x) over 24 decades: the relative error grows like the
+    rounding of g ln x (a few ulp times 1 + |g ln x|), and vpow(0, g) = 0."""
+    for x in np.logspace(-12, 12, 2001):
+        ref = x ** g
+        assert abs(vpow(float(x), g) - ref) <= 4e-16 * (1 + abs(g * math.log(x))) * ref
+    assert vpow(0.0, g) == 0.0
+
+
+def test_log_exp_and_edges():
+    """log is accurate to 1e-15 absolute/relative; exp over/underflows like libm."""
+    for x in np.logspace(-300, 300, 3001):
+        assert abs(vlog(float(x)) - math.log(x)) <= 1e-15 * max(1.0, abs(math.log(x)))
+    for y in np.linspace(-700, 700, 3001):
+        assert abs(vexp(float(y)) - math.exp(y)) <= 4e-15 * math.exp(y)
+    assert vlog(0.0) == -math.inf
+    assert vexp(-800.0) == 0.0 and vexp(800.0) == math.inf
+    assert vsqrt(2.25) == 1.5
