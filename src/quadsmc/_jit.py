@@ -17,6 +17,7 @@ _HERE = Path(__file__).resolve().parent
 #: Modules whose functions are compiled; their sources key the cache.
 COMPILED_SOURCES = (
     "_jit.py",
+    "_vmath.py",
     "plant.py",
     "references.py",
     "disturbances.py",
@@ -43,14 +44,7 @@ def _cache_dir() -> str:
 if "NUMBA_CACHE_DIR" not in os.environ:
     os.environ["NUMBA_CACHE_DIR"] = _cache_dir()
 
-import llvmlite.binding as _llvm  # noqa: E402
 import numba  # noqa: E402  (after the cache directory is chosen)
-
-# The loop over runs reads and writes many arrays; LLVM vectorises it only after checking at
-# run time that they do not overlap, and by default gives up past 8 such checks.
-for _opt in ("--runtime-memory-check-threshold=512", "--memory-check-merge-threshold=512",
-             "--vectorize-memory-check-threshold=4096"):
-    _llvm.set_option("quadsmc", _opt)
 
 # numba may have been imported before us, having read its configuration already.
 numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
@@ -62,8 +56,7 @@ FASTMATH = {"nsz", "arcp", "contract"}
 #: Compiled, cached, no Python objects; ``error_model='numpy'`` keeps divisions branch-free.
 jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 
-#: For code inside the loop over runs: inlined into the caller and compiled without
-#: reference counting, so LLVM sees one straight loop body it can vectorise across runs
-#: (a call or a reference-count update in the body stops vectorisation).
-lane_jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, inline="always",
-                      _nrt=False)
+#: For scalar helpers meant to run inside a loop over runs (the _vmath functions): compiled
+#: without reference counting, so LLVM can inline them into one call-free loop body it may
+#: vectorise across runs (see docs/performance.md).
+lane_jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)

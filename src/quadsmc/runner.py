@@ -187,7 +187,11 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
             f"{default['max |d roll|']:.2e} rad; halving the step roughly halves the "
             "difference (first order, because sgn() makes the right-hand side "
             "discontinuous), and the difference is far below the tracking errors reported "
-            "above.")
+            f"above. The adaptive gain converges more slowly (k_hat_4 differs by "
+            f"{default['max |d k_hat_altitude|']:.2g} at the default step): in discrete time "
+            "sigma chatters with an amplitude proportional to the step, and eq. (42) "
+            "integrates |sigma|, so k_hat keeps growing by an amount that shrinks with the "
+            "step (NOTES item 11).")
         save_figure(fig_step_study(dts, errs, scenario=scenario),
                     out / "figures" / "extra_step_study.png")
         captions.append(("Extra: step-size study (difference to the finest step).",
