@@ -144,23 +144,29 @@ def attitude_trig(x, trig):
     trig[3] = math.cos(x[1])
 
 
+@jit
+def _rows(fn_id, a, p, out):
+    for n in range(a.shape[0]):
+        if fn_id == 0:
+            mixer_inverse(a[n], p, out[n])
+        else:
+            mixer(a[n], p, out[n])
+
+
+def _apply_rows(fn_id, a, params):
+    p = params.pack() if hasattr(params, "pack") else np.asarray(params, float)
+    a = np.asarray(a, float)
+    flat = np.ascontiguousarray(a.reshape(-1, 4))
+    out = np.empty_like(flat)
+    _rows(fn_id, flat, p, out)
+    return out.reshape(a.shape)
+
+
 def rotor_thrusts(u: np.ndarray, params) -> np.ndarray:
     """Per-rotor thrusts (N) for generalised inputs ``u`` of shape (..., 4)."""
-    p = params.pack() if hasattr(params, "pack") else np.asarray(params, float)
-    u = np.asarray(u, float)
-    flat = u.reshape(-1, 4)
-    out = np.empty_like(flat)
-    for n in range(flat.shape[0]):
-        mixer_inverse(flat[n], p, out[n])
-    return out.reshape(u.shape)
+    return _apply_rows(0, u, params)
 
 
 def generalised_input(f: np.ndarray, params) -> np.ndarray:
     """Generalised input (tau_phi, tau_theta, tau_psi, T) from rotor thrusts of shape (..., 4)."""
-    p = params.pack() if hasattr(params, "pack") else np.asarray(params, float)
-    f = np.asarray(f, float)
-    flat = f.reshape(-1, 4)
-    out = np.empty_like(flat)
-    for n in range(flat.shape[0]):
-        mixer(flat[n], p, out[n])
-    return out.reshape(f.shape)
+    return _apply_rows(1, f, params)
