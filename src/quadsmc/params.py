@@ -68,18 +68,35 @@ class PlantParams:
         return asdict(self)
 
     def pack(self) -> np.ndarray:
-        """Flat float array in the layout of :data:`PLANT_LAYOUT` for the compiled kernel."""
+        """Flat float array in the layout of :data:`PLANT_LAYOUT` for the compiled kernel.
+
+        The last entries are derived once here (reciprocals and inertia ratios of eq. 18)
+        so the hot loop multiplies instead of dividing.
+        """
+        ix, iy, iz, jp = self.inertia_x, self.inertia_y, self.inertia_z, self.rotor_inertia
         return np.array(
             [
                 self.mass,
                 self.arm_length,
                 self.gravity,
-                self.inertia_x,
-                self.inertia_y,
-                self.inertia_z,
-                self.rotor_inertia,
+                ix,
+                iy,
+                iz,
+                jp,
                 self.thrust_factor,
                 self.moment_factor,
+                1.0 / ix,
+                1.0 / iy,
+                1.0 / iz,
+                1.0 / self.mass,
+                (iy - iz) / ix,
+                (iz - ix) / iy,
+                (ix - iy) / iz,
+                jp / ix,
+                jp / iy,
+                1.0 / self.arm_length,
+                1.0 / self.moment_factor,
+                1.0 / self.thrust_factor,
             ],
             dtype=np.float64,
         )
@@ -96,6 +113,18 @@ PLANT_LAYOUT = (
     "rotor_inertia",
     "thrust_factor",
     "moment_factor",
+    "inv_inertia_x",
+    "inv_inertia_y",
+    "inv_inertia_z",
+    "inv_mass",
+    "roll_inertia_ratio",
+    "pitch_inertia_ratio",
+    "yaw_inertia_ratio",
+    "roll_gyro_ratio",
+    "pitch_gyro_ratio",
+    "inv_arm_length",
+    "inv_moment_factor",
+    "inv_thrust_factor",
 )
 
 #: Allowed ranges (low, high, low_inclusive) used by scenario validation.

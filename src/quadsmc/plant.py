@@ -34,8 +34,12 @@ CHANNELS = ("roll", "pitch", "yaw", "altitude")
 N_STATE = 12
 N_INPUT = 4
 
-# Packed-parameter indices (params.PLANT_LAYOUT).
-P_MASS, P_ARM, P_G, P_IX, P_IY, P_IZ, P_JP, P_K, P_C = range(9)
+# Packed-parameter indices (params.PLANT_LAYOUT); the last twelve are derived in
+# PlantParams.pack so the hot loop multiplies instead of dividing.
+(P_MASS, P_ARM, P_G, P_IX, P_IY, P_IZ, P_JP, P_K, P_C, P_INV_IX, P_INV_IY, P_INV_IZ,
+ P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
+ P_INV_K) = range(21)
+N_PLANT_PARAM = 21
 
 
 @jit
@@ -56,57 +60,60 @@ def mixer(f, p, u):
 
 
 @jit
-def signed_rotor_speed(thrust, k):
-    """Rotor speed (rad/s) from f = k w^2, signed so a negative thrust spins it backwards.
+def signed_rotor_speed(thrust, inv_k):
+    """Rotor speed (rad/s) from f = k w^2 (``inv_k`` = 1/k), signed so a negative thrust
+    spins it backwards.
 
     The paper's model leaves the inputs unsaturated, so thrusts can be negative (NOTES item
     17); a signed speed keeps Omega defined there.
     """
-    w = math.sqrt(abs(thrust) / k)
+    w = math.sqrt(abs(thrust) * inv_k)
     return w if thrust >= 0.0 else -w
 
 
 @jit
 def thrusts_of(u0, u1, u2, u3, p, po):
     """Rotor thrusts (f1, f2, f3, f4) from scalar generalised inputs (inverse of eq. 10)."""
-    a = 0.5 * (u3 + u2 / p[po + P_C])
-    b = 0.5 * (u3 - u2 / p[po + P_C])
-    arm = p[po + P_ARM]
-    return 0.5 * (a - u0 / arm), 0.5 * (b + u1 / arm), 0.5 * (a + u0 / arm), 0.5 * (b - u1 / arm)
+    a = 0.5 * (u3 + u2 * p[po + P_INV_C])  # f1 + f3
+    b = 0.5 * (u3 - u2 * p[po + P_INV_C])  # f2 + f4
+    inv_arm = p[po + P_INV_ARM]
+    return (0.5 * (a - u0 * inv_arm), 0.5 * (b + u1 * inv_arm), 0.5 * (a + u0 * inv_arm),
+            0.5 * (b - u1 * inv_arm))
+
+
+@jit
+def residual_of(f1, f2, f3, f4, inv_k):
+    """Omega = w2 + w4 - w1 - w3 (rad/s) of eq. (18) from the rotor thrusts."""
+    return (signed_rotor_speed(f2, inv_k) + signed_rotor_speed(f4, inv_k)
+            - signed_rotor_speed(f1, inv_k) - signed_rotor_speed(f3, inv_k))
 
 
 @jit
 def residual_rotor_speed(u0, u1, u2, u3, p, po):
-    """Omega = w2 + w4 - w1 - w3 (rad/s) of eq. (18), from the generalised input."""
+    """Omega of eq. (18) from the generalised input."""
     f1, f2, f3, f4 = thrusts_of(u0, u1, u2, u3, p, po)
-    k = p[po + P_K]
-    return (signed_rotor_speed(f2, k) + signed_rotor_speed(f4, k)
-            - signed_rotor_speed(f1, k) - signed_rotor_speed(f3, k))
+    return residual_of(f1, f2, f3, f4, p[po + P_INV_K])
 
 
 @jit
 def drift_and_gain(x, omega, cphi, ctheta, p, po):
     """Drift f_i(x) and input gain g_i(x) of eq. (20): (f_1..f_4, g_1..g_4).
 
-    ``p[po:po+9]`` holds the packed plant parameters (an offset rather than a slice, since
+    ``p[po:]`` holds the packed plant parameters (an offset rather than a slice, since
     slicing costs a reference count in the hot loop). The gyroscopic terms carry opposite
     signs in roll and pitch (NOTES item 3), so they do no work.
     """
-    ix = p[po + P_IX]
-    iy = p[po + P_IY]
-    iz = p[po + P_IZ]
-    jp = p[po + P_JP]
     dphi = x[6]
     dtheta = x[7]
     dpsi = x[8]
-    return (dtheta * dpsi * (iy - iz) / ix - jp / ix * dtheta * omega,
-            dphi * dpsi * (iz - ix) / iy + jp / iy * dphi * omega,
-            dphi * dtheta * (ix - iy) / iz,
+    return (dtheta * dpsi * p[po + P_RATIO_X] - p[po + P_GYRO_X] * dtheta * omega,
+            dphi * dpsi * p[po + P_RATIO_Y] + p[po + P_GYRO_Y] * dphi * omega,
+            dphi * dtheta * p[po + P_RATIO_Z],
             -p[po + P_G],
-            1.0 / ix,
-            1.0 / iy,
-            1.0 / iz,
-            ctheta * cphi / p[po + P_MASS])
+            p[po + P_INV_IX],
+            p[po + P_INV_IY],
+            p[po + P_INV_IZ],
+            ctheta * cphi * p[po + P_INV_MASS])
 
 
 @jit
@@ -131,8 +138,9 @@ def plant_rhs(x, u, dist, p, trig, dx):
     dx[8] = f2 + g2 * u[2] + dist[2]
     dx[9] = f3 + g3 * u[3] + dist[3]
     # Eq. (16) for x and y: thrust direction (-s theta, c theta s phi) (NOTES item 1).
-    dx[10] = -stheta * u[3] / p[P_MASS] + dist[4]
-    dx[11] = ctheta * sphi * u[3] / p[P_MASS] + dist[5]
+    thrust_acc = u[3] * p[P_INV_MASS]
+    dx[10] = -stheta * thrust_acc + dist[4]
+    dx[11] = ctheta * sphi * thrust_acc + dist[5]
 
 
 @jit

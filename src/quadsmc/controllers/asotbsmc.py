@@ -34,8 +34,9 @@ import numpy as np
 
 from .._jit import jit
 from .._schema import Spec
-from ..plant import (N_STATE, P_ARM, P_C, P_IX, P_IY, P_IZ, P_JP, P_K, P_MASS, drift_and_gain,
-                     signed_rotor_speed, thrusts_of)
+from ..plant import (N_PLANT_PARAM, N_STATE, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
+                     P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
+                     residual_of, thrusts_of)
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
@@ -44,8 +45,8 @@ C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS = 32, 33, 34, 35, 36
 C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK = 37, 38, 39, 40
 C_ORATE, C_RED0, C_RED1 = 41, 42, 43
 C_USE_UN, C_USE_ADAPT = 44, 45
-C_MODEL = 46  # nominal plant parameters (9), the controller's design model
-N_CPARAM = C_MODEL + 9
+C_MODEL = 46  # packed plant parameters of the controller's design model
+N_CPARAM = C_MODEL + N_PLANT_PARAM
 
 # ---- state layout (offsets from ZO, where the controller's states start in y) -------
 ZO = N_STATE
@@ -252,7 +253,7 @@ class ASOTBSMC:
         cp[C_RED1] = self.differentiator_lambda1
         cp[C_USE_UN] = 1.0 if self.use_norm_term else 0.0
         cp[C_USE_ADAPT] = 1.0 if self.use_adaptation else 0.0
-        cp[C_MODEL:C_MODEL + 9] = model_params.pack()
+        cp[C_MODEL:] = model_params.pack()
         return cp
 
 
@@ -283,12 +284,9 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     (sgn held over an RK4 step). ``cw`` is a 16-entry work array.
     """
     m = C_MODEL
-    ix = cp[m + P_IX]
-    iy = cp[m + P_IY]
-    iz = cp[m + P_IZ]
-    jp = cp[m + P_JP]
-    mass = cp[m + P_MASS]
-    kth = cp[m + P_K]
+    jp_ix = cp[m + P_GYRO_X]
+    jp_iy = cp[m + P_GYRO_Y]
+    inv_k = cp[m + P_INV_K]
     u0 = y[ZO + Z_U]
     u1 = y[ZO + Z_U + 1]
     u2 = y[ZO + Z_U + 2]
@@ -296,8 +294,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
 
     # Residual rotor speed of the design model, from the commanded u (a state).
     f1, f2, f3, f4 = thrusts_of(u0, u1, u2, u3, cp, m)
-    omega = (signed_rotor_speed(f2, kth) + signed_rotor_speed(f4, kth)
-             - signed_rotor_speed(f1, kth) - signed_rotor_speed(f3, kth))
+    omega = residual_of(f1, f2, f3, f4, inv_k)
     fn0, fn1, fn2, fn3, gn0, gn1, gn2, gn3 = drift_and_gain(y, omega, trig[1], trig[3], cp, m)
 
     # Channel accelerations seen by the controller (NOTES item 8), kept in cw[0:4].
@@ -421,11 +418,12 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     a0 = cw[0]
     a1 = cw[1]
     a2 = cw[2]
-    cw[8] = -((a1 * dps + dth * a2) * (iy - iz) / ix - jp / ix * a1 * omega)
-    cw[9] = -((a0 * dps + dphi_ * a2) * (iz - ix) / iy + jp / iy * a0 * omega)
-    cw[10] = -(a0 * dth + dphi_ * a1) * (ix - iy) / iz
+    cw[8] = -((a1 * dps + dth * a2) * cp[m + P_RATIO_X] - jp_ix * a1 * omega)
+    cw[9] = -((a0 * dps + dphi_ * a2) * cp[m + P_RATIO_Y] + jp_iy * a0 * omega)
+    cw[10] = -(a0 * dth + dphi_ * a1) * cp[m + P_RATIO_Z]
     # -g_4' u_4 with g_4 = c theta c phi / m; g_1..g_3 are constant (remark under eq. 40).
-    cw[11] = (trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) / mass * u3
+    gdot3 = -(trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) * cp[m + P_INV_MASS]
+    cw[11] = -gdot3 * u3
 
     law = int(cp[C_ALAW])
     for i in range(4):
@@ -461,19 +459,20 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         # Omega' = w . u' with w from the mixer; g1 u1' and g2 u2' contain +/- Jp Omega'
         # terms, so u' = u0' + q Omega' and Omega' = w.u0' / (1 - w.q) (Sherman-Morrison).
         fl = ROTOR_THRUST_FLOOR
-        d1 = 0.5 / math.sqrt(kth * max(abs(f1), fl))
-        d2 = 0.5 / math.sqrt(kth * max(abs(f2), fl))
-        d3 = 0.5 / math.sqrt(kth * max(abs(f3), fl))
-        d4 = 0.5 / math.sqrt(kth * max(abs(f4), fl))
-        inv2l = 0.5 / cp[m + P_ARM]
-        inv4c = 0.25 / cp[m + P_C]
+        sk = 0.5 * math.sqrt(inv_k)  # d w_j / d f_j = 1 / (2 sqrt(k |f_j|))
+        d1 = sk / math.sqrt(max(abs(f1), fl))
+        d2 = sk / math.sqrt(max(abs(f2), fl))
+        d3 = sk / math.sqrt(max(abs(f3), fl))
+        d4 = sk / math.sqrt(max(abs(f4), fl))
+        inv2l = 0.5 * cp[m + P_INV_ARM]
+        inv4c = 0.25 * cp[m + P_INV_C]
         # Omega = -w1 + w2 - w3 + w4; columns of df/du for u = (tau_phi, tau_theta, tau_psi, T).
         w_phi = d1 * inv2l - d3 * inv2l
         w_th = d2 * inv2l - d4 * inv2l
         w_psi = -(d1 + d2 + d3 + d4) * inv4c
         w_t = 0.25 * (-d1 + d2 - d3 + d4)
-        q0 = (jp / ix * dth) / gn0
-        q1 = (-jp / iy * dphi_) / gn1
+        q0 = jp_ix * dth / gn0
+        q1 = -jp_iy * dphi_ / gn1
         wu0 = (w_phi * dy[ZO + Z_U] + w_th * dy[ZO + Z_U + 1] + w_psi * dy[ZO + Z_U + 2]
                + w_t * dy[ZO + Z_U + 3])
         den = 1.0 - (w_phi * q0 + w_th * q1)
@@ -486,11 +485,11 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         diag[D_G + i] = cw[4 + i]
         diag[D_GDOT + i] = 0.0
     # f' and g' as used above (Omega' included when rotor_rate_model is exact).
-    diag[D_FDOT] = -cw[8] - jp / ix * dth * omega_dot
-    diag[D_FDOT + 1] = -cw[9] + jp / iy * dphi_ * omega_dot
+    diag[D_FDOT] = -cw[8] - jp_ix * dth * omega_dot
+    diag[D_FDOT + 1] = -cw[9] + jp_iy * dphi_ * omega_dot
     diag[D_FDOT + 2] = -cw[10]
     diag[D_FDOT + 3] = 0.0
-    diag[D_GDOT + 3] = -(trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) / mass
+    diag[D_GDOT + 3] = gdot3
 
 
 def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
