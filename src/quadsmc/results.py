@@ -18,8 +18,6 @@ from . import kernel
 from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES, rotor_thrusts
 from .provenance import provenance
 
-DIAG_FIELDS = ("e", "edot", "z1", "z2", "s", "sdot", "sigma", "mu", "mudot", "muddot",
-               "accel_used", "udot", "f", "g", "fdot", "gdot")
 DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
 
 
@@ -217,23 +215,8 @@ def derive_signals(scenario, packed, t, ys) -> dict:
         sig[f"accel_{c}"] = dys[:, 6 + i]
     for j, c in enumerate(DIST_NAMES):
         sig[f"dist_{c}"] = dists[:, j]
-    if scenario.controller.name == "asotbsmc":
-        for f_idx, fname in enumerate(DIAG_FIELDS):
-            for i, c in enumerate(CHANNELS):
-                sig[f"{fname}_{c}"] = diags[:, 4 * f_idx + i]
-        from .controllers.asotbsmc import D_B, D_NORM2
-
-        sig["b"] = diags[:, D_B]
-        sig["sigma_norm2"] = diags[:, D_NORM2]
-        ctrl = scenario.controller
-        zeta = np.column_stack([sig[f"zeta_{c}"] for c in CHANNELS])
-        e = np.column_stack([sig[f"e_{c}"] for c in CHANNELS])
-        sigma = np.column_stack([sig[f"sigma_{c}"] for c in CHANNELS])
-        khat = np.column_stack([sig[f"k_hat_{c}"] for c in CHANNELS])
-        ktil = khat - np.asarray(ctrl.lyapunov_bound)
-        sig["V1"] = 0.5 * np.sum(zeta**2 + e**2, axis=1)  # eq. (27)
-        sig["V3"] = 0.5 * np.sum(sigma**2 + ktil**2 / np.asarray(ctrl.lyapunov_gamma), axis=1)
-        sig["V2"] = sig["V1"] + sig["V3"]  # eq. (47)
+    # The controller names its own diagnostics (each controller has its own internals).
+    sig.update(scenario.controller.diagnostics(diags, sig))
     return sig
 
 

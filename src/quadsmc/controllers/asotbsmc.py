@@ -59,6 +59,10 @@ D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D
 D_F, D_G, D_FDOT, D_GDOT = 48, 52, 56, 60
 D_B, D_NORM2 = 64, 65
 N_DIAG = 66
+#: Names of the per-channel diagnostics blocks, in layout order (D_E, D_EDOT, ...).
+DIAG_FIELDS = ("e", "edot", "z1", "z2", "s", "sdot", "sigma", "mu", "mudot", "muddot",
+               "accel_used", "udot", "f", "g", "fdot", "gdot")
+CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
 
 ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2}
 NORM_REGULARISATIONS = {"additive": 0, "floor": 1}
@@ -231,6 +235,27 @@ class ASOTBSMC:
         # The differentiator starts from the design model's acceleration at t0.
         z[Z_RED1:Z_RED1 + 4] = _nominal_acceleration(x0, z[Z_U:Z_U + 4], model_params)
         return z
+
+    def diagnostics(self, diags, signals) -> dict:
+        """Named internals from the kernel's diagnostics block ``diags`` (samples, N_DIAG)
+        and the already named ``signals`` (states): per channel e, s, sigma, mu, ... (layout
+        D_*), b of eq. (45), and the Lyapunov functions V1 (eq. 27), V3 and V2 (eq. 47)."""
+        out = {}
+        for f_idx, fname in enumerate(DIAG_FIELDS):
+            for i, c in enumerate(CHANNEL_NAMES):
+                out[f"{fname}_{c}"] = diags[:, 4 * f_idx + i]
+        out["b"] = diags[:, D_B]
+        out["sigma_norm2"] = diags[:, D_NORM2]
+
+        def stack(name, source):
+            return np.column_stack([source[f"{name}_{c}"] for c in CHANNEL_NAMES])
+
+        ktil = stack("k_hat", signals) - np.asarray(self.lyapunov_bound)
+        out["V1"] = 0.5 * np.sum(stack("zeta", signals) ** 2 + stack("e", out) ** 2, axis=1)
+        out["V3"] = 0.5 * np.sum(stack("sigma", out) ** 2
+                                 + ktil ** 2 / np.asarray(self.lyapunov_gamma), axis=1)
+        out["V2"] = out["V1"] + out["V3"]
+        return out
 
     def pack(self, model_params) -> np.ndarray:
         """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
@@ -541,14 +566,8 @@ def _nominal_acceleration(x0, u, model_params) -> np.ndarray:
     return np.array([fg[i] + fg[4 + i] * u[i] for i in range(4)])
 
 
-STATE_LABELS = (
-    tuple(f"zeta_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
-    + tuple(f"int_z1_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
-    + tuple(f"u_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
-    + tuple(f"k_hat_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
-    + tuple(f"red_rate_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
-    + tuple(f"red_acc_{c}" for c in ("roll", "pitch", "yaw", "altitude"))
-)
+STATE_LABELS = tuple(f"{name}_{c}" for name in ("zeta", "int_z1", "u", "k_hat", "red_rate",
+                                                 "red_acc") for c in CHANNEL_NAMES)
 
 ASOTBSMC.state_labels = STATE_LABELS
 ASOTBSMC.specs = SPECS

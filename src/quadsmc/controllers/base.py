@@ -33,5 +33,8 @@ class Controller(Protocol):
     def initial_state(self, x0: np.ndarray, ref0: np.ndarray, model_params) -> np.ndarray:
         """Internal states at the initial time."""
 
+    def diagnostics(self, diags: np.ndarray, signals: dict) -> dict:
+        """Named internal signals from the kernel's diagnostics block (samples, n)."""
+
     def to_dict(self) -> dict:
         """Parameters as given, for provenance and TOML output."""
