@@ -131,3 +131,21 @@ def test_empty_nan_and_diverged_results(result, tiny, tmp_path):
                     assert np.all(np.isfinite(np.asarray(line.get_ydata(), float)))
     save_figure(figures.fig_altitude(empty), tmp_path / "empty.png")
     assert (tmp_path / "empty.png").stat().st_size > 0
+
+
+def test_saved_png_carries_provenance(tmp_path):
+    """Every output records what made it: a paper figure's PNG text chunks hold the
+    scenario name, seed, version, commit and the full parameters."""
+    import json
+
+    from PIL import Image
+
+    import quadsmc
+    from quadsmc.figures import save_paper_figures
+
+    r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=1"]))
+    path = save_paper_figures(r, tmp_path, keys=["fig1"])[0]
+    meta = json.loads(Image.open(path).text["Description"])
+    assert meta["scenario"] == "paper" and meta["seed"] == 0
+    assert meta["version"] == quadsmc.__version__ and meta["git_commit"]
+    assert meta["parameters"]["controller"]["alpha"] == [10.0, 2.0, 2.0, 3.0]

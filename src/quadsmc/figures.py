@@ -829,10 +829,12 @@ PAPER_FIGURES = OrderedDict([
 _FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 
-def save_figure(fig, path, *, dpi=150) -> Path:
+def save_figure(fig, path, *, dpi=150, provenance=None) -> Path:
     """Write ``fig`` atomically to ``path`` (a temporary file in the same directory, then
     ``os.replace``). The format follows the suffix: ``.png`` (default; ``dpi`` dots per
-    inch, 150 unless given), ``.svg`` or ``.pdf``. Returns the path written."""
+    inch, 150 unless given), ``.svg`` or ``.pdf``. ``provenance`` (a dict: scenario, seed,
+    version, commit, ...) is embedded in a PNG's text chunks, so the file alone says what
+    made it. Returns the path written."""
     from .results import atomic_write
 
     path = Path(path)
@@ -846,8 +848,24 @@ def save_figure(fig, path, *, dpi=150) -> Path:
         kw["metadata"] = {"Date": None}  # reproducible bytes
     elif fmt == "pdf":
         kw["metadata"] = {"CreationDate": None}
+    elif provenance:
+        import json
+
+        kw["metadata"] = {"Software": f"quadsmc {provenance.get('version', '')}".strip(),
+                          "Description": json.dumps(provenance, default=str, sort_keys=True)}
     atomic_write(path, lambda tmp: fig.savefig(tmp, **kw))
     return path
+
+
+def _figure_provenance(result) -> dict:
+    prov = dict(getattr(result, "provenance", {}) or {})
+    keep = ("scenario", "seed", "version", "git_commit", "created_utc", "method", "dt",
+            "status")
+    out = {k: prov[k] for k in keep if k in prov}
+    scen = getattr(result, "scenario", None)
+    if scen is not None and hasattr(scen, "to_dict"):
+        out["parameters"] = scen.to_dict()
+    return out
 
 
 def save_paper_figures(result, out_dir, *, formats=("png",), keys=None) -> list:
@@ -860,7 +878,8 @@ def save_paper_figures(result, out_dir, *, formats=("png",), keys=None) -> list:
             continue
         fig = fn(result)
         for fmt in formats:
-            written.append(save_figure(fig, out / f"{stem}.{fmt.lstrip('.')}"))
+            written.append(save_figure(fig, out / f"{stem}.{fmt.lstrip('.')}",
+                                       provenance=_figure_provenance(result)))
     return written
 
 

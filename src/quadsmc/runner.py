@@ -169,7 +169,8 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
             log(f"  acceleration {src}: {r.status} {r.message}".rstrip()
                 + (" (kept from a previous run)" if done[src] is not None else ""))
         fig = fig_source_comparison({main_source: main} | {k: v[0] for k, v in extra.items()})
-        save_figure(fig, out / "figures" / "extra_source_comparison.png")
+        save_figure(fig, out / "figures" / "extra_source_comparison.png",
+                    provenance=main.provenance)
         captions.append(("Extra: tracking errors under each acceleration source (NOTES 8).",
                          "figures/extra_source_comparison.png"))
 
@@ -193,7 +194,7 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
             "integrates |sigma|, so k_hat keeps growing by an amount that shrinks with the "
             "step (NOTES item 11).")
         save_figure(fig_step_study(dts, errs, scenario=scenario),
-                    out / "figures" / "extra_step_study.png")
+                    out / "figures" / "extra_step_study.png", provenance=main.provenance)
         captions.append(("Extra: step-size study (difference to the finest step).",
                          "figures/extra_step_study.png"))
         log(f"  step study: {study['verdict'][:90]}...")
