@@ -8,7 +8,6 @@ law eq. (42), the sign-evaluation option and the scipy cross-check.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ import pytest
 import quadsmc
 from quadsmc import engine
 
-from conftest import ATTITUDE, CHANNELS, NO_DISTURBANCE, NO_REFERENCE, first_time, paper, window
+from conftest import ATTITUDE, CHANNELS, NO_DISTURBANCE, NO_REFERENCE, first_time, paper
 
 EPS = np.finfo(float).eps
 

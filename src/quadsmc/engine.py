@@ -16,7 +16,7 @@ import numpy as np
 
 from . import kernel
 from .disturbances import pack_disturbances
-from .plant import N_STATE, STATE_NAMES
+from .plant import STATE_NAMES
 from .references import evaluate_reference, pack_reference
 from .results import Result
 

@@ -28,7 +28,7 @@ exact differentiator's two states per channel (8; frozen unless
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
