@@ -1,15 +1,7 @@
-"""The quadrotor model (eqs. 10, 16-20), disturbances (eqs. 62-63) and references.
-
-The plant functions are called through two small adapters so the tests hold the model's
-physics rather than one calling convention: the compiled ``plant_rhs(x, u, dist, p, trig,
-dx)`` / ``mixer(f, p, u)`` of the original kernel and the array-returning
-``plant_rhs(x, u, dist, params)`` / ``mixer(f, params)`` of the vectorised one are both
-accepted.
-"""
+"""The quadrotor model (eqs. 10, 16-20), disturbances (eqs. 62-63) and references."""
 
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import replace
 
@@ -23,42 +15,25 @@ from quadsmc.references import ReferenceTerm, evaluate_reference
 RNG_SEED = 20150601
 
 
-def _n_args(fn):
-    return len(inspect.signature(getattr(fn, "py_func", fn)).parameters)
-
-
 def rhs(x, u, dist, params):
-    """dx/dt (12,) of the plant model for state x, input u, disturbance dist."""
+    """dx/dt (12,) of the compiled plant model for state x, input u, disturbance dist."""
     x = np.ascontiguousarray(x, dtype=np.float64)
-    u = np.ascontiguousarray(u, dtype=np.float64)
-    dist = np.ascontiguousarray(dist, dtype=np.float64)
-    if _n_args(plant.plant_rhs) == 6:
-        trig = np.empty(4)
-        plant.attitude_trig(x, trig)
-        dx = np.empty(12)
-        plant.plant_rhs(x, u, dist, params.pack(), trig, dx)
-        return dx
-    return np.asarray(plant.plant_rhs(x, u, dist, params), dtype=np.float64)
+    trig = np.empty(4)
+    plant.attitude_trig(x, trig)
+    dx = np.empty(12)
+    plant.plant_rhs(x, np.ascontiguousarray(u, dtype=np.float64),
+                    np.ascontiguousarray(dist, dtype=np.float64), params.pack(), trig, dx)
+    return dx
 
 
 def mix(f, params):
     """Generalised input (tau_phi, tau_theta, tau_psi, T) of eq. (10) from thrusts f."""
-    f = np.ascontiguousarray(f, dtype=np.float64)
-    if _n_args(plant.mixer) == 3:
-        out = np.empty(4)
-        plant.mixer(f, params.pack(), out)
-        return out
-    return np.asarray(plant.mixer(f, params), dtype=np.float64)
+    return plant.generalised_input(f, params)
 
 
 def unmix(u, params):
     """Rotor thrusts from the generalised input (inverse of eq. 10)."""
-    u = np.ascontiguousarray(u, dtype=np.float64)
-    if _n_args(plant.mixer_inverse) == 3:
-        out = np.empty(4)
-        plant.mixer_inverse(u, params.pack(), out)
-        return out
-    return np.asarray(plant.mixer_inverse(u, params), dtype=np.float64)
+    return plant.rotor_thrusts(u, params)
 
 
 def _random_inputs(rng, n):
