@@ -53,10 +53,13 @@ numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
 #: range reductions of _vmath; not 'nnan'/'ninf': divergence is detected by NaN/inf checks.
 FASTMATH = {"nsz", "arcp", "contract"}
 
-#: Compiled, cached, no Python objects; ``error_model='numpy'`` keeps divisions branch-free.
-jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+#: The hot path: compiled, cached, no Python objects, and no numba runtime (``_nrt=False``),
+#: so passing an array to a helper costs no atomic reference count. Measured: those counts
+#: took about 30 % of a closed-loop evaluation, and in a batch both cores counted on the same
+#: parent arrays, so the cache line bounced between them. Functions compiled this way cannot
+#: allocate; their callers pass work arrays in. ``error_model='numpy'`` keeps divisions
+#: branch-free.
+jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 
-#: For scalar helpers meant to run inside a loop over runs (the _vmath functions): compiled
-#: without reference counting, so LLVM can inline them into one call-free loop body it may
-#: vectorise across runs (see docs/performance.md).
-lane_jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+#: For the few compiled functions that allocate (outside the time loop).
+alloc_jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ._jit import lane_jit
+from ._jit import jit
 
 _LN2_HI = 6.93147180369123816490e-01
 _LN2_LO = 1.90821492927058770002e-10
@@ -25,14 +25,14 @@ _PIO2_3 = 2.02226624879595063154e-21
 _TWO_OVER_PI = 0.6366197723675814
 
 
-@lane_jit
+@jit
 def vsqrt(x):
     """sqrt(x) for x >= 0. The abs() proves the argument non-negative to LLVM, which can
     then use the vector square-root instruction instead of libm's sqrt (errno)."""
     return math.sqrt(abs(x))
 
 
-@lane_jit
+@jit
 def vexp(y):
     """exp(y); 0 below -745, inf above 709.8."""
     yc = min(max(y, -745.0), 709.78)
@@ -63,7 +63,7 @@ def vexp(y):
     return 0.0 if y < -745.0 else (math.inf if y > 709.78 else out)
 
 
-@lane_jit
+@jit
 def vlog(x):
     """Natural logarithm of a finite x > 0 (normal numbers); -inf at 0."""
     bits = np.float64(x).view(np.int64)
@@ -90,14 +90,14 @@ def vlog(x):
     return -math.inf if x == 0.0 else out
 
 
-@lane_jit
+@jit
 def vpow(x, g):
     """x ** g for x >= 0 and g > 0 (the terminal power |s|^gamma)."""
     out = vexp(g * vlog(x))
     return 0.0 if x == 0.0 else out
 
 
-@lane_jit
+@jit
 def vsincos(x):
     """(sin x, cos x), accurate for |x| < 1e5."""
     k = math.floor(x * _TWO_OVER_PI + 0.5)
@@ -133,6 +133,6 @@ def vsincos(x):
     return s_out, c_out
 
 
-@lane_jit
+@jit
 def vsin(x):
     return vsincos(x)[0]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from ._jit import jit
+from ._jit import alloc_jit, jit
 from .controllers._dispatch import MAX_DIAG, controller_derivative, controller_output
 from .disturbances import disturbance
 from .plant import attitude_trig, plant_rhs
@@ -45,28 +45,36 @@ def _check(y, limits):
     return -1
 
 
+#: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag.
+N_SCRATCH = 16 + 4 + 4 + 6 + 16 + 8 + MAX_DIAG
+
+
 @jit
 def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
-                  saved, info):
+                  saved, info, work):
     """Classical RK4 over ``n_steps`` of ``dt``; saves every ``save_every``-th state.
 
-    ``info`` returns (status, failing state index, failing time, steps taken).
+    ``info`` returns (status, failing state index, failing time, steps taken). ``work`` is
+    scratch of at least ``6 * len(y0) + N_SCRATCH`` floats (this function cannot allocate).
     """
     ny = y0.shape[0]
-    y = y0.copy()
-    ytmp = np.empty(ny)
-    k1 = np.empty(ny)
-    k2 = np.empty(ny)
-    k3 = np.empty(ny)
-    k4 = np.empty(ny)
-    ref = np.zeros(16)
-    trig = np.zeros(4)
-    u = np.zeros(4)
-    dist = np.zeros(6)
-    cw = np.zeros(16)
-    sbuf = np.zeros(8)
-    diag = np.zeros(MAX_DIAG)
-    saved[0, :] = y
+    y = work[0:ny]
+    ytmp = work[ny:2 * ny]
+    k1 = work[2 * ny:3 * ny]
+    k2 = work[3 * ny:4 * ny]
+    k3 = work[4 * ny:5 * ny]
+    k4 = work[5 * ny:6 * ny]
+    o = 6 * ny
+    ref = work[o:o + 16]
+    trig = work[o + 16:o + 20]
+    u = work[o + 20:o + 24]
+    dist = work[o + 24:o + 30]
+    cw = work[o + 30:o + 46]
+    sbuf = work[o + 46:o + 54]
+    diag = work[o + 54:o + N_SCRATCH]
+    for j in range(ny):
+        y[j] = y0[j]
+        saved[0, j] = y0[j]
     info[0] = STATUS_OK
     info[1] = -1.0
     info[2] = np.nan
@@ -100,7 +108,9 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
             info[3] = n + 1
             return
         if (n + 1) % save_every == 0:
-            saved[(n + 1) // save_every, :] = y
+            row = (n + 1) // save_every
+            for j in range(ny):
+                saved[row, j] = y[j]
     info[3] = n_steps
 
 
@@ -108,12 +118,13 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
 def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
                     saved, info):
     """:func:`integrate_one` for every run of the batch, runs spread over the cores."""
+    work = np.empty((y0.shape[0], 6 * y0.shape[1] + N_SCRATCH))
     for r in numba.prange(y0.shape[0]):
         integrate_one(y0[r], cid, pp[r], cp[r], rtab[r], dtab[r], t0, dt, n_steps,
-                      save_every, held, limits, saved[r], info[r])
+                      save_every, held, limits, saved[r], info[r], work[r])
 
 
-@jit
+@alloc_jit
 def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags):
     """Re-evaluate the closed loop at saved points: derivative, reference, input,
     disturbance and controller diagnostics for each row (sgn evaluated afresh)."""
@@ -127,7 +138,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags):
                         dists[n], cw, sbuf, diags[n], dys[n])
 
 
-@jit
+@alloc_jit
 def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
     dy = np.empty(y.shape[0])
