@@ -8,7 +8,7 @@ The public API: load a scenario, simulate it, compute metrics.
 'ok'
 """
 
-from .controllers import ASOTBSMC, CONTROLLERS
+from .controllers import ASOTBSMC, CONTROLLERS, PID
 from .engine import simulate, simulate_batch
 from .metrics import channel_metrics
 from .params import PAPER_2015, PlantParams
@@ -23,6 +23,7 @@ __all__ = [
     "CONTROLLERS",
     "ConfigError",
     "PAPER_2015",
+    "PID",
     "PlantParams",
     "Result",
     "Scenario",

@@ -22,6 +22,7 @@ COMPILED_SOURCES = (
     "references.py",
     "disturbances.py",
     "controllers/asotbsmc.py",
+    "controllers/pid.py",
     "controllers/_dispatch.py",
     "kernel.py",
 )

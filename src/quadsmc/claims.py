@@ -61,8 +61,13 @@ def chattering_ratio(t, u, full_range, smoothing=SMOOTHING_S) -> float:
 
 
 def evaluate_claims(result) -> list:
-    """Check each caption claim of the paper on ``result`` (see module docstring)."""
+    """Check each caption claim of the paper on ``result`` (see module docstring).
+
+    Claims about internals a controller does not have (k_hat, mu for a PID) are left out,
+    so a baseline is judged on the claims that apply to it."""
     s = result.scenario
+    adaptive = "k_hat_altitude" in result.signals
+    backstepping = "z1_pitch" in result.signals
     t_end = float(result.t[-1])
     claims = []
     dist = _interval(s.disturbances, "altitude")
@@ -74,12 +79,12 @@ def evaluate_claims(result) -> list:
         claims.append(Claim("Fig. 1", "altitude tracking is robust to the disturbance d_z",
                             f"altitude RMSE over {dist[0]:g}-{dist[1]:g} s (m)", rm,
                             f"<= {ALTITUDE_RMSE_MAX}", rm <= ALTITUDE_RMSE_MAX))
-        m = window_mask(result.t, dist)
-        k = result["k_hat_altitude"][m]
-        growth = float(k[-1] - k[0])
-        claims.append(Claim("Fig. 2", "k_hat_4 grows while the disturbance acts",
-                            f"k_hat_4({dist[1]:g} s) - k_hat_4({dist[0]:g} s)", growth, "> 0",
-                            growth > 0))
+        if adaptive:
+            k = result["k_hat_altitude"][window_mask(result.t, dist)]
+            growth = float(k[-1] - k[0])
+            claims.append(Claim("Fig. 2", "k_hat_4 grows while the disturbance acts",
+                                f"k_hat_4({dist[1]:g} s) - k_hat_4({dist[0]:g} s)", growth,
+                                "> 0", growth > 0))
         late = (dist[0] + 0.25 * (dist[1] - dist[0]), dist[1])
         early = (dist[0], late[0])
         e_late = float(np.max(np.abs(result["e_altitude"][window_mask(result.t, late)])))
@@ -113,11 +118,15 @@ def evaluate_claims(result) -> list:
                                 f"<= {ROLL_RMSE_MAX}", rm <= ROLL_RMSE_MAX))
     last = (0.75 * t_end, t_end)
     m = window_mask(result.t, last)
-    drift = max(float((result[f"k_hat_{c}"][m][-1] - result[f"k_hat_{c}"][m][0])
-                      / max(result[f"k_hat_{c}"][m][0], 1e-12)) for c in ("roll", "pitch", "yaw"))
-    claims.append(Claim("Fig. 7", "k_hat_1..3 settle (bounded estimates)",
-                        f"largest relative growth of k_hat_1..3 over {last[0]:g}-{last[1]:g} s",
-                        drift, f"<= {K_DRIFT_MAX}", drift <= K_DRIFT_MAX))
+    if adaptive:
+        drift = max(float((result[f"k_hat_{c}"][m][-1] - result[f"k_hat_{c}"][m][0])
+                          / max(result[f"k_hat_{c}"][m][0], 1e-12))
+                    for c in ("roll", "pitch", "yaw"))
+        claims.append(Claim("Fig. 7", "k_hat_1..3 settle (bounded estimates)",
+                            f"largest relative growth of k_hat_1..3 over {last[0]:g}-{last[1]:g}"
+                            " s", drift, f"<= {K_DRIFT_MAX}", drift <= K_DRIFT_MAX))
+    if not backstepping:
+        return claims
     worst_rate = max(float(np.sqrt(np.mean(result[f"z1_{c}"][window_mask(result.t, calm)] ** 2)))
                      for c in ("pitch", "yaw"))
     claims.append(Claim("Fig. 8", "pitch and yaw rates track their desired values mu (eq. 28)",

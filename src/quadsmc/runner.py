@@ -117,7 +117,7 @@ def step_study(scenario, factors=STEP_FACTORS) -> dict:
     for step, r in runs.items():
         n = min(r.t.size, finest.t.size)
         diffs[step] = {f"max |d {k}|": float(np.max(np.abs(r[k][:n] - finest[k][:n])))
-                       for k in STUDY_SIGNALS}
+                       for k in STUDY_SIGNALS if k in finest.signals}
     return {"runs": runs, "differences": diffs}
 
 
@@ -128,7 +128,8 @@ def cross_check(scenario, rk4_result, seconds=2.0, method="RK45") -> dict:
     ref = simulate(s, method=method)
     n = ref.t.size
     diffs = {k: float(np.max(np.abs(ref[k] - rk4_result[k][:n])))
-             for k in ("altitude", "roll", "pitch", "yaw", "thrust", "k_hat_roll")}
+             for k in ("altitude", "roll", "pitch", "yaw", "thrust", "k_hat_roll")
+             if k in ref.signals}
     return {"method": method, "rtol": s.solver.rtol, "atol": s.solver.atol,
             "max_step": s.solver.max_step or s.solver.dt, "t_final": t_final,
             "nfev": ref.provenance.get("nfev"), "wall_s": ref.provenance["wall_time_s"],
@@ -151,7 +152,9 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
     results = [main]
 
     extra = {}
-    sources = scenario.report.get("acceleration_sources", []) if variants else []
+    # Only controllers that take an acceleration source have variants to run.
+    has_source = hasattr(scenario.controller, "acceleration_source")
+    sources = scenario.report.get("acceleration_sources", []) if variants and has_source else []
     main_source = getattr(scenario.controller, "acceleration_source", "main")
     others = [src for src in sources if src != main_source]
     if others:
@@ -179,20 +182,24 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         study = step_study(scenario)
         dts = sorted(study["differences"])[1:][::-1]
         finest = min(study["differences"])
-        errs = {k: [study["differences"][d][k] for d in dts]
-                for k in ("max |d altitude|", "max |d roll|", "max |d k_hat_altitude|")}
         default = study["differences"][scenario.solver.dt]
+        errs = {k: [study["differences"][d][k] for d in dts]
+                for k in ("max |d altitude|", "max |d roll|", "max |d k_hat_altitude|")
+                if k in default}
         study["verdict"] = (
             f"At the default dt = {scenario.solver.dt:g} s the altitude differs from the "
             f"dt = {finest:g} s run by at most {default['max |d altitude|']:.2e} m and roll by "
             f"{default['max |d roll|']:.2e} rad; halving the step roughly halves the "
             "difference (first order, because sgn() makes the right-hand side "
             "discontinuous), and the difference is far below the tracking errors reported "
-            f"above. The adaptive gain converges more slowly (k_hat_4 differs by "
-            f"{default['max |d k_hat_altitude|']:.2g} at the default step): in discrete time "
-            "sigma chatters with an amplitude proportional to the step, and eq. (42) "
-            "integrates |sigma|, so k_hat keeps growing by an amount that shrinks with the "
-            "step (NOTES item 11).")
+            "above.")
+        if "max |d k_hat_altitude|" in default:
+            study["verdict"] += (
+                " The adaptive gain converges more slowly (k_hat_4 differs by "
+                f"{default['max |d k_hat_altitude|']:.2g} at the default step): in discrete "
+                "time sigma chatters with an amplitude proportional to the step, and eq. (42) "
+                "integrates |sigma|, so k_hat keeps growing by an amount that shrinks with the "
+                "step (NOTES item 11).")
         save_figure(fig_step_study(dts, errs, scenario=scenario),
                     out / "figures" / "extra_step_study.png", provenance=main.provenance)
         captions.append(("Extra: step-size study (difference to the finest step).",

@@ -2,8 +2,9 @@
 
 from .asotbsmc import ASOTBSMC
 from .base import Controller
+from .pid import PID
 
 #: Registry: scenario ``controller.kind`` -> controller class.
-CONTROLLERS = {ASOTBSMC.name: ASOTBSMC}
+CONTROLLERS = {ASOTBSMC.name: ASOTBSMC, PID.name: PID}
 
-__all__ = ["ASOTBSMC", "CONTROLLERS", "Controller"]
+__all__ = ["ASOTBSMC", "CONTROLLERS", "Controller", "PID"]

@@ -13,20 +13,24 @@ reference count in the hot loop (measured: about half the step time).
 """
 
 from .._jit import jit
-from . import asotbsmc
+from . import asotbsmc, pid
 
 #: Largest controller state, parameter vector and diagnostics block over all controllers.
-MAX_CSTATE = asotbsmc.N_CSTATE
-MAX_DIAG = asotbsmc.N_DIAG
+MAX_CSTATE = max(asotbsmc.N_CSTATE, pid.N_CSTATE)
+MAX_DIAG = max(asotbsmc.N_DIAG, pid.N_DIAG)
 
 
 @jit
 def controller_output(cid, t, y, ref, cp, u):
     if cid == 0:
         asotbsmc.output(t, y, ref, cp, u)
+    elif cid == 1:
+        pid.output(t, y, ref, cp, u)
 
 
 @jit
 def controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     if cid == 0:
         asotbsmc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+    elif cid == 1:
+        pid.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)

@@ -1,0 +1,158 @@
+"""PID per channel with gravity feed-forward on altitude: the baseline a practitioner tries first.
+
+Per channel i (roll, pitch, yaw, altitude), with e = y - r, its rate e' = x_{2i} - r' and
+the integral state zeta (zeta' = e), the commanded channel acceleration is::
+
+    a_i = -kp_i e - ki_i zeta - kd_i e' (+ r'' if reference_feedforward)
+
+and the plant input inverts the design model's input gain of eq. (20) (Bouabdallah,
+Noth & Siegwart 2004, "PID vs LQ control techniques applied to an indoor micro quadrotor",
+Sec. 4, which applies the PID to the attitude torques in this form)::
+
+    tau_i = a_i / g_i = I_i a_i                       (i = roll, pitch, yaw)
+    T     = m (g + a_4) / (cos(phi) cos(theta))       (gravity feed-forward, tilt compensated)
+
+The gains are in acceleration units (1/s^2, 1/s^3, 1/s per unit of the channel), so one set
+of gains means the same closed-loop poles on every channel (the characteristic polynomial
+of e is s^3 + kd s^2 + kp s + ki when the design model is exact). No derivative filter: the
+rates are measured states of the model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .._jit import jit
+from .._schema import Spec
+from ..plant import N_PLANT_PARAM, N_STATE, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_MASS
+
+CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
+
+# ---- packed-parameter layout ---------------------------------------------------------
+C_KP, C_KI, C_KD = 0, 4, 8
+C_FF_REF, C_FF_GRAVITY, C_TILT = 12, 13, 14
+C_MODEL = 15
+N_CPARAM = C_MODEL + N_PLANT_PARAM
+
+# ---- state and diagnostics layouts ---------------------------------------------------------
+ZO = N_STATE
+N_CSTATE = 4  # zeta = integral of e, per channel
+D_E, D_EDOT, D_ACMD = 0, 4, 8
+N_DIAG = 12
+DIAG_FIELDS = ("e", "edot", "accel_command")
+
+POS = dict(low=0.0, low_open=True)
+NONNEG = dict(low=0.0)
+SPECS = {
+    "proportional": Spec("vec4", **POS),
+    "integral": Spec("vec4", **NONNEG),
+    "derivative": Spec("vec4", **POS),
+    "reference_feedforward": Spec("bool"),
+    "gravity_feedforward": Spec("bool"),
+    "tilt_compensation": Spec("bool"),
+}
+
+
+def _four(v):
+    return tuple(float(x) for x in v)
+
+
+@dataclass(frozen=True)
+class PID:
+    """Gains and options of the PID baseline. Channel order: roll, pitch, yaw, altitude.
+
+    Attributes
+    ----------
+    proportional : tuple of 4 float
+        kp_i, 1/s^2 (commanded acceleration per unit of error). Range (0, inf).
+    integral : tuple of 4 float
+        ki_i, 1/s^3. Range [0, inf) (0: PD).
+    derivative : tuple of 4 float
+        kd_i, 1/s. Range (0, inf).
+    reference_feedforward : bool
+        Add the reference's second derivative r'' to the commanded acceleration (default
+        false: the plain PID a practitioner writes).
+    gravity_feedforward : bool
+        Add g to the commanded vertical acceleration, so the thrust holds hover without
+        waiting for the integral (default true).
+    tilt_compensation : bool
+        Divide the thrust by cos(phi) cos(theta) (default true).
+
+    The defaults give every channel the characteristic polynomial s^3 + 9 s^2 + 24 s + 16
+    = (s + 1)(s + 4)^2: no overshoot to a step, settling in about 4 s, a time scale close
+    to the paper's altitude transition (5 s).
+    """
+
+    proportional: tuple = (24.0, 24.0, 24.0, 24.0)
+    integral: tuple = (16.0, 16.0, 16.0, 16.0)
+    derivative: tuple = (9.0, 9.0, 9.0, 9.0)
+    reference_feedforward: bool = False
+    gravity_feedforward: bool = True
+    tilt_compensation: bool = True
+
+    name = "pid"
+    kernel_id = 1
+    state_labels = tuple(f"zeta_{c}" for c in CHANNEL_NAMES)
+    specs = SPECS
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self, model_params) -> np.ndarray:
+        """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
+        cp = np.zeros(N_CPARAM)
+        cp[C_KP:C_KP + 4] = _four(self.proportional)
+        cp[C_KI:C_KI + 4] = _four(self.integral)
+        cp[C_KD:C_KD + 4] = _four(self.derivative)
+        cp[C_FF_REF] = float(self.reference_feedforward)
+        cp[C_FF_GRAVITY] = float(self.gravity_feedforward)
+        cp[C_TILT] = float(self.tilt_compensation)
+        cp[C_MODEL:] = model_params.pack()
+        return cp
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        """The integrators start empty."""
+        return np.zeros(N_CSTATE)
+
+    def diagnostics(self, diags, signals) -> dict:
+        """Per channel e, e' and the commanded acceleration a_i."""
+        out = {}
+        for f_idx, fname in enumerate(DIAG_FIELDS):
+            for i, c in enumerate(CHANNEL_NAMES):
+                out[f"{fname}_{c}"] = diags[:, 4 * f_idx + i]
+        return out
+
+
+@jit
+def _command(y, ref, cp, i):
+    e = y[i] - ref[4 * i]
+    edot = y[6 + i] - ref[4 * i + 1]
+    a = (-cp[C_KP + i] * e - cp[C_KI + i] * y[ZO + i] - cp[C_KD + i] * edot
+         + cp[C_FF_REF] * ref[4 * i + 2])
+    return e, edot, a
+
+
+@jit
+def output(t, y, ref, cp, u):
+    """u from the state and the reference (PID has feed-through of the reference)."""
+    m = C_MODEL
+    u[0] = _command(y, ref, cp, 0)[2] / cp[m + P_INV_IX]
+    u[1] = _command(y, ref, cp, 1)[2] / cp[m + P_INV_IY]
+    u[2] = _command(y, ref, cp, 2)[2] / cp[m + P_INV_IZ]
+    a3 = _command(y, ref, cp, 3)[2] + cp[C_FF_GRAVITY] * cp[m + P_G]
+    tilt = math.cos(y[0]) * math.cos(y[1]) if cp[C_TILT] != 0.0 else 1.0
+    u[3] = cp[m + P_MASS] * a3 / tilt
+
+
+@jit
+def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    """zeta' = e per channel; the diagnostics hold e, e' and the commanded acceleration."""
+    for i in range(4):
+        e, edot, a = _command(y, ref, cp, i)
+        dy[ZO + i] = e
+        diag[D_E + i] = e
+        diag[D_EDOT + i] = edot
+        diag[D_ACMD + i] = a
