@@ -3,7 +3,7 @@
 A new controller adds one branch to each function here (and its id to the registry); the
 engine never changes. Signatures are shared by every controller:
 
-* ``output(t, y, ref, cp, u)``: plant input u from the closed-loop state y (no
+* ``output(t, y, ref, trig, cp, u)``: plant input u from the closed-loop state y (no
   feed-through of the acceleration, so the closed loop has no algebraic loop);
 * ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
   part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations.
@@ -21,11 +21,11 @@ MAX_DIAG = max(asotbsmc.N_DIAG, pid.N_DIAG)
 
 
 @jit
-def controller_output(cid, t, y, ref, cp, u):
+def controller_output(cid, t, y, ref, trig, cp, u):
     if cid == 0:
-        asotbsmc.output(t, y, ref, cp, u)
+        asotbsmc.output(t, y, ref, trig, cp, u)
     elif cid == 1:
-        pid.output(t, y, ref, cp, u)
+        pid.output(t, y, ref, trig, cp, u)
 
 
 @jit

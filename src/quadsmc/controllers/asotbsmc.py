@@ -37,6 +37,7 @@ from .._schema import Spec
 from ..plant import (N_PLANT_PARAM, N_STATE, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
                      P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
                      residual_of, thrusts_of)
+from .base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
@@ -76,41 +77,35 @@ INITIAL_CONTROLS = ("hover", "zero", "sliding")
 ROTOR_THRUST_FLOOR = 1e-3
 
 
-POS = dict(low=0.0, low_open=True)
-NONNEG = dict(low=0.0)
 #: What each field of :class:`ASOTBSMC` may hold (checked by scenario validation).
 SPECS = {
-    "alpha": Spec("vec4", **POS),
-    "eta": Spec("vec4", **POS),
-    "beta": Spec("vec4", **POS),
+    "alpha": Spec("vec4", **POSITIVE),
+    "eta": Spec("vec4", **POSITIVE),
+    "beta": Spec("vec4", **POSITIVE),
     "gamma": Spec("vec4", low=0.5, high=1.0, low_open=True, high_open=True),
-    "b1": Spec("vec4", **NONNEG),
-    "b2": Spec("vec4", **NONNEG),
+    "b1": Spec("vec4", **NONNEGATIVE),
+    "b2": Spec("vec4", **NONNEGATIVE),
     "adaptation_rate": Spec("vec4", low=0.0, high=1.0, low_open=True, high_open=True),
-    "initial_gain": Spec("vec4", **NONNEG),
+    "initial_gain": Spec("vec4", **NONNEGATIVE),
     "adaptation_law": Spec("str", choices=tuple(ADAPTATION_LAWS)),
-    "adaptation_threshold": Spec("float", **POS),
-    "adaptation_floor": Spec("float", **NONNEG),
-    "adaptation_leakage": Spec("float", **NONNEG),
+    "adaptation_threshold": Spec("float", **POSITIVE),
+    "adaptation_floor": Spec("float", **NONNEGATIVE),
+    "adaptation_leakage": Spec("float", **NONNEGATIVE),
     "acceleration_source": Spec("str", choices=tuple(ACC_SOURCES)),
     "norm_regularisation": Spec("str", choices=tuple(NORM_REGULARISATIONS)),
-    "norm_epsilon": Spec("float", **POS),
+    "norm_epsilon": Spec("float", **POSITIVE),
     "singularity_remedy": Spec("str", choices=tuple(SINGULARITY_REMEDIES)),
-    "singularity_epsilon": Spec("float", **POS),
+    "singularity_epsilon": Spec("float", **POSITIVE),
     "rotor_rate_model": Spec("str", choices=tuple(ROTOR_RATE_MODELS)),
-    "differentiator_lipschitz": Spec("vec4", **POS),
-    "differentiator_lambda0": Spec("float", **POS),
-    "differentiator_lambda1": Spec("float", **POS),
+    "differentiator_lipschitz": Spec("vec4", **POSITIVE),
+    "differentiator_lambda0": Spec("float", **POSITIVE),
+    "differentiator_lambda1": Spec("float", **POSITIVE),
     "initial_control": Spec("str", choices=INITIAL_CONTROLS),
     "use_norm_term": Spec("bool"),
     "use_adaptation": Spec("bool"),
-    "lyapunov_bound": Spec("vec4", **NONNEG),
-    "lyapunov_gamma": Spec("vec4", **POS),
+    "lyapunov_bound": Spec("vec4", **NONNEGATIVE),
+    "lyapunov_gamma": Spec("vec4", **POSITIVE),
 }
-
-
-def _four(v):
-    return tuple(float(x) for x in v)
 
 
 @dataclass(frozen=True)
@@ -225,7 +220,7 @@ class ASOTBSMC:
     def initial_state(self, x0, ref0, model_params) -> np.ndarray:
         """Controller state at t0 for plant state ``x0`` and reference ``ref0`` (16,)."""
         z = np.zeros(N_CSTATE)
-        z[Z_K:Z_K + 4] = _four(self.initial_gain)
+        z[Z_K:Z_K + 4] = four_floats(self.initial_gain)
         z[Z_RED0:Z_RED0 + 4] = x0[6:10]
         p = model_params
         if self.initial_control == "hover":
@@ -240,10 +235,7 @@ class ASOTBSMC:
         """Named internals from the kernel's diagnostics block ``diags`` (samples, N_DIAG)
         and the already named ``signals`` (states): per channel e, s, sigma, mu, ... (layout
         D_*), b of eq. (45), and the Lyapunov functions V1 (eq. 27), V3 and V2 (eq. 47)."""
-        out = {}
-        for f_idx, fname in enumerate(DIAG_FIELDS):
-            for i, c in enumerate(CHANNEL_NAMES):
-                out[f"{fname}_{c}"] = diags[:, 4 * f_idx + i]
+        out = channel_blocks(diags, DIAG_FIELDS)
         out["b"] = diags[:, D_B]
         out["sigma_norm2"] = diags[:, D_NORM2]
 
@@ -263,7 +255,7 @@ class ASOTBSMC:
         for off, name in ((C_ALPHA, "alpha"), (C_ETA, "eta"), (C_BETA, "beta"),
                           (C_GAMMA, "gamma"), (C_B1, "b1"), (C_B2, "b2"),
                           (C_V, "adaptation_rate"), (C_LIP, "differentiator_lipschitz")):
-            cp[off:off + 4] = _four(getattr(self, name))
+            cp[off:off + 4] = four_floats(getattr(self, name))
         cp[C_ACC] = ACC_SOURCES[self.acceleration_source]
         cp[C_NREG] = NORM_REGULARISATIONS[self.norm_regularisation]
         cp[C_NEPS] = self.norm_epsilon
@@ -292,7 +284,7 @@ def _sgn(v):
 
 
 @jit
-def output(t, y, ref, cp, u):
+def output(t, y, ref, trig, cp, u):
     """The plant input is the integrated control state (eq. 39): no feed-through."""
     for i in range(4):
         u[i] = y[ZO + Z_U + i]

@@ -6,6 +6,24 @@ from typing import Protocol
 
 import numpy as np
 
+from ..plant import CHANNELS
+
+#: Bounds shared by gain specifications: strictly positive, non-negative.
+POSITIVE = dict(low=0.0, low_open=True)
+NONNEGATIVE = dict(low=0.0)
+
+
+def four_floats(v) -> tuple:
+    """A per-channel field (roll, pitch, yaw, altitude) as a tuple of four floats."""
+    return tuple(float(x) for x in v)
+
+
+def channel_blocks(diags, fields) -> dict:
+    """Name a diagnostics block laid out as consecutive per-channel groups of four:
+    ``{f"{field}_{channel}": diags[:, 4 * k + i]}`` for the k-th field and i-th channel."""
+    return {f"{fname}_{c}": diags[:, 4 * k + i]
+            for k, fname in enumerate(fields) for i, c in enumerate(CHANNELS)}
+
 
 class Controller(Protocol):
     """A controller is a system: its internal states are advanced by the engine's integrator.

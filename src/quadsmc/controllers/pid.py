@@ -20,16 +20,14 @@ rates are measured states of the model.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from .._jit import jit
 from .._schema import Spec
-from ..plant import N_PLANT_PARAM, N_STATE, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_MASS
-
-CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
+from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_MASS
+from .base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_KP, C_KI, C_KD = 0, 4, 8
@@ -44,20 +42,14 @@ D_E, D_EDOT, D_ACMD = 0, 4, 8
 N_DIAG = 12
 DIAG_FIELDS = ("e", "edot", "accel_command")
 
-POS = dict(low=0.0, low_open=True)
-NONNEG = dict(low=0.0)
 SPECS = {
-    "proportional": Spec("vec4", **POS),
-    "integral": Spec("vec4", **NONNEG),
-    "derivative": Spec("vec4", **POS),
+    "proportional": Spec("vec4", **POSITIVE),
+    "integral": Spec("vec4", **NONNEGATIVE),
+    "derivative": Spec("vec4", **POSITIVE),
     "reference_feedforward": Spec("bool"),
     "gravity_feedforward": Spec("bool"),
     "tilt_compensation": Spec("bool"),
 }
-
-
-def _four(v):
-    return tuple(float(x) for x in v)
 
 
 @dataclass(frozen=True)
@@ -95,7 +87,7 @@ class PID:
 
     name = "pid"
     kernel_id = 1
-    state_labels = tuple(f"zeta_{c}" for c in CHANNEL_NAMES)
+    state_labels = tuple(f"zeta_{c}" for c in CHANNELS)
     specs = SPECS
 
     def to_dict(self) -> dict:
@@ -104,9 +96,9 @@ class PID:
     def pack(self, model_params) -> np.ndarray:
         """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
         cp = np.zeros(N_CPARAM)
-        cp[C_KP:C_KP + 4] = _four(self.proportional)
-        cp[C_KI:C_KI + 4] = _four(self.integral)
-        cp[C_KD:C_KD + 4] = _four(self.derivative)
+        cp[C_KP:C_KP + 4] = four_floats(self.proportional)
+        cp[C_KI:C_KI + 4] = four_floats(self.integral)
+        cp[C_KD:C_KD + 4] = four_floats(self.derivative)
         cp[C_FF_REF] = float(self.reference_feedforward)
         cp[C_FF_GRAVITY] = float(self.gravity_feedforward)
         cp[C_TILT] = float(self.tilt_compensation)
@@ -119,11 +111,7 @@ class PID:
 
     def diagnostics(self, diags, signals) -> dict:
         """Per channel e, e' and the commanded acceleration a_i."""
-        out = {}
-        for f_idx, fname in enumerate(DIAG_FIELDS):
-            for i, c in enumerate(CHANNEL_NAMES):
-                out[f"{fname}_{c}"] = diags[:, 4 * f_idx + i]
-        return out
+        return channel_blocks(diags, DIAG_FIELDS)
 
 
 @jit
@@ -136,14 +124,15 @@ def _command(y, ref, cp, i):
 
 
 @jit
-def output(t, y, ref, cp, u):
-    """u from the state and the reference (PID has feed-through of the reference)."""
+def output(t, y, ref, trig, cp, u):
+    """u from the state and the reference (PID has feed-through of the reference);
+    ``trig`` = (s phi, c phi, s theta, c theta) of the state, computed once by the kernel."""
     m = C_MODEL
     u[0] = _command(y, ref, cp, 0)[2] / cp[m + P_INV_IX]
     u[1] = _command(y, ref, cp, 1)[2] / cp[m + P_INV_IY]
     u[2] = _command(y, ref, cp, 2)[2] / cp[m + P_INV_IZ]
     a3 = _command(y, ref, cp, 3)[2] + cp[C_FF_GRAVITY] * cp[m + P_G]
-    tilt = math.cos(y[0]) * math.cos(y[1]) if cp[C_TILT] != 0.0 else 1.0
+    tilt = trig[1] * trig[3] if cp[C_TILT] != 0.0 else 1.0
     u[3] = cp[m + P_MASS] * a3 / tilt
 
 
