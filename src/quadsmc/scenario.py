@@ -215,6 +215,14 @@ class Scenario:
         raw.setdefault("controller", {}).update(changes)
         return Scenario.from_dict(raw)
 
+    def with_controller(self, table: dict) -> "Scenario":
+        """Same scenario with its whole ``[controller]`` table replaced by ``table``
+        (``kind`` plus any gains; omitted fields take the controller's defaults), validated
+        again. Used to run one scenario under several controllers."""
+        raw = copy.deepcopy(self.source)
+        raw["controller"] = dict(table)
+        return Scenario.from_dict(raw)
+
     # ---------------------------------------------------------------- output
     def to_dict(self) -> dict:
         """The complete resolved configuration (every default made explicit)."""
