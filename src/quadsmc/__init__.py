@@ -8,7 +8,9 @@ The public API: load a scenario, simulate it, compute metrics.
 'ok'
 """
 
-from .controllers import ASOTBSMC, CONTROLLERS, PID
+from .controllers import (ASOTBSMC, CONTROLLERS, PID, AdaptiveSlidingMode, Backstepping,
+                          BoundaryLayerSlidingMode, IntegralBackstepping, SlidingMode,
+                          SuperTwisting)
 from .engine import simulate, simulate_batch
 from .metrics import channel_metrics
 from .params import PAPER_2015, PlantParams
@@ -20,13 +22,19 @@ __version__ = _pv()
 
 __all__ = [
     "ASOTBSMC",
+    "AdaptiveSlidingMode",
+    "Backstepping",
+    "BoundaryLayerSlidingMode",
     "CONTROLLERS",
     "ConfigError",
     "PAPER_2015",
     "PID",
+    "IntegralBackstepping",
     "PlantParams",
     "Result",
     "Scenario",
+    "SlidingMode",
+    "SuperTwisting",
     "SolverSettings",
     "builtin_scenarios",
     "channel_metrics",

@@ -14,25 +14,23 @@ import os
 from pathlib import Path
 
 _HERE = Path(__file__).resolve().parent
-#: Modules whose functions are compiled; their sources key the cache.
+#: Modules whose functions are compiled (glob patterns); their sources key the cache, so a
+#: new controller module is covered without being listed.
 COMPILED_SOURCES = (
     "_jit.py",
     "_vmath.py",
     "plant.py",
     "references.py",
     "disturbances.py",
-    "controllers/asotbsmc.py",
-    "controllers/pid.py",
-    "controllers/_dispatch.py",
+    "controllers/*.py",
     "kernel.py",
 )
 
 
 def _source_hash() -> str:
     h = hashlib.sha256()
-    for name in COMPILED_SOURCES:
-        p = _HERE / name
-        if p.exists():
+    for pattern in COMPILED_SOURCES:
+        for p in sorted(_HERE.glob(pattern)):
             h.update(p.read_bytes())
     return h.hexdigest()[:16]
 

@@ -29,7 +29,7 @@ def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw,
     held signs. ``hold`` selects how sgn() is evaluated (see the controller)."""
     reference(t, rtab, ref)
     attitude_trig(y, trig)
-    controller_output(cid, t, y, ref, trig, cp, u)
+    controller_output(cid, t, y, ref, trig, cp, u, hold, sbuf)
     disturbance(t, y, dtab, dist)
     plant_rhs(y, u, dist, pp, trig, dy)
     # The controller sees the plant's true channel accelerations dy[6:10] at this instant.

@@ -1,10 +1,12 @@
 """Compiled dispatch from a controller's ``kernel_id`` to its output and derivative.
 
-A new controller adds one branch to each function here (and its id to the registry); the
-engine never changes. Signatures are shared by every controller:
+A new controller adds one branch to each function here (and its class to the registry);
+the engine never changes. Signatures are shared by every controller:
 
-* ``output(t, y, ref, trig, cp, u)``: plant input u from the closed-loop state y (no
-  feed-through of the acceleration, so the closed loop has no algebraic loop);
+* ``output(t, y, ref, trig, cp, u, hold, sbuf)``: plant input u from the closed-loop state
+  y and the reference (no feed-through of the acceleration, so the closed loop has no
+  algebraic loop); a controller that switches in u takes sgn() through
+  :func:`quadsmc.controllers.base.held_sign`;
 * ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
   part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations.
 
@@ -13,19 +15,29 @@ reference count in the hot loop (measured: about half the step time).
 """
 
 from .._jit import jit
-from . import asotbsmc, pid
+from . import adaptive_smc, asotbsmc, backstepping, pid, smc, supertwisting
 
-#: Largest controller state, parameter vector and diagnostics block over all controllers.
-MAX_CSTATE = max(asotbsmc.N_CSTATE, pid.N_CSTATE)
-MAX_DIAG = max(asotbsmc.N_DIAG, pid.N_DIAG)
+_MODULES = (asotbsmc, pid, backstepping, smc, supertwisting, adaptive_smc)
+
+#: Largest controller state and diagnostics block over all controllers.
+MAX_CSTATE = max(m.N_CSTATE for m in _MODULES)
+MAX_DIAG = max(m.N_DIAG for m in _MODULES)
 
 
 @jit
-def controller_output(cid, t, y, ref, trig, cp, u):
+def controller_output(cid, t, y, ref, trig, cp, u, hold, sbuf):
     if cid == 0:
-        asotbsmc.output(t, y, ref, trig, cp, u)
+        asotbsmc.output(t, y, ref, trig, cp, u, hold, sbuf)
     elif cid == 1:
-        pid.output(t, y, ref, trig, cp, u)
+        pid.output(t, y, ref, trig, cp, u, hold, sbuf)
+    elif cid == 2:
+        backstepping.output(t, y, ref, trig, cp, u, hold, sbuf)
+    elif cid == 3:
+        smc.output(t, y, ref, trig, cp, u, hold, sbuf)
+    elif cid == 4:
+        supertwisting.output(t, y, ref, trig, cp, u, hold, sbuf)
+    elif cid == 5:
+        adaptive_smc.output(t, y, ref, trig, cp, u, hold, sbuf)
 
 
 @jit
@@ -34,3 +46,11 @@ def controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         asotbsmc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
     elif cid == 1:
         pid.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+    elif cid == 2:
+        backstepping.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+    elif cid == 3:
+        smc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+    elif cid == 4:
+        supertwisting.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+    elif cid == 5:
+        adaptive_smc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)

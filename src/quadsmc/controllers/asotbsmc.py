@@ -37,7 +37,8 @@ from .._schema import Spec
 from ..plant import (N_PLANT_PARAM, N_STATE, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
                      P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
                      residual_of, thrusts_of)
-from .base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
+from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
+                   inputs_for_accelerations, sgn)
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
@@ -45,8 +46,8 @@ C_LIP = 28  # differentiator Lipschitz constants (4)
 C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS = 32, 33, 34, 35, 36
 C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK = 37, 38, 39, 40
 C_ORATE, C_RED0, C_RED1 = 41, 42, 43
-C_USE_UN, C_USE_ADAPT = 44, 45
-C_MODEL = 46  # packed plant parameters of the controller's design model
+C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER = 44, 45, 46
+C_MODEL = 47  # packed plant parameters of the controller's design model
 N_CPARAM = C_MODEL + N_PLANT_PARAM
 
 # ---- state layout (offsets from ZO, where the controller's states start in y) -------
@@ -103,6 +104,8 @@ SPECS = {
     "initial_control": Spec("str", choices=INITIAL_CONTROLS),
     "use_norm_term": Spec("bool"),
     "use_adaptation": Spec("bool"),
+    "second_layer": Spec("bool"),
+    "terminal": Spec("bool"),
     "lyapunov_bound": Spec("vec4", **NONNEGATIVE),
     "lyapunov_gamma": Spec("vec4", **POSITIVE),
 }
@@ -177,6 +180,16 @@ class ASOTBSMC:
         Keep the term u_n = -g^-1 integral(b sigma / ||sigma||^2) of eq. (43); for ablations.
     use_adaptation : bool
         Keep the adaptation of eq. (42) (false: k_hat stays at initial_gain); for ablations.
+    second_layer : bool
+        Keep the second (terminal) sliding layer sigma of eq. (35) and the integrated
+        control of eq. (39) (default true). False is the ablation "first-order backstepping
+        sliding mode": the switching acts on s itself and in u, u = g^-1 (-f + mu' - eta z1
+        - k_hat sgn(s) - b s / (||s||^2 + eps)) on the design model (with Omega = 0, as the
+        first-order baselines), k_hat' = v |s|; sigma then denotes s in the diagnostics.
+    terminal : bool
+        Keep the terminal exponent gamma of eq. (35) (default true). False is the ablation
+        gamma = 1 (a linear, non-terminal second layer sigma = s' + beta s); ``gamma`` is
+        then ignored.
     lyapunov_bound : tuple of 4 float
         k_i of k_tilde = k_hat - k in V2 (eq. 47): the bound the analysis assumes.
     lyapunov_gamma : tuple of 4 float
@@ -207,6 +220,8 @@ class ASOTBSMC:
     initial_control: str = "hover"
     use_norm_term: bool = True
     use_adaptation: bool = True
+    second_layer: bool = True
+    terminal: bool = True
     lyapunov_bound: tuple = (0.0, 0.0, 0.0, 0.0)
     lyapunov_gamma: tuple = (1.0, 1.0, 1.0, 1.0)
 
@@ -247,6 +262,11 @@ class ASOTBSMC:
         out["V3"] = 0.5 * np.sum(stack("sigma", out) ** 2
                                  + ktil ** 2 / np.asarray(self.lyapunov_gamma), axis=1)
         out["V2"] = out["V1"] + out["V3"]
+        for c in CHANNEL_NAMES:
+            # The variable the switching acts on (what metrics call the sliding variable).
+            out[f"sliding_{c}"] = out[f"sigma_{c}"]
+            if not self.second_layer:
+                del out[f"udot_{c}"]  # u is not integrated: metrics differentiate u instead
         return out
 
     def pack(self, model_params) -> np.ndarray:
@@ -270,24 +290,108 @@ class ASOTBSMC:
         cp[C_RED1] = self.differentiator_lambda1
         cp[C_USE_UN] = 1.0 if self.use_norm_term else 0.0
         cp[C_USE_ADAPT] = 1.0 if self.use_adaptation else 0.0
+        cp[C_SECOND_LAYER] = 1.0 if self.second_layer else 0.0
+        if not self.terminal:
+            cp[C_GAMMA:C_GAMMA + 4] = 1.0
         cp[C_MODEL:] = model_params.pack()
         return cp
 
 
 @jit
-def _sgn(v):
-    if v > 0.0:
-        return 1.0
-    if v < 0.0:
-        return -1.0
-    return 0.0
+def _adaptation(cp, i, khat, asig):
+    """k_hat' of eq. (42) and its bounded variants (NOTES item 11) for |sigma| = asig."""
+    v = cp[C_V + i]
+    law = int(cp[C_ALAW])
+    if cp[C_USE_ADAPT] == 0.0:
+        return 0.0
+    if law == 0:
+        return v * asig
+    if law == 1:
+        dk = v * asig * sgn(asig - cp[C_ATHR])
+        return 0.0 if khat <= cp[C_AFLOOR] and dk < 0.0 else dk
+    if law == 2:
+        return v * asig if asig > cp[C_ATHR] else 0.0
+    return v * asig - cp[C_ALEAK] * (khat - cp[C_AFLOOR])
 
 
 @jit
-def output(t, y, ref, trig, cp, u):
-    """The plant input is the integrated control state (eq. 39): no feed-through."""
+def _first_layer(y, ref, cp, i):
+    """(e, e', mu, mu', z1, s) of eqs. (26)-(32): everything that needs no acceleration."""
+    r1 = ref[4 * i + 1]
+    alpha = cp[C_ALPHA + i]
+    e = y[i] - ref[4 * i]
+    edot = y[6 + i] - r1
+    mu = -y[ZO + Z_ZETA + i] + r1 - alpha * e
+    mudot = -e + ref[4 * i + 2] - alpha * edot
+    z1 = y[6 + i] - mu
+    return e, edot, mu, mudot, z1, z1 + cp[C_ETA + i] * y[ZO + Z_INT + i]
+
+
+@jit
+def _first_order_acceleration(y, ref, cp, i, bsum, inv_norm, hold, sbuf):
+    """Ablation without the second layer: the channel acceleration that gives
+    s' = -k_hat sgn(s) - b s / ||s||^2 (eq. 43's structure one derivative lower)."""
+    e, edot, mu, mudot, z1, s = _first_layer(y, ref, cp, i)
+    return (mudot - cp[C_ETA + i] * z1 - y[ZO + Z_K + i] * held_sign(s, hold, sbuf, i)
+            - cp[C_USE_UN] * bsum * s * inv_norm)
+
+
+@jit
+def _first_order_norms(y, ref, cp):
+    """b of eq. (45) and the regularised 1/||s||^2 for the first-order ablation."""
+    bsum = 0.0
+    norm2 = 0.0
+    for i in range(4):
+        e, edot, mu, mudot, z1, s = _first_layer(y, ref, cp, i)
+        bsum += cp[C_B1 + i] * abs(y[ZO + Z_ZETA + i]) + cp[C_B2 + i] * abs(e)
+        norm2 += s * s
+    if int(cp[C_NREG]) == 0:
+        return bsum, norm2, 1.0 / (norm2 + cp[C_NEPS])
+    return bsum, norm2, 1.0 / max(norm2, cp[C_NEPS])
+
+
+@jit
+def output(t, y, ref, trig, cp, u, hold, sbuf):
+    """The plant input is the integrated control state (eq. 39): no feed-through. (In the
+    first-order ablation it is computed from the state instead.)"""
+    if cp[C_SECOND_LAYER] == 0.0:
+        bsum, norm2, inv = _first_order_norms(y, ref, cp)
+        inputs_for_accelerations(
+            y, trig, cp, C_MODEL,
+            _first_order_acceleration(y, ref, cp, 0, bsum, inv, hold, sbuf),
+            _first_order_acceleration(y, ref, cp, 1, bsum, inv, hold, sbuf),
+            _first_order_acceleration(y, ref, cp, 2, bsum, inv, hold, sbuf),
+            _first_order_acceleration(y, ref, cp, 3, bsum, inv, hold, sbuf), u)
+        return
     for i in range(4):
         u[i] = y[ZO + Z_U + i]
+
+
+@jit
+def _first_order_derivative(y, ref, cp, dy, diag):
+    """States of the first-order ablation: zeta, int z1 and k_hat move; u and the
+    differentiator are unused."""
+    bsum, norm2, inv = _first_order_norms(y, ref, cp)
+    for i in range(4):
+        e, edot, mu, mudot, z1, s = _first_layer(y, ref, cp, i)
+        dy[ZO + Z_ZETA + i] = e
+        dy[ZO + Z_INT + i] = z1
+        dy[ZO + Z_U + i] = 0.0
+        dy[ZO + Z_RED0 + i] = 0.0
+        dy[ZO + Z_RED1 + i] = 0.0
+        dy[ZO + Z_K + i] = _adaptation(cp, i, y[ZO + Z_K + i], abs(s))
+        for k in range(N_DIAG // 4):
+            diag[4 * k + i] = 0.0
+        diag[D_E + i] = e
+        diag[D_EDOT + i] = edot
+        diag[D_Z1 + i] = z1
+        diag[D_S + i] = s
+        diag[D_SIGMA + i] = s
+        diag[D_MU + i] = mu
+        diag[D_MUDOT + i] = mudot
+        diag[D_ACC + i] = dy[6 + i]
+    diag[D_B] = bsum
+    diag[D_NORM2] = norm2
 
 
 @jit
@@ -300,6 +404,9 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     ``hold`` 0: evaluate sgn() here; 1: evaluate and store in ``sbuf``; 2: reuse ``sbuf``
     (sgn held over an RK4 step). ``cw`` is a 16-entry work array.
     """
+    if cp[C_SECOND_LAYER] == 0.0:
+        _first_order_derivative(y, ref, cp, dy, diag)
+        return
     m = C_MODEL
     jp_ix = cp[m + P_GYRO_X]
     jp_iy = cp[m + P_GYRO_Y]
@@ -345,7 +452,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
             if hold == 2:
                 sg = sbuf[4 + i]
             else:
-                sg = _sgn(err)
+                sg = sgn(err)
                 if hold == 1:
                     sbuf[4 + i] = sg
             lip = cp[C_LIP + i]
@@ -442,34 +549,18 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     gdot3 = -(trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) * cp[m + P_INV_MASS]
     cw[11] = -gdot3 * u3
 
-    law = int(cp[C_ALAW])
     for i in range(4):
         sigma = diag[D_SIGMA + i]
         if hold == 2:
             sg = sbuf[i]
         else:
-            sg = _sgn(sigma)
+            sg = sgn(sigma)
             if hold == 1:
                 sbuf[i] = sg
         khat = y[ZO + Z_K + i]
         bracket = cw[8 + i] + cw[12 + i] - khat * sg - use_un * bsum * sigma * inv_norm
         dy[ZO + Z_U + i] = bracket / cw[4 + i]
-        # Adaptation, eq. (42) and its bounded variants (NOTES item 11).
-        asig = abs(sigma)
-        v = cp[C_V + i]
-        if cp[C_USE_ADAPT] == 0.0:
-            dk = 0.0
-        elif law == 0:
-            dk = v * asig
-        elif law == 1:
-            dk = v * asig * _sgn(asig - cp[C_ATHR])
-            if khat <= cp[C_AFLOOR] and dk < 0.0:
-                dk = 0.0
-        elif law == 2:
-            dk = v * asig if asig > cp[C_ATHR] else 0.0
-        else:
-            dk = v * asig - cp[C_ALEAK] * (khat - cp[C_AFLOOR])
-        dy[ZO + Z_K + i] = dk
+        dy[ZO + Z_K + i] = _adaptation(cp, i, khat, abs(sigma))
 
     omega_dot = 0.0
     if int(cp[C_ORATE]) == 1:

@@ -1,4 +1,5 @@
-"""The interface every controller implements (a structural protocol, no base class needed)."""
+"""The interface every controller implements (a structural protocol, no base class needed),
+and the compiled pieces the model-based baselines share."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ from typing import Protocol
 
 import numpy as np
 
-from ..plant import CHANNELS
+from .._jit import jit
+from ..plant import CHANNELS, drift_and_gain
 
 #: Bounds shared by gain specifications: strictly positive, non-negative.
 POSITIVE = dict(low=0.0, low_open=True)
@@ -56,3 +58,57 @@ class Controller(Protocol):
 
     def to_dict(self) -> dict:
         """Parameters as given, for provenance and TOML output."""
+
+
+# ---- compiled helpers shared by the controllers -------------------------------------------
+@jit
+def sgn(v):
+    """sign(v) with sign(0) = 0."""
+    if v > 0.0:
+        return 1.0
+    if v < 0.0:
+        return -1.0
+    return 0.0
+
+
+@jit
+def held_sign(v, hold, sbuf, k):
+    """sgn(v) as the integrator asks for it: ``hold`` 2 reuses ``sbuf[k]`` (the sign held
+    over an RK4 step); otherwise it is evaluated and stored in ``sbuf[k]``, so a
+    controller's ``derivative`` sees the sign its ``output`` used at the same stage."""
+    if hold == 2:
+        return sbuf[k]
+    s = sgn(v)
+    sbuf[k] = s
+    return s
+
+
+@jit
+def saturation(v):
+    """sat(v) = v clipped to [-1, 1] (the boundary-layer replacement of sgn)."""
+    return min(1.0, max(-1.0, v))
+
+
+@jit
+def inputs_for_accelerations(y, trig, cp, m, a0, a1, a2, a3, u):
+    """Plant input u that gives the channel accelerations (a0..a3) on the design model
+    ``cp[m:]``: u_i = (a_i - f_i) / g_i with f, g of eq. (20).
+
+    The gyroscopic term's residual rotor speed Omega is taken as 0 (its value at hover):
+    Omega depends on u itself, and first-order baselines have no control state to take it
+    from, so its effect is left to their robustness like any other model error.
+    """
+    f0, f1, f2, f3, g0, g1, g2, g3 = drift_and_gain(y, 0.0, trig[1], trig[3], cp, m)
+    u[0] = (a0 - f0) / g0
+    u[1] = (a1 - f1) / g1
+    u[2] = (a2 - f2) / g2
+    u[3] = (a3 - f3) / g3
+
+
+@jit
+def linear_surface(y, ref, slope, i):
+    """First-order sliding surface of channel i: (e, e', s = e' + slope e, a_eq) where
+    a_eq = r'' - slope e' is the acceleration that holds s' = 0 (the equivalent control)."""
+    e = y[i] - ref[4 * i]
+    edot = y[6 + i] - ref[4 * i + 1]
+    return e, edot, edot + slope * e, ref[4 * i + 2] - slope * edot

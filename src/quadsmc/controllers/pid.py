@@ -124,7 +124,7 @@ def _command(y, ref, cp, i):
 
 
 @jit
-def output(t, y, ref, trig, cp, u):
+def output(t, y, ref, trig, cp, u, hold, sbuf):
     """u from the state and the reference (PID has feed-through of the reference);
     ``trig`` = (s phi, c phi, s theta, c theta) of the state, computed once by the kernel."""
     m = C_MODEL

@@ -1,0 +1,130 @@
+"""Adaptive first-order sliding mode with the gain law of Plestan et al. (2010).
+
+Plestan, Shtessel, Brégeault & Poznyak (2010), "New methodologies for adaptive sliding mode
+control", Int. J. Control 83(9), Sec. 3 (their eqs. 8-9), per channel on the design model
+of eq. (20), with e = y - r::
+
+    s   = e' + lambda e
+    a   = r'' - lambda e' - K sgn(s)
+    K'  = Kbar |s| sgn(|s| - eps)    if K > mu
+          mu                          if K <= mu   (keeps K positive)
+    u_i = (a - f_i) / g_i
+
+K grows until the sliding mode is established (|s| < eps) and then shrinks, so the gain is
+no larger than the perturbation needs; unlike the paper's eq. (42) it does not only grow.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .._jit import jit
+from .._schema import Spec
+from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
+from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
+                   inputs_for_accelerations, linear_surface)
+
+C_SLOPE, C_RATE, C_EPS, C_MU = 0, 4, 8, 12
+C_MODEL = 16
+N_CPARAM = C_MODEL + N_PLANT_PARAM
+ZO = N_STATE
+N_CSTATE = 4  # K, the adaptive switching gain, per channel
+N_DIAG = 16
+DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+
+SPECS = {
+    "slope": Spec("vec4", **POSITIVE),
+    "adaptation_rate": Spec("vec4", **POSITIVE),
+    "adaptation_threshold": Spec("vec4", **POSITIVE),
+    "gain_floor": Spec("vec4", **POSITIVE),
+    "initial_gain": Spec("vec4", **NONNEGATIVE),
+}
+
+
+@dataclass(frozen=True)
+class AdaptiveSlidingMode:
+    """Gains of the adaptive sliding-mode baseline. Channel order: roll, pitch, yaw,
+    altitude.
+
+    Attributes
+    ----------
+    slope : tuple of 4 float
+        lambda, 1/s, of s = e' + lambda e. Range (0, inf).
+    adaptation_rate : tuple of 4 float
+        Kbar, (unit/s^2) per (unit/s) per s: how fast K moves. Range (0, inf).
+    adaptation_threshold : tuple of 4 float
+        eps, unit of s (rad/s or m/s): K grows while |s| > eps and shrinks inside.
+        Range (0, inf).
+    gain_floor : tuple of 4 float
+        mu, unit/s^2: K is kept above it (and grows at rate mu below it). Range (0, inf).
+    initial_gain : tuple of 4 float
+        K(0), unit/s^2. Range [0, inf).
+
+    Defaults: lambda = 2 (as the other first-order baselines); Kbar = 50 (K reaches the
+    20 m/s^2 of the paper's d_z within a second at |s| ~ 0.5 m/s); eps = 0.01 rad/s and
+    0.05 m/s; mu = 0.1; K(0) = 1.
+    """
+
+    slope: tuple = (2.0, 2.0, 2.0, 2.0)
+    adaptation_rate: tuple = (50.0, 50.0, 50.0, 50.0)
+    adaptation_threshold: tuple = (0.01, 0.01, 0.01, 0.05)
+    gain_floor: tuple = (0.1, 0.1, 0.1, 0.1)
+    initial_gain: tuple = (1.0, 1.0, 1.0, 1.0)
+
+    name = "adaptive_smc"
+    kernel_id = 5
+    state_labels = tuple(f"k_adaptive_{c}" for c in CHANNELS)
+    specs = SPECS
+    tuning_space = {"slope": (0.2, 20.0, "log"), "adaptation_rate": (1.0, 500.0, "log"),
+                    "adaptation_threshold": (0.001, 0.5, "log")}
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self, model_params) -> np.ndarray:
+        cp = np.zeros(N_CPARAM)
+        for off, name in ((C_SLOPE, "slope"), (C_RATE, "adaptation_rate"),
+                          (C_EPS, "adaptation_threshold"), (C_MU, "gain_floor")):
+            cp[off:off + 4] = four_floats(getattr(self, name))
+        cp[C_MODEL:] = model_params.pack()
+        return cp
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        return np.array(four_floats(self.initial_gain))
+
+    def diagnostics(self, diags, signals) -> dict:
+        """Per channel e, e', the sliding variable s and the commanded acceleration."""
+        return channel_blocks(diags, DIAG_FIELDS)
+
+
+@jit
+def _command(y, ref, cp, i, hold, sbuf):
+    e, edot, s, a_eq = linear_surface(y, ref, cp[C_SLOPE + i], i)
+    return e, edot, s, a_eq - y[ZO + i] * held_sign(s, hold, sbuf, i)
+
+
+@jit
+def output(t, y, ref, trig, cp, u, hold, sbuf):
+    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0, hold, sbuf)[3],
+                             _command(y, ref, cp, 1, hold, sbuf)[3],
+                             _command(y, ref, cp, 2, hold, sbuf)[3],
+                             _command(y, ref, cp, 3, hold, sbuf)[3], u)
+
+
+@jit
+def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    """K' of Plestan et al.; sgn(s) reuses the sign ``output`` stored at this stage."""
+    for i in range(4):
+        e, edot, s, a = _command(y, ref, cp, i, 2, sbuf)
+        gain = y[ZO + i]
+        if gain > cp[C_MU + i]:
+            dy[ZO + i] = cp[C_RATE + i] * abs(s) * held_sign(abs(s) - cp[C_EPS + i], hold,
+                                                            sbuf, 4 + i)
+        else:
+            dy[ZO + i] = cp[C_MU + i]
+        diag[i] = e
+        diag[4 + i] = edot
+        diag[8 + i] = s
+        diag[12 + i] = a

@@ -1,0 +1,143 @@
+"""Backstepping and integral backstepping baselines, per channel on the design model.
+
+Backstepping as in Bouabdallah & Siegwart (2005), "Backstepping and sliding-mode techniques
+applied to an indoor micro quadrotor", ICRA, Sec. III-A (their eqs. 13-16 for roll);
+integral backstepping as in Bouabdallah & Siegwart (2007), "Full control of a quadrotor",
+IROS, Sec. IV (after Fang & Gao 2011 and Bouchoucha et al. 2011, who add the same integral
+of the tracking error to the virtual control). Written here with this package's error sign
+e = y - r (the papers use r - y) and the integral chi' = e::
+
+    alpha = r' - c1 e - lambda chi                  virtual rate (lambda = 0: backstepping)
+    z2    = y' - alpha = e' + c1 e + lambda chi     rate error
+    a     = r'' - c1 e' - lambda e - e - c2 z2      commanded channel acceleration
+    u_i   = (a - f_i) / g_i                         through the design model of eq. (20)
+
+With V = (e^2 + lambda chi^2 + z2^2) / 2 this gives V' = -c1 e^2 - c2 z2^2 on the design
+model, and the error obeys s^3 + (c1 + c2) s^2 + (1 + lambda + c1 c2) s + c2 lambda = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .._jit import jit
+from .._schema import Spec
+from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
+from .base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats, inputs_for_accelerations
+
+C_C1, C_C2, C_LAMBDA = 0, 4, 8
+C_MODEL = 12
+N_CPARAM = C_MODEL + N_PLANT_PARAM
+
+ZO = N_STATE
+N_CSTATE = 4  # chi = integral of e, per channel
+N_DIAG = 16
+DIAG_FIELDS = ("e", "edot", "rate_error", "accel_command")
+
+SPECS = {
+    "error_gain": Spec("vec4", **POSITIVE),
+    "rate_error_gain": Spec("vec4", **POSITIVE),
+}
+
+
+@dataclass(frozen=True)
+class Backstepping:
+    """Gains of the backstepping baseline. Channel order: roll, pitch, yaw, altitude.
+
+    Attributes
+    ----------
+    error_gain : tuple of 4 float
+        c1, 1/s: the virtual rate pulls the error back at this rate. Range (0, inf).
+    rate_error_gain : tuple of 4 float
+        c2, 1/s: decay rate of the rate error z2. Range (0, inf).
+
+    The defaults (c1 = c2 = 4) give s^2 + 8 s + 17: damping 0.97, natural frequency 4.1
+    rad/s, the bandwidth of the PID baseline's defaults.
+    """
+
+    error_gain: tuple = (4.0, 4.0, 4.0, 4.0)
+    rate_error_gain: tuple = (4.0, 4.0, 4.0, 4.0)
+
+    name = "backstepping"
+    kernel_id = 2
+    state_labels = tuple(f"chi_{c}" for c in CHANNELS)
+    specs = SPECS
+    #: Tuning ranges (low, high, scale) per channel entry, for ``quadsmc tune``.
+    tuning_space = {"error_gain": (0.2, 40.0, "log"), "rate_error_gain": (0.2, 40.0, "log")}
+
+    def _integral(self):
+        return (0.0, 0.0, 0.0, 0.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self, model_params) -> np.ndarray:
+        cp = np.zeros(N_CPARAM)
+        cp[C_C1:C_C1 + 4] = four_floats(self.error_gain)
+        cp[C_C2:C_C2 + 4] = four_floats(self.rate_error_gain)
+        cp[C_LAMBDA:C_LAMBDA + 4] = four_floats(self._integral())
+        cp[C_MODEL:] = model_params.pack()
+        return cp
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        return np.zeros(N_CSTATE)
+
+    def diagnostics(self, diags, signals) -> dict:
+        """Per channel e, e', the rate error z2 and the commanded acceleration."""
+        return channel_blocks(diags, DIAG_FIELDS)
+
+
+@dataclass(frozen=True)
+class IntegralBackstepping(Backstepping):
+    """Gains of the integral backstepping baseline (Bouabdallah & Siegwart 2007).
+
+    Attributes
+    ----------
+    error_gain, rate_error_gain : tuple of 4 float
+        c1, c2 as in :class:`Backstepping`, 1/s. Range (0, inf).
+    integral_gain : tuple of 4 float
+        lambda, 1/s^2: weight of the error integral in the virtual rate. Range [0, inf).
+
+    The defaults (c1 = c2 = 4, lambda = 2) give s^3 + 8 s^2 + 19 s + 8, roots -0.5 and
+    -3.75 +/- 1.6 i: the integral removes a constant disturbance's offset in ~6 s.
+    """
+
+    integral_gain: tuple = (2.0, 2.0, 2.0, 2.0)
+
+    name = "integral_backstepping"
+    specs = SPECS | {"integral_gain": Spec("vec4", **NONNEGATIVE)}
+    tuning_space = Backstepping.tuning_space | {"integral_gain": (0.05, 20.0, "log")}
+
+    def _integral(self):
+        return self.integral_gain
+
+
+@jit
+def _command(y, ref, cp, i):
+    e = y[i] - ref[4 * i]
+    edot = y[6 + i] - ref[4 * i + 1]
+    c1 = cp[C_C1 + i]
+    lam = cp[C_LAMBDA + i]
+    z2 = edot + c1 * e + lam * y[ZO + i]
+    a = ref[4 * i + 2] - c1 * edot - lam * e - e - cp[C_C2 + i] * z2
+    return e, edot, z2, a
+
+
+@jit
+def output(t, y, ref, trig, cp, u, hold, sbuf):
+    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0)[3],
+                             _command(y, ref, cp, 1)[3], _command(y, ref, cp, 2)[3],
+                             _command(y, ref, cp, 3)[3], u)
+
+
+@jit
+def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    for i in range(4):
+        e, edot, z2, a = _command(y, ref, cp, i)
+        dy[ZO + i] = e
+        diag[i] = e
+        diag[4 + i] = edot
+        diag[8 + i] = z2
+        diag[12 + i] = a

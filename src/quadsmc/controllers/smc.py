@@ -1,0 +1,135 @@
+"""Conventional first-order sliding-mode baseline, with sgn or with a boundary layer.
+
+Bouabdallah & Siegwart (2005), "Backstepping and sliding-mode techniques applied to an
+indoor micro quadrotor", ICRA, Sec. III-B (their eqs. 20-23): per channel, on the design
+model of eq. (20), with e = y - r::
+
+    s   = e' + lambda e                            sliding surface
+    s'  = -k sgn(s) - q s                          reaching law
+    a   = r'' - lambda e' - k sgn(s) - q s         commanded channel acceleration
+    u_i = (a - f_i) / g_i
+
+With a boundary layer (Slotine & Li 1991, Sec. 7.2), sgn(s) becomes sat(s / phi): no
+chattering, but inside the layer only the linear gain k / phi acts, so the error is no
+longer driven exactly to zero. The switching is in u itself: the discontinuity the paper's
+controller moves into u'.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .._jit import jit
+from .._schema import Spec
+from ..plant import N_PLANT_PARAM
+from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
+                   inputs_for_accelerations, linear_surface, saturation)
+
+C_SLOPE, C_K, C_Q, C_PHI = 0, 4, 8, 12
+C_MODEL = 16
+N_CPARAM = C_MODEL + N_PLANT_PARAM
+N_CSTATE = 0
+N_DIAG = 16
+DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+
+SPECS = {
+    "slope": Spec("vec4", **POSITIVE),
+    "switching_gain": Spec("vec4", **NONNEGATIVE),
+    "reaching_gain": Spec("vec4", **NONNEGATIVE),
+    "boundary_layer": Spec("vec4", **NONNEGATIVE),
+}
+
+
+@dataclass(frozen=True)
+class SlidingMode:
+    """Gains of the first-order sliding-mode baseline with sgn(s). Channel order: roll,
+    pitch, yaw, altitude.
+
+    Attributes
+    ----------
+    slope : tuple of 4 float
+        lambda, 1/s: on s = 0 the error decays as exp(-lambda t). Range (0, inf).
+    switching_gain : tuple of 4 float
+        k, channel acceleration (rad/s^2 or m/s^2): must exceed the bound of the matched
+        uncertainty and disturbance for sliding. Range [0, inf).
+    reaching_gain : tuple of 4 float
+        q, 1/s: proportional part of the reaching law. Range [0, inf).
+    boundary_layer : tuple of 4 float
+        phi, unit of s (rad/s or m/s): half-width of the layer where sat(s/phi) replaces
+        sgn(s); 0 keeps sgn. Range [0, inf).
+
+    Defaults: lambda = 2 (the paper's alpha on pitch and yaw), q = 2; k = 2 rad/s^2 on the
+    attitude channels (the paper's Delta f = sin(rate) is bounded by 1) and 25 m/s^2 on
+    altitude (above the paper's d_z amplitude, 20 m/s^2).
+    """
+
+    slope: tuple = (2.0, 2.0, 2.0, 2.0)
+    switching_gain: tuple = (2.0, 2.0, 2.0, 25.0)
+    reaching_gain: tuple = (2.0, 2.0, 2.0, 2.0)
+    boundary_layer: tuple = (0.0, 0.0, 0.0, 0.0)
+
+    name = "smc"
+    kernel_id = 3
+    state_labels = ()
+    specs = SPECS
+    tuning_space = {"slope": (0.2, 20.0, "log"), "switching_gain": (0.1, 60.0, "log"),
+                    "reaching_gain": (0.05, 20.0, "log")}
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self, model_params) -> np.ndarray:
+        cp = np.zeros(N_CPARAM)
+        for off, name in ((C_SLOPE, "slope"), (C_K, "switching_gain"),
+                          (C_Q, "reaching_gain"), (C_PHI, "boundary_layer")):
+            cp[off:off + 4] = four_floats(getattr(self, name))
+        cp[C_MODEL:] = model_params.pack()
+        return cp
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        return np.zeros(N_CSTATE)
+
+    def diagnostics(self, diags, signals) -> dict:
+        """Per channel e, e', the sliding variable s and the commanded acceleration."""
+        return channel_blocks(diags, DIAG_FIELDS)
+
+
+@dataclass(frozen=True)
+class BoundaryLayerSlidingMode(SlidingMode):
+    """:class:`SlidingMode` with a boundary layer by default: phi = 0.05 rad/s on the
+    attitude channels and 0.5 m/s on altitude (inside it the linear gains k/phi are 40 and
+    50 1/s, ten times the slope, so the layer is thin compared with the error dynamics)."""
+
+    boundary_layer: tuple = (0.05, 0.05, 0.05, 0.5)
+
+    name = "smc_boundary_layer"
+    tuning_space = SlidingMode.tuning_space | {"boundary_layer": (0.005, 2.0, "log")}
+
+
+@jit
+def _command(y, ref, cp, i, hold, sbuf):
+    e, edot, s, a_eq = linear_surface(y, ref, cp[C_SLOPE + i], i)
+    phi = cp[C_PHI + i]
+    switch = saturation(s / phi) if phi > 0.0 else held_sign(s, hold, sbuf, i)
+    return e, edot, s, a_eq - cp[C_K + i] * switch - cp[C_Q + i] * s
+
+
+@jit
+def output(t, y, ref, trig, cp, u, hold, sbuf):
+    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0, hold, sbuf)[3],
+                             _command(y, ref, cp, 1, hold, sbuf)[3],
+                             _command(y, ref, cp, 2, hold, sbuf)[3],
+                             _command(y, ref, cp, 3, hold, sbuf)[3], u)
+
+
+@jit
+def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    """No states; the diagnostics reuse the signs ``output`` stored at this stage."""
+    for i in range(4):
+        e, edot, s, a = _command(y, ref, cp, i, 2, sbuf)
+        diag[i] = e
+        diag[4 + i] = edot
+        diag[8 + i] = s
+        diag[12 + i] = a

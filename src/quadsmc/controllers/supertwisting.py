@@ -1,0 +1,118 @@
+"""Super-twisting (second-order sliding-mode) baseline.
+
+Derafa, Benallegue & Fridman (2012), "Super twisting control algorithm for the attitude
+tracking of a four rotors UAV", J. Franklin Inst. 349(2), Sec. 4 (their eqs. 25-28, the
+algorithm of Levant 1993), applied per channel on the design model of eq. (20), with
+e = y - r::
+
+    s   = e' + lambda e
+    a   = r'' - lambda e' - k1 |s|^(1/2) sgn(s) + w,     w' = -k2 sgn(s)
+    u_i = (a - f_i) / g_i
+
+u is continuous (the switching sits in w'), and s = s' = 0 is reached in finite time when
+the derivative of the matched perturbation is bounded by L and the gains satisfy, e.g.,
+k1 = 1.5 sqrt(L), k2 = 1.1 L (Levant 1998, "Robust exact differentiation").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .._jit import jit
+from .._schema import Spec
+from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
+from .base import (POSITIVE, channel_blocks, four_floats, held_sign, inputs_for_accelerations,
+                   linear_surface)
+
+C_SLOPE, C_K1, C_K2 = 0, 4, 8
+C_MODEL = 12
+N_CPARAM = C_MODEL + N_PLANT_PARAM
+ZO = N_STATE
+N_CSTATE = 4  # w, the integral part, per channel
+N_DIAG = 16
+DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+
+SPECS = {
+    "slope": Spec("vec4", **POSITIVE),
+    "sqrt_gain": Spec("vec4", **POSITIVE),
+    "integral_gain": Spec("vec4", **POSITIVE),
+}
+
+#: Bounds L of the perturbation's derivative behind the default gains: 10 rad/s^3 on the
+#: attitude channels (sin(rate) with angular accelerations of a few rad/s^2), 25 m/s^3 on
+#: altitude (the paper's d_z = 20 sin t has a derivative of at most 20).
+DEFAULT_LIPSCHITZ = (10.0, 10.0, 10.0, 25.0)
+
+
+@dataclass(frozen=True)
+class SuperTwisting:
+    """Gains of the super-twisting baseline. Channel order: roll, pitch, yaw, altitude.
+
+    Attributes
+    ----------
+    slope : tuple of 4 float
+        lambda, 1/s, of s = e' + lambda e. Range (0, inf).
+    sqrt_gain : tuple of 4 float
+        k1, (unit/s^2) / (unit/s)^(1/2). Range (0, inf).
+    integral_gain : tuple of 4 float
+        k2, unit/s^3. Range (0, inf).
+
+    Defaults: lambda = 2 and k1 = 1.5 sqrt(L), k2 = 1.1 L with L of
+    :data:`DEFAULT_LIPSCHITZ`.
+    """
+
+    slope: tuple = (2.0, 2.0, 2.0, 2.0)
+    sqrt_gain: tuple = tuple(1.5 * math.sqrt(v) for v in DEFAULT_LIPSCHITZ)
+    integral_gain: tuple = tuple(1.1 * v for v in DEFAULT_LIPSCHITZ)
+
+    name = "super_twisting"
+    kernel_id = 4
+    state_labels = tuple(f"w_{c}" for c in CHANNELS)
+    specs = SPECS
+    tuning_space = {"slope": (0.2, 20.0, "log"), "sqrt_gain": (0.1, 50.0, "log"),
+                    "integral_gain": (0.1, 200.0, "log")}
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self, model_params) -> np.ndarray:
+        cp = np.zeros(N_CPARAM)
+        cp[C_SLOPE:C_SLOPE + 4] = four_floats(self.slope)
+        cp[C_K1:C_K1 + 4] = four_floats(self.sqrt_gain)
+        cp[C_K2:C_K2 + 4] = four_floats(self.integral_gain)
+        cp[C_MODEL:] = model_params.pack()
+        return cp
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        return np.zeros(N_CSTATE)
+
+    def diagnostics(self, diags, signals) -> dict:
+        """Per channel e, e', the sliding variable s and the commanded acceleration."""
+        return channel_blocks(diags, DIAG_FIELDS)
+
+
+@jit
+def _command(y, ref, cp, i):
+    e, edot, s, a_eq = linear_surface(y, ref, cp[C_SLOPE + i], i)
+    return e, edot, s, a_eq - cp[C_K1 + i] * math.copysign(math.sqrt(abs(s)), s) + y[ZO + i]
+
+
+@jit
+def output(t, y, ref, trig, cp, u, hold, sbuf):
+    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0)[3],
+                             _command(y, ref, cp, 1)[3], _command(y, ref, cp, 2)[3],
+                             _command(y, ref, cp, 3)[3], u)
+
+
+@jit
+def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+    for i in range(4):
+        e, edot, s, a = _command(y, ref, cp, i)
+        dy[ZO + i] = -cp[C_K2 + i] * held_sign(s, hold, sbuf, i)
+        diag[i] = e
+        diag[4 + i] = edot
+        diag[8 + i] = s
+        diag[12 + i] = a
