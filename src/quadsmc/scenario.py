@@ -311,8 +311,40 @@ def builtin_scenarios() -> dict:
     return out
 
 
-def read_scenario_file(name_or_path: str) -> dict:
-    """Raw configuration of a built-in scenario name or a TOML file path."""
+def read_scenario_file(name_or_path: str, _chain=()) -> dict:
+    """Raw configuration of a built-in scenario name or a TOML file path.
+
+    A file may start from another scenario with ``extends = "NAME_OR_PATH"`` (a relative
+    path is taken from the file's folder): its tables are merged field by field into the
+    base's, and an array it gives (``[[disturbance]]``, ``[[reference]]``, a vec4)
+    replaces the base's whole array, so ``disturbance = []`` removes every disturbance.
+    """
+    raw = _read_one(name_or_path)
+    base = raw.pop("extends", None)
+    if base is None:
+        return raw
+    if not isinstance(base, str):
+        raise ConfigError(f"extends = {base!r} in {name_or_path!r} must be a scenario name or "
+                          "a .toml path")
+    here = Path(name_or_path)
+    if base.endswith(".toml") and not Path(base).is_absolute() and here.suffix == ".toml":
+        base = str(here.parent / base)
+    chain = _chain + (name_or_path,)
+    if base in chain or len(chain) > 8:
+        raise ConfigError(f"extends: scenario {name_or_path!r} extends itself through "
+                          f"{' -> '.join(chain + (base,))}")
+    return _merge(read_scenario_file(base, chain), raw)
+
+
+def _merge(base: dict, top: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+            else copy.deepcopy(v)
+    return out
+
+
+def _read_one(name_or_path: str) -> dict:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
