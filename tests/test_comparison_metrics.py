@@ -1,0 +1,193 @@
+"""Comparison metrics (issue 3): high-frequency control power, sign changes of u-dot,
+reaching times of the sliding variable, rotor-thrust extremes, and their wiring into
+channel_metrics / vehicle_metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+import quadsmc
+from quadsmc.metrics import (COMPARISON_METRICS, METRICS, TRACKING_METRICS, VEHICLE_METRICS,
+                             channel_metrics, channel_reaching_times, hf_power, jsonable,
+                             min_rotor_thrust, peak_rotor_thrust, reaching_times,
+                             sign_changes_per_s, transient_instants, vehicle_metrics)
+
+CHANNELS = ("roll", "pitch", "yaw", "altitude")
+OLD_KEYS = ("rmse", "iae", "ise", "itae", "max_abs_error", "settling_time", "overshoot",
+            "control_energy", "control_tv", "control_rate_tv")
+NEW_KEYS = ("hf_power", "hf_power_fraction", "udot_sign_changes_per_s", "reaching_time")
+
+
+@pytest.fixture(scope="module")
+def short_paper():
+    """The paper scenario cut to its first 10 s (initial reaching, climb and roll start)."""
+    r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=10"]))
+    assert r.status == "ok", r.message
+    return r
+
+
+# ------------------------------------------------------------------ hf_power
+def _two_sines(a1=1.0, a50=0.2, offset=0.0, fs=500.0, span=10.0):
+    t = np.arange(int(span * fs)) / fs
+    return t, offset + a1 * np.sin(2 * np.pi * 1.0 * t) + a50 * np.sin(2 * np.pi * 50.0 * t + 0.3)
+
+
+def test_hf_power_of_two_sines_is_the_fast_sines_power():
+    """Above 10 Hz, 1 Hz + 50 Hz sines hold the 50 Hz sine's power A^2/2, and the fraction
+    is A50^2 / (A1^2 + A50^2), each within 3 %."""
+    a1, a50 = 1.0, 0.2
+    t, u = _two_sines(a1, a50)
+    p = hf_power(t, u, cutoff_hz=10.0)
+    assert p.power == pytest.approx(a50 ** 2 / 2, rel=0.03)
+    assert p.fraction == pytest.approx(a50 ** 2 / (a1 ** 2 + a50 ** 2), rel=0.03)
+    power, fraction = p  # unpacks as a pair
+    assert (power, fraction) == (p.power, p.fraction)
+
+
+def test_hf_power_ignores_the_mean_and_where_the_cutoff_sits_between_the_sines():
+    t, u = _two_sines()
+    ref = hf_power(t, u, 10.0)
+    shifted = hf_power(t, u + 6.4, 10.0)  # e.g. the hover thrust's offset
+    assert shifted.power == pytest.approx(ref.power, rel=1e-6)
+    assert shifted.fraction == pytest.approx(ref.fraction, rel=1e-6)
+    assert hf_power(t, u, 30.0).power == pytest.approx(ref.power, rel=0.01)
+    assert hf_power(t, u, 60.0).power < 1e-3 * ref.power  # nothing above 60 Hz
+
+
+def test_hf_power_edge_cases():
+    t = np.arange(1000) / 500.0
+    assert all(math.isnan(v) for v in hf_power(t, np.sin(t), cutoff_hz=250.0))  # >= Nyquist
+    const = hf_power(t, np.full_like(t, 6.37) + 1e-15 * np.sin(900 * t))
+    assert const.power < 1e-25 and math.isnan(const.fraction)
+    with pytest.raises(ValueError):
+        hf_power(np.r_[t[:10], t[11:]], np.r_[t[:10], t[11:]])  # not uniformly sampled
+    short = hf_power(t[:100], np.sin(2 * np.pi * 50 * t[:100]))  # 0.2 s: one segment
+    assert short.power == pytest.approx(0.5, rel=0.05)
+
+
+# ------------------------------------------------------------------ sign changes
+def test_sign_changes_of_a_5hz_sine_are_ten_per_second():
+    t = np.arange(5000) / 500.0
+    assert sign_changes_per_s(t, np.sin(2 * np.pi * 5 * t)) == pytest.approx(10.0, rel=0.02)
+
+
+def test_sign_changes_skip_zeros_and_rounding_dither():
+    t = np.linspace(0.0, 4.0, 9)
+    # Exact zeros and values below 1e-9 of the peak carry no sign: +, (dither), + is none.
+    assert sign_changes_per_s(t, [1, 0, 1e-12, -1e-12, 0, 1, 0, -1, -1]) == 0.25
+    assert sign_changes_per_s(t, np.zeros(9)) == 0.0
+    assert sign_changes_per_s(t, [1e-12, -1e-12] * 4 + [1e-12], abs_tol=1e-10) == 0.0
+    assert sign_changes_per_s(t, [1e-12, -1e-12] * 4 + [1e-12]) == 2.0  # no abs_tol given
+
+
+# ------------------------------------------------------------------ reaching times
+def test_reaching_time_of_exponential_decays_is_analytic():
+    """Two transients, each followed by an exponential decay of |s|: each reaching time is
+    tau ln(peak / band) to one sample, with the band relative to each segment's peak."""
+    dt = 1e-3
+    t = np.arange(0, 10 + dt / 2, dt)
+    s = np.where(t < 6.0, 3.0 * np.exp(-(t - 1.0) / 0.5), -5.0 * np.exp(-(t - 6.0) / 0.3))
+    s[t < 1.0] = 0.0
+    times = reaching_times(t, s, [6.0, 1.0], rel_band=1e-2, band_floor=0.0)  # unsorted
+    expect = [0.5 * math.log(100.0), 0.3 * math.log(100.0)]
+    assert times == pytest.approx(expect, abs=dt + 1e-9)
+    assert np.all(times >= np.array(expect) - 1e-9)  # never before the analytic entry
+    # An absolute band: |s| = 0.1 is reached tau ln(peak / 0.1) after each transient.
+    assert reaching_times(t, s, [1.0, 6.0], band=0.1) == pytest.approx(
+        [0.5 * math.log(30.0), 0.3 * math.log(50.0)], abs=dt + 1e-9)
+
+
+def test_reaching_time_is_nan_when_never_reached_and_zero_when_never_left():
+    dt = 1e-3
+    t = np.arange(0, 5 + dt / 2, dt)
+    assert math.isnan(reaching_times(t, np.ones_like(t), [0.0])[0])  # stays at its peak
+    slow = np.exp(-t / 10.0)  # needs 46 s to reach 1 % of its peak: interrupted at 2 s
+    got = reaching_times(t, slow, [0.0, 2.0], rel_band=1e-2, band_floor=0.0)
+    assert math.isnan(got[0]) and math.isnan(got[1])
+    # Sigma held on the surface (chattering below the floor) reads 0 s.
+    assert reaching_times(t, 1e-3 * np.sin(700 * t), [0.0, 2.5]).tolist() == [0.0, 0.0]
+    with pytest.raises(ValueError):
+        reaching_times(t, slow, [6.0])
+
+
+# ------------------------------------------------------------------ the paper run
+def test_paper_run_reaches_on_every_channel(short_paper):
+    """The first 10 s of Section 5: transients at 0 (start) and 7 s (climb, roll sinusoid);
+    sigma comes back to its band after each on every channel (eq. 35's second layer reaches
+    in finite time), the initial reach of roll taking longest (|sigma(0)| ~ 22)."""
+    assert transient_instants(short_paper).tolist() == [0.0, 7.0]
+    for c in CHANNELS:
+        instants, times = channel_reaching_times(short_paper, c)
+        assert instants.tolist() == [0.0, 7.0]
+        assert np.all(np.isfinite(times)) and np.all((times >= 0) & (times < 7.0)), (c, times)
+    m = channel_metrics(short_paper)
+    for c in CHANNELS:
+        assert math.isfinite(m[c]["reaching_time"])
+        assert m[c]["reaching_time"] == np.max(channel_reaching_times(short_paper, c)[1])
+    assert m["roll"]["reaching_time"] > 1.0  # |sigma_roll(0)| ~ 22 takes about 2 s
+
+
+def test_paper_run_rotor_thrusts(short_paper, paper_result):
+    p = short_paper.scenario.plant
+    hover = p.mass * p.gravity / 4
+    v = vehicle_metrics(short_paper)
+    assert set(v) == set(VEHICLE_METRICS)
+    assert hover < v["peak_rotor_thrust"] < p.mass * p.gravity  # one rotor < whole weight
+    assert 0 < v["min_rotor_thrust"] < hover
+    thrusts = np.column_stack([short_paper[f"thrust_{j}"] for j in range(1, 5)])
+    assert v["peak_rotor_thrust"] == thrusts.max() == peak_rotor_thrust(short_paper)
+    assert v["min_rotor_thrust"] == thrusts.min() == min_rotor_thrust(short_paper)
+    # The whole run asks for negative thrust (the unsaturated model; d_z of eq. 63 and the
+    # return): the minimum shows it, the first 10 s do not.
+    assert min_rotor_thrust(paper_result) < 0 < min_rotor_thrust(paper_result, (0.0, 10.0))
+
+
+def test_channel_metrics_keys_and_json(short_paper):
+    """The JSON contract: every old key kept, the new ones added, all in METRICS."""
+    assert METRICS[:len(OLD_KEYS)] == OLD_KEYS == TRACKING_METRICS
+    assert set(NEW_KEYS) <= set(METRICS) and set(NEW_KEYS) <= set(COMPARISON_METRICS)
+    m = channel_metrics(short_paper, (0.0, 10.0))
+    assert set(m) == set(CHANNELS)
+    for c in CHANNELS:
+        assert set(m[c]) == set(METRICS) == set(OLD_KEYS) | set(NEW_KEYS)
+        assert m[c]["hf_power"] >= 0 and 0 <= m[c]["hf_power_fraction"] <= 1
+        # The proposed controller switches k_hat sgn(sigma) in u-dot: it changes sign often.
+        assert m[c]["udot_sign_changes_per_s"] > 0
+    json.dumps(jsonable(m), allow_nan=False)
+
+
+def test_window_end_on_a_transient_is_not_charged_to_the_previous_one(paper_result):
+    """In the 20-30 s window (d_z of eq. 63) the sample at 30 s already belongs to d_z
+    switching off: the altitude reaching time is the full run's for the 20 s transient."""
+    m = channel_metrics(paper_result, (20.0, 30.0))
+    instants, times = channel_reaching_times(paper_result, "altitude")
+    assert instants.tolist() == [0.0, 7.0, 20.0, 30.0]
+    assert m["altitude"]["reaching_time"] == pytest.approx(times[2], abs=1e-12)
+    assert 0 < times[2] < 10.0
+
+
+def test_fallbacks_without_udot_or_sliding_variable(short_paper):
+    """A controller without u-dot or sliding signals (e.g. the PID baseline): u-dot is the
+    finite difference of the input (a constant input has no sign changes, even with rounding
+    noise) and the reaching time is NaN."""
+    sig = {k: v for k, v in short_paper.signals.items()
+           if not k.startswith(("udot_", "sigma_", "sliding_"))}
+    t = short_paper.t
+    sig["yaw_torque"] = np.full_like(t, 0.02) * (1 + 4e-16 * np.sin(1e3 * t))  # rounding
+    sig["roll_torque"] = 0.01 * np.sin(2 * np.pi * 5 * t)
+    bare = dataclasses.replace(short_paper, signals=sig)
+    m = channel_metrics(bare)
+    assert m["yaw"]["udot_sign_changes_per_s"] == 0.0
+    assert m["roll"]["udot_sign_changes_per_s"] == pytest.approx(10.0, rel=0.02)
+    assert all(math.isnan(m[c]["reaching_time"]) for c in CHANNELS)
+    assert all(math.isnan(m[c]["control_rate_tv"]) for c in CHANNELS)
+    # A sliding_* signal is preferred over sigma_*.
+    sig2 = dict(short_paper.signals, sliding_pitch=np.zeros_like(t))
+    m2 = channel_metrics(dataclasses.replace(short_paper, signals=sig2))
+    assert m2["pitch"]["reaching_time"] == 0.0
+    assert m2["roll"]["reaching_time"] == channel_metrics(short_paper)["roll"]["reaching_time"]
