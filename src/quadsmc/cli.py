@@ -40,6 +40,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quick", action="store_true",
                      help="only the scenario itself: no other acceleration sources, no "
                           "step-size study, no scipy cross-check")
+    run.add_argument("--gains", metavar="FILE.toml",
+                     help="run with the controller table of a gains file (as written by "
+                          "'quadsmc tune'), replacing the scenario's [controller]")
     run.add_argument("--scipy-seconds", type=float, default=2.0, metavar="T",
                      help="horizon of the scipy cross-check in s (0 skips it; default 2)")
 
@@ -49,6 +52,34 @@ def _parser() -> argparse.ArgumentParser:
     met.add_argument("dir", help="directory written by 'quadsmc run'")
     met.add_argument("--window", metavar="T0:T1",
                      help="time window in s (default: the whole run)")
+
+    cmp_ = sub.add_parser(
+        "compare", help="run a scenario under several controllers; write a metrics table, "
+                        "overlay plots and a ranking report",
+        description="Run SCENARIO under each controller (batched on the compiled engine) and "
+                    "write metrics.csv, table.md, metrics.json, figures/ and report.md into "
+                    "DIR. Without --controllers every controller runs: the proposed one with "
+                    "the scenario's gains, its ablations, and every baseline with the tuned "
+                    "gains shipped with quadsmc.")
+    cmp_.add_argument("scenario", help="built-in scenario name or a TOML file")
+    cmp_.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    cmp_.add_argument("--controllers", metavar="A,B,...",
+                      help="comma-separated comparison entries (default: all); see "
+                           "'quadsmc controllers'")
+    cmp_.add_argument("--gains", action="append", default=[], metavar="FILE.toml",
+                      help="gains file (as written by 'quadsmc tune') for its controller, "
+                           "replacing the shipped gains (repeatable)")
+    cmp_.add_argument("--sweep", metavar="FIELD=V1,V2,...",
+                      help="run every controller at each value of a scenario field, e.g. "
+                           "disturbance.3.amplitude=0,10,20,30")
+    cmp_.add_argument("--window", metavar="T0:T1",
+                      help="metrics window in s (default: the scenario's report window)")
+    _add_set(cmp_)
+
+    ctl = sub.add_parser("controllers", help="list the controllers and ablations to compare",
+                         description="List every comparison entry and where its gains "
+                                     "come from.")
+    ctl.set_defaults()
 
     sc = sub.add_parser("scenarios", help="list the built-in scenarios",
                         description="List the scenarios shipped with quadsmc.")
@@ -124,9 +155,27 @@ def _dispatch(args, argv) -> int:
         result = Result.load(args.dir)
         print(json.dumps(jsonable(channel_metrics(result, window)), indent=2))
         return 0
+    if args.command == "controllers":
+        from .comparison import ABLATIONS, controller_names, shipped_gains
+        from .controllers import CONTROLLERS
+
+        for name in controller_names():
+            if name in ABLATIONS:
+                what = ABLATIONS[name][1]
+            else:
+                what = CONTROLLERS[name].title + (
+                    "  [tuned gains shipped]" if shipped_gains(name) else "")
+            print(f"{name:24s} {what}")
+        return 0
+    if args.command == "compare":
+        return _compare(args, argv)
     if args.command == "run":
         # Validate everything before any work starts.
         scenario = sc.load_scenario(args.scenario, args.set)
+        if args.gains:
+            from .tuning import load_gains
+
+            scenario = scenario.with_controller(load_gains(args.gains))
         if args.method:
             scenario = scenario.with_overrides([f"solver.method={args.method}"])
         if args.scipy_seconds < 0:
@@ -158,6 +207,39 @@ def _dispatch(args, argv) -> int:
             return _fail(names, EXIT_DIVERGED)
         return 0
     raise AssertionError(args.command)
+
+
+def _compare(args, argv) -> int:
+    from . import scenario as sc
+    from .compare_report import write_comparison
+    from .comparison import compare, parse_controllers, parse_sweep
+
+    scenario = sc.load_scenario(args.scenario, args.set)
+    names = parse_controllers(args.controllers)
+    gains = {}
+    for path in args.gains:
+        from .tuning import load_gains
+
+        table = load_gains(path)
+        gains[table["kind"]] = table
+    sweep = parse_sweep(args.sweep)
+    if sweep:
+        for v in sweep[1]:  # validate every value before the first run
+            scenario.with_overrides([f"{sweep[0]}={v}"])
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {args.out!r} exists and is not a directory")
+    log = lambda m: print(m, file=sys.stderr)  # noqa: E731
+    comp = compare(scenario, names, gains=gains, sweep=sweep, window=_window(args.window),
+                   log=log)
+    command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    write_comparison(comp, out, command=command, log=log)
+    print(f"wrote {out}/report.md, table.md, metrics.csv, metrics.json, figures/",
+          file=sys.stderr)
+    bad = [r for r in comp.rows if r["status"] != "ok"]
+    for r in bad:
+        print(f"quadsmc: note: {r['controller']} diverged: {r['message']}", file=sys.stderr)
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -74,6 +74,7 @@ class AdaptiveSlidingMode:
     initial_gain: tuple = (1.0, 1.0, 1.0, 1.0)
 
     name = "adaptive_smc"
+    title = "adaptive sliding mode, Plestan et al. (2010) gain law"
     kernel_id = 5
     state_labels = tuple(f"k_adaptive_{c}" for c in CHANNELS)
     specs = SPECS

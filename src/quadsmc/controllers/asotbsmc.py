@@ -226,6 +226,7 @@ class ASOTBSMC:
     lyapunov_gamma: tuple = (1.0, 1.0, 1.0, 1.0)
 
     name = "asotbsmc"
+    title = "adaptive second-order terminal backstepping sliding mode (the paper)"
     kernel_id = 0
     state_labels = None  # set below the class (needs the module constants)
 

@@ -61,6 +61,7 @@ class Backstepping:
     rate_error_gain: tuple = (4.0, 4.0, 4.0, 4.0)
 
     name = "backstepping"
+    title = "backstepping (Bouabdallah & Siegwart 2005)"
     kernel_id = 2
     state_labels = tuple(f"chi_{c}" for c in CHANNELS)
     specs = SPECS
@@ -107,6 +108,7 @@ class IntegralBackstepping(Backstepping):
     integral_gain: tuple = (2.0, 2.0, 2.0, 2.0)
 
     name = "integral_backstepping"
+    title = "integral backstepping (Bouabdallah & Siegwart 2007)"
     specs = SPECS | {"integral_gain": Spec("vec4", **NONNEGATIVE)}
     tuning_space = Backstepping.tuning_space | {"integral_gain": (0.05, 20.0, "log")}
 

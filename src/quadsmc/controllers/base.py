@@ -34,6 +34,8 @@ class Controller(Protocol):
     ----------
     name : str
         Registry name, as written in a scenario's ``controller.kind``.
+    title : str
+        One line saying what it is (and its source), for listings and reports.
     kernel_id : int
         Branch of :mod:`quadsmc.controllers._dispatch` that evaluates it.
     state_labels : tuple of str
@@ -43,6 +45,7 @@ class Controller(Protocol):
     """
 
     name: str
+    title: str
     kernel_id: int
     state_labels: tuple
     specs: dict

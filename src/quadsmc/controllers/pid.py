@@ -86,6 +86,7 @@ class PID:
     tilt_compensation: bool = True
 
     name = "pid"
+    title = "PID per channel, gravity feed-forward and tilt compensation"
     kernel_id = 1
     state_labels = tuple(f"zeta_{c}" for c in CHANNELS)
     specs = SPECS

@@ -71,6 +71,7 @@ class SlidingMode:
     boundary_layer: tuple = (0.0, 0.0, 0.0, 0.0)
 
     name = "smc"
+    title = "first-order sliding mode with sgn (Bouabdallah & Siegwart 2005)"
     kernel_id = 3
     state_labels = ()
     specs = SPECS
@@ -105,6 +106,7 @@ class BoundaryLayerSlidingMode(SlidingMode):
     boundary_layer: tuple = (0.05, 0.05, 0.05, 0.5)
 
     name = "smc_boundary_layer"
+    title = "first-order sliding mode with a boundary layer (sat)"
     tuning_space = SlidingMode.tuning_space | {"boundary_layer": (0.005, 2.0, "log")}
 
 

@@ -69,6 +69,7 @@ class SuperTwisting:
     integral_gain: tuple = tuple(1.1 * v for v in DEFAULT_LIPSCHITZ)
 
     name = "super_twisting"
+    title = "super-twisting (Derafa, Benallegue & Fridman 2012)"
     kernel_id = 4
     state_labels = tuple(f"w_{c}" for c in CHANNELS)
     specs = SPECS
