@@ -101,8 +101,8 @@ class IntegralBackstepping(Backstepping):
     integral_gain : tuple of 4 float
         lambda, 1/s^2: weight of the error integral in the virtual rate. Range [0, inf).
 
-    The defaults (c1 = c2 = 4, lambda = 2) give s^3 + 8 s^2 + 19 s + 8, roots -0.5 and
-    -3.75 +/- 1.6 i: the integral removes a constant disturbance's offset in ~6 s.
+    The defaults (c1 = c2 = 4, lambda = 2) give s^3 + 8 s^2 + 19 s + 8, roots -0.53 and
+    -3.73 +/- 1.04 i: the integral removes a constant disturbance's offset in ~6 s.
     """
 
     integral_gain: tuple = (2.0, 2.0, 2.0, 2.0)

@@ -1,0 +1,106 @@
+"""The comparison harness: `quadsmc compare`, its files, determinism and bad input."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+import quadsmc
+from quadsmc.comparison import compare, controller_names, parse_controllers, verdict
+
+SHORT = ["solver.t_final=4", "report.metrics_window=[0.0, 4.0]"]
+
+
+@pytest.fixture(scope="module")
+def compare_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("compare")
+    rc, _, err = run_cli(["compare", "paper", "--out", str(out), "--controllers",
+                          "asotbsmc,pid,smc,super_twisting,asotbsmc_fixed_gain",
+                          *sum((["--set", s] for s in SHORT), [])])
+    assert rc == 0, err
+    return out
+
+
+def test_compare_writes_table_figures_and_report(compare_dir):
+    for name in ("metrics.csv", "table.md", "metrics.json", "report.md",
+                 "figures/overlay_altitude.png", "figures/control_zoom.png",
+                 "figures/metric_bars.png"):
+        assert (compare_dir / name).is_file(), name
+    rows = list(csv.DictReader((compare_dir / "metrics.csv").open()))
+    assert [r["controller"] for r in rows] == ["asotbsmc", "pid", "smc", "super_twisting",
+                                                "asotbsmc_fixed_gain"]
+    assert all(r["status"] == "ok" for r in rows)
+    # the CSV holds numbers that agree with a direct run of the same scenario
+    direct = quadsmc.simulate(quadsmc.load_scenario("paper", SHORT)
+                              .with_controller({"kind": "pid"}))
+    m = quadsmc.channel_metrics(direct, (0.0, 4.0))
+    assert float(rows[1]["altitude.rmse"]) == pytest.approx(m["altitude"]["rmse"], rel=1e-12)
+    report = (compare_dir / "report.md").read_text()
+    assert "Ranking per metric" in report
+    for name in ("pid", "smc", "super_twisting"):
+        assert f"- **{name}**: the proposed controller is" in report
+    meta = json.loads((compare_dir / "metrics.json").read_text())
+    assert meta["provenance"]["git_commit"] and meta["seed"] == 0
+    assert {r["controller"] for r in meta["runs"]} == {r["controller"] for r in rows}
+    assert meta["runs"][0]["scenario"]["controller"]["kind"] == "asotbsmc"
+
+
+def test_comparison_is_deterministic():
+    """Two comparisons of the same scenario and seed give identical metric rows."""
+    s = quadsmc.load_scenario("paper", SHORT)
+    a = compare(s, ("asotbsmc", "adaptive_smc", "smc_boundary_layer"))
+    b = compare(s, ("asotbsmc", "adaptive_smc", "smc_boundary_layer"))
+    assert a.rows == b.rows or all(
+        ra.keys() == rb.keys() and all(
+            ra[k] == rb[k] or (isinstance(ra[k], float) and np.isnan(ra[k]) and np.isnan(rb[k]))
+            for k in ra) for ra, rb in zip(a.rows, b.rows))
+
+
+def test_sweep_runs_every_controller_at_every_value(tmp_path):
+    rc, _, err = run_cli(["compare", "paper", "--out", str(tmp_path), "--controllers",
+                          "asotbsmc,smc_boundary_layer", "--sweep",
+                          "disturbance.3.amplitude=0,20", "--set", "solver.t_final=25",
+                          "--window", "20:25"])
+    assert rc == 0, err
+    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    assert [(r["controller"], r["sweep_value"]) for r in rows] == [
+        ("asotbsmc", "0"), ("asotbsmc", "20"), ("smc_boundary_layer", "0"),
+        ("smc_boundary_layer", "20")]
+    # the disturbance shows: every controller tracks altitude worse at 20 than at 0
+    alt = {(r["controller"], r["sweep_value"]): float(r["altitude.rmse"]) for r in rows}
+    for name in ("asotbsmc", "smc_boundary_layer"):
+        assert alt[(name, "20")] > 2 * alt[(name, "0")]
+    assert (tmp_path / "figures" / "sweep.png").is_file()
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--controllers", "pid,nosuch"], "unknown controller 'nosuch': valid controllers are"),
+    (["--controllers", "pid,pid"], "names a controller twice"),
+    (["--sweep", "disturbance.3.amplitude"], "FIELD=V1,V2"),
+    (["--sweep", "disturbance.3.amplitude=0,x"], "disturbance.3.amplitude"),
+    (["--set", "solver.dt=-1"], "solver.dt"),
+])
+def test_compare_bad_input_fails_before_any_work(tmp_path, argv, expected):
+    out = tmp_path / "never"
+    rc, _, err = run_cli(["compare", "paper", "--out", str(out), *argv])
+    assert rc == 2
+    assert expected in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_every_entry_is_listed():
+    rc, out, _ = run_cli(["controllers"])
+    assert rc == 0
+    assert [line.split()[0] for line in out.strip().splitlines()] == list(controller_names())
+    assert parse_controllers(None) == controller_names()
+
+
+def test_verdict_words():
+    assert verdict(1.0, 2.0) == "better"
+    assert verdict(2.0, 1.0) == "worse"
+    assert verdict(1.0, 1.05) == "equal"
+    assert verdict(float("nan"), 1.0) == "n/a"
