@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench install clean
+.PHONY: paper test bench install clean gains compare
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,25 @@ paper: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Tuned gains shipped with the package: every baseline gets the same budget and cost on the
+# tuning scenario (which differs from the evaluation scenarios); studies resume from out/gains.
+BASELINES := pid backstepping integral_backstepping smc smc_boundary_layer super_twisting adaptive_smc
+GAINS_BUDGET ?= 200
+gains: $(STAMP)
+	mkdir -p out/gains
+	for c in $(BASELINES); do \
+	  $(BIN)/quadsmc tune $$c --scenario tuning --budget $(GAINS_BUDGET) --no-progress \
+	    --out src/quadsmc/gains/$$c.toml --storage sqlite:///out/gains/$$c.db || exit 1; \
+	done
+
+# Every controller and ablation on the paper scenario, the evaluation scenarios and the d_z sweep.
+EVAL_SCENARIOS := no_disturbance roll_torque_step model_error_plus30 model_error_minus30
+compare: $(STAMP)
+	$(BIN)/quadsmc compare paper --out out/compare
+	for s in $(EVAL_SCENARIOS); do $(BIN)/quadsmc compare $$s --out out/compare/$$s || exit 1; done
+	$(BIN)/quadsmc compare paper --out out/compare/dz_sweep --window 20:30 \
+	  --sweep disturbance.3.amplitude=0,10,20,30
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_engine.py

@@ -90,6 +90,10 @@ def _parser() -> argparse.ArgumentParser:
                                       "field, defaults included, as TOML.")
     show.add_argument("scenario")
     _add_set(show)
+
+    from .tuning import add_parser as add_tune_parser
+
+    add_tune_parser(sub)
     return p
 
 
@@ -169,6 +173,10 @@ def _dispatch(args, argv) -> int:
         return 0
     if args.command == "compare":
         return _compare(args, argv)
+    if args.command == "tune":
+        from .tuning import run_cli
+
+        return run_cli(args)
     if args.command == "run":
         # Validate everything before any work starts.
         scenario = sc.load_scenario(args.scenario, args.set)
