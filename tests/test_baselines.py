@@ -80,13 +80,20 @@ from quadsmc.comparison import ABLATIONS, BASELINES, controller_names, controlle
 from quadsmc.metrics import channel_metrics  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def calm_runs():
+#: Gains tables that make the comparison use every baseline's documented defaults instead
+#: of the tuned gains shipped with the package.
+DEFAULT_GAINS = {n: {"kind": n} for n in BASELINES}
+
+
+@pytest.fixture(scope="module", params=["shipped", "defaults"])
+def calm_runs(request):
     """Every comparison entry on the disturbance-free paper manoeuvre, one batch per
-    controller kernel (as `quadsmc compare` runs them)."""
+    controller kernel (as `quadsmc compare` runs them), with the shipped tuned gains and
+    with the documented defaults."""
     from quadsmc.comparison import compare
 
-    return compare(quadsmc.load_scenario("no_disturbance"))
+    gains = DEFAULT_GAINS if request.param == "defaults" else None
+    return compare(quadsmc.load_scenario("no_disturbance"), gains=gains)
 
 
 @pytest.mark.parametrize("name", controller_names())
@@ -198,7 +205,8 @@ def disturbed_runs():
 
     return compare(quadsmc.load_scenario("paper"),
                    ("asotbsmc", "smc", "smc_boundary_layer", "adaptive_smc",
-                    "asotbsmc_first_order", "asotbsmc_fixed_gain"), window=(0.0, 40.0))
+                    "asotbsmc_first_order", "asotbsmc_fixed_gain"), gains=DEFAULT_GAINS,
+                   window=(0.0, 40.0))
 
 
 def test_sign_smc_has_a_larger_total_variation_of_u_than_the_proposed_controller(

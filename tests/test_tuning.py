@@ -93,7 +93,7 @@ def test_search_space_restriction_and_errors_name_the_valid_options():
         search_space("pid", ["kp"])
     with pytest.raises(ConfigError, match="tunable fields are"):
         search_space("pid", ["reference_feedforward"])  # a bool option
-    with pytest.raises(ConfigError, match="registered controllers are asotbsmc, pid"):
+    with pytest.raises(ConfigError, match="registered controllers are .*asotbsmc.*pid"):
         search_space("lqr")
 
 
@@ -239,8 +239,8 @@ def test_gains_file_round_trips_and_applies_to_any_scenario(fresh, tmp_path):
 @pytest.mark.parametrize("text, message", [
     (None, "does not exist"),
     ("[controller\nkind = 'pid'", "not valid TOML"),
-    ("[tuning]\nseed = 0\n", "no \\[controller\\] table .*asotbsmc, pid"),
-    ("[controller]\nproportional = 1.0\n", "has no kind: expected one of asotbsmc, pid"),
+    ("[tuning]\nseed = 0\n", "no \\[controller\\] table .*asotbsmc, backstepping.*pid"),
+    ("[controller]\nproportional = 1.0\n", "has no kind: expected one of .*asotbsmc.*pid"),
     ("[controller]\nkind = 'lqr'\n", "'asotbsmc', 'pid'"),
     ("[controller]\nkind = 'pid'\nkp = [1, 1, 1, 1]\n",
      "unknown field controller.kp: allowed fields of \\[controller\\] are derivative, "

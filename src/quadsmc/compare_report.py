@@ -139,6 +139,7 @@ def report_text(comp, command, figures) -> str:
                   f"Lower is better for every number; *equal* means within a factor "
                   f"{EQUAL_RATIO:g}. Numbers: proposed vs the other controller.", ""]
         rows = {r["controller"]: r for r in rows_for(comp.rows, v)}
+        lines += _summary_lines(comp, v)
         if rows.get(PROPOSED, {}).get("status") != "ok":
             lines.append(f"The proposed controller diverged: {rows.get(PROPOSED, {}).get('message')}"
                          if PROPOSED in rows else "The proposed controller is not in this "
@@ -159,6 +160,19 @@ def report_text(comp, command, figures) -> str:
               "proposed one, s for the first-order ones); PID and backstepping have none.",
               ""]
     return "\n".join(lines)
+
+
+def _summary_lines(comp, value) -> list:
+    """Counts of better / equal / worse per other controller, over VERDICT_COLUMNS."""
+    ver = verdicts(comp, value)
+    if not ver:
+        return []
+    lines = ["| against | better | equal | worse | proposed is worse on |", "|---|---|---|---|---|"]
+    for name, g in ver.items():
+        worse = ", ".join(w for w, *_ in g["worse"]) or "-"
+        lines.append(f"| {name} | {len(g['better'])} | {len(g['equal'])} | {len(g['worse'])} "
+                     f"| {worse} |")
+    return lines + [""]
 
 
 def _first(comp):
