@@ -253,3 +253,25 @@ def test_ablations_are_options_of_the_proposed_controller():
         table, _ = controller_table(name, s)
         assert table["kind"] == "asotbsmc" and all(table[k] == v for k, v in options.items())
     assert set(BASELINES) <= set(quadsmc.CONTROLLERS)
+
+
+def test_packed_layouts_match_the_kernel_offsets():
+    """The mixin packs gains in ``packed_fields`` order; each module's compiled code reads
+    them at its C_* offsets: the two must agree (a wrong order would silently swap gains)."""
+    import importlib
+
+    from quadsmc.controllers.base import ChannelGainController
+
+    model = quadsmc.PAPER_2015
+    for name, cls in quadsmc.CONTROLLERS.items():
+        if not issubclass(cls, ChannelGainController):
+            continue
+        mod = importlib.import_module(cls.__module__)
+        ctrl = cls()
+        cp = ctrl.pack(model)
+        assert cp.size == mod.N_CPARAM and mod.C_MODEL == 4 * len(cls.packed_fields), name
+        np.testing.assert_array_equal(cp[mod.C_MODEL:], model.pack())
+        offsets = sorted((v, k) for k, v in vars(mod).items()
+                         if k.startswith("C_") and k != "C_MODEL" and isinstance(v, int))
+        for (off, _), fname in zip(offsets, cls.packed_fields):
+            np.testing.assert_array_equal(cp[off:off + 4], getattr(ctrl, fname), err_msg=name)

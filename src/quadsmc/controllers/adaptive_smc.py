@@ -16,15 +16,15 @@ no larger than the perturbation needs; unlike the paper's eq. (42) it does not o
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._jit import jit
 from .._schema import Spec
 from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
-                   inputs_for_accelerations, linear_surface)
+from .base import (NONNEGATIVE, POSITIVE, ChannelGainController, four_floats, held_sign,
+                   inputs_for_accelerations, linear_surface, store_channel)
 
 C_SLOPE, C_RATE, C_EPS, C_MU = 0, 4, 8, 12
 C_MODEL = 16
@@ -44,7 +44,7 @@ SPECS = {
 
 
 @dataclass(frozen=True)
-class AdaptiveSlidingMode:
+class AdaptiveSlidingMode(ChannelGainController):
     """Gains of the adaptive sliding-mode baseline. Channel order: roll, pitch, yaw,
     altitude.
 
@@ -80,24 +80,13 @@ class AdaptiveSlidingMode:
     specs = SPECS
     tuning_space = {"slope": (0.2, 20.0, "log"), "adaptation_rate": (1.0, 500.0, "log"),
                     "adaptation_threshold": (0.001, 0.5, "log")}
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def pack(self, model_params) -> np.ndarray:
-        cp = np.zeros(N_CPARAM)
-        for off, name in ((C_SLOPE, "slope"), (C_RATE, "adaptation_rate"),
-                          (C_EPS, "adaptation_threshold"), (C_MU, "gain_floor")):
-            cp[off:off + 4] = four_floats(getattr(self, name))
-        cp[C_MODEL:] = model_params.pack()
-        return cp
+    # C_SLOPE, C_RATE, C_EPS, C_MU
+    packed_fields = ("slope", "adaptation_rate", "adaptation_threshold", "gain_floor")
+    diag_fields = DIAG_FIELDS
+    n_state = N_CSTATE
 
     def initial_state(self, x0, ref0, model_params) -> np.ndarray:
         return np.array(four_floats(self.initial_gain))
-
-    def diagnostics(self, diags, signals) -> dict:
-        """Per channel e, e', the sliding variable s and the commanded acceleration."""
-        return channel_blocks(diags, DIAG_FIELDS)
 
 
 @jit
@@ -125,7 +114,4 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
                                                             sbuf, 4 + i)
         else:
             dy[ZO + i] = cp[C_MU + i]
-        diag[i] = e
-        diag[4 + i] = edot
-        diag[8 + i] = s
-        diag[12 + i] = a
+        store_channel(diag, i, e, edot, s, a)

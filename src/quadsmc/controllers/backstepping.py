@@ -18,14 +18,13 @@ model, and the error obeys s^3 + (c1 + c2) s^2 + (1 + lambda + c1 c2) s + c2 lam
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
-import numpy as np
+from dataclasses import dataclass
 
 from .._jit import jit
 from .._schema import Spec
 from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats, inputs_for_accelerations
+from .base import (NONNEGATIVE, POSITIVE, ChannelGainController, inputs_for_accelerations,
+                   store_channel)
 
 C_C1, C_C2, C_LAMBDA = 0, 4, 8
 C_MODEL = 12
@@ -43,7 +42,7 @@ SPECS = {
 
 
 @dataclass(frozen=True)
-class Backstepping:
+class Backstepping(ChannelGainController):
     """Gains of the backstepping baseline. Channel order: roll, pitch, yaw, altitude.
 
     Attributes
@@ -67,27 +66,11 @@ class Backstepping:
     specs = SPECS
     #: Tuning ranges (low, high, scale) per channel entry, for ``quadsmc tune``.
     tuning_space = {"error_gain": (0.2, 40.0, "log"), "rate_error_gain": (0.2, 40.0, "log")}
-
-    def _integral(self):
-        return (0.0, 0.0, 0.0, 0.0)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def pack(self, model_params) -> np.ndarray:
-        cp = np.zeros(N_CPARAM)
-        cp[C_C1:C_C1 + 4] = four_floats(self.error_gain)
-        cp[C_C2:C_C2 + 4] = four_floats(self.rate_error_gain)
-        cp[C_LAMBDA:C_LAMBDA + 4] = four_floats(self._integral())
-        cp[C_MODEL:] = model_params.pack()
-        return cp
-
-    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
-        return np.zeros(N_CSTATE)
-
-    def diagnostics(self, diags, signals) -> dict:
-        """Per channel e, e', the rate error z2 and the commanded acceleration."""
-        return channel_blocks(diags, DIAG_FIELDS)
+    packed_fields = ("error_gain", "rate_error_gain", "integral_gain")  # C_C1, C_C2, C_LAMBDA
+    diag_fields = DIAG_FIELDS
+    n_state = N_CSTATE
+    #: lambda = 0: plain backstepping (a class constant here, a field of the subclass).
+    integral_gain = (0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -111,9 +94,6 @@ class IntegralBackstepping(Backstepping):
     title = "integral backstepping (Bouabdallah & Siegwart 2007)"
     specs = SPECS | {"integral_gain": Spec("vec4", **NONNEGATIVE)}
     tuning_space = Backstepping.tuning_space | {"integral_gain": (0.05, 20.0, "log")}
-
-    def _integral(self):
-        return self.integral_gain
 
 
 @jit
@@ -139,7 +119,4 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     for i in range(4):
         e, edot, z2, a = _command(y, ref, cp, i)
         dy[ZO + i] = e
-        diag[i] = e
-        diag[4 + i] = edot
-        diag[8 + i] = z2
-        diag[12 + i] = a
+        store_channel(diag, i, e, edot, z2, a)

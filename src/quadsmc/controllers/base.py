@@ -3,12 +3,13 @@ and the compiled pieces the model-based baselines share."""
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Protocol
 
 import numpy as np
 
 from .._jit import jit
-from ..plant import CHANNELS, drift_and_gain
+from ..plant import CHANNELS, N_PLANT_PARAM, drift_and_gain
 
 #: Bounds shared by gain specifications: strictly positive, non-negative.
 POSITIVE = dict(low=0.0, low_open=True)
@@ -63,6 +64,38 @@ class Controller(Protocol):
         """Parameters as given, for provenance and TOML output."""
 
 
+class ChannelGainController:
+    """Mixin for the baselines whose parameters are per-channel gains only.
+
+    A subclass (a frozen dataclass) names its gain fields in ``packed_fields``: the k-th is
+    packed at ``cp[4k:4k+4]`` and the design model follows at ``cp[4 len(packed_fields):]``
+    (its module's ``C_*`` offsets must say the same). ``n_state`` internal states start at
+    zero; the diagnostics block is ``diag_fields`` groups of four.
+    """
+
+    packed_fields: tuple = ()
+    diag_fields: tuple = ()
+    n_state: int = 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def pack(self, model_params) -> np.ndarray:
+        n = 4 * len(self.packed_fields)
+        cp = np.zeros(n + N_PLANT_PARAM)
+        for k, name in enumerate(self.packed_fields):
+            cp[4 * k:4 * k + 4] = four_floats(getattr(self, name))
+        cp[n:] = model_params.pack()
+        return cp
+
+    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
+        return np.zeros(self.n_state)
+
+    def diagnostics(self, diags, signals) -> dict:
+        """The diagnostics block named per channel: ``{field}_{channel}``."""
+        return channel_blocks(diags, self.diag_fields)
+
+
 # ---- compiled helpers shared by the controllers -------------------------------------------
 @jit
 def sgn(v):
@@ -115,3 +148,13 @@ def linear_surface(y, ref, slope, i):
     e = y[i] - ref[4 * i]
     edot = y[6 + i] - ref[4 * i + 1]
     return e, edot, edot + slope * e, ref[4 * i + 2] - slope * edot
+
+
+@jit
+def store_channel(diag, i, e, edot, third, accel):
+    """Diagnostics of channel i in the baselines' layout: e, e', a third signal (the
+    sliding variable or rate error), the commanded acceleration; blocks of four."""
+    diag[i] = e
+    diag[4 + i] = edot
+    diag[8 + i] = third
+    diag[12 + i] = accel

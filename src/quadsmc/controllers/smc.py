@@ -17,15 +17,13 @@ controller moves into u'.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
-
-import numpy as np
+from dataclasses import dataclass
 
 from .._jit import jit
 from .._schema import Spec
 from ..plant import N_PLANT_PARAM
-from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
-                   inputs_for_accelerations, linear_surface, saturation)
+from .base import (NONNEGATIVE, POSITIVE, ChannelGainController, held_sign,
+                   inputs_for_accelerations, linear_surface, saturation, store_channel)
 
 C_SLOPE, C_K, C_Q, C_PHI = 0, 4, 8, 12
 C_MODEL = 16
@@ -43,7 +41,7 @@ SPECS = {
 
 
 @dataclass(frozen=True)
-class SlidingMode:
+class SlidingMode(ChannelGainController):
     """Gains of the first-order sliding-mode baseline with sgn(s). Channel order: roll,
     pitch, yaw, altitude.
 
@@ -77,24 +75,9 @@ class SlidingMode:
     specs = SPECS
     tuning_space = {"slope": (0.2, 20.0, "log"), "switching_gain": (0.1, 60.0, "log"),
                     "reaching_gain": (0.05, 20.0, "log")}
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def pack(self, model_params) -> np.ndarray:
-        cp = np.zeros(N_CPARAM)
-        for off, name in ((C_SLOPE, "slope"), (C_K, "switching_gain"),
-                          (C_Q, "reaching_gain"), (C_PHI, "boundary_layer")):
-            cp[off:off + 4] = four_floats(getattr(self, name))
-        cp[C_MODEL:] = model_params.pack()
-        return cp
-
-    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
-        return np.zeros(N_CSTATE)
-
-    def diagnostics(self, diags, signals) -> dict:
-        """Per channel e, e', the sliding variable s and the commanded acceleration."""
-        return channel_blocks(diags, DIAG_FIELDS)
+    packed_fields = ("slope", "switching_gain", "reaching_gain", "boundary_layer")  # C_*
+    diag_fields = DIAG_FIELDS
+    n_state = N_CSTATE
 
 
 @dataclass(frozen=True)
@@ -131,7 +114,4 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     """No states; the diagnostics reuse the signs ``output`` stored at this stage."""
     for i in range(4):
         e, edot, s, a = _command(y, ref, cp, i, 2, sbuf)
-        diag[i] = e
-        diag[4 + i] = edot
-        diag[8 + i] = s
-        diag[12 + i] = a
+        store_channel(diag, i, e, edot, s, a)

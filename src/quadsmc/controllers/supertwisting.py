@@ -17,15 +17,13 @@ k1 = 1.5 sqrt(L), k2 = 1.1 L (Levant 1998, "Robust exact differentiation").
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-
-import numpy as np
+from dataclasses import dataclass
 
 from .._jit import jit
 from .._schema import Spec
 from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (POSITIVE, channel_blocks, four_floats, held_sign, inputs_for_accelerations,
-                   linear_surface)
+from .base import (POSITIVE, ChannelGainController, held_sign, inputs_for_accelerations,
+                   linear_surface, store_channel)
 
 C_SLOPE, C_K1, C_K2 = 0, 4, 8
 C_MODEL = 12
@@ -48,7 +46,7 @@ DEFAULT_LIPSCHITZ = (10.0, 10.0, 10.0, 25.0)
 
 
 @dataclass(frozen=True)
-class SuperTwisting:
+class SuperTwisting(ChannelGainController):
     """Gains of the super-twisting baseline. Channel order: roll, pitch, yaw, altitude.
 
     Attributes
@@ -75,24 +73,9 @@ class SuperTwisting:
     specs = SPECS
     tuning_space = {"slope": (0.2, 20.0, "log"), "sqrt_gain": (0.1, 50.0, "log"),
                     "integral_gain": (0.1, 200.0, "log")}
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    def pack(self, model_params) -> np.ndarray:
-        cp = np.zeros(N_CPARAM)
-        cp[C_SLOPE:C_SLOPE + 4] = four_floats(self.slope)
-        cp[C_K1:C_K1 + 4] = four_floats(self.sqrt_gain)
-        cp[C_K2:C_K2 + 4] = four_floats(self.integral_gain)
-        cp[C_MODEL:] = model_params.pack()
-        return cp
-
-    def initial_state(self, x0, ref0, model_params) -> np.ndarray:
-        return np.zeros(N_CSTATE)
-
-    def diagnostics(self, diags, signals) -> dict:
-        """Per channel e, e', the sliding variable s and the commanded acceleration."""
-        return channel_blocks(diags, DIAG_FIELDS)
+    packed_fields = ("slope", "sqrt_gain", "integral_gain")  # C_SLOPE, C_K1, C_K2
+    diag_fields = DIAG_FIELDS
+    n_state = N_CSTATE
 
 
 @jit
@@ -113,7 +96,4 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     for i in range(4):
         e, edot, s, a = _command(y, ref, cp, i)
         dy[ZO + i] = -cp[C_K2 + i] * held_sign(s, hold, sbuf, i)
-        diag[i] = e
-        diag[4 + i] = edot
-        diag[8 + i] = s
-        diag[12 + i] = a
+        store_channel(diag, i, e, edot, s, a)
