@@ -104,3 +104,48 @@ def test_verdict_words():
     assert verdict(2.0, 1.0) == "worse"
     assert verdict(1.0, 1.05) == "equal"
     assert verdict(float("nan"), 1.0) == "n/a"
+
+
+# ----------------------------------------------------------------- scenarios and run
+def test_evaluation_scenarios_extend_the_paper():
+    paper = quadsmc.load_scenario("paper")
+    calm = quadsmc.load_scenario("no_disturbance")
+    assert calm.disturbances == () and calm.reference == paper.reference
+    assert calm.controller == paper.controller and calm.solver == paper.solver
+    heavy = quadsmc.load_scenario("model_error_plus30")
+    assert heavy.plant.mass == pytest.approx(1.3 * paper.plant.mass)
+    assert heavy.plant.inertia_z == pytest.approx(1.3 * paper.plant.inertia_z)
+    assert heavy.model == paper.plant  # the controllers keep the nominal design model
+    step = quadsmc.load_scenario("roll_torque_step")
+    assert step.disturbances[:4] == paper.disturbances
+    assert step.disturbances[4].kind == "step" and step.disturbances[4].channel == "roll"
+
+
+def test_extends_cycle_and_relative_paths(tmp_path):
+    (tmp_path / "a.toml").write_text('extends = "b.toml"\nname = "a"\n')
+    (tmp_path / "b.toml").write_text('extends = "a.toml"\n')
+    with pytest.raises(quadsmc.ConfigError, match="extends itself"):
+        quadsmc.load_scenario(str(tmp_path / "a.toml"))
+    (tmp_path / "c.toml").write_text('extends = "paper"\nname = "c"\n[solver]\ndt = 5e-4\n')
+    (tmp_path / "d.toml").write_text('extends = "c.toml"\n[controller]\neta = [1, 1, 1, 1]\n')
+    d = quadsmc.load_scenario(str(tmp_path / "d.toml"))
+    assert d.name == "c" and d.solver.dt == 5e-4 and d.controller.eta == (1, 1, 1, 1)
+    assert d.controller.alpha == quadsmc.load_scenario("paper").controller.alpha
+
+
+def test_run_with_another_controller_writes_only_its_figures(tmp_path):
+    rc, _, err = run_cli(["run", "paper", "--out", str(tmp_path), "--controller", "pid",
+                          "--quick", "--set", "solver.t_final=3"])
+    assert rc == 0, err
+    figs = {p.stem for p in (tmp_path / "figures").iterdir()}
+    assert "fig01_altitude" in figs and "fig02_k_hat_altitude" not in figs
+    assert "sigma" not in " ".join(figs)
+    report = (tmp_path / "report.md").read_text()
+    assert "controller: `pid`" in report
+    assert "k_hat_i(0)" not in report  # the paper controller's assumptions are left out
+    assert "roll sinusoid" in report   # the scenario's own are kept
+
+
+def test_switching_kind_by_override_says_how_to_switch_controllers():
+    with pytest.raises(quadsmc.ConfigError, match="--controller NAME"):
+        quadsmc.load_scenario("paper", ["controller.kind=smc"])

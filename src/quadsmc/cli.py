@@ -40,6 +40,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--quick", action="store_true",
                      help="only the scenario itself: no other acceleration sources, no "
                           "step-size study, no scipy cross-check")
+    run.add_argument("--controller", metavar="NAME",
+                     help="run another controller on the scenario: a name from 'quadsmc "
+                          "controllers' (baselines with their shipped tuned gains, ablations "
+                          "with the scenario's gains), replacing the scenario's [controller]")
     run.add_argument("--gains", metavar="FILE.toml",
                      help="run with the controller table of a gains file (as written by "
                           "'quadsmc tune'), replacing the scenario's [controller]")
@@ -180,6 +184,11 @@ def _dispatch(args, argv) -> int:
     if args.command == "run":
         # Validate everything before any work starts.
         scenario = sc.load_scenario(args.scenario, args.set)
+        if args.controller:
+            from .comparison import controller_table, parse_controllers
+
+            parse_controllers(args.controller)
+            scenario = scenario.with_controller(controller_table(args.controller, scenario)[0])
         if args.gains:
             from .tuning import load_gains
 
@@ -191,14 +200,12 @@ def _dispatch(args, argv) -> int:
         out = Path(args.out)
         if out.exists() and not out.is_dir():
             raise ValueError(f"--out {args.out!r} exists and is not a directory")
-        text = ""
-        path = Path(args.scenario)
-        if path.suffix == ".toml" or path.exists():
-            text = path.read_text()
-        else:
-            from importlib import resources
+        text = "\n".join(sc.scenario_texts(args.scenario))
+        if args.controller or args.gains:
+            from .report import without_section
 
-            text = (resources.files("quadsmc.scenarios") / f"{args.scenario}.toml").read_text()
+            # the file's [controller] assumptions are not those of the controller that ran
+            text = without_section(text, "controller")
         from .runner import run_and_report
 
         command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))

@@ -825,6 +825,19 @@ PAPER_FIGURES = OrderedDict([
 """key -> (function(result) -> Figure, filename stem, caption): the paper's eight figures
 (``fig1`` ... ``fig8``) then the single-result extras, in presentation order."""
 
+#: Figures that show a controller's internals: key -> a signal they need. A controller
+#: without it (a baseline has no k_hat, no sigma, no V2) gets no such figure.
+REQUIRED_SIGNALS = {"fig2": "k_hat_altitude", "fig7": "k_hat_roll", "fig8": "mu_pitch",
+                    "sliding_surfaces": "s_roll", "second_layer": "sigma_roll",
+                    "lyapunov": "V2"}
+
+
+def available_figures(result) -> list:
+    """Keys of :data:`PAPER_FIGURES` whose signals ``result`` has, in presentation order."""
+    return [k for k in PAPER_FIGURES
+            if k not in REQUIRED_SIGNALS or _has(result, REQUIRED_SIGNALS[k])]
+
+
 _FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 
 

@@ -46,6 +46,18 @@ def assumptions_from_text(text: str) -> list:
     return out
 
 
+def without_section(text: str, section: str) -> str:
+    """``text`` (TOML) without the lines of table ``[section]`` (up to the next table)."""
+    out, skipping = [], False
+    for line in text.splitlines():
+        head = re.match(r"\s*\[\[?\s*([A-Za-z0-9_.]+)\s*\]\]?", line)
+        if head:
+            skipping = head.group(1) == section
+        if not skipping:
+            out.append(line)
+    return "\n".join(out)
+
+
 def metrics_table(metrics: dict, names=("rmse", "iae", "itae", "max_abs_error",
                                         "settling_time", "overshoot", "control_energy",
                                         "control_tv", "control_rate_tv")) -> str:

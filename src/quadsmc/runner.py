@@ -64,16 +64,17 @@ def write_metrics(result, out_dir, windows) -> dict:
 
 
 def _write_run(result, out_dir, windows, figures=True):
-    from .figures import PAPER_FIGURES, save_paper_figures
+    from .figures import PAPER_FIGURES, available_figures, save_paper_figures
 
     out = Path(out_dir)
     result.save(out)
     metrics = write_metrics(result, out, windows)
     captions = []
     if figures:
-        paths = save_paper_figures(result, out / "figures")
-        for (_, (_, _, caption)), path in zip(PAPER_FIGURES.items(), paths):
-            captions.append((caption, str(path.relative_to(out))))
+        keys = available_figures(result)  # no k_hat or sigma figures for a baseline
+        paths = save_paper_figures(result, out / "figures", keys=keys)
+        for key, path in zip(keys, paths):
+            captions.append((PAPER_FIGURES[key][2], str(path.relative_to(out))))
     # Written last: its presence marks the folder complete for a resumed rerun.
     atomic_write_text(out / "complete.json", json.dumps(
         {"scenario_toml": result.scenario.to_toml(),

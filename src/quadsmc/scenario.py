@@ -171,7 +171,14 @@ class Scenario:
         kind = check("controller.kind", craw.pop("kind", "asotbsmc"),
                      Spec("str", choices=tuple(CONTROLLERS)))
         ccls = CONTROLLERS[kind]
-        controller = ccls(**check_section("controller", craw, ccls.specs))
+        try:
+            controller = ccls(**check_section("controller", craw, ccls.specs))
+        except ConfigError as exc:
+            if not str(exc).startswith("unknown field controller."):
+                raise
+            raise ConfigError(f"{exc} (controller.kind = {kind!r}; to run another controller "
+                              "on a scenario, use 'quadsmc run SCENARIO --controller NAME' or "
+                              "Scenario.with_controller)") from None
 
         init = check_section("initial", raw.get("initial", {}), INITIAL_SPECS)
         initial = tuple(init.get(k, 0.0) for k in STATE_NAMES)
@@ -334,6 +341,27 @@ def read_scenario_file(name_or_path: str, _chain=()) -> dict:
         raise ConfigError(f"extends: scenario {name_or_path!r} extends itself through "
                           f"{' -> '.join(chain + (base,))}")
     return _merge(read_scenario_file(base, chain), raw)
+
+
+def scenario_texts(name_or_path: str) -> list:
+    """The TOML texts a scenario is made of, base first (one unless it uses ``extends``),
+    so its ``# ASSUMPTION:`` comments can be reported whichever file they are in."""
+    raw = _read_one(name_or_path)
+    base = raw.get("extends")
+    text = _text_of(name_or_path)
+    if not isinstance(base, str):
+        return [text]
+    here = Path(name_or_path)
+    if base.endswith(".toml") and not Path(base).is_absolute() and here.suffix == ".toml":
+        base = str(here.parent / base)
+    return scenario_texts(base) + [text]
+
+
+def _text_of(name_or_path: str) -> str:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p.read_text()
+    return (resources.files("quadsmc.scenarios") / f"{name_or_path}.toml").read_text()
 
 
 def _merge(base: dict, top: dict) -> dict:
