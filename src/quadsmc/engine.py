@@ -16,7 +16,7 @@ import numpy as np
 
 from . import kernel
 from .disturbances import pack_disturbances
-from .plant import STATE_NAMES
+from .vehicle import initial_plant_state, pack_vehicle, plant_labels
 from .references import evaluate_reference, pack_reference
 from .results import Result
 
@@ -44,12 +44,15 @@ def pack(scenario) -> Packed:
     ref0 = evaluate_reference(rtab, scenario.solver.t_start)[0].ravel()
     ctrl = scenario.controller
     z0 = ctrl.initial_state(x0, ref0, scenario.model)
-    y0 = np.concatenate([x0, z0])
+    dyn, act = scenario.dynamics, scenario.actuators
+    xp0 = initial_plant_state(x0, scenario.plant, dyn, act)
+    y0 = np.concatenate([xp0, z0])
     limits = np.full(y0.size, scenario.solver.divergence_limit)
-    limits[0:2] = scenario.solver.attitude_limit
-    return Packed(y0, ctrl.kernel_id, scenario.plant.pack(), ctrl.pack(scenario.model), rtab,
-                  pack_disturbances(scenario.disturbances), limits,
-                  STATE_NAMES + tuple(ctrl.state_labels))
+    if dyn.model == "paper":
+        limits[0:2] = scenario.solver.attitude_limit
+    return Packed(y0, ctrl.kernel_id, pack_vehicle(scenario.plant, dyn, act),
+                  ctrl.pack(scenario.model), rtab, pack_disturbances(scenario.disturbances),
+                  limits, plant_labels(dyn, act) + tuple(ctrl.state_labels))
 
 
 def evaluate(scenario, t, y) -> dict:

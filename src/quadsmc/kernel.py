@@ -11,29 +11,66 @@ import numba
 import numpy as np
 
 from ._jit import alloc_jit, jit
-from .controllers._dispatch import MAX_DIAG, controller_derivative, controller_output
+from .controllers._dispatch import MAX_CSTATE, MAX_DIAG, controller_derivative, controller_output
 from .disturbances import disturbance
-from .plant import attitude_trig, plant_rhs
+from .plant import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrusts_of
 from .references import reference
+from .vehicle import E_IDEAL, E_NPLANT, vehicle_rhs, view
 
 N_X = 12
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 
+#: Length of the controller's view: the 12-entry plant view, then the controller states.
+N_VIEW = 12 + MAX_CSTATE
+#: Work space of the general (non-ideal) plant path: view, its derivative, rotor thrusts
+#: and rotor speeds.
+N_GENERAL = 2 * N_VIEW + 8
+
+
 @jit
 def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw, sbuf, diag,
-                    dy):
-    """dy/dt of the closed loop. Leaves the reference, attitude trig, input, disturbance and
-    controller diagnostics in the work arrays ``ref`` (16), ``trig`` (4), ``u`` (4),
-    ``dist`` (6), ``diag``; ``cw`` (16) and ``sbuf`` (8) are the controller's scratch and
-    held signs. ``hold`` selects how sgn() is evaluated (see the controller)."""
+                    gw, dy):
+    """dy/dt of the closed loop. Leaves the reference, attitude trig, commanded input,
+    disturbance and controller diagnostics in the work arrays ``ref`` (16), ``trig`` (4),
+    ``u`` (4), ``dist`` (6), ``diag``; ``cw`` (16) and ``sbuf`` (8) are the controller's
+    scratch and held signs. ``hold`` selects how sgn() is evaluated (see the controller).
+
+    With the paper's ideal plant the controller reads the closed-loop state itself (its
+    states start at y[12]); otherwise (rigid body, real rotors) the general path of
+    :func:`_general_rhs` builds the controller's view in ``gw``."""
     reference(t, rtab, ref)
+    if pp[E_IDEAL] != 1.0:
+        _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy)
+        return
     attitude_trig(y, trig)
     controller_output(cid, t, y, ref, trig, cp, u, hold, sbuf)
     disturbance(t, y, dtab, dist)
     plant_rhs(y, u, dist, pp, trig, dy)
     # The controller sees the plant's true channel accelerations dy[6:10] at this instant.
     controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+
+
+@jit
+def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy):
+    """The closed loop through the vehicle's actuators and dynamics. The controller sees
+    ``cv`` = [12-entry view of the plant | its own states] and writes its derivative into
+    ``cdv``, whose entries 6..9 hold the view's true channel accelerations."""
+    cv = gw[0:N_VIEW]
+    cdv = gw[N_VIEW:2 * N_VIEW]
+    f = gw[2 * N_VIEW:2 * N_VIEW + 4]
+    w = gw[2 * N_VIEW + 4:2 * N_VIEW + 8]
+    n_plant = int(pp[E_NPLANT])
+    n_ctrl = y.shape[0] - n_plant
+    view(y, pp, cv, trig)
+    for j in range(n_ctrl):
+        cv[12 + j] = y[n_plant + j]
+    controller_output(cid, t, cv, ref, trig, cp, u, hold, sbuf)
+    disturbance(t, cv, dtab, dist)
+    vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy)
+    controller_derivative(cid, t, cv, ref, trig, cp, cdv, cw, hold, sbuf, diag)
+    for j in range(n_ctrl):
+        dy[n_plant + j] = cdv[12 + j]
 
 
 @jit
@@ -45,8 +82,8 @@ def _check(y, limits):
     return -1
 
 
-#: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag.
-N_SCRATCH = 16 + 4 + 4 + 6 + 16 + 8 + MAX_DIAG
+#: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag, gw.
+N_SCRATCH = 16 + 4 + 4 + 6 + 16 + 8 + MAX_DIAG + N_GENERAL
 
 
 @jit
@@ -71,7 +108,8 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     dist = work[o + 24:o + 30]
     cw = work[o + 30:o + 46]
     sbuf = work[o + 46:o + 54]
-    diag = work[o + 54:o + N_SCRATCH]
+    diag = work[o + 54:o + 54 + MAX_DIAG]
+    gw = work[o + 54 + MAX_DIAG:o + N_SCRATCH]
     for j in range(ny):
         y[j] = y0[j]
         saved[0, j] = y0[j]
@@ -85,19 +123,19 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     for n in range(n_steps):
         t = t0 + n * dt
         closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf,
-                        diag, k1)
+                        diag, gw, k1)
         for j in range(ny):
             ytmp[j] = y[j] + half * k1[j]
         closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
-                        diag, k2)
+                        diag, gw, k2)
         for j in range(ny):
             ytmp[j] = y[j] + half * k2[j]
         closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
-                        diag, k3)
+                        diag, gw, k3)
         for j in range(ny):
             ytmp[j] = y[j] + dt * k3[j]
         closed_loop_rhs(t + dt, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
-                        diag, k4)
+                        diag, gw, k4)
         for j in range(ny):
             y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         bad = _check(y, limits)
@@ -125,17 +163,39 @@ def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, he
 
 
 @alloc_jit
-def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags):
-    """Re-evaluate the closed loop at saved points: derivative, reference, input,
-    disturbance and controller diagnostics for each row (sgn evaluated afresh)."""
+def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views, dviews, fs,
+            ws):
+    """Re-evaluate the closed loop at saved points: derivative, reference, commanded input,
+    disturbance and controller diagnostics for each row (sgn evaluated afresh), and the
+    plant's 12-entry view with its derivative and the rotor thrusts and speeds produced."""
     trig = np.zeros(4)
     cw = np.zeros(16)
     sbuf = np.zeros(8)
+    gw = np.zeros(N_GENERAL)
+    ideal = pp[E_IDEAL] == 1.0
     for n in range(ts.shape[0]):
         if not np.isfinite(ys[n, 0]):
             continue
         closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 0, refs[n], trig, us[n],
-                        dists[n], cw, sbuf, diags[n], dys[n])
+                        dists[n], cw, sbuf, diags[n], gw, dys[n])
+        if ideal:
+            for j in range(12):
+                views[n, j] = ys[n, j]
+                dviews[n, j] = dys[n, j]
+            f1, f2, f3, f4 = thrusts_of(us[n, 0], us[n, 1], us[n, 2], us[n, 3], pp, 0)
+            fs[n, 0] = f1
+            fs[n, 1] = f2
+            fs[n, 2] = f3
+            fs[n, 3] = f4
+            for j in range(4):
+                ws[n, j] = signed_rotor_speed(fs[n, j], pp[P_INV_K])
+        else:
+            for j in range(12):
+                views[n, j] = gw[j]
+                dviews[n, j] = gw[N_VIEW + j]
+            for j in range(4):
+                fs[n, j] = gw[2 * N_VIEW + j]
+                ws[n, j] = gw[2 * N_VIEW + 4 + j]
 
 
 @alloc_jit
@@ -143,5 +203,6 @@ def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
     dy = np.empty(y.shape[0])
     closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, np.zeros(16), np.zeros(4), np.zeros(4),
-                    np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG), dy)
+                    np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG),
+                    np.zeros(N_GENERAL), dy)
     return dy

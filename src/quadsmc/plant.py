@@ -125,20 +125,35 @@ def plant_rhs(x, u, dist, p, trig, dx):
     x, y); ``trig`` is (sin phi, cos phi, sin theta, cos theta), computed once per stage by
     the caller because sin/cos dominate the cost of a step.
     """
+    omega = residual_rotor_speed(u[0], u[1], u[2], u[3], p, 0)
+    _model_rhs(x, u[0], u[1], u[2], u[3], omega, dist, p, trig, dx)
+
+
+@jit
+def plant_rhs_with_residual(x, f, omega, dist, p, trig, dx):
+    """:func:`plant_rhs` driven by rotor thrusts ``f`` (4, N) through eq. (10), with the
+    residual rotor speed ``omega`` given (the rotors' actual speeds, e.g. lagging)."""
+    arm = p[P_ARM]
+    c = p[P_C]
+    _model_rhs(x, arm * (f[2] - f[0]), arm * (f[1] - f[3]), c * (f[0] - f[1] + f[2] - f[3]),
+               f[0] + f[1] + f[2] + f[3], omega, dist, p, trig, dx)
+
+
+@jit
+def _model_rhs(x, u0, u1, u2, u3, omega, dist, p, trig, dx):
     sphi = trig[0]
     cphi = trig[1]
     stheta = trig[2]
     ctheta = trig[3]
-    omega = residual_rotor_speed(u[0], u[1], u[2], u[3], p, 0)
     f0, f1, f2, f3, g0, g1, g2, g3 = drift_and_gain(x, omega, cphi, ctheta, p, 0)
     for i in range(6):
         dx[i] = x[6 + i]
-    dx[6] = f0 + g0 * u[0] + dist[0]
-    dx[7] = f1 + g1 * u[1] + dist[1]
-    dx[8] = f2 + g2 * u[2] + dist[2]
-    dx[9] = f3 + g3 * u[3] + dist[3]
+    dx[6] = f0 + g0 * u0 + dist[0]
+    dx[7] = f1 + g1 * u1 + dist[1]
+    dx[8] = f2 + g2 * u2 + dist[2]
+    dx[9] = f3 + g3 * u3 + dist[3]
     # Eq. (16) for x and y: thrust direction (-s theta, c theta s phi) (NOTES item 1).
-    thrust_acc = u[3] * p[P_INV_MASS]
+    thrust_acc = u3 * p[P_INV_MASS]
     dx[10] = -stheta * thrust_acc + dist[4]
     dx[11] = ctheta * sphi * thrust_acc + dist[5]
 

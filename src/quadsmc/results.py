@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import kernel
-from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES, rotor_thrusts
+from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES
 from .provenance import provenance
 
 DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
@@ -194,17 +194,22 @@ def derive_signals(scenario, packed, t, ys) -> dict:
     us = np.zeros((n, 4))
     dists = np.zeros((n, 6))
     diags = np.zeros((n, kernel.MAX_DIAG))
+    views = np.zeros((n, 12))
+    dviews = np.zeros((n, 12))
+    thrusts = np.zeros((n, 4))
+    speeds = np.zeros((n, 4))
     if n:
         kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
-                       refs, us, dists, diags)
+                       refs, us, dists, diags, views, dviews, thrusts, speeds)
     sig = {}
+    # The paper-form state first (the rigid body's Euler-form view), then the plant's own
+    # states where they differ, then the controller's.
+    for j, name in enumerate(STATE_NAMES):
+        sig[name] = views[:, j]
     for j, name in enumerate(packed.labels):
         sig[name] = ys[:, j]
     for j, name in enumerate(INPUT_NAMES):
-        sig[name] = us[:, j]
-    thrusts = rotor_thrusts(us, scenario.plant) if n else np.zeros((0, 4))
-    k = scenario.plant.thrust_factor
-    speeds = np.sign(thrusts) * np.sqrt(np.abs(thrusts) / k)  # as plant.signed_rotor_speed
+        sig[name] = us[:, j]  # as the controller commands it (the rotors may not follow)
     for j in range(4):
         sig[f"thrust_{j + 1}"] = thrusts[:, j]
         sig[f"rotor_speed_{j + 1}"] = speeds[:, j]
@@ -212,7 +217,7 @@ def derive_signals(scenario, packed, t, ys) -> dict:
     for i, c in enumerate(CHANNELS):
         for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
             sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
-        sig[f"accel_{c}"] = dys[:, 6 + i]
+        sig[f"accel_{c}"] = dviews[:, 6 + i]
     for j, c in enumerate(DIST_NAMES):
         sig[f"dist_{c}"] = dists[:, j]
     # The controller names its own diagnostics (each controller has its own internals).

@@ -1,0 +1,133 @@
+"""The plant the engine integrates: the paper's model or the rigid body, behind actuators.
+
+``[dynamics] model`` chooses the equations (``paper``: eqs. 16-20, the default; ``rigid_body``:
+:mod:`quadsmc.rigid_body`), ``[actuators]`` the rotors (:mod:`quadsmc.actuators`). The
+packed vehicle parameters are the plant's 21 (:data:`quadsmc.params.PLANT_LAYOUT`) followed
+by the entries ``E_*`` below. The plant's states come first in the closed-loop state:
+the model's (12 or 13), then one rotor speed per rotor when the motors lag.
+
+Every consumer of the plant (controllers, references, disturbances, metrics) sees the
+12-entry *view* of :data:`quadsmc.plant.STATE_NAMES`: the state itself for the paper's
+model, the Euler-form state for the rigid body.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ._jit import jit
+from .actuators import allocate, commanded_speed, rotor_thrust
+from .plant import N_PLANT_PARAM, P_INV_K, STATE_NAMES, plant_rhs_with_residual
+from .rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
+
+(E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
+ E_ALLOC, E_NPLANT) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
+N_VEHICLE_PARAM = N_PLANT_PARAM + 12
+
+MODELS = {"paper": 0, "rigid_body": 1}
+MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Which equations of motion the plant integrates.
+
+    Attributes
+    ----------
+    model : str
+        ``paper`` (eqs. 16-20, small-angle Euler model; the default) or ``rigid_body``
+        (Newton-Euler with a quaternion, :mod:`quadsmc.rigid_body`).
+    linear_drag : tuple of 3 float
+        Linear drag D per world axis (x, y, z), N s/m, rigid body only. Range [0, inf).
+    """
+
+    model: str = "paper"
+    linear_drag: tuple = (0.0, 0.0, 0.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def n_model_states(dynamics) -> int:
+    return N_RB if dynamics.model == "rigid_body" else len(STATE_NAMES)
+
+
+def plant_labels(dynamics, actuators) -> tuple:
+    base = RB_STATE_NAMES if dynamics.model == "rigid_body" else STATE_NAMES
+    return base + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
+
+
+def pack_vehicle(plant, dynamics, actuators) -> np.ndarray:
+    """Packed parameters of plant + dynamics + actuators for the kernel."""
+    ideal = dynamics.model == "paper" and actuators.ideal
+    n = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
+    ext = [float(MODELS[dynamics.model]), 1.0 if ideal else 0.0,
+           *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n)]
+    return np.concatenate([plant.pack(), np.array(ext)])
+
+
+def initial_plant_state(x12, plant, dynamics, actuators) -> np.ndarray:
+    """Plant state whose view is the scenario's initial state ``x12``; lagging motors start
+    at the speed that holds hover thrust (within their limits)."""
+    from .rigid_body import rigid_state_from_euler
+
+    base = rigid_state_from_euler(x12) if dynamics.model == "rigid_body" else np.array(x12)
+    if actuators.motor_time_constant > 0:
+        w = math.sqrt(plant.hover_thrust / (4 * plant.thrust_factor))
+        if actuators.limited:
+            w = min(max(w, actuators.min_rotor_speed), actuators.max_rotor_speed)
+        base = np.concatenate([base, np.full(4, w)])
+    return base
+
+
+@jit
+def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
+    """Plant derivative ``dy[0:n_plant]`` for the commanded input ``u``; leaves the rotor
+    thrusts and speeds actually produced in ``f`` and ``w`` and the derivative of the view
+    ``cv[0:12]`` (already filled by :func:`view`) in ``cdv[0:12]``."""
+    allocate(u[0], u[1], u[2], u[3], pp, pp[E_LIMITED], pp[E_WMIN] ** 2 / pp[P_INV_K],
+             pp[E_WMAX] ** 2 / pp[P_INV_K], pp[E_ALLOC], f)
+    nm = 12 if pp[E_KIND] == 0.0 else N_RB
+    tau = pp[E_TAU]
+    for j in range(4):
+        wc = commanded_speed(f[j], pp[P_INV_K], pp[E_QUANT])
+        if tau > 0.0:
+            w[j] = y[nm + j]
+            dy[nm + j] = (wc - w[j]) / tau
+        else:
+            w[j] = wc
+        f[j] = rotor_thrust(w[j], pp)
+    omega = w[1] + w[3] - w[0] - w[2]
+    if pp[E_KIND] == 0.0:
+        plant_rhs_with_residual(y, f, omega, dist, pp, trig, dy)
+        for j in range(12):
+            cdv[j] = dy[j]
+    else:
+        rigid_body_rhs(y, 0, f[0], f[1], f[2], f[3], omega, dist, pp, pp[E_DRAG_X],
+                       pp[E_DRAG_Y], pp[E_DRAG_Z], dy)
+        euler_accelerations(y, 0, dy, cv, cdv)
+
+
+@jit
+def view(y, pp, cv, trig):
+    """The 12-entry view of the plant state into ``cv[0:12]`` and its attitude trig."""
+    if pp[E_KIND] == 0.0:
+        for j in range(12):
+            cv[j] = y[j]
+        trig[0] = math.sin(y[0])
+        trig[1] = math.cos(y[0])
+        trig[2] = math.sin(y[1])
+        trig[3] = math.cos(y[1])
+        return
+    sphi, cphi, stheta, ctheta = euler_view(y, 0, cv)
+    trig[0] = sphi
+    trig[1] = cphi
+    trig[2] = stheta
+    trig[3] = ctheta
+
+
+__all__ = ["Dynamics", "MODELS", "N_VEHICLE_PARAM", "initial_plant_state", "pack_vehicle",
+           "plant_labels", "vehicle_rhs", "view"]
