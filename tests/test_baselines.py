@@ -255,9 +255,10 @@ def test_ablations_are_options_of_the_proposed_controller():
     assert set(BASELINES) <= set(quadsmc.CONTROLLERS)
 
 
-def test_packed_layouts_match_the_kernel_offsets():
-    """The mixin packs gains in ``packed_fields`` order; each module's compiled code reads
-    them at its C_* offsets: the two must agree (a wrong order would silently swap gains)."""
+def test_packed_layouts_are_complete_and_disjoint():
+    """Each baseline packs every gain at the offset its compiled code reads (the offsets are
+    the module's own constants) and the design model after them: the gain blocks must not
+    overlap, must fill cp up to the model, and each gain must land at its offset."""
     import importlib
 
     from quadsmc.controllers.base import ChannelGainController
@@ -267,11 +268,33 @@ def test_packed_layouts_match_the_kernel_offsets():
         if not issubclass(cls, ChannelGainController):
             continue
         mod = importlib.import_module(cls.__module__)
+        offsets = sorted(cls.packed_offsets.values())
+        assert offsets == list(range(0, cls.model_offset, 4)), name
+        assert cls.model_offset == mod.C_MODEL
         ctrl = cls()
         cp = ctrl.pack(model)
-        assert cp.size == mod.N_CPARAM and mod.C_MODEL == 4 * len(cls.packed_fields), name
+        assert cp.size == mod.N_CPARAM
         np.testing.assert_array_equal(cp[mod.C_MODEL:], model.pack())
-        offsets = sorted((v, k) for k, v in vars(mod).items()
-                         if k.startswith("C_") and k != "C_MODEL" and isinstance(v, int))
-        for (off, _), fname in zip(offsets, cls.packed_fields):
+        for fname, off in cls.packed_offsets.items():
             np.testing.assert_array_equal(cp[off:off + 4], getattr(ctrl, fname), err_msg=name)
+        assert set(cls.packed_offsets) | {"initial_gain"} >= set(cls.specs), name
+
+
+@pytest.mark.parametrize("name", BASELINES + ("asotbsmc_first_order",))
+def test_held_sign_evaluation_matches_per_stage(name):
+    """With sgn() held over each RK4 step (what a sampled implementation does) every
+    controller stays bounded and tracks like the per-stage run: altitude RMSE within a
+    factor 2 and an absolute 1e-3 m. Starts the Plestan gain at 0 so it crosses its floor
+    (a stage that skips the branch must still leave a held sign)."""
+    runs = {}
+    for mode in ("per_stage", "held"):
+        s = quadsmc.load_scenario("paper", ["solver.t_final=25",
+                                            f"solver.sign_evaluation={mode}"])
+        table = {"kind": name} if name in BASELINES else {"kind": "asotbsmc",
+                                                          "second_layer": False}
+        if name == "adaptive_smc":
+            table["initial_gain"] = [0.0] * 4
+        runs[mode] = quadsmc.simulate(s.with_controller(table))
+        assert runs[mode].status == "ok", (mode, runs[mode].message)
+    rm = {k: channel_metrics(r, (0.0, 25.0))["altitude"]["rmse"] for k, r in runs.items()}
+    assert rm["held"] <= 2 * rm["per_stage"] + 1e-3, rm

@@ -15,6 +15,13 @@ from quadsmc.comparison import compare, controller_names, parse_controllers, ver
 SHORT = ["solver.t_final=4", "report.metrics_window=[0.0, 4.0]"]
 
 
+def _csv(path):
+    """Rows of a comparison's metrics.csv (its first line is the provenance comment)."""
+    lines = path.read_text().splitlines()
+    assert lines[0].startswith("# made by quadsmc") and "commit" in lines[0]
+    return list(csv.DictReader(lines[1:]))
+
+
 @pytest.fixture(scope="module")
 def compare_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
@@ -30,7 +37,7 @@ def test_compare_writes_table_figures_and_report(compare_dir):
                  "figures/overlay_altitude.png", "figures/control_zoom.png",
                  "figures/metric_bars.png"):
         assert (compare_dir / name).is_file(), name
-    rows = list(csv.DictReader((compare_dir / "metrics.csv").open()))
+    rows = _csv(compare_dir / "metrics.csv")
     assert [r["controller"] for r in rows] == ["asotbsmc", "pid", "smc", "super_twisting",
                                                 "asotbsmc_fixed_gain"]
     assert all(r["status"] == "ok" for r in rows)
@@ -66,7 +73,7 @@ def test_sweep_runs_every_controller_at_every_value(tmp_path):
                           "disturbance.3.amplitude=0,20", "--set", "solver.t_final=25",
                           "--window", "20:25"])
     assert rc == 0, err
-    rows = list(csv.DictReader((tmp_path / "metrics.csv").open()))
+    rows = _csv(tmp_path / "metrics.csv")
     assert [(r["controller"], r["sweep_value"]) for r in rows] == [
         ("asotbsmc", "0"), ("asotbsmc", "20"), ("smc_boundary_layer", "0"),
         ("smc_boundary_layer", "20")]
@@ -83,6 +90,10 @@ def test_sweep_runs_every_controller_at_every_value(tmp_path):
     (["--sweep", "disturbance.3.amplitude"], "FIELD=V1,V2"),
     (["--sweep", "disturbance.3.amplitude=0,x"], "disturbance.3.amplitude"),
     (["--set", "solver.dt=-1"], "solver.dt"),
+    (["--controllers", ","], "names no controller"),
+    (["--sweep", "controller.eta=1,2"], "cannot be swept"),
+    (["--window", "50:60"], "must lie within the run"),
+    (["--gains", "/nonexistent/gains.toml"], "does not exist"),
 ])
 def test_compare_bad_input_fails_before_any_work(tmp_path, argv, expected):
     out = tmp_path / "never"
@@ -149,3 +160,55 @@ def test_run_with_another_controller_writes_only_its_figures(tmp_path):
 def test_switching_kind_by_override_says_how_to_switch_controllers():
     with pytest.raises(quadsmc.ConfigError, match="--controller NAME"):
         quadsmc.load_scenario("paper", ["controller.kind=smc"])
+
+
+def test_compare_gains_files_are_checked(tmp_path):
+    from quadsmc.tuning import load_gains  # noqa: F401  (the format `tune` writes)
+
+    good = tmp_path / "smc.toml"
+    good.write_text('[controller]\nkind = "smc"\nslope = [3.0, 3.0, 3.0, 3.0]\n')
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[controller]\nkind = "smc"\nslop = [3.0, 3.0, 3.0, 3.0]\n')
+    out = tmp_path / "out"
+    rc, _, err = run_cli(["compare", "paper", "--out", str(out), "--gains", str(bad)])
+    assert rc == 2 and "allowed fields of [controller] are boundary_layer" in err
+    rc, _, err = run_cli(["compare", "paper", "--out", str(out), "--controllers", "pid",
+                          "--gains", str(good)])
+    assert rc == 2 and "not among the compared controllers" in err
+    rc, _, err = run_cli(["compare", "paper", "--out", str(out), "--controllers", "smc",
+                          "--gains", str(good), "--gains", str(good)])
+    assert rc == 2 and "second gains file" in err
+    assert not out.exists()
+    rc, _, err = run_cli(["compare", "paper", "--out", str(out), "--controllers", "smc",
+                          "--gains", str(good), *sum((["--set", s] for s in SHORT), [])])
+    assert rc == 0, err
+    meta = json.loads((out / "metrics.json").read_text())
+    assert meta["runs"][0]["scenario"]["controller"]["slope"] == [3.0] * 4
+    assert meta["runs"][0]["gains_source"] == "gains file"
+
+
+def test_compare_files_are_identical_across_runs(tmp_path):
+    """Determinism of the files themselves: two CLI runs of the same comparison write the
+    same metrics table (CSV after its provenance line, and the Markdown tables)."""
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"run{k}"
+        rc, _, err = run_cli(["compare", "paper", "--out", str(out), "--controllers",
+                              "asotbsmc,super_twisting,adaptive_smc",
+                              *sum((["--set", s] for s in SHORT), [])])
+        assert rc == 0, err
+        outs.append(out)
+    csvs = [(o / "metrics.csv").read_text().splitlines()[1:] for o in outs]
+    assert csvs[0] == csvs[1]
+    tables = [(o / "table.md").read_text().split("\n", 2)[2] for o in outs]
+    assert tables[0] == tables[1]
+
+
+@pytest.mark.parametrize("name", ["roll_torque_step", "model_error_plus30",
+                                  "model_error_minus30"])
+def test_every_controller_runs_on_the_evaluation_scenarios(name):
+    """Each evaluation scenario (first 25 s) runs under every entry; the proposed controller
+    and every baseline with shipped gains stay bounded."""
+    comp = compare(quadsmc.load_scenario(name, ["solver.t_final=25"]))
+    bad = [r["controller"] for r in comp.rows if r["status"] != "ok"]
+    assert not bad, bad

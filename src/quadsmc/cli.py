@@ -184,6 +184,9 @@ def _dispatch(args, argv) -> int:
     if args.command == "run":
         # Validate everything before any work starts.
         scenario = sc.load_scenario(args.scenario, args.set)
+        if args.controller and args.gains:
+            raise ValueError("give either --controller or --gains (a gains file names its "
+                             "controller)")
         if args.controller:
             from .comparison import controller_table, parse_controllers
 
@@ -236,7 +239,15 @@ def _compare(args, argv) -> int:
         from .tuning import load_gains
 
         table = load_gains(path)
-        gains[table["kind"]] = table
+        kind = table["kind"]
+        if kind in gains:
+            raise ValueError(f"--gains {path!r}: a second gains file for {kind!r}; give one "
+                             "per controller")
+        if not any(n == kind or (kind == "asotbsmc" and n.startswith("asotbsmc"))
+                   for n in names):
+            raise ValueError(f"--gains {path!r} is for {kind!r}, which is not among the "
+                             f"compared controllers ({', '.join(names)})")
+        gains[kind] = table
     sweep = parse_sweep(args.sweep)
     if sweep:
         for v in sweep[1]:  # validate every value before the first run

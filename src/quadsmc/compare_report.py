@@ -12,28 +12,34 @@ import math
 from pathlib import Path
 
 from .compare_figures import fig_control_zoom, fig_metric_bars, fig_overlay, fig_sweep
-from .comparison import (ABLATIONS, EQUAL_RATIO, PROPOSED, as_float, metric_columns, ranking,
-                         rows_for, verdict)
+from .comparison import (ABLATIONS, EQUAL_RATIO, MAIN_METRICS, PROPOSED, as_float,
+                         metric_columns, ranking, rows_for, verdict)
 from .figures import save_figure
 from .metrics import HF_CUTOFF_HZ, jsonable
 from .plant import CHANNELS
 from .provenance import provenance
 from .results import atomic_write_text
 
-#: Columns of the verdicts, in reading order: (column, words, unit).
-VERDICT_COLUMNS = (
-    ("altitude.rmse", "altitude RMSE", "m"),
-    ("roll.rmse", "roll RMSE", "rad"),
-    ("pitch.rmse", "pitch RMSE", "rad"),
-    ("yaw.rmse", "yaw RMSE", "rad"),
-    ("altitude.max_abs_error", "largest altitude error", "m"),
-    ("altitude.control_energy", "thrust energy", "N^2 s"),
-    ("altitude.control_tv", "thrust total variation", "N"),
-    ("roll.control_tv", "roll torque total variation", "N m"),
-    ("altitude.hf_power", f"thrust power above {HF_CUTOFF_HZ:g} Hz", "N^2"),
-    ("altitude.udot_sign_changes_per_s", "sign changes of dT/dt", "1/s"),
-    ("vehicle.peak_rotor_thrust", "peak rotor thrust", "N"),
-)
+_METRIC_WORDS = {
+    "rmse": ("RMSE", "{pos}"),
+    "itae": ("ITAE", "{pos} s^2"),
+    "max_abs_error": ("largest error", "{pos}"),
+    "control_energy": ("control energy", "{inp}^2 s"),
+    "control_tv": ("control total variation", "{inp}"),
+    "hf_power": (f"control power above {HF_CUTOFF_HZ:g} Hz", "{inp}^2"),
+    "udot_sign_changes_per_s": ("sign changes of du/dt", "1/s"),
+}
+_POS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
+_INP = {"roll": "N m", "pitch": "N m", "yaw": "N m", "altitude": "N"}
+
+#: Columns of the verdicts, in reading order: (column, words, unit): every main metric
+#: of every channel (MAIN_METRICS), then the peak rotor thrust. Reaching times are left
+#: out: each controller's sliding variable is a different quantity.
+VERDICT_COLUMNS = tuple(
+    (f"{c}.{m}", f"{c} {_METRIC_WORDS[m][0]}",
+     _METRIC_WORDS[m][1].format(pos=_POS[c], inp=_INP[c]))
+    for c in CHANNELS for m in MAIN_METRICS) + (
+    ("vehicle.peak_rotor_thrust", "peak rotor thrust", "N"),)
 
 #: Markdown table columns per channel.
 TABLE_METRICS = ("rmse", "max_abs_error", "itae", "control_energy", "control_tv",
@@ -49,9 +55,22 @@ def _fmt(v) -> str:
     return f"{v:.3g}" if 1e-3 <= abs(v) < 1e4 else f"{v:.2e}"
 
 
-def csv_text(rows) -> str:
+def provenance_line(comp, command="") -> str:
+    """Who made a comparison file: version, commit, scenario, seed, command."""
+    prov = provenance(comp.scenario)
+    return (f"made by quadsmc {prov['version']} at commit {prov['git_commit']} on "
+            f"{prov['created_utc']} from scenario {comp.scenario.name!r} (seed "
+            f"{comp.scenario.seed})" + (f" with `{command}`" if command else "")
+            + "; every run's parameters are in metrics.json")
+
+
+def csv_text(rows, header="") -> str:
+    """The rows as CSV; ``header`` becomes a first line starting with ``#`` (read with
+    ``pandas.read_csv(path, comment="#")``)."""
     cols = ["controller", "sweep_value", "status", "gains"] + metric_columns(rows)
     buf = io.StringIO()
+    if header:
+        buf.write(f"# {header}\n")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for r in rows:
@@ -107,6 +126,8 @@ def verdicts(comp, value=None) -> dict:
 def _verdict_text(name, groups, diverged) -> str:
     if diverged:
         return f"- **{name}** diverged ({diverged}); the proposed controller did not."
+    if not any(groups[w] for w in ("better", "equal", "worse")):
+        return f"- **{name}**: no metric is comparable."
     parts = []
     for word in ("better", "equal", "worse"):
         items = groups[word]
@@ -120,11 +141,18 @@ def report_text(comp, command, figures) -> str:
     sc = comp.scenario
     lines = [f"# Comparison on scenario `{sc.name}`", "",
              f"{sc.description}", "",
-             f"Command: `{command}`  ", f"Metrics window: {comp.window[0]:g}-{comp.window[1]:g} s;"
+             f"_{provenance_line(comp, command)}._", "",
+             f"Metrics window: {comp.window[0]:g}-{comp.window[1]:g} s;"
              f" every controller on the same compiled RK4 engine (dt = {sc.solver.dt:g} s,"
              f" sgn evaluated {sc.solver.sign_evaluation}), the same plant, reference,"
              f" disturbances and initial state.", ""]
-    lines += ["## Controllers", "", "| controller | what | gains |", "|---|---|---|"]
+    lines += ["## Controllers", "",
+              "`asotbsmc` runs as the paper assumes (A1): it reads the plant's true channel "
+              "accelerations, which contain the disturbance. No baseline gets that "
+              "information; `asotbsmc_estimated` is the proposed controller with its "
+              "acceleration from the robust exact differentiator of the measured rates, "
+              "i.e. from the same states the baselines use. Compare the baselines with both.",
+              "", "| controller | what | gains |", "|---|---|---|"]
     for name in comp.names:
         ctrl = comp.result(name, _first(comp)).scenario.controller
         what = ABLATIONS[name][1] if name in ABLATIONS else ctrl.title
@@ -139,11 +167,15 @@ def report_text(comp, command, figures) -> str:
                   f"Lower is better for every number; *equal* means within a factor "
                   f"{EQUAL_RATIO:g}. Numbers: proposed vs the other controller.", ""]
         rows = {r["controller"]: r for r in rows_for(comp.rows, v)}
+        if PROPOSED not in rows:
+            lines += ["The proposed controller is not in this comparison, so there are no "
+                      "verdicts.", ""]
+            continue
+        if rows[PROPOSED]["status"] != "ok":
+            lines += [f"The proposed controller diverged ({rows[PROPOSED]['message']}), so "
+                      "there are no verdicts.", ""]
+            continue
         lines += _summary_lines(comp, v)
-        if rows.get(PROPOSED, {}).get("status") != "ok":
-            lines.append(f"The proposed controller diverged: {rows.get(PROPOSED, {}).get('message')}"
-                         if PROPOSED in rows else "The proposed controller is not in this "
-                         "comparison, so there are no verdicts.")
         for name, groups in verdicts(comp, v).items():
             r = rows[name]
             lines.append(_verdict_text(name, groups, r["message"] if r["status"] != "ok"
@@ -151,13 +183,15 @@ def report_text(comp, command, figures) -> str:
         lines.append("")
     lines += ["## Figures", ""] + [f"![{cap}]({path})" for path, cap in figures] + [""]
     lines += ["## Notes", "",
-              "- Total variations and the power above the cut-off use the saved samples "
-              f"(every {sc.solver.save_every} steps); they grow with chattering, not with "
-              "tracking quality.",
+              "- Every RK4 step is saved for the comparison, so total variations, the power "
+              f"above {HF_CUTOFF_HZ:g} Hz and the sign changes of du/dt (a forward difference "
+              "of the saved input, the same estimator for every controller) see the "
+              "switching at the step rate.",
+              "- Reaching times (tables only) use each controller's own sliding variable "
+              "(sigma for the proposed one, s for first-order ones; none for PID and "
+              "backstepping): they are different quantities, so no verdict uses them.",
               "- First-order sliding-mode controllers switch in u itself; the proposed one "
               "switches in du/dt, so its u is continuous.",
-              "- Reaching times use each controller's own sliding variable (sigma for the "
-              "proposed one, s for the first-order ones); PID and backstepping have none.",
               ""]
     return "\n".join(lines)
 
@@ -203,8 +237,9 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
         atomic_write_text(out / name, text)
         written.append(out / name)
 
-    put("metrics.csv", csv_text(comp.rows))
-    put("table.md", markdown_tables(comp, _first(comp)))
+    line = provenance_line(comp, command)
+    put("metrics.csv", csv_text(comp.rows, line))
+    put("table.md", f"_{line}._\n\n" + markdown_tables(comp, _first(comp)))
     runs = []
     for (name, v), res in comp.results.items():
         runs.append({"controller": name, "sweep_value": v, "status": res.status,

@@ -31,8 +31,13 @@ from .plant import CHANNELS
 
 PROPOSED = "asotbsmc"
 
-#: Ablations of the proposed controller: name -> (options added to its table, what it is).
+#: Variants and ablations of the proposed controller: name -> (options added to its table,
+#: what it is). ``asotbsmc`` itself reads the plant's true acceleration (the paper's
+#: assumption A1, which includes the disturbance); ``asotbsmc_estimated`` differentiates
+#: the measured rates instead and so uses only what the baselines use.
 ABLATIONS = {
+    "asotbsmc_estimated": ({"acceleration_source": "estimated"},
+                           "acceleration from the robust exact differentiator (states only)"),
     "asotbsmc_fixed_gain": ({"use_adaptation": False}, "without adaptation: k_hat = k_hat(0)"),
     "asotbsmc_first_order": ({"second_layer": False},
                              "without the second (terminal) layer: switching in u on s"),
@@ -44,9 +49,9 @@ ABLATIONS = {
 BASELINES = ("pid", "backstepping", "integral_backstepping", "smc", "smc_boundary_layer",
              "super_twisting", "adaptive_smc")
 
-#: Metrics of the comparison tables, lower is better for each.
+#: Metrics of the comparison tables and verdicts, per channel; lower is better for each.
 MAIN_METRICS = ("rmse", "itae", "max_abs_error", "control_energy", "control_tv",
-                "hf_power", "udot_sign_changes_per_s", "reaching_time")
+                "hf_power", "udot_sign_changes_per_s")
 
 #: Two values count as equal when their ratio is within this factor (report wording).
 EQUAL_RATIO = 1.1
@@ -63,6 +68,9 @@ def parse_controllers(text) -> tuple:
         return controller_names()
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     valid = controller_names()
+    if not names:
+        raise ConfigError(f"--controllers {text!r} names no controller: valid controllers are "
+                          f"{', '.join(valid)}")
     for n in names:
         if n not in valid:
             raise ConfigError(f"unknown controller {n!r}: valid controllers are "
@@ -120,6 +128,10 @@ def parse_sweep(text):
     vals = [v.strip() for v in values.split(",") if v.strip()]
     if not fld.strip() or not vals:
         raise ConfigError(f"--sweep {text!r} must have the form FIELD=V1,V2,...")
+    if fld.strip().split(".")[0] == "controller":
+        raise ConfigError(f"--sweep {fld.strip()}: a comparison replaces the controller, so a "
+                          "controller field cannot be swept; sweep a plant, model, initial, "
+                          "reference, disturbance or solver field (or give --gains files)")
     return fld.strip(), vals
 
 
@@ -168,6 +180,9 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
         Every validation happens before the first simulation.
     """
     names = tuple(names or controller_names())
+    # Every step saved: chattering metrics (total variation, power above the cut-off, sign
+    # changes) depend on the sampling, and a decimated record would understate them.
+    scenario = scenario.with_overrides(["solver.save_every=1"])
     values = tuple(sweep[1]) if sweep else (None,)
     variants = {v: (scenario if v is None else scenario.with_overrides([f"{sweep[0]}={v}"]))
                 for v in values}
@@ -179,8 +194,14 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
         for v, base in variants.items():
             jobs.append((name, v, base.with_controller(table)))
     sv = scenario.solver
-    comp.window = tuple(window or scenario.report.get("metrics_window") or (sv.t_start,
-                                                                           sv.t_final))
+    if window is None:  # the scenario's report window, cut to the run
+        w = scenario.report.get("metrics_window") or (sv.t_start, sv.t_final)
+        window = (max(w[0], sv.t_start), min(w[1], sv.t_final))
+    comp.window = tuple(window)
+    if not (comp.window[0] < comp.window[1] and comp.window[0] >= sv.t_start - 1e-12
+            and comp.window[1] <= sv.t_final + 1e-12):
+        raise ConfigError(f"window {comp.window[0]:g}:{comp.window[1]:g} must lie within the "
+                          f"run, {sv.t_start:g}:{sv.t_final:g} s, with T0 < T1")
     groups = {}
     for job in jobs:
         groups.setdefault(job[2].controller.kernel_id, []).append(job)

@@ -75,6 +75,8 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     for j in range(ny):
         y[j] = y0[j]
         saved[0, j] = y0[j]
+    for j in range(8):
+        sbuf[j] = 0.0  # a held sign is always written before it is read; zero it anyway
     info[0] = STATUS_OK
     info[1] = -1.0
     info[2] = np.nan
@@ -118,7 +120,7 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
 def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
                     saved, info):
     """:func:`integrate_one` for every run of the batch, runs spread over the cores."""
-    work = np.empty((y0.shape[0], 6 * y0.shape[1] + N_SCRATCH))
+    work = np.zeros((y0.shape[0], 6 * y0.shape[1] + N_SCRATCH))
     for r in numba.prange(y0.shape[0]):
         integrate_one(y0[r], cid, pp[r], cp[r], rtab[r], dtab[r], t0, dt, n_steps,
                       save_every, held, limits, saved[r], info[r], work[r])

@@ -468,9 +468,9 @@ def channel_metrics(result, window=None) -> dict:
     ``hf_power``, ``hf_power_fraction``
         :func:`hf_power` of the channel's input above :data:`HF_CUTOFF_HZ`, (N m)^2 or N^2.
     ``udot_sign_changes_per_s``
-        :func:`sign_changes_per_s` of du/dt, 1/s: the signal ``udot_{channel}`` when the
-        controller integrates its control (the proposed one), else ``np.gradient`` of the
-        input over the run, with rounding-level rates of a constant input ignored.
+        :func:`sign_changes_per_s` of du/dt, 1/s, du/dt being the forward difference of the
+        saved input for every controller (so it depends on ``solver.save_every``), with
+        rounding-level rates of a constant input ignored.
     ``reaching_time``
         The largest of :func:`channel_reaching_times` (s): the worst case, so a controller
         is not credited for its easy transients; NaN when any transient in the window is
@@ -495,13 +495,13 @@ def channel_metrics(result, window=None) -> dict:
         hf = hf_power(tw, u)
         out[c]["hf_power"] = hf.power
         out[c]["hf_power_fraction"] = hf.fraction
-        if udot is not None:
-            rate, abs_tol = udot[m], 0.0
-        else:
-            # Over the whole run, then cut, so the window's edges keep central differences.
-            rate = np.gradient(u_run, t)[m]
-            abs_tol = _ROUNDING * float(np.max(np.abs(u))) / _uniform_step(tw)
-        out[c]["udot_sign_changes_per_s"] = sign_changes_per_s(tw, rate, abs_tol=abs_tol)
+        # One estimator for every controller, so the count compares them: the forward
+        # difference of the saved input (a central difference would cancel an alternation
+        # at the sampling rate; the proposed controller's analytic u' is not used here).
+        step = _uniform_step(tw)
+        rate = np.diff(u) / step
+        abs_tol = _ROUNDING * float(np.max(np.abs(u))) / step
+        out[c]["udot_sign_changes_per_s"] = sign_changes_per_s(tw[:-1], rate, abs_tol=abs_tol)
         sliding = sliding_signal(result, c)
         if sliding is None or tk.size == 0:
             out[c]["reaching_time"] = float("nan")

@@ -258,8 +258,11 @@ class _Cost:
                               f"({baseline.message}): the cost cannot be normalised; use "
                               "another scenario or start from gains that hold")
         m = channel_metrics(baseline)
-        self.norm = {c: {metric: max(float(m[c][metric]), NORM_FLOOR) for _, metric in _TERMS}
-                     for c in CHANNELS}
+        # A channel whose baseline metric is zero (e.g. an idle yaw on a short horizon)
+        # cannot normalise that term; it is left out of the term's mean, so the baseline
+        # still scores exactly 1 + w_e + w_c.
+        self.norm = {c: {metric: float(m[c][metric]) for _, metric in _TERMS
+                         if float(m[c][metric]) > NORM_FLOOR} for c in CHANNELS}
 
     def __call__(self, result) -> tuple:
         """(cost, user attributes) of one result."""
@@ -267,8 +270,11 @@ class _Cost:
 
         if result.ok:
             m = channel_metrics(result)
-            terms = {term: sum(float(m[c][metric]) / self.norm[c][metric] for c in CHANNELS)
-                     / len(CHANNELS) for term, metric in _TERMS}
+            terms = {}
+            for term, metric in _TERMS:
+                used = [c for c in CHANNELS if metric in self.norm[c]]
+                terms[term] = (sum(float(m[c][metric]) / self.norm[c][metric] for c in used)
+                               / len(used) if used else 0.0)
             cost = sum(self.weights[k] * v for k, v in terms.items())
             if math.isfinite(cost):
                 return min(cost, DIVERGED_COST), {"status": "ok", **terms}
@@ -480,7 +486,7 @@ def _check_study(study, fp: dict) -> None:
         return
     for key in fp:
         if stored.get(key) != fp[key]:
-            what = {"scenario_sha256": "the scenario's configuration", "space": "the search "
+            what = {"scenario_sha256": "scenario configuration", "space": "search "
                     "space"}.get(key, key)
             raise ConfigError(f"study {study.study_name!r} in this storage was made with a "
                               f"different {what} ({stored.get(key)!r} vs {fp[key]!r} now); "

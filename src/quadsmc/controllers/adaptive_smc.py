@@ -58,7 +58,8 @@ class AdaptiveSlidingMode(ChannelGainController):
         eps, unit of s (rad/s or m/s): K grows while |s| > eps and shrinks inside.
         Range (0, inf).
     gain_floor : tuple of 4 float
-        mu, unit/s^2: K is kept above it (and grows at rate mu below it). Range (0, inf).
+        mu: K is kept above it, in unit/s^2, by growing at the rate mu (unit/s^3) while
+        K <= mu, as in Plestan et al. (one number serves as both). Range (0, inf).
     initial_gain : tuple of 4 float
         K(0), unit/s^2. Range [0, inf).
 
@@ -78,10 +79,13 @@ class AdaptiveSlidingMode(ChannelGainController):
     kernel_id = 5
     state_labels = tuple(f"k_adaptive_{c}" for c in CHANNELS)
     specs = SPECS
+    # eps is kept above the sliding variable's discretisation chattering (~K dt): below it
+    # |s| never enters the threshold and K grows without end.
     tuning_space = {"slope": (0.2, 20.0, "log"), "adaptation_rate": (1.0, 500.0, "log"),
-                    "adaptation_threshold": (0.001, 0.5, "log")}
-    # C_SLOPE, C_RATE, C_EPS, C_MU
-    packed_fields = ("slope", "adaptation_rate", "adaptation_threshold", "gain_floor")
+                    "adaptation_threshold": (0.05, 0.5, "log")}
+    packed_offsets = {"slope": C_SLOPE, "adaptation_rate": C_RATE,
+                      "adaptation_threshold": C_EPS, "gain_floor": C_MU}
+    model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
 
@@ -108,10 +112,10 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     """K' of Plestan et al.; sgn(s) reuses the sign ``output`` stored at this stage."""
     for i in range(4):
         e, edot, s, a = _command(y, ref, cp, i, 2, sbuf)
-        gain = y[ZO + i]
-        if gain > cp[C_MU + i]:
-            dy[ZO + i] = cp[C_RATE + i] * abs(s) * held_sign(abs(s) - cp[C_EPS + i], hold,
-                                                            sbuf, 4 + i)
+        # Evaluated on every stage, so a held sign exists whichever branch the stage takes.
+        grow = held_sign(abs(s) - cp[C_EPS + i], hold, sbuf, 4 + i)
+        if y[ZO + i] > cp[C_MU + i]:
+            dy[ZO + i] = cp[C_RATE + i] * abs(s) * grow
         else:
             dy[ZO + i] = cp[C_MU + i]
         store_channel(diag, i, e, edot, s, a)

@@ -66,7 +66,8 @@ class Backstepping(ChannelGainController):
     specs = SPECS
     #: Tuning ranges (low, high, scale) per channel entry, for ``quadsmc tune``.
     tuning_space = {"error_gain": (0.2, 40.0, "log"), "rate_error_gain": (0.2, 40.0, "log")}
-    packed_fields = ("error_gain", "rate_error_gain", "integral_gain")  # C_C1, C_C2, C_LAMBDA
+    packed_offsets = {"error_gain": C_C1, "rate_error_gain": C_C2, "integral_gain": C_LAMBDA}
+    model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
     #: lambda = 0: plain backstepping (a class constant here, a field of the subclass).

@@ -67,13 +67,15 @@ class Controller(Protocol):
 class ChannelGainController:
     """Mixin for the baselines whose parameters are per-channel gains only.
 
-    A subclass (a frozen dataclass) names its gain fields in ``packed_fields``: the k-th is
-    packed at ``cp[4k:4k+4]`` and the design model follows at ``cp[4 len(packed_fields):]``
-    (its module's ``C_*`` offsets must say the same). ``n_state`` internal states start at
-    zero; the diagnostics block is ``diag_fields`` groups of four.
+    A subclass (a frozen dataclass) maps each gain field to the offset its compiled code
+    reads it at, ``packed_offsets = {"slope": C_SLOPE, ...}`` (the module's own constants,
+    so the two cannot disagree), and says where the design model starts (``model_offset``).
+    ``n_state`` internal states start at zero; the diagnostics block is ``diag_fields``
+    groups of four.
     """
 
-    packed_fields: tuple = ()
+    packed_offsets: dict = {}
+    model_offset: int = 0
     diag_fields: tuple = ()
     n_state: int = 0
 
@@ -81,11 +83,10 @@ class ChannelGainController:
         return asdict(self)
 
     def pack(self, model_params) -> np.ndarray:
-        n = 4 * len(self.packed_fields)
-        cp = np.zeros(n + N_PLANT_PARAM)
-        for k, name in enumerate(self.packed_fields):
-            cp[4 * k:4 * k + 4] = four_floats(getattr(self, name))
-        cp[n:] = model_params.pack()
+        cp = np.zeros(self.model_offset + N_PLANT_PARAM)
+        for name, off in self.packed_offsets.items():
+            cp[off:off + 4] = four_floats(getattr(self, name))
+        cp[self.model_offset:] = model_params.pack()
         return cp
 
     def initial_state(self, x0, ref0, model_params) -> np.ndarray:

@@ -75,7 +75,9 @@ class SlidingMode(ChannelGainController):
     specs = SPECS
     tuning_space = {"slope": (0.2, 20.0, "log"), "switching_gain": (0.1, 60.0, "log"),
                     "reaching_gain": (0.05, 20.0, "log")}
-    packed_fields = ("slope", "switching_gain", "reaching_gain", "boundary_layer")  # C_*
+    packed_offsets = {"slope": C_SLOPE, "switching_gain": C_K, "reaching_gain": C_Q,
+                      "boundary_layer": C_PHI}
+    model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
 
@@ -84,7 +86,7 @@ class SlidingMode(ChannelGainController):
 class BoundaryLayerSlidingMode(SlidingMode):
     """:class:`SlidingMode` with a boundary layer by default: phi = 0.05 rad/s on the
     attitude channels and 0.5 m/s on altitude (inside it the linear gains k/phi are 40 and
-    50 1/s, ten times the slope, so the layer is thin compared with the error dynamics)."""
+    50 1/s, 20-25 times the slope, so the layer is thin compared with the error dynamics)."""
 
     boundary_layer: tuple = (0.05, 0.05, 0.05, 0.5)
 

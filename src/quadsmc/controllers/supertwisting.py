@@ -10,8 +10,11 @@ e = y - r::
     u_i = (a - f_i) / g_i
 
 u is continuous (the switching sits in w'), and s = s' = 0 is reached in finite time when
-the derivative of the matched perturbation is bounded by L and the gains satisfy, e.g.,
-k1 = 1.5 sqrt(L), k2 = 1.1 L (Levant 1998, "Robust exact differentiation").
+the derivative of the matched perturbation is bounded by L and the gains are large enough.
+The defaults use k1 = 1.5 sqrt(L), k2 = 1.1 L, the tuning Levant (1998, "Robust exact
+differentiation") gives for his differentiator; it is not the conservative sufficient
+condition of Levant (1993) (for k2 = 1.1 L that asks for k1 >= 9.2 sqrt(L)), but it
+converges on every scenario here (tests/test_baselines.py), and the tuned gains replace it.
 """
 
 from __future__ import annotations
@@ -73,7 +76,8 @@ class SuperTwisting(ChannelGainController):
     specs = SPECS
     tuning_space = {"slope": (0.2, 20.0, "log"), "sqrt_gain": (0.1, 50.0, "log"),
                     "integral_gain": (0.1, 200.0, "log")}
-    packed_fields = ("slope", "sqrt_gain", "integral_gain")  # C_SLOPE, C_K1, C_K2
+    packed_offsets = {"slope": C_SLOPE, "sqrt_gain": C_K1, "integral_gain": C_K2}
+    model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
 
