@@ -26,7 +26,7 @@ test: $(STAMP)
 # Tuned gains shipped with the package: every baseline gets the same budget and cost on the
 # tuning scenario (which differs from the evaluation scenarios); studies resume from out/gains.
 BASELINES := pid backstepping integral_backstepping smc smc_boundary_layer super_twisting adaptive_smc
-GAINS_BUDGET ?= 200
+GAINS_BUDGET ?= 300
 gains: $(STAMP)
 	mkdir -p out/gains
 	for c in $(BASELINES); do \
