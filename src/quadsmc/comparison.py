@@ -12,7 +12,7 @@ Runs of the same controller kernel go through one :func:`quadsmc.simulate_batch`
 
 >>> from quadsmc.comparison import controller_names
 >>> controller_names()[:3]
-('asotbsmc', 'asotbsmc_fixed_gain', 'asotbsmc_first_order')
+('asotbsmc', 'asotbsmc_estimated', 'asotbsmc_fixed_gain')
 """
 
 from __future__ import annotations
