@@ -40,7 +40,8 @@ class Spec:
         hi = "inf" if self.high is None else f"{self.high:g}"
         left = "(" if (self.low_open or self.low is None) else "["
         right = ")" if (self.high_open or self.high is None) else "]"
-        what = {"vec4": "four numbers, each in ", "int": "an integer in "}.get(self.kind,
+        what = {"vec4": "four numbers, each in ", "vec3": "three numbers (x, y, z), each in ",
+                "int": "an integer in "}.get(self.kind,
                                                                              "a number in ")
         return f"{what}{left}{lo}, {hi}{right}"
 
@@ -85,6 +86,12 @@ def check(field: str, value, spec: Spec):
         if not isinstance(value, (list, tuple)) or len(value) != 4:
             raise ConfigError(f"{field} = {value!r} must be a list of four numbers (roll, "
                               f"pitch, yaw, altitude): {spec.describe()}")
+        one = replace(spec, kind="float")
+        return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
+    if spec.kind == "vec3":
+        if not isinstance(value, (list, tuple)) or len(value) != 3:
+            raise ConfigError(f"{field} = {value!r} must be a list of three numbers (x, y, z): "
+                              f"{spec.describe()}")
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
     raise AssertionError(spec.kind)

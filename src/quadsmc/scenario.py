@@ -29,7 +29,9 @@ from .controllers import CONTROLLERS
 from .disturbances import DIST_CHANNELS, DisturbanceTerm
 from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
 from .plant import STATE_NAMES
+from .actuators import ALLOCATIONS, Actuators
 from .references import REF_CHANNELS, ReferenceTerm
+from .vehicle import MODELS, Dynamics
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -127,8 +129,20 @@ _DIST_SPECS = {
     "period": Spec("float", low=0.0, low_open=True),
     "width": Spec("float", low=0.0),
 }
-_TOP = ("name", "description", "seed", "plant", "model", "controller", "initial", "reference",
-        "disturbance", "solver", "report")
+_TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "controller",
+        "initial", "reference", "disturbance", "solver", "report")
+
+DYNAMICS_SPECS = {
+    "model": Spec("str", choices=tuple(MODELS)),
+    "linear_drag": Spec("vec3", low=0.0),
+}
+ACTUATOR_SPECS = {
+    "max_rotor_speed": Spec("float", low=0.0, low_open=True),
+    "min_rotor_speed": Spec("float", low=0.0),
+    "motor_time_constant": Spec("float", low=0.0),
+    "speed_quantum": Spec("float", low=0.0),
+    "allocation": Spec("str", choices=tuple(ALLOCATIONS)),
+}
 
 
 @dataclass(frozen=True)
@@ -148,6 +162,8 @@ class Scenario:
     solver: SolverSettings
     report: dict = field(default_factory=dict)
     source: dict = field(default_factory=dict, compare=False, repr=False)
+    dynamics: Dynamics = field(default_factory=Dynamics)
+    actuators: Actuators = field(default_factory=Actuators)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -210,8 +226,12 @@ class Scenario:
                 raise ConfigError(f"initial.{state} = {value!r} is outside the allowed range: "
                                   f"|initial.{state}| <= solver.{which} = {limit:g}")
         report = _report(raw.get("report", {}))
+        dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}),
+                                            DYNAMICS_SPECS))
+        actuators = _actuators(raw.get("actuators", {}), plant)
         return cls(name, description, seed, plant, model, controller, initial, reference,
-                   disturbances, solver, report, source=raw)
+                   disturbances, solver, report, source=raw, dynamics=dynamics,
+                   actuators=actuators)
 
     def with_overrides(self, overrides) -> "Scenario":
         return Scenario.from_dict(apply_overrides(self.source, overrides))
@@ -248,6 +268,9 @@ class Scenario:
             "disturbance": [_clean(asdict(d)) for d in self.disturbances],
             "solver": asdict(self.solver),
             "report": self.report,
+            "dynamics": {k: list(v) if isinstance(v, tuple) else v
+                         for k, v in self.dynamics.to_dict().items()},
+            "actuators": self.actuators.to_dict(),
         }
         return out
 
@@ -279,6 +302,20 @@ def _term(name: str, raw, specs) -> dict:
         if req not in vals:
             raise ConfigError(f"{name}.{req} is missing: expected {specs[req].describe()}")
     return vals
+
+
+def _actuators(raw: dict, plant: PlantParams) -> Actuators:
+    act = Actuators(**check_section("actuators", raw, ACTUATOR_SPECS))
+    if act.min_rotor_speed >= act.max_rotor_speed:
+        raise ConfigError(f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s must be "
+                          f"below actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s")
+    if act.limited and 4 * act.max_thrust(plant) <= plant.hover_thrust:
+        need = math.sqrt(plant.hover_thrust / (4 * plant.thrust_factor))
+        raise ConfigError(f"actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s gives at "
+                          f"most {4 * act.max_thrust(plant):.4g} N of thrust, not more than the "
+                          f"hover thrust m g = {plant.hover_thrust:.4g} N: it must exceed "
+                          f"{need:.4g} rad/s")
+    return act
 
 
 def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:

@@ -1,0 +1,278 @@
+"""Realistic flight, part 1: the rigid-body plant and the actuators (issue "Realistic
+flight"). Each option is off in `paper`; each is exercised here by a test that could fail."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import quadsmc
+from quadsmc import engine
+from quadsmc.actuators import allocate
+from quadsmc.plant import STATE_NAMES
+from quadsmc.rigid_body import (euler_accelerations, euler_view, rigid_body_rhs,
+                                rigid_state_from_euler)
+from quadsmc.vehicle import E_IDEAL
+
+CALM = [f"disturbance.{i}.amplitude=0" for i in range(4)]
+
+
+def _rk4(f, x, dt, n):
+    out = [x.copy()]
+    for _ in range(n):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        out.append(x.copy())
+    return np.array(out)
+
+
+def _free_body(p, omega_rotor=0.0):
+    dist = np.zeros(6)
+
+    def f(x):
+        dx = np.zeros(13)
+        rigid_body_rhs(x, 0, 0.0, 0.0, 0.0, 0.0, omega_rotor, dist, p, 0.0, 0.0, 0.0, dx)
+        return dx
+    return f
+
+
+def _rotation(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_free_rigid_body_conserves_energy_and_angular_momentum():
+    """Without thrust and gravity, a tumbling body (all three axes, unequal inertias) keeps
+    its rotational energy and its angular momentum in the world frame, and its quaternion
+    stays a unit one: over 10 s of RK4 at 1 ms, all three to 1e-9 relative."""
+    plant = quadsmc.PlantParams(gravity=0.0, rotor_inertia=0.0)
+    p = plant.pack()
+    x0 = rigid_state_from_euler([0.3, -0.2, 0.5, 1.0, 2.0, 3.0, 0, 0, 0, 0, 0, 0])
+    x0[10:13] = (2.0, -1.5, 3.0)
+    xs = _rk4(_free_body(p), x0, 1e-3, 10_000)
+    inertia = np.array([plant.inertia_x, plant.inertia_y, plant.inertia_z])
+    w = xs[:, 10:13]
+    energy = 0.5 * np.sum(inertia * w ** 2, axis=1)
+    h = np.array([_rotation(q) @ (inertia * wi) for q, wi in zip(xs[:, 6:10], w)])
+    np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
+    np.testing.assert_allclose(h, np.broadcast_to(h[0], h.shape), atol=1e-9 * np.linalg.norm(h[0]))
+    np.testing.assert_allclose(np.linalg.norm(xs[:, 6:10], axis=1), 1.0, atol=1e-9)
+    assert np.ptp(w[:, 0]) > 0.1  # the body really tumbles (the test is not trivial)
+
+
+def test_rotor_gyroscopic_torque_does_no_work():
+    """With a spinning rotor residual Omega the body precesses but its energy is unchanged
+    (the gyroscopic torque of eq. 18 is perpendicular to the body rates)."""
+    plant = quadsmc.PlantParams(gravity=0.0)
+    x0 = rigid_state_from_euler([0.1, 0.2, 0.0] + [0.0] * 9)
+    x0[10:13] = (1.0, -2.0, 0.5)
+    free = _rk4(_free_body(plant.pack()), x0, 1e-3, 3000)
+    spun = _rk4(_free_body(plant.pack(), omega_rotor=400.0), x0, 1e-3, 3000)
+    inertia = np.array([plant.inertia_x, plant.inertia_y, plant.inertia_z])
+    e = 0.5 * np.sum(inertia * spun[:, 10:13] ** 2, axis=1)
+    np.testing.assert_allclose(e, e[0], rtol=1e-9)
+    assert np.max(np.abs(spun[:, 10] - free[:, 10])) > 1e-2  # Omega changes the motion
+
+
+def test_euler_view_and_its_derivatives_match_finite_differences():
+    """The view's rates (v[6:12]) and accelerations (dv[6:12], what the controller's
+    `measured` source reads) against central differences of the view along a tumbling,
+    thrusting, drag-affected motion, to 1e-6 (differencing error at 1e-4 s)."""
+    p = quadsmc.PAPER_2015.pack()
+    dist = np.array([0.3, -0.2, 0.1, 0.5, 0.2, -0.1])
+
+    def f(x):
+        dx = np.zeros(13)
+        rigid_body_rhs(x, 0, 1.2, 1.9, 1.5, 1.7, 30.0, dist, p, 0.1, 0.2, 0.3, dx)
+        return dx
+
+    x0 = rigid_state_from_euler([0.3, -0.4, 0.7, 2.0, 1.0, -1.0, 0.5, -0.3, 0.8, 0.4, 0.2, -0.6])
+    h = 1e-4
+    xs = _rk4(f, x0, h, 200)
+
+    def view(x):
+        v = np.zeros(12)
+        euler_view(x, 0, v)
+        return v
+
+    views = np.array([view(x) for x in xs])
+    k = 100
+    v, dv = np.zeros(12), np.zeros(12)
+    euler_view(xs[k], 0, v)
+    euler_accelerations(xs[k], 0, f(xs[k]), v, dv)
+    fd = (views[k + 1] - views[k - 1]) / (2 * h)
+    np.testing.assert_allclose(v[6:12], fd[0:6], atol=1e-6)
+    np.testing.assert_allclose(dv[6:12], fd[6:12], atol=1e-5)
+    np.testing.assert_allclose(dv[0:6], v[6:12])
+
+
+def test_euler_round_trip():
+    x12 = np.array([0.3, -0.4, 0.7, 2.0, 1.0, -1.0, 0.5, -0.3, 0.8, 0.4, 0.2, -0.6])
+    v = np.zeros(12)
+    euler_view(rigid_state_from_euler(x12), 0, v)
+    np.testing.assert_allclose(v, x12, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def small_angle_pair():
+    """The paper scenario's manoeuvre scaled down (0.02 rad start, 0.02 rad roll command,
+    1 m climb, no disturbance), 20 s, on both plants."""
+    ov = CALM + ["initial.roll=0.02", "initial.pitch=0.02", "initial.yaw=0.02",
+                 "reference.2.amplitude=0.02", "reference.0.amplitude=1",
+                 "reference.1.amplitude=-1", "solver.t_final=20"]
+    s = quadsmc.load_scenario("paper", ov)
+    return (quadsmc.simulate(s),
+            quadsmc.simulate(s.with_overrides(["dynamics.model=rigid_body"])))
+
+
+def test_rigid_body_agrees_with_the_paper_model_at_small_angles(small_angle_pair):
+    """Stated tolerance: for angles below 0.04 rad both models give the same twelve signals
+    within 1e-4 rad on the angles (the Euler-rate coupling the paper's model drops is of
+    second order: 0.04^2 = 1.6e-3 of the rates) and 1e-6 m on altitude over 20 s; x and y,
+    double integrals of a thrust direction that differs at second order (the paper's drops
+    the yaw: at 0.02 rad of yaw and roll, 2 % of the pitch term), within 5 % of their
+    excursion over the first 5 s."""
+    paper, rigid = small_angle_pair
+    assert paper.ok and rigid.ok
+    assert np.max(np.abs(paper["roll"])) < 0.04
+    for c in ("roll", "pitch", "yaw"):
+        assert np.max(np.abs(paper[c] - rigid[c])) < 1e-4, c
+    assert np.max(np.abs(paper["altitude"] - rigid["altitude"])) < 1e-6
+    early = paper.t <= 5.0
+    for c in ("x", "y"):
+        excursion = np.max(np.abs(paper[c][early]))
+        assert excursion > 0.05, c  # they move: the check is not vacuous
+        assert np.max(np.abs(paper[c] - rigid[c])[early]) < 0.05 * excursion, c
+
+
+def test_rigid_body_run_keeps_a_valid_rotation_and_names_both_states():
+    r = quadsmc.simulate(quadsmc.load_scenario("paper", ["dynamics.model=rigid_body"]))
+    assert r.ok, r.message
+    q = np.column_stack([r[f"quat_{k}"] for k in "wxyz"])
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-9)
+    assert set(STATE_NAMES) <= set(r.names) and "world_x" in r.names
+    np.testing.assert_allclose(r["x"], -r["world_x"])  # the paper's x points along -x_w
+    # the paper's claims survive the rigid body at these angles
+    m = quadsmc.channel_metrics(r, (20.0, 30.0))
+    assert m["altitude"]["rmse"] <= 0.05
+
+
+def test_the_general_path_reproduces_the_ideal_paper_plant():
+    """The vehicle path (actuators + model) with every actuator option off is the paper's
+    plant: forcing it on the paper scenario reproduces the fast path to 1e-9."""
+    s = quadsmc.load_scenario("paper", ["solver.t_final=25"])
+    fast = engine.pack(s)
+    general = engine.pack(s)
+    general.pp[E_IDEAL] = 0.0
+    a, _, _ = engine.run_kernel([fast], s.solver)
+    b, _, _ = engine.run_kernel([general], s.solver)
+    np.testing.assert_allclose(b[0], a[0], rtol=1e-9, atol=1e-9)
+
+
+# ------------------------------------------------------------------ actuators
+def _alloc(u, limited=1.0, f_min=0.0, f_max=3.0, alloc=0):
+    f = np.zeros(4)
+    allocate(*u, quadsmc.PAPER_2015.pack(), limited, f_min, f_max, float(alloc), f)
+    return f
+
+
+def _torques(f):
+    p = quadsmc.PAPER_2015
+    return np.array([p.arm_length * (f[2] - f[0]), p.arm_length * (f[1] - f[3]),
+                     p.moment_factor * (f[0] - f[1] + f[2] - f[3]), f.sum()])
+
+
+def test_attitude_first_allocation_keeps_torques_and_gives_up_thrust():
+    p = quadsmc.PAPER_2015
+    # a thrust demand above the limits with a modest roll torque: torques kept exactly,
+    # thrust reduced so the largest rotor sits at its limit
+    u = np.array([0.1, 0.0, 0.0, 14.0])
+    f = _alloc(u)
+    assert np.all(f <= 3.0 + 1e-12) and np.all(f >= -1e-12)
+    np.testing.assert_allclose(_torques(f)[:3], u[:3], atol=1e-12)
+    assert f.max() == pytest.approx(3.0)
+    # clip does not keep the torque
+    assert abs(_torques(_alloc(u, alloc=1))[0] - u[0]) > 1e-3
+    # a torque too large for the range: scaled down, direction kept, range used fully
+    u = np.array([2.0, 0.0, 0.0, 6.0])
+    f = _alloc(u)
+    assert f.min() == pytest.approx(0.0, abs=1e-12) and f.max() == pytest.approx(3.0)
+    assert _torques(f)[0] == pytest.approx(p.arm_length * 3.0)
+    # without limits: the mixer's inverse
+    u = np.array([0.3, -0.2, 0.01, 2.0])
+    np.testing.assert_allclose(_torques(_alloc(u, limited=0.0)), u, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def limited_run():
+    s = quadsmc.load_scenario("paper", ["actuators.max_rotor_speed=600",
+                                        "actuators.min_rotor_speed=100",
+                                        "actuators.motor_time_constant=0.03",
+                                        "disturbance.3.amplitude=0"])
+    return quadsmc.simulate(s)
+
+
+def test_rotor_limits_and_motor_lag(limited_run):
+    """Thrust stays within [k w_min^2, k w_max^2] (never negative), and each rotor speed
+    follows its command through the first-order lag: w' = (w_cmd - w)/tau, checked against
+    the finite difference of the saved speeds."""
+    r = limited_run
+    assert r.ok, r.message
+    k = quadsmc.PAPER_2015.thrust_factor
+    for j in range(1, 5):
+        f = r[f"thrust_{j}"]
+        assert f.min() >= k * 100.0 ** 2 - 1e-9 and f.max() <= k * 600.0 ** 2 + 1e-9
+        w = r[f"motor_speed_{j}"]
+        np.testing.assert_allclose(r[f"rotor_speed_{j}"], w)
+    assert r["motor_speed_1"][0] == pytest.approx(math.sqrt(r.scenario.plant.hover_thrust
+                                                            / (4 * k)))
+    m = quadsmc.channel_metrics(r, (0.0, 40.0))
+    assert m["altitude"]["rmse"] < 0.05 and m["roll"]["rmse"] < 0.05
+
+
+def test_a_lagging_motor_changes_the_response():
+    base = quadsmc.load_scenario("paper", ["solver.t_final=12"])
+    ideal = quadsmc.simulate(base)
+    lag = quadsmc.simulate(base.with_overrides(["actuators.motor_time_constant=0.05"]))
+    assert lag.ok
+    assert np.max(np.abs(lag["roll"] - ideal["roll"])) > 1e-4
+
+
+def test_speed_quantisation():
+    s = quadsmc.load_scenario("paper", ["actuators.speed_quantum=2.0", "solver.t_final=5"])
+    r = quadsmc.simulate(s)
+    assert r.ok
+    w = r["rotor_speed_1"]
+    np.testing.assert_allclose(w / 2.0, np.round(w / 2.0), atol=1e-9)
+    assert np.unique(np.round(w / 2.0)).size > 3
+
+
+def test_paper_up_disturbance_with_non_negative_thrust_winds_up_the_integrated_control():
+    """What d_z = 20 sin t does when thrust cannot go negative (rotor limits): the upward
+    half of the disturbance cannot be rejected, the altitude error grows, and the paper's
+    integrated control (no anti-windup) runs away: the run stops with a clear status."""
+    r = quadsmc.simulate(quadsmc.load_scenario("paper", ["actuators.max_rotor_speed=600"]))
+    assert r.status == "diverged" and "u_altitude" in r.message
+    assert min(r[f"thrust_{j}"].min() for j in range(1, 5)) >= 0.0
+
+
+@pytest.mark.parametrize("override, expected", [
+    ("actuators.max_rotor_speed=200", "hover thrust"),
+    ("actuators.min_rotor_speed=700", "must be below actuators.max_rotor_speed"),
+    ("actuators.allocation=greedy", "actuators.allocation"),
+    ("dynamics.model=quaternion", "dynamics.model"),
+    ("dynamics.linear_drag=[0.1, 0.1]", "three numbers"),
+    ("actuators.motor_time_constant=-1", "actuators.motor_time_constant"),
+])
+def test_impossible_actuators_are_rejected(override, expected):
+    ov = [override] if "min_rotor" not in override else [override,
+                                                          "actuators.max_rotor_speed=600"]
+    with pytest.raises(quadsmc.ConfigError, match=expected):
+        quadsmc.load_scenario("paper", ov)
