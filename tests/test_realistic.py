@@ -276,3 +276,69 @@ def test_impossible_actuators_are_rejected(override, expected):
                                                           "actuators.max_rotor_speed=600"]
     with pytest.raises(quadsmc.ConfigError, match=expected):
         quadsmc.load_scenario("paper", ov)
+
+
+# ------------------------------------------------------------------ sensors
+def test_gaussian_is_standard_and_independent():
+    from quadsmc.sensors import gaussian
+
+    a = np.array([gaussian(7, k, 0) for k in range(40_000)])
+    b = np.array([gaussian(7, k, 1) for k in range(40_000)])
+    c = np.array([gaussian(8, k, 0) for k in range(40_000)])
+    for x in (a, b, c):
+        assert abs(x.mean()) < 0.02 and abs(x.std() - 1.0) < 0.02
+        assert abs(np.mean(x ** 4) - 3.0) < 0.15  # Gaussian kurtosis, not uniform
+    assert abs(np.corrcoef(a, b)[0, 1]) < 0.02 and abs(np.corrcoef(a, c)[0, 1]) < 0.02
+    assert abs(np.corrcoef(a[1:], a[:-1])[0, 1]) < 0.02
+    assert gaussian(7, 123, 0) == gaussian(7, 123, 0)
+
+
+def test_noise_is_held_over_its_sample_period():
+    from quadsmc.sensors import corrupt_view
+
+    s = quadsmc.load_scenario("paper", ["sensors.position_noise=[0.1, 0.1, 0.1, 0.1]",
+                                        "sensors.rate=100"])
+    pp = engine.pack(s).pp
+    from quadsmc.vehicle import E_SENSORS
+
+    def meas(t):
+        v = np.zeros(12)
+        corrupt_view(t, 0.0, pp, E_SENSORS, 0, v)
+        return v[0]
+
+    assert meas(0.0101) == meas(0.0199) != meas(0.0201)
+
+
+@pytest.fixture(scope="module")
+def biased_and_noisy():
+    base = quadsmc.load_scenario("paper", ["solver.t_final=20"])
+    bias = quadsmc.simulate(base.with_overrides(["sensors.position_bias=[0.01, 0, 0, 0.1]"]))
+    noisy = [quadsmc.simulate(base.with_overrides(
+        [f"seed={k}", "sensors.position_noise=[1e-3, 1e-3, 1e-3, 1e-2]",
+         "sensors.rate_noise=[1e-2, 1e-2, 1e-2, 1e-2]"])) for k in (0, 0, 1)]
+    return base, bias, noisy
+
+
+def test_a_sensor_bias_moves_the_true_state_by_minus_the_bias(biased_and_noisy):
+    """The controller tracks what it measures: a roll bias of 0.01 rad and an altitude bias
+    of 0.1 m leave the true roll and altitude 0.01 rad and 0.1 m off their references once
+    settled (15-20 s), to 10 %."""
+    _, r, _ = biased_and_noisy
+    late = r.t > 15.0
+    assert np.mean(r["roll"][late] - r["ref_roll"][late]) == pytest.approx(-0.01, rel=0.1)
+    assert np.mean(r["altitude"][late] - r["ref_altitude"][late]) == pytest.approx(-0.1,
+                                                                                    rel=0.1)
+
+
+def test_noise_is_seeded_and_changes_the_run(biased_and_noisy):
+    base, _, (a, b, c) = biased_and_noisy
+    np.testing.assert_array_equal(a["roll"], b["roll"])  # same seed: the same run
+    assert np.max(np.abs(a["roll"] - c["roll"])) > 1e-6  # another seed: another one
+    clean = quadsmc.simulate(base)
+    assert np.max(np.abs(a["roll_torque"] - clean["roll_torque"])) > 1e-6
+    assert a.ok and quadsmc.channel_metrics(a, (10.0, 20.0))["roll"]["rmse"] < 5e-3
+
+
+def test_sensor_rate_above_plant_rate_is_rejected():
+    with pytest.raises(quadsmc.ConfigError, match="sensors.rate = 2000 Hz is above"):
+        quadsmc.load_scenario("paper", ["sensors.rate=2000"])

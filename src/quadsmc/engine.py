@@ -50,7 +50,10 @@ def pack(scenario) -> Packed:
     limits = np.full(y0.size, scenario.solver.divergence_limit)
     if dyn.model == "paper":
         limits[0:2] = scenario.solver.attitude_limit
-    return Packed(y0, ctrl.kernel_id, pack_vehicle(scenario.plant, dyn, act),
+    sv = scenario.solver
+    pp = pack_vehicle(scenario.plant, dyn, act, scenario.sensors, scenario.seed, sv.t_start,
+                      sv.dt)
+    return Packed(y0, ctrl.kernel_id, pp,
                   ctrl.pack(scenario.model), rtab, pack_disturbances(scenario.disturbances),
                   limits, plant_labels(dyn, act) + tuple(ctrl.state_labels))
 

@@ -7,6 +7,8 @@ float arrays (one row per run) so no Python object enters the hot loop.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -15,7 +17,8 @@ from .controllers._dispatch import MAX_CSTATE, MAX_DIAG, controller_derivative, 
 from .disturbances import disturbance
 from .plant import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrusts_of
 from .references import reference
-from .vehicle import E_IDEAL, E_NPLANT, vehicle_rhs, view
+from .sensors import corrupt_accelerations, corrupt_view
+from .vehicle import E_IDEAL, E_NOISY, E_NPLANT, E_SEED, E_SENSORS, E_T0, vehicle_rhs, view
 
 N_X = 12
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
@@ -23,9 +26,16 @@ STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 #: Length of the controller's view: the 12-entry plant view, then the controller states.
 N_VIEW = 12 + MAX_CSTATE
-#: Work space of the general (non-ideal) plant path: view, its derivative, rotor thrusts
-#: and rotor speeds.
-N_GENERAL = 2 * N_VIEW + 8
+#: Work space of the general (non-ideal) plant path, at these offsets: the controller's
+#: (measured) view and its derivative, rotor thrusts, rotor speeds, the true view and its
+#: derivative, the measured attitude's trig.
+G_CV, G_CDV = 0, N_VIEW
+G_F = 2 * N_VIEW
+G_W = G_F + 4
+G_TV = G_W + 4
+G_TDV = G_TV + 12
+G_CTRIG = G_TDV + 12
+N_GENERAL = G_CTRIG + 4
 
 
 @jit
@@ -53,22 +63,42 @@ def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw,
 
 @jit
 def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy):
-    """The closed loop through the vehicle's actuators and dynamics. The controller sees
-    ``cv`` = [12-entry view of the plant | its own states] and writes its derivative into
-    ``cdv``, whose entries 6..9 hold the view's true channel accelerations."""
-    cv = gw[0:N_VIEW]
-    cdv = gw[N_VIEW:2 * N_VIEW]
-    f = gw[2 * N_VIEW:2 * N_VIEW + 4]
-    w = gw[2 * N_VIEW + 4:2 * N_VIEW + 8]
+    """The closed loop through the vehicle's sensors, actuators and dynamics. The controller
+    sees ``cv`` = [12-entry measured view of the plant | its own states] and writes its
+    derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations;
+    disturbances and the plant see the true view ``tv``."""
+    cv = gw[G_CV:G_CV + N_VIEW]
+    cdv = gw[G_CDV:G_CDV + N_VIEW]
+    f = gw[G_F:G_F + 4]
+    w = gw[G_W:G_W + 4]
+    tv = gw[G_TV:G_TV + 12]
+    tdv = gw[G_TDV:G_TDV + 12]
+    ctrig = gw[G_CTRIG:G_CTRIG + 4]
     n_plant = int(pp[E_NPLANT])
     n_ctrl = y.shape[0] - n_plant
-    view(y, pp, cv, trig)
+    noisy = pp[E_NOISY] != 0.0
+    seed = int(pp[E_SEED])
+    view(y, pp, tv, trig)
+    disturbance(t, tv, dtab, dist)
+    for j in range(12):
+        cv[j] = tv[j]
+    for j in range(4):
+        ctrig[j] = trig[j]
+    if noisy:
+        corrupt_view(t, pp[E_T0], pp, E_SENSORS, seed, cv)
+        ctrig[0] = math.sin(cv[0])
+        ctrig[1] = math.cos(cv[0])
+        ctrig[2] = math.sin(cv[1])
+        ctrig[3] = math.cos(cv[1])
     for j in range(n_ctrl):
         cv[12 + j] = y[n_plant + j]
-    controller_output(cid, t, cv, ref, trig, cp, u, hold, sbuf)
-    disturbance(t, cv, dtab, dist)
-    vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy)
-    controller_derivative(cid, t, cv, ref, trig, cp, cdv, cw, hold, sbuf, diag)
+    controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
+    vehicle_rhs(y, u, dist, pp, trig, f, w, tv, tdv, dy)
+    for j in range(12):
+        cdv[j] = tdv[j]
+    if noisy:
+        corrupt_accelerations(t, pp[E_T0], pp, E_SENSORS, seed, cdv)
+    controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = cdv[12 + j]
 
@@ -193,11 +223,11 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views,
                 ws[n, j] = signed_rotor_speed(fs[n, j], pp[P_INV_K])
         else:
             for j in range(12):
-                views[n, j] = gw[j]
-                dviews[n, j] = gw[N_VIEW + j]
+                views[n, j] = gw[G_TV + j]
+                dviews[n, j] = gw[G_TDV + j]
             for j in range(4):
-                fs[n, j] = gw[2 * N_VIEW + j]
-                ws[n, j] = gw[2 * N_VIEW + 4 + j]
+                fs[n, j] = gw[G_F + j]
+                ws[n, j] = gw[G_W + j]
 
 
 @alloc_jit

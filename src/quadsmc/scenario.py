@@ -30,6 +30,7 @@ from .disturbances import DIST_CHANNELS, DisturbanceTerm
 from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
 from .plant import STATE_NAMES
 from .actuators import ALLOCATIONS, Actuators
+from .sensors import Sensors
 from .references import REF_CHANNELS, ReferenceTerm
 from .vehicle import MODELS, Dynamics
 
@@ -129,8 +130,19 @@ _DIST_SPECS = {
     "period": Spec("float", low=0.0, low_open=True),
     "width": Spec("float", low=0.0),
 }
-_TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "controller",
-        "initial", "reference", "disturbance", "solver", "report")
+_TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "sensors",
+        "controller", "initial", "reference", "disturbance", "solver", "report")
+
+SENSOR_SPECS = {
+    "position_noise": Spec("vec4", low=0.0),
+    "position_bias": Spec("vec4"),
+    "rate_noise": Spec("vec4", low=0.0),
+    "rate_bias": Spec("vec4"),
+    "acceleration_noise": Spec("vec4", low=0.0),
+    "acceleration_bias": Spec("vec4"),
+    "horizontal_noise": Spec("float", low=0.0),
+    "rate": Spec("float", low=0.0),
+}
 
 DYNAMICS_SPECS = {
     "model": Spec("str", choices=tuple(MODELS)),
@@ -164,6 +176,7 @@ class Scenario:
     source: dict = field(default_factory=dict, compare=False, repr=False)
     dynamics: Dynamics = field(default_factory=Dynamics)
     actuators: Actuators = field(default_factory=Actuators)
+    sensors: Sensors = field(default_factory=Sensors)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -229,9 +242,14 @@ class Scenario:
         dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}),
                                             DYNAMICS_SPECS))
         actuators = _actuators(raw.get("actuators", {}), plant)
+        sensors = Sensors(**check_section("sensors", raw.get("sensors", {}), SENSOR_SPECS))
+        if sensors.rate > 1.0 / solver.dt + 1e-9:
+            raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz is above the plant's step "
+                              f"rate 1/solver.dt = {1.0 / solver.dt:g} Hz: a sensor cannot be "
+                              "read more often than the plant is integrated")
         return cls(name, description, seed, plant, model, controller, initial, reference,
                    disturbances, solver, report, source=raw, dynamics=dynamics,
-                   actuators=actuators)
+                   actuators=actuators, sensors=sensors)
 
     def with_overrides(self, overrides) -> "Scenario":
         return Scenario.from_dict(apply_overrides(self.source, overrides))
@@ -271,6 +289,7 @@ class Scenario:
             "dynamics": {k: list(v) if isinstance(v, tuple) else v
                          for k, v in self.dynamics.to_dict().items()},
             "actuators": self.actuators.to_dict(),
+            "sensors": self.sensors.to_dict(),
         }
         return out
 

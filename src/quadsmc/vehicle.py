@@ -22,10 +22,17 @@ from ._jit import jit
 from .actuators import allocate, commanded_speed, rotor_thrust
 from .plant import N_PLANT_PARAM, P_INV_K, STATE_NAMES, plant_rhs_with_residual
 from .rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
+from .sensors import N_SENSOR_PARAM, Sensors
 
 (E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
  E_ALLOC, E_NPLANT) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
-N_VEHICLE_PARAM = N_PLANT_PARAM + 12
+#: Sensor parameters (:mod:`quadsmc.sensors`), then the noise seed, the start time and
+#: whether any sensor is not ideal.
+E_SENSORS = N_PLANT_PARAM + 12
+E_SEED = E_SENSORS + N_SENSOR_PARAM
+E_T0 = E_SEED + 1
+E_NOISY = E_T0 + 1
+N_VEHICLE_PARAM = E_NOISY + 1
 
 MODELS = {"paper": 0, "rigid_body": 1}
 MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
@@ -60,12 +67,15 @@ def plant_labels(dynamics, actuators) -> tuple:
     return base + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
 
 
-def pack_vehicle(plant, dynamics, actuators) -> np.ndarray:
-    """Packed parameters of plant + dynamics + actuators for the kernel."""
-    ideal = dynamics.model == "paper" and actuators.ideal
+def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
+                 dt=1e-3) -> np.ndarray:
+    """Packed parameters of plant + dynamics + actuators + sensors for the kernel (``dt``:
+    the RK4 step, the default noise sample period)."""
+    ideal = dynamics.model == "paper" and actuators.ideal and sensors.ideal
     n = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
     ext = [float(MODELS[dynamics.model]), 1.0 if ideal else 0.0,
-           *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n)]
+           *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n),
+           *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0]
     return np.concatenate([plant.pack(), np.array(ext)])
 
 
