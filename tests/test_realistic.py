@@ -342,3 +342,78 @@ def test_noise_is_seeded_and_changes_the_run(biased_and_noisy):
 def test_sensor_rate_above_plant_rate_is_rejected():
     with pytest.raises(quadsmc.ConfigError, match="sensors.rate = 2000 Hz is above"):
         quadsmc.load_scenario("paper", ["sensors.rate=2000"])
+
+
+# ------------------------------------------------------------------ sampled control
+def _sampled(*ov, kind=None, t_final=6.0):
+    s = quadsmc.load_scenario("paper", [f"solver.t_final={t_final}", "solver.save_every=1",
+                                        *ov])
+    if kind:
+        s = s.with_controller({"kind": kind})
+    r = quadsmc.simulate(s)
+    assert r.ok, r.message
+    return r
+
+
+def test_sampled_input_is_held_between_samples():
+    """At 200 Hz on a 1 kHz plant the applied input changes only at the samples (every
+    5th step), and it does change there."""
+    r = _sampled("control.rate=200")
+    u = r["thrust"]
+    changes = np.flatnonzero(np.diff(u) != 0.0) + 1
+    assert changes.size > 100
+    assert np.all(changes % 5 == 0)
+    np.testing.assert_array_equal(r["thrust"], r["held_thrust"])
+
+
+def test_sampled_controller_states_follow_the_discrete_law():
+    """PID at 100 Hz: its integrator is updated by forward Euler over the sample period,
+    zeta_{k+1} = zeta_k + T e_k, with e_k the error measured at sample k; the record at a
+    sample instant shows the state after that sample's update."""
+    r = _sampled("control.rate=100", kind="pid")
+    k = np.arange(0, r.t.size - 10, 10)  # samples at every 10th step
+    z = r["zeta_roll"][k]
+    e = r["roll"][k] - r["ref_roll"][k]
+    assert z[0] == pytest.approx(0.01 * e[0])  # zeta_0 = 0, updated at t = 0
+    np.testing.assert_allclose(np.diff(z), 0.01 * e[1:], rtol=1e-9, atol=1e-15)
+    # between samples the state does not move
+    assert np.all(r["zeta_roll"][1:10] == r["zeta_roll"][0]) or np.all(
+        r["zeta_roll"][11:20] == r["zeta_roll"][10])
+
+
+def test_a_computation_delay_postpones_the_input():
+    """With a 2 ms delay at 500 Hz the first new input after the initial one is applied at
+    T + delay = 4 ms, not at T = 2 ms."""
+    r0 = _sampled("control.rate=500", t_final=0.05)
+    rd = _sampled("control.rate=500", "control.delay=0.002", t_final=0.05)
+    first = lambda r: r.t[np.flatnonzero(np.diff(r["roll_torque"]) != 0.0)[0] + 1]  # noqa
+    assert first(r0) == pytest.approx(0.002)
+    assert first(rd) == pytest.approx(0.004)
+
+
+def test_fast_sampling_approaches_the_continuous_controller():
+    """At the plant rate (1 kHz) the sampled proposed controller tracks like the continuous
+    one: roll RMSE (10-30 s) within 10 % and altitude RMSE under d_z within a factor 2; at
+    100 Hz its thrust varies more (the held sgn switching of eq. 40 at the sample rate)."""
+    base = quadsmc.load_scenario("paper")
+    cont = quadsmc.simulate(base)
+    fast = quadsmc.simulate(base.with_overrides(["control.rate=1000"]))
+    slow = quadsmc.simulate(base.with_overrides(["control.rate=100"]))
+    m = {k: quadsmc.channel_metrics(r, (10.0, 30.0)) for k, r in
+         (("c", cont), ("f", fast), ("s", slow))}
+    assert m["f"]["roll"]["rmse"] == pytest.approx(m["c"]["roll"]["rmse"], rel=0.1)
+    assert m["f"]["altitude"]["rmse"] < 2 * m["c"]["altitude"]["rmse"]
+    assert m["s"]["altitude"]["control_tv"] > 3 * m["f"]["altitude"]["control_tv"]
+
+
+@pytest.mark.parametrize("ov, expected", [
+    (["control.rate=300"], "must divide the plant's step rate"),
+    (["control.rate=2000"], "must divide the plant's step rate"),
+    (["control.rate=500", "control.delay=0.0015"], "multiple of solver.dt"),
+    (["control.rate=500", "control.delay=0.003"], "at most one sample period"),
+    (["control.delay=0.001"], "needs a sampled controller"),
+    (["control.rate=500", "sensors.rate=250"], "at least control.rate"),
+])
+def test_bad_sampling_is_rejected(ov, expected):
+    with pytest.raises(quadsmc.ConfigError, match=expected):
+        quadsmc.load_scenario("paper", ov)

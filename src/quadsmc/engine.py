@@ -45,17 +45,17 @@ def pack(scenario) -> Packed:
     ctrl = scenario.controller
     z0 = ctrl.initial_state(x0, ref0, scenario.model)
     dyn, act = scenario.dynamics, scenario.actuators
-    xp0 = initial_plant_state(x0, scenario.plant, dyn, act)
+    xp0 = initial_plant_state(x0, scenario.plant, dyn, act, scenario.control)
     y0 = np.concatenate([xp0, z0])
     limits = np.full(y0.size, scenario.solver.divergence_limit)
     if dyn.model == "paper":
         limits[0:2] = scenario.solver.attitude_limit
     sv = scenario.solver
     pp = pack_vehicle(scenario.plant, dyn, act, scenario.sensors, scenario.seed, sv.t_start,
-                      sv.dt)
+                      sv.dt, scenario.control)
     return Packed(y0, ctrl.kernel_id, pp,
                   ctrl.pack(scenario.model), rtab, pack_disturbances(scenario.disturbances),
-                  limits, plant_labels(dyn, act) + tuple(ctrl.state_labels))
+                  limits, plant_labels(dyn, act, scenario.control) + tuple(ctrl.state_labels))
 
 
 def evaluate(scenario, t, y) -> dict:

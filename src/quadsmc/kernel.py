@@ -18,7 +18,8 @@ from .disturbances import disturbance
 from .plant import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrusts_of
 from .references import reference
 from .sensors import corrupt_accelerations, corrupt_view
-from .vehicle import E_IDEAL, E_NOISY, E_NPLANT, E_SEED, E_SENSORS, E_T0, vehicle_rhs, view
+from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_NOISY, E_NPLANT, E_SEED,
+                      E_SENSORS, E_T0, vehicle_rhs, view)
 
 N_X = 12
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
@@ -35,7 +36,9 @@ G_W = G_F + 4
 G_TV = G_W + 4
 G_TDV = G_TV + 12
 G_CTRIG = G_TDV + 12
-N_GENERAL = G_CTRIG + 4
+G_PENDING = G_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
+G_DUE = G_PENDING + 4    # and the step at which it is applied (-1: none waiting)
+N_GENERAL = G_DUE + 1
 
 
 @jit
@@ -93,14 +96,23 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     for j in range(n_ctrl):
         cv[12 + j] = y[n_plant + j]
     controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
-    vehicle_rhs(y, u, dist, pp, trig, f, w, tv, tdv, dy)
+    sampled = pp[E_CTRL_EVERY] > 0.0
+    if sampled:
+        # The plant gets the held input (a state); the output u is what the controller
+        # would command now, used only at a sample (see _integrate_sampled).
+        held = int(pp[E_HELD])
+        vehicle_rhs(y, y[held:held + 4], dist, pp, trig, f, w, tv, tdv, dy)
+        for j in range(4):
+            dy[held + j] = 0.0
+    else:
+        vehicle_rhs(y, u, dist, pp, trig, f, w, tv, tdv, dy)
     for j in range(12):
         cdv[j] = tdv[j]
     if noisy:
         corrupt_accelerations(t, pp[E_T0], pp, E_SENSORS, seed, cdv)
     controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
-        dy[n_plant + j] = cdv[12 + j]
+        dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
 
 
 @jit
@@ -140,11 +152,20 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     sbuf = work[o + 46:o + 54]
     diag = work[o + 54:o + 54 + MAX_DIAG]
     gw = work[o + 54 + MAX_DIAG:o + N_SCRATCH]
-    for j in range(ny):
-        y[j] = y0[j]
-        saved[0, j] = y0[j]
     for j in range(8):
         sbuf[j] = 0.0  # a held sign is always written before it is read; zero it anyway
+    gw[G_DUE] = -1.0
+    every = int(pp[E_CTRL_EVERY])
+    delay = int(pp[E_DELAY])
+    for j in range(ny):
+        y[j] = y0[j]
+    # A sample's discrete update happens at its instant, before that instant is saved, so
+    # the saved record shows the input held from then on.
+    if every > 0:
+        _sample(0, t0, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag, gw,
+                k1, every, delay, dt)
+    for j in range(ny):
+        saved[0, j] = y[j]
     info[0] = STATUS_OK
     info[1] = -1.0
     info[2] = np.nan
@@ -170,6 +191,9 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
                         diag, gw, k4)
         for j in range(ny):
             y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if every > 0:
+            _sample(n + 1, t + dt, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf,
+                    diag, gw, k1, every, delay, dt)
         bad = _check(y, limits)
         if bad >= 0:
             info[0] = STATUS_NONFINITE if not np.isfinite(y[bad]) else STATUS_LIMIT
@@ -182,6 +206,36 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
             for j in range(ny):
                 saved[row, j] = y[j]
     info[3] = n_steps
+
+
+@jit
+def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag, gw, scratch,
+            every, delay, dt):
+    """Sampled control at step n (see :class:`quadsmc.vehicle.Control`): apply an input
+    whose delay has elapsed; at a sample, read the sensors, evaluate the control law, take
+    one forward-Euler step of the controller's states over the sample period, and hold the
+    new input (now, or after the delay). These are discrete updates of discrete states; the
+    RK4 steps between samples leave them unchanged."""
+    held = int(pp[E_HELD])
+    n_plant = int(pp[E_NPLANT])
+    if gw[G_DUE] >= 0.0 and n >= gw[G_DUE]:
+        for j in range(4):
+            y[held + j] = gw[G_PENDING + j]
+        gw[G_DUE] = -1.0
+    if n % every != 0:
+        return
+    closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw,
+                    scratch)
+    period = every * dt
+    for j in range(y.shape[0] - n_plant):
+        y[n_plant + j] += period * gw[G_CDV + 12 + j]
+    if delay == 0 or n == 0:
+        for j in range(4):
+            y[held + j] = u[j]
+    else:
+        for j in range(4):
+            gw[G_PENDING + j] = u[j]
+        gw[G_DUE] = float(n + delay)
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
@@ -228,6 +282,11 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views,
             for j in range(4):
                 fs[n, j] = gw[G_F + j]
                 ws[n, j] = gw[G_W + j]
+            if pp[E_CTRL_EVERY] > 0.0:
+                # the input applied is the held one (the controller's output at this
+                # instant would be applied only at a sample)
+                for j in range(4):
+                    us[n, j] = ys[n, int(pp[E_HELD]) + j]
 
 
 @alloc_jit

@@ -32,7 +32,7 @@ from .plant import STATE_NAMES
 from .actuators import ALLOCATIONS, Actuators
 from .sensors import Sensors
 from .references import REF_CHANNELS, ReferenceTerm
-from .vehicle import MODELS, Dynamics
+from .vehicle import MODELS, Control, Dynamics
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -131,7 +131,9 @@ _DIST_SPECS = {
     "width": Spec("float", low=0.0),
 }
 _TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "sensors",
-        "controller", "initial", "reference", "disturbance", "solver", "report")
+        "control", "controller", "initial", "reference", "disturbance", "solver", "report")
+
+CONTROL_SPECS = {"rate": Spec("float", low=0.0), "delay": Spec("float", low=0.0)}
 
 SENSOR_SPECS = {
     "position_noise": Spec("vec4", low=0.0),
@@ -177,6 +179,7 @@ class Scenario:
     dynamics: Dynamics = field(default_factory=Dynamics)
     actuators: Actuators = field(default_factory=Actuators)
     sensors: Sensors = field(default_factory=Sensors)
+    control: Control = field(default_factory=Control)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -247,9 +250,10 @@ class Scenario:
             raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz is above the plant's step "
                               f"rate 1/solver.dt = {1.0 / solver.dt:g} Hz: a sensor cannot be "
                               "read more often than the plant is integrated")
+        control = _control(raw.get("control", {}), solver, sensors)
         return cls(name, description, seed, plant, model, controller, initial, reference,
                    disturbances, solver, report, source=raw, dynamics=dynamics,
-                   actuators=actuators, sensors=sensors)
+                   actuators=actuators, sensors=sensors, control=control)
 
     def with_overrides(self, overrides) -> "Scenario":
         return Scenario.from_dict(apply_overrides(self.source, overrides))
@@ -290,6 +294,7 @@ class Scenario:
                          for k, v in self.dynamics.to_dict().items()},
             "actuators": self.actuators.to_dict(),
             "sensors": self.sensors.to_dict(),
+            "control": self.control.to_dict(),
         }
         return out
 
@@ -321,6 +326,35 @@ def _term(name: str, raw, specs) -> dict:
         if req not in vals:
             raise ConfigError(f"{name}.{req} is missing: expected {specs[req].describe()}")
     return vals
+
+
+def _divides(rate: float, dt: float) -> bool:
+    k = 1.0 / (rate * dt)
+    return abs(k - round(k)) < 1e-9 * max(1.0, k) and round(k) >= 1
+
+
+def _control(raw: dict, solver, sensors) -> Control:
+    ctl = Control(**check_section("control", raw, CONTROL_SPECS))
+    plant_rate = 1.0 / solver.dt
+    if ctl.rate == 0:
+        if ctl.delay > 0:
+            raise ConfigError(f"control.delay = {ctl.delay:g} s needs a sampled controller: "
+                              "set control.rate")
+        return ctl
+    if ctl.rate > plant_rate + 1e-9 or not _divides(ctl.rate, solver.dt):
+        raise ConfigError(f"control.rate = {ctl.rate:g} Hz must divide the plant's step rate "
+                          f"1/solver.dt = {plant_rate:g} Hz evenly (e.g. "
+                          f"{plant_rate / 2:g}, {plant_rate / 4:g}, {plant_rate / 10:g} Hz)")
+    period = 1.0 / ctl.rate
+    steps = ctl.delay / solver.dt
+    if ctl.delay > period + 1e-12 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
+        raise ConfigError(f"control.delay = {ctl.delay:g} s must be a multiple of solver.dt = "
+                          f"{solver.dt:g} s and at most one sample period ({period:g} s)")
+    if sensors.rate > 0 and (sensors.rate < ctl.rate - 1e-9
+                             or not _divides(sensors.rate, solver.dt)):
+        raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz must be at least control.rate "
+                          f"= {ctl.rate:g} Hz and divide 1/solver.dt = {plant_rate:g} Hz")
+    return ctl
 
 
 def _actuators(raw: dict, plant: PlantParams) -> Actuators:

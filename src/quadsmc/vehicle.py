@@ -32,7 +32,12 @@ E_SENSORS = N_PLANT_PARAM + 12
 E_SEED = E_SENSORS + N_SENSOR_PARAM
 E_T0 = E_SEED + 1
 E_NOISY = E_T0 + 1
-N_VEHICLE_PARAM = E_NOISY + 1
+#: Sampled control: plant steps per control sample (0: continuous), delay in plant steps,
+#: and where the held input starts in the plant's states.
+E_CTRL_EVERY = E_NOISY + 1
+E_DELAY = E_CTRL_EVERY + 1
+E_HELD = E_DELAY + 1
+N_VEHICLE_PARAM = E_HELD + 1
 
 MODELS = {"paper": 0, "rigid_body": 1}
 MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
@@ -58,30 +63,71 @@ class Dynamics:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class Control:
+    """How the controller runs: continuously (the paper) or as a flight computer would.
+
+    Attributes
+    ----------
+    rate : float
+        Controller sample rate, Hz; 0 (the default) means continuous time, the controller's
+        states advanced by the same RK4 as the plant. With a rate, at each sample the
+        sensors are read, the control law is evaluated and its states advanced by one
+        forward-Euler step of the sample period (the integrated control of eq. 39
+        included: u_{k+1} = u_k + T u'_k), and the input is held (zero-order hold) while
+        the plant is integrated at ``solver.dt``; the rate must divide 1/solver.dt.
+        Range [0, 1/solver.dt].
+    delay : float
+        Computation delay between a sample and the moment its input is applied, s: a
+        multiple of solver.dt, at most one sample period. Range [0, 1/rate].
+    """
+
+    rate: float = 0.0
+    delay: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def steps(self, dt: float) -> tuple:
+        """(plant steps per sample, delay in plant steps); (0, 0) when continuous."""
+        if self.rate <= 0:
+            return 0, 0
+        return int(round(1.0 / (self.rate * dt))), int(round(self.delay / dt))
+
+
+HELD_NAMES = ("held_roll_torque", "held_pitch_torque", "held_yaw_torque", "held_thrust")
+
+
 def n_model_states(dynamics) -> int:
     return N_RB if dynamics.model == "rigid_body" else len(STATE_NAMES)
 
 
-def plant_labels(dynamics, actuators) -> tuple:
+def plant_labels(dynamics, actuators, control=Control()) -> tuple:
     base = RB_STATE_NAMES if dynamics.model == "rigid_body" else STATE_NAMES
-    return base + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
+    return (base + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
+            + (HELD_NAMES if control.rate > 0 else ()))
 
 
 def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
-                 dt=1e-3) -> np.ndarray:
-    """Packed parameters of plant + dynamics + actuators + sensors for the kernel (``dt``:
-    the RK4 step, the default noise sample period)."""
-    ideal = dynamics.model == "paper" and actuators.ideal and sensors.ideal
-    n = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
+                 dt=1e-3, control=Control()) -> np.ndarray:
+    """Packed parameters of plant + dynamics + actuators + sensors + control for the kernel
+    (``dt``: the RK4 step, the default noise sample period)."""
+    ideal = (dynamics.model == "paper" and actuators.ideal and sensors.ideal
+             and control.rate <= 0)
+    held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
+    n = held + (4 if control.rate > 0 else 0)
+    every, delay = control.steps(dt)
     ext = [float(MODELS[dynamics.model]), 1.0 if ideal else 0.0,
            *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n),
-           *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0]
+           *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0,
+           float(every), float(delay), float(held)]
     return np.concatenate([plant.pack(), np.array(ext)])
 
 
-def initial_plant_state(x12, plant, dynamics, actuators) -> np.ndarray:
+def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
     """Plant state whose view is the scenario's initial state ``x12``; lagging motors start
-    at the speed that holds hover thrust (within their limits)."""
+    at the speed that holds hover thrust (within their limits); a held input starts at 0 and
+    takes the controller's first output at the first sample, before the first step."""
     from .rigid_body import rigid_state_from_euler
 
     base = rigid_state_from_euler(x12) if dynamics.model == "rigid_body" else np.array(x12)
@@ -90,6 +136,8 @@ def initial_plant_state(x12, plant, dynamics, actuators) -> np.ndarray:
         if actuators.limited:
             w = min(max(w, actuators.min_rotor_speed), actuators.max_rotor_speed)
         base = np.concatenate([base, np.full(4, w)])
+    if control.rate > 0:
+        base = np.concatenate([base, np.zeros(4)])
     return base
 
 
