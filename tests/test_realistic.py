@@ -417,3 +417,55 @@ def test_fast_sampling_approaches_the_continuous_controller():
 def test_bad_sampling_is_rejected(ov, expected):
     with pytest.raises(quadsmc.ConfigError, match=expected):
         quadsmc.load_scenario("paper", ov)
+
+
+# ------------------------------------------------------------------ wind
+def _wind_series(wind, seed=0, t=np.linspace(0.0, 2000.0, 200_001)):
+    from quadsmc.wind import wind_velocity
+
+    pw = wind.pack(seed)
+    return np.array([[wind_velocity(tk, pw, 0, a) for a in range(3)] for tk in t])
+
+
+def test_dryden_turbulence_has_the_stated_intensity():
+    """The sinusoids carry the Dryden spectrum's variance: sum a_k^2 / 2 equals sigma^2 to
+    3 % on each axis (what the band 0.002-60 rad/s leaves out), and a 2000 s realisation's
+    standard deviation is sigma to 15 %."""
+    from quadsmc.wind import Wind, dryden_components
+
+    for axis in range(3):
+        amp, _ = dryden_components(1.5, 50.0, 5.0, axis)
+        assert np.sum(amp ** 2) / 2 == pytest.approx(1.5 ** 2, rel=0.03)
+    w = _wind_series(Wind(turbulence_intensity=(1.5, 1.0, 0.5)))
+    np.testing.assert_allclose(w.std(axis=0), (1.5, 1.0, 0.5), rtol=0.15)
+    assert np.abs(w.mean(axis=0)).max() < 0.5
+    other = _wind_series(Wind(turbulence_intensity=(1.5, 1.0, 0.5)), seed=1,
+                         t=np.linspace(0, 10, 11))
+    assert np.max(np.abs(other - w[:11])) > 1e-3  # the seed draws the phases
+
+
+def test_one_cosine_gust_shape():
+    from quadsmc.wind import Wind
+
+    t = np.array([0.0, 4.999, 5.0, 5.5, 6.0, 6.5, 7.0, 7.001])
+    w = _wind_series(Wind(gust_amplitude=(0.0, 4.0, -2.0), gust_start=5.0, gust_length=2.0),
+                     t=t)
+    np.testing.assert_allclose(w[:, 1], [0, 0, 0, 2, 4, 2, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(w[:, 2], -0.5 * w[:, 1], atol=1e-12)
+
+
+def test_constant_wind_acts_through_drag():
+    """A 3 m/s wind along x on a vehicle with drag D = 0.25 N s/m: the disturbance on x is
+    D w / m, and with nothing holding position the vehicle drifts at the wind's speed
+    (time constant m / D = 2.6 s)."""
+    s = quadsmc.load_scenario("paper", CALM + ["dynamics.linear_drag=[0.25, 0.25, 0.25]",
+                                               "wind.mean=[3, 0, 0]", "solver.t_final=20"])
+    r = quadsmc.simulate(s)
+    assert r.ok
+    np.testing.assert_allclose(r["dist_x"], 0.25 * 3.0 / s.plant.mass)
+    assert r["x_rate"][-1] == pytest.approx(3.0, abs=0.02)
+
+
+def test_wind_without_drag_is_rejected():
+    with pytest.raises(quadsmc.ConfigError, match="acts through drag"):
+        quadsmc.load_scenario("paper", ["wind.mean=[3, 0, 0]"])

@@ -52,7 +52,7 @@ def pack(scenario) -> Packed:
         limits[0:2] = scenario.solver.attitude_limit
     sv = scenario.solver
     pp = pack_vehicle(scenario.plant, dyn, act, scenario.sensors, scenario.seed, sv.t_start,
-                      sv.dt, scenario.control)
+                      sv.dt, scenario.control, scenario.wind)
     return Packed(y0, ctrl.kernel_id, pp,
                   ctrl.pack(scenario.model), rtab, pack_disturbances(scenario.disturbances),
                   limits, plant_labels(dyn, act, scenario.control) + tuple(ctrl.state_labels))

@@ -19,7 +19,7 @@ from .plant import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrust
 from .references import reference
 from .sensors import corrupt_accelerations, corrupt_view
 from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_NOISY, E_NPLANT, E_SEED,
-                      E_SENSORS, E_T0, vehicle_rhs, view)
+                      E_SENSORS, E_T0, E_WINDY, add_wind, vehicle_rhs, view)
 
 N_X = 12
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
@@ -83,6 +83,8 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     seed = int(pp[E_SEED])
     view(y, pp, tv, trig)
     disturbance(t, tv, dtab, dist)
+    if pp[E_WINDY] != 0.0:
+        add_wind(t, pp, dist)
     for j in range(12):
         cv[j] = tv[j]
     for j in range(4):

@@ -31,6 +31,7 @@ from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
 from .plant import STATE_NAMES
 from .actuators import ALLOCATIONS, Actuators
 from .sensors import Sensors
+from .wind import Wind
 from .references import REF_CHANNELS, ReferenceTerm
 from .vehicle import MODELS, Control, Dynamics
 
@@ -131,7 +132,19 @@ _DIST_SPECS = {
     "width": Spec("float", low=0.0),
 }
 _TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "sensors",
-        "control", "controller", "initial", "reference", "disturbance", "solver", "report")
+        "control", "wind", "controller", "initial", "reference", "disturbance", "solver",
+        "report")
+
+WIND_SPECS = {
+    "mean": Spec("vec3"),
+    "gust_amplitude": Spec("vec3"),
+    "gust_start": Spec("float", low=0.0),
+    "gust_length": Spec("float", low=0.0, low_open=True),
+    "turbulence_intensity": Spec("vec3", low=0.0),
+    "turbulence_scale": Spec("vec3", low=0.0, low_open=True),
+    "turbulence_airspeed": Spec("float", low=0.0, low_open=True),
+    "pressure_height": Spec("float"),
+}
 
 CONTROL_SPECS = {"rate": Spec("float", low=0.0), "delay": Spec("float", low=0.0)}
 
@@ -180,6 +193,7 @@ class Scenario:
     actuators: Actuators = field(default_factory=Actuators)
     sensors: Sensors = field(default_factory=Sensors)
     control: Control = field(default_factory=Control)
+    wind: Wind = field(default_factory=Wind)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -251,9 +265,14 @@ class Scenario:
                               f"rate 1/solver.dt = {1.0 / solver.dt:g} Hz: a sensor cannot be "
                               "read more often than the plant is integrated")
         control = _control(raw.get("control", {}), solver, sensors)
+        wind = Wind(**check_section("wind", raw.get("wind", {}), WIND_SPECS))
+        if not wind.calm and not any(dynamics.linear_drag):
+            raise ConfigError("[wind] acts through drag, but dynamics.linear_drag is [0, 0, 0]:"
+                              " give the vehicle's drag (N s/m per axis, e.g. [0.25, 0.25, "
+                              "0.25])")
         return cls(name, description, seed, plant, model, controller, initial, reference,
                    disturbances, solver, report, source=raw, dynamics=dynamics,
-                   actuators=actuators, sensors=sensors, control=control)
+                   actuators=actuators, sensors=sensors, control=control, wind=wind)
 
     def with_overrides(self, overrides) -> "Scenario":
         return Scenario.from_dict(apply_overrides(self.source, overrides))
@@ -295,6 +314,7 @@ class Scenario:
             "actuators": self.actuators.to_dict(),
             "sensors": self.sensors.to_dict(),
             "control": self.control.to_dict(),
+            "wind": self.wind.to_dict(),
         }
         return out
 

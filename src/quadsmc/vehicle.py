@@ -20,9 +20,11 @@ import numpy as np
 
 from ._jit import jit
 from .actuators import allocate, commanded_speed, rotor_thrust
-from .plant import N_PLANT_PARAM, P_INV_K, STATE_NAMES, plant_rhs_with_residual
+from .plant import (N_PLANT_PARAM, P_INV_IX, P_INV_IY, P_INV_K, P_INV_MASS, STATE_NAMES,
+                    plant_rhs_with_residual)
 from .rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
 from .sensors import N_SENSOR_PARAM, Sensors
+from .wind import N_WIND_PARAM, Wind, wind_velocity
 
 (E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
  E_ALLOC, E_NPLANT) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
@@ -37,7 +39,10 @@ E_NOISY = E_T0 + 1
 E_CTRL_EVERY = E_NOISY + 1
 E_DELAY = E_CTRL_EVERY + 1
 E_HELD = E_DELAY + 1
-N_VEHICLE_PARAM = E_HELD + 1
+#: Wind (:mod:`quadsmc.wind`): whether there is any, then its packed parameters.
+E_WINDY = E_HELD + 1
+E_WIND = E_WINDY + 1
+N_VEHICLE_PARAM = E_WIND + N_WIND_PARAM
 
 MODELS = {"paper": 0, "rigid_body": 1}
 MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
@@ -53,7 +58,8 @@ class Dynamics:
         ``paper`` (eqs. 16-20, small-angle Euler model; the default) or ``rigid_body``
         (Newton-Euler with a quaternion, :mod:`quadsmc.rigid_body`).
     linear_drag : tuple of 3 float
-        Linear drag D per world axis (x, y, z), N s/m, rigid body only. Range [0, inf).
+        Linear drag D per axis (x, y, z), N s/m: a force -D v on the vehicle's velocity
+        relative to the air, through which wind acts (:mod:`quadsmc.wind`). Range [0, inf).
     """
 
     model: str = "paper"
@@ -109,19 +115,19 @@ def plant_labels(dynamics, actuators, control=Control()) -> tuple:
 
 
 def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
-                 dt=1e-3, control=Control()) -> np.ndarray:
-    """Packed parameters of plant + dynamics + actuators + sensors + control for the kernel
-    (``dt``: the RK4 step, the default noise sample period)."""
+                 dt=1e-3, control=Control(), wind=Wind()) -> np.ndarray:
+    """Packed parameters of plant + dynamics + actuators + sensors + control + wind for the
+    kernel (``dt``: the RK4 step, the default noise sample period)."""
     ideal = (dynamics.model == "paper" and actuators.ideal and sensors.ideal
-             and control.rate <= 0)
+             and control.rate <= 0 and not any(dynamics.linear_drag) and wind.calm)
     held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
     n = held + (4 if control.rate > 0 else 0)
     every, delay = control.steps(dt)
     ext = [float(MODELS[dynamics.model]), 1.0 if ideal else 0.0,
            *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n),
            *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0,
-           float(every), float(delay), float(held)]
-    return np.concatenate([plant.pack(), np.array(ext)])
+           float(every), float(delay), float(held), 0.0 if wind.calm else 1.0]
+    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed)])
 
 
 def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
@@ -161,12 +167,31 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
     omega = w[1] + w[3] - w[0] - w[2]
     if pp[E_KIND] == 0.0:
         plant_rhs_with_residual(y, f, omega, dist, pp, trig, dy)
+        # linear drag on the paper's x, y and altitude (the model of eq. 16 has none)
+        dy[9] -= pp[E_DRAG_Z] * pp[P_INV_MASS] * y[9]
+        dy[10] -= pp[E_DRAG_X] * pp[P_INV_MASS] * y[10]
+        dy[11] -= pp[E_DRAG_Y] * pp[P_INV_MASS] * y[11]
         for j in range(12):
             cdv[j] = dy[j]
     else:
         rigid_body_rhs(y, 0, f[0], f[1], f[2], f[3], omega, dist, pp, pp[E_DRAG_X],
                        pp[E_DRAG_Y], pp[E_DRAG_Z], dy)
         euler_accelerations(y, 0, dy, cv, cdv)
+
+
+@jit
+def add_wind(t, pp, dist):
+    """The wind's accelerations through drag (see :mod:`quadsmc.wind`) added to ``dist``."""
+    wx = wind_velocity(t, pp, E_WIND, 0)
+    wy = wind_velocity(t, pp, E_WIND, 1)
+    wz = wind_velocity(t, pp, E_WIND, 2)
+    inv_m = pp[P_INV_MASS]
+    h = pp[E_WIND + 8]
+    dist[4] += pp[E_DRAG_X] * wx * inv_m
+    dist[5] += pp[E_DRAG_Y] * wy * inv_m
+    dist[3] += pp[E_DRAG_Z] * wz * inv_m
+    dist[0] += -h * pp[E_DRAG_Y] * wy * pp[P_INV_IX]
+    dist[1] += h * pp[E_DRAG_X] * wx * pp[P_INV_IY]
 
 
 @jit
