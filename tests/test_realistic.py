@@ -469,3 +469,35 @@ def test_constant_wind_acts_through_drag():
 def test_wind_without_drag_is_rejected():
     with pytest.raises(quadsmc.ConfigError, match="acts through drag"):
         quadsmc.load_scenario("paper", ["wind.mean=[3, 0, 0]"])
+
+
+# ------------------------------------------------------------------ anti-windup, scenario
+def test_anti_windup_lets_the_paper_controller_survive_non_negative_thrust():
+    """With the rotors' limits as thrust bounds (idle 50 rad/s, full 450 rad/s) the paper's
+    d_z still lifts the vehicle (tens of metres: the upward half cannot be rejected) but
+    nothing winds up: the thrust output stays within its bounds and the altitude is back
+    on its reference (|e| < 0.1 m) over the last 4 s; without anti-windup the same run
+    diverges (test above)."""
+    r = quadsmc.simulate(quadsmc.load_scenario("paper-realistic"))
+    assert r.ok, r.message
+    ctrl = r.scenario.controller
+    assert r["thrust"].min() >= ctrl.thrust_min - 1e-12
+    assert r["thrust"].max() <= ctrl.thrust_max + 1e-12
+    m = quadsmc.channel_metrics(r, (20.0, 30.0))
+    assert m["altitude"]["max_abs_error"] > 5.0  # the limitation is real
+    late = r.t > 36.0
+    assert np.max(np.abs(r["altitude"][late] - r["ref_altitude"][late])) < 0.1
+    assert quadsmc.channel_metrics(r, (10.0, 30.0))["roll"]["rmse"] < 5e-3
+
+
+def test_paper_run_reports_its_realistic_counterpart(tmp_path):
+    from conftest import run_cli
+
+    rc, _, err = run_cli(["run", "paper", "--out", str(tmp_path), "--scipy-seconds", "0",
+                          "--set", "report.acceleration_sources=[]"])
+    assert rc == 0, err
+    text = (tmp_path / "report.md").read_text()
+    assert "## The realistic counterpart: `paper-realistic`" in text
+    assert "lifted by up to" in text and "realistic/report.md" in text
+    assert (tmp_path / "realistic" / "report.md").is_file()
+    assert (tmp_path / "realistic" / "figures" / "fig01_altitude.png").is_file()

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import re
 
+import numpy as np
+
 from .claims import evaluate_claims
 
 UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
@@ -58,6 +60,61 @@ def without_section(text: str, section: str) -> str:
     return "\n".join(out)
 
 
+def realistic_section(main, real, folder, text) -> list:
+    """Markdown lines comparing the run with its realistic counterpart (the same manoeuvre
+    on a realistic vehicle), with the numbers that change."""
+    from .metrics import channel_metrics
+
+    rs = real.scenario
+    lines = [f"## The realistic counterpart: `{rs.name}`", "",
+             f"{rs.description}. Its full report, figures and data are in "
+             f"[`{folder}/`]({folder}/report.md). What it adds to the paper's model:", ""]
+    lines += [f"- {a}" for a in assumptions_from_text(without_section(text, "reference"))
+              if a not in assumptions_from_text(_paper_text())]
+    lines.append("")
+    if not real.ok:
+        return lines + [f"It **diverged**: {real.message}.", ""]
+
+    def measure(r):
+        m_d = channel_metrics(r, (20.0, 30.0))
+        m_r = channel_metrics(r, (10.0, 30.0))
+        m_0 = channel_metrics(r, (0.0, 20.0))
+        thr = np.column_stack([r[f"thrust_{j}"] for j in range(1, 5)])
+        d = (r.t >= 20.0) & (r.t <= 30.0)
+        return {
+            "altitude RMSE before d_z, 0-20 s (m)": m_0["altitude"]["rmse"],
+            "altitude RMSE while d_z acts, 20-30 s (m)": m_d["altitude"]["rmse"],
+            "largest altitude error while d_z acts (m)": m_d["altitude"]["max_abs_error"],
+            "roll RMSE, 10-30 s (rad)": m_r["roll"]["rmse"],
+            "thrust total variation, 10-30 s (N)": m_r["altitude"]["control_tv"],
+            "smallest rotor thrust (N)": float(thr.min()),
+            "largest rotor thrust (N)": float(thr.max()),
+            "time some rotor is at its idle limit while d_z acts (%)":
+                100.0 * float(np.mean(thr[d].min(axis=1) <= 1.0001 * thr.min())),
+        }
+    a, b = measure(main), measure(real)
+    lines += ["| measure | paper's model | realistic |", "|---|---|---|"]
+    lines += [f"| {k} | {_fmt(a[k])} | {_fmt(b[k])} |" for k in a]
+    lift = b["largest altitude error while d_z acts (m)"]
+    lines += ["", f"In words: thrust cannot go negative, so the upward half of d_z = 20 sin t "
+              f"(twice gravity) cannot be rejected: the rotors sit at idle for "
+              f"{b['time some rotor is at its idle limit while d_z acts (%)']:.0f} % of 20-30 s "
+              f"and the vehicle is lifted by up to {lift:.3g} m (the paper's model: "
+              f"{a['largest altitude error while d_z acts (m)']:.3g} m, with rotor thrusts "
+              f"down to {a['smallest rotor thrust (N)']:.3g} N). Attitude tracking survives: "
+              f"roll RMSE {b['roll RMSE, 10-30 s (rad)']:.2e} rad against "
+              f"{a['roll RMSE, 10-30 s (rad)']:.2e} rad. Before d_z the altitude error is "
+              f"{b['altitude RMSE before d_z, 0-20 s (m)']:.2g} m (noise, sampling, lag) "
+              f"against {a['altitude RMSE before d_z, 0-20 s (m)']:.2g} m.", ""]
+    return lines
+
+
+def _paper_text() -> str:
+    from .scenario import scenario_texts
+
+    return "\n".join(scenario_texts("paper"))
+
+
 def metrics_table(metrics: dict, names=("rmse", "iae", "itae", "max_abs_error",
                                         "settling_time", "overshoot", "control_energy",
                                         "control_tv", "control_rate_tv")) -> str:
@@ -79,7 +136,7 @@ def claims_section(result) -> tuple[str, list]:
 
 
 def build_report(result, *, metrics, windows, figures, variants=None, step_study=None,
-                 cross_check=None, scenario_text="", command="") -> str:
+                 cross_check=None, scenario_text="", command="", realistic=None) -> str:
     """Markdown text of the report for ``result`` and its companions."""
     s = result.scenario
     p = result.provenance
@@ -128,6 +185,8 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
 
     if variants:
         lines += _variants_section(result, variants)
+    if realistic:
+        lines += realistic_section(result, *realistic)
     if step_study:
         lines += _step_section(step_study, s.solver.dt)
     if cross_check:

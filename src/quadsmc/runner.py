@@ -178,6 +178,24 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         captions.append(("Extra: tracking errors under each acceleration source (NOTES 8).",
                          "figures/extra_source_comparison.png"))
 
+    realistic = None
+    counterpart = scenario.report.get("realistic") if variants else None
+    if counterpart:
+        from .scenario import load_scenario, scenario_texts
+
+        real_scen = load_scenario(counterpart)
+        real_text = "\n".join(scenario_texts(counterpart))
+        real = simulate(real_scen)
+        r_metrics, r_captions = _write_run(real, out / "realistic", metric_windows(real_scen))
+        atomic_write_text(out / "realistic" / "report.md", build_report(
+            real, metrics=r_metrics["metrics"],
+            windows={k: tuple(v) for k, v in r_metrics["windows"].items()},
+            figures=r_captions, scenario_text=real_text,
+            command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick"))
+        realistic = (real, "realistic", real_text)
+        results.append(real)
+        log(f"  realistic counterpart {counterpart!r}: {real.status} {real.message}".rstrip())
+
     study = None
     if steps and main.ok:
         study = step_study(scenario)
@@ -217,7 +235,7 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
                         windows={k: tuple(v) for k, v in metrics["windows"].items()},
                         figures=captions,
                         variants=extra, step_study=study, cross_check=check,
-                        scenario_text=scenario_text, command=command)
+                        scenario_text=scenario_text, command=command, realistic=realistic)
     atomic_write_text(out / "report.md", text)
     log(f"wrote {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
     return results

@@ -401,7 +401,7 @@ def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
 def _report(raw: dict) -> dict:
     if not isinstance(raw, dict):
         raise ConfigError("report must be a table of fields")
-    allowed = {"acceleration_sources", "metrics_window"}
+    allowed = {"acceleration_sources", "metrics_window", "realistic"}
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(f"unknown field report.{unknown[0]}: allowed fields of [report] are "

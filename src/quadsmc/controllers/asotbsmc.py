@@ -47,7 +47,8 @@ C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS = 32, 33, 34, 35, 36
 C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK = 37, 38, 39, 40
 C_ORATE, C_RED0, C_RED1 = 41, 42, 43
 C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER = 44, 45, 46
-C_MODEL = 47  # packed plant parameters of the controller's design model
+C_TMIN, C_TMAX = 47, 48
+C_MODEL = 49  # packed plant parameters of the controller's design model
 N_CPARAM = C_MODEL + N_PLANT_PARAM
 
 # ---- state layout (offsets from ZO, where the controller's states start in y) -------
@@ -106,6 +107,8 @@ SPECS = {
     "use_adaptation": Spec("bool"),
     "second_layer": Spec("bool"),
     "terminal": Spec("bool"),
+    "thrust_min": Spec("float"),
+    "thrust_max": Spec("float"),
     "lyapunov_bound": Spec("vec4", **NONNEGATIVE),
     "lyapunov_gamma": Spec("vec4", **POSITIVE),
 }
@@ -190,6 +193,13 @@ class ASOTBSMC:
         Keep the terminal exponent gamma of eq. (35) (default true). False is the ablation
         gamma = 1 (a linear, non-terminal second layer sigma = s' + beta s); ``gamma`` is
         then ignored.
+    thrust_min, thrust_max : float
+        Anti-windup of the integrated thrust (not in the paper, whose thrust is unlimited):
+        the thrust output is held within the bounds, and while u_4 is at or beyond a bound
+        and u_4' pushes further, u_4' = 0 and the altitude channel's integrators zeta_4 and
+        int z1_4 stop too (conditional integration), so nothing winds up against rotors
+        that cannot follow (e.g. negative thrust). Defaults -inf and inf: the paper's law.
+        N.
     lyapunov_bound : tuple of 4 float
         k_i of k_tilde = k_hat - k in V2 (eq. 47): the bound the analysis assumes.
     lyapunov_gamma : tuple of 4 float
@@ -222,6 +232,8 @@ class ASOTBSMC:
     use_adaptation: bool = True
     second_layer: bool = True
     terminal: bool = True
+    thrust_min: float = -math.inf
+    thrust_max: float = math.inf
     lyapunov_bound: tuple = (0.0, 0.0, 0.0, 0.0)
     lyapunov_gamma: tuple = (1.0, 1.0, 1.0, 1.0)
 
@@ -292,6 +304,8 @@ class ASOTBSMC:
         cp[C_USE_UN] = 1.0 if self.use_norm_term else 0.0
         cp[C_USE_ADAPT] = 1.0 if self.use_adaptation else 0.0
         cp[C_SECOND_LAYER] = 1.0 if self.second_layer else 0.0
+        cp[C_TMIN] = self.thrust_min
+        cp[C_TMAX] = self.thrust_max
         if not self.terminal:
             cp[C_GAMMA:C_GAMMA + 4] = 1.0
         cp[C_MODEL:] = model_params.pack()
@@ -366,6 +380,9 @@ def output(t, y, ref, trig, cp, u, hold, sbuf):
         return
     for i in range(4):
         u[i] = y[ZO + Z_U + i]
+    # the thrust bounds of the anti-windup hold the output too (a sampled update may step
+    # past a bound by one sample's increment)
+    u[3] = min(max(u[3], cp[C_TMIN]), cp[C_TMAX])
 
 
 @jit
@@ -589,6 +606,15 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
             omega_dot = wu0 / den
             dy[ZO + Z_U] += q0 * omega_dot
             dy[ZO + Z_U + 1] += q1 * omega_dot
+    # Anti-windup of the thrust (thrust_min/thrust_max; inactive with the paper's infinite
+    # bounds): at a bound the integrated thrust stops, and so do the altitude channel's
+    # integrators (conditional integration), which would otherwise wind up on the error
+    # the saturated rotors cannot remove.
+    du3 = dy[ZO + Z_U + 3]
+    if (u3 >= cp[C_TMAX] and du3 > 0.0) or (u3 <= cp[C_TMIN] and du3 < 0.0):
+        dy[ZO + Z_U + 3] = 0.0
+        dy[ZO + Z_ZETA + 3] = 0.0
+        dy[ZO + Z_INT + 3] = 0.0
     for i in range(4):
         diag[D_UDOT + i] = dy[ZO + Z_U + i]
         diag[D_G + i] = cw[4 + i]
