@@ -501,3 +501,22 @@ def test_paper_run_reports_its_realistic_counterpart(tmp_path):
     assert "lifted by up to" in text and "realistic/report.md" in text
     assert (tmp_path / "realistic" / "report.md").is_file()
     assert (tmp_path / "realistic" / "figures" / "fig01_altitude.png").is_file()
+
+
+def test_gust_scenario_shows_the_gust_and_holds_hover():
+    """Against the same run without the gust (same seed, same turbulence): identical until
+    the gust starts at 8 s; then the lateral gust pushes the vehicle sideways (y rate
+    changes by the drag impulse, ~1 m/s) and, through the centre-of-pressure lever, moves
+    roll; the attitude loop rejects it (the change stays below 1e-3 rad) and altitude
+    holds within 5 cm of its reference from 4 s on."""
+    r = quadsmc.simulate(quadsmc.load_scenario("gust"))
+    calm = quadsmc.simulate(quadsmc.load_scenario("gust", ["wind.gust_amplitude=[0, 0, 0]"]))
+    assert r.ok and calm.ok
+    before = r.t < 8.0
+    np.testing.assert_array_equal(r["roll"][before], calm["roll"][before])
+    d_roll = np.abs(r["roll"] - calm["roll"])[(r.t > 8.0) & (r.t < 11.0)]
+    assert 1e-6 < np.max(d_roll) < 1e-3
+    d_vy = (r["y_rate"] - calm["y_rate"])[np.searchsorted(r.t, 10.5)]
+    assert 0.5 < abs(d_vy) < 3.0
+    late = r.t > 4.0
+    assert np.max(np.abs(r["altitude"][late] - r["ref_altitude"][late])) < 0.05
