@@ -520,3 +520,56 @@ def test_gust_scenario_shows_the_gust_and_holds_hover():
     assert 0.5 < abs(d_vy) < 3.0
     late = r.t > 4.0
     assert np.max(np.abs(r["altitude"][late] - r["ref_altitude"][late])) < 0.05
+
+
+# ------------------------------------------------------------------ position control
+@pytest.fixture(scope="module")
+def figure_eight():
+    r = quadsmc.simulate(quadsmc.load_scenario("figure-eight"))
+    assert r.ok, r.message
+    return r
+
+
+def test_figure_eight_is_tracked(figure_eight):
+    """The realistic figure-eight (rigid body, rotor limits, noise, 500 Hz): horizontal
+    position RMSE below 0.3 m and never more than 1 m off the path (the path spans 4 m x 2
+    m); the inner loop tracks the outer loop's commands within 0.01 rad RMSE on roll and
+    pitch and holds altitude within 0.01 m RMSE."""
+    from quadsmc.metrics import position_metrics
+
+    r = figure_eight
+    p = position_metrics(r, (5.0, 50.0))
+    assert p["rmse"] < 0.3 and p["max_abs_error"] < 1.0
+    assert np.ptp(r["x"]) > 3.5 and np.ptp(r["y"]) > 1.7  # it really flies the eight
+    m = quadsmc.channel_metrics(r, (5.0, 50.0))
+    assert m["roll"]["rmse"] < 0.01 and m["pitch"]["rmse"] < 0.01
+    assert m["altitude"]["rmse"] < 0.01
+
+
+def test_command_filter_gives_consistent_derivatives(figure_eight):
+    """The outer loop's roll and pitch references come from the fourth-order command filter
+    with their derivatives: each derivative equals the finite difference of the one below
+    (central differences at 2 ms), so the inner controller's mu'' (eq. 28) is exact."""
+    r = figure_eight
+    h = r.t[1] - r.t[0]
+    for c in ("roll", "pitch"):
+        for lo, hi in (("", "_d1"), ("_d1", "_d2"), ("_d2", "_d3")):
+            fd = np.gradient(r[f"ref_{c}{lo}"], h)
+            ref = r[f"ref_{c}{hi}"]
+            scale = np.max(np.abs(ref))
+            assert scale > 0
+            np.testing.assert_allclose(fd[5:-5], ref[5:-5], atol=0.02 * scale)
+
+
+def test_tilt_commands_are_limited():
+    s = quadsmc.load_scenario("figure-eight", ["reference.1.amplitude=20",
+                                               "position.max_tilt=0.2"])
+    r = quadsmc.simulate(s)
+    assert r.ok, r.message
+    assert np.max(np.abs(r["ref_pitch"])) <= 0.2 + 1e-9
+    assert np.max(np.abs(r["ref_pitch"])) > 0.19  # the limit is reached
+
+
+def test_position_loop_takes_over_roll_and_pitch_references():
+    with pytest.raises(quadsmc.ConfigError, match="come from the position loop"):
+        quadsmc.load_scenario("paper", ["position.enabled=true"])

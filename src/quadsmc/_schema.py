@@ -41,6 +41,7 @@ class Spec:
         left = "(" if (self.low_open or self.low is None) else "["
         right = ")" if (self.high_open or self.high is None) else "]"
         what = {"vec4": "four numbers, each in ", "vec3": "three numbers (x, y, z), each in ",
+                "vec2": "two numbers (x, y), each in ",
                 "int": "an integer in "}.get(self.kind,
                                                                              "a number in ")
         return f"{what}{left}{lo}, {hi}{right}"
@@ -88,10 +89,11 @@ def check(field: str, value, spec: Spec):
                               f"pitch, yaw, altitude): {spec.describe()}")
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
-    if spec.kind == "vec3":
-        if not isinstance(value, (list, tuple)) or len(value) != 3:
-            raise ConfigError(f"{field} = {value!r} must be a list of three numbers (x, y, z): "
-                              f"{spec.describe()}")
+    if spec.kind in ("vec2", "vec3"):
+        n = 2 if spec.kind == "vec2" else 3
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise ConfigError(f"{field} = {value!r} must be a list of {n} numbers "
+                              f"({'x, y' if n == 2 else 'x, y, z'}): {spec.describe()}")
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
     raise AssertionError(spec.kind)

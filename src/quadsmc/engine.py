@@ -16,6 +16,7 @@ import numpy as np
 
 from . import kernel
 from .disturbances import pack_disturbances
+from .position import N_POSITION_STATE, POSITION_STATE_NAMES
 from .vehicle import initial_plant_state, pack_vehicle, plant_labels
 from .references import evaluate_reference, pack_reference
 from .results import Result
@@ -46,16 +47,18 @@ def pack(scenario) -> Packed:
     z0 = ctrl.initial_state(x0, ref0, scenario.model)
     dyn, act = scenario.dynamics, scenario.actuators
     xp0 = initial_plant_state(x0, scenario.plant, dyn, act, scenario.control)
-    y0 = np.concatenate([xp0, z0])
+    pos = scenario.position
+    y0 = np.concatenate([xp0, z0, np.zeros(N_POSITION_STATE if pos.enabled else 0)])
     limits = np.full(y0.size, scenario.solver.divergence_limit)
     if dyn.model == "paper":
         limits[0:2] = scenario.solver.attitude_limit
     sv = scenario.solver
     pp = pack_vehicle(scenario.plant, dyn, act, scenario.sensors, scenario.seed, sv.t_start,
-                      sv.dt, scenario.control, scenario.wind)
+                      sv.dt, scenario.control, scenario.wind, pos)
     return Packed(y0, ctrl.kernel_id, pp,
                   ctrl.pack(scenario.model), rtab, pack_disturbances(scenario.disturbances),
-                  limits, plant_labels(dyn, act, scenario.control) + tuple(ctrl.state_labels))
+                  limits, plant_labels(dyn, act, scenario.control) + tuple(ctrl.state_labels)
+                  + (POSITION_STATE_NAMES if pos.enabled else ()))
 
 
 def evaluate(scenario, t, y) -> dict:

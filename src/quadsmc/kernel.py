@@ -16,10 +16,12 @@ from ._jit import alloc_jit, jit
 from .controllers._dispatch import MAX_CSTATE, MAX_DIAG, controller_derivative, controller_output
 from .disturbances import disturbance
 from .plant import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrusts_of
-from .references import reference
+from .references import N_REF, reference
+from .position import N_POSITION_STATE, position_loop
 from .sensors import corrupt_accelerations, corrupt_view
-from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_NOISY, E_NPLANT, E_SEED,
-                      E_SENSORS, E_T0, E_WINDY, add_wind, vehicle_rhs, view)
+from .plant import P_G
+from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_NOISY, E_NPLANT, E_POSITION,
+                      E_SEED, E_SENSORS, E_T0, E_WINDY, add_wind, vehicle_rhs, view)
 
 N_X = 12
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
@@ -38,7 +40,8 @@ G_TDV = G_TV + 12
 G_CTRIG = G_TDV + 12
 G_PENDING = G_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
 G_DUE = G_PENDING + 4    # and the step at which it is applied (-1: none waiting)
-N_GENERAL = G_DUE + 1
+G_DPOS = G_DUE + 1       # position loop: its filters' derivatives
+N_GENERAL = G_DPOS + N_POSITION_STATE
 
 
 @jit
@@ -78,7 +81,9 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     tdv = gw[G_TDV:G_TDV + 12]
     ctrig = gw[G_CTRIG:G_CTRIG + 4]
     n_plant = int(pp[E_NPLANT])
-    n_ctrl = y.shape[0] - n_plant
+    positioned = pp[E_POSITION] != 0.0
+    n_pos = N_POSITION_STATE if positioned else 0
+    n_ctrl = y.shape[0] - n_plant - n_pos
     noisy = pp[E_NOISY] != 0.0
     seed = int(pp[E_SEED])
     view(y, pp, tv, trig)
@@ -97,8 +102,14 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         ctrig[3] = math.cos(cv[1])
     for j in range(n_ctrl):
         cv[12 + j] = y[n_plant + j]
-    controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
     sampled = pp[E_CTRL_EVERY] > 0.0
+    if positioned:
+        # the outer loop's filter states sit after the controller's
+        po = n_plant + n_ctrl
+        position_loop(cv, ref, y, po, pp, E_POSITION, pp[P_G], gw[G_DPOS:G_DPOS + 8])
+        for j in range(N_POSITION_STATE):
+            dy[po + j] = 0.0 if sampled else gw[G_DPOS + j]
+    controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
     if sampled:
         # The plant gets the held input (a state); the output u is what the controller
         # would command now, used only at a sample (see _integrate_sampled).
@@ -127,7 +138,7 @@ def _check(y, limits):
 
 
 #: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag, gw.
-N_SCRATCH = 16 + 4 + 4 + 6 + 16 + 8 + MAX_DIAG + N_GENERAL
+N_SCRATCH = N_REF + 4 + 4 + 6 + 16 + 8 + MAX_DIAG + N_GENERAL
 
 
 @jit
@@ -146,14 +157,15 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     k3 = work[4 * ny:5 * ny]
     k4 = work[5 * ny:6 * ny]
     o = 6 * ny
-    ref = work[o:o + 16]
-    trig = work[o + 16:o + 20]
-    u = work[o + 20:o + 24]
-    dist = work[o + 24:o + 30]
-    cw = work[o + 30:o + 46]
-    sbuf = work[o + 46:o + 54]
-    diag = work[o + 54:o + 54 + MAX_DIAG]
-    gw = work[o + 54 + MAX_DIAG:o + N_SCRATCH]
+    ref = work[o:o + N_REF]
+    o += N_REF
+    trig = work[o:o + 4]
+    u = work[o + 4:o + 8]
+    dist = work[o + 8:o + 14]
+    cw = work[o + 14:o + 30]
+    sbuf = work[o + 30:o + 38]
+    diag = work[o + 38:o + 38 + MAX_DIAG]
+    gw = work[o + 38 + MAX_DIAG:o + 38 + MAX_DIAG + N_GENERAL]
     for j in range(8):
         sbuf[j] = 0.0  # a held sign is always written before it is read; zero it anyway
     gw[G_DUE] = -1.0
@@ -229,8 +241,12 @@ def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag
     closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw,
                     scratch)
     period = every * dt
-    for j in range(y.shape[0] - n_plant):
+    n_pos = N_POSITION_STATE if pp[E_POSITION] != 0.0 else 0
+    n_ctrl = y.shape[0] - n_plant - n_pos
+    for j in range(n_ctrl):
         y[n_plant + j] += period * gw[G_CDV + 12 + j]
+    for j in range(n_pos):
+        y[n_plant + n_ctrl + j] += period * gw[G_DPOS + j]
     if delay == 0 or n == 0:
         for j in range(4):
             y[held + j] = u[j]
@@ -295,7 +311,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views,
 def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
     dy = np.empty(y.shape[0])
-    closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, np.zeros(16), np.zeros(4), np.zeros(4),
+    closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, np.zeros(N_REF), np.zeros(4), np.zeros(4),
                     np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG),
                     np.zeros(N_GENERAL), dy)
     return dy

@@ -459,6 +459,19 @@ def vehicle_metrics(result, window=None) -> dict:
     return {"peak_rotor_thrust": float(f.max()), "min_rotor_thrust": float(f.min())}
 
 
+def position_metrics(result, window=None):
+    """Horizontal tracking of a run with x, y references (position control): RMSE and the
+    largest distance between (x, y) and (x_r, y_r) over ``window``, m; None without x, y
+    references."""
+    if "ref_x" not in result.signals:
+        return None
+    t = result.t
+    m = window_mask(t, window or (float(t[0]), float(t[-1])))
+    d = np.hypot(result["x"] - result["ref_x"], result["y"] - result["ref_y"])[m]
+    return {"rmse": math.sqrt(_trapz(d * d, t[m]) / (t[m][-1] - t[m][0])),
+            "max_abs_error": float(d.max())}
+
+
 def channel_metrics(result, window=None) -> dict:
     """``{channel: {metric: value}}`` for roll, pitch, yaw and altitude over ``window``.
 

@@ -7,7 +7,8 @@ compiled kernel can evaluate it:
 
     [channel, kind, t_start, t_end, amplitude, angular_frequency, phase, duration]
 
-Channels: 0 roll (rad), 1 pitch (rad), 2 yaw (rad), 3 altitude (m).
+Channels: 0 roll (rad), 1 pitch (rad), 2 yaw (rad), 3 altitude (m), 4 x (m), 5 y (m) (x and y
+are used by the position loop, :mod:`quadsmc.position`).
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ import numpy as np
 
 from ._jit import jit
 
-REF_CHANNELS = ("roll", "pitch", "yaw", "altitude")
+REF_CHANNELS = ("roll", "pitch", "yaw", "altitude", "x", "y")
+#: Length of the reference vector: four derivatives (0..3) per channel.
+N_REF = 4 * len(REF_CHANNELS)
 N_REF_COLS = 8
 K_CONSTANT, K_SMOOTH_STEP, K_SINUSOID, K_STEP = 0, 1, 2, 3
 
@@ -43,7 +46,7 @@ def smoothstep(tau):
 @jit
 def reference(t, table, ref):
     """Fill ``ref[4*ch + k]`` with the k-th derivative (k = 0..3) of channel ch at time t."""
-    for i in range(16):
+    for i in range(N_REF):
         ref[i] = 0.0
     for row in range(table.shape[0]):
         ch = int(table[row, 0])
@@ -152,7 +155,7 @@ def pack_reference(terms) -> np.ndarray:
 
 
 def evaluate_reference(terms_or_table, t) -> np.ndarray:
-    """Reference at times ``t``: array of shape (len(t), 4 channels, 4 derivative orders).
+    """Reference at times ``t``: array of shape (len(t), 6 channels, 4 derivative orders).
 
     Examples
     --------
@@ -165,7 +168,7 @@ def evaluate_reference(terms_or_table, t) -> np.ndarray:
     table = (terms_or_table if isinstance(terms_or_table, np.ndarray)
              else pack_reference(terms_or_table))
     t = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    out = np.empty((t.size, 16))
+    out = np.empty((t.size, N_REF))
     for n in range(t.size):
         reference(t[n], table, out[n])
-    return out.reshape(t.size, 4, 4)
+    return out.reshape(t.size, len(REF_CHANNELS), 4)

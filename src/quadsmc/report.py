@@ -176,8 +176,15 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
         lines += ["## The paper's claims", "", f"Not evaluated: the run {result.message}.", ""]
 
     lines += ["## Metrics", ""]
+    from .metrics import position_metrics
+
     for label, (t0, t1) in windows.items():
         lines += [f"### {label}: {t0:g}-{t1:g} s", "", metrics_table(metrics[label]), ""]
+        pos = position_metrics(result, (t0, t1)) if result.t.size > 1 else None
+        if pos:
+            lines += [f"Horizontal position (x, y against their references): RMSE "
+                      f"{_fmt(pos['rmse'])} m, largest distance {_fmt(pos['max_abs_error'])} m.",
+                      ""]
     lines += ["Errors in rad or m; `control_energy` is the integral of u^2 (torques in N m, "
               "thrust in N, so the altitude channel includes the hover thrust); `control_tv` "
               "and `control_rate_tv` are total variations of u and du/dt over the saved "

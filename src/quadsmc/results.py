@@ -16,6 +16,7 @@ import numpy as np
 
 from . import kernel
 from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES
+from .references import N_REF, REF_CHANNELS
 from .provenance import provenance
 
 DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
@@ -190,7 +191,7 @@ def derive_signals(scenario, packed, t, ys) -> dict:
     n = t.size
     ny = ys.shape[1]
     dys = np.zeros((n, ny))
-    refs = np.zeros((n, 16))
+    refs = np.zeros((n, N_REF))
     us = np.zeros((n, 4))
     dists = np.zeros((n, 6))
     diags = np.zeros((n, kernel.MAX_DIAG))
@@ -218,6 +219,10 @@ def derive_signals(scenario, packed, t, ys) -> dict:
         for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
             sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
         sig[f"accel_{c}"] = dviews[:, 6 + i]
+    if scenario.position.enabled or any(r.channel in ("x", "y") for r in scenario.reference):
+        for i, c in enumerate(REF_CHANNELS[4:], start=4):
+            for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
+                sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
     for j, c in enumerate(DIST_NAMES):
         sig[f"dist_{c}"] = dists[:, j]
     # The controller names its own diagnostics (each controller has its own internals).

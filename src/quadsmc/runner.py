@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .engine import simulate, simulate_batch
-from .metrics import channel_metrics, jsonable
+from .metrics import channel_metrics, jsonable, position_metrics
 from .report import build_report
 from .results import atomic_write_text
 
@@ -55,6 +55,7 @@ def write_metrics(result, out_dir, windows) -> dict:
         "message": result.message,
         "windows": {k: list(v) for k, v in windows.items()},
         "metrics": {k: channel_metrics(result, v) for k, v in windows.items()},
+        "position": {k: position_metrics(result, v) for k, v in windows.items()},
         "provenance": result.provenance,
         "scenario": result.scenario.to_dict(),
     }

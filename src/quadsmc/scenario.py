@@ -31,6 +31,7 @@ from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
 from .plant import STATE_NAMES
 from .actuators import ALLOCATIONS, Actuators
 from .sensors import Sensors
+from .position import Position
 from .wind import Wind
 from .references import REF_CHANNELS, ReferenceTerm
 from .vehicle import MODELS, Control, Dynamics
@@ -132,8 +133,16 @@ _DIST_SPECS = {
     "width": Spec("float", low=0.0),
 }
 _TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "sensors",
-        "control", "wind", "controller", "initial", "reference", "disturbance", "solver",
-        "report")
+        "control", "wind", "position", "controller", "initial", "reference", "disturbance",
+        "solver", "report")
+
+POSITION_SPECS = {
+    "enabled": Spec("bool"),
+    "proportional": Spec("vec2", low=0.0, low_open=True),
+    "derivative": Spec("vec2", low=0.0, low_open=True),
+    "filter_bandwidth": Spec("float", low=0.0, low_open=True),
+    "max_tilt": Spec("float", low=0.0, high=math.pi / 2, low_open=True, high_open=True),
+}
 
 WIND_SPECS = {
     "mean": Spec("vec3"),
@@ -194,6 +203,7 @@ class Scenario:
     sensors: Sensors = field(default_factory=Sensors)
     control: Control = field(default_factory=Control)
     wind: Wind = field(default_factory=Wind)
+    position: Position = field(default_factory=Position)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -270,9 +280,19 @@ class Scenario:
             raise ConfigError("[wind] acts through drag, but dynamics.linear_drag is [0, 0, 0]:"
                               " give the vehicle's drag (N s/m per axis, e.g. [0.25, 0.25, "
                               "0.25])")
+        position = Position(**check_section("position", raw.get("position", {}),
+                                            POSITION_SPECS))
+        if position.enabled:
+            taken = [i for i, r in enumerate(reference) if r.channel in ("roll", "pitch")]
+            if taken:
+                raise ConfigError(f"reference.{taken[0]}.channel = "
+                                  f"{reference[taken[0]].channel!r}: with position.enabled the "
+                                  "roll and pitch references come from the position loop; "
+                                  "command x and y instead")
         return cls(name, description, seed, plant, model, controller, initial, reference,
                    disturbances, solver, report, source=raw, dynamics=dynamics,
-                   actuators=actuators, sensors=sensors, control=control, wind=wind)
+                   actuators=actuators, sensors=sensors, control=control, wind=wind,
+                   position=position)
 
     def with_overrides(self, overrides) -> "Scenario":
         return Scenario.from_dict(apply_overrides(self.source, overrides))
@@ -315,6 +335,7 @@ class Scenario:
             "sensors": self.sensors.to_dict(),
             "control": self.control.to_dict(),
             "wind": self.wind.to_dict(),
+            "position": self.position.to_dict(),
         }
         return out
 

@@ -145,7 +145,7 @@ def _reaches_simulation(ccls, fname: str, probe: tuple) -> bool:
     from .params import PlantParams
 
     model = PlantParams()
-    x0, ref0 = np.zeros(12), np.zeros(16)
+    x0, ref0 = np.zeros(12), np.zeros(24)
     try:
         a, b = ccls(), replace(ccls(), **{fname: probe})
         return not (np.array_equal(a.pack(model), b.pack(model))

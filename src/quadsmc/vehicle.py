@@ -24,6 +24,7 @@ from .plant import (N_PLANT_PARAM, P_INV_IX, P_INV_IY, P_INV_K, P_INV_MASS, STAT
                     plant_rhs_with_residual)
 from .rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
 from .sensors import N_SENSOR_PARAM, Sensors
+from .position import N_POSITION_PARAM, Position
 from .wind import N_WIND_PARAM, Wind, wind_velocity
 
 (E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
@@ -42,7 +43,9 @@ E_HELD = E_DELAY + 1
 #: Wind (:mod:`quadsmc.wind`): whether there is any, then its packed parameters.
 E_WINDY = E_HELD + 1
 E_WIND = E_WINDY + 1
-N_VEHICLE_PARAM = E_WIND + N_WIND_PARAM
+#: Position loop (:mod:`quadsmc.position`): enabled flag, then its parameters.
+E_POSITION = E_WIND + N_WIND_PARAM
+N_VEHICLE_PARAM = E_POSITION + N_POSITION_PARAM
 
 MODELS = {"paper": 0, "rigid_body": 1}
 MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
@@ -115,11 +118,12 @@ def plant_labels(dynamics, actuators, control=Control()) -> tuple:
 
 
 def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
-                 dt=1e-3, control=Control(), wind=Wind()) -> np.ndarray:
+                 dt=1e-3, control=Control(), wind=Wind(), position=Position()) -> np.ndarray:
     """Packed parameters of plant + dynamics + actuators + sensors + control + wind for the
     kernel (``dt``: the RK4 step, the default noise sample period)."""
     ideal = (dynamics.model == "paper" and actuators.ideal and sensors.ideal
-             and control.rate <= 0 and not any(dynamics.linear_drag) and wind.calm)
+             and control.rate <= 0 and not any(dynamics.linear_drag) and wind.calm
+             and not position.enabled)
     held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
     n = held + (4 if control.rate > 0 else 0)
     every, delay = control.steps(dt)
@@ -127,7 +131,8 @@ def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
            *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n),
            *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0,
            float(every), float(delay), float(held), 0.0 if wind.calm else 1.0]
-    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed)])
+    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed),
+                           np.array(position.pack())])
 
 
 def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
