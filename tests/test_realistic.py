@@ -573,3 +573,19 @@ def test_tilt_commands_are_limited():
 def test_position_loop_takes_over_roll_and_pitch_references():
     with pytest.raises(quadsmc.ConfigError, match="come from the position loop"):
         quadsmc.load_scenario("paper", ["position.enabled=true"])
+
+
+def test_run_of_a_sampled_noisy_scenario_writes_its_report(tmp_path):
+    """`quadsmc run` on a sampled, noisy scenario: the step study leaves out the steps its
+    rates cannot carry, the scipy cross-check is skipped (scipy cannot take the discrete
+    updates), and the report states the horizontal tracking."""
+    from conftest import run_cli
+
+    rc, _, err = run_cli(["run", "figure-eight", "--out", str(tmp_path), "--set",
+                          "solver.t_final=12", "--set", "report.metrics_window=[5.0, 12.0]"])
+    assert rc == 0, err
+    text = (tmp_path / "report.md").read_text()
+    assert "Horizontal position (x, y against their references): RMSE" in text
+    assert "## Step-size study" in text and "Cross-check against scipy" not in text
+    with pytest.raises(ValueError, match="only the compiled rk4 engine"):
+        quadsmc.simulate(quadsmc.load_scenario("figure-eight"), method="RK45")

@@ -200,6 +200,11 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
 def _simulate_scipy(scenario, method: str) -> Result:
     from scipy.integrate import solve_ivp
 
+    if scenario.control.rate > 0:
+        raise ValueError(f"solver.method = {method!r}: a sampled controller (control.rate = "
+                         f"{scenario.control.rate:g} Hz) has discrete updates that only the "
+                         "compiled rk4 engine performs; use solver.method = rk4")
+
     if method == "LSODA":
         warnings.warn("LSODA switches to its stiff method on the discontinuous sgn() "
                       "right-hand side and can take hours; prefer RK45 or DOP853",

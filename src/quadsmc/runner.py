@@ -110,9 +110,14 @@ def step_study(scenario, factors=STEP_FACTORS) -> dict:
     dt = scenario.solver.dt
     coarse_every = max(factors) * dt * scenario.solver.save_every
     runs = {}
+    from ._schema import ConfigError
+
     for f in factors:
         every = max(1, int(round(coarse_every / (dt * f))))
-        s = scenario.with_overrides([f"solver.dt={dt * f!r}", f"solver.save_every={every}"])
+        try:
+            s = scenario.with_overrides([f"solver.dt={dt * f!r}", f"solver.save_every={every}"])
+        except ConfigError:
+            continue  # e.g. a sensor or control rate this step cannot carry
         runs[dt * f] = simulate(s)
     finest = runs[min(runs)]
     diffs = {}
@@ -227,7 +232,7 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         log(f"  step study: {study['verdict'][:90]}...")
 
     check = None
-    if scipy_seconds and main.ok:
+    if scipy_seconds and main.ok and scenario.control.rate <= 0:
         check = cross_check(scenario, main, scipy_seconds)
         log(f"  scipy {check['method']} cross-check over {check['t_final']:g} s: "
             f"{check['wall_s']:.1f} s")
