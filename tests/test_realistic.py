@@ -589,3 +589,34 @@ def test_run_of_a_sampled_noisy_scenario_writes_its_report(tmp_path):
     assert "## Step-size study" in text and "Cross-check against scipy" not in text
     with pytest.raises(ValueError, match="only the compiled rk4 engine"):
         quadsmc.simulate(quadsmc.load_scenario("figure-eight"), method="RK45")
+
+
+# ------------------------------------------------------------------ animation
+def test_animate_writes_a_playable_file_and_a_frame(tmp_path):
+    """`quadsmc animate` on a saved run: a GIF (or MP4 with ffmpeg) with the requested
+    number of frames that are not all alike, and a single non-blank PNG frame."""
+    from conftest import run_cli
+    from PIL import Image
+
+    run = tmp_path / "run"
+    rc, _, err = run_cli(["run", "figure-eight", "--out", str(run), "--quick", "--set",
+                          "solver.t_final=8"])
+    assert rc == 0, err
+    rc, _, err = run_cli(["animate", str(run), "--out", str(tmp_path / "a.gif"),
+                          "--max-frames", "12"])
+    assert rc == 0, err
+    with Image.open(tmp_path / "a.gif") as im:
+        assert im.n_frames >= 10
+        im.seek(0)
+        first = np.asarray(im.convert("L"), dtype=float)
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("L"), dtype=float)
+    assert np.abs(first - last).mean() > 0.01  # the vehicle moves between frames
+    rc, _, err = run_cli(["animate", str(run), "--frame", "6", "--out",
+                          str(tmp_path / "f.png")])
+    assert rc == 0, err
+    with Image.open(tmp_path / "f.png") as im:
+        px = np.asarray(im.convert("L"), dtype=float)
+    assert px.std() > 5.0  # not blank
+    rc, _, err = run_cli(["animate", str(run), "--out", str(tmp_path / "a.avi")])
+    assert rc == 2 and ".mp4 or .gif" in err

@@ -80,6 +80,23 @@ def _parser() -> argparse.ArgumentParser:
                       help="metrics window in s (default: the scenario's report window)")
     _add_set(cmp_)
 
+    ani = sub.add_parser("animate", help="render a saved run as a 3D animation (MP4 or GIF)",
+                         description="Render the run saved in RESULT (a directory written by "
+                                     "'quadsmc run') as a 3D view of the vehicle (body axes "
+                                     "and rotors) along its path with the reference: MP4 when "
+                                     "ffmpeg is installed, GIF otherwise.")
+    ani.add_argument("result", help="directory written by 'quadsmc run'")
+    ani.add_argument("--out", metavar="FILE",
+                     help="output file, .mp4 or .gif (default: RESULT/animation.mp4, or .gif "
+                          "without ffmpeg)")
+    ani.add_argument("--fps", type=int, default=15, help="frames per second (default 15)")
+    ani.add_argument("--speed", type=float, default=2.0,
+                     help="playback speed, times real time (default 2)")
+    ani.add_argument("--max-frames", type=int, default=400,
+                     help="at most this many frames; the speed rises to fit (default 400)")
+    ani.add_argument("--frame", type=float, metavar="T",
+                     help="write only the frame at time T (s) as a PNG instead")
+
     ctl = sub.add_parser("controllers", help="list the controllers and ablations to compare",
                          description="List every comparison entry and where its gains "
                                      "come from.")
@@ -177,6 +194,8 @@ def _dispatch(args, argv) -> int:
         return 0
     if args.command == "compare":
         return _compare(args, argv)
+    if args.command == "animate":
+        return _animate(args)
     if args.command == "tune":
         from .tuning import run_cli
 
@@ -225,6 +244,34 @@ def _dispatch(args, argv) -> int:
             return _fail(names, EXIT_DIVERGED)
         return 0
     raise AssertionError(args.command)
+
+
+def _animate(args) -> int:
+    from .animate import animate, ffmpeg_available, render_frame
+    from .results import Result
+
+    for name, value, low in (("--fps", args.fps, 1), ("--max-frames", args.max_frames, 2)):
+        if value < low:
+            raise ValueError(f"{name} = {value} must be >= {low}")
+    if not args.speed > 0:
+        raise ValueError(f"--speed = {args.speed} must be > 0")
+    if not Path(args.result).is_dir():
+        raise ValueError(f"result {args.result!r} is not a directory written by 'quadsmc run'")
+    result = Result.load(args.result)
+    if args.frame is not None:
+        out = Path(args.out or Path(args.result) / f"frame_{args.frame:g}s.png")
+        if out.suffix.lower() != ".png":
+            raise ValueError(f"--out {str(out)!r}: a single frame is written as .png")
+        print(f"wrote {render_frame(result, args.frame, out)}", file=sys.stderr)
+        return 0
+    default = "animation.mp4" if ffmpeg_available() else "animation.gif"
+    out = Path(args.out or Path(args.result) / default)
+    if out.suffix.lower() not in (".mp4", ".gif"):
+        raise ValueError(f"--out {str(out)!r} must end in .mp4 or .gif")
+    written = animate(result, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames)
+    note = "" if written == out else " (no ffmpeg here: GIF instead of MP4)"
+    print(f"wrote {written}{note}", file=sys.stderr)
+    return 0
 
 
 def _compare(args, argv) -> int:
