@@ -1,0 +1,133 @@
+"""The plant and the controller as python-control systems (``control.nlsys``).
+
+:func:`plant_system` is the paper's model of eqs. (16)-(20) with the scenario's
+disturbances: inputs the generalised input (``roll_torque``, ..., ``thrust``), states and
+outputs the twelve states. :func:`controller_system` is the scenario's controller: inputs
+the twelve states, states its internal states, outputs the generalised input; the reference
+is its time function. A controller that reads the plant's true accelerations (the proposed
+one's ``measured`` source, assumption A1) evaluates them with the scenario's plant model
+and its own output, exactly as the engine hands them over; routing them as plant outputs
+instead would make python-control see an algebraic loop (they depend on the input). :func:`closed_loop` connects them with
+``control.interconnect``. Both evaluate the same compiled functions as the engine, so
+``control.input_output_response`` reproduces ``quadsmc.simulate`` and ``control.linearize``
+linearises the very model quadsmc integrates.
+
+Only the ideal paper plant (``[dynamics] model = "paper"`` without actuators, sensors,
+sampling or wind) is exported: the realistic options live in the engine's kernel.
+
+Examples
+--------
+>>> import quadsmc
+>>> from quadsmc.interop import plant_system
+>>> sys = plant_system(quadsmc.load_scenario("paper"))
+>>> sys.nstates, sys.ninputs, sys.noutputs
+(12, 4, 12)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import alloc_jit
+from .controllers._dispatch import MAX_DIAG, controller_derivative, controller_output
+from .disturbances import disturbance
+from .engine import pack
+from .plant import INPUT_NAMES, N_STATE, STATE_NAMES, attitude_trig, plant_rhs
+from .references import N_REF, reference
+
+
+
+@alloc_jit
+def plant_derivative(t, x, u, pp, dtab):
+    """dx/dt (12) of the paper's model with the scenario's disturbances."""
+    dx = np.zeros(12)
+    trig = np.zeros(4)
+    dist = np.zeros(6)
+    attitude_trig(x, trig)
+    disturbance(t, x, dtab, dist)
+    plant_rhs(x, u, dist, pp, trig, dx)
+    return dx
+
+
+@alloc_jit
+def controller_evaluate(cid, t, x, z, cp, rtab, pp, dtab):
+    """(u (4), dz) of the controller at plant state x (12) and own state z; the plant's true
+    accelerations at (x, u) come from the plant model ``pp``, ``dtab``."""
+    y = np.zeros(N_STATE + z.shape[0])
+    dy = np.zeros(N_STATE + z.shape[0])
+    for j in range(N_STATE):
+        y[j] = x[j]
+    for j in range(z.shape[0]):
+        y[N_STATE + j] = z[j]
+    ref = np.zeros(N_REF)
+    trig = np.zeros(4)
+    u = np.zeros(4)
+    reference(t, rtab, ref)
+    attitude_trig(y, trig)
+    controller_output(cid, t, y, ref, trig, cp, u, 0, np.zeros(8))
+    dx = plant_derivative(t, x, u, pp, dtab)
+    for j in range(4):
+        dy[6 + j] = dx[6 + j]
+    controller_derivative(cid, t, y, ref, trig, cp, dy, np.zeros(16), 0, np.zeros(8),
+                          np.zeros(MAX_DIAG))
+    return u, dy[N_STATE:]
+
+
+def _check(scenario):
+    from .vehicle import E_IDEAL
+
+    p = pack(scenario)
+    if p.pp[E_IDEAL] != 1.0:
+        raise ValueError(f"scenario {scenario.name!r}: only the ideal paper plant is exported "
+                         "to python-control (no rigid body, actuators, sensors, sampled "
+                         "control, drag, wind or position loop)")
+    return p
+
+
+def plant_system(scenario, name="plant"):
+    """The plant as a ``control.nlsys`` (inputs u, states and outputs x)."""
+    import control
+
+    p = _check(scenario)
+    pp, dtab = p.pp, p.dtab
+
+    def upd(t, x, u, params):
+        return plant_derivative(float(t), np.ascontiguousarray(x, float),
+                                np.ascontiguousarray(u, float), pp, dtab)
+
+    return control.nlsys(upd, None, inputs=list(INPUT_NAMES), states=list(STATE_NAMES),
+                         outputs=list(STATE_NAMES), name=name)
+
+
+def controller_system(scenario, name="controller"):
+    """The scenario's controller as a ``control.nlsys`` (inputs x, states its internals,
+    outputs u)."""
+    import control
+
+    p = _check(scenario)
+    cid, cp, rtab, pp, dtab = p.cid, p.cp, p.rtab, p.pp, p.dtab
+    labels = list(scenario.controller.state_labels)
+
+    def ev(t, z, x):
+        return controller_evaluate(cid, float(t), np.ascontiguousarray(x, float),
+                                   np.ascontiguousarray(z, float), cp, rtab, pp, dtab)
+
+    return control.nlsys(lambda t, z, x, params: ev(t, z, x)[1],
+                         lambda t, z, x, params: ev(t, z, x)[0],
+                         inputs=list(STATE_NAMES), states=labels or 0,
+                         outputs=list(INPUT_NAMES), name=name)
+
+
+def closed_loop(scenario):
+    """Plant and controller connected by name (``control.interconnect``), no external input;
+    returns (system, initial state) with the initial state as ``quadsmc.simulate`` uses it."""
+    import control
+
+    plant = plant_system(scenario)
+    ctrl = controller_system(scenario)
+    sys = control.interconnect([plant, ctrl], inplist=[], outlist=list(STATE_NAMES),
+                               name="closed_loop")
+    return sys, pack(scenario).y0
+
+
+__all__ = ["closed_loop", "controller_system", "plant_system"]
