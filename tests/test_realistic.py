@@ -231,6 +231,9 @@ def test_rotor_limits_and_motor_lag(limited_run):
         assert f.min() >= k * 100.0 ** 2 - 1e-9 and f.max() <= k * 600.0 ** 2 + 1e-9
         w = r[f"motor_speed_{j}"]
         np.testing.assert_allclose(r[f"rotor_speed_{j}"], w)
+        # a first-order lag cannot move faster than the whole speed range per tau
+        rate = np.abs(np.diff(w)) / np.diff(r.t)
+        assert rate.max() <= (600.0 - 100.0) / 0.03 + 1e-6
     assert r["motor_speed_1"][0] == pytest.approx(math.sqrt(r.scenario.plant.hover_thrust
                                                             / (4 * k)))
     m = quadsmc.channel_metrics(r, (0.0, 40.0))
@@ -376,9 +379,9 @@ def test_sampled_controller_states_follow_the_discrete_law():
     e = r["roll"][k] - r["ref_roll"][k]
     assert z[0] == pytest.approx(0.01 * e[0])  # zeta_0 = 0, updated at t = 0
     np.testing.assert_allclose(np.diff(z), 0.01 * e[1:], rtol=1e-9, atol=1e-15)
-    # between samples the state does not move
-    assert np.all(r["zeta_roll"][1:10] == r["zeta_roll"][0]) or np.all(
-        r["zeta_roll"][11:20] == r["zeta_roll"][10])
+    # between samples the state does not move: it changes only at every 10th step
+    changes = np.flatnonzero(np.diff(r["zeta_roll"]) != 0.0) + 1
+    assert changes.size > 50 and np.all(changes % 10 == 0)
 
 
 def test_a_computation_delay_postpones_the_input():
@@ -620,3 +623,112 @@ def test_animate_writes_a_playable_file_and_a_frame(tmp_path):
     assert px.std() > 5.0  # not blank
     rc, _, err = run_cli(["animate", str(run), "--out", str(tmp_path / "a.avi")])
     assert rc == 2 and ".mp4 or .gif" in err
+
+
+# ------------------------------------------------------------------ review follow-ups
+def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
+    """With a new draw every step (the default), the stages at t_n, t_n + dt/2 and
+    t_n + dt of one step all measure with step n's sample (the step start is what the
+    kernel keys the noise on), not the last stage with step n+1's."""
+    from quadsmc import kernel
+    from quadsmc.kernel import G_CV, G_TSTEP, N_GENERAL
+
+    s = quadsmc.load_scenario("paper", ["sensors.position_noise=[0.1, 0.1, 0.1, 0.1]"])
+    p = engine.pack(s)
+    seen = []
+    for t in (0.005, 0.0055, 0.006):
+        gw = np.zeros(N_GENERAL)
+        gw[G_TSTEP] = 0.005
+        kernel.closed_loop_rhs(t, p.y0.copy(), p.cid, p.pp, p.cp, p.rtab, p.dtab, 0,
+                               np.zeros(24), np.zeros(4), np.zeros(4), np.zeros(6),
+                               np.zeros(16), np.zeros(8), np.zeros(kernel.MAX_DIAG), gw,
+                               np.zeros(p.y0.size))
+        seen.append(gw[G_CV])
+    assert seen[0] == seen[1] == seen[2] != p.y0[0]
+
+
+def test_wind_torque_sign_and_air_relative_velocity():
+    """A lateral wind +w_y (paper axes) on drag acting h above the centre of mass: the force
+    pushes along +y, and the torque h e_z x F, with body x along -x of the paper's axes,
+    is a positive roll acceleration h D_y w_y / I_x; it vanishes once the vehicle moves with
+    the air. On the rigid body the wind pushes the vehicle along +y too."""
+    from quadsmc.vehicle import add_wind
+
+    s = quadsmc.load_scenario("paper", ["dynamics.linear_drag=[0.2, 0.3, 0.4]",
+                                        "wind.mean=[0, 4, 0]", "wind.pressure_height=0.05"])
+    pp = engine.pack(s).pp
+    p = s.plant
+    for vy, roll in ((0.0, 0.05 * 0.3 * 4.0 / p.inertia_x), (4.0, 0.0)):
+        v = np.zeros(12)
+        v[11] = vy
+        dist = np.zeros(6)
+        add_wind(1.0, pp, v, dist)
+        assert dist[5] == pytest.approx(0.3 * 4.0 / p.mass)
+        assert dist[0] == pytest.approx(roll, abs=1e-12)
+        assert dist[1] == 0.0
+    rb = quadsmc.simulate(s.with_overrides(["dynamics.model=rigid_body", "solver.t_final=3"]
+                                           + CALM))
+    assert rb.ok and rb["y_rate"][-1] > 1.0
+
+
+def test_dryden_intensity_holds_across_scales_and_airspeeds():
+    from quadsmc.wind import dryden_components
+
+    for scale, speed in ((1.0, 20.0), (50.0, 5.0), (200.0, 1.0), (530.0, 0.5)):
+        for axis in range(3):
+            amp, _ = dryden_components(2.0, scale, speed, axis)
+            assert np.sum(amp ** 2) / 2 == pytest.approx(4.0, rel=0.03), (scale, speed, axis)
+
+
+def _yaw_step_scenario(model):
+    raw = dict(quadsmc.load_scenario("figure-eight", [f"dynamics.model={model}",
+                                                      "solver.t_final=25"]).source)
+    raw["reference"] = [
+        {"channel": "altitude", "kind": "smooth_step", "amplitude": 5.0, "t_start": 1.0,
+         "duration": 3.0},
+        {"channel": "x", "kind": "smooth_step", "amplitude": 2.0, "t_start": 5.0,
+         "duration": 3.0},
+        {"channel": "yaw", "kind": "smooth_step", "amplitude": 1.2, "t_start": 1.0,
+         "duration": 2.0}]
+    return quadsmc.Scenario.from_dict(raw)
+
+
+@pytest.mark.parametrize("model", ["paper", "rigid_body"])
+def test_position_step_with_yaw_on_both_plants(model):
+    """A 2 m step in x while yaw is held at 1.2 rad: on the rigid body the tilt mapping turns
+    with the yaw, on the paper model (eq. 16 has no yaw) it must not; either way the vehicle
+    ends within 5 cm of (2, 0) and y stays within 0.5 m (the initial 0.1 rad attitude drifts
+    it a little; the wrong mapping took it 9 m off)."""
+    r = quadsmc.simulate(_yaw_step_scenario(model))
+    assert r.ok, r.message
+    assert abs(r["x"][-1] - 2.0) < 0.05 and abs(r["y"][-1]) < 0.05
+    assert np.max(np.abs(r["y"])) < 0.5
+
+
+@pytest.mark.parametrize("ov, expected", [
+    (["actuators.min_rotor_speed=100"], "needs a finite actuators.max_rotor_speed"),
+    (["controller.thrust_min=10", "controller.thrust_max=1"], "must bracket"),
+    (["controller.thrust_max=5"], "must bracket"),
+    (["sensors.horizontal_noise=0.1"], "only affects the position loop"),
+])
+def test_inconsistent_realistic_options_are_rejected(ov, expected):
+    with pytest.raises(quadsmc.ConfigError, match=expected):
+        quadsmc.load_scenario("paper", ov)
+
+
+def test_quantised_command_stays_within_the_rotor_limit():
+    s = quadsmc.load_scenario("paper", ["actuators.max_rotor_speed=452",
+                                        "actuators.speed_quantum=7", "solver.t_final=8",
+                                        "disturbance.3.amplitude=0"])
+    r = quadsmc.simulate(s)
+    assert r.ok
+    for j in range(1, 5):
+        assert r[f"rotor_speed_{j}"].max() <= 452.0 + 1e-9
+
+
+def test_x_references_need_the_position_loop():
+    raw = dict(quadsmc.load_scenario("paper").source)
+    raw["reference"] = list(raw["reference"]) + [{"channel": "x", "kind": "constant",
+                                                  "amplitude": 1.0}]
+    with pytest.raises(quadsmc.ConfigError, match="needs the position loop"):
+        quadsmc.Scenario.from_dict(raw)

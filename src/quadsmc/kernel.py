@@ -20,7 +20,8 @@ from .references import N_REF, reference
 from .position import N_POSITION_STATE, position_loop
 from .sensors import corrupt_accelerations, corrupt_view
 from .plant import P_G
-from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_NOISY, E_NPLANT, E_POSITION,
+from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_KIND, E_NOISY, E_NPLANT,
+                      E_POSITION,
                       E_SEED, E_SENSORS, E_T0, E_WINDY, add_wind, vehicle_rhs, view)
 
 N_X = 12
@@ -41,7 +42,8 @@ G_CTRIG = G_TDV + 12
 G_PENDING = G_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
 G_DUE = G_PENDING + 4    # and the step at which it is applied (-1: none waiting)
 G_DPOS = G_DUE + 1       # position loop: its filters' derivatives
-N_GENERAL = G_DPOS + N_POSITION_STATE
+G_TSTEP = G_DPOS + N_POSITION_STATE  # start time of the current step (the noise sample)
+N_GENERAL = G_TSTEP + 1
 
 
 @jit
@@ -89,13 +91,14 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     view(y, pp, tv, trig)
     disturbance(t, tv, dtab, dist)
     if pp[E_WINDY] != 0.0:
-        add_wind(t, pp, dist)
+        add_wind(t, pp, tv, dist)
     for j in range(12):
         cv[j] = tv[j]
     for j in range(4):
         ctrig[j] = trig[j]
     if noisy:
-        corrupt_view(t, pp[E_T0], pp, E_SENSORS, seed, cv)
+        # noise of the step's sample: every RK4 stage of a step sees the same one
+        corrupt_view(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cv)
         ctrig[0] = math.sin(cv[0])
         ctrig[1] = math.cos(cv[0])
         ctrig[2] = math.sin(cv[1])
@@ -106,7 +109,8 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     if positioned:
         # the outer loop's filter states sit after the controller's
         po = n_plant + n_ctrl
-        position_loop(cv, ref, y, po, pp, E_POSITION, pp[P_G], gw[G_DPOS:G_DPOS + 8])
+        position_loop(cv, ref, y, po, pp, E_POSITION, pp[P_G], pp[E_KIND] != 0.0,
+                      gw[G_DPOS:G_DPOS + 8])
         for j in range(N_POSITION_STATE):
             dy[po + j] = 0.0 if sampled else gw[G_DPOS + j]
     controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
@@ -122,7 +126,7 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     for j in range(12):
         cdv[j] = tdv[j]
     if noisy:
-        corrupt_accelerations(t, pp[E_T0], pp, E_SENSORS, seed, cdv)
+        corrupt_accelerations(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cdv)
     controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
@@ -189,6 +193,7 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     half = 0.5 * dt
     for n in range(n_steps):
         t = t0 + n * dt
+        gw[G_TSTEP] = t
         closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf,
                         diag, gw, k1)
         for j in range(ny):
@@ -238,6 +243,7 @@ def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag
         gw[G_DUE] = -1.0
     if n % every != 0:
         return
+    gw[G_TSTEP] = t
     closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw,
                     scratch)
     period = every * dt
@@ -280,6 +286,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views,
     for n in range(ts.shape[0]):
         if not np.isfinite(ys[n, 0]):
             continue
+        gw[G_TSTEP] = ts[n]
         closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 0, refs[n], trig, us[n],
                         dists[n], cw, sbuf, diags[n], gw, dys[n])
         if ideal:
@@ -311,7 +318,8 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views,
 def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
     dy = np.empty(y.shape[0])
+    gw = np.zeros(N_GENERAL)
+    gw[G_TSTEP] = t
     closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, np.zeros(N_REF), np.zeros(4), np.zeros(4),
-                    np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG),
-                    np.zeros(N_GENERAL), dy)
+                    np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG), gw, dy)
     return dy

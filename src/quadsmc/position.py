@@ -2,9 +2,9 @@
 roll and pitch commands for the inner (attitude and altitude) controller.
 
 Per horizontal axis, a PD law with reference feed-forward gives the acceleration the
-vehicle needs, a = r'' - kd (v - r') - kp (p - r); the thrust direction of eq. (16),
-linearised about hover with the yaw psi taken into account as the rigid body's Z-Y-X
-rotation has it (x'' = -(c psi theta + s psi phi) g, y'' = -(s psi theta - c psi phi) g),
+vehicle needs, a = r'' - kd (v - r') - kp (p - r); the thrust direction, linearised about
+hover with the yaw psi as the rigid body's Z-Y-X rotation has it (on the paper's model,
+whose eq. 16 has no psi, with psi = 0) (x'' = -(c psi theta + s psi phi) g, y'' = -(s psi theta - c psi phi) g),
 gives the attitude that produces it::
 
     theta_d = -(c psi a_x + s psi a_y) / g,     phi_d = -(s psi a_x - c psi a_y) / g
@@ -89,16 +89,19 @@ def _filter(y, o, command, w, d, k):
 
 
 @jit
-def position_loop(v, ref, y, o, pp, q, g, dpos):
+def position_loop(v, ref, y, o, pp, q, g, yaw_aware, dpos):
     """Roll and pitch references (with three derivatives) into ``ref[0:8]`` from the filter
     states ``y[o:o+8]``, and the filters' derivatives into ``dpos[0:8]``, for the measured
-    view ``v`` and the x, y references ``ref[16:24]``; ``pp[q:]`` holds the parameters."""
+    view ``v`` and the x, y references ``ref[16:24]``; ``pp[q:]`` holds the parameters.
+    ``yaw_aware``: the plant's thrust direction turns with the yaw (the rigid body); the
+    paper's eq. (16) does not contain psi, so there psi = 0 is used."""
     for j in range(8):
         ref[j] = y[o + j]
     ax = ref[18] - pp[q + 3] * (v[10] - ref[17]) - pp[q + 1] * (v[4] - ref[16])
     ay = ref[22] - pp[q + 4] * (v[11] - ref[21]) - pp[q + 2] * (v[5] - ref[20])
-    cpsi = math.cos(v[2])
-    spsi = math.sin(v[2])
+    psi = v[2] if yaw_aware else 0.0
+    cpsi = math.cos(psi)
+    spsi = math.sin(psi)
     tilt = pp[q + 6]
     theta_d = min(tilt, max(-tilt, -(cpsi * ax + spsi * ay) / g))
     phi_d = min(tilt, max(-tilt, -(spsi * ax - cpsi * ay) / g))

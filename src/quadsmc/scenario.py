@@ -282,6 +282,22 @@ class Scenario:
                               "0.25])")
         position = Position(**check_section("position", raw.get("position", {}),
                                             POSITION_SPECS))
+        if not position.enabled:
+            horizontal = [i for i, r in enumerate(reference) if r.channel in ("x", "y")]
+            if horizontal:
+                raise ConfigError(f"reference.{horizontal[0]}.channel = "
+                                  f"{reference[horizontal[0]].channel!r} needs the position "
+                                  "loop: set position.enabled = true (nothing else follows x "
+                                  "and y references)")
+            if sensors.horizontal_noise > 0:
+                raise ConfigError("sensors.horizontal_noise only affects the position loop: "
+                                  "set position.enabled = true or leave it 0")
+        if hasattr(controller, "thrust_min") and not (
+                controller.thrust_min < model.hover_thrust < controller.thrust_max):
+            raise ConfigError(f"controller.thrust_min = {controller.thrust_min:g} N and "
+                              f"controller.thrust_max = {controller.thrust_max:g} N must "
+                              f"bracket the design model's hover thrust m g = "
+                              f"{model.hover_thrust:.4g} N")
         if position.enabled:
             taken = [i for i, r in enumerate(reference) if r.channel in ("roll", "pitch")]
             if taken:
@@ -400,6 +416,10 @@ def _control(raw: dict, solver, sensors) -> Control:
 
 def _actuators(raw: dict, plant: PlantParams) -> Actuators:
     act = Actuators(**check_section("actuators", raw, ACTUATOR_SPECS))
+    if act.min_rotor_speed > 0 and not act.limited:
+        raise ConfigError(f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s needs a "
+                          "finite actuators.max_rotor_speed (unlimited rotors may even spin "
+                          "backwards, as in the paper)")
     if act.min_rotor_speed >= act.max_rotor_speed:
         raise ConfigError(f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s must be "
                           f"below actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s")

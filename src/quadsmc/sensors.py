@@ -8,9 +8,10 @@ given standard deviation; the horizontal position carries noise of its own. The
 disturbances, the plant and the metrics keep the true state.
 
 The noise is a pure function of the scenario's ``seed``, the sample index and the signal:
-``noise(t) = std * N(seed, floor((t - t0) * rate), signal)``, a Gaussian drawn by
-Box-Muller from the splitmix64 hash of the three, held over each sample period. It needs no
-generator state, so every RK4 stage of a step sees the same sample, a batch of runs is
+``noise(t) = std * N(seed, floor((t_n - t0) * rate), signal)`` with t_n the start of the
+current RK4 step (or the sample instant), a Gaussian drawn by Box-Muller from the
+splitmix64 hash of the three, held over each sample period. It needs no generator state;
+every RK4 stage of a step sees the same sample, a batch of runs is
 reproducible run by run, and any run can be regenerated from its seed alone.
 """
 

@@ -163,6 +163,8 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
     tau = pp[E_TAU]
     for j in range(4):
         wc = commanded_speed(f[j], pp[P_INV_K], pp[E_QUANT])
+        if pp[E_LIMITED] != 0.0:  # a rounded command stays within the rotor's range
+            wc = min(pp[E_WMAX], max(pp[E_WMIN], wc))
         if tau > 0.0:
             w[j] = y[nm + j]
             dy[nm + j] = (wc - w[j]) / tau
@@ -185,8 +187,9 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
 
 
 @jit
-def add_wind(t, pp, dist):
-    """The wind's accelerations through drag (see :mod:`quadsmc.wind`) added to ``dist``."""
+def add_wind(t, pp, v, dist):
+    """The wind's accelerations through drag (see :mod:`quadsmc.wind`) added to ``dist``;
+    ``v`` is the true view (its x, y rates give the air-relative velocity of the torque)."""
     wx = wind_velocity(t, pp, E_WIND, 0)
     wy = wind_velocity(t, pp, E_WIND, 1)
     wz = wind_velocity(t, pp, E_WIND, 2)
@@ -195,8 +198,10 @@ def add_wind(t, pp, dist):
     dist[4] += pp[E_DRAG_X] * wx * inv_m
     dist[5] += pp[E_DRAG_Y] * wy * inv_m
     dist[3] += pp[E_DRAG_Z] * wz * inv_m
-    dist[0] += -h * pp[E_DRAG_Y] * wy * pp[P_INV_IX]
-    dist[1] += h * pp[E_DRAG_X] * wx * pp[P_INV_IY]
+    # Torque h e_z x F of the drag on the air-relative velocity; body x and y point along
+    # -x and -y of the paper's axes, hence the signs.
+    dist[0] += h * pp[E_DRAG_Y] * (wy - v[11]) * pp[P_INV_IX]
+    dist[1] += -h * pp[E_DRAG_X] * (wx - v[10]) * pp[P_INV_IY]
 
 
 @jit

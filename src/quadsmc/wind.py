@@ -14,9 +14,11 @@ The wind velocity w(t) (m/s, in the paper's axes x, y and up) is the sum of
 
 It acts through the vehicle's linear drag D (``[dynamics] linear_drag``): a force
 D (w - v) per axis, whose wind part D w is an additive acceleration D w / m on x, y and
-altitude, and, with the centre of pressure ``pressure_height`` above the centre of mass, a
-torque h x F: roll acceleration -h D_y w_y / I_x and pitch acceleration h D_x w_x / I_y.
-The vehicle part -D v / m is the plant's drag. Without drag the wind has no effect.
+altitude (the vehicle part -D v / m is the plant's drag), and, with the centre of pressure
+``pressure_height`` h above the centre of mass, the torque h e_z x F of that force on the
+air-relative velocity: roll acceleration h D_y (w_y - v_y) / I_x and pitch acceleration
+-h D_x (w_x - v_x) / I_y (body x and y point along -x and -y of the paper's axes). Without
+drag the wind has no effect.
 """
 
 from __future__ import annotations
@@ -28,9 +30,11 @@ import numpy as np
 
 from ._jit import jit
 
-TURBULENCE_COMPONENTS = 32
-#: Frequency band of the turbulence's sinusoids, rad/s: well below and above the band a
-#: quadrotor's attitude and altitude loops respond to.
+TURBULENCE_COMPONENTS = 48
+#: Frequency band of the turbulence's sinusoids, rad/s, at least: well below and above the
+#: band a quadrotor's attitude and altitude loops respond to. It is widened to
+#: [0.01, 100] / tau (tau = L / V) when the spectrum's corner lies outside, so the
+#: sinusoids always carry the stated variance.
 TURBULENCE_BAND = (0.002, 60.0)
 #: Layout of the packed wind: mean (3), gust amplitude (3), gust start, gust length,
 #: centre-of-pressure height, then per axis and component (amplitude, frequency, phase).
@@ -111,8 +115,12 @@ def dryden_psd(omega, sigma, scale, airspeed, axis):
 
 def dryden_components(sigma, scale, airspeed, axis):
     """(amplitudes, frequencies) of the sinusoids that realise the spectrum: log-spaced
-    frequencies over :data:`TURBULENCE_BAND`, amplitude sqrt(2 S(w) dw) each."""
-    edges = np.geomspace(*TURBULENCE_BAND, TURBULENCE_COMPONENTS + 1)
+    frequencies over :data:`TURBULENCE_BAND` (widened with tau = L / V), amplitude
+    sqrt(2 S(w) dw) each."""
+    tau = scale / airspeed
+    lo = min(TURBULENCE_BAND[0], 0.01 / tau)
+    hi = max(TURBULENCE_BAND[1], 100.0 / tau)
+    edges = np.geomspace(lo, hi, TURBULENCE_COMPONENTS + 1)
     freq = np.sqrt(edges[1:] * edges[:-1])
     width = np.diff(edges)
     if sigma == 0.0:
