@@ -732,3 +732,31 @@ def test_x_references_need_the_position_loop():
                                                   "amplitude": 1.0}]
     with pytest.raises(quadsmc.ConfigError, match="needs the position loop"):
         quadsmc.Scenario.from_dict(raw)
+
+
+def test_min_jerk_segment_and_its_derivatives():
+    """The quintic minimum-jerk step: rest to rest in `duration`, its derivatives equal the
+    finite differences of the one below, peak velocity 1.875 amplitude / duration, and it
+    flies a waypoint sequence in x on the position loop."""
+    from quadsmc.references import ReferenceTerm, evaluate_reference
+
+    term = ReferenceTerm("x", "min_jerk_step", 2.0, 1.0, duration=2.0)
+    t = np.linspace(0.0, 4.0, 40_001)
+    r = evaluate_reference([term], t)[:, 4, :]
+    assert r[0, 0] == 0.0 and r[-1, 0] == pytest.approx(2.0)
+    assert np.max(r[:, 1]) == pytest.approx(1.875 * 2.0 / 2.0, rel=1e-6)
+    h = t[1] - t[0]
+    ends = (np.abs(t - 1.0) < 3 * h) | (np.abs(t - 3.0) < 3 * h)  # where the jerk jumps
+    keep = ~ends
+    keep[:5] = keep[-5:] = False
+    for k in range(3):
+        np.testing.assert_allclose(np.gradient(r[:, k], h)[keep], r[keep, k + 1],
+                                   atol=1e-3 * np.max(np.abs(r[:, k + 1])) + 1e-6)
+    raw = dict(quadsmc.load_scenario("figure-eight", ["solver.t_final=20"]).source)
+    raw["reference"] = [raw["reference"][0],
+                        {"channel": "x", "kind": "min_jerk_step", "amplitude": 1.5,
+                         "t_start": 5.0, "duration": 4.0},
+                        {"channel": "y", "kind": "min_jerk_step", "amplitude": 1.0,
+                         "t_start": 10.0, "duration": 4.0}]
+    run = quadsmc.simulate(quadsmc.Scenario.from_dict(raw))
+    assert run.ok and abs(run["x"][-1] - 1.5) < 0.05 and abs(run["y"][-1] - 1.0) < 0.05

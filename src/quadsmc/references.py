@@ -24,7 +24,7 @@ REF_CHANNELS = ("roll", "pitch", "yaw", "altitude", "x", "y")
 #: Length of the reference vector: four derivatives (0..3) per channel.
 N_REF = 4 * len(REF_CHANNELS)
 N_REF_COLS = 8
-K_CONSTANT, K_SMOOTH_STEP, K_SINUSOID, K_STEP = 0, 1, 2, 3
+K_CONSTANT, K_SMOOTH_STEP, K_SINUSOID, K_STEP, K_MIN_JERK = 0, 1, 2, 3, 4
 
 
 @jit
@@ -44,6 +44,17 @@ def smoothstep(tau):
 
 
 @jit
+def min_jerk(tau):
+    """Quintic minimum-jerk step h(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1] and its
+    first three derivatives (C^2; the jerk jumps at both ends, finite)."""
+    if tau <= 0.0 or tau >= 1.0:
+        return (0.0 if tau <= 0.0 else 1.0), 0.0, 0.0, 0.0
+    t2 = tau * tau
+    return (t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - tau) ** 2,
+            60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2), 60.0 * (1.0 - 6.0 * tau + 6.0 * t2))
+
+
+@jit
 def reference(t, table, ref):
     """Fill ``ref[4*ch + k]`` with the k-th derivative (k = 0..3) of channel ch at time t."""
     for i in range(N_REF):
@@ -60,9 +71,12 @@ def reference(t, table, ref):
         elif kind == K_STEP:
             if t >= t0:
                 ref[base] += amp
-        elif kind == K_SMOOTH_STEP:
+        elif kind == K_SMOOTH_STEP or kind == K_MIN_JERK:
             dur = table[row, 7]
-            h0, h1, h2, h3 = smoothstep((t - t0) / dur)
+            if kind == K_SMOOTH_STEP:
+                h0, h1, h2, h3 = smoothstep((t - t0) / dur)
+            else:
+                h0, h1, h2, h3 = min_jerk((t - t0) / dur)
             ref[base] += amp * h0
             ref[base + 1] += amp * h1 / dur
             ref[base + 2] += amp * h2 / (dur * dur)
@@ -113,7 +127,10 @@ class ReferenceTerm:
         (``amplitude * sin(angular_frequency (t - t_start) + phase)`` on
         [``t_start``, ``t_end``), faded in and out over ``duration`` with the same septic
         window; ``duration = 0`` switches it hard) or ``step`` (a hard step at ``t_start``
-        whose derivatives are taken as zero: not C^0, for users who want the literal step).
+        whose derivatives are taken as zero: not C^0, for users who want the literal step)
+        or ``min_jerk_step`` (the quintic minimum-jerk rest-to-rest segment, C^2: its jerk
+        jumps at the ends; ``smooth_step`` is the septic minimum-snap segment, C^3). A
+        sequence of either on x, y and altitude flies through waypoints, stopping at each.
     amplitude : float
         rad or m.
     t_start, t_end : float
@@ -135,7 +152,8 @@ class ReferenceTerm:
     phase: float = 0.0
     duration: float = 0.0
 
-    KINDS = {"constant": K_CONSTANT, "smooth_step": K_SMOOTH_STEP, "sinusoid": K_SINUSOID,
+    KINDS = {"constant": K_CONSTANT, "smooth_step": K_SMOOTH_STEP, "min_jerk_step": K_MIN_JERK,
+             "sinusoid": K_SINUSOID,
              "step": K_STEP}
 
     def to_row(self) -> np.ndarray:

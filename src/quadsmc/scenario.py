@@ -253,9 +253,9 @@ class Scenario:
             raise ConfigError(f"solver.save_every = {solver.save_every} exceeds the number of "
                               f"steps ({solver.n_steps})")
         for i, r in enumerate(reference):
-            if r.kind == "smooth_step" and r.duration <= 0:
+            if r.kind in ("smooth_step", "min_jerk_step") and r.duration <= 0:
                 raise ConfigError(f"reference.{i}.duration = {r.duration!r} must be > 0 for a "
-                                  "smooth_step")
+                                  f"{r.kind}")
             if r.kind == "sinusoid" and 2 * r.duration > r.t_end - r.t_start:
                 raise ConfigError(f"reference.{i}.duration = {r.duration!r}: the fade-in and "
                                   "fade-out must fit in [t_start, t_end]")
