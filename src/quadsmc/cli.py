@@ -97,6 +97,25 @@ def _parser() -> argparse.ArgumentParser:
     ani.add_argument("--frame", type=float, metavar="T",
                      help="write only the frame at time T (s) as a PNG instead")
 
+    mc = sub.add_parser("montecarlo", help="Monte Carlo robustness study of a scenario",
+                        description="Run SCENARIO N times per controller with fields sampled "
+                                    "per run (seeded: run i is regenerated from the seed and "
+                                    "i), stream status and metrics to Parquet files in DIR "
+                                    "(a killed study resumes), and write report.md.")
+    mc.add_argument("scenario")
+    mc.add_argument("--runs", type=int, required=True, metavar="N")
+    mc.add_argument("--vary", action="append", default=[], metavar="FIELD=SPEC",
+                    help="sampled field: A..B (uniform), ±P%% (within P %% of the scenario's "
+                         "value) or N(MU,SIGMA) (normal); repeatable")
+    mc.add_argument("--out", required=True, metavar="DIR")
+    mc.add_argument("--controllers", metavar="A,B,...",
+                    help="comparison entries on identical samples (default: asotbsmc)")
+    mc.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
+    mc.add_argument("--chunk", type=int, default=32,
+                    help="runs per compiled batch and per Parquet file (default 32)")
+    mc.add_argument("--window", metavar="T0:T1", help="metrics window in s")
+    _add_set(mc)
+
     ctl = sub.add_parser("controllers", help="list the controllers and ablations to compare",
                          description="List every comparison entry and where its gains "
                                      "come from.")
@@ -196,6 +215,21 @@ def _dispatch(args, argv) -> int:
         return _compare(args, argv)
     if args.command == "animate":
         return _animate(args)
+    if args.command == "montecarlo":
+        from .comparison import parse_controllers
+        from .montecarlo import Study, parse_vary, report, run_study
+
+        scenario = sc.load_scenario(args.scenario, args.set)
+        if args.seed < 0:
+            raise ValueError(f"--seed = {args.seed} must be >= 0")
+        study = Study(scenario, tuple(parse_vary(v) for v in args.vary), args.runs,
+                      parse_controllers(args.controllers or "asotbsmc"), args.seed,
+                      args.chunk, _window(args.window))
+        done = run_study(study, args.out, log=lambda m: print(m, file=sys.stderr))
+        report(args.out)
+        print(f"wrote {args.out}/report.md ({done['chunks_run']} of {done['chunks_total']} "
+              "chunks run now, the rest kept)", file=sys.stderr)
+        return 0
     if args.command == "tune":
         from .tuning import run_cli
 

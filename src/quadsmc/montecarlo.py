@@ -1,0 +1,324 @@
+"""Monte Carlo robustness studies: many runs of one scenario with sampled parameters.
+
+``--vary FIELD=SPEC`` samples a scenario field per run: ``A..B`` uniform on [A, B],
+``±P%`` (or ``+-P%``) uniform within P % of the scenario's value, ``N(MU,SIGMA)`` normal.
+Run i of a study with seed S draws its values from ``SeedSequence(S, spawn_key=(i,))``: any
+single run is regenerated from the study seed and its index alone
+(:func:`regenerate`), and several controllers see identical samples.
+
+Runs are simulated in chunks (one compiled batch call each, memory bounded by the chunk),
+their samples, status and metrics written to one Parquet file per chunk and controller,
+each atomically, so a killed study resumes where it stopped and never duplicates or loses a
+run; the study's configuration is stored beside them and a rerun with another
+configuration is refused. Sampled plant fields leave the controllers' design model at the
+scenario's nominal plant (robustness to model error). Metrics use the saved samples at ``save_every`` (default every
+10th step, 100 Hz at the paper's step), so chattering metrics differ from a full-rate run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ._schema import ConfigError
+
+FAILURE = "a run fails when it diverges (a state leaves its limit or becomes non-finite)"
+
+
+@dataclass(frozen=True)
+class Vary:
+    """One sampled field: ``kind`` uniform, relative or normal with parameters a, b."""
+
+    field: str
+    kind: str
+    a: float
+    b: float
+
+    def draw(self, rng, nominal):
+        if self.kind == "uniform":
+            return float(rng.uniform(self.a, self.b))
+        if self.kind == "relative":
+            return float(nominal * (1.0 + rng.uniform(-self.a, self.a)))
+        return float(rng.normal(self.a, self.b))
+
+
+_NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+
+
+def parse_vary(text: str) -> Vary:
+    """``FIELD=A..B``, ``FIELD=±P%`` or ``FIELD=N(MU,SIGMA)``; a clear error otherwise."""
+    if "=" not in text:
+        raise ConfigError(f"--vary {text!r} must be FIELD=SPEC with SPEC A..B, ±P% or "
+                          "N(MU,SIGMA)")
+    fld, spec = (p.strip() for p in text.split("=", 1))
+    m = re.fullmatch(rf"({_NUM})\s*\.\.\s*({_NUM})", spec)
+    if m:
+        a, b = float(m.group(1)), float(m.group(2))
+        if not a < b:
+            raise ConfigError(f"--vary {text!r}: the range A..B needs A < B")
+        return Vary(fld, "uniform", a, b)
+    m = re.fullmatch(rf"(?:±|\+-|\+/-)\s*({_NUM})\s*%", spec)
+    if m:
+        p = float(m.group(1))
+        if not 0 < p < 100:
+            raise ConfigError(f"--vary {text!r}: the percentage must be in (0, 100)")
+        return Vary(fld, "relative", p / 100.0, 0.0)
+    m = re.fullmatch(rf"N\(\s*({_NUM})\s*,\s*({_NUM})\s*\)", spec)
+    if m:
+        mu, sigma = float(m.group(1)), float(m.group(2))
+        if not sigma > 0:
+            raise ConfigError(f"--vary {text!r}: SIGMA must be > 0")
+        return Vary(fld, "normal", mu, sigma)
+    raise ConfigError(f"--vary {text!r}: SPEC {spec!r} is none of A..B (uniform), ±P% "
+                      "(within P % of the scenario's value) or N(MU,SIGMA) (normal)")
+
+
+def _nominal(scenario, fld: str) -> float:
+    node = scenario.to_dict()
+    for key in fld.split("."):
+        if isinstance(node, list):
+            if not key.isdigit() or int(key) >= len(node):
+                raise ConfigError(f"--vary {fld}: {key!r} is not an index of that list")
+            node = node[int(key)]
+        elif isinstance(node, dict) and key in node:
+            node = node[key]
+        else:
+            raise ConfigError(f"--vary {fld}: unknown field (see 'quadsmc show SCENARIO')")
+    if isinstance(node, bool) or not isinstance(node, (int, float)):
+        raise ConfigError(f"--vary {fld}: the field holds {node!r}, not a number")
+    return float(node)
+
+
+def samples(seed: int, index: int, varies, nominals) -> dict:
+    """The values run ``index`` of a study with ``seed`` uses (pure function)."""
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
+    return {v.field: v.draw(rng, nominals[v.field]) for v in varies}
+
+
+@dataclass
+class Study:
+    scenario: object
+    varies: tuple
+    runs: int
+    controllers: tuple
+    seed: int
+    chunk: int = 32
+    window: tuple | None = None
+    save_every: int = 10
+
+    def __post_init__(self):
+        if self.runs < 1:
+            raise ConfigError(f"--runs = {self.runs} must be >= 1")
+        if self.chunk < 1:
+            raise ConfigError(f"--chunk = {self.chunk} must be >= 1")
+        self.nominals = {v.field: _nominal(self.scenario, v.field) for v in self.varies}
+        for v in self.varies:  # every field validates with a drawn value before any run
+            value = v.draw(np.random.default_rng(0), self.nominals[v.field])
+            self.scenario.with_overrides([f"{v.field}={value!r}"])
+        from .comparison import controller_table
+
+        self.tables = {n: controller_table(n, self.scenario)[0] for n in self.controllers}
+        # The controllers' design model stays the scenario's nominal plant (a scenario
+        # without [model] would otherwise carry every sampled plant field into it).
+        raw = dict(self.scenario.source)
+        raw.setdefault("model", self.scenario.model.to_dict())
+        from .scenario import Scenario
+
+        self.base = Scenario.from_dict(raw).with_overrides(
+            [f"solver.save_every={self.save_every}"])
+
+    def config(self) -> dict:
+        return {"scenario": self.scenario.to_dict(), "vary": [v.__dict__ for v in self.varies],
+                "runs": self.runs, "controllers": list(self.controllers), "seed": self.seed,
+                "chunk": self.chunk, "window": list(self.window) if self.window else None,
+                "save_every": self.save_every, "failure": FAILURE}
+
+    def run_scenario(self, controller: str, index: int):
+        vals = samples(self.seed, index, self.varies, self.nominals)
+        s = self.base.with_overrides([f"{k}={v!r}" for k, v in vals.items()])
+        return s.with_controller(self.tables[controller]), vals
+
+
+def _fingerprint(cfg: dict) -> str:
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _write_parquet(path: Path, rows: list):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    try:
+        pq.write_table(pa.Table.from_pylist(rows), tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def run_study(study: Study, out, progress=True, log=None) -> dict:
+    """Run (or resume) ``study`` into ``out``; returns counts of chunks done and reused."""
+    from .engine import simulate_batch
+    from .metrics import channel_metrics, vehicle_metrics
+    from .results import atomic_write_text
+
+    out = Path(out)
+    cfg = study.config()
+    fp = _fingerprint(cfg)
+    meta = out / "study.json"
+    if meta.exists():
+        old = json.loads(meta.read_text())
+        if old.get("fingerprint") != fp:
+            raise ConfigError(f"{out} holds a study with another configuration; use another "
+                              "--out or the same settings to resume it")
+    else:
+        from .provenance import provenance
+
+        atomic_write_text(meta, json.dumps({"fingerprint": fp, "config": cfg,
+                                            "provenance": provenance(study.scenario)},
+                                           indent=1, default=str))
+    n_chunks = math.ceil(study.runs / study.chunk)
+    todo = [(c, k) for c in study.controllers for k in range(n_chunks)
+            if not (out / "runs" / c / f"chunk-{k:05d}.parquet").exists()]
+    bar = None
+    if progress and todo and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo) * study.chunk, unit="run", file=sys.stderr)
+    window = study.window
+    for c, k in todo:
+        idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
+        pairs = [study.run_scenario(c, i) for i in idx]
+        results = simulate_batch([s for s, _ in pairs])
+        rows = []
+        for i, (s, vals), r in zip(idx, pairs, results):
+            row = {"controller": c, "run": i, "status": r.status, "message": r.message,
+                   **{f"vary.{k2}": v for k2, v in vals.items()}}
+            if r.ok:
+                w = window or s.report.get("metrics_window")
+                if w:
+                    w = (max(w[0], float(r.t[0])), min(w[1], float(r.t[-1])))
+                for ch, m in channel_metrics(r, w).items():
+                    for name, v in m.items():
+                        row[f"{ch}.{name}"] = v
+                for name, v in vehicle_metrics(r, w).items():
+                    row[f"vehicle.{name}"] = v
+            rows.append(row)
+        _write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
+        if bar:
+            bar.update(len(rows))
+        elif log:
+            log(f"{c}: chunk {k + 1}/{n_chunks} ({len(rows)} runs)")
+    if bar:
+        bar.close()
+    return {"chunks_run": len(todo), "chunks_total": n_chunks * len(study.controllers)}
+
+
+def load_study(out):
+    """Every finished run of the study in ``out`` as a pandas DataFrame."""
+    import pandas as pd
+
+    files = sorted(Path(out).glob("runs/*/chunk-*.parquet"))
+    if not files:
+        raise ConfigError(f"{out} holds no finished runs of a study")
+    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+
+
+def regenerate(out, controller: str, index: int):
+    """The scenario of run ``index`` of ``controller`` in the study in ``out``, rebuilt from
+    the study's configuration and seed alone (to re-simulate a worst run, for example)."""
+    from .scenario import Scenario
+
+    cfg = json.loads((Path(out) / "study.json").read_text())["config"]
+    study = Study(Scenario.from_dict(cfg["scenario"]),
+                  tuple(Vary(**v) for v in cfg["vary"]), cfg["runs"],
+                  tuple(cfg["controllers"]), cfg["seed"], cfg["chunk"],
+                  tuple(cfg["window"]) if cfg["window"] else None, cfg["save_every"])
+    return study.run_scenario(controller, index)[0]
+
+
+def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -> str:
+    """``report.md`` of a study: success rate, metric quantiles, rank correlations of each
+    metric with each varied field, the worst runs; and ``figures/histograms.png``."""
+    from scipy.stats import spearmanr
+
+    from .figures import save_figure
+    from .results import atomic_write_text
+
+    out = Path(out)
+    df = load_study(out)
+    cfg = json.loads((out / "study.json").read_text())["config"]
+    fields = [c for c in df.columns if c.startswith("vary.")]
+    lines = [f"# Monte Carlo study of `{cfg['scenario']['name']}`", "",
+             f"{cfg['runs']} runs per controller, seed {cfg['seed']}; varied: "
+             + ", ".join(f"`{v['field']}` ({v['kind']} {v['a']:g}, {v['b']:g})"
+                         for v in cfg["vary"]) + f". Failure: {FAILURE}.", "",
+             "| controller | runs | success rate | " + " | ".join(
+                 f"{m} median (5-95 %)" for m in metrics) + " |",
+             "|---|---|---|" + "---|" * len(metrics)]
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        cells = []
+        for m in metrics:
+            v = ok[m].dropna() if m in ok else []
+            cells.append("n/a" if len(v) == 0 else
+                         f"{np.median(v):.3g} ({np.quantile(v, 0.05):.3g}-"
+                         f"{np.quantile(v, 0.95):.3g})")
+        lines.append(f"| {c} | {len(g)} | {100 * len(ok) / len(g):.1f} % | "
+                     + " | ".join(cells) + " |")
+    lines += ["", "## Sensitivity (Spearman rank correlation of metric with varied field)", "",
+              "| controller | metric | " + " | ".join(f[5:] for f in fields) + " |",
+              "|---|---|" + "---|" * len(fields)]
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        for m in metrics:
+            if m not in ok or len(ok) < 3:
+                continue
+            rho = [spearmanr(ok[f], ok[m]).statistic for f in fields]
+            lines.append(f"| {c} | {m} | " + " | ".join(f"{r:+.2f}" for r in rho) + " |")
+    lines += ["", "## Worst runs (regenerate with `quadsmc.montecarlo.regenerate(DIR, "
+              "controller, run)`)", ""]
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        if metrics[0] in ok and len(ok):
+            worst = ok.sort_values(metrics[0], ascending=False).head(3)
+            for _, r in worst.iterrows():
+                vals = ", ".join(f"{f[5:]} = {r[f]:.4g}" for f in fields)
+                lines.append(f"- {c} run {int(r['run'])}: {metrics[0]} = "
+                             f"{r[metrics[0]]:.3g} ({vals})")
+        for _, r in g[g["status"] != "ok"].head(3).iterrows():
+            lines.append(f"- {c} run {int(r['run'])} failed: {r['message']}")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 2.6 * len(metrics)), layout="constrained")
+    axes = fig.subplots(len(metrics), 1, squeeze=False)[:, 0]
+    for ax, m in zip(axes, metrics):
+        for c, g in df.groupby("controller", sort=False):
+            v = g.loc[g["status"] == "ok", m].dropna() if m in g else []
+            if len(v):
+                ax.hist(v, bins=30, alpha=0.6, label=c)
+        ax.set_xlabel(m)
+        ax.set_ylabel("runs")
+        ax.legend(fontsize=7)
+    axes[0].set_title(f"Monte Carlo: {cfg['scenario']['name']}, {cfg['runs']} runs")
+    save_figure(fig, out / "figures" / "histograms.png")
+    lines += ["", "![histograms](figures/histograms.png)", ""]
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(out / "report.md", text)
+    return text
+
+
+__all__ = ["FAILURE", "Study", "Vary", "load_study", "parse_vary", "regenerate", "report",
+           "run_study", "samples"]

@@ -1,0 +1,105 @@
+"""Monte Carlo studies: seeded samples, resumable Parquet store, report."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+import quadsmc
+from quadsmc.montecarlo import (Study, load_study, parse_vary, regenerate, run_study,
+                                samples)
+
+SHORT = ["solver.t_final=6", "report.metrics_window=[0.0, 6.0]"]
+
+
+def _study(runs=10, chunk=4, controllers=("asotbsmc",)):
+    s = quadsmc.load_scenario("paper", SHORT)
+    return Study(s, (parse_vary("plant.mass=±20%"), parse_vary("initial.roll=-0.1..0.1")),
+                 runs, controllers, seed=7, chunk=chunk)
+
+
+def test_samples_are_a_pure_function_of_seed_and_index():
+    st = _study()
+    a = samples(7, 3, st.varies, st.nominals)
+    assert a == samples(7, 3, st.varies, st.nominals)
+    assert a != samples(7, 4, st.varies, st.nominals) != samples(8, 3, st.varies, st.nominals)
+    masses = [samples(7, i, st.varies, st.nominals)["plant.mass"] for i in range(2000)]
+    assert 0.52 <= min(masses) and max(masses) <= 0.78  # within 20 % of 0.65
+    assert np.mean(masses) == pytest.approx(0.65, rel=0.02)
+    normal = parse_vary("plant.mass=N(0.65,0.01)")
+    draws = [normal.draw(np.random.default_rng(i), 0.65) for i in range(2000)]
+    assert np.std(draws) == pytest.approx(0.01, rel=0.1)
+
+
+def test_plant_samples_keep_the_nominal_design_model():
+    st = _study()
+    s, vals = st.run_scenario("asotbsmc", 0)
+    assert s.plant.mass == pytest.approx(vals["plant.mass"])
+    assert s.model.mass == 0.65
+
+
+def test_a_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
+    """Run a study, delete one chunk (as if the process died before writing it) and leave a
+    stray temporary file: the rerun recomputes only that chunk, and the result equals an
+    uninterrupted study's, with exactly N unique runs."""
+    full = tmp_path / "full"
+    run_study(_study(), full, progress=False)
+    cut = tmp_path / "cut"
+    run_study(_study(), cut, progress=False)
+    (cut / "runs" / "asotbsmc" / "chunk-00001.parquet").unlink()
+    (cut / "runs" / "asotbsmc" / ".chunk-00002.parquet.x.part").write_text("half")
+    done = run_study(_study(), cut, progress=False)
+    assert done["chunks_run"] == 1
+    a = load_study(full).sort_values("run").reset_index(drop=True)
+    b = load_study(cut).sort_values("run").reset_index(drop=True)
+    assert sorted(b["run"]) == list(range(10))
+    np.testing.assert_allclose(a["altitude.rmse"], b["altitude.rmse"], rtol=0, atol=0)
+    with pytest.raises(quadsmc.ConfigError, match="another configuration"):
+        run_study(_study(runs=12), cut, progress=False)
+
+
+def test_a_stored_run_is_regenerated_from_the_seed(tmp_path):
+    run_study(_study(runs=4, chunk=4), tmp_path, progress=False)
+    row = load_study(tmp_path).set_index("run").loc[2]
+    s = regenerate(tmp_path, "asotbsmc", 2)
+    r = quadsmc.simulate(s)
+    assert s.plant.mass == pytest.approx(row["vary.plant.mass"])
+    m = quadsmc.channel_metrics(r, (0.0, 6.0))
+    assert m["altitude"]["rmse"] == pytest.approx(row["altitude.rmse"], rel=1e-12)
+
+
+def test_cli_study_with_two_controllers_and_report(tmp_path):
+    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "6", "--chunk", "3",
+                          "--vary", "disturbance.3.amplitude=10..30", "--controllers",
+                          "asotbsmc,pid", "--out", str(tmp_path), "--set", "solver.t_final=25",
+                          "--window", "20:25"])
+    assert rc == 0, err
+    df = load_study(tmp_path)
+    assert len(df) == 12 and set(df["controller"]) == {"asotbsmc", "pid"}
+    # identical samples for both controllers
+    a = df[df.controller == "asotbsmc"].sort_values("run")["vary.disturbance.3.amplitude"]
+    p = df[df.controller == "pid"].sort_values("run")["vary.disturbance.3.amplitude"]
+    np.testing.assert_array_equal(a.values, p.values)
+    text = (tmp_path / "report.md").read_text()
+    assert "success rate" in text and "Spearman" in text and "100.0 %" in text
+    assert (tmp_path / "figures" / "histograms.png").is_file()
+
+
+@pytest.mark.parametrize("vary, expected", [
+    ("plant.mass", "FIELD=SPEC"),
+    ("plant.mass=abc", "none of A..B"),
+    ("plant.mass=3..1", "A < B"),
+    ("plant.mas=±10%", "unknown field"),
+    ("plant.mass=N(0.6,0)", "SIGMA must be > 0"),
+])
+def test_bad_vary_specs_are_rejected_before_any_run(tmp_path, vary, expected):
+    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "4", "--vary", vary, "--out",
+                          str(tmp_path / "x")])
+    assert rc == 2 and expected in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_negative_run_count_is_rejected(tmp_path):
+    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "-3", "--out", str(tmp_path)])
+    assert rc == 2 and "--runs = -3 must be >= 1" in err
