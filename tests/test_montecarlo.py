@@ -103,3 +103,35 @@ def test_bad_vary_specs_are_rejected_before_any_run(tmp_path, vary, expected):
 def test_negative_run_count_is_rejected(tmp_path):
     rc, _, err = run_cli(["montecarlo", "paper", "--runs", "-3", "--out", str(tmp_path)])
     assert rc == 2 and "--runs = -3 must be >= 1" in err
+
+
+def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
+    """Kill a running `quadsmc montecarlo` with SIGKILL once its first chunk is on disk, rerun
+    the same command: exactly N unique runs whose metrics equal an uninterrupted study's."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    args = ["montecarlo", "paper", "--runs", "24", "--chunk", "2", "--vary",
+            "plant.mass=±10%", "--set", "solver.t_final=8"]
+    code = "import sys; from quadsmc.cli import main; sys.exit(main(sys.argv[1:]))"
+    out = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", code, *args, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    chunks = out / "runs" / "asotbsmc"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (chunks.is_dir() and any(chunks.glob("*.parquet"))):
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert len(list(chunks.glob("chunk-*.parquet"))) < 12  # it really was cut short
+    rc, _, err = run_cli([*args, "--out", str(out)])
+    assert rc == 0, err
+    rc, _, err = run_cli([*args, "--out", str(tmp_path / "whole")])
+    assert rc == 0, err
+    a = load_study(out).sort_values("run").reset_index(drop=True)
+    b = load_study(tmp_path / "whole").sort_values("run").reset_index(drop=True)
+    assert list(a["run"]) == list(range(24))
+    np.testing.assert_array_equal(a["altitude.rmse"].values, b["altitude.rmse"].values)
