@@ -135,3 +135,31 @@ def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     b = load_study(tmp_path / "whole").sort_values("run").reset_index(drop=True)
     assert list(a["run"]) == list(range(24))
     np.testing.assert_array_equal(a["altitude.rmse"].values, b["altitude.rmse"].values)
+
+
+def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
+    """The same study on a Dask LocalCluster with two worker processes and in this process:
+    identical stores."""
+    distributed = pytest.importorskip("distributed")
+    single = tmp_path / "single"
+    run_study(_study(runs=8, chunk=2), single, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        run_study(_study(runs=8, chunk=2), tmp_path / "dask", progress=False, client=client)
+    a = load_study(single).sort_values("run").reset_index(drop=True)
+    b = load_study(tmp_path / "dask").sort_values("run").reset_index(drop=True)
+    assert list(b["run"]) == list(range(8))
+    cols = [c for c in a.columns if c != "message"]
+    for c in cols:
+        if a[c].dtype.kind == "f":
+            np.testing.assert_array_equal(a[c].values, b[c].values)
+        else:
+            assert list(a[c]) == list(b[c])
+
+
+def test_unreachable_scheduler_is_a_clear_error(tmp_path):
+    pytest.importorskip("distributed")
+    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "2", "--out", str(tmp_path / "x"),
+                          "--scheduler", "tcp://127.0.0.1:9"])
+    assert rc == 2 and "unreachable" in err

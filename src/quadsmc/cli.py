@@ -114,6 +114,10 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--chunk", type=int, default=32,
                     help="runs per compiled batch and per Parquet file (default 32)")
     mc.add_argument("--window", metavar="T0:T1", help="metrics window in s")
+    mc.add_argument("--scheduler", metavar="ADDRESS",
+                    help="run the chunks on an existing Dask cluster (e.g. tcp://host:8786)")
+    mc.add_argument("--local-cluster", type=int, metavar="WORKERS",
+                    help="start an in-process Dask LocalCluster with this many workers")
     _add_set(mc)
 
     ctl = sub.add_parser("controllers", help="list the controllers and ablations to compare",
@@ -225,7 +229,27 @@ def _dispatch(args, argv) -> int:
         study = Study(scenario, tuple(parse_vary(v) for v in args.vary), args.runs,
                       parse_controllers(args.controllers or "asotbsmc"), args.seed,
                       args.chunk, _window(args.window))
-        done = run_study(study, args.out, log=lambda m: print(m, file=sys.stderr))
+        client = None
+        if args.scheduler or args.local_cluster:
+            from distributed import Client, LocalCluster
+
+            if args.scheduler:
+                try:
+                    client = Client(args.scheduler, timeout=10)
+                except (OSError, TimeoutError) as exc:
+                    raise ValueError(f"--scheduler {args.scheduler!r} is unreachable: "
+                                     f"{exc}") from None
+            else:
+                if args.local_cluster < 1:
+                    raise ValueError(f"--local-cluster = {args.local_cluster} must be >= 1")
+                client = Client(LocalCluster(n_workers=args.local_cluster,
+                                             threads_per_worker=1, processes=True))
+        try:
+            done = run_study(study, args.out, log=lambda m: print(m, file=sys.stderr),
+                             client=client)
+        finally:
+            if client is not None:
+                client.close()
         report(args.out)
         print(f"wrote {args.out}/report.md ({done['chunks_run']} of {done['chunks_total']} "
               "chunks run now, the rest kept)", file=sys.stderr)

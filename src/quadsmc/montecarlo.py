@@ -168,10 +168,37 @@ def _write_parquet(path: Path, rows: list):
         raise
 
 
-def run_study(study: Study, out, progress=True, log=None) -> dict:
-    """Run (or resume) ``study`` into ``out``; returns counts of chunks done and reused."""
+def chunk_rows(study: Study, controller: str, k: int) -> list:
+    """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its rows: the
+    unit of work, in this process or on a Dask worker."""
     from .engine import simulate_batch
     from .metrics import channel_metrics, vehicle_metrics
+
+    idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
+    pairs = [study.run_scenario(controller, i) for i in idx]
+    results = simulate_batch([s for s, _ in pairs])
+    rows = []
+    for i, (s, vals), r in zip(idx, pairs, results):
+        row = {"controller": controller, "run": i, "status": r.status, "message": r.message,
+               **{f"vary.{name}": v for name, v in vals.items()}}
+        if r.ok:
+            w = study.window or s.report.get("metrics_window")
+            if w:
+                w = (max(w[0], float(r.t[0])), min(w[1], float(r.t[-1])))
+            for ch, m in channel_metrics(r, w).items():
+                for name, v in m.items():
+                    row[f"{ch}.{name}"] = v
+            for name, v in vehicle_metrics(r, w).items():
+                row[f"vehicle.{name}"] = v
+        rows.append(row)
+    return rows
+
+
+def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
+    """Run (or resume) ``study`` into ``out``; returns counts of chunks done and reused.
+
+    ``client``: a ``dask.distributed.Client``; chunks then run on its workers (as they
+    finish, this process writes each chunk's file, so the store is the same either way)."""
     from .results import atomic_write_text
 
     out = Path(out)
@@ -197,30 +224,25 @@ def run_study(study: Study, out, progress=True, log=None) -> dict:
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo) * study.chunk, unit="run", file=sys.stderr)
-    window = study.window
-    for c, k in todo:
-        idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
-        pairs = [study.run_scenario(c, i) for i in idx]
-        results = simulate_batch([s for s, _ in pairs])
-        rows = []
-        for i, (s, vals), r in zip(idx, pairs, results):
-            row = {"controller": c, "run": i, "status": r.status, "message": r.message,
-                   **{f"vary.{k2}": v for k2, v in vals.items()}}
-            if r.ok:
-                w = window or s.report.get("metrics_window")
-                if w:
-                    w = (max(w[0], float(r.t[0])), min(w[1], float(r.t[-1])))
-                for ch, m in channel_metrics(r, w).items():
-                    for name, v in m.items():
-                        row[f"{ch}.{name}"] = v
-                for name, v in vehicle_metrics(r, w).items():
-                    row[f"vehicle.{name}"] = v
-            rows.append(row)
+    def done(c, k, rows):
         _write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
         if bar:
             bar.update(len(rows))
         elif log:
             log(f"{c}: chunk {k + 1}/{n_chunks} ({len(rows)} runs)")
+
+    if client is None:
+        for c, k in todo:
+            done(c, k, chunk_rows(study, c, k))
+    else:
+        from distributed import as_completed
+
+        remote = client.scatter(study, broadcast=True)
+        futures = {client.submit(chunk_rows, remote, c, k, pure=False): (c, k)
+                   for c, k in todo}
+        for fut in as_completed(futures):
+            c, k = futures[fut]
+            done(c, k, fut.result())
     if bar:
         bar.close()
     return {"chunks_run": len(todo), "chunks_total": n_chunks * len(study.controllers)}
