@@ -84,6 +84,8 @@ def test_cli_study_with_two_controllers_and_report(tmp_path):
     text = (tmp_path / "report.md").read_text()
     assert "success rate" in text and "Spearman" in text and "100.0 %" in text
     assert (tmp_path / "figures" / "histograms.png").is_file()
+    assert (tmp_path / "figures" / "worst_runs.png").is_file()
+    assert "re-simulated from the study seed" in text
 
 
 @pytest.mark.parametrize("vary, expected", [

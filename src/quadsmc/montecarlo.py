@@ -337,9 +337,44 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
     axes[0].set_title(f"Monte Carlo: {cfg['scenario']['name']}, {cfg['runs']} runs")
     save_figure(fig, out / "figures" / "histograms.png")
     lines += ["", "![histograms](figures/histograms.png)", ""]
+    worst = _worst_runs_figure(out, df, metrics[0])
+    if worst:
+        lines += ["The worst run of each controller (by " + metrics[0] + "), re-simulated "
+                  "from the study seed:", "", f"![worst runs]({worst})", ""]
     text = "\n".join(lines) + "\n"
     atomic_write_text(out / "report.md", text)
     return text
+
+
+def _worst_runs_figure(out, df, metric):
+    """Re-simulate each controller's worst run (trajectories are not stored) and plot its
+    altitude and roll tracking errors; returns the figure's relative path or None."""
+    from matplotlib.figure import Figure
+
+    from .engine import simulate
+    from .figures import save_figure
+
+    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    drawn = False
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        if metric not in ok or not len(ok):
+            continue
+        i = int(ok.sort_values(metric, ascending=False).iloc[0]["run"])
+        r = simulate(regenerate(out, c, i))
+        for ax, ch in zip(axes, ("altitude", "roll")):
+            ax.plot(r.t, r[ch] - r[f"ref_{ch}"], lw=1.0, label=f"{c} run {i}")
+        drawn = True
+    if not drawn:
+        return None
+    axes[0].set_ylabel("altitude error (m)")
+    axes[1].set_ylabel("roll error (rad)")
+    axes[1].set_xlabel("time t (s)")
+    axes[0].legend(fontsize=7)
+    axes[0].set_title(f"Worst runs by {metric}")
+    save_figure(fig, Path(out) / "figures" / "worst_runs.png")
+    return "figures/worst_runs.png"
 
 
 __all__ = ["FAILURE", "Study", "Vary", "load_study", "parse_vary", "regenerate", "report",
