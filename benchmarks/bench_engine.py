@@ -67,6 +67,8 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-compile", action="store_true",
                     help="do not measure the cold-cache compile time")
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument("--montecarlo", type=int, default=200, metavar="N",
+                    help="runs of the Monte Carlo study timed end to end (0 skips it)")
     args = ap.parse_args(argv)
 
     import quadsmc
@@ -109,6 +111,20 @@ def main(argv=None) -> int:
     res["batch_steps_per_s"] = args.batch * paper.solver.n_steps / wall
     res["batch_diverged"] = int(np.sum(info[:, 0] != 0))
 
+    if args.montecarlo:
+        from quadsmc.montecarlo import Study, parse_vary, run_study
+
+        study = Study(paper, (parse_vary("plant.mass=±20%"),
+                              parse_vary("disturbance.3.amplitude=10..30")),
+                      args.montecarlo, ("asotbsmc",), seed=0, chunk=64)
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            run_study(study, d, progress=False)
+            mc_wall = time.perf_counter() - t0
+        res["montecarlo_runs"] = args.montecarlo
+        res["montecarlo_wall_s"] = mc_wall
+        res["montecarlo_runs_per_s"] = args.montecarlo / mc_wall
+
     verdict = {
         "paper run <= 50 ms": single <= TARGET_SINGLE_S,
         "paper run >= 30x scipy RK45": res["ratio_scipy_over_rk4"] >= TARGET_SCIPY_RATIO,
@@ -128,6 +144,10 @@ def main(argv=None) -> int:
     print(f"batch {args.batch} runs x 40 s            {wall:8.2f} s   "
           f"{res['batch_steps_per_s'] / 1e6:.2f}e6 steps/s (target >= "
           f"{TARGET_BATCH_STEPS / 1e6:.0f}e6); {res['batch_diverged']} diverged")
+    if args.montecarlo:
+        print(f"Monte Carlo study, {args.montecarlo} runs      {res['montecarlo_wall_s']:8.2f} s   "
+              f"{res['montecarlo_runs_per_s']:.1f} runs/s end to end (simulation, metrics, "
+              "Parquet); 10,000 runs in <= 30 s needs 333 runs/s")
     for k, ok in verdict.items():
         print(f"  {'PASS' if ok else 'MISS'}  {k}")
     if args.json:
