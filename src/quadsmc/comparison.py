@@ -26,7 +26,7 @@ import numpy as np
 from ._schema import ConfigError
 from .controllers import CONTROLLERS
 from .engine import simulate_batch
-from .metrics import channel_metrics
+from .metrics import flat_metrics
 from .plant import CHANNELS
 
 PROPOSED = "asotbsmc"
@@ -151,14 +151,6 @@ class Comparison:
         return self.results[(name, value)]
 
 
-def _vehicle(result, window):
-    try:
-        from .metrics import vehicle_metrics
-    except ImportError:  # pragma: no cover
-        return {}
-    return vehicle_metrics(result, window)
-
-
 def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=None):
     """Run ``scenario`` under each controller in ``names`` (default: all) and measure them.
 
@@ -219,13 +211,8 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
 def _row(name, value, result, window, sources) -> dict:
     row = {"controller": name, "sweep_value": value, "status": result.status,
            "message": result.message, "gains": sources[name]}
-    if not result.ok:
-        return row
-    for c, metrics in channel_metrics(result, window).items():
-        for k, v in metrics.items():
-            row[f"{c}.{k}"] = v
-    for k, v in _vehicle(result, window).items():
-        row[f"vehicle.{k}"] = v
+    if result.ok:
+        row.update(flat_metrics(result, window))
     return row
 
 

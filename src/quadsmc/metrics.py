@@ -523,6 +523,15 @@ def channel_metrics(result, window=None) -> dict:
     return out
 
 
+def flat_metrics(result, window=None) -> dict:
+    """Every channel and vehicle metric of ``result`` as one flat row:
+    ``{"altitude.rmse": ..., "vehicle.peak_rotor_thrust": ...}`` (tables, Parquet)."""
+    row = {f"{c}.{k}": v for c, m in channel_metrics(result, window).items()
+           for k, v in m.items()}
+    row.update({f"vehicle.{k}": v for k, v in vehicle_metrics(result, window).items()})
+    return row
+
+
 def jsonable(obj):
     """Replace NaN/inf by None (JSON has no NaN) and numpy scalars by floats."""
     if isinstance(obj, dict):

@@ -172,7 +172,7 @@ def chunk_rows(study: Study, controller: str, k: int) -> list:
     """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its rows: the
     unit of work, in this process or on a Dask worker."""
     from .engine import simulate_batch
-    from .metrics import channel_metrics, vehicle_metrics
+    from .metrics import flat_metrics
 
     idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
     pairs = [study.run_scenario(controller, i) for i in idx]
@@ -185,11 +185,7 @@ def chunk_rows(study: Study, controller: str, k: int) -> list:
             w = study.window or s.report.get("metrics_window")
             if w:
                 w = (max(w[0], float(r.t[0])), min(w[1], float(r.t[-1])))
-            for ch, m in channel_metrics(r, w).items():
-                for name, v in m.items():
-                    row[f"{ch}.{name}"] = v
-            for name, v in vehicle_metrics(r, w).items():
-                row[f"vehicle.{name}"] = v
+            row.update(flat_metrics(r, w))
         rows.append(row)
     return rows
 

@@ -60,9 +60,10 @@ def without_section(text: str, section: str) -> str:
     return "\n".join(out)
 
 
-def realistic_section(main, real, folder, text) -> list:
+def realistic_section(main, real, folder, text, main_text="") -> list:
     """Markdown lines comparing the run with its realistic counterpart (the same manoeuvre
-    on a realistic vehicle), with the numbers that change."""
+    on a realistic vehicle), with the numbers that change; ``text`` and ``main_text`` are
+    the two scenarios' TOML, so only the counterpart's added assumptions are listed."""
     from .metrics import channel_metrics
 
     rs = real.scenario
@@ -70,7 +71,7 @@ def realistic_section(main, real, folder, text) -> list:
              f"{rs.description}. Its full report, figures and data are in "
              f"[`{folder}/`]({folder}/report.md). What it adds to the paper's model:", ""]
     lines += [f"- {a}" for a in assumptions_from_text(without_section(text, "reference"))
-              if a not in assumptions_from_text(_paper_text())]
+              if a not in assumptions_from_text(main_text)]
     lines.append("")
     if not real.ok:
         return lines + [f"It **diverged**: {real.message}.", ""]
@@ -107,12 +108,6 @@ def realistic_section(main, real, folder, text) -> list:
               f"{b['altitude RMSE before d_z, 0-20 s (m)']:.2g} m (noise, sampling, lag) "
               f"against {a['altitude RMSE before d_z, 0-20 s (m)']:.2g} m.", ""]
     return lines
-
-
-def _paper_text() -> str:
-    from .scenario import scenario_texts
-
-    return "\n".join(scenario_texts("paper"))
 
 
 def metrics_table(metrics: dict, names=("rmse", "iae", "itae", "max_abs_error",
@@ -193,7 +188,7 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
     if variants:
         lines += _variants_section(result, variants)
     if realistic:
-        lines += realistic_section(result, *realistic)
+        lines += realistic_section(result, *realistic, main_text=scenario_text)
     if step_study:
         lines += _step_section(step_study, s.solver.dt)
     if cross_check:

@@ -21,7 +21,7 @@ import numpy as np
 from ._jit import jit
 from .actuators import allocate, commanded_speed, rotor_thrust
 from .plant import (N_PLANT_PARAM, P_INV_IX, P_INV_IY, P_INV_K, P_INV_MASS, STATE_NAMES,
-                    plant_rhs_with_residual)
+                    attitude_trig, plant_rhs_with_residual)
 from .rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
 from .sensors import N_SENSOR_PARAM, Sensors
 from .position import N_POSITION_PARAM, Position
@@ -210,10 +210,7 @@ def view(y, pp, cv, trig):
     if pp[E_KIND] == 0.0:
         for j in range(12):
             cv[j] = y[j]
-        trig[0] = math.sin(y[0])
-        trig[1] = math.cos(y[0])
-        trig[2] = math.sin(y[1])
-        trig[3] = math.cos(y[1])
+        attitude_trig(y, trig)
         return
     sphi, cphi, stheta, ctheta = euler_view(y, 0, cv)
     trig[0] = sphi

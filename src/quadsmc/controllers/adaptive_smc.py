@@ -23,7 +23,7 @@ import numpy as np
 from .._jit import jit
 from .._schema import Spec
 from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (NONNEGATIVE, POSITIVE, ChannelGainController, four_floats, held_sign,
+from .base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, four_floats, held_sign,
                    inputs_for_accelerations, linear_surface, store_channel)
 
 C_SLOPE, C_RATE, C_EPS, C_MU = 0, 4, 8, 12
@@ -32,7 +32,7 @@ N_CPARAM = C_MODEL + N_PLANT_PARAM
 ZO = N_STATE
 N_CSTATE = 4  # K, the adaptive switching gain, per channel
 N_DIAG = 16
-DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+DIAG_FIELDS = SLIDING_DIAG_FIELDS
 
 SPECS = {
     "slope": Spec("vec4", **POSITIVE),

@@ -11,6 +11,10 @@ import numpy as np
 from .._jit import jit
 from ..plant import CHANNELS, N_PLANT_PARAM, drift_and_gain
 
+#: Diagnostics of the first-order sliding-mode baselines (blocks of four, one per channel;
+#: written by :func:`store_channel`).
+SLIDING_DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+
 #: Bounds shared by gain specifications: strictly positive, non-negative.
 POSITIVE = dict(low=0.0, low_open=True)
 NONNEGATIVE = dict(low=0.0)

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from .._jit import jit
 from .._schema import Spec
 from ..plant import N_PLANT_PARAM
-from .base import (NONNEGATIVE, POSITIVE, ChannelGainController, held_sign,
+from .base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, held_sign,
                    inputs_for_accelerations, linear_surface, saturation, store_channel)
 
 C_SLOPE, C_K, C_Q, C_PHI = 0, 4, 8, 12
@@ -30,7 +30,7 @@ C_MODEL = 16
 N_CPARAM = C_MODEL + N_PLANT_PARAM
 N_CSTATE = 0
 N_DIAG = 16
-DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+DIAG_FIELDS = SLIDING_DIAG_FIELDS
 
 SPECS = {
     "slope": Spec("vec4", **POSITIVE),

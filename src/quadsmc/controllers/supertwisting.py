@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from .._jit import jit
 from .._schema import Spec
 from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (POSITIVE, ChannelGainController, held_sign, inputs_for_accelerations,
+from .base import (SLIDING_DIAG_FIELDS, POSITIVE, ChannelGainController, held_sign, inputs_for_accelerations,
                    linear_surface, store_channel)
 
 C_SLOPE, C_K1, C_K2 = 0, 4, 8
@@ -34,7 +34,7 @@ N_CPARAM = C_MODEL + N_PLANT_PARAM
 ZO = N_STATE
 N_CSTATE = 4  # w, the integral part, per channel
 N_DIAG = 16
-DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
+DIAG_FIELDS = SLIDING_DIAG_FIELDS
 
 SPECS = {
     "slope": Spec("vec4", **POSITIVE),
