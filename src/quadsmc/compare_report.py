@@ -270,5 +270,12 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
         fig(fig_sweep(comp), "sweep", f"metrics against {comp.sweep[0]}")
         for v in comp.sweep[1]:
             fig(fig_metric_bars(comp, v), f"metric_bars_{v}", f"main metrics at {v}")
-    put("report.md", report_text(comp, command, figs))
+    text = report_text(comp, command, figs)
+    put("report.md", text)
+    from .html_report import write_html_report
+    from .interactive import comparison_figures
+
+    written.append(write_html_report(out / "report.html", text, comparison_figures(comp),
+                                     title=f"quadsmc compare {comp.scenario.name}",
+                                     provenance=prov))
     return written

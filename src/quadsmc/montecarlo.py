@@ -339,6 +339,12 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
                   "from the study seed:", "", f"![worst runs]({worst})", ""]
     text = "\n".join(lines) + "\n"
     atomic_write_text(out / "report.md", text)
+    from .html_report import write_html_report
+    from .interactive import study_figures
+
+    write_html_report(out / "report.html", text, study_figures(df, metrics, fields),
+                      title=f"quadsmc Monte Carlo {cfg['scenario']['name']}",
+                      provenance=json.loads((out / "study.json").read_text()).get("provenance"))
     return text
 
 

@@ -105,6 +105,23 @@ def _finished(out_dir, scenario):
         return None
 
 
+def _write_reports(out, text, results):
+    """``report.md`` and its interactive twin ``report.html`` (the first result's plots, the
+    others' tracking: the acceleration-source variants)."""
+    from .figures import acceleration_source
+    from .html_report import write_html_report
+    from .interactive import result_figures
+
+    atomic_write_text(out / "report.md", text)
+    main = results[0]
+    figs = result_figures(main) if main.t.size else []
+    for r in results[1:]:
+        if r.t.size:
+            figs += result_figures(r, label=f"acceleration {acceleration_source(r)}")[:1]
+    write_html_report(out / "report.html", text, figs,
+                      title=f"quadsmc run {main.scenario.name}", provenance=main.provenance)
+
+
 def step_study(scenario, factors=STEP_FACTORS) -> dict:
     """Rerun ``scenario`` at ``dt * factor`` for each factor and compare with the finest."""
     dt = scenario.solver.dt
@@ -193,11 +210,11 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         real_text = "\n".join(scenario_texts(counterpart))
         real = simulate(real_scen)
         r_metrics, r_captions = _write_run(real, out / "realistic", metric_windows(real_scen))
-        atomic_write_text(out / "realistic" / "report.md", build_report(
+        _write_reports(out / "realistic", build_report(
             real, metrics=r_metrics["metrics"],
             windows={k: tuple(v) for k, v in r_metrics["windows"].items()},
             figures=r_captions, scenario_text=real_text,
-            command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick"))
+            command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick"), [real])
         realistic = (real, "realistic", real_text)
         results.append(real)
         log(f"  realistic counterpart {counterpart!r}: {real.status} {real.message}".rstrip())
@@ -242,6 +259,6 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
                         figures=captions,
                         variants=extra, step_study=study, cross_check=check,
                         scenario_text=scenario_text, command=command, realistic=realistic)
-    atomic_write_text(out / "report.md", text)
-    log(f"wrote {out / 'report.md'} ({time.perf_counter() - t0:.1f} s)")
+    _write_reports(out, text, [main] + [r for r, _ in extra.values()])
+    log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")
     return results
