@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench install clean gains compare
+.PHONY: paper test bench install clean gains compare docs examples
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +16,11 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+DOCS_STAMP := $(VENV)/.installed-docs
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,docs]"
+	touch $(DOCS_STAMP)
 
 paper: $(STAMP)
 	$(BIN)/quadsmc run paper --out $(OUT)
@@ -41,6 +46,14 @@ compare: $(STAMP)
 	for s in $(EVAL_SCENARIOS); do $(BIN)/quadsmc compare $$s --out out/compare/$$s || exit 1; done
 	$(BIN)/quadsmc compare paper --out out/compare/dz_sweep --window 20:30 \
 	  --sweep disturbance.3.amplitude=0,10,20,30
+
+# Every example script, each writing the figure the docs show into docs/generated/.
+examples: $(STAMP)
+	for f in examples/[a-z]*.py; do echo "example $$f"; MPLBACKEND=Agg $(BIN)/python $$f || exit 1; done
+
+# The documentation site into out/site, warnings as errors (after the examples it shows).
+docs: $(DOCS_STAMP) examples
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_engine.py

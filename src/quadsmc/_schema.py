@@ -1,7 +1,7 @@
 """Field specifications and the one validator every configuration goes through.
 
-A :class:`Spec` says what a field may hold; :func:`check` turns a raw value into the typed
-value or raises :class:`ConfigError` naming the field, the value and what is allowed.
+A `Spec` says what a field may hold; `check` turns a raw value into the typed
+value or raises `ConfigError` naming the field, the value and what is allowed.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def _number(field: str, value, spec: Spec) -> float:
 
 
 def check(field: str, value, spec: Spec):
-    """Validated, typed value of ``field``; raises :class:`ConfigError` otherwise."""
+    """Validated, typed value of ``field``; raises `ConfigError` otherwise."""
     if spec.kind == "float":
         return _number(field, value, spec)
     if spec.kind == "int":

@@ -2,7 +2,7 @@
 reference path. MP4 through ffmpeg when it is installed, GIF (Pillow) otherwise.
 
 The vehicle is drawn from the run's Euler-form state (roll, pitch, yaw, x, y, altitude of
-:data:`quadsmc.plant.STATE_NAMES`) with the rotor layout of :mod:`quadsmc.rigid_body`, in
+`quadsmc.plant.STATE_NAMES`) with the rotor layout of `quadsmc.rigid_body`, in
 the paper's axes (x and y along -x_w and -y_w of the rigid body), enlarged by ``scale`` so
 it stays visible along a path of metres.
 """
@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from .figures import _FONT, _footer
 
 #: Rotor positions in the body frame, in arm lengths (rotor 1 at -y, 2 at -x, 3 at +y,
-#: 4 at +x; :mod:`quadsmc.rigid_body`).
+#: 4 at +x; `quadsmc.rigid_body`).
 ROTORS = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 ROTOR_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
 

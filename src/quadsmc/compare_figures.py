@@ -1,4 +1,4 @@
-"""Figures of a comparison (:class:`quadsmc.comparison.Comparison`): overlays of every
+"""Figures of a comparison (`quadsmc.comparison.Comparison`): overlays of every
 controller's tracking, error and control per channel, a zoom on the controls that shows
 chattering, bar charts of the main metrics, and metric-versus-sweep-value curves.
 

@@ -6,7 +6,7 @@ Each term is one row of a float table for the compiled kernel::
 
 Channels: 0 roll, 1 pitch, 2 yaw (rad/s^2), 3 altitude, 4 x, 5 y (m/s^2). A term acts on
 ``t_start < t < t_end`` (the open interval of eq. 63). Adding a model means one ``kind``
-branch in :func:`disturbance` and one dataclass here.
+branch in `disturbance` and one dataclass here.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 ``simulate(scenario)`` runs one scenario; ``simulate_batch(scenarios)`` runs many with one
 call of the same compiled kernel (a single run is a batch of one). ``method='rk4'`` uses the
 compiled fixed-step integrator; scipy's methods integrate the same compiled right-hand side
-through :func:`scipy.integrate.solve_ivp`, for cross-checks.
+through `scipy.integrate.solve_ivp`, for cross-checks.
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def pack(scenario) -> Packed:
 def evaluate(scenario, t, y) -> dict:
     """Every named signal of the closed loop at given times and closed-loop states.
 
-    ``y`` has shape (n, 12 + n_controller_states) in the order of :func:`pack`'s labels
+    ``y`` has shape (n, 12 + n_controller_states) in the order of `pack`'s labels
     (plant states, then ``controller.state_labels``); the controller's internals (sigma,
     mu-dot, f-dot, ...) are evaluated as the kernel does, with sgn() per call. Used to
     check the controller's derivatives against finite differences.
@@ -150,7 +150,7 @@ def simulate(scenario, method: str | None = None) -> Result:
     Parameters
     ----------
     scenario : Scenario
-        What to simulate (see :func:`quadsmc.load_scenario`).
+        What to simulate (see `quadsmc.load_scenario`).
     method : str, optional
         Override ``scenario.solver.method``: ``rk4``, ``RK45``, ``DOP853`` or ``LSODA``.
 

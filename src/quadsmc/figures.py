@@ -1,8 +1,8 @@
 """Publication figures: the paper's Figs. 1-8 (Section 5) and the diagnostics it lacks.
 
-Every figure function takes a :class:`~quadsmc.results.Result` (or, for the comparison and
+Every figure function takes a `quadsmc.results.Result` (or, for the comparison and
 step-size figures, several results or a table of numbers) and returns a
-:class:`matplotlib.figure.Figure`. Figures are built on ``matplotlib.figure.Figure``
+`matplotlib.figure.Figure`. Figures are built on ``matplotlib.figure.Figure``
 directly: nothing is registered with pyplot, nothing is shown, and no global state changes,
 so they are safe in scripts, tests and notebooks alike.
 
@@ -833,7 +833,7 @@ REQUIRED_SIGNALS = {"fig2": "k_hat_altitude", "fig7": "k_hat_roll", "fig8": "mu_
 
 
 def available_figures(result) -> list:
-    """Keys of :data:`PAPER_FIGURES` whose signals ``result`` has, in presentation order."""
+    """Keys of `PAPER_FIGURES` whose signals ``result`` has, in presentation order."""
     return [k for k in PAPER_FIGURES
             if k not in REQUIRED_SIGNALS or _has(result, REQUIRED_SIGNALS[k])]
 
@@ -881,7 +881,7 @@ def _figure_provenance(result) -> dict:
 
 
 def save_paper_figures(result, out_dir, *, formats=("png",), keys=None) -> list:
-    """Build every figure of :data:`PAPER_FIGURES` (or those in ``keys``) for ``result``
+    """Build every figure of `PAPER_FIGURES` (or those in ``keys``) for ``result``
     and save each as ``out_dir/<stem>.<format>``; returns the paths written."""
     out = Path(out_dir)
     written = []

@@ -3,7 +3,7 @@
 Every command that writes ``report.md`` writes ``report.html`` beside it: the same text, its
 figures embedded as data URIs, and interactive Plotly plots (zoom, hover values, a legend
 that toggles traces, buttons that show one channel or all) built by
-:mod:`quadsmc.interactive`. The Plotly library is inlined once, so the page opens offline
+`quadsmc.interactive`. The Plotly library is inlined once, so the page opens offline
 from any folder, with no server, and keeps working when it is mailed on its own.
 
 >>> import tempfile, pathlib
@@ -132,7 +132,7 @@ def page(markdown_text: str, figures=(), *, title: str, provenance: dict | None 
 
 def write_html_report(path, markdown_text: str, figures=(), *, title: str,
                       provenance: dict | None = None):
-    """Write :func:`page` to ``path`` atomically; images resolve from ``path``'s folder.
+    """Write `page` to ``path`` atomically; images resolve from ``path``'s folder.
 
     Parameters
     ----------

@@ -1,9 +1,9 @@
-"""Interactive Plotly figures for ``report.html`` (see :mod:`quadsmc.html_report`).
+"""Interactive Plotly figures for ``report.html`` (see `quadsmc.html_report`).
 
-One builder, :func:`channel_figure`, makes every time-series plot: a row per channel sharing
+One builder, `channel_figure`, makes every time-series plot: a row per channel sharing
 the time axis, a legend whose entries toggle a trace (or a controller) in every row, and
 buttons that show one channel full-height or all of them. Traces are thinned to at most
-:data:`MAX_POINTS` samples (every k-th saved sample) so a report stays a few megabytes;
+`MAX_POINTS` samples (every k-th saved sample) so a report stays a few megabytes;
 the PNG figures keep every sample.
 
 >>> import numpy as np
@@ -174,7 +174,7 @@ def result_figures(result, label=""):
 
 
 def comparison_figures(comp):
-    """Interactive figures of a :class:`quadsmc.comparison.Comparison`: every controller's
+    """Interactive figures of a `quadsmc.comparison.Comparison`: every controller's
     tracking, error and input per channel (one legend entry per controller, toggling it in
     every row), or each metric against the swept value.
 
@@ -237,7 +237,7 @@ def study_figures(df, metrics, fields):
     Parameters
     ----------
     df : pandas.DataFrame
-        The study's runs (:func:`quadsmc.montecarlo.load_study`).
+        The study's runs (`quadsmc.montecarlo.load_study`).
     metrics : sequence of str
         Metric columns, e.g. ``altitude.rmse``.
     fields : sequence of str

@@ -1,13 +1,13 @@
 """The plant and the controller as python-control systems (``control.nlsys``).
 
-:func:`plant_system` is the paper's model of eqs. (16)-(20) with the scenario's
+`plant_system` is the paper's model of eqs. (16)-(20) with the scenario's
 disturbances: inputs the generalised input (``roll_torque``, ..., ``thrust``), states and
-outputs the twelve states. :func:`controller_system` is the scenario's controller: inputs
+outputs the twelve states. `controller_system` is the scenario's controller: inputs
 the twelve states, states its internal states, outputs the generalised input; the reference
 is its time function. A controller that reads the plant's true accelerations (the proposed
 one's ``measured`` source, assumption A1) evaluates them with the scenario's plant model
 and its own output, exactly as the engine hands them over; routing them as plant outputs
-instead would make python-control see an algebraic loop (they depend on the input). :func:`closed_loop` connects them with
+instead would make python-control see an algebraic loop (they depend on the input). `closed_loop` connects them with
 ``control.interconnect``. Both evaluate the same compiled functions as the engine, so
 ``control.input_output_response`` reproduces ``quadsmc.simulate`` and ``control.linearize``
 linearises the very model quadsmc integrates.

@@ -56,7 +56,7 @@ def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw,
 
     With the paper's ideal plant the controller reads the closed-loop state itself (its
     states start at y[12]); otherwise (rigid body, real rotors) the general path of
-    :func:`_general_rhs` builds the controller's view in ``gw``."""
+    `_general_rhs` builds the controller's view in ``gw``."""
     reference(t, rtab, ref)
     if pp[E_IDEAL] != 1.0:
         _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy)
@@ -230,7 +230,7 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
 @jit
 def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag, gw, scratch,
             every, delay, dt):
-    """Sampled control at step n (see :class:`quadsmc.vehicle.Control`): apply an input
+    """Sampled control at step n (see `quadsmc.vehicle.Control`): apply an input
     whose delay has elapsed; at a sample, read the sensors, evaluate the control law, take
     one forward-Euler step of the controller's states over the sample period, and hold the
     new input (now, or after the delay). These are discrete updates of discrete states; the
@@ -265,7 +265,7 @@ def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
                     saved, info):
-    """:func:`integrate_one` for every run of the batch, runs spread over the cores."""
+    """`integrate_one` for every run of the batch, runs spread over the cores."""
     work = np.zeros((y0.shape[0], 6 * y0.shape[1] + N_SCRATCH))
     for r in numba.prange(y0.shape[0]):
         integrate_one(y0[r], cid, pp[r], cp[r], rtab[r], dtab[r], t0, dt, n_steps,

@@ -4,12 +4,12 @@ Integrals use the trapezoidal rule over the saved samples; the total variations 
 over consecutive saved samples, so they depend on ``solver.save_every`` (the paper scenario
 saves at 500 Hz).
 
-Besides the tracking metrics, the *comparison metrics* (:data:`COMPARISON_METRICS`) put
+Besides the tracking metrics, the *comparison metrics* (`COMPARISON_METRICS`) put
 controllers side by side on what a sliding-mode design trades for robustness: the
-high-frequency power of the control (:func:`hf_power`), how often its rate switches sign
-(:func:`sign_changes_per_s`), how long the sliding variable takes to come back to the
-surface after each transient (:func:`reaching_times`), and the rotor thrusts the inputs
-demand (:func:`vehicle_metrics`).
+high-frequency power of the control (`hf_power`), how often its rate switches sign
+(`sign_changes_per_s`), how long the sliding variable takes to come back to the
+surface after each transient (`reaching_times`), and the rotor thrusts the inputs
+demand (`vehicle_metrics`).
 """
 
 from __future__ import annotations
@@ -21,23 +21,23 @@ import numpy as np
 
 from .plant import CHANNELS, INPUT_NAMES
 
-#: Tracking metrics of :func:`tracking_metrics`, per channel.
+#: Tracking metrics of `tracking_metrics`, per channel.
 TRACKING_METRICS = ("rmse", "iae", "ise", "itae", "max_abs_error", "settling_time",
                     "overshoot", "control_energy", "control_tv", "control_rate_tv")
-#: Comparison metrics per channel, added by :func:`channel_metrics`.
+#: Comparison metrics per channel, added by `channel_metrics`.
 CHANNEL_COMPARISON_METRICS = ("hf_power", "hf_power_fraction", "udot_sign_changes_per_s",
                               "reaching_time")
-#: Comparison metrics of the whole vehicle, from :func:`vehicle_metrics`.
+#: Comparison metrics of the whole vehicle, from `vehicle_metrics`.
 VEHICLE_METRICS = ("peak_rotor_thrust", "min_rotor_thrust")
 #: Every comparison metric (per channel, then of the vehicle).
 COMPARISON_METRICS = CHANNEL_COMPARISON_METRICS + VEHICLE_METRICS
-#: The keys of each channel's dict in :func:`channel_metrics` (its JSON contract).
+#: The keys of each channel's dict in `channel_metrics` (its JSON contract).
 METRICS = TRACKING_METRICS + CHANNEL_COMPARISON_METRICS
 
 #: Absolute floor of the settling band per channel (rad, rad, rad, m).
 SETTLING_FLOOR = {"roll": 1e-3, "pitch": 1e-3, "yaw": 1e-3, "altitude": 1e-2}
 
-#: Default cutoff of :func:`hf_power`, Hz. Well above the closed-loop bandwidth of every
+#: Default cutoff of `hf_power`, Hz. Well above the closed-loop bandwidth of every
 #: controller here (about 1 Hz: the paper's references move at 0.25 Hz and settle in
 #: seconds), so what lies above it is chattering rather than commanded motion, and well
 #: below the 250 Hz Nyquist frequency of the default 500 Hz save rate.
@@ -46,10 +46,10 @@ HF_CUTOFF_HZ = 10.0
 #: separate the cutoff from the closed-loop band, with several segments to average in a
 #: window of a few seconds.
 WELCH_SEGMENT_S = 1.0
-#: Relative tolerance of :func:`sign_changes_per_s`: samples with |du/dt| at most this
+#: Relative tolerance of `sign_changes_per_s`: samples with |du/dt| at most this
 #: fraction of the window's max |du/dt| carry no sign.
 SIGN_REL_TOL = 1e-9
-#: Default band of :func:`reaching_times`: this fraction of the segment's peak |sliding| ...
+#: Default band of `reaching_times`: this fraction of the segment's peak |sliding| ...
 REACHING_REL_BAND = 1e-2
 #: ... but never narrower than this (unit of the sliding variable). About twice the largest
 #: chattering of sigma once on the surface in the paper scenario (measured acceleration,
@@ -169,7 +169,7 @@ def _uniform_step(t) -> float:
 
 
 class HFPower(NamedTuple):
-    """Result of :func:`hf_power` (unpacks as ``power, fraction``)."""
+    """Result of `hf_power` (unpacks as ``power, fraction``)."""
 
     #: Power of the signal above the cutoff, (unit of u)^2.
     power: float
@@ -192,9 +192,9 @@ def hf_power(t, u, cutoff_hz=HF_CUTOFF_HZ, nperseg=None) -> HFPower:
     u : array_like
         The signal (a channel's input: N m or N).
     cutoff_hz : float
-        Frequency above which the power is counted, Hz (default :data:`HF_CUTOFF_HZ`).
+        Frequency above which the power is counted, Hz (default `HF_CUTOFF_HZ`).
     nperseg : int, optional
-        Samples per Welch segment. Default: :data:`WELCH_SEGMENT_S` (1 s) of samples,
+        Samples per Welch segment. Default: `WELCH_SEGMENT_S` (1 s) of samples,
         capped by the number of samples, so the resolution is 1 Hz in any window of 1 s or
         more and the window's length below that.
 
@@ -257,10 +257,10 @@ def sign_changes_per_s(t, udot, rel_tol=SIGN_REL_TOL, abs_tol=0.0) -> float:
     udot : array_like
         du/dt (unit of u per s).
     rel_tol : float
-        Tolerance relative to the window's max |udot| (default :data:`SIGN_REL_TOL`, 1e-9:
+        Tolerance relative to the window's max |udot| (default `SIGN_REL_TOL`, 1e-9:
         far below any real excursion, far above rounding).
     abs_tol : float
-        Absolute tolerance, unit of udot (default 0). :func:`channel_metrics` sets it to
+        Absolute tolerance, unit of udot (default 0). `channel_metrics` sets it to
         rounding level of a finite-difference derivative.
 
     Returns
@@ -309,10 +309,10 @@ def reaching_times(t, sliding, transients, band=None, *, rel_band=REACHING_REL_B
         Absolute half-width of the band for every segment (unit of ``sliding``). By default
         each segment has its own, ``max(rel_band * peak, band_floor)`` with ``peak`` the
         segment's max |sliding|: relative so the measure does not depend on the size of the
-        excursion, floored (:data:`REACHING_FLOOR`) above the discretisation chattering of a
+        excursion, floored (`REACHING_FLOOR`) above the discretisation chattering of a
         sliding variable held on its surface.
     rel_band, band_floor : float
-        The default band's parts (:data:`REACHING_REL_BAND`, :data:`REACHING_FLOOR`).
+        The default band's parts (`REACHING_REL_BAND`, `REACHING_FLOOR`).
 
     Returns
     -------
@@ -351,7 +351,7 @@ def reaching_times(t, sliding, transients, band=None, *, rel_band=REACHING_REL_B
 
 
 def _all_instants(result) -> np.ndarray:
-    """Every finite transient instant of the run (see :func:`transient_instants`), sorted."""
+    """Every finite transient instant of the run (see `transient_instants`), sorted."""
     instants = [float(result.t[0])]
     scenario = getattr(result, "scenario", None)
     for r in getattr(scenario, "reference", ()) or ():
@@ -371,7 +371,7 @@ def _reaching_setup(result, window):
     samples, less its last one when that is itself a transient instant (the sample already
     belongs to the phase that transient starts, e.g. d_z switching off at 30 s in a 20-30 s
     window, and would otherwise count against the previous one), and
-    :func:`transient_instants`."""
+    `transient_instants`."""
     t = result.t
     window = window or (float(t[0]), float(t[-1]))
     idx = np.flatnonzero(window_mask(t, window))
@@ -422,8 +422,8 @@ def channel_reaching_times(result, channel, window=None, band=None):
     Returns
     -------
     instants, times : ndarray
-        The transients of :func:`transient_instants` (s) and the reaching time after each
-        (s, :func:`reaching_times` with its default band unless ``band`` is given); the
+        The transients of `transient_instants` (s) and the reaching time after each
+        (s, `reaching_times` with its default band unless ``band`` is given); the
         times are all NaN when the controller has no sliding variable.
     """
     idx, tk = _reaching_setup(result, window)
@@ -476,16 +476,16 @@ def channel_metrics(result, window=None) -> dict:
     """``{channel: {metric: value}}`` for roll, pitch, yaw and altitude over ``window``.
 
     ``window`` is ``(t0, t1)`` in s; the whole run by default. Each channel has the keys of
-    :data:`METRICS`: those of :func:`tracking_metrics` and
+    `METRICS`: those of `tracking_metrics` and
 
     ``hf_power``, ``hf_power_fraction``
-        :func:`hf_power` of the channel's input above :data:`HF_CUTOFF_HZ`, (N m)^2 or N^2.
+        `hf_power` of the channel's input above `HF_CUTOFF_HZ`, (N m)^2 or N^2.
     ``udot_sign_changes_per_s``
-        :func:`sign_changes_per_s` of du/dt, 1/s, du/dt being the forward difference of the
+        `sign_changes_per_s` of du/dt, 1/s, du/dt being the forward difference of the
         saved input for every controller (so it depends on ``solver.save_every``), with
         rounding-level rates of a constant input ignored.
     ``reaching_time``
-        The largest of :func:`channel_reaching_times` (s): the worst case, so a controller
+        The largest of `channel_reaching_times` (s): the worst case, so a controller
         is not credited for its easy transients; NaN when any transient in the window is
         not followed by a reach (a controller whose sliding variable is still off the band
         at the next transient has no finite worst case; a transient just before the

@@ -4,7 +4,7 @@
 ``±P%`` (or ``+-P%``) uniform within P % of the scenario's value, ``N(MU,SIGMA)`` normal.
 Run i of a study with seed S draws its values from ``SeedSequence(S, spawn_key=(i,))``: any
 single run is regenerated from the study seed and its index alone
-(:func:`regenerate`), and several controllers see identical samples.
+(`regenerate`), and several controllers see identical samples.
 
 Runs are simulated in chunks (one compiled batch call each, memory bounded by the chunk),
 their samples, status and metrics written to one Parquet file per chunk and controller,

@@ -68,7 +68,7 @@ class PlantParams:
         return asdict(self)
 
     def pack(self) -> np.ndarray:
-        """Flat float array in the layout of :data:`PLANT_LAYOUT` for the compiled kernel.
+        """Flat float array in the layout of `PLANT_LAYOUT` for the compiled kernel.
 
         The last entries are derived once here (reciprocals and inertia ratios of eq. 18)
         so the hot loop multiplies instead of dividing.
@@ -102,7 +102,7 @@ class PlantParams:
         )
 
 
-#: Names of the entries of :meth:`PlantParams.pack`, in order.
+#: Names of the entries of `PlantParams.pack`, in order.
 PLANT_LAYOUT = (
     "mass",
     "arm_length",

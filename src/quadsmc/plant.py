@@ -14,7 +14,7 @@ so that the input gains of eq. (20) are ``g = (1/I_x, 1/I_y, 1/I_z, cos(theta) c
 Disturbances enter as accelerations on (roll, pitch, yaw, altitude, x, y), eq. (20)'s
 ``Delta f_i + d_i``.
 
-Packed parameter layout: :data:`quadsmc.params.PLANT_LAYOUT`.
+Packed parameter layout: `quadsmc.params.PLANT_LAYOUT`.
 """
 
 from __future__ import annotations
@@ -131,7 +131,7 @@ def plant_rhs(x, u, dist, p, trig, dx):
 
 @jit
 def plant_rhs_with_residual(x, f, omega, dist, p, trig, dx):
-    """:func:`plant_rhs` driven by rotor thrusts ``f`` (4, N) through eq. (10), with the
+    """`plant_rhs` driven by rotor thrusts ``f`` (4, N) through eq. (10), with the
     residual rotor speed ``omega`` given (the rotors' actual speeds, e.g. lagging)."""
     arm = p[P_ARM]
     c = p[P_C]

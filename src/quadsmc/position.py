@@ -54,6 +54,8 @@ class Position:
     max_tilt : float
         Largest roll or pitch command, rad. Range (0, pi/2).
 
+    Notes
+    -----
     Defaults: kp = 1, kd = 2 (each axis s^2 + 2 s + 1, critically damped at 1 rad/s, well
     inside the paper's attitude bandwidth); w = 8 rad/s; 0.35 rad (20 deg).
     """

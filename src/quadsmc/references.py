@@ -8,7 +8,7 @@ compiled kernel can evaluate it:
     [channel, kind, t_start, t_end, amplitude, angular_frequency, phase, duration]
 
 Channels: 0 roll (rad), 1 pitch (rad), 2 yaw (rad), 3 altitude (m), 4 x (m), 5 y (m) (x and y
-are used by the position loop, :mod:`quadsmc.position`).
+are used by the position loop, `quadsmc.position`).
 """
 
 from __future__ import annotations
@@ -165,7 +165,7 @@ class ReferenceTerm:
 
 
 def pack_reference(terms) -> np.ndarray:
-    """Float table (n_terms, 8) for :func:`reference`; at least one (zero) row."""
+    """Float table (n_terms, 8) for `reference`; at least one (zero) row."""
     rows = [t.to_row() for t in terms]
     if not rows:
         rows = [ReferenceTerm("roll", "constant", 0.0).to_row()]

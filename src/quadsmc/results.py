@@ -54,7 +54,7 @@ class Result:
     t : ndarray
         Saved times, s.
     signals : dict of str -> ndarray
-        Every named signal at the saved times (see :attr:`names`).
+        Every named signal at the saved times (see `names`).
     status : str
         ``ok`` or ``diverged``.
     message : str
@@ -165,7 +165,7 @@ class Result:
 
     @classmethod
     def load(cls, out_dir) -> "Result":
-        """Read a result written by :meth:`save` (its NPZ and scenario)."""
+        """Read a result written by `save` (its NPZ and scenario)."""
         from .scenario import Scenario, read_scenario_file
 
         out = Path(out_dir)

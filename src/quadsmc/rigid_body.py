@@ -19,7 +19,7 @@ with Omega = w2 + w4 - w1 - w3 the residual rotor speed of eq. (18), so the gyro
 torque is (-J_p q Omega, J_p p Omega, 0): the paper's terms of eq. (18) (NOTES item 3).
 
 **The Euler-form view.** Controllers, references, disturbances and metrics see the
-12-entry state of the paper's model (:data:`quadsmc.plant.STATE_NAMES`): Z-Y-X Euler angles
+12-entry state of the paper's model (`quadsmc.plant.STATE_NAMES`): Z-Y-X Euler angles
 (roll phi about body x, pitch theta, yaw psi) of R, the altitude z_w, and the horizontal
 position in the paper's axes, which point along -x_w and -y_w: the paper's thrust
 direction (-s theta, c theta s phi, c theta c phi) of eq. (16) (NOTES item 1) is then the

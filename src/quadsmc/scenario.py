@@ -183,8 +183,8 @@ ACTUATOR_SPECS = {
 
 @dataclass(frozen=True)
 class Scenario:
-    """A complete, validated simulation set-up. Build with :func:`load_scenario` or
-    :meth:`Scenario.from_dict`; ``source`` keeps the configuration as given."""
+    """A complete, validated simulation set-up. Build with `load_scenario` or
+    `Scenario.from_dict`; ``source`` keeps the configuration as given."""
 
     name: str
     description: str

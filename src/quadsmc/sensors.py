@@ -1,6 +1,6 @@
 """Sensors: seeded noise and bias on what the controller measures.
 
-The controller reads the plant's 12-entry view (:data:`quadsmc.plant.STATE_NAMES`) and, with
+The controller reads the plant's 12-entry view (`quadsmc.plant.STATE_NAMES`) and, with
 its ``measured`` acceleration source, the channel accelerations (an accelerometer and
 angular-acceleration estimate). With ``[sensors]`` each channel's position (angle or
 altitude), rate and acceleration carries a constant bias plus zero-mean Gaussian noise of a

@@ -29,18 +29,18 @@ Every registered controller can be tuned without code of its own:
   (whose cost is capped at ``DIVERGED_COST``), and lower for runs that last longer.
 * **Study.** TPE (``TPESampler(seed, multivariate=True, constant_liar=True)``: the
   per-channel gains interact, and the liar spreads a batch's points) through ask/tell;
-  each batch of trials is one :func:`quadsmc.simulate_batch` call. The baseline gains are
+  each batch of trials is one `quadsmc.simulate_batch` call. The baseline gains are
   enqueued as trial 0, so the best cost never exceeds the baseline's.
 * **Resume.** With a storage URL the study persists; rerunning with the same storage and
   study name continues it, and ``budget`` is the total number of complete trials.
   Trials asked but never told (a killed or interrupted process leaves them RUNNING) are
   marked FAIL and their parameters enqueued again, so the resumed study evaluates those
   points first; FAIL trials do not count towards the budget. An interrupt inside
-  :func:`tune` does the same before it propagates. One process per study: a concurrent
+  `tune` does the same before it propagates. One process per study: a concurrent
   worker's running trials would be failed too.
-* **Output.** :meth:`TuneResult.write` writes a gains file: a ``[controller]`` table
+* **Output.** `TuneResult.write` writes a gains file: a ``[controller]`` table
   (``kind`` and every tuned field as a 4-list, plus the baseline's non-default options)
-  and a ``[tuning]`` metadata table; :func:`load_gains` reads and validates it, and
+  and a ``[tuning]`` metadata table; `load_gains` reads and validates it, and
   ``scenario.with_controller(load_gains(path))`` runs any scenario with those gains.
 
 Examples
@@ -90,7 +90,7 @@ NORM_FLOOR = 1e-12
 #: Margin that keeps a sampled value off an open bound, as a fraction of the range.
 OPEN_MARGIN = 1e-6
 _SCALES = ("log", "linear")
-#: Metric of :func:`quadsmc.metrics.channel_metrics` behind each cost term.
+#: Metric of `quadsmc.metrics.channel_metrics` behind each cost term.
 _TERMS = (("tracking", "itae"), ("energy", "control_energy"), ("chattering", "control_tv"))
 _ATTR = "quadsmc_tuning"
 
@@ -205,7 +205,7 @@ def search_space(controller_name: str, fields=None) -> dict:
     Returns
     -------
     dict
-        Parameter name ``"<field>.<channel>"`` -> :class:`Dimension`, in the order of the
+        Parameter name ``"<field>.<channel>"`` -> `Dimension`, in the order of the
         controller's specs and of the channels (roll, pitch, yaw, altitude).
 
     Raises
@@ -296,12 +296,12 @@ def _run_batch(scenarios) -> list:
 
 # ============================================================================ scenario
 def prepare_scenario(scenario, controller_name: str, overrides=()):
-    """The scenario a study runs: ``scenario`` (a :class:`~quadsmc.Scenario`, a built-in
+    """The scenario a study runs: ``scenario`` (a `quadsmc.Scenario`, a built-in
     name or a TOML path) under ``controller_name``. Its controller table is kept when it is
     of that kind (its options and gains are the baseline), else replaced by ``{"kind":
     controller_name}`` (the defaults); ``overrides`` (``FIELD=VALUE``) apply afterwards,
     so ``controller.*`` overrides set the tuned controller's baseline. Like
-    :meth:`~quadsmc.Scenario.with_controller`, it rebuilds a scenario object from its
+    `quadsmc.Scenario.with_controller`, it rebuilds a scenario object from its
     ``source`` configuration."""
     from .scenario import Scenario, apply_overrides, read_scenario_file
 
@@ -348,7 +348,7 @@ def _trial_table(base_controller, space: dict, params: dict) -> dict:
 # ============================================================================ study
 @dataclass
 class TuneResult:
-    """Outcome of :func:`tune`.
+    """Outcome of `tune`.
 
     Attributes
     ----------
@@ -360,7 +360,7 @@ class TuneResult:
     best_params : dict
         Parameter name (``"<field>.<channel>"``) -> best value.
     best_cost, baseline_cost : float
-        Cost (dimensionless, see :func:`cost_definition`) of the best and baseline trials.
+        Cost (dimensionless, see `cost_definition`) of the best and baseline trials.
     best_trial : int
         Optuna number of the best trial.
     n_complete, n_new, n_diverged, n_failed : int
@@ -372,11 +372,11 @@ class TuneResult:
     storage : str or None
         Storage URL (None: in memory).
     space : dict
-        Parameter name -> :class:`Dimension`.
+        Parameter name -> `Dimension`.
     normalisers : dict
         ``{channel: {metric: baseline value}}`` for itae, control_energy, control_tv.
     cost : str
-        :func:`cost_definition` of this study.
+        `cost_definition` of this study.
     study : optuna.Study
         The study itself, for inspection (``study.trials_dataframe()``).
     """
@@ -532,13 +532,13 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
         A registered controller.
     scenario : Scenario or str
         The tuning scenario (object, built-in name or TOML path); see
-        :func:`prepare_scenario` for which gains are the baseline. Use ``tuning``, not the
+        `prepare_scenario` for which gains are the baseline. Use ``tuning``, not the
         scenario the gains are evaluated on.
     budget : int
         Total number of complete trials of the study (a resumed study runs only
         ``budget - complete`` more). Range [1, inf).
     storage : str, optional
-        Optuna storage URL, e.g. ``sqlite:///study.db`` (see :func:`default_storage`); the
+        Optuna storage URL, e.g. ``sqlite:///study.db`` (see `default_storage`); the
         study then survives the process and resumes. None: in memory.
     study_name : str, optional
         Default ``"<controller>-<scenario name>-seed<seed>"``.
@@ -547,7 +547,7 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
         the same trials and the same best gains (a resumed study is not guaranteed to
         match an uninterrupted one).
     batch : int
-        Trials evaluated per :func:`quadsmc.simulate_batch` call. Range [1, inf).
+        Trials evaluated per `quadsmc.simulate_batch` call. Range [1, inf).
     fields : iterable of str or str, optional
         Tune only these fields (comma-separated string allowed); others stay at baseline.
     progress : bool
@@ -654,7 +654,7 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
 
 # ============================================================================ gains files
 def load_gains(path) -> dict:
-    """Read and validate a gains file written by :meth:`TuneResult.write`.
+    """Read and validate a gains file written by `TuneResult.write`.
 
     Parameters
     ----------

@@ -1,13 +1,13 @@
 """The plant the engine integrates: the paper's model or the rigid body, behind actuators.
 
 ``[dynamics] model`` chooses the equations (``paper``: eqs. 16-20, the default; ``rigid_body``:
-:mod:`quadsmc.rigid_body`), ``[actuators]`` the rotors (:mod:`quadsmc.actuators`). The
-packed vehicle parameters are the plant's 21 (:data:`quadsmc.params.PLANT_LAYOUT`) followed
+`quadsmc.rigid_body`), ``[actuators]`` the rotors (`quadsmc.actuators`). The
+packed vehicle parameters are the plant's 21 (`quadsmc.params.PLANT_LAYOUT`) followed
 by the entries ``E_*`` below. The plant's states come first in the closed-loop state:
 the model's (12 or 13), then one rotor speed per rotor when the motors lag.
 
 Every consumer of the plant (controllers, references, disturbances, metrics) sees the
-12-entry *view* of :data:`quadsmc.plant.STATE_NAMES`: the state itself for the paper's
+12-entry *view* of `quadsmc.plant.STATE_NAMES`: the state itself for the paper's
 model, the Euler-form state for the rigid body.
 """
 
@@ -29,7 +29,7 @@ from .wind import N_WIND_PARAM, Wind, wind_velocity
 
 (E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
  E_ALLOC, E_NPLANT) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
-#: Sensor parameters (:mod:`quadsmc.sensors`), then the noise seed, the start time and
+#: Sensor parameters (`quadsmc.sensors`), then the noise seed, the start time and
 #: whether any sensor is not ideal.
 E_SENSORS = N_PLANT_PARAM + 12
 E_SEED = E_SENSORS + N_SENSOR_PARAM
@@ -40,10 +40,10 @@ E_NOISY = E_T0 + 1
 E_CTRL_EVERY = E_NOISY + 1
 E_DELAY = E_CTRL_EVERY + 1
 E_HELD = E_DELAY + 1
-#: Wind (:mod:`quadsmc.wind`): whether there is any, then its packed parameters.
+#: Wind (`quadsmc.wind`): whether there is any, then its packed parameters.
 E_WINDY = E_HELD + 1
 E_WIND = E_WINDY + 1
-#: Position loop (:mod:`quadsmc.position`): enabled flag, then its parameters.
+#: Position loop (`quadsmc.position`): enabled flag, then its parameters.
 E_POSITION = E_WIND + N_WIND_PARAM
 N_VEHICLE_PARAM = E_POSITION + N_POSITION_PARAM
 
@@ -59,10 +59,10 @@ class Dynamics:
     ----------
     model : str
         ``paper`` (eqs. 16-20, small-angle Euler model; the default) or ``rigid_body``
-        (Newton-Euler with a quaternion, :mod:`quadsmc.rigid_body`).
+        (Newton-Euler with a quaternion, `quadsmc.rigid_body`).
     linear_drag : tuple of 3 float
         Linear drag D per axis (x, y, z), N s/m: a force -D v on the vehicle's velocity
-        relative to the air, through which wind acts (:mod:`quadsmc.wind`). Range [0, inf).
+        relative to the air, through which wind acts (`quadsmc.wind`). Range [0, inf).
     """
 
     model: str = "paper"
@@ -156,7 +156,7 @@ def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> n
 def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
     """Plant derivative ``dy[0:n_plant]`` for the commanded input ``u``; leaves the rotor
     thrusts and speeds actually produced in ``f`` and ``w`` and the derivative of the view
-    ``cv[0:12]`` (already filled by :func:`view`) in ``cdv[0:12]``."""
+    ``cv[0:12]`` (already filled by `view`) in ``cdv[0:12]``."""
     allocate(u[0], u[1], u[2], u[3], pp, pp[E_LIMITED], pp[E_WMIN] ** 2 / pp[P_INV_K],
              pp[E_WMAX] ** 2 / pp[P_INV_K], pp[E_ALLOC], f)
     nm = 12 if pp[E_KIND] == 0.0 else N_RB
@@ -188,7 +188,7 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
 
 @jit
 def add_wind(t, pp, v, dist):
-    """The wind's accelerations through drag (see :mod:`quadsmc.wind`) added to ``dist``;
+    """The wind's accelerations through drag (see `quadsmc.wind`) added to ``dist``;
     ``v`` is the true view (its x, y rates give the air-relative velocity of the torque)."""
     wx = wind_velocity(t, pp, E_WIND, 0)
     wy = wind_velocity(t, pp, E_WIND, 1)

@@ -115,7 +115,7 @@ def dryden_psd(omega, sigma, scale, airspeed, axis):
 
 def dryden_components(sigma, scale, airspeed, axis):
     """(amplitudes, frequencies) of the sinusoids that realise the spectrum: log-spaced
-    frequencies over :data:`TURBULENCE_BAND` (widened with tau = L / V), amplitude
+    frequencies over `TURBULENCE_BAND` (widened with tau = L / V), amplitude
     sqrt(2 S(w) dw) each."""
     tau = scale / airspeed
     lo = min(TURBULENCE_BAND[0], 0.01 / tau)

@@ -1,4 +1,4 @@
-"""Controllers behind one interface (:class:`quadsmc.controllers.base.Controller`)."""
+"""Controllers behind one interface (`quadsmc.controllers.base.Controller`)."""
 
 from .adaptive_smc import AdaptiveSlidingMode
 from .asotbsmc import ASOTBSMC

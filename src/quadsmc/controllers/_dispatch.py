@@ -6,7 +6,7 @@ the engine never changes. Signatures are shared by every controller:
 * ``output(t, y, ref, trig, cp, u, hold, sbuf)``: plant input u from the closed-loop state
   y and the reference (no feed-through of the acceleration, so the closed loop has no
   algebraic loop); a controller that switches in u takes sgn() through
-  :func:`quadsmc.controllers.base.held_sign`;
+  `quadsmc.controllers.base.held_sign`;
 * ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
   part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations.
 

@@ -63,6 +63,8 @@ class AdaptiveSlidingMode(ChannelGainController):
     initial_gain : tuple of 4 float
         K(0), unit/s^2. Range [0, inf).
 
+    Notes
+    -----
     Defaults: lambda = 2 (as the other first-order baselines); Kbar = 50 (K reaches the
     20 m/s^2 of the paper's d_z within a second at |s| ~ 0.5 m/s); eps = 0.01 rad/s and
     0.05 m/s; mu = 0.1; K(0) = 1.

@@ -79,7 +79,7 @@ INITIAL_CONTROLS = ("hover", "zero", "sliding")
 ROTOR_THRUST_FLOOR = 1e-3
 
 
-#: What each field of :class:`ASOTBSMC` may hold (checked by scenario validation).
+#: What each field of `ASOTBSMC` may hold (checked by scenario validation).
 SPECS = {
     "alpha": Spec("vec4", **POSITIVE),
     "eta": Spec("vec4", **POSITIVE),

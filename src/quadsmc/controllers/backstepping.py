@@ -52,6 +52,8 @@ class Backstepping(ChannelGainController):
     rate_error_gain : tuple of 4 float
         c2, 1/s: decay rate of the rate error z2. Range (0, inf).
 
+    Notes
+    -----
     The defaults (c1 = c2 = 4) give s^2 + 8 s + 17: damping 0.97, natural frequency 4.1
     rad/s, the bandwidth of the PID baseline's defaults.
     """
@@ -81,10 +83,12 @@ class IntegralBackstepping(Backstepping):
     Attributes
     ----------
     error_gain, rate_error_gain : tuple of 4 float
-        c1, c2 as in :class:`Backstepping`, 1/s. Range (0, inf).
+        c1, c2 as in `Backstepping`, 1/s. Range (0, inf).
     integral_gain : tuple of 4 float
         lambda, 1/s^2: weight of the error integral in the virtual rate. Range [0, inf).
 
+    Notes
+    -----
     The defaults (c1 = c2 = 4, lambda = 2) give s^3 + 8 s^2 + 19 s + 8, roots -0.53 and
     -3.73 +/- 1.04 i: the integral removes a constant disturbance's offset in ~6 s.
     """

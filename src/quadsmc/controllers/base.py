@@ -12,7 +12,7 @@ from .._jit import jit
 from ..plant import CHANNELS, N_PLANT_PARAM, drift_and_gain
 
 #: Diagnostics of the first-order sliding-mode baselines (blocks of four, one per channel;
-#: written by :func:`store_channel`).
+#: written by `store_channel`).
 SLIDING_DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
 
 #: Bounds shared by gain specifications: strictly positive, non-negative.
@@ -42,11 +42,11 @@ class Controller(Protocol):
     title : str
         One line saying what it is (and its source), for listings and reports.
     kernel_id : int
-        Branch of :mod:`quadsmc.controllers._dispatch` that evaluates it.
+        Branch of `quadsmc.controllers._dispatch` that evaluates it.
     state_labels : tuple of str
         Names of the controller's internal states, in order.
     specs : dict
-        Field name -> :class:`quadsmc._schema.Spec`, used by scenario validation.
+        Field name -> `quadsmc._schema.Spec`, used by scenario validation.
     """
 
     name: str

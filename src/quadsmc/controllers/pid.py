@@ -73,6 +73,8 @@ class PID:
     tilt_compensation : bool
         Divide the thrust by cos(phi) cos(theta) (default true).
 
+    Notes
+    -----
     The defaults give every channel the characteristic polynomial s^3 + 9 s^2 + 24 s + 16
     = (s + 1)(s + 4)^2: no overshoot to a step, settling in about 4 s, a time scale close
     to the paper's altitude transition (5 s).

@@ -58,6 +58,8 @@ class SlidingMode(ChannelGainController):
         phi, unit of s (rad/s or m/s): half-width of the layer where sat(s/phi) replaces
         sgn(s); 0 keeps sgn. Range [0, inf).
 
+    Notes
+    -----
     Defaults: lambda = 2 (the paper's alpha on pitch and yaw), q = 2; k = 2 rad/s^2 on the
     attitude channels (the paper's Delta f = sin(rate) is bounded by 1) and 25 m/s^2 on
     altitude (above the paper's d_z amplitude, 20 m/s^2).
@@ -84,7 +86,7 @@ class SlidingMode(ChannelGainController):
 
 @dataclass(frozen=True)
 class BoundaryLayerSlidingMode(SlidingMode):
-    """:class:`SlidingMode` with a boundary layer by default: phi = 0.05 rad/s on the
+    """`SlidingMode` with a boundary layer by default: phi = 0.05 rad/s on the
     attitude channels and 0.5 m/s on altitude (inside it the linear gains k/phi are 40 and
     50 1/s, 20-25 times the slope, so the layer is thin compared with the error dynamics)."""
 

@@ -61,8 +61,10 @@ class SuperTwisting(ChannelGainController):
     integral_gain : tuple of 4 float
         k2, unit/s^3. Range (0, inf).
 
+    Notes
+    -----
     Defaults: lambda = 2 and k1 = 1.5 sqrt(L), k2 = 1.1 L with L of
-    :data:`DEFAULT_LIPSCHITZ`.
+    `DEFAULT_LIPSCHITZ`.
     """
 
     slope: tuple = (2.0, 2.0, 2.0, 2.0)
