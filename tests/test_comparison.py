@@ -82,6 +82,8 @@ def test_sweep_runs_every_controller_at_every_value(tmp_path):
     for name in ("asotbsmc", "smc_boundary_layer"):
         assert alt[(name, "20")] > 2 * alt[(name, "0")]
     assert (tmp_path / "figures" / "sweep.png").is_file()
+    html = (tmp_path / "report.html").read_text()
+    assert html.count('class="plotly-graph-div"') == 1 and "against disturbance.3.amplitude" in html
 
 
 @pytest.mark.parametrize("argv, expected", [

@@ -78,8 +78,8 @@ def channel_figure(title, panels, units, *, xlabel="time (s)", height_per_row=17
             x, y = _thin(np.asarray(x), np.asarray(y))
             color = colors.setdefault(name, palette[len(colors) % len(palette)])
             line = {"color": color, "width": 1.3} | props.get("line", {})
-            extra = {k: v for k, v in props.items() if k != "line"}
-            fig.add_trace(go.Scatter(x=x, y=y, name=name, legendgroup=name, mode="lines",
+            extra = {"mode": "lines"} | {k: v for k, v in props.items() if k != "line"}
+            fig.add_trace(go.Scatter(x=x, y=y, name=name, legendgroup=name,
                                      showlegend=name not in seen, line=line, **extra),
                           row=i, col=1)
             seen.add(name)
