@@ -18,7 +18,8 @@ class ConfigError(ValueError):
 class Spec:
     """What one field may hold.
 
-    kind: ``float``, ``int``, ``str``, ``bool`` or ``vec4`` (four floats, one per channel).
+    kind: ``float``, ``int``, ``str``, ``bool``, ``vec4`` (four floats, one per channel),
+    ``vec3``, ``vec2`` or ``floats`` (a list of floats of any length, e.g. waypoints).
     low/high: bounds (``None``: unbounded); ``low_open``/``high_open``: exclusive bounds.
     choices: allowed strings for ``str``.
     """
@@ -41,9 +42,8 @@ class Spec:
         left = "(" if (self.low_open or self.low is None) else "["
         right = ")" if (self.high_open or self.high is None) else "]"
         what = {"vec4": "four numbers, each in ", "vec3": "three numbers (x, y, z), each in ",
-                "vec2": "two numbers (x, y), each in ",
-                "int": "an integer in "}.get(self.kind,
-                                                                             "a number in ")
+                "vec2": "two numbers (x, y), each in ", "floats": "a list of numbers, each in ",
+                "int": "an integer in "}.get(self.kind, "a number in ")
         return f"{what}{left}{lo}, {hi}{right}"
 
 
@@ -94,6 +94,12 @@ def check(field: str, value, spec: Spec):
         if not isinstance(value, (list, tuple)) or len(value) != n:
             raise ConfigError(f"{field} = {value!r} must be a list of {n} numbers "
                               f"({'x, y' if n == 2 else 'x, y, z'}): {spec.describe()}")
+        one = replace(spec, kind="float")
+        return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
+    if spec.kind == "floats":
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{field} = {value!r} must be a list of numbers: "
+                              f"{spec.describe()}")
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
     raise AssertionError(spec.kind)

@@ -357,7 +357,9 @@ def _all_instants(result) -> np.ndarray:
     for r in getattr(scenario, "reference", ()) or ():
         if r.kind == "constant":
             continue
-        instants.append(r.t_start)
+        # A waypoint trajectory starts moving at its first waypoint and does not stop
+        # before its last, so only its start is a transient.
+        instants.append(r.times[0] if r.times else r.t_start)
         if r.kind == "sinusoid":
             instants.append(r.t_end)
     for d in getattr(scenario, "disturbances", ()) or ():
@@ -385,7 +387,8 @@ def transient_instants(result, window=None) -> np.ndarray:
     """The instants, s, that start a reaching phase in ``result`` within ``window``.
 
     They are the run's start; each reference term's ``t_start`` (``smooth_step`` counts from
-    its start; a ``sinusoid`` also at its finite ``t_end``; a ``constant`` term is none);
+    its start; a ``sinusoid`` also at its finite ``t_end``; a ``constant`` term is none; a
+    waypoint kind's first waypoint time);
     and each disturbance term's finite ``t_start`` and ``t_end``, on the four controlled
     channels (x and y disturbances act on the horizontal position only, which no controller
     regulates). Every channel takes them all: the channels are coupled (e.g. the thrust's

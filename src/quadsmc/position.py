@@ -18,9 +18,10 @@ states: advanced by the integrator (or, with sampled control, by the flight comp
 discrete law).
 
 The x and y references are the scenario's ``[[reference]]`` terms on channels ``x`` and
-``y``: a circle or a figure-eight from sinusoids (a figure-eight: x at w, y at 2 w), and
-waypoints from smooth steps (the septic smooth step is the minimum-snap rest-to-rest
-segment: C^3, zero velocity, acceleration and jerk at both ends).
+``y``: a circle or a figure-eight from sinusoids (a figure-eight: x at w, y at 2 w),
+waypoints flown without stopping from ``min_snap_waypoints`` or ``min_jerk_waypoints``, and
+waypoints with a stop at each from smooth steps (the septic smooth step is the minimum-snap
+rest-to-rest segment: C^3, zero velocity, acceleration and jerk at both ends).
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ from .actuators import ALLOCATIONS, Actuators
 from .sensors import Sensors
 from .position import Position
 from .wind import Wind
-from .references import REF_CHANNELS, ReferenceTerm
+from .references import REF_CHANNELS, WAYPOINT_ORDER, ReferenceTerm, check_waypoints
 from .vehicle import MODELS, Control, Dynamics
 
 if sys.version_info >= (3, 11):
@@ -120,7 +120,11 @@ _REF_SPECS = {
     "angular_frequency": Spec("float", low=0.0),
     "phase": Spec("float"),
     "duration": Spec("float", low=0.0),
+    "waypoints": Spec("floats"),
+    "times": Spec("floats"),
 }
+#: Fields of a waypoint kind; every other field of [[reference]] belongs to the other kinds.
+_WAYPOINT_FIELDS = ("channel", "kind", "waypoints", "times")
 _DIST_SPECS = {
     "channel": Spec("str", choices=DIST_CHANNELS),
     "kind": Spec("str", choices=tuple(DisturbanceTerm.KINDS)),
@@ -239,7 +243,7 @@ class Scenario:
         init = check_section("initial", raw.get("initial", {}), INITIAL_SPECS)
         initial = tuple(init.get(k, 0.0) for k in STATE_NAMES)
 
-        reference = tuple(ReferenceTerm(**_term(f"reference.{i}", t, _REF_SPECS))
+        reference = tuple(_reference_term(f"reference.{i}", t)
                           for i, t in enumerate(_list("reference", raw.get("reference", []))))
         disturbances = tuple(
             DisturbanceTerm(**_term(f"disturbance.{i}", t, _DIST_SPECS))
@@ -341,7 +345,7 @@ class Scenario:
             "model": self.model.to_dict(),
             "controller": ctrl,
             "initial": dict(zip(STATE_NAMES, self.initial)),
-            "reference": [_clean(asdict(r)) for r in self.reference],
+            "reference": [r.to_dict() for r in self.reference],
             "disturbance": [_clean(asdict(d)) for d in self.disturbances],
             "solver": asdict(self.solver),
             "report": self.report,
@@ -383,6 +387,29 @@ def _term(name: str, raw, specs) -> dict:
         if req not in vals:
             raise ConfigError(f"{name}.{req} is missing: expected {specs[req].describe()}")
     return vals
+
+
+def _reference_term(name: str, raw) -> ReferenceTerm:
+    vals = _term(name, raw, _REF_SPECS)
+    kind = vals["kind"]
+    if kind in WAYPOINT_ORDER:
+        for req in ("waypoints", "times"):
+            if req not in vals:
+                raise ConfigError(f"{name}.{req} is missing: a {kind} needs waypoints "
+                                  "(rad or m) and times (s), lists of 2 or more numbers")
+        unused = sorted(set(vals) - set(_WAYPOINT_FIELDS))
+        if unused:
+            raise ConfigError(f"{name}.{unused[0]} is not a field of a {kind}: it takes "
+                              "channel, kind, waypoints and times only")
+    else:
+        given = [f for f in ("waypoints", "times") if f in vals]
+        if given:
+            raise ConfigError(f"{name}.{given[0]} is only used by the waypoint kinds "
+                              f"({', '.join(WAYPOINT_ORDER)}), not by kind = {kind!r}")
+    term = ReferenceTerm(**vals)
+    if term.is_waypoints:
+        check_waypoints(term, name)
+    return term
 
 
 def _divides(rate: float, dt: float) -> bool:
