@@ -18,7 +18,7 @@ from .disturbances import disturbance
 from .plant import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrusts_of
 from .references import N_REF, reference
 from .position import N_POSITION_STATE, position_loop
-from .sensors import corrupt_accelerations, corrupt_view
+from .sensors import N_ACCEL, S_ACCEL_ON, accelerometer, corrupt_accelerations, corrupt_view
 from .plant import P_G
 from .vehicle import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_KIND, E_NOISY, E_NPLANT,
                       E_POSITION,
@@ -31,10 +31,12 @@ STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 #: Length of the controller's view: the 12-entry plant view, then the controller states.
 N_VIEW = 12 + MAX_CSTATE
 #: Work space of the general (non-ideal) plant path, at these offsets: the controller's
-#: (measured) view and its derivative, rotor thrusts, rotor speeds, the true view and its
-#: derivative, the measured attitude's trig.
+#: (measured) view and its derivative, the accelerometer's reading (right after the
+#: derivative, whose last N_ACCEL entries it is for the controller), rotor thrusts, rotor
+#: speeds, the true view and its derivative, the measured attitude's trig.
 G_CV, G_CDV = 0, N_VIEW
-G_F = 2 * N_VIEW
+G_ACCEL = G_CDV + N_VIEW
+G_F = G_ACCEL + N_ACCEL
 G_W = G_F + 4
 G_TV = G_W + 4
 G_TDV = G_TV + 12
@@ -73,10 +75,11 @@ def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw,
 def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy):
     """The closed loop through the vehicle's sensors, actuators and dynamics. The controller
     sees ``cv`` = [12-entry measured view of the plant | its own states] and writes its
-    derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations;
-    disturbances and the plant see the true view ``tv``."""
+    derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations and
+    whose last N_ACCEL entries the accelerometer's reading (when modelled); disturbances
+    and the plant see the true view ``tv``."""
     cv = gw[G_CV:G_CV + N_VIEW]
-    cdv = gw[G_CDV:G_CDV + N_VIEW]
+    cdv = gw[G_CDV:G_ACCEL + N_ACCEL]
     f = gw[G_F:G_F + 4]
     w = gw[G_W:G_W + 4]
     tv = gw[G_TV:G_TV + 12]
@@ -127,6 +130,9 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         cdv[j] = tdv[j]
     if noisy:
         corrupt_accelerations(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cdv)
+    if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
+        accelerometer(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, tv, tdv, pp[P_G], gw,
+                      G_ACCEL)
     controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
@@ -274,10 +280,11 @@ def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, he
 
 @alloc_jit
 def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views, dviews, fs,
-            ws):
+            ws, accels):
     """Re-evaluate the closed loop at saved points: derivative, reference, commanded input,
-    disturbance and controller diagnostics for each row (sgn evaluated afresh), and the
-    plant's 12-entry view with its derivative and the rotor thrusts and speeds produced."""
+    disturbance and controller diagnostics for each row (sgn evaluated afresh), the plant's
+    12-entry view with its derivative, the rotor thrusts and speeds produced and the
+    accelerometer's reading (left as it is when there is no accelerometer)."""
     trig = np.zeros(4)
     cw = np.zeros(16)
     sbuf = np.zeros(8)
@@ -307,6 +314,9 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views,
             for j in range(4):
                 fs[n, j] = gw[G_F + j]
                 ws[n, j] = gw[G_W + j]
+            if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
+                for j in range(N_ACCEL):
+                    accels[n, j] = gw[G_ACCEL + j]
             if pp[E_CTRL_EVERY] > 0.0:
                 # the input applied is the held one (the controller's output at this
                 # instant would be applied only at a sample)

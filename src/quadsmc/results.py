@@ -199,9 +199,10 @@ def derive_signals(scenario, packed, t, ys) -> dict:
     dviews = np.zeros((n, 12))
     thrusts = np.zeros((n, 4))
     speeds = np.zeros((n, 4))
+    accels = np.zeros((n, 3))
     if n:
         kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
-                       refs, us, dists, diags, views, dviews, thrusts, speeds)
+                       refs, us, dists, diags, views, dviews, thrusts, speeds, accels)
     sig = {}
     # The paper-form state first (the rigid body's Euler-form view), then the plant's own
     # states where they differ, then the controller's.
@@ -215,6 +216,10 @@ def derive_signals(scenario, packed, t, ys) -> dict:
         sig[f"thrust_{j + 1}"] = thrusts[:, j]
         sig[f"rotor_speed_{j + 1}"] = speeds[:, j]
     sig["residual_rotor_speed"] = speeds[:, 1] + speeds[:, 3] - speeds[:, 0] - speeds[:, 2]
+    if scenario.sensors.accelerometer:
+        # the specific force as measured (noise and bias included), body axes, m/s^2
+        for j, axis in enumerate("xyz"):
+            sig[f"accelerometer_{axis}"] = accels[:, j]
     for i, c in enumerate(CHANNELS):
         for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
             sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]

@@ -165,6 +165,9 @@ SENSOR_SPECS = {
     "acceleration_noise": Spec("vec4", low=0.0),
     "acceleration_bias": Spec("vec4"),
     "horizontal_noise": Spec("float", low=0.0),
+    "accelerometer": Spec("bool"),
+    "accelerometer_noise": Spec("vec3", low=0.0),
+    "accelerometer_bias": Spec("vec3"),
     "rate": Spec("float", low=0.0),
 }
 
@@ -274,6 +277,7 @@ class Scenario:
             raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz is above the plant's step "
                               f"rate 1/solver.dt = {1.0 / solver.dt:g} Hz: a sensor cannot be "
                               "read more often than the plant is integrated")
+        _check_accelerometer(sensors, controller, report)
         control = _control(raw.get("control", {}), solver, sensors)
         wind = Wind(**check_section("wind", raw.get("wind", {}), WIND_SPECS))
         if not wind.calm and not any(dynamics.linear_drag):
@@ -412,6 +416,29 @@ def _control(raw: dict, solver, sensors) -> Control:
         raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz must be at least control.rate "
                           f"= {ctl.rate:g} Hz and divide 1/solver.dt = {plant_rate:g} Hz")
     return ctl
+
+
+def _check_accelerometer(sensors, controller, report) -> None:
+    """The accelerometer source needs the accelerometer model, and the model's noise and bias
+    need the model."""
+    if not sensors.accelerometer:
+        for name in ("accelerometer_noise", "accelerometer_bias"):
+            value = getattr(sensors, name)
+            if any(value):
+                raise ConfigError(f"sensors.{name} = {list(value)!r} describes the "
+                                  "accelerometer, which is off: set sensors.accelerometer = "
+                                  "true or leave it [0, 0, 0]")
+        if getattr(controller, "acceleration_source", None) == "accelerometer":
+            raise ConfigError("controller.acceleration_source = 'accelerometer' reads the "
+                              "accelerometer model, which is off: set sensors.accelerometer "
+                              "= true (its noise and bias: sensors.accelerometer_noise, "
+                              "sensors.accelerometer_bias, m/s^2 per body axis) or choose "
+                              "another source")
+        for i, src in enumerate(report.get("acceleration_sources", [])):
+            if src == "accelerometer":
+                raise ConfigError(f"report.acceleration_sources[{i}] = 'accelerometer' "
+                                  "reads the accelerometer model, which is off: set "
+                                  "sensors.accelerometer = true or remove it")
 
 
 def _actuators(raw: dict, plant: PlantParams) -> Actuators:

@@ -8,7 +8,9 @@ the engine never changes. Signatures are shared by every controller:
   algebraic loop); a controller that switches in u takes sgn() through
   :func:`quadsmc.controllers.base.held_sign`;
 * ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
-  part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations.
+  part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations
+  and, on the general path with ``sensors.accelerometer``, dy's last
+  :data:`quadsmc.sensors.N_ACCEL` entries the accelerometer's specific force.
 
 Whole arrays and offsets are passed rather than slices, because every slice costs a
 reference count in the hot loop (measured: about half the step time).

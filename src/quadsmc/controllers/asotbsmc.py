@@ -21,8 +21,9 @@ plant input is a function of the state and the measured acceleration needs no al
 See docs/derivation.md for the derivation and every option.
 
 Controller state (24): zeta (4), integral of z1 (4), u (4), k_hat (4), and the robust
-exact differentiator's two states per channel (8; frozen unless
-``acceleration_source='estimated'``).
+exact differentiator's two states per channel (8; frozen on the channels whose
+acceleration does not come from it: all but with ``acceleration_source='estimated'``, the
+altitude's with ``'accelerometer'``).
 """
 
 from __future__ import annotations
@@ -34,9 +35,10 @@ import numpy as np
 
 from .._jit import jit
 from .._schema import Spec
-from ..plant import (N_PLANT_PARAM, N_STATE, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
+from ..plant import (N_PLANT_PARAM, N_STATE, P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
                      P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
                      residual_of, thrusts_of)
+from ..sensors import N_ACCEL, vertical_acceleration
 from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
                    inputs_for_accelerations, sgn)
 
@@ -67,7 +69,7 @@ DIAG_FIELDS = ("e", "edot", "z1", "z2", "s", "sdot", "sigma", "mu", "mudot", "mu
                "accel_used", "udot", "f", "g", "fdot", "gdot")
 CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
 
-ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2}
+ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2, "accelerometer": 3}
 NORM_REGULARISATIONS = {"additive": 0, "floor": 1}
 SINGULARITY_REMEDIES = {"band": 0, "threshold": 1, "paper": 2}
 ADAPTATION_LAWS = {"paper": 0, "plestan": 1, "deadzone": 2, "leakage": 3}
@@ -150,7 +152,12 @@ class ASOTBSMC:
         Where the controller's channel acceleration x_{2i}' comes from (NOTES item 8):
         ``measured`` (the plant's true acceleration, assumption A1 read literally),
         ``nominal`` (f + g u of the design model, without Delta f + d) or ``estimated``
-        (Levant's first-order robust exact differentiator of the measured rates).
+        (Levant's first-order robust exact differentiator of the measured rates) or
+        ``accelerometer`` (what a real vehicle can measure: the altitude acceleration from
+        the accelerometer's specific force, rotated to the world frame with the measured
+        roll and pitch, gravity of the design model added back; the angular accelerations,
+        which no sensor measures, from the differentiator as ``estimated``; needs
+        ``sensors.accelerometer``, see :mod:`quadsmc.sensors`).
     norm_regularisation : str
         Regularisation of 1/||sigma||^2 in eq. (43) (NOTES item 12): ``additive``
         (1/(||sigma||^2 + norm_epsilon)) or ``floor`` (1/max(||sigma||^2, norm_epsilon)).
@@ -418,7 +425,9 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
 
     ``y``/``dy`` are the whole closed-loop state and its derivative: ``dy[6:10]`` already
     holds the plant's true channel accelerations at this instant (used when
-    acceleration_source is measured). ``trig`` = (s phi, c phi, s theta, c theta).
+    acceleration_source is measured), and with the accelerometer modelled (general path
+    only) the last N_ACCEL entries of ``dy`` hold its reading. ``trig`` = (s phi, c phi,
+    s theta, c theta) of the measured attitude.
     ``hold`` 0: evaluate sgn() here; 1: evaluate and store in ``sbuf``; 2: reuse ``sbuf``
     (sgn held over an RK4 step). ``cw`` is a 16-entry work array.
     """
@@ -452,6 +461,11 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     else:
         for i in range(4):
             cw[i] = y[ZO + Z_RED1 + i]
+    if src == 3:
+        # the altitude's is measured, through the specific force; nothing measures an
+        # angular acceleration, so those stay the differentiator's
+        o = dy.shape[0] - N_ACCEL
+        cw[3] = vertical_acceleration(dy[o], dy[o + 1], dy[o + 2], trig, cp[m + P_G])
     cw[4] = gn0
     cw[5] = gn1
     cw[6] = gn2
@@ -461,11 +475,12 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     diag[D_F + 2] = fn2
     diag[D_F + 3] = fn3
 
-    # Robust exact differentiator (Levant 1998) of the measured rates.
+    # Robust exact differentiator (Levant 1998) of the measured rates, on the channels
+    # whose acceleration comes from it.
     lam0 = cp[C_RED0]
     lam1 = cp[C_RED1]
     for i in range(4):
-        if src == 2:
+        if src == 2 or (src == 3 and i < 3):
             err = y[ZO + Z_RED0 + i] - y[6 + i]
             if hold == 2:
                 sg = sbuf[4 + i]
