@@ -58,7 +58,7 @@ def _reading(r):
 
 
 def _third_row(r):
-    """World-z row of R for the run's roll and pitch: (-s theta, s phi c theta, c phi c theta)."""
+    """World-z row of R at the run's roll and pitch: (-s th, s phi c th, c phi c th)."""
     phi, theta = r["roll"], r["pitch"]
     return np.column_stack([-np.sin(theta), np.sin(phi) * np.cos(theta),
                             np.cos(phi) * np.cos(theta)])
@@ -295,3 +295,17 @@ def test_the_settings_round_trip_through_toml(tmp_path):
     path.write_text(s.to_toml())
     back = quadsmc.load_scenario(str(path))
     assert back.sensors == s.sensors and back.controller == s.controller
+
+
+def test_every_compiled_module_keys_the_kernel_cache():
+    """The accelerometer's compiled code lives in sensors.py: an edit there (or in any
+    module with compiled functions) must invalidate numba's cache of the kernel, which
+    numba itself checks only against the kernel's own file."""
+    from pathlib import Path
+
+    from quadsmc import _jit
+
+    here = Path(_jit.__file__).parent
+    covered = {p for pattern in _jit.COMPILED_SOURCES for p in here.glob(pattern)}
+    compiled = {p for p in here.rglob("*.py") if "_jit import" in p.read_text()}
+    assert compiled <= covered, sorted(str(p.relative_to(here)) for p in compiled - covered)

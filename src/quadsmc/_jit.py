@@ -22,8 +22,15 @@ COMPILED_SOURCES = (
     "plant.py",
     "references.py",
     "disturbances.py",
+    "actuators.py",
+    "rigid_body.py",
+    "sensors.py",
+    "wind.py",
+    "position.py",
+    "vehicle.py",
     "controllers/*.py",
     "kernel.py",
+    "interop.py",
 )
 
 

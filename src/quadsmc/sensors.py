@@ -174,15 +174,18 @@ def specific_force(v, dv, g, out, o):
     cth = math.cos(v[1])
     spsi = math.sin(v[2])
     cpsi = math.cos(v[2])
-    ax = -dv[10]
-    ay = -dv[11]
-    az = dv[9] + g
-    # rows of R^T are the columns of R
-    out[o] = cpsi * cth * ax + spsi * cth * ay - sth * az
-    out[o + 1] = ((cpsi * sth * sphi - spsi * cphi) * ax + (spsi * sth * sphi + cpsi * cphi) * ay
-                  + cth * sphi * az)
-    out[o + 2] = ((cpsi * sth * cphi + spsi * sphi) * ax + (spsi * sth * cphi - cpsi * sphi) * ay
-                  + cth * cphi * az)
+    # a + g e_z in the world frame (the paper's x, y flip sign into x_w, y_w)
+    wx = -dv[10]
+    wy = -dv[11]
+    wz = dv[9] + g
+    # R^T: entry j of f takes column j of R (r_ij: row i, column j)
+    out[o] = cpsi * cth * wx + spsi * cth * wy - sth * wz
+    r01 = cpsi * sth * sphi - spsi * cphi
+    r11 = spsi * sth * sphi + cpsi * cphi
+    out[o + 1] = r01 * wx + r11 * wy + cth * sphi * wz
+    r02 = cpsi * sth * cphi + spsi * sphi
+    r12 = spsi * sth * cphi - cpsi * sphi
+    out[o + 2] = r02 * wx + r12 * wy + cth * cphi * wz
 
 
 @jit
