@@ -50,27 +50,53 @@ def plant_derivative(t, x, u, pp, dtab):
 
 
 @alloc_jit
-def controller_evaluate(cid, t, x, z, cp, rtab, pp, dtab):
-    """(u (4), dz) of the controller at plant state x (12) and own state z; the plant's true
-    accelerations at (x, u) come from the plant model ``pp``, ``dtab``."""
+def _closed_loop_state(x, z):
+    """The closed-loop state y = [x (12) | z] the controllers' compiled functions read."""
     y = np.zeros(N_STATE + z.shape[0])
-    dy = np.zeros(N_STATE + z.shape[0])
     for j in range(N_STATE):
         y[j] = x[j]
     for j in range(z.shape[0]):
         y[N_STATE + j] = z[j]
-    ref = np.zeros(N_REF)
+    return y
+
+
+@alloc_jit
+def controller_input(cid, t, x, z, ref, cp):
+    """u (4) of the controller at plant state x (12), own state z and reference vector
+    ``ref`` (quadsmc.references layout)."""
+    y = _closed_loop_state(x, z)
     trig = np.zeros(4)
     u = np.zeros(4)
-    reference(t, rtab, ref)
     attitude_trig(y, trig)
     controller_output(cid, t, y, ref, trig, cp, u, 0, np.zeros(8))
-    dx = plant_derivative(t, x, u, pp, dtab)
+    return u
+
+
+@alloc_jit
+def controller_rates(cid, t, x, z, ref, cp, acc):
+    """dz of the controller at plant state x (12), own state z and reference ``ref``, for
+    the channel accelerations ``acc`` (roll'', pitch'', yaw'', z''; read only by a
+    controller whose acceleration source is ``measured``)."""
+    y = _closed_loop_state(x, z)
+    dy = np.zeros(y.shape[0])
+    trig = np.zeros(4)
+    attitude_trig(y, trig)
     for j in range(4):
-        dy[6 + j] = dx[6 + j]
+        dy[6 + j] = acc[j]
     controller_derivative(cid, t, y, ref, trig, cp, dy, np.zeros(16), 0, np.zeros(8),
                           np.zeros(MAX_DIAG))
-    return u, dy[N_STATE:]
+    return dy[N_STATE:]
+
+
+@alloc_jit
+def controller_evaluate(cid, t, x, z, cp, rtab, pp, dtab):
+    """(u (4), dz) of the controller at plant state x (12) and own state z; the plant's true
+    accelerations at (x, u) come from the plant model ``pp``, ``dtab``."""
+    ref = np.zeros(N_REF)
+    reference(t, rtab, ref)
+    u = controller_input(cid, t, x, z, ref, cp)
+    dx = plant_derivative(t, x, u, pp, dtab)
+    return u, controller_rates(cid, t, x, z, ref, cp, dx[6:10])
 
 
 def _check(scenario):
