@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-rotorpy = pytest.importorskip("rotorpy")
+pytest.importorskip("rotorpy")
 
 from rotorpy.trajectories.circular_traj import ThreeDCircularTraj  # noqa: E402
 from rotorpy.trajectories.hover_traj import HoverTraj  # noqa: E402
@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from quadsmc import ConfigError  # noqa: E402
 from quadsmc.disturbances import pack_disturbances  # noqa: E402
 from quadsmc.interop import controller_rates, plant_derivative  # noqa: E402
+from quadsmc.plant import CHANNELS  # noqa: E402
 from quadsmc.rotorpy_adapter import RotorPyController, fly, require_rotorpy  # noqa: E402
 from quadsmc.rotorpy_frames import (euler_state, hover_state, motor_speeds,  # noqa: E402
                                     plant_params_from_rotorpy, reference_vector)
@@ -109,9 +110,10 @@ def test_first_step_is_the_compiled_derivative_at_the_first_call():
     z0 = np.array(list(ctrl.states.values()))[:n]
     x = euler_state(state)
     ref = reference_vector(flat)  # the command filters start at 0, as ref[0:8]
-    u = z0[8:12]  # asotbsmc's integrated control is its output
+    u = np.array([ctrl.states[f"u_{c}"] for c in CHANNELS])  # the integrated control
     acc = plant_derivative(0.0, x, u, ctrl.model.pack(), pack_disturbances([]))[6:10]
-    dz = controller_rates(0, 0.0, x, z0, ref, ctrl.controller.pack(ctrl.model), acc)
+    dz = controller_rates(ctrl.controller.kernel_id, 0.0, x, z0, ref,
+                          ctrl.controller.pack(ctrl.model), acc)
     ctrl.update(0.01, state, flat)
     np.testing.assert_allclose(np.array(list(ctrl.states.values()))[:n], z0 + 0.01 * dz,
                                rtol=1e-12, atol=1e-15)

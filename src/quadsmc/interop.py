@@ -14,6 +14,9 @@ linearises the very model quadsmc integrates.
 
 Only the ideal paper plant (``[dynamics] model = "paper"`` without actuators, sensors,
 sampling or wind) is exported: the realistic options live in the engine's kernel.
+:func:`controller_input` and :func:`controller_rates` evaluate a controller's output and
+state derivative at a reference and channel accelerations the caller gives (the RotorPy
+adapter, :mod:`quadsmc.rotorpy_adapter`, takes both from RotorPy).
 
 Examples
 --------
@@ -156,4 +159,5 @@ def closed_loop(scenario):
     return sys, pack(scenario).y0
 
 
-__all__ = ["closed_loop", "controller_system", "plant_system"]
+__all__ = ["closed_loop", "controller_input", "controller_rates", "controller_system",
+           "plant_system"]
