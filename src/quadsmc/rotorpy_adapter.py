@@ -48,9 +48,11 @@ from .controllers import CONTROLLERS
 from .disturbances import pack_disturbances
 from .interop import controller_input, controller_rates, plant_derivative
 from .position import N_POSITION_STATE, POSITION_STATE_NAMES, Position, position_loop
-from .rotorpy_frames import (ROTORPY_GRAVITY, attitude_quaternion, check_quad_params,
-                             euler_state, hover_state, motor_speeds, plant_params_from_rotorpy,
-                             reference_vector, wrap_angle, wrench_matrix)
+from .rotorpy_frames import (REF_OFFSET, ROTORPY_GRAVITY, attitude_quaternion,
+                             check_quad_params, euler_state, hover_state, motor_speeds,
+                             plant_params_from_rotorpy, reference_vector, wrap_angle,
+                             wrench_matrix)
+from .scenario import POSITION_SPECS
 
 #: How the controller's channel accelerations (roll'', pitch'', yaw'', z'') are obtained:
 #: ``model``, the design model's f + g u at the measured state and the command (what
@@ -83,7 +85,18 @@ ROTORPY_VEHICLES = {"hummingbird": "rotorpy.vehicles.hummingbird_params",
 
 
 def require_rotorpy():
-    """Import and return the ``rotorpy`` package, or raise ImportError saying how to get it."""
+    """Import RotorPy.
+
+    Returns
+    -------
+    module
+        The ``rotorpy`` package.
+
+    Raises
+    ------
+    ImportError
+        When it is not installed; the message says ``pip install rotorpy``.
+    """
     try:
         import rotorpy
     except ImportError as exc:
@@ -93,7 +106,19 @@ def require_rotorpy():
 
 
 def rotorpy_quad_params(name: str) -> dict:
-    """RotorPy's ``quad_params`` of a named vehicle (``hummingbird`` or ``crazyflie``)."""
+    """RotorPy's parameters of a named vehicle.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`ROTORPY_VEHICLES`: ``hummingbird`` or ``crazyflie``.
+
+    Returns
+    -------
+    dict
+        RotorPy's ``quad_params`` (SI units; the entries used:
+        :data:`quadsmc.rotorpy_frames.REQUIRED_PARAMS`).
+    """
     if name not in ROTORPY_VEHICLES:
         raise ValueError(f"unknown RotorPy vehicle {name!r}: known are "
                          f"{', '.join(ROTORPY_VEHICLES)} (or pass a quad_params dict)")
@@ -116,6 +141,11 @@ def make_controller(controller="asotbsmc", gains=None, tuning="paper"):
         Fields to replace last, validated as a scenario's ``[controller]`` table is.
     tuning : str
         A key of :data:`TUNINGS`.
+
+    Returns
+    -------
+    controller instance
+        A frozen dataclass of :mod:`quadsmc.controllers`.
     """
     _check_tuning(tuning)
     if isinstance(controller, str):
@@ -134,13 +164,25 @@ def make_controller(controller="asotbsmc", gains=None, tuning="paper"):
 
 
 def make_position(position=None, tuning="paper") -> Position:
-    """The enabled position loop: a :class:`quadsmc.position.Position` as given, or the
-    ``tuning``'s loop with the fields of the dict ``position`` replaced (validated)."""
+    """The enabled position loop.
+
+    Parameters
+    ----------
+    position : Position or dict, optional
+        A :class:`quadsmc.position.Position`, taken as given, or fields replacing the
+        ``tuning``'s (``proportional`` 1/s^2, ``derivative`` 1/s, ``filter_bandwidth``
+        rad/s, ``max_tilt`` rad), validated as a scenario's ``[position]`` table.
+    tuning : str
+        A key of :data:`TUNINGS`.
+
+    Returns
+    -------
+    Position
+        With ``enabled`` true.
+    """
     _check_tuning(tuning)
     if isinstance(position, Position):
         return replace(position, enabled=True)
-    from .scenario import POSITION_SPECS
-
     fields = dict(TUNINGS[tuning]["position"]) | dict(position or {})
     return Position(**(check_section("position", fields, POSITION_SPECS) | {"enabled": True}))
 
@@ -282,7 +324,8 @@ class RotorPyController:
         ref = reference_vector(flat_output)
         # The measured yaw is taken on the reference's branch, so a heading that winds past
         # +/- pi is an error of a few rad, not of 2 pi.
-        x[2] = ref[8] + wrap_angle(x[2] - ref[8])
+        yaw = REF_OFFSET["yaw"]
+        x[2] = ref[yaw] + wrap_angle(x[2] - ref[yaw])
         if self._t is None or t < self._t:
             self._start(t, x, ref)
         elif t > self._t:
@@ -305,7 +348,8 @@ class RotorPyController:
         thrusts, speeds = motor_speeds(u, self.quad_params, self._allocation)
         return {"cmd_motor_speeds": speeds, "cmd_motor_thrusts": thrusts,
                 "cmd_thrust": float(u[3]), "cmd_moment": u[0:3].copy(),
-                "cmd_q": attitude_quaternion(ref[0], ref[4], ref[8])}
+                "cmd_q": attitude_quaternion(ref[REF_OFFSET["roll"]], ref[REF_OFFSET["pitch"]],
+                                             ref[yaw])}
 
     def _start(self, t, x, ref):
         # The filters start at rest at level flight, as the engine starts them.

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from .params import PlantParams
-from .references import N_REF
+from .references import N_REF, REF_CHANNELS
 from .rigid_body import euler_view, rigid_state_from_euler
 
 #: RotorPy's gravity: its Multirotor hard-codes g = 9.81 m/s^2.
@@ -44,6 +44,9 @@ REQUIRED_PARAMS = {
 
 #: Flat-output entries the reference is built from (RotorPy's trajectory interface).
 REQUIRED_FLAT = ("x", "x_dot", "x_ddot", "x_dddot", "yaw", "yaw_dot")
+
+#: Where each channel's value (then its three derivatives) sits in the reference vector.
+REF_OFFSET = {c: 4 * i for i, c in enumerate(REF_CHANNELS)}
 
 
 def _param(quad_params, key):
@@ -122,11 +125,22 @@ def plant_params_from_rotorpy(quad_params, gravity: float = ROTORPY_GRAVITY) -> 
 
 
 def wrench_matrix(quad_params) -> np.ndarray:
-    """RotorPy's map from rotor thrusts (N) to (T (N), M_x, M_y, M_z (N m)), 4 x 4.
+    """RotorPy's map from rotor thrusts to the collective thrust and body moments.
 
     Built as RotorPy's Multirotor builds its ``f_to_TM``: thrust along body z at each hub r
     gives the moment r x (0, 0, f) = (r_y f, -r_x f, 0), and each rotor's reaction moment
     is ``rotor_directions`` * (k_m / k_eta) f about body z.
+
+    Parameters
+    ----------
+    quad_params : dict
+        RotorPy vehicle parameters (``rotor_pos`` in m, ``rotor_directions``, ``k_eta``,
+        ``k_m``).
+
+    Returns
+    -------
+    ndarray, shape (4, 4)
+        Rows (T in N, M_x, M_y, M_z in N m) per column of rotor thrust (N).
     """
     check_quad_params(quad_params)
     hubs = np.array([np.asarray(r, float) for r in quad_params["rotor_pos"].values()])
@@ -163,13 +177,19 @@ def motor_speeds(u, quad_params, allocation=None) -> tuple:
 
 
 def rigid_state(state) -> np.ndarray:
-    """quadsmc's rigid-body state (13, scalar-first quaternion) of a RotorPy state dict.
+    """quadsmc's rigid-body state (:data:`quadsmc.rigid_body.RB_STATE_NAMES`) of a RotorPy
+    state.
 
     Parameters
     ----------
     state : dict
         ``x`` (m), ``v`` (m/s) in RotorPy's world frame, ``q`` = [i, j, k, w] (body to
         world), ``w`` (rad/s, body frame).
+
+    Returns
+    -------
+    ndarray of 13 float
+        Position, velocity, scalar-first quaternion, body rates.
     """
     q = np.asarray(state["q"], float)
     return np.concatenate([np.asarray(state["x"], float), np.asarray(state["v"], float),
@@ -178,6 +198,11 @@ def rigid_state(state) -> np.ndarray:
 
 def euler_state(state) -> np.ndarray:
     """The controllers' 12-entry view (:data:`quadsmc.plant.STATE_NAMES`) of a RotorPy state.
+
+    Parameters
+    ----------
+    state : dict
+        As for :func:`rigid_state`.
 
     Returns
     -------
@@ -199,8 +224,20 @@ def euler_state(state) -> np.ndarray:
 
 
 def rotorpy_state(x12, rotor_speeds) -> dict:
-    """A RotorPy state dict whose view is the 12-entry ``x12`` (the inverse of
-    :func:`euler_state`), with the given rotor speeds (rad/s) and no wind."""
+    """A RotorPy state dict whose view is ``x12`` (the inverse of :func:`euler_state`).
+
+    Parameters
+    ----------
+    x12 : array_like of 12 float
+        The view: roll, pitch, yaw (rad), altitude, x, y (m, paper axes), their rates.
+    rotor_speeds : float or array_like of 4 float
+        rad/s.
+
+    Returns
+    -------
+    dict
+        ``x``, ``v``, ``q`` ([i, j, k, w]), ``w``, ``wind`` (zero), ``rotor_speeds``.
+    """
     xs = rigid_state_from_euler(x12)
     return {"x": xs[0:3], "v": xs[3:6], "q": np.array([xs[7], xs[8], xs[9], xs[6]]),
             "w": xs[10:13], "wind": np.zeros(3),
@@ -209,9 +246,25 @@ def rotorpy_state(x12, rotor_speeds) -> dict:
 
 def hover_state(quad_params, position=(0.0, 0.0, 0.0), roll=0.0, pitch=0.0, yaw=0.0,
                 gravity: float = ROTORPY_GRAVITY) -> dict:
-    """A RotorPy initial state at rest at ``position`` (m, RotorPy's world frame) with the
-    given Euler angles (rad) and every rotor at the speed that holds hover,
-    sqrt(m g / (4 k_eta)) rad/s (RotorPy's default initial speeds are a Crazyflie's)."""
+    """A RotorPy initial state at rest, every rotor at the speed that holds hover.
+
+    Parameters
+    ----------
+    quad_params : dict
+        RotorPy vehicle parameters (``mass`` in kg, ``k_eta`` in N/(rad/s)^2).
+    position : array_like of 3 float
+        m, RotorPy's world frame.
+    roll, pitch, yaw : float
+        Z-Y-X Euler angles, rad.
+    gravity : float
+        m/s^2.
+
+    Returns
+    -------
+    dict
+        A RotorPy state with rotor speeds sqrt(m g / (4 k_eta)) rad/s (RotorPy's default
+        initial speeds are a Crazyflie's, far too fast for a hummingbird).
+    """
     check_quad_params(quad_params)
     x12 = np.zeros(12)
     x12[0:3] = roll, pitch, yaw
@@ -223,12 +276,21 @@ def hover_state(quad_params, position=(0.0, 0.0, 0.0), roll=0.0, pitch=0.0, yaw=
 
 
 def reference_vector(flat_output) -> np.ndarray:
-    """quadsmc's reference vector (:data:`quadsmc.references.N_REF` = 24: value and three
-    derivatives per channel) of a RotorPy flat output.
+    """quadsmc's reference vector of a RotorPy flat output.
 
-    Altitude is ``x[2]``; the paper's x and y are ``-x[0]`` and ``-x[1]``; yaw is ``yaw``
-    with ``yaw_dot``, ``yaw_ddot`` (0 where the trajectory gives none) and a zero third
-    derivative. Roll and pitch (entries 0..7) are left 0: the position loop writes them.
+    Parameters
+    ----------
+    flat_output : dict
+        ``x``, ``x_dot``, ``x_ddot``, ``x_dddot`` (m, m/s, m/s^2, m/s^3, RotorPy's world
+        frame), ``yaw`` (rad), ``yaw_dot`` (rad/s), optional ``yaw_ddot`` (rad/s^2).
+
+    Returns
+    -------
+    ndarray of :data:`quadsmc.references.N_REF` float
+        Value and three derivatives per channel (layout :data:`REF_OFFSET`). Altitude is
+        ``x[2]``; the paper's x and y are ``-x[0]`` and ``-x[1]``; yaw is ``yaw`` with its
+        rate, acceleration (0 where the trajectory gives none) and a zero jerk. Roll and
+        pitch are left 0: the position loop writes them.
     """
     missing = [k for k in REQUIRED_FLAT if k not in flat_output]
     if missing:
@@ -237,17 +299,28 @@ def reference_vector(flat_output) -> np.ndarray:
     ref = np.zeros(N_REF)
     derivs = [np.asarray(flat_output[k], float) for k in ("x", "x_dot", "x_ddot", "x_dddot")]
     for k, d in enumerate(derivs):
-        ref[12 + k] = d[2]
-        ref[16 + k] = -d[0]
-        ref[20 + k] = -d[1]
-    ref[8] = float(flat_output["yaw"])
-    ref[9] = float(flat_output["yaw_dot"])
-    ref[10] = float(flat_output.get("yaw_ddot", 0.0))
+        ref[REF_OFFSET["altitude"] + k] = d[2]
+        ref[REF_OFFSET["x"] + k] = -d[0]
+        ref[REF_OFFSET["y"] + k] = -d[1]
+    yaw = REF_OFFSET["yaw"]
+    ref[yaw] = float(flat_output["yaw"])
+    ref[yaw + 1] = float(flat_output["yaw_dot"])
+    ref[yaw + 2] = float(flat_output.get("yaw_ddot", 0.0))
     return ref
 
 
 def attitude_quaternion(roll, pitch, yaw) -> np.ndarray:
-    """Scalar-last quaternion [i, j, k, w] of Z-Y-X Euler angles (rad), RotorPy's layout."""
+    """RotorPy's scalar-last quaternion [i, j, k, w] of Z-Y-X Euler angles.
+
+    Parameters
+    ----------
+    roll, pitch, yaw : float
+        rad.
+
+    Returns
+    -------
+    ndarray of 4 float
+    """
     x12 = np.zeros(12)
     x12[0:3] = roll, pitch, yaw
     q = rigid_state_from_euler(x12)[6:10]
@@ -255,10 +328,10 @@ def attitude_quaternion(roll, pitch, yaw) -> np.ndarray:
 
 
 def wrap_angle(a: float) -> float:
-    """a wrapped into [-pi, pi), rad."""
+    """The angle ``a`` (rad) wrapped into [-pi, pi), rad."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-__all__ = ["REQUIRED_PARAMS", "ROTORPY_GRAVITY", "attitude_quaternion", "check_quad_params",
-           "euler_state", "hover_state", "motor_speeds", "plant_params_from_rotorpy",
+__all__ = ["REF_OFFSET", "REQUIRED_PARAMS", "ROTORPY_GRAVITY", "attitude_quaternion",
+           "check_quad_params", "euler_state", "hover_state", "motor_speeds", "plant_params_from_rotorpy",
            "reference_vector", "rigid_state", "rotorpy_state", "wrap_angle", "wrench_matrix"]
