@@ -64,6 +64,7 @@ nav:
   - Guides:
       - Comparing controllers: comparison.md
       - Realistic flight: realistic.md
+      - RotorPy adapter: rotorpy.md
       - Performance: performance.md
   - API reference:
       - quadsmc: api/index.md
