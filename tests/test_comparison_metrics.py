@@ -191,3 +191,17 @@ def test_fallbacks_without_udot_or_sliding_variable(short_paper):
     m2 = channel_metrics(dataclasses.replace(short_paper, signals=sig2))
     assert m2["pitch"]["reaching_time"] == 0.0
     assert m2["roll"]["reaching_time"] == channel_metrics(short_paper)["roll"]["reaching_time"]
+
+
+@pytest.mark.parametrize("n, nperseg", [(1000, 128), (1001, 127), (4001, 500), (64, 64)])
+def test_welch_psd_is_scipys_welch(n, nperseg):
+    from scipy.signal import welch
+
+    from quadsmc.metrics import welch_psd
+
+    u = np.random.default_rng(n).standard_normal(n) + np.linspace(0.0, 3.0, n)
+    f, p = welch_psd(u, 500.0, nperseg)
+    f2, p2 = welch(u, 500.0, window="hann", nperseg=nperseg, detrend="constant",
+                   scaling="density")
+    np.testing.assert_array_equal(f, f2)
+    np.testing.assert_allclose(p, p2, rtol=1e-10, atol=1e-14 * p2.max())

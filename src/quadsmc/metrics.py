@@ -177,6 +177,48 @@ class HFPower(NamedTuple):
     fraction: float
 
 
+def welch_psd(u, fs, nperseg):
+    """One-sided power spectral density by Welch's method, as ``scipy.signal.welch(u, fs,
+    window="hann", nperseg=nperseg, detrend="constant", scaling="density")`` computes it
+    (periodic Hann window, segments overlapping by half, each detrended by its mean, the
+    incomplete last segment dropped), with every segment in one FFT call: scipy's loop over
+    segments cost most of a Monte Carlo study's metrics.
+
+    Parameters
+    ----------
+    u : ndarray
+        The signal, at least ``nperseg`` samples.
+    fs : float
+        Sampling frequency, Hz.
+    nperseg : int
+        Samples per segment, at least 2.
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        Frequencies (Hz) and the density ((unit of u)^2 / Hz).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from scipy.signal import welch
+    >>> u = np.random.default_rng(0).standard_normal(1000)
+    >>> f, p = welch_psd(u, 100.0, 128)
+    >>> f2, p2 = welch(u, 100.0, window="hann", nperseg=128, detrend="constant")
+    >>> bool(np.allclose(p, p2, rtol=1e-12, atol=0.0)), bool(np.array_equal(f, f2))
+    (True, True)
+    """
+    step = nperseg - nperseg // 2
+    segs = np.lib.stride_tricks.sliding_window_view(u, nperseg)[::step]
+    segs = segs - segs.mean(axis=1, keepdims=True)
+    win = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)
+    spec = np.abs(np.fft.rfft(segs * win, axis=1)) ** 2 / (fs * float(np.sum(win * win)))
+    psd = spec.mean(axis=0)
+    # one-sided: every bin but DC (and Nyquist, for an even segment) counts twice
+    psd[1:(nperseg + 1) // 2] *= 2.0
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), psd
+
+
 def hf_power(t, u, cutoff_hz=HF_CUTOFF_HZ, nperseg=None) -> HFPower:
     """Power of a control signal above ``cutoff_hz``, from Welch's method.
 
@@ -216,8 +258,6 @@ def hf_power(t, u, cutoff_hz=HF_CUTOFF_HZ, nperseg=None) -> HFPower:
     >>> round(p.power, 4), round(p.fraction, 4)          # 0.1^2 / 2 and 0.01 / 1.01
     (0.005, 0.0099)
     """
-    from scipy.signal import welch
-
     t = np.asarray(t, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     fs = 1.0 / _uniform_step(t)
@@ -226,8 +266,7 @@ def hf_power(t, u, cutoff_hz=HF_CUTOFF_HZ, nperseg=None) -> HFPower:
     if nperseg is None:
         nperseg = int(round(WELCH_SEGMENT_S * fs))
     nperseg = max(2, min(int(nperseg), u.size))
-    f, psd = welch(u, fs=fs, window="hann", nperseg=nperseg, detrend="constant",
-                   scaling="density")
+    f, psd = welch_psd(u, fs, nperseg)
     df = float(f[1] - f[0])
     power = float(np.sum(psd[f > cutoff_hz]) * df)
     # The total is the variance over the whole window, not the spectrum's sum: with 1 Hz
