@@ -11,7 +11,42 @@ from dataclasses import dataclass, replace
 
 
 class ConfigError(ValueError):
-    """Invalid configuration; the message names the field, the value and the allowed range."""
+    """Invalid configuration; the message names the field, the value and the allowed range.
+
+    Every configuration (scenario files, ``--set`` overrides, gains files, command-line
+    options) is validated before any work, and the first problem raises this error.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong: the field, the value given and what is allowed.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> try:
+    ...     quadsmc.load_scenario("paper", ["solver.dt=-1"])
+    ... except quadsmc.ConfigError as exc:
+    ...     print(exc)
+    solver.dt = -1 is outside the allowed range: a number in (0, inf)
+    """
+
+    def __init__(self, message: str):
+        super().__init__(message)
+
+
+class UnknownKeywordError(ConfigError, TypeError):
+    """An unknown keyword argument naming a configuration field: a `ConfigError` (an unknown
+    field, like any other) and a TypeError (an unexpected keyword, like any other call)."""
+
+
+def check_keywords(where: str, given, allowed) -> None:
+    """Raise `UnknownKeywordError` naming the first of ``given`` not in ``allowed`` and
+    listing the allowed names; ``where`` names the call (``Scenario.replace_controller``)."""
+    unknown = [k for k in given if k not in allowed]
+    if unknown:
+        raise UnknownKeywordError(f"{where}() got an unexpected keyword argument "
+                                  f"{unknown[0]!r}: allowed are {', '.join(allowed)}")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import tomli_w
 
-from ._schema import ConfigError, Spec, check, check_section
+from ._schema import ConfigError, Spec, check, check_keywords, check_section
 from .controllers import CONTROLLERS
 from .disturbances import DIST_CHANNELS, DisturbanceTerm
 from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
@@ -315,6 +315,8 @@ class Scenario:
 
     def replace_controller(self, **changes) -> "Scenario":
         """Same scenario with controller fields changed (validated again)."""
+        check_keywords("Scenario.replace_controller", changes,
+                       ("kind",) + tuple(type(self.controller).specs))
         raw = copy.deepcopy(self.source)
         raw.setdefault("controller", {}).update(changes)
         return Scenario.from_dict(raw)
