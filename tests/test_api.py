@@ -16,7 +16,8 @@ count as parameters):
    without the stars); an entry may name several parameters (``a, b : float``).
 2. **Units.** Every parameter whose default is an int or a float (a bool is neither) or whose
    annotation names ``int`` or ``float`` has a unit in its entry's description: one of
-   `UNITS` as a whole word (not inside a longer word), outside ````code```` spans. Numbers
+   `UNITS` as a whole word (not inside a longer word nor a possessive's "s"), outside
+   ````code```` spans. Numbers
    that are no physical quantity say ``dimensionless`` (a ratio, a weight) or ``no unit`` (a
    seed, an index); a unit relative to another quantity says ``unit of ...`` (e.g. "unit of
    the varied field").
@@ -52,8 +53,8 @@ UNITS = (
     "dimensionless", "no unit", "unit of",
     "samples", "runs", "trials", "steps", "px", "frames", "dpi",
 )
-_UNIT_RE = re.compile(r"(?<![\w/^])(?:" + "|".join(
-    re.escape(u) for u in sorted(UNITS, key=len, reverse=True)) + r")(?![\w/^])")
+_UNIT_RE = re.compile(r"(?<![\w/^'\u2019-])(?:" + "|".join(
+    re.escape(u) for u in sorted(UNITS, key=len, reverse=True)) + r")(?![\w/^'\u2019-])")
 _CODE_SPAN = re.compile(r"``.*?``", re.S)
 
 BAD_KEYWORD = "definitely_not_a_parameter"

@@ -58,7 +58,21 @@ EQUAL_RATIO = 1.1
 
 
 def controller_names() -> tuple:
-    """Every comparison entry: the proposed controller, its ablations, the baselines."""
+    """Every comparison entry: the proposed controller, its ablations, the baselines.
+
+    Returns
+    -------
+    tuple of str
+        ``asotbsmc``, then the keys of `ABLATIONS`, then `BASELINES`: what `compare` and
+        ``quadsmc compare --controllers`` accept.
+
+    Examples
+    --------
+    >>> from quadsmc.comparison import controller_names
+    >>> names = controller_names()
+    >>> len(names), names[0], names[-1]
+    (13, 'asotbsmc', 'adaptive_smc')
+    """
     return (PROPOSED,) + tuple(ABLATIONS) + BASELINES
 
 
@@ -137,7 +151,40 @@ def parse_sweep(text):
 
 @dataclass
 class Comparison:
-    """Results of one comparison: ``results[(name, sweep_value)]`` and the metrics table."""
+    """Results of one comparison: ``results[(name, sweep_value)]`` and the metrics table.
+
+    Made by `compare`; ``result(name, value=None)`` returns one run.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The compared scenario (every step saved).
+    names : tuple of str
+        The comparison entries, in order.
+    sweep : (str, tuple of str) or None
+        The swept field and its values (as text), or None.
+    window : (float, float)
+        Metrics window, s.
+    results : dict
+        ``(name, sweep value or None)`` -> `quadsmc.Result`.
+    sources : dict
+        Entry name -> where its gains came from (scenario, gains file, shipped tuned gains,
+        defaults).
+    rows : list of dict
+        One row per run: ``controller``, ``sweep_value``, ``status``, ``message``,
+        ``gains`` and, for a run that finished, every metric of
+        `quadsmc.metrics.flat_metrics` (``"roll.rmse"``, ...).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.comparison import compare
+    >>> comp = compare(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]), ["pid"])
+    >>> comp.names, comp.window, comp.sources["pid"]
+    (('pid',), (0.0, 0.5), 'tuned (shipped with quadsmc)')
+    >>> comp.result("pid").status, comp.rows[0]["controller"]
+    ('ok', 'pid')
+    """
 
     scenario: object
     names: tuple
@@ -148,6 +195,7 @@ class Comparison:
     rows: list = field(default_factory=list)
 
     def result(self, name, value=None):
+        """The `quadsmc.Result` of entry ``name`` (at sweep value ``value``, as text)."""
         return self.results[(name, value)]
 
 
@@ -157,6 +205,8 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
     Parameters
     ----------
     scenario : Scenario
+        The scenario every controller runs (its own controller is replaced; it is rerun
+        with every step saved).
     names : sequence of str, optional
         Comparison entries (`controller_names`).
     gains : dict, optional
@@ -165,11 +215,36 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
         A scenario field and the values it takes (one run per controller and value).
     window : (float, float), optional
         Metrics window, s (default: the scenario's ``report.metrics_window`` or the run).
+    log : callable, optional
+        Called with one line of progress per batch of runs (e.g. ``print``).
 
     Returns
     -------
     Comparison
         Every validation happens before the first simulation.
+
+    Raises
+    ------
+    ConfigError
+        An unknown controller name, a bad swept field or value, or a window outside the
+        run.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.comparison import compare
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
+    >>> comp = compare(s, ["asotbsmc", "pid"], log=print)
+    simulating asotbsmc (1 run, one batch)
+    simulating pid (1 run, one batch)
+    >>> [(r["controller"], r["status"], round(r["roll.rmse"], 4)) for r in comp.rows]
+    [('asotbsmc', 'ok', 0.0724), ('pid', 'ok', 0.0437)]
+
+    A sweep runs each controller at each value of one scenario field:
+
+    >>> comp = compare(s, ["pid"], sweep=("initial.roll", ["0.05", "0.2"]))
+    >>> [(r["sweep_value"], r["roll.max_abs_error"]) for r in comp.rows]
+    [('0.05', 0.05), ('0.2', 0.2)]
     """
     names = tuple(names or controller_names())
     # Every step saved: chattering metrics (total variation, power above the cut-off, sign

@@ -178,6 +178,34 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     All scenarios must share the controller kind and solver settings; plant, controller
     gains, reference, disturbances and initial state may differ. ``save_every`` overrides
     the output decimation (use ``solver.n_steps`` to keep only the first and last state).
+
+    Parameters
+    ----------
+    scenarios : iterable of Scenario
+        The runs, with one controller kind and equal ``solver`` settings (``method``
+        ``rk4``).
+    save_every : int, optional
+        Keep every k-th RK4 step, steps; default each scenario's ``solver.save_every``.
+
+    Returns
+    -------
+    list of Result
+        One per scenario, in order (empty for no scenario).
+
+    Raises
+    ------
+    ValueError
+        Mixed controller kinds or solver settings, or a scipy ``solver.method``.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> runs = quadsmc.simulate_batch([s, s.with_overrides(["initial.roll=0.2"])])
+    >>> [(r.status, round(float(r["roll"][0]), 2)) for r in runs]
+    [('ok', 0.1), ('ok', 0.2)]
+    >>> quadsmc.simulate_batch([s], save_every=s.solver.n_steps)[0].t.tolist()
+    [0.0, 0.5]
     """
     scenarios = list(scenarios)
     if not scenarios:

@@ -97,7 +97,9 @@ def tracking_metrics(t, y, r, u, udot=None, settling_fraction=0.02, settling_flo
         Its time derivative, for ``control_rate_tv``.
     settling_fraction, settling_floor : float
         The settling band is ``max(settling_fraction * scale, settling_floor)`` with
-        ``scale`` the larger of the reference's range and the initial |error|.
+        ``scale`` the larger of the reference's range and the initial |error|:
+        ``settling_fraction`` dimensionless, ``settling_floor`` in the unit of ``y`` (rad
+        or m).
 
     Returns
     -------
@@ -257,8 +259,8 @@ def sign_changes_per_s(t, udot, rel_tol=SIGN_REL_TOL, abs_tol=0.0) -> float:
     udot : array_like
         du/dt (unit of u per s).
     rel_tol : float
-        Tolerance relative to the window's max |udot| (default `SIGN_REL_TOL`, 1e-9:
-        far below any real excursion, far above rounding).
+        Tolerance relative to the window's max |udot|, dimensionless (default
+        `SIGN_REL_TOL`, 1e-9: far below any real excursion, far above rounding).
     abs_tol : float
         Absolute tolerance, unit of udot (default 0). `channel_metrics` sets it to
         rounding level of a finite-difference derivative.
@@ -312,7 +314,8 @@ def reaching_times(t, sliding, transients, band=None, *, rel_band=REACHING_REL_B
         excursion, floored (`REACHING_FLOOR`) above the discretisation chattering of a
         sliding variable held on its surface.
     rel_band, band_floor : float
-        The default band's parts (`REACHING_REL_BAND`, `REACHING_FLOOR`).
+        The default band's parts (`REACHING_REL_BAND`, `REACHING_FLOOR`): ``rel_band``
+        dimensionless, ``band_floor`` in the unit of ``sliding``.
 
     Returns
     -------
@@ -454,7 +457,28 @@ def min_rotor_thrust(result, window=None) -> float:
 
 def vehicle_metrics(result, window=None) -> dict:
     """``{"peak_rotor_thrust": N, "min_rotor_thrust": N}`` over ``window`` (whole run by
-    default), the extremes over the four rotors and the saved times."""
+    default), the extremes over the four rotors and the saved times.
+
+    Parameters
+    ----------
+    result : Result
+        A run (its ``thrust_1`` ... ``thrust_4`` signals).
+    window : (float, float), optional
+        ``(t0, t1)``, s; the whole run by default.
+
+    Returns
+    -------
+    dict
+        ``peak_rotor_thrust`` and ``min_rotor_thrust``, N (`VEHICLE_METRICS`).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.metrics import vehicle_metrics
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=2"]))
+    >>> {k: round(v, 3) for k, v in vehicle_metrics(r, (0.0, 2.0)).items()}
+    {'peak_rotor_thrust': 1.654, 'min_rotor_thrust': 1.531}
+    """
     f = _rotor_thrusts(result, window)
     return {"peak_rotor_thrust": float(f.max()), "min_rotor_thrust": float(f.min())}
 
@@ -475,8 +499,7 @@ def position_metrics(result, window=None):
 def channel_metrics(result, window=None) -> dict:
     """``{channel: {metric: value}}`` for roll, pitch, yaw and altitude over ``window``.
 
-    ``window`` is ``(t0, t1)`` in s; the whole run by default. Each channel has the keys of
-    `METRICS`: those of `tracking_metrics` and
+    Each channel has the keys of `METRICS`: those of `tracking_metrics` and
 
     ``hf_power``, ``hf_power_fraction``
         `hf_power` of the channel's input above `HF_CUTOFF_HZ`, (N m)^2 or N^2.
@@ -491,6 +514,33 @@ def channel_metrics(result, window=None) -> dict:
         at the next transient has no finite worst case; a transient just before the
         window's end can give NaN too), when there is no transient in the window, or when
         the controller has no sliding variable.
+
+    Parameters
+    ----------
+    result : Result
+        A run (`quadsmc.simulate`).
+    window : (float, float), optional
+        ``(t0, t1)``, s, with at least two saved samples; the whole run by default.
+
+    Returns
+    -------
+    dict of str -> dict of str -> float
+        Channel -> metric -> value, in the units given above and in `tracking_metrics`.
+
+    Raises
+    ------
+    ValueError
+        A window with ``t0 >= t1`` or fewer than two samples.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=2"]))
+    >>> m = quadsmc.channel_metrics(r, (0.0, 2.0))
+    >>> list(m)
+    ['roll', 'pitch', 'yaw', 'altitude']
+    >>> m["roll"]["max_abs_error"], round(m["roll"]["rmse"], 4)   # from roll(0) = 0.1 rad
+    (0.1, 0.0531)
     """
     t = result.t
     window = window or (float(t[0]), float(t[-1]))
@@ -525,7 +575,30 @@ def channel_metrics(result, window=None) -> dict:
 
 def flat_metrics(result, window=None) -> dict:
     """Every channel and vehicle metric of ``result`` as one flat row:
-    ``{"altitude.rmse": ..., "vehicle.peak_rotor_thrust": ...}`` (tables, Parquet)."""
+    ``{"altitude.rmse": ..., "vehicle.peak_rotor_thrust": ...}`` (tables, Parquet).
+
+    Parameters
+    ----------
+    result : Result
+        A run.
+    window : (float, float), optional
+        ``(t0, t1)``, s; the whole run by default.
+
+    Returns
+    -------
+    dict of str -> float
+        ``"<channel>.<metric>"`` of `channel_metrics`, then ``"vehicle.<metric>"`` of
+        `vehicle_metrics`, in their units.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.metrics import flat_metrics
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=2"]))
+    >>> row = flat_metrics(r)
+    >>> len(row), list(row)[:2], list(row)[-1]
+    (58, ['roll.rmse', 'roll.iae'], 'vehicle.min_rotor_thrust')
+    """
     row = {f"{c}.{k}": v for c, m in channel_metrics(result, window).items()
            for k, v in m.items()}
     row.update({f"vehicle.{k}": v for k, v in vehicle_metrics(result, window).items()})

@@ -63,6 +63,17 @@ class Result:
         The validated scenario that produced the result.
     provenance : dict
         Package version, git commit, versions, wall time, steps, seed, method.
+
+    Examples
+    --------
+    `quadsmc.simulate` makes one:
+
+    >>> import quadsmc
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+    >>> r.status, r.t.size, float(r.t[-1])
+    ('ok', 251, 0.5)
+    >>> r["roll"].shape, round(float(r["roll"][0]), 3), r.provenance["method"]
+    ((251,), 0.1, 'rk4')
     """
 
     t: np.ndarray
@@ -109,6 +120,8 @@ class Result:
     # -------------------------------------------------------------- access
     @property
     def names(self) -> list:
+        """Every signal's name (states, inputs, references, disturbances, rotor thrusts,
+        the controller's internals), in the order of `signals`."""
         return list(self.signals)
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -122,21 +135,80 @@ class Result:
 
     @property
     def ok(self) -> bool:
+        """Whether the run finished (``status == "ok"``) rather than diverged."""
         return self.status == "ok"
 
     def channel(self, field: str) -> np.ndarray:
-        """(n, 4) array of ``field`` over the controlled channels, e.g. ``'sigma'``."""
+        """(n, 4) array of ``field`` over the controlled channels, e.g. ``'sigma'``.
+
+        Parameters
+        ----------
+        field : str
+            Signal prefix: the columns are ``{field}_roll``, ``{field}_pitch``,
+            ``{field}_yaw`` and ``{field}_altitude`` (e.g. ``sigma``, ``k_hat``, ``ref``).
+
+        Returns
+        -------
+        ndarray
+            Shape (samples, 4), in the channels' order and the signals' units.
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> r.channel("k_hat").shape
+        (251, 4)
+        >>> r.channel("k_hat")[0].tolist()              # k_hat(0), the initial gains
+        [1.0, 1.0, 1.0, 1.0]
+        """
         return np.column_stack([self.signals[f"{field}_{c}"] for c in CHANNELS])
 
     def to_pandas(self):
-        """Every signal as a column of a DataFrame indexed by time ``t`` (s)."""
+        """Every signal as a column of a DataFrame indexed by time ``t`` (s).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per saved time, one column per signal (`names`).
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> df = r.to_pandas()
+        >>> df.shape == (r.t.size, len(r.names)), df.index.name, list(df.columns[:3])
+        (True, 't', ['roll', 'pitch', 'yaw'])
+        """
         import pandas as pd
 
         return pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
 
     # -------------------------------------------------------------- persistence
     def save(self, out_dir, formats=("npz", "csv", "mat")) -> list:
-        """Write the result (each file atomically) into ``out_dir``; returns the paths."""
+        """Write the result (each file atomically) into ``out_dir``; returns the paths.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Folder to write into (created if missing; files of an earlier result there are
+            replaced).
+        formats : iterable of str
+            Any of ``npz`` (what `load` reads), ``csv`` and ``mat`` (MATLAB). The scenario
+            (``scenario.toml``) and the provenance (``provenance.json``) are always written.
+
+        Returns
+        -------
+        list of Path
+            The files written.
+
+        Examples
+        --------
+        >>> import tempfile, quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     [p.name for p in r.save(d, formats=("npz", "csv"))]
+        ['result.npz', 'result.csv', 'scenario.toml', 'provenance.json']
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         written = []
@@ -165,7 +237,32 @@ class Result:
 
     @classmethod
     def load(cls, out_dir) -> "Result":
-        """Read a result written by `save` (its NPZ and scenario)."""
+        """Read a result written by `save` (its NPZ and scenario).
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The folder `save` wrote (``result.npz`` and ``scenario.toml``).
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        FileNotFoundError
+            ``out_dir`` holds no ``result.npz``.
+
+        Examples
+        --------
+        >>> import tempfile, numpy as np, quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     _ = r.save(d, formats=("npz",))
+        ...     back = quadsmc.Result.load(d)
+        >>> back.status, np.array_equal(back["roll"], r["roll"]), back.scenario == r.scenario
+        ('ok', True, True)
+        """
         from .scenario import Scenario, read_scenario_file
 
         out = Path(out_dir)

@@ -59,19 +59,36 @@ class SolverSettings:
     t_start, t_final : float
         Simulated interval, s; t_final > t_start.
     save_every : int
-        Keep every k-th RK4 step (scipy: output spacing dt * save_every). Range [1, inf).
+        Keep every k-th RK4 step, steps (scipy: output spacing dt * save_every). Range
+        [1, inf).
     sign_evaluation : str
         ``per_stage``: sgn(sigma) evaluated at each RK4 stage; ``held``: evaluated at the
         step's start and held over its four stages (what a sampled implementation does).
     rtol, atol : float
-        scipy tolerances. Range (0, inf).
+        scipy tolerances: rtol dimensionless, atol in the unit of each state (rad, m,
+        rad/s, m/s, ...). Range (0, inf).
     max_step : float
         scipy's largest step, s; 0 means ``dt``. Range [0, inf).
     divergence_limit : float
-        A run stops with status ``diverged`` when any state's magnitude exceeds this.
+        A run stops with status ``diverged`` when any state's magnitude exceeds this, in
+        the unit of that state (rad, m, rad/s, m/s, or the controller state's own).
+        Range (0, inf).
     attitude_limit : float
         ... or when |roll| or |pitch| exceeds this, rad (the thrust gain cos(theta)cos(phi)
         of eq. (20) vanishes at pi/2). Range (0, pi/2].
+
+    Examples
+    --------
+    >>> from quadsmc import SolverSettings
+    >>> sv = SolverSettings(dt=2e-3, t_final=1.0)
+    >>> sv.n_steps, sv.method
+    (500, 'rk4')
+
+    A scenario's ``[solver]`` table fills these fields:
+
+    >>> import quadsmc
+    >>> quadsmc.load_scenario("paper", ["solver.dt=5e-4"]).solver.n_steps
+    80000
     """
 
     method: str = "rk4"
@@ -88,6 +105,7 @@ class SolverSettings:
 
     @property
     def n_steps(self) -> int:
+        """Number of RK4 steps from ``t_start`` to ``t_final``, steps."""
         return int(round((self.t_final - self.t_start) / self.dt))
 
 
@@ -184,7 +202,53 @@ ACTUATOR_SPECS = {
 @dataclass(frozen=True)
 class Scenario:
     """A complete, validated simulation set-up. Build with `load_scenario` or
-    `Scenario.from_dict`; ``source`` keeps the configuration as given."""
+    `Scenario.from_dict`; ``source`` keeps the configuration as given.
+
+    Scenarios are immutable: `with_overrides`, `replace_controller` and `with_controller`
+    return new, validated ones.
+
+    Attributes
+    ----------
+    name, description : str
+        The scenario's name and one line saying what it is.
+    seed : int
+        Seed of every random number of the run (sensor noise, turbulence), no unit.
+        Range [0, inf).
+    plant : PlantParams
+        The simulated vehicle.
+    model : PlantParams
+        The design model the controller uses (the plant unless ``[model]`` is given).
+    controller : object
+        The controller: an instance of a class of `quadsmc.CONTROLLERS` (gains and
+        options).
+    initial : tuple of 12 float
+        Initial state in the order of ``quadsmc.plant.STATE_NAMES`` (roll, pitch, yaw in
+        rad, x, y, altitude in m, then their rates in rad/s and m/s).
+    reference : tuple of ReferenceTerm
+        Reference terms, summed per channel.
+    disturbances : tuple of DisturbanceTerm
+        Disturbance terms, summed per channel.
+    solver : SolverSettings
+        How to integrate.
+    report : dict
+        The ``[report]`` table (acceleration sources, metrics window, realistic
+        counterpart).
+    source : dict
+        The configuration as given (before defaults), which the ``with_*`` methods start
+        from.
+    dynamics, actuators, sensors, control, wind, position : object
+        The realistic-flight options (rigid body and drag, rotor limits, sensor noise,
+        sampled control, wind, position loop); their defaults are the paper's ideal model.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> s.name, s.controller.name, s.solver.t_final, s.initial[:3]
+    ('paper', 'asotbsmc', 0.5, (0.1, 0.1, 0.1))
+    >>> s.plant.mass, len(s.reference), len(s.disturbances)
+    (0.65, 3, 4)
+    """
 
     name: str
     description: str
@@ -208,7 +272,36 @@ class Scenario:
     # ---------------------------------------------------------------- construction
     @classmethod
     def from_dict(cls, raw: dict) -> "Scenario":
-        """Validate a raw configuration (as parsed from TOML) and build the scenario."""
+        """Validate a raw configuration (as parsed from TOML) and build the scenario.
+
+        Parameters
+        ----------
+        raw : dict
+            Tables and fields as in a scenario file (``name``, ``plant``, ``controller``,
+            ``reference``, ``solver``, ...); omitted fields take their defaults. Not
+            modified.
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        ConfigError
+            The first invalid field: the message names it, the value and what is allowed.
+
+        Examples
+        --------
+        >>> from quadsmc import Scenario
+        >>> s = Scenario.from_dict({"name": "hover", "controller": {"kind": "pid"},
+        ...                         "solver": {"t_final": 1.0}})
+        >>> s.name, s.controller.name, s.solver.n_steps
+        ('hover', 'pid', 1000)
+        >>> Scenario.from_dict({"solver": {"dt": 0}})
+        Traceback (most recent call last):
+        ...
+        quadsmc._schema.ConfigError: solver.dt = 0 is outside the allowed range: a number in (0, inf)
+        """
         raw = copy.deepcopy(raw)
         unknown = sorted(set(raw) - set(_TOP))
         if unknown:
@@ -311,10 +404,64 @@ class Scenario:
                    position=position)
 
     def with_overrides(self, overrides) -> "Scenario":
+        """Same scenario with ``FIELD=VALUE`` overrides applied (validated again).
+
+        Parameters
+        ----------
+        overrides : iterable of str
+            ``FIELD=VALUE`` strings as for ``quadsmc run --set``: a dotted field path, list
+            entries by index (``disturbance.3.amplitude=0``), values in TOML syntax (a bare
+            word is a string); later overrides win.
+
+        Returns
+        -------
+        Scenario
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+        >>> s2 = s.with_overrides(["disturbance.3.amplitude=0", "controller.gamma=0.7"])
+        >>> s2.disturbances[3].amplitude, s2.controller.gamma
+        (0.0, (0.7, 0.7, 0.7, 0.7))
+        >>> s.disturbances[3].amplitude                   # the original is unchanged
+        20.0
+        """
         return Scenario.from_dict(apply_overrides(self.source, overrides))
 
     def replace_controller(self, **changes) -> "Scenario":
-        """Same scenario with controller fields changed (validated again)."""
+        """Same scenario with controller fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Controller fields of the scenario's controller kind and their new values, in
+            the fields' units (see the controller's class, e.g. `quadsmc.ASOTBSMC`); a
+            number for a per-channel field applies to all four channels.
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        TypeError
+            A name that is no field of the controller (the message lists the fields); it
+            is a `ConfigError` too.
+        ConfigError
+            A value outside its field's range.
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+        >>> s.replace_controller(acceleration_source="nominal", gamma=0.7).controller.gamma
+        (0.7, 0.7, 0.7, 0.7)
+        >>> s.replace_controller(gama=0.7)               # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        quadsmc._schema.UnknownKeywordError: Scenario.replace_controller() got an unexpected keyword argument 'gama': allowed are kind, alpha, eta, beta, gamma, ...
+        """
         check_keywords("Scenario.replace_controller", changes,
                        ("kind",) + tuple(type(self.controller).specs))
         raw = copy.deepcopy(self.source)
@@ -324,14 +471,51 @@ class Scenario:
     def with_controller(self, table: dict) -> "Scenario":
         """Same scenario with its whole ``[controller]`` table replaced by ``table``
         (``kind`` plus any gains; omitted fields take the controller's defaults), validated
-        again. Used to run one scenario under several controllers."""
+        again. Used to run one scenario under several controllers.
+
+        Parameters
+        ----------
+        table : dict
+            The new ``[controller]`` table: ``kind`` (a key of `quadsmc.CONTROLLERS`,
+            default ``asotbsmc``) and any of that controller's fields, in their units;
+            e.g. `quadsmc.tuning.load_gains` of a gains file.
+
+        Returns
+        -------
+        Scenario
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+        >>> pid = s.with_controller({"kind": "pid", "proportional": [30, 30, 30, 24]})
+        >>> pid.controller.name, pid.controller.proportional, pid.controller.derivative
+        ('pid', (30.0, 30.0, 30.0, 24.0), (9.0, 9.0, 9.0, 9.0))
+        """
         raw = copy.deepcopy(self.source)
         raw["controller"] = dict(table)
         return Scenario.from_dict(raw)
 
     # ---------------------------------------------------------------- output
     def to_dict(self) -> dict:
-        """The complete resolved configuration (every default made explicit)."""
+        """The complete resolved configuration (every default made explicit).
+
+        Returns
+        -------
+        dict
+            Every table and field, in the layout of a scenario file; ``Scenario.from_dict``
+            of it gives an equal scenario.
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+        >>> d = s.to_dict()
+        >>> d["controller"]["kind"], d["solver"]["dt"], d["plant"]["mass"]
+        ('asotbsmc', 0.001, 0.65)
+        >>> quadsmc.Scenario.from_dict(d) == s
+        True
+        """
         ctrl = {"kind": self.controller.name} | {
             k: list(v) if isinstance(v, tuple) else v
             for k, v in self.controller.to_dict().items()}
@@ -358,6 +542,21 @@ class Scenario:
         return out
 
     def to_toml(self) -> str:
+        """`to_dict` as the text of a scenario file (what ``result.save`` writes).
+
+        Returns
+        -------
+        str
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> text = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).to_toml()
+        >>> text.splitlines()[0]
+        'name = "paper"'
+        >>> "t_final = 0.5" in text
+        True
+        """
         return tomli_w.dumps(_tomlable(self.to_dict()))
 
 
@@ -462,7 +661,23 @@ def _report(raw: dict) -> dict:
 
 # -------------------------------------------------------------------- loading
 def builtin_scenarios() -> dict:
-    """Name -> description of the scenarios shipped with the package."""
+    """Name -> description of the scenarios shipped with the package.
+
+    Returns
+    -------
+    dict of str -> str
+        Sorted by name; each name loads with `load_scenario` (``quadsmc scenarios`` prints
+        the same list).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> names = quadsmc.builtin_scenarios()
+    >>> "paper" in names and "tuning" in names
+    True
+    >>> names["paper"][:30]
+    'Section 5 of the paper: climb '
+    """
     out = {}
     for p in sorted(resources.files("quadsmc.scenarios").iterdir(), key=lambda p: p.name):
         if p.name.endswith(".toml"):
@@ -544,7 +759,41 @@ def _read_one(name_or_path: str) -> dict:
 
 
 def load_scenario(name_or_path: str, overrides=()) -> Scenario:
-    """Load, override and validate a scenario (built-in name or TOML path)."""
+    """Load, override and validate a scenario (built-in name or TOML path).
+
+    Parameters
+    ----------
+    name_or_path : str
+        A built-in scenario (`builtin_scenarios`) or the path of a TOML scenario file
+        (which may ``extends`` another).
+    overrides : iterable of str
+        ``FIELD=VALUE`` strings applied before validation, as for ``quadsmc run --set``
+        (see `Scenario.with_overrides`).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        Unknown scenario, missing file, invalid TOML or any invalid field.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5", "solver.dt=5e-4"])
+    >>> s.solver.t_final, s.solver.n_steps
+    (0.5, 1000)
+
+    A scenario file works the same way; here one that extends the paper's:
+
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "short.toml"
+    >>> _ = path.write_text('extends = "paper"\\n[solver]\\nt_final = 2.0\\n')
+    >>> quadsmc.load_scenario(str(path)).solver.t_final
+    2.0
+    """
     raw = read_scenario_file(name_or_path)
     return Scenario.from_dict(apply_overrides(raw, overrides))
 

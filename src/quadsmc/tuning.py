@@ -213,6 +213,15 @@ def search_space(controller_name: str, fields=None) -> dict:
     ConfigError
         Unknown controller, or a field that is not tunable (the message lists those that
         are).
+
+    Examples
+    --------
+    >>> from quadsmc.tuning import search_space
+    >>> space = search_space("smc", ["slope"])
+    >>> list(space)
+    ['slope.roll', 'slope.pitch', 'slope.yaw', 'slope.altitude']
+    >>> space["slope.altitude"]                  # [default / 10, default * 10], 1/s
+    Dimension(field='slope', index=3, low=0.2, high=20.0, log=True)
     """
     ccls = _controller_class(controller_name)
     space = _class_space(ccls)
@@ -362,12 +371,16 @@ class TuneResult:
     best_cost, baseline_cost : float
         Cost (dimensionless, see `cost_definition`) of the best and baseline trials.
     best_trial : int
-        Optuna number of the best trial.
+        Optuna number of the best trial (no unit).
     n_complete, n_new, n_diverged, n_failed : int
         Complete trials in the study, trials this call ran, complete trials that diverged,
-        FAIL trials (interrupted before their result was told).
-    budget, seed : int
+        FAIL trials (interrupted before their result was told); trials.
+    budget : int
+        The study's total of complete trials asked for, trials.
+    seed : int
+        Seed of the TPE sampler, no unit.
     energy_weight, chattering_weight : float
+        w_e and w_c of the cost, dimensionless.
     study_name : str
     storage : str or None
         Storage URL (None: in memory).
@@ -379,6 +392,17 @@ class TuneResult:
         `cost_definition` of this study.
     study : optuna.Study
         The study itself, for inspection (``study.trials_dataframe()``).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.tuning import tune
+    >>> s = quadsmc.load_scenario("tuning", ["solver.t_final=1"])
+    >>> res = tune("pid", s, budget=3, batch=3, progress=False)
+    >>> res.controller, res.n_complete, round(res.baseline_cost, 6), res.table["kind"]
+    ('pid', 3, 1.2, 'pid')
+    >>> len(res.study.trials), res.best_cost <= res.baseline_cost
+    (3, True)
     """
 
     controller: str
@@ -535,7 +559,7 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
         `prepare_scenario` for which gains are the baseline. Use ``tuning``, not the
         scenario the gains are evaluated on.
     budget : int
-        Total number of complete trials of the study (a resumed study runs only
+        Total number of complete trials of the study, trials (a resumed study runs only
         ``budget - complete`` more). Range [1, inf).
     storage : str, optional
         Optuna storage URL, e.g. ``sqlite:///study.db`` (see `default_storage`); the
@@ -543,11 +567,11 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
     study_name : str, optional
         Default ``"<controller>-<scenario name>-seed<seed>"``.
     seed : int
-        Seed of the TPE sampler. The same seed, budget and batch on a fresh storage give
-        the same trials and the same best gains (a resumed study is not guaranteed to
-        match an uninterrupted one).
+        Seed of the TPE sampler, no unit. The same seed, budget and batch on a fresh
+        storage give the same trials and the same best gains (a resumed study is not
+        guaranteed to match an uninterrupted one).
     batch : int
-        Trials evaluated per `quadsmc.simulate_batch` call. Range [1, inf).
+        Trials evaluated per `quadsmc.simulate_batch` call, trials. Range [1, inf).
     fields : iterable of str or str, optional
         Tune only these fields (comma-separated string allowed); others stay at baseline.
     progress : bool
@@ -564,6 +588,29 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
     ConfigError
         Invalid arguments, baseline gains that diverge on the scenario, or a stored study
         made with different settings.
+
+    Examples
+    --------
+    Six trials of the PID's proportional gains on a 1 s cut of the tuning scenario, in
+    memory (the baseline gains are trial 0 and cost 1 + w_e + w_c = 1.2):
+
+    >>> import quadsmc
+    >>> from quadsmc.tuning import tune
+    >>> s = quadsmc.load_scenario("tuning", ["solver.t_final=1"])
+    >>> res = tune("pid", s, budget=6, batch=3, fields="proportional", progress=False)
+    >>> res.n_complete, res.n_new, round(res.baseline_cost, 6), len(res.space)
+    (6, 6, 1.2, 4)
+    >>> res.best_cost <= res.baseline_cost, list(res.table)   # the tuned field only
+    (True, ['kind', 'proportional'])
+
+    With a storage URL the study persists and a rerun resumes it (here: nothing left to
+    do, so no new trial):
+
+    >>> import pathlib, tempfile
+    >>> url = "sqlite:///" + str(pathlib.Path(tempfile.mkdtemp()) / "study.db")
+    >>> _ = tune("pid", s, budget=3, batch=3, storage=url, progress=False)
+    >>> tune("pid", s, budget=3, batch=3, storage=url, progress=False).n_new
+    0
     """
     import optuna
     from optuna.trial import TrialState
@@ -673,6 +720,20 @@ def load_gains(path) -> dict:
     ConfigError
         Missing file, malformed TOML, missing ``[controller]`` or ``kind``, unknown
         controller or unknown or out-of-range field; the message lists what is allowed.
+
+    Examples
+    --------
+    The tuned PID gains shipped with the package:
+
+    >>> from importlib import resources
+    >>> import quadsmc
+    >>> from quadsmc.tuning import load_gains
+    >>> table = load_gains(resources.files("quadsmc") / "gains" / "pid.toml")
+    >>> sorted(table)
+    ['derivative', 'integral', 'kind', 'proportional']
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(table)
+    >>> s.controller.name, len(s.controller.proportional)
+    ('pid', 4)
     """
     from .controllers import CONTROLLERS
 
