@@ -36,7 +36,32 @@ FAILURE = "a run fails when it diverges (a state leaves its limit or becomes non
 
 @dataclass(frozen=True)
 class Vary:
-    """One sampled field: ``kind`` uniform, relative or normal with parameters a, b."""
+    """One sampled field: ``kind`` uniform, relative or normal with parameters a, b.
+
+    Usually made by `parse_vary` from ``--vary`` text.
+
+    Attributes
+    ----------
+    field : str
+        Dotted scenario field holding a number (``plant.mass``, ``initial.roll``,
+        ``disturbance.3.amplitude``).
+    kind : str
+        ``uniform`` on [a, b], ``relative`` (uniform within a fraction ``a`` of the
+        scenario's value; ``b`` unused) or ``normal`` (mean a, standard deviation b).
+    a, b : float
+        The distribution's parameters, in the unit of the field (dimensionless for
+        ``relative``'s fraction ``a``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from quadsmc.montecarlo import Vary
+    >>> v = Vary("plant.mass", "uniform", 0.6, 0.7)
+    >>> 0.6 <= v.draw(np.random.default_rng(0), nominal=0.65) <= 0.7
+    True
+    >>> round(Vary("plant.mass", "relative", 0.1, 0.0).draw(np.random.default_rng(0), 0.65), 4)
+    0.6678
+    """
 
     field: str
     kind: str
@@ -44,6 +69,8 @@ class Vary:
     b: float
 
     def draw(self, rng, nominal):
+        """One value from ``rng`` (a numpy Generator); ``nominal`` is the scenario's value,
+        which ``relative`` scales."""
         if self.kind == "uniform":
             return float(rng.uniform(self.a, self.b))
         if self.kind == "relative":
@@ -55,7 +82,34 @@ _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 
 
 def parse_vary(text: str) -> Vary:
-    """``FIELD=A..B``, ``FIELD=±P%`` or ``FIELD=N(MU,SIGMA)``; a clear error otherwise."""
+    """``FIELD=A..B``, ``FIELD=±P%`` or ``FIELD=N(MU,SIGMA)``; a clear error otherwise.
+
+    Parameters
+    ----------
+    text : str
+        A ``--vary`` specification: ``A..B`` uniform on [A, B] (A < B), ``±P%`` (or
+        ``+-P%``) within P % of the scenario's value (0 < P < 100), ``N(MU,SIGMA)`` normal
+        (SIGMA > 0); numbers in the field's unit.
+
+    Returns
+    -------
+    Vary
+
+    Raises
+    ------
+    ConfigError
+        Text of none of these forms, or bounds out of order.
+
+    Examples
+    --------
+    >>> from quadsmc.montecarlo import parse_vary
+    >>> parse_vary("plant.mass=0.55..0.75")
+    Vary(field='plant.mass', kind='uniform', a=0.55, b=0.75)
+    >>> parse_vary("plant.inertia_x=±20%")
+    Vary(field='plant.inertia_x', kind='relative', a=0.2, b=0.0)
+    >>> parse_vary("initial.roll=N(0.1, 0.02)")
+    Vary(field='initial.roll', kind='normal', a=0.1, b=0.02)
+    """
     if "=" not in text:
         raise ConfigError(f"--vary {text!r} must be FIELD=SPEC with SPEC A..B, ±P% or "
                           "N(MU,SIGMA)")
@@ -99,13 +153,77 @@ def _nominal(scenario, fld: str) -> float:
 
 
 def samples(seed: int, index: int, varies, nominals) -> dict:
-    """The values run ``index`` of a study with ``seed`` uses (pure function)."""
+    """The values run ``index`` of a study with ``seed`` uses (pure function).
+
+    Parameters
+    ----------
+    seed : int
+        The study's seed, no unit.
+    index : int
+        The run's index in the study (from 0), no unit.
+    varies : sequence of Vary
+        The sampled fields.
+    nominals : dict
+        Field -> the scenario's value, in the field's unit (what ``relative`` scales).
+
+    Returns
+    -------
+    dict
+        Field -> value drawn for this run, in the field's unit; the same for every
+        controller and every process.
+
+    Examples
+    --------
+    >>> from quadsmc.montecarlo import parse_vary, samples
+    >>> varies = [parse_vary("plant.mass=±10%")]
+    >>> samples(1, 0, varies, {"plant.mass": 0.65})
+    {'plant.mass': 0.6758744911667887}
+    >>> samples(1, 0, varies, {"plant.mass": 0.65}) == samples(1, 1, varies, {"plant.mass": 0.65})
+    False
+    """
     rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
     return {v.field: v.draw(rng, nominals[v.field]) for v in varies}
 
 
 @dataclass
 class Study:
+    """A Monte Carlo study's configuration, validated when it is made: every varied field
+    is tried with a drawn value before any run.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The nominal scenario.
+    varies : tuple of Vary
+        The sampled fields (`parse_vary`).
+    runs : int
+        Runs per controller, runs. Range [1, inf).
+    controllers : tuple of str
+        Comparison entries (`quadsmc.comparison.controller_names`); each sees the same
+        samples.
+    seed : int
+        The study's seed, no unit: run i draws from ``SeedSequence(seed, spawn_key=(i,))``.
+    chunk : int
+        Runs per compiled batch and per Parquet file, runs. Range [1, inf).
+    window : (float, float) or None
+        Metrics window, s (None: the scenario's ``report.metrics_window`` or the run).
+    save_every : int
+        Saved-sample decimation of every run, steps (the metrics use these samples).
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> out = tempfile.mkdtemp()
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> study.nominals, sorted(study.tables)
+    ({'plant.mass': 0.65}, ['pid'])
+    """
+
     scenario: object
     varies: tuple
     runs: int
@@ -193,8 +311,44 @@ def chunk_rows(study: Study, controller: str, k: int) -> list:
 def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
     """Run (or resume) ``study`` into ``out``; returns counts of chunks done and reused.
 
-    ``client``: a ``dask.distributed.Client``; chunks then run on its workers (as they
-    finish, this process writes each chunk's file, so the store is the same either way)."""
+    Parameters
+    ----------
+    study : Study
+        What to run.
+    out : str or Path
+        The study's folder: ``study.json`` (configuration and provenance) and
+        ``runs/<controller>/chunk-*.parquet``. Chunks already there are kept (resume).
+    progress : bool
+        Show a tqdm bar on stderr when it is a terminal.
+    log : callable, optional
+        Called with one line per finished chunk when there is no bar (e.g. ``print``).
+    client : dask.distributed.Client, optional
+        Chunks then run on its workers (as they finish, this process writes each chunk's
+        file, so the store is the same either way).
+
+    Returns
+    -------
+    dict
+        ``chunks_run`` (this call) and ``chunks_total`` (over every controller).
+
+    Raises
+    ------
+    ConfigError
+        ``out`` holds a study with another configuration.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> out = tempfile.mkdtemp()
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> run_study(study, out, progress=False)          # resumed: nothing left to run
+    {'chunks_run': 0, 'chunks_total': 1}
+    """
     from .results import atomic_write_text
 
     out = Path(out)
@@ -245,7 +399,39 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
 
 
 def load_study(out):
-    """Every finished run of the study in ``out`` as a pandas DataFrame."""
+    """Every finished run of the study in ``out`` as a pandas DataFrame.
+
+    Parameters
+    ----------
+    out : str or Path
+        The study's folder (`run_study`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run: ``controller``, ``run``, ``status``, ``message``, the drawn
+        ``vary.<field>`` values and the `quadsmc.metrics.flat_metrics` of finished runs.
+
+    Raises
+    ------
+    ConfigError
+        No finished run in ``out``.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> out = tempfile.mkdtemp()
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> from quadsmc.montecarlo import load_study
+    >>> df = load_study(out)
+    >>> len(df), list(df.columns[:5]), set(df["status"])
+    (4, ['controller', 'run', 'status', 'message', 'vary.plant.mass'], {'ok'})
+    """
     import pandas as pd
 
     files = sorted(Path(out).glob("runs/*/chunk-*.parquet"))
@@ -256,7 +442,40 @@ def load_study(out):
 
 def regenerate(out, controller: str, index: int):
     """The scenario of run ``index`` of ``controller`` in the study in ``out``, rebuilt from
-    the study's configuration and seed alone (to re-simulate a worst run, for example)."""
+    the study's configuration and seed alone (to re-simulate a worst run, for example).
+
+    Parameters
+    ----------
+    out : str or Path
+        The study's folder (its ``study.json``).
+    controller : str
+        One of the study's controllers.
+    index : int
+        The run's index (column ``run`` of `load_study`), no unit.
+
+    Returns
+    -------
+    Scenario
+        With the run's sampled values and the controller's table, as the study ran it.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> out = tempfile.mkdtemp()
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> from quadsmc.montecarlo import load_study, regenerate
+    >>> again = regenerate(out, "pid", 3)
+    >>> df = load_study(out)
+    >>> again.plant.mass == df.loc[df["run"] == 3, "vary.plant.mass"].item()
+    True
+    >>> again.model.mass, again.controller.name       # the design model stays nominal
+    (0.65, 'pid')
+    """
     from .scenario import Scenario
 
     cfg = json.loads((Path(out) / "study.json").read_text())["config"]
@@ -269,7 +488,44 @@ def regenerate(out, controller: str, index: int):
 
 def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -> str:
     """``report.md`` of a study: success rate, metric quantiles, rank correlations of each
-    metric with each varied field, the worst runs; and ``figures/histograms.png``."""
+    metric with each varied field, the worst runs; and ``figures/histograms.png``.
+
+    The worst run of each controller (by the first metric) is re-simulated and plotted
+    (``figures/worst_runs.png``), and ``report.html`` is written beside ``report.md``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The study's folder (`run_study`); the report is written into it.
+    metrics : sequence of str
+        Columns of `load_study` to summarise (``"<channel>.<metric>"``); the first ranks
+        the worst runs.
+
+    Returns
+    -------
+    str
+        The text of ``report.md``.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> out = tempfile.mkdtemp()
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> from quadsmc.montecarlo import report
+    >>> text = report(out, metrics=("altitude.rmse",))
+    >>> text.splitlines()[0]
+    '# Monte Carlo study of `paper`'
+    >>> "| pid | 4 | 100.0 % |" in text
+    True
+    >>> import pathlib
+    >>> sorted(p.name for p in pathlib.Path(out).glob("*.*"))
+    ['report.html', 'report.md', 'study.json']
+    """
     from scipy.stats import spearmanr
 
     from .figures import save_figure
