@@ -116,7 +116,37 @@ def frame_indices(t, fps, speed, max_frames):
 
 
 def render_frame(result, time_s, path, *, scale=None):
-    """One frame at ``time_s`` as a PNG (e.g. for the README)."""
+    """One frame at ``time_s`` as a PNG (e.g. for the README).
+
+    Parameters
+    ----------
+    result : Result
+        A run (its roll, pitch, yaw, x, y and altitude; the reference path when it has x
+        and y references).
+    time_s : float
+        Time of the frame, s: the first saved sample at or after it (the last one beyond
+        the run).
+    path : str or Path
+        Image file to write (``.png``, ``.svg`` or ``.pdf``), atomically.
+    scale : float, optional
+        Enlargement of the drawn vehicle, dimensionless (default: its arm is a tenth of
+        the path's extent).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, quadsmc
+    >>> from quadsmc.animate import render_frame
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=1"]))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     png = render_frame(r, 0.5, pathlib.Path(d) / "frame.png")
+    ...     png.name, png.read_bytes()[1:4]
+    ('frame.png', b'PNG')
+    """
     from .figures import save_figure
 
     scene = _Scene(result, scale)
@@ -128,7 +158,47 @@ def render_frame(result, time_s, path, *, scale=None):
 def animate(result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=None):
     """Write the animation of ``result`` to ``path`` (``.mp4`` or ``.gif``; without ffmpeg an
     ``.mp4`` request falls back to ``.gif``, and the path written is returned). Written to a
-    temporary file first, then moved into place."""
+    temporary file first, then moved into place.
+
+    Parameters
+    ----------
+    result : Result
+        A run with at least two saved samples.
+    path : str or Path
+        The video file; its suffix picks the format unless ``fmt`` is given.
+    fps : int
+        Frames per second of video, Hz.
+    speed : float
+        Simulated seconds per second of video, dimensionless (2: twice real time).
+    max_frames : int
+        Most frames written, frames; a long run is shown faster to fit.
+    scale : float, optional
+        Enlargement of the drawn vehicle, dimensionless (see `render_frame`).
+    fmt : str, optional
+        ``gif`` or ``mp4`` (default: from the suffix, ``gif`` without one).
+
+    Returns
+    -------
+    pathlib.Path
+        The file written (``.gif`` where an ``.mp4`` was asked for without ffmpeg).
+
+    Raises
+    ------
+    ValueError
+        Another format, or a result with fewer than two samples.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, quadsmc
+    >>> from PIL import Image
+    >>> from quadsmc.animate import animate
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=1"]))
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     gif = animate(r, pathlib.Path(d) / "run.gif", fps=5, max_frames=4)
+    ...     with Image.open(gif) as im:
+    ...         gif.name, im.n_frames              # 1 s at twice real time, 5 frames/s
+    ('run.gif', 3)
+    """
     from matplotlib import animation
 
     path = Path(path)

@@ -154,7 +154,19 @@ def write_html_report(path, markdown_text: str, figures=(), *, title: str,
 
     Examples
     --------
-    See the module docstring.
+    >>> import pathlib, tempfile
+    >>> import numpy as np
+    >>> from quadsmc.html_report import write_html_report
+    >>> from quadsmc.interactive import channel_figure
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> fig = channel_figure("roll", {"roll": [("actual", t, 0.1 * t, {})]}, {"roll": "rad"})
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = write_html_report(pathlib.Path(d) / "report.html", "# Run\\n\\nAll *ok*.",
+    ...                              [("roll tracking", fig)], title="demo",
+    ...                              provenance={"scenario": "paper"})
+    ...     html = path.read_text()
+    >>> path.name, "<h3>roll tracking</h3>" in html, '"scenario": "paper"' in html
+    ('report.html', True, True)
     """
     from .results import atomic_write_text
 

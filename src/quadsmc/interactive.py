@@ -63,6 +63,19 @@ def channel_figure(title, panels, units, *, xlabel="time (s)", height_per_row=17
     Returns
     -------
     plotly.graph_objects.Figure
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from quadsmc.interactive import channel_figure
+    >>> t = np.linspace(0.0, 1.0, 11)
+    >>> fig = channel_figure("demo", {"roll": [("actual", t, 0.1 * t, {})],
+    ...                               "altitude": [("actual", t, 2.0 * t, {})]},
+    ...                      {"roll": "rad", "altitude": "m"}, height_per_row=200)
+    >>> fig.layout.height, fig.layout.yaxis.title.text, fig.layout.yaxis2.title.text
+    (520, 'roll (rad)', 'altitude (m)')
+    >>> [b.label for b in fig.layout.updatemenus[0].buttons]
+    ['all', 'roll', 'altitude']
     """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
@@ -140,6 +153,17 @@ def result_figures(result, label=""):
     Returns
     -------
     list of (str, plotly.graph_objects.Figure)
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.interactive import result_figures
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+    >>> figs = result_figures(r, label="paper")
+    >>> [caption for caption, _ in figs][:3]
+    ['paper: tracking', 'paper: tracking error (actual - reference)', 'paper: generalised inputs']
+    >>> len(figs), len(figs[0][1].data)          # actual and reference on four channels
+    (6, 8)
     """
     t, sig = result.t, result.signals
     chans = _channels(result)
@@ -186,6 +210,19 @@ def comparison_figures(comp):
     Returns
     -------
     list of (str, plotly.graph_objects.Figure)
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.comparison import compare
+    >>> from quadsmc.interactive import comparison_figures
+    >>> comp = compare(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]),
+    ...                ["asotbsmc", "pid"])
+    >>> figs = comparison_figures(comp)
+    >>> [caption for caption, _ in figs]
+    ['paper: tracking', 'paper: tracking error', 'paper: generalised inputs']
+    >>> [trace.name for trace in figs[0][1].data][:3]
+    ['asotbsmc', 'pid', 'reference']
     """
     if comp.sweep is not None:
         return _sweep_figures(comp)
@@ -246,6 +283,20 @@ def study_figures(df, metrics, fields):
     Returns
     -------
     list of (str, plotly.graph_objects.Figure)
+        The histograms, then one scatter figure per field; empty without a finished run.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from quadsmc.interactive import study_figures
+    >>> df = pd.DataFrame({"controller": ["pid"] * 3, "run": [0, 1, 2], "status": ["ok"] * 3,
+    ...                    "vary.plant.mass": [0.6, 0.65, 0.7],
+    ...                    "altitude.rmse": [0.01, 0.02, 0.04]})
+    >>> figs = study_figures(df, ["altitude.rmse"], ["vary.plant.mass"])
+    >>> [caption for caption, _ in figs]
+    ['metric distributions', 'metrics against plant.mass']
+    >>> figs[0][1].data[0].type, figs[1][1].data[0].mode, len(figs[1][1].data[0].x)
+    ('histogram', 'markers', 3)
     """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots

@@ -85,7 +85,45 @@ def _check(scenario):
 
 
 def plant_system(scenario, name="plant"):
-    """The plant as a ``control.nlsys`` (inputs u, states and outputs x)."""
+    """The plant as a ``control.nlsys`` (inputs u, states and outputs x).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its plant parameters and disturbances are exported; it must use the ideal paper
+        plant.
+    name : str
+        The system's name in ``control.interconnect``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs ``roll_torque``, ``pitch_torque``, ``yaw_torque`` (N m) and ``thrust`` (N);
+        states and outputs the twelve states of ``quadsmc.plant.STATE_NAMES`` (rad, m,
+        rad/s, m/s).
+
+    Raises
+    ------
+    ValueError
+        A scenario with realistic options (rigid body, actuators, sensors, sampled
+        control, drag, wind, position loop).
+
+    Examples
+    --------
+    >>> import numpy as np, quadsmc
+    >>> from quadsmc.interop import plant_system
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> plant = plant_system(s, name="quad")
+    >>> plant.name, plant.input_labels
+    ('quad', ['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'])
+
+    At rest and level, the hover thrust m g balances gravity (before any disturbance):
+
+    >>> m_g = s.plant.hover_thrust
+    >>> dx = plant.dynamics(0.0, np.zeros(12), [0.0, 0.0, 0.0, m_g])
+    >>> round(float(np.abs(dx).max()), 12)
+    0.0
+    """
     import control
 
     p = _check(scenario)
@@ -101,7 +139,38 @@ def plant_system(scenario, name="plant"):
 
 def controller_system(scenario, name="controller"):
     """The scenario's controller as a ``control.nlsys`` (inputs x, states its internals,
-    outputs u)."""
+    outputs u).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its controller, design model and reference are exported (the ideal paper plant
+        only, as `plant_system`).
+    name : str
+        The system's name in ``control.interconnect``.
+
+    Returns
+    -------
+    control.NonlinearIOSystem
+        Inputs the twelve states, states the controller's ``state_labels``, outputs
+        ``roll_torque``, ``pitch_torque``, ``yaw_torque`` (N m) and ``thrust`` (N).
+
+    Raises
+    ------
+    ValueError
+        A scenario with realistic options.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.interop import controller_system
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> ctrl = controller_system(s)
+    >>> ctrl.nstates, ctrl.ninputs, ctrl.output_labels
+    (24, 12, ['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'])
+    >>> controller_system(s.with_controller({"kind": "pid"})).state_labels
+    ['zeta_roll', 'zeta_pitch', 'zeta_yaw', 'zeta_altitude']
+    """
     import control
 
     p = _check(scenario)
@@ -120,7 +189,37 @@ def controller_system(scenario, name="controller"):
 
 def closed_loop(scenario):
     """Plant and controller connected by name (``control.interconnect``), no external input;
-    returns (system, initial state) with the initial state as ``quadsmc.simulate`` uses it."""
+    returns (system, initial state) with the initial state as ``quadsmc.simulate`` uses it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The closed loop to export (the ideal paper plant only, as `plant_system`).
+
+    Returns
+    -------
+    system : control.InterconnectedSystem
+        States: the plant's twelve, then the controller's; outputs the twelve plant
+        states.
+    y0 : ndarray
+        The initial closed-loop state.
+
+    Examples
+    --------
+    ``control.input_output_response`` reproduces ``quadsmc.simulate``:
+
+    >>> import numpy as np, control, quadsmc
+    >>> from quadsmc.interop import closed_loop
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.2"])
+    >>> system, y0 = closed_loop(s)
+    >>> system.nstates, system.ninputs, y0.shape
+    (36, 0, (36,))
+    >>> resp = control.input_output_response(system, np.linspace(0.0, 0.2, 21), 0, y0)
+    >>> r = quadsmc.simulate(s)
+    >>> roll = float(resp.outputs[0, -1])
+    >>> round(roll, 4), abs(roll - float(r["roll"][-1])) < 1e-6
+    (0.0919, True)
+    """
     import control
 
     plant = plant_system(scenario)
