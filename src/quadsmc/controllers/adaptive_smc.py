@@ -68,6 +68,18 @@ class AdaptiveSlidingMode(ChannelGainController):
     Defaults: lambda = 2 (as the other first-order baselines); Kbar = 50 (K reaches the
     20 m/s^2 of the paper's d_z within a second at |s| ~ 0.5 m/s); eps = 0.01 rad/s and
     0.05 m/s; mu = 0.1; K(0) = 1.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.AdaptiveSlidingMode(initial_gain=(2.0, 2.0, 2.0, 5.0))
+    >>> c.initial_gain, c.adaptation_rate[0], c.state_labels[0]
+    ((2.0, 2.0, 2.0, 5.0), 50.0, 'k_adaptive_roll')
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "adaptive_smc"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0425)
     """
 
     slope: tuple = (2.0, 2.0, 2.0, 2.0)

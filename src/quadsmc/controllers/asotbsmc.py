@@ -143,7 +143,8 @@ class ASOTBSMC:
     adaptation_threshold : float
         epsilon of the bounded laws, unit of sigma. Range (0, inf).
     adaptation_floor : float
-        Lower bound (plestan) or rest value (leakage) of k_hat. Range [0, inf).
+        Lower bound (plestan) or rest value (leakage) of k_hat, unit of sigma/s (as
+        initial_gain). Range [0, inf).
     adaptation_leakage : float
         Leakage rate, 1/s. Range [0, inf).
     acceleration_source : str
@@ -173,7 +174,8 @@ class ASOTBSMC:
         L_i of the robust exact differentiator: a bound on |d^2 x_{2i}/dt^2|, unit/s^3.
         Range (0, inf).
     differentiator_lambda0, differentiator_lambda1 : float
-        Differentiator coefficients (Levant 1998: 1.1 and 1.5). Range (0, inf).
+        Differentiator coefficients, dimensionless (Levant 1998: 1.1 and 1.5). Range
+        (0, inf).
     initial_control : str
         u(0): ``hover`` (torques 0, thrust m g / (cos theta0 cos phi0)), ``zero``, or
         ``sliding`` (chosen so sigma(0) = 0 on every channel when the plant is the design
@@ -204,6 +206,21 @@ class ASOTBSMC:
         k_i of k_tilde = k_hat - k in V2 (eq. 47): the bound the analysis assumes.
     lyapunov_gamma : tuple of 4 float
         Gamma_i of V2 (eq. 47), which appears only in the proof. Range (0, inf).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.ASOTBSMC(acceleration_source="estimated")
+    >>> c.alpha, c.gamma[0], c.acceleration_source, len(c.state_labels)
+    ((10.0, 2.0, 2.0, 3.0), 0.6, 'estimated', 24)
+
+    The paper scenario runs it with the paper's gains:
+
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+    >>> r.status, round(float(r["roll"][-1]), 4)      # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0695)
+    >>> r.channel("k_hat")[-1].round(3).tolist()      # k_hat(0) = 1: grown on the attitude
+    [6.333, 1.234, 1.234, 1.0]
     """
 
     alpha: tuple = (10.0, 2.0, 2.0, 3.0)

@@ -56,6 +56,18 @@ class Backstepping(ChannelGainController):
     -----
     The defaults (c1 = c2 = 4) give s^2 + 8 s + 17: damping 0.97, natural frequency 4.1
     rad/s, the bandwidth of the PID baseline's defaults.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.Backstepping(error_gain=(5.0, 5.0, 5.0, 4.0))
+    >>> c.error_gain, c.rate_error_gain, c.state_labels[:2]
+    ((5.0, 5.0, 5.0, 4.0), (4.0, 4.0, 4.0, 4.0), ('chi_roll', 'chi_pitch'))
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "backstepping"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0328)
     """
 
     error_gain: tuple = (4.0, 4.0, 4.0, 4.0)
@@ -91,6 +103,18 @@ class IntegralBackstepping(Backstepping):
     -----
     The defaults (c1 = c2 = 4, lambda = 2) give s^3 + 8 s^2 + 19 s + 8, roots -0.53 and
     -3.73 +/- 1.04 i: the integral removes a constant disturbance's offset in ~6 s.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.IntegralBackstepping()
+    >>> c.error_gain, c.integral_gain, c.name
+    ((4.0, 4.0, 4.0, 4.0), (2.0, 2.0, 2.0, 2.0), 'integral_backstepping')
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "integral_backstepping"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0214)
     """
 
     integral_gain: tuple = (2.0, 2.0, 2.0, 2.0)

@@ -78,6 +78,18 @@ class PID:
     The defaults give every channel the characteristic polynomial s^3 + 9 s^2 + 24 s + 16
     = (s + 1)(s + 4)^2: no overshoot to a step, settling in about 4 s, a time scale close
     to the paper's altitude transition (5 s).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> pid = quadsmc.PID(integral=(0.0, 0.0, 0.0, 16.0))    # PD on the attitude
+    >>> pid.integral, pid.derivative, pid.name
+    ((0.0, 0.0, 0.0, 16.0), (9.0, 9.0, 9.0, 9.0), 'pid')
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "pid"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0102)
     """
 
     proportional: tuple = (24.0, 24.0, 24.0, 24.0)

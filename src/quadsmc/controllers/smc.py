@@ -63,6 +63,18 @@ class SlidingMode(ChannelGainController):
     Defaults: lambda = 2 (the paper's alpha on pitch and yaw), q = 2; k = 2 rad/s^2 on the
     attitude channels (the paper's Delta f = sin(rate) is bounded by 1) and 25 m/s^2 on
     altitude (above the paper's d_z amplitude, 20 m/s^2).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.SlidingMode(switching_gain=(3.0, 3.0, 3.0, 25.0))
+    >>> c.switching_gain, c.boundary_layer, c.state_labels
+    ((3.0, 3.0, 3.0, 25.0), (0.0, 0.0, 0.0, 0.0), ())
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "smc"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0401)
     """
 
     slope: tuple = (2.0, 2.0, 2.0, 2.0)
@@ -88,7 +100,29 @@ class SlidingMode(ChannelGainController):
 class BoundaryLayerSlidingMode(SlidingMode):
     """`SlidingMode` with a boundary layer by default: phi = 0.05 rad/s on the
     attitude channels and 0.5 m/s on altitude (inside it the linear gains k/phi are 40 and
-    50 1/s, 20-25 times the slope, so the layer is thin compared with the error dynamics)."""
+    50 1/s, 20-25 times the slope, so the layer is thin compared with the error dynamics).
+
+    Attributes
+    ----------
+    slope, switching_gain, reaching_gain : tuple of 4 float
+        lambda (1/s), k (rad/s^2 or m/s^2) and q (1/s) as in `SlidingMode`, with its
+        defaults.
+    boundary_layer : tuple of 4 float
+        phi, unit of s (rad/s or m/s): half-width of the layer where sat(s/phi) replaces
+        sgn(s). Default (0.05, 0.05, 0.05, 0.5). Range [0, inf).
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.BoundaryLayerSlidingMode()
+    >>> c.boundary_layer, c.slope, c.name
+    ((0.05, 0.05, 0.05, 0.5), (2.0, 2.0, 2.0, 2.0), 'smc_boundary_layer')
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "smc_boundary_layer"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0396)
+    """
 
     boundary_layer: tuple = (0.05, 0.05, 0.05, 0.5)
 

@@ -65,6 +65,18 @@ class SuperTwisting(ChannelGainController):
     -----
     Defaults: lambda = 2 and k1 = 1.5 sqrt(L), k2 = 1.1 L with L of
     `DEFAULT_LIPSCHITZ`.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> c = quadsmc.SuperTwisting(slope=(3.0, 3.0, 3.0, 2.0))
+    >>> c.slope, round(c.sqrt_gain[0], 3), c.state_labels[0]
+    ((3.0, 3.0, 3.0, 2.0), 4.743, 'w_roll')
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"]).with_controller(
+    ...     {"kind": "super_twisting"})
+    >>> r = quadsmc.simulate(s)
+    >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
+    ('ok', 0.0395)
     """
 
     slope: tuple = (2.0, 2.0, 2.0, 2.0)
