@@ -217,11 +217,13 @@ class Study:
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
     ...               seed=1, chunk=4)
-    >>> out = tempfile.mkdtemp()
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
     >>> run_study(study, out, progress=False)
     {'chunks_run': 1, 'chunks_total': 1}
     >>> study.nominals, sorted(study.tables)
     ({'plant.mass': 0.65}, ['pid'])
+    >>> tmp.cleanup()
     """
 
     scenario: object
@@ -343,11 +345,13 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
     ...               seed=1, chunk=4)
-    >>> out = tempfile.mkdtemp()
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
     >>> run_study(study, out, progress=False)
     {'chunks_run': 1, 'chunks_total': 1}
     >>> run_study(study, out, progress=False)          # resumed: nothing left to run
     {'chunks_run': 0, 'chunks_total': 1}
+    >>> tmp.cleanup()
     """
     from .results import atomic_write_text
 
@@ -424,13 +428,15 @@ def load_study(out):
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
     ...               seed=1, chunk=4)
-    >>> out = tempfile.mkdtemp()
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
     >>> run_study(study, out, progress=False)
     {'chunks_run': 1, 'chunks_total': 1}
     >>> from quadsmc.montecarlo import load_study
     >>> df = load_study(out)
     >>> len(df), list(df.columns[:5]), set(df["status"])
     (4, ['controller', 'run', 'status', 'message', 'vary.plant.mass'], {'ok'})
+    >>> tmp.cleanup()
     """
     import pandas as pd
 
@@ -465,7 +471,8 @@ def regenerate(out, controller: str, index: int):
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
     ...               seed=1, chunk=4)
-    >>> out = tempfile.mkdtemp()
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
     >>> run_study(study, out, progress=False)
     {'chunks_run': 1, 'chunks_total': 1}
     >>> from quadsmc.montecarlo import load_study, regenerate
@@ -475,6 +482,7 @@ def regenerate(out, controller: str, index: int):
     True
     >>> again.model.mass, again.controller.name       # the design model stays nominal
     (0.65, 'pid')
+    >>> tmp.cleanup()
     """
     from .scenario import Scenario
 
@@ -513,7 +521,8 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
     ...               seed=1, chunk=4)
-    >>> out = tempfile.mkdtemp()
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
     >>> run_study(study, out, progress=False)
     {'chunks_run': 1, 'chunks_total': 1}
     >>> from quadsmc.montecarlo import report
@@ -525,6 +534,7 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
     >>> import pathlib
     >>> sorted(p.name for p in pathlib.Path(out).glob("*.*"))
     ['report.html', 'report.md', 'study.json']
+    >>> tmp.cleanup()
     """
     from scipy.stats import spearmanr
 

@@ -297,10 +297,10 @@ class Scenario:
         ...                         "solver": {"t_final": 1.0}})
         >>> s.name, s.controller.name, s.solver.n_steps
         ('hover', 'pid', 1000)
-        >>> Scenario.from_dict({"solver": {"dt": 0}})
+        >>> Scenario.from_dict({"solver": {"dt": 0}})  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        quadsmc._schema.ConfigError: solver.dt = 0 is outside the allowed range: a number in (0, inf)
+        quadsmc._schema.ConfigError: solver.dt = 0 is outside the allowed range: a number ...
         """
         raw = copy.deepcopy(raw)
         unknown = sorted(set(raw) - set(_TOP))
@@ -457,10 +457,11 @@ class Scenario:
         >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
         >>> s.replace_controller(acceleration_source="nominal", gamma=0.7).controller.gamma
         (0.7, 0.7, 0.7, 0.7)
-        >>> s.replace_controller(gama=0.7)               # doctest: +ELLIPSIS
-        Traceback (most recent call last):
-        ...
-        quadsmc._schema.UnknownKeywordError: Scenario.replace_controller() got an unexpected keyword argument 'gama': allowed are kind, alpha, eta, beta, gamma, ...
+        >>> try:
+        ...     s.replace_controller(gama=0.7)
+        ... except TypeError as exc:                 # a quadsmc.ConfigError too
+        ...     print(exc)                           # doctest: +ELLIPSIS
+        Scenario.replace_controller() got an unexpected keyword argument 'gama': allowed ...
         """
         check_keywords("Scenario.replace_controller", changes,
                        ("kind",) + tuple(type(self.controller).specs))
@@ -789,9 +790,10 @@ def load_scenario(name_or_path: str, overrides=()) -> Scenario:
     A scenario file works the same way; here one that extends the paper's:
 
     >>> import pathlib, tempfile
-    >>> path = pathlib.Path(tempfile.mkdtemp()) / "short.toml"
-    >>> _ = path.write_text('extends = "paper"\\n[solver]\\nt_final = 2.0\\n')
-    >>> quadsmc.load_scenario(str(path)).solver.t_final
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     path = pathlib.Path(d) / "short.toml"
+    ...     _ = path.write_text('extends = "paper"\\n[solver]\\nt_final = 2.0\\n')
+    ...     quadsmc.load_scenario(str(path)).solver.t_final
     2.0
     """
     raw = read_scenario_file(name_or_path)

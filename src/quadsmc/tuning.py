@@ -607,10 +607,12 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
     do, so no new trial):
 
     >>> import pathlib, tempfile
-    >>> url = "sqlite:///" + str(pathlib.Path(tempfile.mkdtemp()) / "study.db")
-    >>> _ = tune("pid", s, budget=3, batch=3, storage=url, progress=False)
-    >>> tune("pid", s, budget=3, batch=3, storage=url, progress=False).n_new
-    0
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     url = "sqlite:///" + str(pathlib.Path(d) / "study.db")
+    ...     first = tune("pid", s, budget=3, batch=3, storage=url, progress=False)
+    ...     again = tune("pid", s, budget=3, batch=3, storage=url, progress=False)
+    >>> first.n_new, again.n_new, again.n_complete
+    (3, 0, 3)
     """
     import optuna
     from optuna.trial import TrialState
