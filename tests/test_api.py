@@ -17,10 +17,11 @@ count as parameters):
 2. **Units.** Every parameter whose default is an int or a float (a bool is neither) or whose
    annotation names ``int`` or ``float`` has a unit in its entry's description: one of
    `UNITS` as a whole word (not inside a longer word nor a possessive's "s"), outside
-   ````code```` spans. Numbers
-   that are no physical quantity say ``dimensionless`` (a ratio, a weight) or ``no unit`` (a
-   seed, an index); a unit relative to another quantity says ``unit of ...`` (e.g. "unit of
-   the varied field").
+   double-backtick code spans. Numbers that are no physical quantity say
+   ``dimensionless`` (a ratio, a weight) or ``no unit`` (a seed, an index); a unit
+   relative to another quantity says ``unit of ...`` (e.g. "unit of the varied field").
+   The check catches a missing unit, not a wrong one, and a one-letter unit (s, m, N) is
+   also matched by a symbol of that name.
 3. **Examples.** The docstring has an ``Examples`` section with at least one ``>>>`` line.
    The examples run as doctests (``--doctest-modules`` over ``src/quadsmc``), so they are
    kept short.
