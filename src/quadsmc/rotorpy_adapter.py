@@ -359,7 +359,8 @@ class RotorPyController:
 
 
 def fly(trajectory, initial_state=None, t_final=5.0, quad_params="hummingbird", sim_rate=100,
-        **options) -> dict:
+        *, controller="asotbsmc", gains=None, position=None, tuning="rotorpy",
+        acceleration="difference", anti_windup=True, gravity=ROTORPY_GRAVITY) -> dict:
     """Fly a RotorPy trajectory with a `RotorPyController` in RotorPy's Environment.
 
     Parameters
@@ -375,13 +376,23 @@ def fly(trajectory, initial_state=None, t_final=5.0, quad_params="hummingbird", 
         Vehicle parameters or name, as for `RotorPyController`.
     sim_rate : float
         RotorPy's simulation and control rate, Hz (RotorPy's default 100).
-    **options
-        Passed to `RotorPyController`.
+    controller, gains, position, tuning, acceleration, anti_windup
+        As for `RotorPyController`.
+    gravity : float
+        Gravity the controller assumes, m/s^2 (RotorPy's by default).
 
     Returns
     -------
     dict
         RotorPy's result (``time``, ``state``, ``control``, ``flat``, ``exit``, ...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from rotorpy.trajectories.hover_traj import HoverTraj
+    >>> result = fly(HoverTraj(), t_final=1.0)
+    >>> float(np.abs(result["state"]["x"][-1]).max()) < 0.01      # m from the hover point
+    True
     """
     require_rotorpy()
     from rotorpy.environments import Environment
@@ -392,7 +403,10 @@ def fly(trajectory, initial_state=None, t_final=5.0, quad_params="hummingbird", 
     if initial_state is None:
         initial_state = hover_state(quad_params, position=trajectory.update(0.0)["x"])
     env = Environment(Multirotor(quad_params, initial_state),
-                      RotorPyController(quad_params, **options), trajectory, sim_rate=sim_rate)
+                      RotorPyController(quad_params, controller=controller, gains=gains,
+                                        position=position, tuning=tuning,
+                                        acceleration=acceleration, anti_windup=anti_windup,
+                                        gravity=gravity), trajectory, sim_rate=sim_rate)
     return env.run(t_final=t_final, terminate=False)
 
 
