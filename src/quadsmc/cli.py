@@ -24,10 +24,11 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser("run", help="simulate a scenario; write result, figures, "
-                                     "metrics.json and report.md",
+                                     "metrics.json, report.md and report.html",
                          description="Simulate SCENARIO (a built-in name or a TOML file) and "
-                                     "write result.{npz,csv,mat}, figures/, metrics.json and "
-                                     "report.md into DIR. The report also reruns the scenario "
+                                     "write result.{npz,csv,mat}, figures/, metrics.json, "
+                                     "report.md and report.html (the same report, interactive, "
+                                     "self-contained) into DIR. The report also reruns the scenario "
                                      "under the other acceleration sources (subfolders), at "
                                      "several step sizes, and through scipy for a short "
                                      "horizon.")
@@ -61,8 +62,8 @@ def _parser() -> argparse.ArgumentParser:
         "compare", help="run a scenario under several controllers; write a metrics table, "
                         "overlay plots and a ranking report",
         description="Run SCENARIO under each controller (batched on the compiled engine) and "
-                    "write metrics.csv, table.md, metrics.json, figures/ and report.md into "
-                    "DIR. Without --controllers every controller runs: the proposed one with "
+                    "write metrics.csv, table.md, metrics.json, figures/, report.md and "
+                    "report.html into DIR. Without --controllers every controller runs: the proposed one with "
                     "the scenario's gains, its ablations, and every baseline with the tuned "
                     "gains shipped with quadsmc.")
     cmp_.add_argument("scenario", help="built-in scenario name or a TOML file")
@@ -101,7 +102,7 @@ def _parser() -> argparse.ArgumentParser:
                         description="Run SCENARIO N times per controller with fields sampled "
                                     "per run (seeded: run i is regenerated from the seed and "
                                     "i), stream status and metrics to Parquet files in DIR "
-                                    "(a killed study resumes), and write report.md.")
+                                    "(a killed study resumes), and write report.md and report.html.")
     mc.add_argument("scenario")
     mc.add_argument("--runs", type=int, required=True, metavar="N")
     mc.add_argument("--vary", action="append", default=[], metavar="FIELD=SPEC",
@@ -251,7 +252,7 @@ def _dispatch(args, argv) -> int:
             if client is not None:
                 client.close()
         report(args.out)
-        print(f"wrote {args.out}/report.md ({done['chunks_run']} of {done['chunks_total']} "
+        print(f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of {done['chunks_total']} "
               "chunks run now, the rest kept)", file=sys.stderr)
         return 0
     if args.command == "tune":
@@ -365,7 +366,7 @@ def _compare(args, argv) -> int:
                    log=log)
     command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
     write_comparison(comp, out, command=command, log=log)
-    print(f"wrote {out}/report.md, table.md, metrics.csv, metrics.json, figures/",
+    print(f"wrote {out}/report.md, report.html, table.md, metrics.csv, metrics.json, figures/",
           file=sys.stderr)
     bad = [r for r in comp.rows if r["status"] != "ok"]
     for r in bad:
