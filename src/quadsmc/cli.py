@@ -28,8 +28,9 @@ def _parser() -> argparse.ArgumentParser:
                          description="Simulate SCENARIO (a built-in name or a TOML file) and "
                                      "write result.{npz,csv,mat}, figures/, metrics.json, "
                                      "report.md and report.html (the same report, interactive, "
-                                     "self-contained) into DIR. The report also reruns the scenario "
-                                     "under the other acceleration sources (subfolders), at "
+                                     "self-contained) into DIR. The report also reruns the "
+                                     "scenario under the other acceleration sources "
+                                     "(subfolders), at "
                                      "several step sizes, and through scipy for a short "
                                      "horizon.")
     run.add_argument("scenario", help="built-in scenario name (see 'quadsmc scenarios') or a "
@@ -63,7 +64,8 @@ def _parser() -> argparse.ArgumentParser:
                         "overlay plots and a ranking report",
         description="Run SCENARIO under each controller (batched on the compiled engine) and "
                     "write metrics.csv, table.md, metrics.json, figures/, report.md and "
-                    "report.html into DIR. Without --controllers every controller runs: the proposed one with "
+                    "report.html into DIR. Without --controllers every controller runs: the "
+                    "proposed one with "
                     "the scenario's gains, its ablations, and every baseline with the tuned "
                     "gains shipped with quadsmc.")
     cmp_.add_argument("scenario", help="built-in scenario name or a TOML file")
@@ -102,7 +104,8 @@ def _parser() -> argparse.ArgumentParser:
                         description="Run SCENARIO N times per controller with fields sampled "
                                     "per run (seeded: run i is regenerated from the seed and "
                                     "i), stream status and metrics to Parquet files in DIR "
-                                    "(a killed study resumes), and write report.md and report.html.")
+                                    "(a killed study resumes), and write report.md and "
+                                    "report.html.")
     mc.add_argument("scenario")
     mc.add_argument("--runs", type=int, required=True, metavar="N")
     mc.add_argument("--vary", action="append", default=[], metavar="FIELD=SPEC",
@@ -252,7 +255,8 @@ def _dispatch(args, argv) -> int:
             if client is not None:
                 client.close()
         report(args.out)
-        print(f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of {done['chunks_total']} "
+        print(f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of "
+              f"{done['chunks_total']} "
               "chunks run now, the rest kept)", file=sys.stderr)
         return 0
     if args.command == "tune":
