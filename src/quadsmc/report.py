@@ -214,7 +214,10 @@ def _variants_section(main, variants) -> list:
              "The controller needs the channel accelerations (eq. 34). `measured` hands it the "
              "plant's true acceleration (assumption A1 read literally, the default here); "
              "`nominal` uses the design model f + g u without the unknown Delta f + d; "
-             "`estimated` uses a robust exact differentiator of the measured rates.", "",
+             "`estimated` uses a robust exact differentiator of the measured rates; "
+             "`accelerometer` (with `[sensors] accelerometer = true`) reconstructs the "
+             "altitude acceleration from the accelerometer's specific force and the "
+             "measured attitude, and differentiates the rates for the angles.", "",
              "| source | status | altitude RMSE while d_z acts (m) | roll RMSE (rad) | "
              "max k_hat_4 | claims shown | folder |", "|---|---|---|---|---|---|---|"]
     rows = [("measured" if main.scenario.controller.acceleration_source == "measured"
