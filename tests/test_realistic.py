@@ -760,3 +760,22 @@ def test_min_jerk_segment_and_its_derivatives():
                          "t_start": 10.0, "duration": 4.0}]
     run = quadsmc.simulate(quadsmc.Scenario.from_dict(raw))
     assert run.ok and abs(run["x"][-1] - 1.5) < 0.05 and abs(run["y"][-1] - 1.0) < 0.05
+
+
+def test_a_tumbling_rigid_body_is_a_diverged_run():
+    """With the default differentiator bound, the estimated source loses the realistic
+    vehicle when d_z switches off with the rotors saturated: roll passes the attitude limit,
+    which the rigid body does not stop at by itself, so the result must say so."""
+    limit = 1.2
+    r = quadsmc.simulate(quadsmc.load_scenario(
+        "paper-realistic", ["controller.acceleration_source=estimated",
+                            f"solver.attitude_limit={limit}"]))
+    assert r.status == "diverged"
+    assert "exceeded solver.attitude_limit 1.2 rad" in r.message and "tumbled" in r.message
+    assert np.all(np.abs(r["roll"]) <= limit) and np.all(np.abs(r["pitch"]) <= limit)
+    t_fail = float(r.message.split("t = ")[1].split(" s")[0])
+    assert 30.0 < t_fail < 40.0 and r.t[-1] < t_fail
+    # the same vehicle with the plant's true acceleration keeps its attitude: not flagged
+    ok = quadsmc.simulate(quadsmc.load_scenario("paper-realistic",
+                                                [f"solver.attitude_limit={limit}"]))
+    assert ok.status == "ok" and np.max(np.abs(ok["roll"])) < limit

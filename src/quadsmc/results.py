@@ -105,6 +105,8 @@ class Result:
         t = t[:n_ok]
         ys = np.ascontiguousarray(saved[:n_ok])
         signals = derive_signals(scenario, packed, t, ys)
+        if status == "ok" and scenario.dynamics.model != "paper":
+            t, signals, status, message = _tumbled(t, signals, scenario.solver.attitude_limit)
         prov = provenance(scenario) | {
             "method": method,
             "dt": scenario.solver.dt,
@@ -276,6 +278,24 @@ class Result:
         scenario = Scenario.from_dict(read_scenario_file(str(out / "scenario.toml")))
         return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario,
                    meta)
+
+
+def _tumbled(t, signals, limit):
+    """A rigid body has no attitude singularity, so the kernel integrates through any
+    attitude; but the controllers' design model loses its thrust gain cos(phi)cos(theta)
+    at pi/2, so a run whose roll or pitch (of the Euler view) leaves ``solver.attitude_limit``
+    has lost control, as on the paper's model. Checked at the saved samples: the time is the
+    first saved one outside the limit. Returns (t, signals, status, message), truncated to
+    the samples before it."""
+    hits = [(int(out[0]), name) for name in ("roll", "pitch")
+            if (out := np.flatnonzero(np.abs(signals[name]) > limit)).size]
+    if not hits:
+        return t, signals, "ok", ""
+    first, name = min(hits)
+    message = (f"diverged: |{name}| exceeded solver.attitude_limit {limit:g} rad at "
+               f"t = {t[first]:.4f} s (rigid body, first saved sample outside: the vehicle "
+               "tumbled)")
+    return t[:first], {k: v[:first] for k, v in signals.items()}, "diverged", message
 
 
 def _save_npz(path, result, meta):

@@ -75,7 +75,9 @@ class SolverSettings:
         Range (0, inf).
     attitude_limit : float
         ... or when |roll| or |pitch| exceeds this, rad (the thrust gain cos(theta)cos(phi)
-        of eq. (20) vanishes at pi/2). Range (0, pi/2].
+        of eq. (20) vanishes at pi/2). On the rigid body, which has no such singularity,
+        its Euler view is checked at the saved samples (the controllers' design model
+        still has it: the vehicle has tumbled). Range (0, pi/2].
 
     Examples
     --------
