@@ -5,11 +5,14 @@ Run: ``python examples/montecarlo_mass.py [--out DIR]``; writes ``montecarlo_mas
 (the study itself goes to ``out/examples/montecarlo_mass_study``; a rerun resumes it).
 """
 
+import shutil
+
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from quadsmc import ConfigError  # noqa: E402
 from quadsmc.figures import save_figure  # noqa: E402
 from quadsmc.montecarlo import Study, load_study, parse_vary, run_study  # noqa: E402
 from quadsmc.provenance import provenance  # noqa: E402
@@ -21,7 +24,11 @@ scenario = load_scenario("paper", ["solver.t_final=25"])
 study = Study(scenario, varies=(parse_vary("plant.mass=±20%"),), runs=48,
               controllers=("asotbsmc", "pid"), seed=2015, chunk=16, window=(20.0, 25.0))
 store = WORK / "montecarlo_mass_study"
-run_study(study, store, progress=False)
+try:
+    run_study(study, store, progress=False)
+except ConfigError:  # a store left by other settings (or another version): start afresh
+    shutil.rmtree(store)
+    run_study(study, store, progress=False)
 df = load_study(store)
 
 fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
