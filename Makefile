@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench install clean gains compare docs examples
+.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -57,6 +57,20 @@ docs: $(DOCS_STAMP) examples
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_engine.py
+
+# Against RotorPy's batched simulator (docs/performance.md, "Against RotorPy"). Only this
+# target installs PyTorch and RotorPy's batched extras into .venv. TORCH names the torch
+# requirement: give it a CPU build (a wheel file, or TORCH="torch==2.13.0 --index-url URL"
+# of a CPU-only index), since the plain Linux wheel of PyPI is the much larger CUDA build.
+TORCH ?= torch==2.13.0
+TORCH_STAMP := $(VENV)/.installed-torch
+$(TORCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet $(TORCH) torchdiffeq roma opt-einsum
+	touch $(TORCH_STAMP)
+
+bench-rotorpy: $(TORCH_STAMP)
+	mkdir -p out
+	$(BIN)/python benchmarks/bench_rotorpy.py --json out/bench_rotorpy.json
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
