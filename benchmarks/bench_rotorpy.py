@@ -49,7 +49,7 @@ Needs PyTorch and RotorPy's batched extras (``pip install torch==2.13.0 torchdif
 opt-einsum``; ``make bench-rotorpy`` installs them into .venv). Never run by the tests.
 
 Usage: ``python benchmarks/bench_rotorpy.py [--batch 1 100 1000] [--seconds 5]
-[--repeat 3] [--json F] [--quick]``
+[--repeat 5] [--json F] [--quick]``
 """
 
 from __future__ import annotations
@@ -137,7 +137,8 @@ def machine(torch=None):
     except (OSError, subprocess.CalledProcessError):
         commit = None
     out = {
-        "cpu": cpu, "cpu_vector_flags": flags, "cpus": os.cpu_count(), "cpus_usable": len(os.sched_getaffinity(0)),
+        "cpu": cpu, "cpu_vector_flags": flags, "cpus": os.cpu_count(),
+        "cpus_usable": len(os.sched_getaffinity(0)),
         "platform": platform.platform(), "python": sys.version.split()[0],
         "numpy": np.__version__, "numba": numba.__version__, "quadsmc": quadsmc.__version__,
         "quadsmc_commit": commit, "numba_threads": numba.config.NUMBA_NUM_THREADS,
@@ -244,14 +245,14 @@ def time_quadsmc(label, model, dt, seconds, pos, ang, quad_params, repeat, budge
     if threads:
         numba.set_num_threads(threads)
     try:
-        walls, (saved, info, _) = _repeat(
+        walls, cpus, (saved, info, _) = _repeat(
             lambda: engine.run_kernel(packs, solver, solver.save_every), repeat, budget,
             wall_of=lambda out: out[2])
     finally:
         numba.set_num_threads(full)
     n = len(packs)
     err, angle = quadsmc_hover_check(model, packs, saved[:, -1, :])
-    return _row("quadsmc", label, n, seconds, dt, solver.n_steps, walls, setup, warm,
+    return _row("quadsmc", label, n, seconds, dt, solver.n_steps, walls, cpus, setup, warm,
                 err, angle, diverged=int(np.sum(info[:, 0] != 0)),
                 threads=threads or full, integrator="RK4 (classical), compiled",
                 evaluations_per_step=4)
@@ -334,7 +335,7 @@ def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params
     warm = time.perf_counter() - t0
     counter = _count_evaluations(o["vehicle"])
     before = counter[0]
-    walls, out = _repeat(lambda: run(o, n, seconds, dt), repeat, budget)
+    walls, cpus, out = _repeat(lambda: run(o, n, seconds, dt), repeat, budget)
     x, q, steps, exits = out
     per_run = steps / n
     evals = (counter[0] - before) / len(walls) / (per_run or 1)
@@ -342,7 +343,8 @@ def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params
     bad = 0 if exits is None else int(sum(e is None or e.name != "TIMEOUT" for e in exits))
     import torch
 
-    return _row("rotorpy", label, n, seconds, dt, int(round(per_run)), walls, setup, warm,
+    return _row("rotorpy", label, n, seconds, dt, int(round(per_run)), walls, cpus, setup,
+                warm,
                 err, _euler_max(q), diverged=bad, threads=torch.get_num_threads(),
                 integrator={"rk4": "RK4 (3/8 rule), torchdiffeq",
                             "dopri5": "dopri5 (adaptive), torchdiffeq"}[integrator],
@@ -352,26 +354,29 @@ def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params
 # ------------------------------------------------------------------ common
 def _repeat(fn, repeat, budget, wall_of=None):
     """Run ``fn`` up to ``repeat`` times (at least once; no new run once ``budget`` s of
-    timed wall are spent). Returns (walls, the last output); ``wall_of(output)`` gives a
-    run's wall time where ``fn`` measures its own (run_kernel: the kernel call alone)."""
-    walls, out = [], None
+    timed wall are spent). Returns (walls, CPU times of the process, the last output);
+    ``wall_of(output)`` gives a run's wall time where ``fn`` measures its own (run_kernel:
+    the kernel call alone)."""
+    walls, cpus, out = [], [], None
     while len(walls) < repeat and (not walls or sum(walls) < budget):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         walls.append(wall_of(out) if wall_of else wall)
-    return walls, out
+        cpus.append(cpu)
+    return walls, cpus, out
 
 
-def _row(side, label, n, seconds, dt, steps_per_run, walls, setup, warm, err, angle,
+def _row(side, label, n, seconds, dt, steps_per_run, walls, cpus, setup, warm, err, angle,
          diverged, threads, integrator, evaluations_per_step):
-    wall = statistics.median(walls)
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
     return {
         "side": side, "label": label, "n": n, "seconds": seconds, "dt": dt,
         "integrator": integrator, "steps_per_run": steps_per_run,
         "evaluations_per_step": evaluations_per_step, "threads": threads,
-        "wall_s": wall, "walls_s": walls, "runs_per_s": n / wall,
+        "wall_s": wall, "walls_s": walls, "wall_min_s": min(walls), "runs_per_s": n / wall,
         "steps_per_s": n * steps_per_run / wall, "sim_s_per_wall_s": n * seconds / wall,
+        "cpu_s": cpu, "cpus_s": cpus, "steps_per_cpu_s": n * steps_per_run / cpu,
         "setup_s": setup, "warmup_s": warm, "hover_position_error_m": err,
         "hover_max_angle_rad": angle, "not_ok": diverged,
         "load_1min": os.getloadavg()[0],
@@ -398,7 +403,8 @@ def _subprocess_compile(cache_dir: str) -> float:
 
 def ratios(rows):
     """quadsmc / RotorPy for every pair of rows of the same batch size: runs/s (= simulated
-    seconds per wall second, both sides flying the same N for the same T) and steps/s."""
+    seconds per wall second, both sides flying the same N for the same T), steps/s, and
+    steps per CPU second of the process (less sensitive to other work on the machine)."""
     out = []
     for q in rows:
         if q["side"] != "quadsmc":
@@ -407,7 +413,8 @@ def ratios(rows):
             if r["side"] == "rotorpy" and r["n"] == q["n"]:
                 out.append({"n": q["n"], "quadsmc": q["label"], "rotorpy": r["label"],
                             "runs_per_s": q["runs_per_s"] / r["runs_per_s"],
-                            "steps_per_s": q["steps_per_s"] / r["steps_per_s"]})
+                            "steps_per_s": q["steps_per_s"] / r["steps_per_s"],
+                            "steps_per_cpu_s": q["steps_per_cpu_s"] / r["steps_per_cpu_s"]})
     return out
 
 
@@ -415,7 +422,7 @@ def print_ratios(pairs):
     """Per batch size, a table: quadsmc rows down, RotorPy rows across, each cell
     'runs/s ratio (steps/s ratio)'."""
     print("\nquadsmc / RotorPy: runs/s ratio = simulated s per wall s ratio "
-          "(steps/s ratio in brackets)")
+          "(steps/s ratio; steps per CPU second ratio)")
     for n in sorted({p["n"] for p in pairs}):
         here = [p for p in pairs if p["n"] == n]
         cols = list(dict.fromkeys(p["rotorpy"] for p in here))
@@ -423,7 +430,8 @@ def print_ratios(pairs):
         for q in dict.fromkeys(p["quadsmc"] for p in here):
             cells = {p["rotorpy"]: p for p in here if p["quadsmc"] == q}
             print(f"  {q:32} " + " | ".join(
-                f"{cells[c]['runs_per_s']:8.0f} ({cells[c]['steps_per_s']:.0f})"
+                f"{cells[c]['runs_per_s']:7.0f} ({cells[c]['steps_per_s']:.0f}; "
+                f"{cells[c]['steps_per_cpu_s']:.0f})"
                 for c in cols))
 
 
@@ -432,7 +440,7 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", type=int, nargs="+", default=[1, 100, 1000],
                     help="batch sizes N (default 1 100 1000)")
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated time T, s")
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs per row (median)")
+    ap.add_argument("--repeat", type=int, default=5, help="timed runs per row (median)")
     ap.add_argument("--row-budget", type=float, default=20.0,
                     help="no further repeat of a row once its runs took this long, s")
     ap.add_argument("--max-n-1khz", type=int, default=100,
@@ -477,8 +485,9 @@ def main(argv=None) -> int:
         rows.append(row)
         print(f"{row['label']:34} N={row['n']:<5} {row['wall_s']:9.3f} s "
               f"{row['runs_per_s']:10.2f} runs/s {row['steps_per_s']:11.4g} steps/s "
-              f"{row['sim_s_per_wall_s']:10.1f} sim-s/s  err {row['hover_position_error_m']:.3g} m"
-              f"  (x{len(row['walls_s'])}, load {row['load_1min']:.2f})", flush=True)
+              f"{row['sim_s_per_wall_s']:10.1f} sim-s/s  cpu {row['cpu_s']:8.3f} s  "
+              f"err {row['hover_position_error_m']:.3g} m  (x{len(row['walls_s'])}, "
+              f"load {row['load_1min']:.2f})", flush=True)
 
     for n in sorted(args.batch):
         pos, ang = initial_conditions(n)
