@@ -73,6 +73,16 @@ POSITION_SPREAD = 0.1  # m, per axis
 ANGLE_SPREAD = 0.1     # rad, roll, pitch and yaw
 OUTPUT_RATE = 100.0    # Hz, quadsmc's saved history (RotorPy keeps every 100 Hz step)
 
+#: Why this benchmark runs numba's parallel loops on its ``workqueue`` threading layer.
+THREADING_NOTE = (
+    "numba's 'omp' threading layer and torch's intra-op threads share one OpenMP runtime "
+    "and its thread count: a quadsmc batch set it to numba's count, so RotorPy then ran on "
+    "2 threads (6x slower on the shared 2 cores), and torch.set_num_threads(1) made "
+    "quadsmc's batch run on one thread. The benchmark therefore selects numba's "
+    "'workqueue' layer (its own threads; same batch throughput as 'omp' without torch, "
+    "within the noise of the shared machine) unless NUMBA_THREADING_LAYER is set, and sets "
+    "torch's thread count again before each RotorPy row.")
+
 
 def require_batched_rotorpy():
     """Import torch, torchdiffeq, roma and RotorPy's batched classes, or exit saying how to
@@ -324,7 +334,10 @@ def rotorpy_bare(o, n, seconds, dt):
 
 
 def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params, repeat,
-                 budget):
+                 budget, threads=1):
+    import torch
+
+    torch.set_num_threads(threads)  # again: see THREADING_NOTE
     run = rotorpy_simulate if how == "simulate_batch" else rotorpy_bare
     dt = 1.0 / rate
     t0 = time.perf_counter()
@@ -341,8 +354,6 @@ def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params
     evals = (counter[0] - before) / len(walls) / (per_run or 1)
     err = float(np.linalg.norm(x, axis=1).max())
     bad = 0 if exits is None else int(sum(e is None or e.name != "TIMEOUT" for e in exits))
-    import torch
-
     return _row("rotorpy", label, n, seconds, dt, int(round(per_run)), walls, cpus, setup,
                 warm,
                 err, _euler_max(q), diverged=bad, threads=torch.get_num_threads(),
@@ -377,6 +388,7 @@ def _row(side, label, n, seconds, dt, steps_per_run, walls, cpus, setup, warm, e
         "wall_s": wall, "walls_s": walls, "wall_min_s": min(walls), "runs_per_s": n / wall,
         "steps_per_s": n * steps_per_run / wall, "sim_s_per_wall_s": n * seconds / wall,
         "cpu_s": cpu, "cpus_s": cpus, "steps_per_cpu_s": n * steps_per_run / cpu,
+        "cpu_per_wall": cpu / wall,
         "setup_s": setup, "warmup_s": warm, "hover_position_error_m": err,
         "hover_max_angle_rad": angle, "not_ok": diverged,
         "load_1min": os.getloadavg()[0],
@@ -455,6 +467,9 @@ def main(argv=None) -> int:
                     help="N = 1 and 10, T = 1 s, one repeat, no compile subprocess")
     ap.add_argument("--json", help="also write the numbers to this file")
     args = ap.parse_args(argv)
+    os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")  # see THREADING_NOTE
+    if "numba" in sys.modules:
+        sys.modules["numba"].config.THREADING_LAYER = os.environ["NUMBA_THREADING_LAYER"]
     if args.quick:
         args.batch, args.seconds, args.repeat, args.skip_compile = [1, 10], 1.0, 1, True
 
@@ -477,7 +492,7 @@ def main(argv=None) -> int:
             res["quadsmc_load_cached_s"] = _subprocess_compile(cache)
 
     qp = hummingbird()
-    T, rep, bud = args.seconds, args.repeat, args.row_budget
+    T, rep, bud, tt = args.seconds, args.repeat, args.row_budget, args.torch_threads
     rows = []
     n_max = max(args.batch)
 
@@ -485,7 +500,8 @@ def main(argv=None) -> int:
         rows.append(row)
         print(f"{row['label']:34} N={row['n']:<5} {row['wall_s']:9.3f} s "
               f"{row['runs_per_s']:10.2f} runs/s {row['steps_per_s']:11.4g} steps/s "
-              f"{row['sim_s_per_wall_s']:10.1f} sim-s/s  cpu {row['cpu_s']:8.3f} s  "
+              f"{row['sim_s_per_wall_s']:10.1f} sim-s/s  cpu {row['cpu_s']:8.3f} s "
+              f"({row['threads']} thr)  "
               f"err {row['hover_position_error_m']:.3g} m  (x{len(row['walls_s'])}, "
               f"load {row['load_1min']:.2f})", flush=True)
 
@@ -501,16 +517,20 @@ def main(argv=None) -> int:
                 add(time_quadsmc(label + " 1 thread", model, dt, T, pos, ang, qp, rep, bud,
                                  threads=1))
         add(time_rotorpy("rotorpy rk4 100 Hz", "simulate_batch", n, 100.0, "rk4", T, pos,
-                         ang, qp, rep, bud))
+                         ang, qp, rep, bud, tt))
         add(time_rotorpy("rotorpy bare rk4 100 Hz", "bare", n, 100.0, "rk4", T, pos, ang,
-                         qp, rep, bud))
+                         qp, rep, bud, tt))
         if n <= args.max_n_1khz:
             add(time_rotorpy("rotorpy rk4 1 kHz", "simulate_batch", n, 1000.0, "rk4", T,
-                             pos, ang, qp, rep, bud))
+                             pos, ang, qp, rep, bud, tt))
         if n <= args.max_n_dopri5:
             add(time_rotorpy("rotorpy dopri5 100 Hz", "simulate_batch", n, 100.0, "dopri5",
-                             T, pos, ang, qp, rep, bud))
+                             T, pos, ang, qp, rep, bud, tt))
 
+    import numba
+
+    res["machine"]["numba_threading_layer"] = numba.threading_layer()
+    res["threading_note"] = THREADING_NOTE
     res["rows"] = rows
     res["ratios"] = ratios(rows)
     res["load_end"] = list(os.getloadavg())
@@ -519,7 +539,8 @@ def main(argv=None) -> int:
           f"numba {m['numba']}, torch {m['torch']} ({m['torch_threads']} threads), "
           f"rotorpy {m['rotorpy']}; load average {res['load_start'][0]:.2f} at the start, "
           f"{res['load_end'][0]:.2f} at the end")
-    print(f"imports: torch + rotorpy {import_rotorpy:.2f} s, quadsmc {import_quadsmc:.2f} s")
+    print(f"imports: torch + rotorpy {import_rotorpy:.2f} s, quadsmc {import_quadsmc:.2f} s; "
+          f"numba threading layer {m['numba_threading_layer']}")
     if "quadsmc_compile_cold_s" in res:
         print(f"quadsmc kernel compile (cold cache) {res['quadsmc_compile_cold_s']:.1f} s; "
               f"load (cached) {res['quadsmc_load_cached_s']:.2f} s")
