@@ -23,8 +23,9 @@ Rows:
   collision checks and state history: RotorPy's physics and control alone.
 
 quadsmc (``engine.run_kernel``, the compiled RK4 kernel over the runs in parallel, the
-state history kept at 100 Hz as simulate_batch keeps it at every 100 Hz step): the paper's
-controller (``asotbsmc``) with references and disturbances removed. Rows:
+state history kept at 100 Hz as simulate_batch keeps every step; timed in a child
+interpreter per batch size, see `THREADING_NOTE`): the paper's controller (``asotbsmc``)
+with references and disturbances removed. Rows:
 
 * ``quadsmc paper dt=1e-3``: the paper scenario as it stands (its 12-state model, ideal
   rotors, continuous control, classical RK4 at 1 ms): quadsmc's ideal path;
@@ -35,9 +36,9 @@ controller (``asotbsmc``) with references and disturbances removed. Rows:
   held at 100 Hz (``[control] rate``) as RotorPy holds it; RK4 at 1 ms;
 * ``quadsmc rigid dt=1e-2``: the same with one 10 ms RK4 step per 100 Hz control period:
   RotorPy's step structure exactly (the comparable pair with ``rotorpy rk4 100 Hz``);
-* ``... 1 thread``: each quadsmc row again at the largest batch on one thread (RotorPy's
-  rows run on ``--torch-threads`` threads, default 1, as RotorPy's own batched examples
-  set; quadsmc's otherwise use every core).
+* ``... 1 thread``: each quadsmc row again on one thread, for N > 1 (RotorPy's rows run on
+  ``--torch-threads`` threads, default 1, as RotorPy's own batched examples set;
+  quadsmc's otherwise use every core).
 
 A step is one integrator step of one vehicle; the wall time excludes the one-time work
 (numba compilation or its cache load, torch's first calls, building the batch), which is
@@ -73,15 +74,20 @@ POSITION_SPREAD = 0.1  # m, per axis
 ANGLE_SPREAD = 0.1     # rad, roll, pitch and yaw
 OUTPUT_RATE = 100.0    # Hz, quadsmc's saved history (RotorPy keeps every 100 Hz step)
 
-#: Why this benchmark runs numba's parallel loops on its ``workqueue`` threading layer.
+#: Why quadsmc's rows run in a child process (one per batch size, between RotorPy's rows).
 THREADING_NOTE = (
     "numba's 'omp' threading layer and torch's intra-op threads share one OpenMP runtime "
-    "and its thread count: a quadsmc batch set it to numba's count, so RotorPy then ran on "
-    "2 threads (6x slower on the shared 2 cores), and torch.set_num_threads(1) made "
-    "quadsmc's batch run on one thread. The benchmark therefore selects numba's "
-    "'workqueue' layer (its own threads; same batch throughput as 'omp' without torch, "
-    "within the noise of the shared machine) unless NUMBA_THREADING_LAYER is set, and sets "
-    "torch's thread count again before each RotorPy row.")
+    "(torch's bundled libgomp.so.1 and the system's are both loaded) and its thread count: "
+    "after a quadsmc batch RotorPy ran on 2 threads (6x slower on the shared 2 cores), and "
+    "after torch.set_num_threads(1) quadsmc's batch ran on one; numba's 'workqueue' layer "
+    "instead left some batches on one thread. So quadsmc's rows run in a fresh child "
+    "interpreter that never imports torch, with numba's default threading layer, as "
+    "quadsmc runs anywhere else; RotorPy's run in this process, torch's thread count set "
+    "before each row.")
+
+QUADSMC_ROWS = (("quadsmc paper dt=1e-3", "paper", 1e-3),
+                ("quadsmc rigid dt=1e-3", "rigid_body", 1e-3),
+                ("quadsmc rigid dt=1e-2", "rigid_body", 1e-2))
 
 
 def require_batched_rotorpy():
@@ -430,6 +436,38 @@ def ratios(rows):
     return out
 
 
+def quadsmc_child(n, seconds, repeat, budget, one_thread):
+    """quadsmc's rows of one batch size, timed in a child interpreter (THREADING_NOTE)."""
+    cmd = [sys.executable, os.path.abspath(__file__), "--quadsmc-child", str(n),
+           "--seconds", repr(seconds), "--repeat", str(repeat), "--row-budget", repr(budget)]
+    if one_thread:
+        cmd.append("--one-thread")
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"bench_rotorpy: the quadsmc child failed:\n{out.stderr}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _quadsmc_child_main(args) -> int:
+    import numba
+
+    assert "torch" not in sys.modules
+    n, qp = args.quadsmc_child, hummingbird()
+    pos, ang = initial_conditions(n)
+    rows = []
+    for label, model, dt in QUADSMC_ROWS:
+        rows.append(time_quadsmc(label, model, dt, args.seconds, pos, ang, qp, args.repeat,
+                                 args.row_budget))
+    if args.one_thread:
+        for label, model, dt in QUADSMC_ROWS:
+            rows.append(time_quadsmc(label + " 1 thread", model, dt, args.seconds, pos, ang,
+                                     qp, args.repeat, args.row_budget, threads=1))
+    for r in rows:
+        r["numba_threading_layer"] = numba.threading_layer()
+    print(json.dumps(rows))
+    return 0
+
+
 def print_ratios(pairs):
     """Per batch size, a table: quadsmc rows down, RotorPy rows across, each cell
     'runs/s ratio (steps/s ratio)'."""
@@ -466,10 +504,11 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="N = 1 and 10, T = 1 s, one repeat, no compile subprocess")
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument("--quadsmc-child", type=int, metavar="N", help=argparse.SUPPRESS)
+    ap.add_argument("--one-thread", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    os.environ.setdefault("NUMBA_THREADING_LAYER", "workqueue")  # see THREADING_NOTE
-    if "numba" in sys.modules:
-        sys.modules["numba"].config.THREADING_LAYER = os.environ["NUMBA_THREADING_LAYER"]
+    if args.quadsmc_child:
+        return _quadsmc_child_main(args)
     if args.quick:
         args.batch, args.seconds, args.repeat, args.skip_compile = [1, 10], 1.0, 1, True
 
@@ -494,7 +533,6 @@ def main(argv=None) -> int:
     qp = hummingbird()
     T, rep, bud, tt = args.seconds, args.repeat, args.row_budget, args.torch_threads
     rows = []
-    n_max = max(args.batch)
 
     def add(row):
         rows.append(row)
@@ -507,15 +545,8 @@ def main(argv=None) -> int:
 
     for n in sorted(args.batch):
         pos, ang = initial_conditions(n)
-        quads = [("quadsmc paper dt=1e-3", "paper", 1e-3),
-                 ("quadsmc rigid dt=1e-3", "rigid_body", 1e-3),
-                 ("quadsmc rigid dt=1e-2", "rigid_body", 1e-2)]
-        for label, model, dt in quads:
-            add(time_quadsmc(label, model, dt, T, pos, ang, qp, rep, bud))
-        if n == n_max and n > 1:
-            for label, model, dt in quads:
-                add(time_quadsmc(label + " 1 thread", model, dt, T, pos, ang, qp, rep, bud,
-                                 threads=1))
+        for row in quadsmc_child(n, T, rep, bud, one_thread=n > 1):
+            add(row)
         add(time_rotorpy("rotorpy rk4 100 Hz", "simulate_batch", n, 100.0, "rk4", T, pos,
                          ang, qp, rep, bud, tt))
         add(time_rotorpy("rotorpy bare rk4 100 Hz", "bare", n, 100.0, "rk4", T, pos, ang,
@@ -527,9 +558,7 @@ def main(argv=None) -> int:
             add(time_rotorpy("rotorpy dopri5 100 Hz", "simulate_batch", n, 100.0, "dopri5",
                              T, pos, ang, qp, rep, bud, tt))
 
-    import numba
-
-    res["machine"]["numba_threading_layer"] = numba.threading_layer()
+    res["machine"]["numba_threading_layer"] = rows[0]["numba_threading_layer"]
     res["threading_note"] = THREADING_NOTE
     res["rows"] = rows
     res["ratios"] = ratios(rows)
