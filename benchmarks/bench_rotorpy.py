@@ -36,9 +36,10 @@ with references and disturbances removed. Rows:
   held at 100 Hz (``[control] rate``) as RotorPy holds it; RK4 at 1 ms;
 * ``quadsmc rigid dt=1e-2``: the same with one 10 ms RK4 step per 100 Hz control period:
   RotorPy's step structure exactly (the comparable pair with ``rotorpy rk4 100 Hz``);
-* ``... 1 thread``: each quadsmc row again on one thread, for N > 1 (RotorPy's rows run on
+* ``... 1 thread``: each quadsmc row again on one thread (RotorPy's rows run on
   ``--torch-threads`` threads, default 1, as RotorPy's own batched examples set;
-  quadsmc's otherwise use every core).
+  quadsmc's otherwise use every core, even for N = 1, where the second thread has no run
+  but still joins the parallel loop).
 
 A step is one integrator step of one vehicle; the wall time excludes the one-time work
 (numba compilation or its cache load, torch's first calls, building the batch), which is
@@ -50,7 +51,8 @@ Needs PyTorch and RotorPy's batched extras (``pip install torch==2.13.0 torchdif
 opt-einsum``; ``make bench-rotorpy`` installs them into .venv). Never run by the tests.
 
 Usage: ``python benchmarks/bench_rotorpy.py [--batch 1 100 1000] [--seconds 5]
-[--repeat 5] [--json F] [--quick]``
+[--repeat 5] [--json F] [--markdown F] [--quick]``; ``--from-json F`` prints the tables of
+an earlier run.
 """
 
 from __future__ import annotations
@@ -485,6 +487,57 @@ def print_ratios(pairs):
                 for c in cols))
 
 
+#: The pairs the docs table shows: (quadsmc row, RotorPy row, what the pair compares).
+PAIRS = (
+    ("quadsmc rigid dt=1e-2", "rotorpy rk4 100 Hz", "like for like: 6-DOF plant, 10 ms RK4 step "
+     "per held 100 Hz command"),
+    ("quadsmc rigid dt=1e-2", "rotorpy bare rk4 100 Hz", "the same, RotorPy without "
+     "simulate_batch's IMU, checks and history"),
+    ("quadsmc rigid dt=1e-3", "rotorpy rk4 1 kHz", "6-DOF plant, 1 ms steps on both sides"),
+    ("quadsmc paper dt=1e-3", "rotorpy rk4 100 Hz", "quadsmc's ideal path against RotorPy's "
+     "fastest integrator"),
+    ("quadsmc paper dt=1e-3", "rotorpy dopri5 100 Hz", "... against RotorPy's default "
+     "integrator"),
+)
+
+
+def _fmt(x):
+    return f"{x:.3g}" if x < 1000 else f"{x:,.0f}"
+
+
+def markdown(res) -> str:
+    """The measured tables of docs/performance.md's "Against RotorPy" section."""
+    m = res["machine"]
+    out = [f"{m['cpu']} ({', '.join(m['cpu_vector_flags'])}), {m['cpus']} cores; "
+           f"{m['platform']}; Python {m['python']}, numpy {m['numpy']}, numba {m['numba']} "
+           f"({m['numba_threading_layer']} threading layer), quadsmc {m['quadsmc']} "
+           f"({m['quadsmc_commit']}), torch {m['torch']} ({m['torch_threads']} thread(s)), "
+           f"torchdiffeq {m['torchdiffeq']}, roma {m['roma']}, RotorPy {m['rotorpy']}; "
+           f"{m['date']}. Load average (1, 5, 15 min) "
+           + ", ".join(f"{x:.2f}" for x in res["load_start"]) + " at the start, "
+           + ", ".join(f"{x:.2f}" for x in res["load_end"]) + " at the end.", "",
+           "| N | row | step | wall (s) | runs/s | steps/s | sim. s per wall s | CPU (s) "
+           "| steps per CPU s | hover error at T (m) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in res["rows"]:
+        step = f"{r['dt'] * 1e3:g} ms"
+        out.append(f"| {r['n']} | `{r['label']}` | {step} | {r['wall_s']:.3g} "
+                   f"| {_fmt(r['runs_per_s'])} | {_fmt(r['steps_per_s'])} "
+                   f"| {_fmt(r['sim_s_per_wall_s'])} | {r['cpu_s']:.3g} "
+                   f"| {_fmt(r['steps_per_cpu_s'])} | {r['hover_position_error_m']:.2g} |")
+    out += ["", "| N | quadsmc row | RotorPy row | runs/s ratio (= sim. s per wall s) "
+            "| steps/s ratio | steps per CPU s ratio |", "|---|---|---|---|---|---|"]
+    by = {(p["n"], p["quadsmc"], p["rotorpy"]): p for p in res["ratios"]}
+    for n in sorted({p["n"] for p in res["ratios"]}):
+        for q, r, _ in PAIRS:
+            for qq in (q, q + " 1 thread"):
+                p = by.get((n, qq, r))
+                if p is not None:
+                    out.append(f"| {n} | `{qq}` | `{r}` | {p['runs_per_s']:.3g} "
+                               f"| {p['steps_per_s']:.3g} | {p['steps_per_cpu_s']:.3g} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, nargs="+", default=[1, 100, 1000],
@@ -504,11 +557,19 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true",
                     help="N = 1 and 10, T = 1 s, one repeat, no compile subprocess")
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument("--markdown", metavar="FILE",
+                    help="also write the tables of docs/performance.md's section to FILE")
+    ap.add_argument("--from-json", metavar="FILE",
+                    help="measure nothing: print the tables of an earlier --json FILE")
     ap.add_argument("--quadsmc-child", type=int, metavar="N", help=argparse.SUPPRESS)
     ap.add_argument("--one-thread", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.quadsmc_child:
         return _quadsmc_child_main(args)
+    if args.from_json:
+        with open(args.from_json) as fh:
+            print(markdown(json.load(fh)), end="")
+        return 0
     if args.quick:
         args.batch, args.seconds, args.repeat, args.skip_compile = [1, 10], 1.0, 1, True
 
@@ -545,7 +606,7 @@ def main(argv=None) -> int:
 
     for n in sorted(args.batch):
         pos, ang = initial_conditions(n)
-        for row in quadsmc_child(n, T, rep, bud, one_thread=n > 1):
+        for row in quadsmc_child(n, T, rep, bud, one_thread=True):
             add(row)
         add(time_rotorpy("rotorpy rk4 100 Hz", "simulate_batch", n, 100.0, "rk4", T, pos,
                          ang, qp, rep, bud, tt))
@@ -577,6 +638,9 @@ def main(argv=None) -> int:
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=2)
+    if args.markdown:
+        with open(args.markdown, "w") as fh:
+            fh.write(markdown(res))
     return 0
 
 
