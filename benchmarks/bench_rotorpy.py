@@ -502,7 +502,8 @@ PAIRS = (
 
 
 def _fmt(x):
-    return f"{x:.3g}" if x < 1000 else f"{x:,.0f}"
+    """Three significant digits, thousands written out (1,234 rather than 1.23e+03)."""
+    return f"{x:.3g}" if x < 100 else f"{float(f'{x:.3g}'):,.0f}"
 
 
 def markdown(res) -> str:
@@ -533,8 +534,8 @@ def markdown(res) -> str:
             for qq in (q, q + " 1 thread"):
                 p = by.get((n, qq, r))
                 if p is not None:
-                    out.append(f"| {n} | `{qq}` | `{r}` | {p['runs_per_s']:.3g} "
-                               f"| {p['steps_per_s']:.3g} | {p['steps_per_cpu_s']:.3g} |")
+                    out.append(f"| {n} | `{qq}` | `{r}` | {_fmt(p['runs_per_s'])} "
+                               f"| {_fmt(p['steps_per_s'])} | {_fmt(p['steps_per_cpu_s'])} |")
     return "\n".join(out) + "\n"
 
 
