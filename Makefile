@@ -60,8 +60,8 @@ bench: $(STAMP)
 
 # Against RotorPy's batched simulator (docs/performance.md, "Against RotorPy"). Only this
 # target installs PyTorch and RotorPy's batched extras into .venv. TORCH names the torch
-# requirement: give it a CPU build (a wheel file, or TORCH="torch==2.13.0 --index-url URL"
-# of a CPU-only index), since the plain Linux wheel of PyPI is the much larger CUDA build.
+# requirement; where pip would pick a CUDA build (PyPI's Linux wheel), name a CPU build,
+# e.g. TORCH=/path/to/torch-2.13.0+cpu-cp311-cp311-manylinux_2_28_x86_64.whl.
 TORCH ?= torch==2.13.0
 TORCH_STAMP := $(VENV)/.installed-torch
 $(TORCH_STAMP): $(STAMP)
@@ -70,7 +70,8 @@ $(TORCH_STAMP): $(STAMP)
 
 bench-rotorpy: $(TORCH_STAMP)
 	mkdir -p out
-	$(BIN)/python benchmarks/bench_rotorpy.py --json out/bench_rotorpy.json
+	$(BIN)/python benchmarks/bench_rotorpy.py --json out/bench_rotorpy.json \
+	  --markdown out/bench_rotorpy.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
