@@ -3,7 +3,10 @@
 Both sides hover N vehicles from the same perturbed initial states (position offsets drawn
 uniformly in +-0.1 m per axis, roll, pitch and yaw in +-0.1 rad, at rest, rotors at hover
 speed; one seeded draw used by both) for the same simulated time T, and every number is
-measured in this one process, each side's rows taken in turn for each batch size.
+measured in this one run, each side's rows taken in turn for each batch size (RotorPy's in
+this process, quadsmc's in a child interpreter per batch size: `THREADING_NOTE`). Each
+row also reports its process CPU time, the comparison least disturbed by other work on a
+shared machine.
 
 RotorPy (``rotorpy.simulate.simulate_batch``, PyTorch on the CPU, double precision): its
 own hummingbird (``BatchedMultirotorParams``, aerodynamics on, 5 ms motor lag, rotor speeds
