@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench install clean gains compare docs examples
+.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -57,6 +57,21 @@ docs: $(DOCS_STAMP) examples
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_engine.py
+
+# Against RotorPy's batched simulator (docs/performance.md, "Against RotorPy"). Only this
+# target installs PyTorch and RotorPy's batched extras into .venv. TORCH names the torch
+# requirement; where pip would pick a CUDA build (PyPI's Linux wheel), name a CPU build,
+# e.g. TORCH=/path/to/torch-2.13.0+cpu-cp311-cp311-manylinux_2_28_x86_64.whl.
+TORCH ?= torch==2.13.0
+TORCH_STAMP := $(VENV)/.installed-torch
+$(TORCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet $(TORCH) torchdiffeq roma opt-einsum
+	touch $(TORCH_STAMP)
+
+bench-rotorpy: $(TORCH_STAMP)
+	mkdir -p out
+	$(BIN)/python benchmarks/bench_rotorpy.py --json out/bench_rotorpy.json \
+	  --markdown out/bench_rotorpy.md
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
