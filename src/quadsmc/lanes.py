@@ -1,0 +1,658 @@
+"""A lane-vectorised RK4 integrator for batches of the ideal paper plant under ASOTBSMC.
+
+The scalar kernel (`quadsmc.kernel`) evaluates one run at a time and decides every
+option of the controller at run time. This one advances ``LANES`` runs at once: one loop
+``for b in range(LANES)`` per RK4 stage whose body is the whole closed loop of lane b,
+straight-line code that LLVM vectorises (several runs per instruction). What makes that
+possible (see docs/performance.md for the two attempts before it):
+
+* the kernel is **specialised per option set**: the controller's switches (acceleration
+  source, singularity remedy, regularisation, adaptation law, sgn() held or per stage) and
+  the channels that carry a ``rate_sine`` disturbance are compile-time constants of a
+  closure (`kernel_for`), so the body evaluates only what the runs use; numeric options
+  (gains, use_norm_term's 0/1 weight, thrust bounds, ...) stay per-lane data;
+* every per-lane quantity lives in one flat block array ``W`` indexed ``row * LANES + b``
+  with ``LANES`` a compile-time constant: LLVM then proves the rows disjoint without a
+  run-time check, and per-run scratch stays in local scalars;
+* no diagnostics are computed (`quadsmc.kernel.observe` re-evaluates them from the saved
+  states), no inner loop and no libm call remain in the body: sin/cos and ``|s|^gamma``
+  come from `quadsmc._vmath`, square roots from ``sqrt(abs(.))``.
+
+What depends on time only is evaluated per lane by the scalar code before each stage, so it
+is exactly the scalar kernel's: the reference (`quadsmc.references.reference`, once per
+block when every run has the same table) and the time-only disturbance terms. Runs differ
+from the scalar kernel's only by the rounding of `quadsmc._vmath` (a few ulp) and of
+floating-point contraction; see tests/test_lanes.py for the agreement measured.
+
+Eligible (`eligible`): the ideal plant (``dynamics.model = "paper"``, ideal actuators and
+sensors, continuous control, no wind, no position loop), controller ``asotbsmc`` with the
+second layer, ``rotor_rate_model = "neglect"`` and an acceleration source ``measured``,
+``nominal`` or ``estimated``; disturbances of the four built-in kinds. Everything else runs
+the scalar kernel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ._jit import FASTMATH, jit
+from ._vmath import vexp, vlog, vpow, vsincos
+from .controllers import asotbsmc as A
+from .controllers.base import sgn
+from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID, K_STEP
+from .plant import (P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C, P_INV_IX, P_INV_IY,
+                    P_INV_IZ, P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z)
+from .references import N_REF, reference
+from .vehicle import E_IDEAL
+
+#: numba-level inlining for vpow, which LLVM leaves a call in the lane loop (a call stops
+#: its vectorisation); everything else is small enough for LLVM's own inliner.
+_inline = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False,
+                     inline="always")
+_iexp = _inline(vexp.py_func)
+_ilog = _inline(vlog.py_func)
+
+
+@_inline
+def _ipow(x, g):
+    """`quadsmc._vmath.vpow`, inlined."""
+    out = _iexp(g * _ilog(x))
+    return 0.0 if x == 0.0 else out
+
+
+#: Runs per block: the lane loop's trip count, a compile-time constant (two 4-wide AVX2
+#: vectors, or one 8-wide AVX-512 vector).
+LANES = 8
+L = LANES
+STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
+
+# ---- rows of the block array W (each row holds LANES values) -------------------------
+NY = 12 + A.N_CSTATE          # closed-loop state
+R_Y = 0                       # state
+R_K = R_Y + NY                # the previous stage's derivative
+R_A = R_K + NY                # k1 + 2 k2 + 2 k3 (+ k4)
+R_SB = R_A + NY               # held signs (sigma 0..3, differentiator 4..7)
+R_REF = R_SB + 8              # reference of roll, pitch, yaw, altitude, 4 orders each
+R_DT = R_REF + 16             # time-only disturbance per channel (6)
+R_RS = R_DT + 6               # summed rate_sine amplitude per channel (6)
+R_P = R_RS + 6                # plant parameters (13, order of _PLANT)
+_PLANT = (P_INV_C, P_INV_ARM, P_INV_K, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, P_GYRO_X, P_GYRO_Y,
+          P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_INV_MASS)
+(Q_INV_C, Q_INV_ARM, Q_INV_K, Q_RX, Q_RY, Q_RZ, Q_GX, Q_GY, Q_G, Q_IIX, Q_IIY, Q_IIZ,
+ Q_IM) = range(13)
+R_M = R_P + 13                # the controller's design model (13, same order)
+R_C = R_M + 13                # controller parameters:
+C4 = ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "thr")
+(G_ALPHA, G_ETA, G_BETA, G_GAMMA, G_B1, G_B2, G_V, G_LIP, G_R1C, G_R2C,
+ G_THR) = (4 * k for k in range(len(C4)))
+G_NEPS, G_SEPS, G_ATHR, G_AFLOOR, G_ALEAK, G_LAM0, G_LAM1, G_USE_UN, G_TMIN, G_TMAX = (
+    4 * len(C4) + k for k in range(10))
+N_C = 4 * len(C4) + 10
+R_LIVE = R_C + N_C            # 1 while the lane's run is alive and reported, else 0
+N_ROWS = R_LIVE + 1
+N_W = N_ROWS * L
+
+ZO = 12
+S_ZETA, S_INT, S_U, S_K = ZO + A.Z_ZETA, ZO + A.Z_INT, ZO + A.Z_U, ZO + A.Z_K
+S_RED0, S_RED1 = ZO + A.Z_RED0, ZO + A.Z_RED1
+
+#: Acceleration sources this kernel has (the accelerometer's needs the general path).
+LANE_SOURCES = (0, 1, 2)
+
+
+# ---- eligibility and option set -------------------------------------------------------
+def option_key(pack, held):
+    """The compile-time option set of one packed run, or None when the lane kernel cannot
+    run it. ``(source, remedy, regularisation, law, adapt, held, rate_sine mask)``."""
+    pp, cp = pack.pp, pack.cp
+    if pack.cid != A.ASOTBSMC.kernel_id or pp[E_IDEAL] != 1.0 or pack.y0.size != NY:
+        return None
+    if cp.size != A.N_CPARAM or cp[A.C_SECOND_LAYER] != 1.0 or cp[A.C_ORATE] != 0.0:
+        return None
+    src = int(cp[A.C_ACC])
+    if src not in LANE_SOURCES:
+        return None
+    kinds = pack.dtab[:, 1].astype(int)
+    if np.any((kinds < 0) | (kinds > K_PULSE)):
+        return None
+    chans = pack.dtab[:, 0].astype(int)
+    mask = 0
+    for ch, kind in zip(chans, kinds):
+        if kind == K_RATE_SINE:
+            mask |= 1 << ch
+    return (src, int(cp[A.C_SING]), int(cp[A.C_NREG]), int(cp[A.C_ALAW]),
+            int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask))
+
+
+def batch_key(packs, held):
+    """The option set shared by every run (rate_sine masks merged), or None."""
+    keys = [option_key(p, held) for p in packs]
+    if any(k is None for k in keys):
+        return None
+    first = keys[0]
+    if any(k[:6] != first[:6] for k in keys):
+        return None
+    if any(not np.array_equal(p.limits, packs[0].limits) for p in packs):
+        return None
+    mask = 0
+    for k in keys:
+        mask |= k[6]
+    return first[:6] + (mask,)
+
+
+def pack_blocks(packs):
+    """Block arrays W (blocks, N_W) for packed runs; the last block is padded with copies
+    of the last run (never reported)."""
+    n = len(packs)
+    nblk = -(-n // L)
+    W = np.zeros((nblk, N_ROWS, L))
+    for r in range(nblk * L):
+        p = packs[min(r, n - 1)]
+        blk, b = divmod(r, L)
+        w = W[blk, :, b]
+        w[R_Y:R_Y + NY] = p.y0
+        w[R_P:R_P + 13] = p.pp[list(_PLANT)]
+        w[R_M:R_M + 13] = p.cp[[A.C_MODEL + k for k in _PLANT]]
+        c = w[R_C:R_C + N_C]
+        cp = p.cp
+        for g, off in ((G_ALPHA, A.C_ALPHA), (G_ETA, A.C_ETA), (G_BETA, A.C_BETA),
+                       (G_GAMMA, A.C_GAMMA), (G_B1, A.C_B1), (G_B2, A.C_B2), (G_V, A.C_V),
+                       (G_LIP, A.C_LIP)):
+            c[g:g + 4] = cp[off:off + 4]
+        eps = float(cp[A.C_SEPS])
+        for i in range(4):
+            gam = float(cp[A.C_GAMMA + i])
+            # the scalar kernel's own expressions (libm pow), evaluated once per run
+            c[G_R1C + i] = (2.0 - gam) * eps ** (gam - 1.0)
+            c[G_R2C + i] = (gam - 1.0) * eps ** (gam - 2.0)
+            c[G_THR + i] = gam * eps ** (gam - 1.0)
+        c[G_NEPS] = cp[A.C_NEPS]
+        c[G_SEPS] = eps
+        c[G_ATHR] = cp[A.C_ATHR]
+        c[G_AFLOOR] = cp[A.C_AFLOOR]
+        c[G_ALEAK] = cp[A.C_ALEAK]
+        c[G_LAM0] = cp[A.C_RED0]
+        c[G_LAM1] = cp[A.C_RED1]
+        c[G_USE_UN] = cp[A.C_USE_UN]
+        c[G_TMIN] = cp[A.C_TMIN]
+        c[G_TMAX] = cp[A.C_TMAX]
+        w[R_LIVE] = 1.0 if r < n else 0.0
+    return W.reshape(nblk, N_W)
+
+
+# ---- scalar per-lane pieces (time only) -----------------------------------------------
+@jit
+def _time_inputs(W, t, rtab, dtab, r0, n_runs, shared, tmp):
+    """Reference and time-only disturbance rows of every lane at time t (exactly the
+    scalar kernel's values: the same functions, the same order of summation)."""
+    for b in range(L):
+        r = min(r0 + b, n_runs - 1)
+        if b == 0 or not shared:
+            reference(t, rtab[r], tmp)
+        for k in range(16):
+            W[(R_REF + k) * L + b] = tmp[k]
+        for ch in range(6):
+            W[(R_DT + ch) * L + b] = 0.0
+            W[(R_RS + ch) * L + b] = 0.0
+        tab = dtab[r]
+        for row in range(tab.shape[0]):
+            t0 = tab[row, 2]
+            t1 = tab[row, 3]
+            if t <= t0 or t >= t1:
+                continue
+            ch = int(tab[row, 0])
+            kind = int(tab[row, 1])
+            amp = tab[row, 4]
+            if kind == K_RATE_SINE:
+                W[(R_RS + ch) * L + b] += amp
+            elif kind == K_SINUSOID:
+                W[(R_DT + ch) * L + b] += amp * math.sin(tab[row, 5] * t + tab[row, 6])
+            elif kind == K_STEP:
+                W[(R_DT + ch) * L + b] += amp
+            elif kind == K_PULSE:
+                if (t - t0) % tab[row, 7] < tab[row, 8]:
+                    W[(R_DT + ch) * L + b] += amp
+
+
+# ---- the vector body's pieces (inlined by LLVM) -----------------------------------------
+@jit
+def _signed_speed(f, inv_k):
+    w = math.sqrt(abs(f) * inv_k)
+    return w if f >= 0.0 else -w
+
+
+@jit
+def _residual(u0, u1, u2, u3, inv_c, inv_arm, inv_k):
+    """Omega of eq. (18) from the generalised input (plant.residual_rotor_speed)."""
+    a = 0.5 * (u3 + u2 * inv_c)
+    bb = 0.5 * (u3 - u2 * inv_c)
+    f1 = 0.5 * (a - u0 * inv_arm)
+    f2 = 0.5 * (bb + u1 * inv_arm)
+    f3 = 0.5 * (a + u0 * inv_arm)
+    f4 = 0.5 * (bb - u1 * inv_arm)
+    return (_signed_speed(f2, inv_k) + _signed_speed(f4, inv_k)
+            - _signed_speed(f1, inv_k) - _signed_speed(f3, inv_k))
+
+
+@jit
+def _surface(W, b, i, y_i, dy_i, zeta, integ, acc):
+    """Channel i's backstepping errors and first sliding layer (asotbsmc.derivative):
+    (e, z1, z2, mu'', s, s')."""
+    c = R_C * L + b
+    rr = (R_REF + 4 * i) * L + b
+    r0 = W[rr]
+    r1 = W[rr + L]
+    r2 = W[rr + 2 * L]
+    r3 = W[rr + 3 * L]
+    alpha = W[c + (G_ALPHA + i) * L]
+    eta = W[c + (G_ETA + i) * L]
+    e = y_i - r0
+    edot = dy_i - r1
+    eddot = acc - r2
+    mu = -zeta + r1 - alpha * e
+    mudot = -e + r2 - alpha * edot
+    muddot = -edot + r3 - alpha * eddot
+    z1 = dy_i - mu
+    z2 = acc - mudot
+    return e, z1, z2, muddot, z1 + eta * integ, z2 + eta * z1
+
+
+@jit
+def _second(W, b, i, s, sdot, z2, muddot, pw, sing):
+    """Channel i's second layer sigma and the bracket of eq. (40) without -f' - g'u and
+    the switching terms, given pw = |s|^gamma."""
+    c = R_C * L + b
+    eta = W[c + (G_ETA + i) * L]
+    beta = W[c + (G_BETA + i) * L]
+    gam = W[c + (G_GAMMA + i) * L]
+    eps_s = W[c + G_SEPS * L]
+    abs_s = abs(s)
+    if sing == 0 and abs_s < eps_s:
+        r1c = W[c + (G_R1C + i) * L]
+        r2c = W[c + (G_R2C + i) * L]
+        phi = r1c * s + r2c * s * abs_s
+        dphi = r1c + 2.0 * r2c * abs_s
+    elif abs_s > 0.0:
+        phi = math.copysign(pw, s)
+        if sing == 1 and abs_s < eps_s:
+            dphi = W[c + (G_THR + i) * L]
+        else:
+            dphi = gam * pw / abs_s
+    else:
+        phi = 0.0
+        dphi = W[c + (G_THR + i) * L] if sing == 1 else 0.0
+    sigma = sdot + beta * phi
+    if sing == 2 and abs_s == 0.0 and sdot != 0.0 and sigma != 0.0:
+        dphi = gam * vpow(abs(sigma), gam - 1.0)
+    return sigma, muddot - eta * z2 - beta * dphi * sdot
+
+
+@jit
+def _adapt(W, b, i, khat, asig, law, adapt):
+    """k_hat' (asotbsmc._adaptation)."""
+    c = R_C * L + b
+    v = W[c + (G_V + i) * L]
+    if adapt == 0:
+        return 0.0
+    if law == 0:
+        return v * asig
+    if law == 1:
+        dk = v * asig * sgn(asig - W[c + G_ATHR * L])
+        return 0.0 if khat <= W[c + G_AFLOOR * L] and dk < 0.0 else dk
+    if law == 2:
+        return v * asig if asig > W[c + G_ATHR * L] else 0.0
+    return v * asig - W[c + G_ALEAK * L] * (khat - W[c + G_AFLOOR * L])
+
+
+@jit
+def _sign(W, b, k, v, held, h):
+    """sgn(v), or the sign held over the RK4 step (h = 1 stores it, h = 2 reads it)."""
+    if not held:
+        return sgn(v)
+    o = (R_SB + k) * L + b
+    s = W[o] if h == 2 else sgn(v)
+    W[o] = s
+    return s
+
+
+def kernel_for(key):
+    """The compiled block integrator for one option set (see `option_key`); compiled once
+    per process and option set (cached on disk by numba)."""
+    fn = _KERNELS.get(key)
+    if fn is None:
+        fn = _KERNELS[key] = _build(*key)
+    return fn
+
+
+_KERNELS = {}
+
+
+def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
+    NA = NY if SRC == 2 else S_RED0  # states that move (the differentiator's only if used)
+    RS0 = (MASK & 1) != 0
+    RS1 = (MASK & 2) != 0
+    RS2 = (MASK & 4) != 0
+    RS3 = (MASK & 8) != 0
+    RS4 = (MASK & 16) != 0
+    RS5 = (MASK & 32) != 0
+
+    @numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+    def stage(W, t, dt, c_in, st, h):
+        """One RK4 stage of every lane: the closed loop at Y + c_in K, then the stage's
+        share of the update (st 0..3: A = k1, A += 2 k, A += 2 k, Y += dt/6 (A + k4))."""
+        dt6 = dt / 6.0
+        for b in range(L):
+            y0 = W[(R_Y + 0) * L + b] + c_in * W[(R_K + 0) * L + b]
+            y1 = W[(R_Y + 1) * L + b] + c_in * W[(R_K + 1) * L + b]
+            y2 = W[(R_Y + 2) * L + b] + c_in * W[(R_K + 2) * L + b]
+            y3 = W[(R_Y + 3) * L + b] + c_in * W[(R_K + 3) * L + b]
+            y6 = W[(R_Y + 6) * L + b] + c_in * W[(R_K + 6) * L + b]
+            y7 = W[(R_Y + 7) * L + b] + c_in * W[(R_K + 7) * L + b]
+            y8 = W[(R_Y + 8) * L + b] + c_in * W[(R_K + 8) * L + b]
+            y9 = W[(R_Y + 9) * L + b] + c_in * W[(R_K + 9) * L + b]
+            y10 = W[(R_Y + 10) * L + b] + c_in * W[(R_K + 10) * L + b]
+            y11 = W[(R_Y + 11) * L + b] + c_in * W[(R_K + 11) * L + b]
+            zt0 = W[(R_Y + S_ZETA) * L + b] + c_in * W[(R_K + S_ZETA) * L + b]
+            zt1 = W[(R_Y + S_ZETA + 1) * L + b] + c_in * W[(R_K + S_ZETA + 1) * L + b]
+            zt2 = W[(R_Y + S_ZETA + 2) * L + b] + c_in * W[(R_K + S_ZETA + 2) * L + b]
+            zt3 = W[(R_Y + S_ZETA + 3) * L + b] + c_in * W[(R_K + S_ZETA + 3) * L + b]
+            in0 = W[(R_Y + S_INT) * L + b] + c_in * W[(R_K + S_INT) * L + b]
+            in1 = W[(R_Y + S_INT + 1) * L + b] + c_in * W[(R_K + S_INT + 1) * L + b]
+            in2 = W[(R_Y + S_INT + 2) * L + b] + c_in * W[(R_K + S_INT + 2) * L + b]
+            in3 = W[(R_Y + S_INT + 3) * L + b] + c_in * W[(R_K + S_INT + 3) * L + b]
+            u0 = W[(R_Y + S_U) * L + b] + c_in * W[(R_K + S_U) * L + b]
+            u1 = W[(R_Y + S_U + 1) * L + b] + c_in * W[(R_K + S_U + 1) * L + b]
+            u2 = W[(R_Y + S_U + 2) * L + b] + c_in * W[(R_K + S_U + 2) * L + b]
+            u3 = W[(R_Y + S_U + 3) * L + b] + c_in * W[(R_K + S_U + 3) * L + b]
+            kh0 = W[(R_Y + S_K) * L + b] + c_in * W[(R_K + S_K) * L + b]
+            kh1 = W[(R_Y + S_K + 1) * L + b] + c_in * W[(R_K + S_K + 1) * L + b]
+            kh2 = W[(R_Y + S_K + 2) * L + b] + c_in * W[(R_K + S_K + 2) * L + b]
+            kh3 = W[(R_Y + S_K + 3) * L + b] + c_in * W[(R_K + S_K + 3) * L + b]
+            p = R_P * L + b
+            m = R_M * L + b
+            c = R_C * L + b
+            sphi, cphi = vsincos(y0)
+            stheta, ctheta = vsincos(y1)
+
+            # controller output: the integrated control, thrust held within its bounds
+            uo3 = min(max(u3, W[c + G_TMIN * L]), W[c + G_TMAX * L])
+
+            # disturbances: the time-only part plus the rate_sine terms (eq. 62)
+            d0 = W[(R_DT + 0) * L + b]
+            d1 = W[(R_DT + 1) * L + b]
+            d2 = W[(R_DT + 2) * L + b]
+            d3 = W[(R_DT + 3) * L + b]
+            d4 = W[(R_DT + 4) * L + b]
+            d5 = W[(R_DT + 5) * L + b]
+            if RS0:
+                d0 = d0 + W[(R_RS + 0) * L + b] * vsincos(y6)[0]
+            if RS1:
+                d1 = d1 + W[(R_RS + 1) * L + b] * vsincos(y7)[0]
+            if RS2:
+                d2 = d2 + W[(R_RS + 2) * L + b] * vsincos(y8)[0]
+            if RS3:
+                d3 = d3 + W[(R_RS + 3) * L + b] * vsincos(y9)[0]
+            if RS4:
+                d4 = d4 + W[(R_RS + 4) * L + b] * vsincos(y10)[0]
+            if RS5:
+                d5 = d5 + W[(R_RS + 5) * L + b] * vsincos(y11)[0]
+
+            # the plant, eqs. (16)-(20)
+            om = _residual(u0, u1, u2, uo3, W[p + Q_INV_C * L], W[p + Q_INV_ARM * L],
+                           W[p + Q_INV_K * L])
+            f0 = y7 * y8 * W[p + Q_RX * L] - W[p + Q_GX * L] * y7 * om
+            f1 = y6 * y8 * W[p + Q_RY * L] + W[p + Q_GY * L] * y6 * om
+            f2 = y6 * y7 * W[p + Q_RZ * L]
+            f3 = -W[p + Q_G * L]
+            g3 = ctheta * cphi * W[p + Q_IM * L]
+            a0 = f0 + W[p + Q_IIX * L] * u0 + d0
+            a1 = f1 + W[p + Q_IIY * L] * u1 + d1
+            a2 = f2 + W[p + Q_IIZ * L] * u2 + d2
+            a3 = f3 + g3 * uo3 + d3
+            thrust_acc = uo3 * W[p + Q_IM * L]
+            a4 = -stheta * thrust_acc + d4
+            a5 = ctheta * sphi * thrust_acc + d5
+
+            # the controller (asotbsmc.derivative, second layer, Omega' neglected)
+            omm = _residual(u0, u1, u2, u3, W[m + Q_INV_C * L], W[m + Q_INV_ARM * L],
+                            W[m + Q_INV_K * L])
+            gn0 = W[m + Q_IIX * L]
+            gn1 = W[m + Q_IIY * L]
+            gn2 = W[m + Q_IIZ * L]
+            gn3 = ctheta * cphi * W[m + Q_IM * L]
+            if SRC == 0:
+                c0 = a0
+                c1 = a1
+                c2 = a2
+                c3 = a3
+            elif SRC == 1:
+                c0 = y7 * y8 * W[m + Q_RX * L] - W[m + Q_GX * L] * y7 * omm + gn0 * u0
+                c1 = y6 * y8 * W[m + Q_RY * L] + W[m + Q_GY * L] * y6 * omm + gn1 * u1
+                c2 = y6 * y7 * W[m + Q_RZ * L] + gn2 * u2
+                c3 = -W[m + Q_G * L] + gn3 * u3
+            else:
+                c0 = W[(R_Y + S_RED1) * L + b] + c_in * W[(R_K + S_RED1) * L + b]
+                c1 = W[(R_Y + S_RED1 + 1) * L + b] + c_in * W[(R_K + S_RED1 + 1) * L + b]
+                c2 = W[(R_Y + S_RED1 + 2) * L + b] + c_in * W[(R_K + S_RED1 + 2) * L + b]
+                c3 = W[(R_Y + S_RED1 + 3) * L + b] + c_in * W[(R_K + S_RED1 + 3) * L + b]
+                rd0 = W[(R_Y + S_RED0) * L + b] + c_in * W[(R_K + S_RED0) * L + b]
+                rd1 = W[(R_Y + S_RED0 + 1) * L + b] + c_in * W[(R_K + S_RED0 + 1) * L + b]
+                rd2 = W[(R_Y + S_RED0 + 2) * L + b] + c_in * W[(R_K + S_RED0 + 2) * L + b]
+                rd3 = W[(R_Y + S_RED0 + 3) * L + b] + c_in * W[(R_K + S_RED0 + 3) * L + b]
+                lam0 = W[c + G_LAM0 * L]
+                lam1 = W[c + G_LAM1 * L]
+                er0 = rd0 - y6
+                er1 = rd1 - y7
+                er2 = rd2 - y8
+                er3 = rd3 - y9
+                sg0 = _sign(W, b, 4, er0, HELD, h)
+                sg1 = _sign(W, b, 5, er1, HELD, h)
+                sg2 = _sign(W, b, 6, er2, HELD, h)
+                sg3 = _sign(W, b, 7, er3, HELD, h)
+                lp0 = W[c + G_LIP * L]
+                lp1 = W[c + (G_LIP + 1) * L]
+                lp2 = W[c + (G_LIP + 2) * L]
+                lp3 = W[c + (G_LIP + 3) * L]
+                dr00 = -lam1 * math.sqrt(abs(lp0 * abs(er0))) * sg0 + c0
+                dr01 = -lam1 * math.sqrt(abs(lp1 * abs(er1))) * sg1 + c1
+                dr02 = -lam1 * math.sqrt(abs(lp2 * abs(er2))) * sg2 + c2
+                dr03 = -lam1 * math.sqrt(abs(lp3 * abs(er3))) * sg3 + c3
+                dr10 = -lam0 * lp0 * sg0
+                dr11 = -lam0 * lp1 * sg1
+                dr12 = -lam0 * lp2 * sg2
+                dr13 = -lam0 * lp3 * sg3
+
+            e0, z10, z20, md0, sf0, sd0 = _surface(W, b, 0, y0, y6, zt0, in0, c0)
+            e1, z11, z21, md1, sf1, sd1 = _surface(W, b, 1, y1, y7, zt1, in1, c1)
+            e2, z12, z22, md2, sf2, sd2 = _surface(W, b, 2, y2, y8, zt2, in2, c2)
+            e3, z13, z23, md3, sf3, sd3 = _surface(W, b, 3, y3, y9, zt3, in3, c3)
+            pw0 = _ipow(abs(sf0), W[c + G_GAMMA * L])
+            pw1 = _ipow(abs(sf1), W[c + (G_GAMMA + 1) * L])
+            pw2 = _ipow(abs(sf2), W[c + (G_GAMMA + 2) * L])
+            pw3 = _ipow(abs(sf3), W[c + (G_GAMMA + 3) * L])
+            sig0, br0 = _second(W, b, 0, sf0, sd0, z20, md0, pw0, SING)
+            sig1, br1 = _second(W, b, 1, sf1, sd1, z21, md1, pw1, SING)
+            sig2, br2 = _second(W, b, 2, sf2, sd2, z22, md2, pw2, SING)
+            sig3, br3 = _second(W, b, 3, sf3, sd3, z23, md3, pw3, SING)
+            bsum = W[c + G_B1 * L] * abs(zt0) + W[c + G_B2 * L] * abs(e0)
+            bsum += W[c + (G_B1 + 1) * L] * abs(zt1) + W[c + (G_B2 + 1) * L] * abs(e1)
+            bsum += W[c + (G_B1 + 2) * L] * abs(zt2) + W[c + (G_B2 + 2) * L] * abs(e2)
+            bsum += W[c + (G_B1 + 3) * L] * abs(zt3) + W[c + (G_B2 + 3) * L] * abs(e3)
+            norm2 = sig0 * sig0
+            norm2 += sig1 * sig1
+            norm2 += sig2 * sig2
+            norm2 += sig3 * sig3
+            if NREG == 0:
+                inv_norm = 1.0 / (norm2 + W[c + G_NEPS * L])
+            else:
+                inv_norm = 1.0 / max(norm2, W[c + G_NEPS * L])
+
+            # f' along the motion (Omega held) and -g_4' u_4
+            fd0 = -((c1 * y8 + y7 * c2) * W[m + Q_RX * L] - W[m + Q_GX * L] * c1 * omm)
+            fd1 = -((c0 * y8 + y6 * c2) * W[m + Q_RY * L] + W[m + Q_GY * L] * c0 * omm)
+            fd2 = -(c0 * y7 + y6 * c1) * W[m + Q_RZ * L]
+            gdot3 = -(stheta * cphi * y7 + ctheta * sphi * y6) * W[m + Q_IM * L]
+            fd3 = -gdot3 * u3
+            s0 = _sign(W, b, 0, sig0, HELD, h)
+            s1 = _sign(W, b, 1, sig1, HELD, h)
+            s2 = _sign(W, b, 2, sig2, HELD, h)
+            s3 = _sign(W, b, 3, sig3, HELD, h)
+            du0 = (fd0 + br0 - kh0 * s0 - W[c + G_USE_UN * L] * bsum * sig0 * inv_norm) / gn0
+            du1 = (fd1 + br1 - kh1 * s1 - W[c + G_USE_UN * L] * bsum * sig1 * inv_norm) / gn1
+            du2 = (fd2 + br2 - kh2 * s2 - W[c + G_USE_UN * L] * bsum * sig2 * inv_norm) / gn2
+            du3 = (fd3 + br3 - kh3 * s3 - W[c + G_USE_UN * L] * bsum * sig3 * inv_norm) / gn3
+            dk0 = _adapt(W, b, 0, kh0, abs(sig0), LAW, ADAPT)
+            dk1 = _adapt(W, b, 1, kh1, abs(sig1), LAW, ADAPT)
+            dk2 = _adapt(W, b, 2, kh2, abs(sig2), LAW, ADAPT)
+            dk3 = _adapt(W, b, 3, kh3, abs(sig3), LAW, ADAPT)
+            dz3 = e3
+            di3 = z13
+            # anti-windup of the thrust (inactive with infinite bounds)
+            if (u3 >= W[c + G_TMAX * L] and du3 > 0.0) or (u3 <= W[c + G_TMIN * L]
+                                                           and du3 < 0.0):
+                du3 = 0.0
+                dz3 = 0.0
+                di3 = 0.0
+
+            # the stage's derivative, and its share of the RK4 update
+            _put(W, b, 0, y6, st, dt6)
+            _put(W, b, 1, y7, st, dt6)
+            _put(W, b, 2, y8, st, dt6)
+            _put(W, b, 3, y9, st, dt6)
+            _put(W, b, 4, y10, st, dt6)
+            _put(W, b, 5, y11, st, dt6)
+            _put(W, b, 6, a0, st, dt6)
+            _put(W, b, 7, a1, st, dt6)
+            _put(W, b, 8, a2, st, dt6)
+            _put(W, b, 9, a3, st, dt6)
+            _put(W, b, 10, a4, st, dt6)
+            _put(W, b, 11, a5, st, dt6)
+            _put(W, b, S_ZETA, e0, st, dt6)
+            _put(W, b, S_ZETA + 1, e1, st, dt6)
+            _put(W, b, S_ZETA + 2, e2, st, dt6)
+            _put(W, b, S_ZETA + 3, dz3, st, dt6)
+            _put(W, b, S_INT, z10, st, dt6)
+            _put(W, b, S_INT + 1, z11, st, dt6)
+            _put(W, b, S_INT + 2, z12, st, dt6)
+            _put(W, b, S_INT + 3, di3, st, dt6)
+            _put(W, b, S_U, du0, st, dt6)
+            _put(W, b, S_U + 1, du1, st, dt6)
+            _put(W, b, S_U + 2, du2, st, dt6)
+            _put(W, b, S_U + 3, du3, st, dt6)
+            _put(W, b, S_K, dk0, st, dt6)
+            _put(W, b, S_K + 1, dk1, st, dt6)
+            _put(W, b, S_K + 2, dk2, st, dt6)
+            _put(W, b, S_K + 3, dk3, st, dt6)
+            if SRC == 2:
+                _put(W, b, S_RED0, dr00, st, dt6)
+                _put(W, b, S_RED0 + 1, dr01, st, dt6)
+                _put(W, b, S_RED0 + 2, dr02, st, dt6)
+                _put(W, b, S_RED0 + 3, dr03, st, dt6)
+                _put(W, b, S_RED1, dr10, st, dt6)
+                _put(W, b, S_RED1 + 1, dr11, st, dt6)
+                _put(W, b, S_RED1 + 2, dr12, st, dt6)
+                _put(W, b, S_RED1 + 3, dr13, st, dt6)
+
+    @numba.njit(cache=True, error_model="numpy", _nrt=False)
+    def block(W, rtab, dtab, shared, r0, n_runs, t0, dt, n_steps, save_every, limits,
+              saved, info, tmp):
+        n_live = 0
+        for b in range(L):
+            r = r0 + b
+            if W[R_LIVE * L + b] == 0.0:
+                continue
+            n_live += 1
+            info[r, 0] = STATUS_OK
+            info[r, 1] = -1.0
+            info[r, 2] = np.nan
+            info[r, 3] = 0.0
+            for j in range(NY):
+                saved[r, 0, j] = W[(R_Y + j) * L + b]
+        for j in range(NA * L):
+            W[R_K * L + j] = 0.0
+        h1 = 1 if HELD else 0
+        h2 = 2 if HELD else 0
+        half = 0.5 * dt
+        for n in range(n_steps):
+            t = t0 + n * dt
+            _time_inputs(W, t, rtab, dtab, r0, n_runs, shared, tmp)
+            stage(W, t, dt, 0.0, 0, h1)
+            _time_inputs(W, t + half, rtab, dtab, r0, n_runs, shared, tmp)
+            stage(W, t + half, dt, half, 1, h2)
+            stage(W, t + half, dt, half, 2, h2)
+            _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, shared, tmp)
+            stage(W, t + dt, dt, dt, 3, h2)
+            # divergence: any state outside its limit (or not finite), per lane
+            bad_any = False
+            for b in range(L):
+                ok = True
+                for j in range(NY):
+                    ok = ok and abs(W[(R_Y + j) * L + b]) <= limits[j]
+                if not ok and W[R_LIVE * L + b] != 0.0:
+                    bad_any = True
+            if bad_any:
+                for b in range(L):
+                    if W[R_LIVE * L + b] == 0.0:
+                        continue
+                    for j in range(NY):
+                        v = W[(R_Y + j) * L + b]
+                        if not (abs(v) <= limits[j]):
+                            r = r0 + b
+                            info[r, 0] = STATUS_NONFINITE if not np.isfinite(v) else STATUS_LIMIT
+                            info[r, 1] = j
+                            info[r, 2] = t + dt
+                            info[r, 3] = n + 1
+                            W[R_LIVE * L + b] = 0.0
+                            n_live -= 1
+                            break
+                if n_live == 0:
+                    return
+            if (n + 1) % save_every == 0:
+                row = (n + 1) // save_every
+                for b in range(L):
+                    if W[R_LIVE * L + b] != 0.0:
+                        r = r0 + b
+                        for j in range(NY):
+                            saved[r, row, j] = W[(R_Y + j) * L + b]
+        for b in range(L):
+            if W[R_LIVE * L + b] != 0.0:
+                info[r0 + b, 3] = n_steps
+
+    @numba.njit(cache=True, parallel=True, error_model="numpy")
+    def integrate(W, rtab, dtab, shared, n_runs, t0, dt, n_steps, save_every, limits,
+                  saved, info):
+        """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
+        over the cores; saves every ``save_every``-th state and reports each run's
+        (status, failing state index, failing time, steps taken) in ``info`` as
+        `quadsmc.kernel.integrate_one` does."""
+        nblk = W.shape[0]
+        tmp = np.zeros((nblk, N_REF))
+        for blk in numba.prange(nblk):
+            block(W[blk], rtab, dtab, shared, blk * L, n_runs, t0, dt, n_steps, save_every,
+                  limits, saved, info, tmp[blk])
+
+    integrate.stage = stage
+    integrate.block = block
+    return integrate
+
+
+@jit
+def _put(W, b, j, k, st, dt6):
+    """Row j's stage derivative k: kept for the next stage's input, added to the RK4 sum,
+    and at the last stage the update y += dt/6 (k1 + 2 k2 + 2 k3 + k4)."""
+    ok = (R_K + j) * L + b
+    oa = (R_A + j) * L + b
+    oy = (R_Y + j) * L + b
+    acc = W[oa]
+    W[ok] = k
+    if st == 0:
+        W[oa] = k
+    elif st < 3:
+        W[oa] = acc + 2.0 * k
+    else:
+        W[oy] = W[oy] + dt6 * (acc + k)
+
+
