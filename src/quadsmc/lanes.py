@@ -91,7 +91,8 @@ C4 = ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "th
 G_NEPS, G_SEPS, G_ATHR, G_AFLOOR, G_ALEAK, G_LAM0, G_LAM1, G_USE_UN, G_TMIN, G_TMAX = (
     4 * len(C4) + k for k in range(10))
 N_C = 4 * len(C4) + 10
-R_LIVE = R_C + N_C            # 1 while the lane's run is alive and reported, else 0
+R_LIM = R_C + N_C             # divergence limit of each state (NY)
+R_LIVE = R_LIM + NY           # 1 while the lane's run is alive and reported, else 0
 N_ROWS = R_LIVE + 1
 N_W = N_ROWS * L
 
@@ -135,8 +136,6 @@ def batch_key(packs, held):
     first = keys[0]
     if any(k[:6] != first[:6] for k in keys):
         return None
-    if any(not np.array_equal(p.limits, packs[0].limits) for p in packs):
-        return None
     mask = 0
     for k in keys:
         mask |= k[6]
@@ -179,25 +178,48 @@ def pack_blocks(packs):
         c[G_USE_UN] = cp[A.C_USE_UN]
         c[G_TMIN] = cp[A.C_TMIN]
         c[G_TMAX] = cp[A.C_TMAX]
+        w[R_LIM:R_LIM + NY] = packs[0].limits  # the scalar kernel's limits of the batch
         w[R_LIVE] = 1.0 if r < n else 0.0
     return W.reshape(nblk, N_W)
 
 
 # ---- scalar per-lane pieces (time only) -----------------------------------------------
 @jit
-def _time_inputs(W, t, rtab, dtab, r0, n_runs, shared, tmp):
-    """Reference and time-only disturbance rows of every lane at time t (exactly the
-    scalar kernel's values: the same functions, the same order of summation)."""
+def _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp):
+    """Reference and time-only disturbance rows of every lane at time t: exactly the
+    scalar kernel's values (the same functions, the same order of summation).
+
+    ``rshared``: every run has the same reference table (evaluated once per block);
+    ``dshared``: the disturbance tables differ only in their amplitudes (each term's time
+    factor is evaluated once per block)."""
+    last = n_runs - 1
     for b in range(L):
-        r = min(r0 + b, n_runs - 1)
-        if b == 0 or not shared:
-            reference(t, rtab[r], tmp)
+        if b == 0 or not rshared:
+            reference(t, rtab[min(r0 + b, last)], tmp)
         for k in range(16):
             W[(R_REF + k) * L + b] = tmp[k]
-        for ch in range(6):
-            W[(R_DT + ch) * L + b] = 0.0
-            W[(R_RS + ch) * L + b] = 0.0
-        tab = dtab[r]
+    for k in range(12 * L):
+        W[R_DT * L + k] = 0.0  # R_DT and R_RS
+    if dshared:
+        tab = dtab[r0]
+        for row in range(tab.shape[0]):
+            t0 = tab[row, 2]
+            t1 = tab[row, 3]
+            if t <= t0 or t >= t1:
+                continue
+            ch = int(tab[row, 0])
+            kind = int(tab[row, 1])
+            o = (R_RS + ch) * L if kind == K_RATE_SINE else (R_DT + ch) * L
+            if kind == K_SINUSOID:
+                f = math.sin(tab[row, 5] * t + tab[row, 6])
+                for b in range(L):
+                    W[o + b] += dtab[min(r0 + b, last), row, 4] * f
+            elif kind != K_PULSE or (t - t0) % tab[row, 7] < tab[row, 8]:
+                for b in range(L):
+                    W[o + b] += dtab[min(r0 + b, last), row, 4]
+        return
+    for b in range(L):
+        tab = dtab[min(r0 + b, last)]
         for row in range(tab.shape[0]):
             t0 = tab[row, 2]
             t1 = tab[row, 3]
@@ -340,7 +362,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
     RS5 = (MASK & 32) != 0
 
     @numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-    def stage(W, t, dt, c_in, st, h):
+    def stage(W, dt, c_in, st, h):
         """One RK4 stage of every lane: the closed loop at Y + c_in K, then the stage's
         share of the update (st 0..3: A = k1, A += 2 k, A += 2 k, Y += dt/6 (A + k4))."""
         dt6 = dt / 6.0
@@ -557,72 +579,40 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
                 _put(W, b, S_RED1 + 3, dr13, st, dt6)
 
     @numba.njit(cache=True, error_model="numpy", _nrt=False)
-    def block(W, rtab, dtab, shared, r0, n_runs, t0, dt, n_steps, save_every, limits,
+    def block(W, rtab, dtab, rshared, dshared, r0, n_runs, t0, dt, n_steps, save_every,
               saved, info, tmp):
+        """RK4 over ``n_steps`` for the runs r0 .. r0 + LANES - 1 of block array W."""
         n_live = 0
         for b in range(L):
-            r = r0 + b
-            if W[R_LIVE * L + b] == 0.0:
-                continue
-            n_live += 1
-            info[r, 0] = STATUS_OK
-            info[r, 1] = -1.0
-            info[r, 2] = np.nan
-            info[r, 3] = 0.0
-            for j in range(NY):
-                saved[r, 0, j] = W[(R_Y + j) * L + b]
-        for j in range(NA * L):
-            W[R_K * L + j] = 0.0
+            if W[R_LIVE * L + b] != 0.0:
+                n_live += 1
+                _start(W, b, r0 + b, saved, info)
+        for k in range(NA * L):
+            W[R_K * L + k] = 0.0
         h1 = 1 if HELD else 0
         h2 = 2 if HELD else 0
         half = 0.5 * dt
         for n in range(n_steps):
             t = t0 + n * dt
-            _time_inputs(W, t, rtab, dtab, r0, n_runs, shared, tmp)
-            stage(W, t, dt, 0.0, 0, h1)
-            _time_inputs(W, t + half, rtab, dtab, r0, n_runs, shared, tmp)
-            stage(W, t + half, dt, half, 1, h2)
-            stage(W, t + half, dt, half, 2, h2)
-            _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, shared, tmp)
-            stage(W, t + dt, dt, dt, 3, h2)
-            # divergence: any state outside its limit (or not finite), per lane
-            bad_any = False
-            for b in range(L):
-                ok = True
-                for j in range(NY):
-                    ok = ok and abs(W[(R_Y + j) * L + b]) <= limits[j]
-                if not ok and W[R_LIVE * L + b] != 0.0:
-                    bad_any = True
-            if bad_any:
-                for b in range(L):
-                    if W[R_LIVE * L + b] == 0.0:
-                        continue
-                    for j in range(NY):
-                        v = W[(R_Y + j) * L + b]
-                        if not (abs(v) <= limits[j]):
-                            r = r0 + b
-                            info[r, 0] = STATUS_NONFINITE if not np.isfinite(v) else STATUS_LIMIT
-                            info[r, 1] = j
-                            info[r, 2] = t + dt
-                            info[r, 3] = n + 1
-                            W[R_LIVE * L + b] = 0.0
-                            n_live -= 1
-                            break
+            _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp)
+            stage(W, dt, 0.0, 0, h1)
+            _time_inputs(W, t + half, rtab, dtab, r0, n_runs, rshared, dshared, tmp)
+            stage(W, dt, half, 1, h2)
+            stage(W, dt, half, 2, h2)
+            _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, rshared, dshared, tmp)
+            stage(W, dt, dt, 3, h2)
+            if _n_bad(W) > 0:
+                n_live = _diverged(W, r0, n, t + dt, info, n_live)
                 if n_live == 0:
                     return
             if (n + 1) % save_every == 0:
-                row = (n + 1) // save_every
-                for b in range(L):
-                    if W[R_LIVE * L + b] != 0.0:
-                        r = r0 + b
-                        for j in range(NY):
-                            saved[r, row, j] = W[(R_Y + j) * L + b]
+                _save(W, r0, (n + 1) // save_every, saved)
         for b in range(L):
             if W[R_LIVE * L + b] != 0.0:
                 info[r0 + b, 3] = n_steps
 
     @numba.njit(cache=True, parallel=True, error_model="numpy")
-    def integrate(W, rtab, dtab, shared, n_runs, t0, dt, n_steps, save_every, limits,
+    def integrate(W, rtab, dtab, rshared, dshared, n_runs, t0, dt, n_steps, save_every,
                   saved, info):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores; saves every ``save_every``-th state and reports each run's
@@ -631,8 +621,8 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
         nblk = W.shape[0]
         tmp = np.zeros((nblk, N_REF))
         for blk in numba.prange(nblk):
-            block(W[blk], rtab, dtab, shared, blk * L, n_runs, t0, dt, n_steps, save_every,
-                  limits, saved, info, tmp[blk])
+            block(W[blk], rtab, dtab, rshared, dshared, blk * L, n_runs, t0, dt, n_steps, save_every,
+                  saved, info, tmp[blk])
 
     integrate.stage = stage
     integrate.block = block
@@ -656,3 +646,67 @@ def _put(W, b, j, k, st, dt6):
         W[oy] = W[oy] + dt6 * (acc + k)
 
 
+
+
+@jit
+def _start(W, b, r, saved, info):
+    info[r, 0] = STATUS_OK
+    info[r, 1] = -1.0
+    info[r, 2] = np.nan
+    info[r, 3] = 0.0
+    for j in range(NY):
+        saved[r, 0, j] = W[(R_Y + j) * L + b]
+
+
+@jit
+def _n_bad(W):
+    """How many states of the block are outside their limits or not finite (one
+    vectorised pass; which lane and state only when there are any)."""
+    nb = 0
+    for k in range(NY * L):
+        nb += 0 if abs(W[R_Y * L + k]) <= W[R_LIM * L + k] else 1
+    return nb
+
+
+@jit
+def _diverged(W, r0, n, t, info, n_live):
+    """Report the live lanes whose state left its limits after step n (ending at t), as
+    `quadsmc.kernel.integrate_one` does; every lane that left them (reported now, earlier,
+    or padding) becomes a copy of a live lane, so the block's next steps stay finite and
+    the fast check stays clean. Returns the number of live lanes."""
+    for b in range(L):
+        for j in range(NY):
+            v = W[(R_Y + j) * L + b]
+            if not (abs(v) <= W[(R_LIM + j) * L + b]):
+                if W[R_LIVE * L + b] != 0.0:
+                    r = r0 + b
+                    info[r, 0] = STATUS_NONFINITE if not np.isfinite(v) else STATUS_LIMIT
+                    info[r, 1] = j
+                    info[r, 2] = t
+                    info[r, 3] = n + 1
+                    W[R_LIVE * L + b] = 0.0
+                    n_live -= 1
+                W[R_LIVE * L + b] = -1.0  # to be replaced
+                break
+    src = -1
+    for b in range(L):
+        if W[R_LIVE * L + b] == 1.0:
+            src = b
+            break
+    if src < 0:
+        return 0
+    for b in range(L):
+        if W[R_LIVE * L + b] == -1.0:
+            for row in range(N_ROWS):
+                W[row * L + b] = W[row * L + src]
+            W[R_LIVE * L + b] = 0.0
+    return n_live
+
+
+@jit
+def _save(W, r0, row, saved):
+    for b in range(L):
+        if W[R_LIVE * L + b] != 0.0:
+            r = r0 + b
+            for j in range(NY):
+                saved[r, row, j] = W[(R_Y + j) * L + b]
