@@ -30,6 +30,7 @@ COMPILED_SOURCES = (
     "vehicle.py",
     "controllers/*.py",
     "kernel.py",
+    "lanes.py",
     "interop.py",
 )
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel
+from . import kernel, lanes
 from .disturbances import pack_disturbances
 from .position import N_POSITION_STATE, POSITION_STATE_NAMES
 from .vehicle import initial_plant_state, pack_vehicle, plant_labels
@@ -94,7 +94,8 @@ def _common_solver(scenarios):
         if s.controller.kernel_id != first.controller.kernel_id:
             raise ValueError("simulate_batch: every scenario must use the same controller kind "
                              f"({first.controller.name!r} vs {s.controller.name!r})")
-        for f in ("dt", "t_start", "t_final", "save_every", "sign_evaluation", "method"):
+        for f in ("dt", "t_start", "t_final", "save_every", "sign_evaluation", "method",
+                  "kernel"):
             if getattr(s.solver, f) != getattr(first.solver, f):
                 raise ValueError(f"simulate_batch: every scenario must share solver.{f} "
                                  f"({getattr(first.solver, f)!r} vs {getattr(s.solver, f)!r})")
@@ -102,6 +103,20 @@ def _common_solver(scenarios):
 
 
 _COMPILE = {}
+
+#: Smallest batch that ``solver.kernel = "auto"`` gives to the lane kernel (one block of
+#: `quadsmc.lanes.LANES` runs on one core is already faster than the scalar kernel on two).
+AUTO_LANES_MIN_RUNS = lanes.LANES
+
+
+def choose_kernel(packs, solver):
+    """``("lanes", option set)`` or ``("scalar", None)``: the kernel that
+    ``solver.kernel`` selects for these packed runs (see `SolverSettings`)."""
+    choice = getattr(solver, "kernel", "auto")
+    if choice == "scalar" or (choice == "auto" and len(packs) < AUTO_LANES_MIN_RUNS):
+        return "scalar", None
+    key = lanes.batch_key(packs, solver.sign_evaluation == "held")
+    return ("scalar", None) if key is None else ("lanes", key)
 
 
 def _warm_up(packs, held, cid):
@@ -120,22 +135,55 @@ def _warm_up(packs, held, cid):
     return _COMPILE[key]
 
 
+def _warm_up_lanes(packs, key):
+    if key in _COMPILE:
+        return _COMPILE[key]
+    t0 = time.perf_counter()
+    fn = lanes.kernel_for(key)
+    p = packs[:1]
+    fn(lanes.pack_blocks(p), p[0].rtab[None], p[0].dtab[None], True, True, 1, 0.0, 1e-6, 1,
+       1, np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 4)))
+    _COMPILE[key] = time.perf_counter() - t0
+    return _COMPILE[key]
+
+
+def _shared_tables(tabs, free_cols=()):
+    """Whether every run's table equals the first's (columns ``free_cols`` aside)."""
+    keep = np.ones(tabs.shape[2], dtype=bool)
+    keep[list(free_cols)] = False
+    first = tabs[0][:, keep]
+    return bool(all(np.array_equal(t[:, keep], first) for t in tabs[1:]))
+
+
 def run_kernel(packs, solver, save_every=None):
-    """Integrate packed runs with the compiled RK4 kernel.
+    """Integrate packed runs with the compiled RK4 kernel ``solver.kernel`` selects
+    (`choose_kernel`).
 
     Returns (saved states (runs, n_save, ny), info (runs, 4), wall time in s).
     """
     save_every = save_every or solver.save_every
     n_steps = solver.n_steps
-    y0 = np.stack([p.y0 for p in packs])
-    pp = np.stack([p.pp for p in packs])
-    cp = np.stack([p.cp for p in packs])
     rtab = _stack_tables([p.rtab for p in packs], pack_reference([])[0])
     dtab = _stack_tables([p.dtab for p in packs], pack_disturbances([])[0])
     n_save = n_steps // save_every + 1
-    saved = np.full((len(packs), n_save, y0.shape[1]), np.nan)
+    ny = packs[0].y0.size
+    saved = np.full((len(packs), n_save, ny), np.nan)
     info = np.zeros((len(packs), 4))
     held = solver.sign_evaluation == "held"
+    which, key = choose_kernel(packs, solver)
+    if which == "lanes":
+        _warm_up_lanes(packs, key)
+        W = lanes.pack_blocks(packs)
+        rshared = _shared_tables(rtab)
+        dshared = _shared_tables(dtab, free_cols=(4,))  # amplitudes may differ
+        t0 = time.perf_counter()
+        lanes.kernel_for(key)(W, rtab, dtab, rshared, dshared, len(packs),
+                              float(solver.t_start), float(solver.dt), n_steps, save_every,
+                              saved, info)
+        return saved, info, time.perf_counter() - t0
+    y0 = np.stack([p.y0 for p in packs])
+    pp = np.stack([p.pp for p in packs])
+    cp = np.stack([p.cp for p in packs])
     _warm_up(packs, held, packs[0].cid)
     t0 = time.perf_counter()
     kernel.integrate_batch(y0, packs[0].cid, pp, cp, rtab, dtab, float(solver.t_start),
@@ -191,8 +239,11 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     saved, info, wall = run_kernel(packs, solver, every)
     t = solver.t_start + np.arange(saved.shape[1]) * solver.dt * every
     per_run = wall / len(scenarios)
-    extra = {"batch_size": len(scenarios), "batch_wall_time_s": wall,
-             "compile_or_load_s": _COMPILE[(packs[0].cid, solver.sign_evaluation == "held")]}
+    which, key = choose_kernel(packs, solver)
+    if key is None:
+        key = (packs[0].cid, solver.sign_evaluation == "held")
+    extra = {"batch_size": len(scenarios), "batch_wall_time_s": wall, "kernel": which,
+             "compile_or_load_s": _COMPILE[key]}
     return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra)
             for r, (s, p) in enumerate(zip(scenarios, packs))]
 

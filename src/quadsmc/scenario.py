@@ -67,6 +67,15 @@ class SolverSettings:
         scipy tolerances. Range (0, inf).
     max_step : float
         scipy's largest step, s; 0 means ``dt``. Range [0, inf).
+    kernel : str
+        Which compiled RK4 kernel integrates a batch (``method = "rk4"``): ``scalar`` (one run
+        at a time, every option decided at run time), ``lanes`` (`quadsmc.lanes`: several
+        runs per instruction, specialised per controller option set; for the ideal paper
+        plant under ``asotbsmc`` with the second layer, Omega' neglected and the
+        ``measured``, ``nominal`` or ``estimated`` acceleration; anything else falls back to
+        ``scalar``) or ``auto`` (``lanes`` for an eligible batch of at least
+        `quadsmc.engine.AUTO_LANES_MIN_RUNS` runs, else ``scalar``). The two kernels agree
+        to rounding (about 1e-10 relative over the paper's 40 s, tests/test_lanes.py).
     divergence_limit : float
         A run stops with status ``diverged`` when any state's magnitude exceeds this.
     attitude_limit : float
@@ -83,6 +92,7 @@ class SolverSettings:
     rtol: float = 1e-6
     atol: float = 1e-9
     max_step: float = 0.0
+    kernel: str = "auto"
     divergence_limit: float = 1e6
     attitude_limit: float = 1.5
 
@@ -101,6 +111,7 @@ SOLVER_SPECS = {
     "rtol": Spec("float", low=0.0, low_open=True),
     "atol": Spec("float", low=0.0, low_open=True),
     "max_step": Spec("float", low=0.0),
+    "kernel": Spec("str", choices=("auto", "scalar", "lanes")),
     "divergence_limit": Spec("float", low=0.0, low_open=True),
     "attitude_limit": Spec("float", low=0.0, high=math.pi / 2, low_open=True),
 }
