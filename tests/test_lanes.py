@@ -1,0 +1,174 @@
+"""The lane kernel (`quadsmc.lanes`) against the scalar kernel, and how the engine picks it.
+
+The lane kernel evaluates the same closed loop with arithmetic-only sin/cos and |s|^gamma
+(`quadsmc._vmath`, a few ulp from libm), so the two agree to rounding, not bit for bit.
+Measured over the paper's 40 s: about 1e-14 of each signal's range (the sgn() switching
+does not amplify it at dt = 1e-3); the tolerance asserted is 1e-9.
+
+One option set (the paper's) is compiled here (about 25-30 s on a cold numba cache). The
+other sources and ``held`` signs compile one kernel each: they run with
+``QUADSMC_TEST_ALL_LANES=1``.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+import quadsmc
+from quadsmc import ConfigError, engine, lanes
+
+from conftest import paper
+
+RTOL = 1e-9
+STATES = ("roll", "pitch", "yaw", "altitude", "x", "y", "roll_rate", "pitch_rate",
+          "yaw_rate", "altitude_rate", "x_rate", "y_rate")
+
+
+def _batch(n, *overrides, seed=3):
+    """n randomised paper runs: mass +-20 %, d_z amplitude in [10, 30] m/s^2."""
+    rng = np.random.default_rng(seed)
+    base = paper(*overrides)
+    return [base.with_overrides([f"plant.mass={0.65 * (1 + 0.2 * (2 * rng.random() - 1))!r}",
+                                 f"disturbance.3.amplitude={10 + 20 * rng.random()!r}"])
+            for _ in range(n)]
+
+
+def _with_kernel(scens, kernel):
+    return [s.with_overrides([f"solver.kernel={kernel}"]) for s in scens]
+
+
+def _run(scens, kernel, save_every=None):
+    """(saved, info) of engine.run_kernel with the given kernel."""
+    scens = _with_kernel(scens, kernel)
+    packs = [engine.pack(s) for s in scens]
+    assert engine.choose_kernel(packs, scens[0].solver)[0] == kernel
+    saved, info, _ = engine.run_kernel(packs, scens[0].solver, save_every)
+    return saved, info
+
+
+def _assert_close(a, b, rtol=RTOL):
+    """Saved states agree to rtol of each state's largest magnitude over the batch."""
+    assert a.shape == b.shape
+    assert np.array_equal(np.isnan(a), np.isnan(b))
+    scale = np.maximum(np.nanmax(np.abs(b), axis=(0, 1)), 1e-12)
+    err = np.nanmax(np.abs(a - b), axis=(0, 1)) / scale
+    assert np.all(err <= rtol), f"worst relative difference {err.max():.3g} (state {err.argmax()})"
+
+
+@pytest.fixture(scope="module")
+def paper_batch():
+    """13 randomised runs (not a multiple of LANES = 8) over the paper's 40 s, both kernels,
+    every 2nd step saved."""
+    scens = _batch(13)
+    return scens, _run(scens, "lanes"), _run(scens, "scalar")
+
+
+def test_lanes_match_scalar_on_randomised_paper_batch(paper_batch):
+    scens, (a, ia), (b, ib) = paper_batch
+    assert np.all(ia[:, 0] == 0) and np.array_equal(ia, ib, equal_nan=True)
+    _assert_close(a, b)
+    # the end state alone, relative to each entry
+    end_a, end_b = a[:, -1], b[:, -1]
+    big = np.abs(end_b) > 1e-6
+    assert np.max(np.abs(end_a - end_b)[big] / np.abs(end_b)[big]) < RTOL
+
+
+def test_lanes_results_and_metrics_agree(paper_batch):
+    """Through simulate_batch: the kernel is recorded in the provenance and the signals
+    the metrics are computed from agree."""
+    scens = paper_batch[0][:9]
+    ra = quadsmc.simulate_batch(_with_kernel(scens, "auto"))
+    rb = quadsmc.simulate_batch(_with_kernel(scens, "scalar"))
+    assert ra[0].provenance["kernel"] == "lanes" and rb[0].provenance["kernel"] == "scalar"
+    for x, y in zip(ra, rb):
+        assert x.status == y.status == "ok"
+        for name in STATES + ("u_thrust", "sigma_roll", "sigma_altitude", "k_hat_altitude"):
+            if name in y.signals:
+                scale = max(np.max(np.abs(y[name])), 1e-12)
+                assert np.max(np.abs(x[name] - y[name])) <= RTOL * scale, name
+
+
+def test_single_run_keeps_scalar_kernel():
+    s = paper("solver.t_final=0.01")
+    r = quadsmc.simulate(s)
+    assert r.provenance["kernel"] == "scalar"
+
+
+def test_divergence_reported_identically():
+    """One run of a block made to diverge (a huge roll uncertainty): the same status, state,
+    time and step count, NaN rows after it; its block neighbours are unaffected."""
+    scens = _batch(10, "solver.t_final=3")
+    scens[2] = scens[2].with_overrides(["disturbance.0.amplitude=3000"])
+    scens[9] = scens[9].with_overrides(["solver.divergence_limit=1e6",
+                                        "disturbance.3.amplitude=1e7",
+                                        "disturbance.3.t_start=1"])
+    a, ia = _run(scens, "lanes")
+    b, ib = _run(scens, "scalar")
+    assert ib[2, 0] != 0 and ib[9, 0] != 0, ib
+    assert np.array_equal(ia, ib, equal_nan=True)
+    _assert_close(a, b)
+    ra = quadsmc.simulate_batch(_with_kernel(scens, "lanes"))
+    rb = quadsmc.simulate_batch(_with_kernel(scens, "scalar"))
+    assert [r.status for r in ra] == [r.status for r in rb]
+    assert ra[2].message == rb[2].message and ra[9].message == rb[9].message
+
+
+@pytest.mark.parametrize("overrides", [
+    ("controller.rotor_rate_model=exact",),
+    ("controller.second_layer=false",),
+    ("dynamics.model=rigid_body",),
+])
+def test_ineligible_option_sets_fall_back_to_scalar(overrides):
+    scens = _with_kernel(_batch(9, "solver.t_final=0.05", *overrides), "lanes")
+    packs = [engine.pack(s) for s in scens]
+    assert lanes.batch_key(packs, False) is None
+    assert engine.choose_kernel(packs, scens[0].solver) == ("scalar", None)
+    r = quadsmc.simulate_batch(scens)
+    assert r[0].provenance["kernel"] == "scalar" and r[0].status == "ok"
+
+
+def test_mixed_option_sets_fall_back_to_scalar():
+    scens = _batch(8, "solver.t_final=0.05")
+    scens[3] = scens[3].with_overrides(["controller.adaptation_law=leakage"])
+    packs = [engine.pack(s) for s in _with_kernel(scens, "lanes")]
+    assert lanes.batch_key(packs, False) is None
+
+
+def test_auto_needs_enough_runs():
+    scens = _batch(engine.AUTO_LANES_MIN_RUNS - 1, "solver.t_final=0.05")
+    packs = [engine.pack(s) for s in scens]
+    assert engine.choose_kernel(packs, scens[0].solver)[0] == "scalar"
+    packs = [engine.pack(s) for s in _batch(engine.AUTO_LANES_MIN_RUNS, "solver.t_final=0.05")]
+    assert engine.choose_kernel(packs, scens[0].solver)[0] == "lanes"
+
+
+def test_kernel_option_validated():
+    with pytest.raises(ConfigError) as exc:
+        paper("solver.kernel=simd")
+    msg = str(exc.value)
+    assert "solver.kernel" in msg and all(k in msg for k in ("'auto'", "'scalar'", "'lanes'"))
+    assert paper().solver.kernel == "auto"
+    with pytest.raises(ValueError, match="solver.kernel"):
+        quadsmc.simulate_batch([paper("solver.t_final=0.01"),
+                                paper("solver.t_final=0.01", "solver.kernel=scalar")])
+
+
+@pytest.mark.skipif(os.environ.get("QUADSMC_TEST_ALL_LANES") != "1",
+                    reason="compiles one lane kernel per option set (~30 s each); "
+                           "QUADSMC_TEST_ALL_LANES=1 runs it")
+@pytest.mark.parametrize("overrides", [
+    ("controller.acceleration_source=nominal",),
+    ("controller.acceleration_source=estimated",),
+    ("solver.sign_evaluation=held",),
+    ("controller.singularity_remedy=threshold", "controller.norm_regularisation=floor",
+     "controller.adaptation_law=plestan"),
+])
+def test_other_option_sets_match_scalar(overrides):
+    scens = _batch(11, "solver.t_final=10", *overrides)
+    a, ia = _run(scens, "lanes")
+    b, ib = _run(scens, "scalar")
+    assert np.array_equal(ia, ib, equal_nan=True)
+    _assert_close(a, b)
