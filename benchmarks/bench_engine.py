@@ -9,12 +9,16 @@ One run measures, on this machine:
   side over ``--scipy-seconds`` (default 2 s), extrapolated linearly to 40 s, since a full
   40 s run takes minutes; the ratio RK4 / RK45 is per simulated second;
 * a batch of ``--batch`` randomised paper runs (mass +-20 %, d_z amplitude 10..30 m/s^2),
-  only the end state kept: closed-loop RK4 steps per second over all cores.
+  only the end state kept: closed-loop RK4 steps per second over all cores, with the scalar
+  kernel and with the lane kernel (`quadsmc.lanes`, ``solver.kernel = "lanes"``) in the same
+  process, the ratio of the two, and the largest difference of their end states; the best
+  of ``--repeat`` timings of each (the machine may be shared: the load average is printed).
 
 Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
 scipy; batch >= 5e6 steps/s. The script prints each number, its target and the verdict.
 
-Usage: ``python benchmarks/bench_engine.py [--batch 1000] [--scipy-seconds 2] [--json F]``
+Usage: ``python benchmarks/bench_engine.py [--batch 1000] [--repeat 1] [--scipy-seconds 2]
+[--json F]``
 """
 
 from __future__ import annotations
@@ -43,10 +47,21 @@ def _compile_probe() -> float:
     return time.perf_counter() - t0
 
 
-def _subprocess_compile(cache_dir: str) -> float:
+def _compile_probe_lanes() -> float:
+    """Compile (or load) the lane kernel of the paper's option set alone."""
+    import quadsmc
+
+    scen = quadsmc.load_scenario("paper", ["solver.t_final=0.002", "solver.kernel=lanes"])
+    t0 = time.perf_counter()
+    quadsmc.simulate_batch([scen] * 8)
+    return time.perf_counter() - t0
+
+
+def _subprocess_compile(cache_dir: str, probe: str = "_compile_probe") -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    code = "import sys; sys.path.insert(0, %r); import bench_engine as b; print(b._compile_probe())"
-    out = subprocess.run([sys.executable, "-c", code % os.path.dirname(__file__)], env=env,
+    code = ("import sys; sys.path.insert(0, %r); import bench_engine as b; print(b.%s())"
+            % (os.path.dirname(__file__), probe))
+    out = subprocess.run([sys.executable, "-c", code], env=env,
                          capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 
@@ -63,6 +78,8 @@ def batch_overrides(n, seed=1):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=1000)
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="time each kernel's batch this many times, keep the best")
     ap.add_argument("--scipy-seconds", type=float, default=2.0)
     ap.add_argument("--skip-compile", action="store_true",
                     help="do not measure the cold-cache compile time")
@@ -79,6 +96,8 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as cache:
             res["compile_cold_s"] = _subprocess_compile(cache)
             res["load_cached_s"] = _subprocess_compile(cache)
+        with tempfile.TemporaryDirectory() as cache:
+            res["compile_cold_lanes_s"] = _subprocess_compile(cache, "_compile_probe_lanes")
 
     paper = quadsmc.load_scenario("paper")
     quadsmc.simulate(paper)  # warm-up (compiles or loads in this process)
@@ -105,11 +124,30 @@ def main(argv=None) -> int:
 
     scen = [paper.with_overrides(o) for o in batch_overrides(args.batch)]
     bpacks = [engine.pack(s) for s in scen]
-    _, info, wall = engine.run_kernel(bpacks, paper.solver, save_every=paper.solver.n_steps)
+    steps = args.batch * paper.solver.n_steps
+    res["load_average_before"] = os.getloadavg()
+    ends, walls = {}, {}
+    for _ in range(max(1, args.repeat)):
+        for which in ("scalar", "lanes"):
+            solver = paper.with_overrides([f"solver.kernel={which}"]).solver
+            assert engine.choose_kernel(bpacks, solver)[0] == which
+            saved, info, wall = engine.run_kernel(bpacks, solver, save_every=solver.n_steps)
+            walls[which] = min(wall, walls.get(which, np.inf))
+            ends[which] = (saved[:, -1], info)
+    res["load_average_after"] = os.getloadavg()
+    info = ends["lanes"][1]
     res["batch_runs"] = args.batch
-    res["batch_wall_s"] = wall
-    res["batch_steps_per_s"] = args.batch * paper.solver.n_steps / wall
+    res["batch_wall_s"] = walls["lanes"]
+    res["batch_steps_per_s"] = steps / walls["lanes"]
+    res["batch_scalar_wall_s"] = walls["scalar"]
+    res["batch_scalar_steps_per_s"] = steps / walls["scalar"]
+    res["batch_ratio_lanes_over_scalar"] = walls["scalar"] / walls["lanes"]
     res["batch_diverged"] = int(np.sum(info[:, 0] != 0))
+    a, b = ends["lanes"][0], ends["scalar"][0]
+    big = np.abs(b) > 1e-6
+    res["batch_end_state_max_rel_diff"] = float(np.max(np.abs(a - b)[big] / np.abs(b)[big]))
+    res["batch_info_equal"] = bool(np.array_equal(ends["lanes"][1], ends["scalar"][1],
+                                                  equal_nan=True))
 
     if args.montecarlo:
         from quadsmc.montecarlo import Study, parse_vary, run_study
@@ -128,22 +166,31 @@ def main(argv=None) -> int:
     verdict = {
         "paper run <= 50 ms": single <= TARGET_SINGLE_S,
         "paper run >= 30x scipy RK45": res["ratio_scipy_over_rk4"] >= TARGET_SCIPY_RATIO,
-        "batch >= 5e6 steps/s": res["batch_steps_per_s"] >= TARGET_BATCH_STEPS,
+        "batch >= 5e6 steps/s (lane kernel)": res["batch_steps_per_s"] >= TARGET_BATCH_STEPS,
     }
     res["verdict"] = verdict
     print(f"quadsmc {quadsmc.__version__} on {os.cpu_count()} cores")
     if "compile_cold_s" in res:
         print(f"compile (cold cache)            {res['compile_cold_s']:8.2f} s;"
-              f" load (cached) {res['load_cached_s']:.2f} s")
+              f" load (cached) {res['load_cached_s']:.2f} s;"
+              f" lane kernel alone {res['compile_cold_lanes_s']:.2f} s")
     print(f"paper run, {paper.solver.n_steps} RK4 steps    {single * 1e3:8.1f} ms   "
           f"(target <= {TARGET_SINGLE_S * 1e3:.0f} ms)")
     print(f"scipy RK45 over {args.scipy_seconds:g} s             {scipy_wall:8.2f} s   "
           f"-> {res['scipy_rk45_s_per_40s_extrapolated']:.0f} s per 40 s (extrapolated)")
     print(f"ratio scipy / RK4                {res['ratio_scipy_over_rk4']:8.0f} x   "
           f"(target >= {TARGET_SCIPY_RATIO:.0f} x)")
-    print(f"batch {args.batch} runs x 40 s            {wall:8.2f} s   "
+    print(f"batch {args.batch} runs x 40 s, scalar    {walls['scalar']:8.2f} s   "
+          f"{res['batch_scalar_steps_per_s'] / 1e6:.2f}e6 steps/s")
+    print(f"batch {args.batch} runs x 40 s, lanes     {walls['lanes']:8.2f} s   "
           f"{res['batch_steps_per_s'] / 1e6:.2f}e6 steps/s (target >= "
           f"{TARGET_BATCH_STEPS / 1e6:.0f}e6); {res['batch_diverged']} diverged")
+    print(f"ratio lanes / scalar             {res['batch_ratio_lanes_over_scalar']:8.2f} x   "
+          f"end states differ by <= {res['batch_end_state_max_rel_diff']:.1e} (relative); "
+          f"status equal: {res['batch_info_equal']}")
+    print("load average before / after the batches: "
+          + " / ".join(", ".join(f"{v:.2f}" for v in res[k])
+                       for k in ("load_average_before", "load_average_after")))
     if args.montecarlo:
         print(f"Monte Carlo study, {args.montecarlo} runs      {res['montecarlo_wall_s']:8.2f} s   "
               f"{res['montecarlo_runs_per_s']:.1f} runs/s end to end (simulation, metrics, "

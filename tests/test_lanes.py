@@ -50,12 +50,64 @@ def _run(scens, kernel, save_every=None):
 
 
 def _assert_close(a, b, rtol=RTOL):
-    """Saved states agree to rtol of each state's largest magnitude over the batch."""
+    """Saved states agree to rtol of each state's largest magnitude over the batch (at
+    least 1e-3: over a short horizon some states stay near 1e-12, e.g. the altitude's
+    integral error at hover, and their differences of 1e-18 are rounding, not drift)."""
     assert a.shape == b.shape
     assert np.array_equal(np.isnan(a), np.isnan(b))
-    scale = np.maximum(np.nanmax(np.abs(b), axis=(0, 1)), 1e-12)
+    scale = np.maximum(np.nanmax(np.abs(b), axis=(0, 1)), 1e-3)
     err = np.nanmax(np.abs(a - b), axis=(0, 1)) / scale
     assert np.all(err <= rtol), f"worst relative difference {err.max():.3g} (state {err.argmax()})"
+
+
+def _derivatives(scens, t, states):
+    """dy/dt of each run at (t, states[r]) from one stage of the lane kernel and from the
+    scalar kernel's right-hand side."""
+    from quadsmc import kernel
+
+    packs = [engine.pack(s) for s in scens]
+    key = lanes.batch_key(packs, scens[0].solver.sign_evaluation == "held")
+    fn = lanes.kernel_for(key)
+    W = lanes.pack_blocks(packs)
+    rtab = np.stack([p.rtab for p in packs])
+    dtab = np.stack([p.dtab for p in packs])
+    n = len(packs)
+    lane = np.empty((n, lanes.NY))
+    for blk in range(W.shape[0]):
+        w = W[blk].reshape(lanes.N_ROWS, lanes.L)
+        for b in range(lanes.L):
+            w[lanes.R_Y:lanes.R_Y + lanes.NY, b] = states[min(blk * lanes.L + b, n - 1)]
+        w[lanes.R_K:lanes.R_K + lanes.NY] = 0.0
+        lanes._time_inputs(W[blk], t, rtab, dtab, blk * lanes.L, n, False, False,
+                           np.zeros(24))
+        fn.stage(W[blk], 1e-3, 0.0, 0, 1 if key[5] else 0)
+        for b in range(lanes.L):
+            if blk * lanes.L + b < n:
+                lane[blk * lanes.L + b] = w[lanes.R_K:lanes.R_K + lanes.NY, b]
+    scalar = np.array([kernel.rhs_single(t, states[r], p.cid, p.pp, p.cp, p.rtab, p.dtab)
+                       for r, p in enumerate(packs)])
+    return lane, scalar
+
+
+def _assert_same_derivatives(scens, seed=0):
+    """At random states (around the paper's trajectory) and at times inside every
+    reference and disturbance window, the two kernels' derivatives agree to 1e-12 of each
+    entry's magnitude (sgn() arguments are far from zero there, so no sign can differ)."""
+    rng = np.random.default_rng(seed)
+    y0 = engine.pack(scens[0]).y0
+    ny = y0.size
+    for t in (0.5, 8.0, 25.0, 31.0):
+        states = y0 + rng.normal(0.0, 0.3, (len(scens), ny)) * np.maximum(np.abs(y0), 1.0)
+        lane, scalar = _derivatives(scens, t, states)
+        active = lanes.NY if lanes.batch_key([engine.pack(scens[0])], False)[0] == 2 \
+            else lanes.S_RED0
+        err = np.abs(lane[:, :active] - scalar[:, :active])
+        assert np.all(err <= 1e-12 * np.maximum(np.abs(scalar[:, :active]), 1.0)), \
+            (t, err.max(), np.unravel_index(err.argmax(), err.shape))
+
+
+def test_lane_derivative_matches_scalar():
+    _assert_same_derivatives(_batch(11, "solver.t_final=1"))
 
 
 @pytest.fixture(scope="module")
@@ -167,7 +219,12 @@ def test_kernel_option_validated():
      "controller.adaptation_law=plestan"),
 ])
 def test_other_option_sets_match_scalar(overrides):
-    scens = _batch(11, "solver.t_final=10", *overrides)
+    """The derivatives agree at random states; trajectories over 1 s only: with the
+    differentiator's sgn() (estimated) or the plestan law, a sign taken on the other side
+    of zero by one rounding grows into differences of 1e-9 within seconds (and of the
+    chattering's own size after 5 s with the differentiator), in either kernel."""
+    scens = _batch(11, "solver.t_final=1", *overrides)
+    _assert_same_derivatives(scens)
     a, ia = _run(scens, "lanes")
     b, ib = _run(scens, "scalar")
     assert np.array_equal(ia, ib, equal_nan=True)
