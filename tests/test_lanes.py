@@ -67,6 +67,7 @@ def _derivatives(scens, t, states):
 
     packs = [engine.pack(s) for s in scens]
     key = lanes.batch_key(packs, scens[0].solver.sign_evaluation == "held")
+    shared = key[-1]
     fn = lanes.kernel_for(key)
     W = lanes.pack_blocks(packs)
     rtab = np.stack([p.rtab for p in packs])
@@ -78,9 +79,9 @@ def _derivatives(scens, t, states):
         for b in range(lanes.L):
             w[lanes.R_Y:lanes.R_Y + lanes.NY, b] = states[min(blk * lanes.L + b, n - 1)]
         w[lanes.R_K:lanes.R_K + lanes.NY] = 0.0
-        lanes._time_inputs(W[blk], t, rtab, dtab, blk * lanes.L, n, False, False,
-                           np.zeros(24))
-        fn.stage(W[blk], 1e-3, 0.0, 0, 1 if key[5] else 0)
+        tmp = np.zeros(24)
+        lanes._time_inputs(W[blk], t, rtab, dtab, blk * lanes.L, n, shared, False, tmp)
+        fn.stage(W[blk], 1e-3, 0.0, 0, 1 if key[5] else 0, tuple(tmp[:16]))
         for b in range(lanes.L):
             if blk * lanes.L + b < n:
                 lane[blk * lanes.L + b] = w[lanes.R_K:lanes.R_K + lanes.NY, b]
@@ -132,7 +133,7 @@ def test_lanes_results_and_metrics_agree(paper_batch):
     """Through simulate_batch: the kernel is recorded in the provenance and the signals
     the metrics are computed from agree."""
     scens = paper_batch[0][:9]
-    ra = quadsmc.simulate_batch(_with_kernel(scens, "auto"))
+    ra = quadsmc.simulate_batch(_with_kernel(scens, "lanes"))
     rb = quadsmc.simulate_batch(_with_kernel(scens, "scalar"))
     assert ra[0].provenance["kernel"] == "lanes" and rb[0].provenance["kernel"] == "scalar"
     for x, y in zip(ra, rb):

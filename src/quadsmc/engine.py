@@ -141,8 +141,8 @@ def _warm_up_lanes(packs, key):
     t0 = time.perf_counter()
     fn = lanes.kernel_for(key)
     p = packs[:1]
-    fn(lanes.pack_blocks(p), p[0].rtab[None], p[0].dtab[None], True, True, 1, 0.0, 1e-6, 1,
-       1, np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 4)))
+    fn(lanes.pack_blocks(p), p[0].rtab[None], p[0].dtab[None], True, 1, 0.0, 1e-6, 1, 1,
+       np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 4)))
     _COMPILE[key] = time.perf_counter() - t0
     return _COMPILE[key]
 
@@ -174,10 +174,9 @@ def run_kernel(packs, solver, save_every=None):
     if which == "lanes":
         _warm_up_lanes(packs, key)
         W = lanes.pack_blocks(packs)
-        rshared = _shared_tables(rtab)
         dshared = _shared_tables(dtab, free_cols=(4,))  # amplitudes may differ
         t0 = time.perf_counter()
-        lanes.kernel_for(key)(W, rtab, dtab, rshared, dshared, len(packs),
+        lanes.kernel_for(key)(W, rtab, dtab, dshared, len(packs),
                               float(solver.t_start), float(solver.dt), n_steps, save_every,
                               saved, info)
         return saved, info, time.perf_counter() - t0

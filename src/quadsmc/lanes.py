@@ -65,7 +65,7 @@ def _ipow(x, g):
 
 #: Runs per block: the lane loop's trip count, a compile-time constant (two 4-wide AVX2
 #: vectors, or one 8-wide AVX-512 vector).
-LANES = 8
+LANES = 16
 L = LANES
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
@@ -107,7 +107,8 @@ LANE_SOURCES = (0, 1, 2)
 # ---- eligibility and option set -------------------------------------------------------
 def option_key(pack, held):
     """The compile-time option set of one packed run, or None when the lane kernel cannot
-    run it. ``(source, remedy, regularisation, law, adapt, held, rate_sine mask)``."""
+    run it: ``(source, remedy, regularisation, law, adapt, held, rate_sine channel mask,
+    same residual rotor speed in plant and model)``."""
     pp, cp = pack.pp, pack.cp
     if pack.cid != A.ASOTBSMC.kernel_id or pp[E_IDEAL] != 1.0 or pack.y0.size != NY:
         return None
@@ -124,12 +125,18 @@ def option_key(pack, held):
     for ch, kind in zip(chans, kinds):
         if kind == K_RATE_SINE:
             mask |= 1 << ch
+    # The design model's residual rotor speed equals the plant's when both have the same
+    # mixer and rotors and the thrust is unbounded (then the plant gets u itself).
+    same = (all(cp[A.C_MODEL + k] == pp[k] for k in (P_INV_C, P_INV_ARM, P_INV_K))
+            and cp[A.C_TMIN] == -math.inf and cp[A.C_TMAX] == math.inf)
     return (src, int(cp[A.C_SING]), int(cp[A.C_NREG]), int(cp[A.C_ALAW]),
-            int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask))
+            int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask), bool(same))
 
 
 def batch_key(packs, held):
-    """The option set shared by every run (rate_sine masks merged), or None."""
+    """The option set shared by every run, or None: `option_key` with the rate_sine masks
+    merged, the residual rotor speed shared only if it is for every run, and whether every
+    run has the same reference table (then evaluated once per block)."""
     keys = [option_key(p, held) for p in packs]
     if any(k is None for k in keys):
         return None
@@ -139,7 +146,9 @@ def batch_key(packs, held):
     mask = 0
     for k in keys:
         mask |= k[6]
-    return first[:6] + (mask,)
+    rshared = all(p.rtab.shape == packs[0].rtab.shape and np.array_equal(p.rtab, packs[0].rtab)
+                  for p in packs)
+    return first[:6] + (mask, all(k[7] for k in keys), rshared)
 
 
 def pack_blocks(packs):
@@ -193,11 +202,13 @@ def _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp):
     ``dshared``: the disturbance tables differ only in their amplitudes (each term's time
     factor is evaluated once per block)."""
     last = n_runs - 1
-    for b in range(L):
-        if b == 0 or not rshared:
+    if rshared:
+        reference(t, rtab[r0], tmp)  # read from tmp by the caller
+    else:
+        for b in range(L):
             reference(t, rtab[min(r0 + b, last)], tmp)
-        for k in range(16):
-            W[(R_REF + k) * L + b] = tmp[k]
+            for k in range(16):
+                W[(R_REF + k) * L + b] = tmp[k]
     for k in range(12 * L):
         W[R_DT * L + k] = 0.0  # R_DT and R_RS
     if dshared:
@@ -260,15 +271,17 @@ def _residual(u0, u1, u2, u3, inv_c, inv_arm, inv_k):
 
 
 @jit
-def _surface(W, b, i, y_i, dy_i, zeta, integ, acc):
+def _surface(W, b, i, y_i, dy_i, zeta, integ, acc, rshared, ref):
     """Channel i's backstepping errors and first sliding layer (asotbsmc.derivative):
-    (e, z1, z2, mu'', s, s')."""
+    (e, z1, z2, mu'', s, s'). With ``rshared`` (a compile-time constant) the reference is
+    the block's, passed as values ``ref`` (a load from a fixed place of W in the lane loop
+    stops its vectorisation), else each lane's rows."""
     c = R_C * L + b
-    rr = (R_REF + 4 * i) * L + b
-    r0 = W[rr]
-    r1 = W[rr + L]
-    r2 = W[rr + 2 * L]
-    r3 = W[rr + 3 * L]
+    if rshared:
+        r0, r1, r2, r3 = ref
+    else:
+        rr = (R_REF + 4 * i) * L + b
+        r0, r1, r2, r3 = W[rr], W[rr + L], W[rr + 2 * L], W[rr + 3 * L]
     alpha = W[c + (G_ALPHA + i) * L]
     eta = W[c + (G_ETA + i) * L]
     e = y_i - r0
@@ -352,7 +365,7 @@ def kernel_for(key):
 _KERNELS = {}
 
 
-def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
+def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
     NA = NY if SRC == 2 else S_RED0  # states that move (the differentiator's only if used)
     RS0 = (MASK & 1) != 0
     RS1 = (MASK & 2) != 0
@@ -362,10 +375,13 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
     RS5 = (MASK & 32) != 0
 
     @numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
-    def stage(W, dt, c_in, st, h):
+    def stage(W, dt, c_in, st, h, q):
         """One RK4 stage of every lane: the closed loop at Y + c_in K, then the stage's
-        share of the update (st 0..3: A = k1, A += 2 k, A += 2 k, Y += dt/6 (A + k4))."""
+        share of the update (st 0..3: A = k1, A += 2 k, A += 2 k, Y += dt/6 (A + k4)).
+        ``h``: how sgn() is held (see `_sign`); ``q``: the block's reference (16 values,
+        with RSHARED)."""
         dt6 = dt / 6.0
+        (q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15) = q
         for b in range(L):
             y0 = W[(R_Y + 0) * L + b] + c_in * W[(R_K + 0) * L + b]
             y1 = W[(R_Y + 1) * L + b] + c_in * W[(R_K + 1) * L + b]
@@ -439,8 +455,11 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
             a5 = ctheta * sphi * thrust_acc + d5
 
             # the controller (asotbsmc.derivative, second layer, Omega' neglected)
-            omm = _residual(u0, u1, u2, u3, W[m + Q_INV_C * L], W[m + Q_INV_ARM * L],
-                            W[m + Q_INV_K * L])
+            if SAME_OMEGA:
+                omm = om  # the same mixer and rotors, the same (unbounded) thrust
+            else:
+                omm = _residual(u0, u1, u2, u3, W[m + Q_INV_C * L], W[m + Q_INV_ARM * L],
+                                W[m + Q_INV_K * L])
             gn0 = W[m + Q_IIX * L]
             gn1 = W[m + Q_IIY * L]
             gn2 = W[m + Q_IIZ * L]
@@ -487,10 +506,14 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
                 dr12 = -lam0 * lp2 * sg2
                 dr13 = -lam0 * lp3 * sg3
 
-            e0, z10, z20, md0, sf0, sd0 = _surface(W, b, 0, y0, y6, zt0, in0, c0)
-            e1, z11, z21, md1, sf1, sd1 = _surface(W, b, 1, y1, y7, zt1, in1, c1)
-            e2, z12, z22, md2, sf2, sd2 = _surface(W, b, 2, y2, y8, zt2, in2, c2)
-            e3, z13, z23, md3, sf3, sd3 = _surface(W, b, 3, y3, y9, zt3, in3, c3)
+            e0, z10, z20, md0, sf0, sd0 = _surface(W, b, 0, y0, y6, zt0, in0, c0, RSHARED,
+                                                   (q0, q1, q2, q3))
+            e1, z11, z21, md1, sf1, sd1 = _surface(W, b, 1, y1, y7, zt1, in1, c1, RSHARED,
+                                                   (q4, q5, q6, q7))
+            e2, z12, z22, md2, sf2, sd2 = _surface(W, b, 2, y2, y8, zt2, in2, c2, RSHARED,
+                                                   (q8, q9, q10, q11))
+            e3, z13, z23, md3, sf3, sd3 = _surface(W, b, 3, y3, y9, zt3, in3, c3, RSHARED,
+                                                   (q12, q13, q14, q15))
             pw0 = _ipow(abs(sf0), W[c + G_GAMMA * L])
             pw1 = _ipow(abs(sf1), W[c + (G_GAMMA + 1) * L])
             pw2 = _ipow(abs(sf2), W[c + (G_GAMMA + 2) * L])
@@ -579,7 +602,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
                 _put(W, b, S_RED1 + 3, dr13, st, dt6)
 
     @numba.njit(cache=True, error_model="numpy", _nrt=False)
-    def block(W, rtab, dtab, rshared, dshared, r0, n_runs, t0, dt, n_steps, save_every,
+    def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n_steps, save_every,
               saved, info, tmp):
         """RK4 over ``n_steps`` for the runs r0 .. r0 + LANES - 1 of block array W."""
         n_live = 0
@@ -594,13 +617,13 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
         half = 0.5 * dt
         for n in range(n_steps):
             t = t0 + n * dt
-            _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp)
-            stage(W, dt, 0.0, 0, h1)
-            _time_inputs(W, t + half, rtab, dtab, r0, n_runs, rshared, dshared, tmp)
-            stage(W, dt, half, 1, h2)
-            stage(W, dt, half, 2, h2)
-            _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, rshared, dshared, tmp)
-            stage(W, dt, dt, 3, h2)
+            _time_inputs(W, t, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+            stage(W, dt, 0.0, 0, h1, _ref16(tmp))
+            _time_inputs(W, t + half, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+            stage(W, dt, half, 1, h2, _ref16(tmp))
+            stage(W, dt, half, 2, h2, _ref16(tmp))
+            _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+            stage(W, dt, dt, 3, h2, _ref16(tmp))
             if _n_bad(W) > 0:
                 n_live = _diverged(W, r0, n, t + dt, info, n_live)
                 if n_live == 0:
@@ -612,7 +635,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
                 info[r0 + b, 3] = n_steps
 
     @numba.njit(cache=True, parallel=True, error_model="numpy")
-    def integrate(W, rtab, dtab, rshared, dshared, n_runs, t0, dt, n_steps, save_every,
+    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every,
                   saved, info):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores; saves every ``save_every``-th state and reports each run's
@@ -621,7 +644,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK):
         nblk = W.shape[0]
         tmp = np.zeros((nblk, N_REF))
         for blk in numba.prange(nblk):
-            block(W[blk], rtab, dtab, rshared, dshared, blk * L, n_runs, t0, dt, n_steps, save_every,
+            block(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n_steps, save_every,
                   saved, info, tmp[blk])
 
     integrate.stage = stage
@@ -646,6 +669,13 @@ def _put(W, b, j, k, st, dt6):
         W[oy] = W[oy] + dt6 * (acc + k)
 
 
+
+
+@jit
+def _ref16(tmp):
+    """The 16 reference values of roll, pitch, yaw and altitude in ``tmp`` as a tuple."""
+    return (tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[5], tmp[6], tmp[7], tmp[8], tmp[9],
+            tmp[10], tmp[11], tmp[12], tmp[13], tmp[14], tmp[15])
 
 
 @jit
