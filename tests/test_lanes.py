@@ -150,6 +150,15 @@ def test_single_run_keeps_scalar_kernel():
     assert r.provenance["kernel"] == "scalar"
 
 
+def test_single_paper_run_on_lanes_matches(paper_result):
+    """The shipped paper run, asked for on the lane kernel (one block, 15 padding lanes)."""
+    r = quadsmc.simulate(paper("solver.kernel=lanes"))
+    assert r.provenance["kernel"] == "lanes" and r.status == "ok"
+    for name in STATES:
+        scale = max(np.max(np.abs(paper_result[name])), 1e-3)
+        assert np.max(np.abs(r[name] - paper_result[name])) <= RTOL * scale, name
+
+
 def test_divergence_reported_identically():
     """One run of a block made to diverge (a huge roll uncertainty): the same status, state,
     time and step count, NaN rows after it; its block neighbours are unaffected."""
