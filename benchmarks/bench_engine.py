@@ -48,12 +48,15 @@ def _compile_probe() -> float:
 
 
 def _compile_probe_lanes() -> float:
-    """Compile (or load) the lane kernel of the paper's option set alone."""
+    """Compile (or load) the lane kernel of the paper's option set alone (no scalar kernel,
+    no observe)."""
     import quadsmc
+    from quadsmc import engine
 
     scen = quadsmc.load_scenario("paper", ["solver.t_final=0.002", "solver.kernel=lanes"])
+    packs = [engine.pack(scen)] * 8
     t0 = time.perf_counter()
-    quadsmc.simulate_batch([scen] * 8)
+    engine.run_kernel(packs, scen.solver)
     return time.perf_counter() - t0
 
 

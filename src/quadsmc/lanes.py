@@ -34,6 +34,7 @@ the scalar kernel.
 from __future__ import annotations
 
 import math
+import types
 
 import numba
 import numpy as np
@@ -365,6 +366,16 @@ def kernel_for(key):
 _KERNELS = {}
 
 
+def _with_globals(fn, **extra):
+    """``fn`` with ``extra`` added to its globals (same code, closure and qualname)."""
+    g = dict(fn.__globals__)
+    g.update(extra)
+    out = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+    out.__qualname__ = fn.__qualname__
+    out.__doc__ = fn.__doc__
+    return out
+
+
 def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
     NA = NY if SRC == 2 else S_RED0  # states that move (the differentiator's only if used)
     RS0 = (MASK & 1) != 0
@@ -601,10 +612,13 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
                 _put(W, b, S_RED1 + 2, dr12, st, dt6)
                 _put(W, b, S_RED1 + 3, dr13, st, dt6)
 
-    @numba.njit(cache=True, error_model="numpy", _nrt=False)
-    def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n_steps, save_every,
-              saved, info, tmp):
+    KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED)
+
+    def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n_steps, save_every, saved, info,
+              tmp):
         """RK4 over ``n_steps`` for the runs r0 .. r0 + LANES - 1 of block array W."""
+        if KEY[0] < 0:  # never: KEY is referenced so that it keys numba's cache
+            return
         n_live = 0
         for b in range(L):
             if W[R_LIVE * L + b] != 0.0:
@@ -617,13 +631,18 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         half = 0.5 * dt
         for n in range(n_steps):
             t = t0 + n * dt
-            _time_inputs(W, t, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
-            stage(W, dt, 0.0, 0, h1, _ref16(tmp))
-            _time_inputs(W, t + half, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
-            stage(W, dt, half, 1, h2, _ref16(tmp))
-            stage(W, dt, half, 2, h2, _ref16(tmp))
-            _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
-            stage(W, dt, dt, 3, h2, _ref16(tmp))
+            # one call site of the stage, with a run-time stage number (constants would
+            # compile one stage per value)
+            for st in range(4):
+                if st == 0:
+                    _time_inputs(W, t, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+                elif st == 1:
+                    _time_inputs(W, t + half, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+                elif st == 3:
+                    _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+                c_in = 0.0 if st == 0 else (half if st < 3 else dt)
+                _stage_(W, dt, c_in, st, h1 if st == 0 else h2, _ref16(tmp))
+            _update(W, NA, dt / 6.0)
             if _n_bad(W) > 0:
                 n_live = _diverged(W, r0, n, t + dt, info, n_live)
                 if n_live == 0:
@@ -634,19 +653,26 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             if W[R_LIVE * L + b] != 0.0:
                 info[r0 + b, 3] = n_steps
 
-    @numba.njit(cache=True, parallel=True, error_model="numpy")
-    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every,
-                  saved, info):
+    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores; saves every ``save_every``-th state and reports each run's
         (status, failing state index, failing time, steps taken) in ``info`` as
         `quadsmc.kernel.integrate_one` does."""
+        if KEY[0] < 0:
+            return
         nblk = W.shape[0]
         tmp = np.zeros((nblk, N_REF))
         for blk in numba.prange(nblk):
-            block(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n_steps, save_every,
-                  saved, info, tmp[blk])
+            _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n_steps,
+                    save_every, saved, info, tmp[blk])
 
+    # The callees are globals of these two functions, not closure variables: numba keys its
+    # cache on a function's closure variables, and a dispatcher pickles differently in
+    # every process (the cache would never hit). KEY, a closure variable, keys it instead.
+    block = numba.njit(cache=True, error_model="numpy", _nrt=False)(
+        _with_globals(block, _stage_=stage))
+    integrate = numba.njit(cache=True, parallel=True, error_model="numpy")(
+        _with_globals(integrate, _block_=block))
     integrate.stage = stage
     integrate.block = block
     return integrate
@@ -654,21 +680,22 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
 
 @jit
 def _put(W, b, j, k, st, dt6):
-    """Row j's stage derivative k: kept for the next stage's input, added to the RK4 sum,
-    and at the last stage the update y += dt/6 (k1 + 2 k2 + 2 k3 + k4)."""
+    """Row j's stage derivative k: kept for the next stage's input (and, at the last stage,
+    for `_update`) and added to the RK4 sum k1 + 2 k2 + 2 k3. Every store is unconditional
+    (selects), so the stage number may be a run-time value."""
     ok = (R_K + j) * L + b
     oa = (R_A + j) * L + b
-    oy = (R_Y + j) * L + b
     acc = W[oa]
     W[ok] = k
-    if st == 0:
-        W[oa] = k
-    elif st < 3:
-        W[oa] = acc + 2.0 * k
-    else:
-        W[oy] = W[oy] + dt6 * (acc + k)
+    W[oa] = k if st == 0 else (acc + 2.0 * k if st < 3 else acc)
 
 
+@jit
+def _update(W, na, dt6):
+    """y += dt/6 (k1 + 2 k2 + 2 k3 + k4) for the first na states of every lane (one
+    vectorised pass)."""
+    for k in range(na * L):
+        W[R_Y * L + k] = W[R_Y * L + k] + dt6 * (W[R_A * L + k] + W[R_K * L + k])
 
 
 @jit
