@@ -64,8 +64,8 @@ def _ipow(x, g):
     return 0.0 if x == 0.0 else out
 
 
-#: Runs per block: the lane loop's trip count, a compile-time constant (two 4-wide AVX2
-#: vectors, or one 8-wide AVX-512 vector).
+#: Runs per block: the lane loop's trip count, a compile-time constant (four 4-wide AVX2
+#: vectors; 16 rather than 8 halves the per-block scalar work per run, measured 5 % faster).
 LANES = 16
 L = LANES
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
