@@ -1,8 +1,8 @@
 """A lane-vectorised RK4 integrator for batches of the ideal paper plant under ASOTBSMC.
 
 The scalar kernel (`quadsmc.kernel`) evaluates one run at a time and decides every
-option of the controller at run time. This one advances ``LANES`` runs at once: one loop
-``for b in range(LANES)`` per RK4 stage whose body is the whole closed loop of lane b,
+option of the controller at run time. This one advances ``LANES`` (16) runs at once: one
+loop ``for b in range(LANES)`` per RK4 stage whose body is the whole closed loop of lane b,
 straight-line code that LLVM vectorises (several runs per instruction). What makes that
 possible (see docs/performance.md for the two attempts before it):
 
@@ -18,16 +18,17 @@ possible (see docs/performance.md for the two attempts before it):
   states), no inner loop and no libm call remain in the body: sin/cos and ``|s|^gamma``
   come from `quadsmc._vmath`, square roots from ``sqrt(abs(.))``.
 
-What depends on time only is evaluated per lane by the scalar code before each stage, so it
-is exactly the scalar kernel's: the reference (`quadsmc.references.reference`, once per
-block when every run has the same table) and the time-only disturbance terms. Runs differ
+What depends on time only is evaluated by scalar code before each stage, so it is exactly
+the scalar kernel's: the reference (`quadsmc.references.reference`, once per block and
+passed to the lane loop as values when every run has the same table) and the time-only
+disturbance terms. Runs differ
 from the scalar kernel's only by the rounding of `quadsmc._vmath` (a few ulp) and of
 floating-point contraction; see tests/test_lanes.py for the agreement measured.
 
-Eligible (`eligible`): the ideal plant (``dynamics.model = "paper"``, ideal actuators and
-sensors, continuous control, no wind, no position loop), controller ``asotbsmc`` with the
-second layer, ``rotor_rate_model = "neglect"`` and an acceleration source ``measured``,
-``nominal`` or ``estimated``; disturbances of the four built-in kinds. Everything else runs
+Eligible (`option_key`, `batch_key`): the ideal plant (``dynamics.model = "paper"``,
+ideal actuators and sensors, continuous control, no wind, no position loop), controller
+``asotbsmc`` with the second layer, ``rotor_rate_model = "neglect"`` and an acceleration
+source ``measured``, ``nominal`` or ``estimated``; disturbances of the four built-in kinds. Everything else runs
 the scalar kernel.
 """
 
