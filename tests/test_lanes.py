@@ -5,7 +5,7 @@ The lane kernel evaluates the same closed loop with arithmetic-only sin/cos and 
 Measured over the paper's 40 s: about 1e-14 of each signal's range (the sgn() switching
 does not amplify it at dt = 1e-3); the tolerance asserted is 1e-9.
 
-One option set (the paper's) is compiled here (about 25-30 s on a cold numba cache). The
+One option set (the paper's) is compiled here (about 15 s on a cold numba cache). The
 other sources and ``held`` signs compile one kernel each: they run with
 ``QUADSMC_TEST_ALL_LANES=1``.
 """
@@ -219,7 +219,7 @@ def test_kernel_option_validated():
 
 
 @pytest.mark.skipif(os.environ.get("QUADSMC_TEST_ALL_LANES") != "1",
-                    reason="compiles one lane kernel per option set (~30 s each); "
+                    reason="compiles one lane kernel per option set (~15-30 s each); "
                            "QUADSMC_TEST_ALL_LANES=1 runs it")
 @pytest.mark.parametrize("overrides", [
     ("controller.acceleration_source=nominal",),

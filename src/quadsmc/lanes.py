@@ -28,8 +28,8 @@ floating-point contraction; see tests/test_lanes.py for the agreement measured.
 Eligible (`option_key`, `batch_key`): the ideal plant (``dynamics.model = "paper"``,
 ideal actuators and sensors, continuous control, no wind, no position loop), controller
 ``asotbsmc`` with the second layer, ``rotor_rate_model = "neglect"`` and an acceleration
-source ``measured``, ``nominal`` or ``estimated``; disturbances of the four built-in kinds. Everything else runs
-the scalar kernel.
+source ``measured``, ``nominal`` or ``estimated``; disturbances of the four built-in
+kinds. Everything else runs the scalar kernel.
 """
 
 from __future__ import annotations
