@@ -7,12 +7,13 @@ that toggles traces, buttons that show one channel or all) built by
 from any folder, with no server, and keeps working when it is mailed on its own.
 
 >>> import tempfile, pathlib
->>> d = pathlib.Path(tempfile.mkdtemp())
->>> path = write_html_report(d / "report.html", "# Title\\n\\nSome *text*.", [],
-...                          title="demo")
+>>> tmp = tempfile.TemporaryDirectory()
+>>> path = write_html_report(pathlib.Path(tmp.name) / "report.html",
+...                          "# Title\\n\\nSome *text*.", [], title="demo")
 >>> html = path.read_text()
 >>> "<em>text</em>" in html and "Plotly" in html
 True
+>>> tmp.cleanup()
 """
 
 from __future__ import annotations
