@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from conftest import paper, run_cli
 
+import quadsmc
 from quadsmc.html_report import page
 from quadsmc.interactive import MAX_POINTS, channel_figure, result_figures
 from quadsmc.runner import run_and_report
@@ -69,7 +70,7 @@ def test_traces_are_thinned_but_keep_the_run_span():
 
 
 def test_channel_buttons_show_one_channel_and_all():
-    r = __import__("quadsmc").simulate(paper("solver.t_final=1"))
+    r = quadsmc.simulate(paper("solver.t_final=1"))
     caption, fig = result_figures(r)[0]
     buttons = fig.layout.updatemenus[0].buttons
     assert [b.label for b in buttons] == ["all", "roll", "pitch", "yaw", "altitude"]

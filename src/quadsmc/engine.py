@@ -112,7 +112,7 @@ AUTO_LANES_MIN_RUNS = lanes.LANES
 def choose_kernel(packs, solver):
     """``("lanes", option set)`` or ``("scalar", None)``: the kernel that
     ``solver.kernel`` selects for these packed runs (see `SolverSettings`)."""
-    choice = getattr(solver, "kernel", "auto")
+    choice = solver.kernel
     if choice == "scalar" or (choice == "auto" and len(packs) < AUTO_LANES_MIN_RUNS):
         return "scalar", None
     key = lanes.batch_key(packs, solver.sign_evaluation == "held")
@@ -155,9 +155,9 @@ def _shared_tables(tabs, free_cols=()):
     return bool(all(np.array_equal(t[:, keep], first) for t in tabs[1:]))
 
 
-def run_kernel(packs, solver, save_every=None):
+def run_kernel(packs, solver, save_every=None, choice=None):
     """Integrate packed runs with the compiled RK4 kernel ``solver.kernel`` selects
-    (`choose_kernel`).
+    (`choose_kernel`; ``choice``: its answer, when the caller has it already).
 
     Returns (saved states (runs, n_save, ny), info (runs, 4), wall time in s).
     """
@@ -170,7 +170,7 @@ def run_kernel(packs, solver, save_every=None):
     saved = np.full((len(packs), n_save, ny), np.nan)
     info = np.zeros((len(packs), 4))
     held = solver.sign_evaluation == "held"
-    which, key = choose_kernel(packs, solver)
+    which, key = choice or choose_kernel(packs, solver)
     if which == "lanes":
         _warm_up_lanes(packs, key)
         W = lanes.pack_blocks(packs)
@@ -263,10 +263,10 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
                          f"{solver.method!r}")
     packs = [pack(s) for s in scenarios]
     every = save_every or solver.save_every
-    saved, info, wall = run_kernel(packs, solver, every)
+    which, key = choose_kernel(packs, solver)
+    saved, info, wall = run_kernel(packs, solver, every, (which, key))
     t = solver.t_start + np.arange(saved.shape[1]) * solver.dt * every
     per_run = wall / len(scenarios)
-    which, key = choose_kernel(packs, solver)
     if key is None:
         key = (packs[0].cid, solver.sign_evaluation == "held")
     extra = {"batch_size": len(scenarios), "batch_wall_time_s": wall, "kernel": which,

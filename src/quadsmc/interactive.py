@@ -20,7 +20,7 @@ import numpy as np
 from .plant import CHANNELS
 
 __all__ = ["MAX_POINTS", "channel_figure", "comparison_figures", "result_figures",
-           "study_figures"]
+           "study_figures", "tracking_figure"]
 
 #: Most samples a trace keeps in the page.
 MAX_POINTS = 4000
@@ -174,9 +174,7 @@ def result_figures(result, label=""):
         if any(panels.values()):
             out.append((pre + caption, channel_figure(pre + caption, panels, units)))
 
-    add("tracking", {c: [("actual", t, sig[c], {})]
-                     + ([("reference", t, sig[f"ref_{c}"], _DASH)] if f"ref_{c}" in sig else [])
-                     for c in chans}, UNITS)
+    add("tracking", _tracking_panels(result), UNITS)
     add("tracking error (actual - reference)",
         {c: [("error", t, sig[c] - sig[f"ref_{c}"], {})] for c in chans if f"ref_{c}" in sig},
         UNITS)
@@ -195,6 +193,32 @@ def result_figures(result, label=""):
                           if f"thrust_{i}" in sig]},
         {"rotor thrust": "N"})
     return out
+
+
+def _tracking_panels(result):
+    t, sig = result.t, result.signals
+    return {c: [("actual", t, sig[c], {})]
+            + ([("reference", t, sig[f"ref_{c}"], _DASH)] if f"ref_{c}" in sig else [])
+            for c in _channels(result)}
+
+
+def tracking_figure(result, label=""):
+    """The first of `result_figures` alone: ``(caption, figure)`` of each channel against
+    its reference (the report's acceleration-source variants show only this).
+
+    Parameters
+    ----------
+    result : Result
+        A finished run.
+    label : str
+        Prefix of the caption.
+
+    Returns
+    -------
+    (str, plotly.graph_objects.Figure)
+    """
+    caption = f"{label}: tracking" if label else "tracking"
+    return caption, channel_figure(caption, _tracking_panels(result), UNITS)
 
 
 def comparison_figures(comp):

@@ -543,7 +543,8 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
 
     out = Path(out)
     df = load_study(out)
-    cfg = json.loads((out / "study.json").read_text())["config"]
+    meta = json.loads((out / "study.json").read_text())
+    cfg = meta["config"]
     fields = [c for c in df.columns if c.startswith("vary.")]
     lines = [f"# Monte Carlo study of `{cfg['scenario']['name']}`", "",
              f"{cfg['runs']} runs per controller, seed {cfg['seed']}; varied: "
@@ -610,7 +611,7 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
 
     write_html_report(out / "report.html", text, study_figures(df, metrics, fields),
                       title=f"quadsmc Monte Carlo {cfg['scenario']['name']}",
-                      provenance=json.loads((out / "study.json").read_text()).get("provenance"))
+                      provenance=meta.get("provenance"))
     return text
 
 

@@ -110,14 +110,14 @@ def _write_reports(out, text, results):
     others' tracking: the acceleration-source variants)."""
     from .figures import acceleration_source
     from .html_report import write_html_report
-    from .interactive import result_figures
+    from .interactive import result_figures, tracking_figure
 
     atomic_write_text(out / "report.md", text)
     main = results[0]
     figs = result_figures(main) if main.t.size else []
     for r in results[1:]:
         if r.t.size:
-            figs += result_figures(r, label=f"acceleration {acceleration_source(r)}")[:1]
+            figs.append(tracking_figure(r, label=f"acceleration {acceleration_source(r)}"))
     write_html_report(out / "report.html", text, figs,
                       title=f"quadsmc run {main.scenario.name}", provenance=main.provenance)
 
