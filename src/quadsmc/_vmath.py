@@ -32,27 +32,58 @@ def vsqrt(x):
     return math.sqrt(abs(x))
 
 
+# Polynomial coefficients (ascending powers), Chebyshev approximations fitted in 60-digit
+# arithmetic (mpmath.chebyfit; the script is in docs/performance.md), each within 2e-18 of
+# its function on its interval, far below the rounding of the final sum:
+#: (exp(r) - 1 - r) / r^2 on |r| <= ln2 / 2, degree 10.
+_EXP = (0.5, 0.1666666666666667, 0.04166666666666667, 0.008333333333326136,
+        0.0013888888888883748, 0.00019841269874820627, 2.4801587325547743e-05,
+        2.7557255400206422e-06, 2.75572736431103e-07, 2.5105217004720745e-08,
+        2.0914686968086876e-09)
+#: (atanh(s) / s - 1) / s^2 in z = s^2, |s| <= 3 - 2 sqrt(2), degree 6.
+_LOG = (0.3333333333333335, 0.19999999999949722, 0.14285714313001635, 0.11111105565129939,
+        0.09091444727837474, 0.07665855309105386, 0.07308292712444311)
+#: (sin(r) - r) / r^3 in z = r^2, |r| <= pi / 4, degree 5.
+_SIN = (-0.16666666666666666, 0.008333333333330948, -0.00019841269836756774,
+        2.7557316101617874e-06, -2.505113165023518e-08, 1.5918115263265974e-10)
+#: (1 - cos(r)) / r^2 in z = r^2, |r| <= pi / 4, degree 6.
+_COS = (0.5, -0.04166666666666664, 0.001388888888888077, -2.4801587293690305e-05,
+        2.755731556524682e-07, -2.0875886564482672e-09, 1.1367988423294987e-11)
+
+# Estrin's scheme: the powers x^2, x^4 are shared, the pairs are independent, so the
+# dependent chain is about log2(degree) multiply-adds instead of Horner's degree (the
+# lane kernel's time was the latency of these chains, not their arithmetic).
+
+
+@jit
+def _estrin5(x, c):
+    x2 = x * x
+    return ((c[0] + c[1] * x) + (c[2] + c[3] * x) * x2) + (c[4] + c[5] * x) * (x2 * x2)
+
+
+@jit
+def _estrin6(x, c):
+    x2 = x * x
+    return (((c[0] + c[1] * x) + (c[2] + c[3] * x) * x2)
+            + ((c[4] + c[5] * x) + c[6] * x2) * (x2 * x2))
+
+
+@jit
+def _estrin10(x, c):
+    x2 = x * x
+    x4 = x2 * x2
+    lo = ((c[0] + c[1] * x) + (c[2] + c[3] * x) * x2) + ((c[4] + c[5] * x)
+                                                         + (c[6] + c[7] * x) * x2) * x4
+    return lo + ((c[8] + c[9] * x) + c[10] * x2) * (x4 * x4)
+
+
 @jit
 def vexp(y):
     """exp(y); 0 below -745, inf above 709.8."""
     yc = min(max(y, -745.0), 709.78)
     k = math.floor(yc * _INV_LN2 + 0.5)
     r = (yc - k * _LN2_HI) - k * _LN2_LO
-    # Taylor series to r^13 on |r| <= ln2/2: truncation below 1e-17.
-    p = 1.0 / 6227020800.0
-    p = p * r + 1.0 / 479001600.0
-    p = p * r + 1.0 / 39916800.0
-    p = p * r + 1.0 / 3628800.0
-    p = p * r + 1.0 / 362880.0
-    p = p * r + 1.0 / 40320.0
-    p = p * r + 1.0 / 5040.0
-    p = p * r + 1.0 / 720.0
-    p = p * r + 1.0 / 120.0
-    p = p * r + 1.0 / 24.0
-    p = p * r + 1.0 / 6.0
-    p = p * r + 0.5
-    p = p * r + 1.0
-    p = p * r + 1.0
+    p = 1.0 + (r + r * r * _estrin10(r, _EXP))
     # 2^k in two halves so k down to -1074 (denormals) stays representable.
     ki = np.int64(k)
     k1 = ki >> 1  # floor(k / 2) without a division's branches
@@ -74,19 +105,9 @@ def vlog(x):
     ef = float(e + 1) if big else float(e)
     s = (m - 1.0) / (m + 1.0)
     z = s * s
-    # 2 atanh(s) = 2 (s + s^3/3 + ...), |s| <= 0.1716: terms to s^21.
-    p = 1.0 / 21.0
-    p = p * z + 1.0 / 19.0
-    p = p * z + 1.0 / 17.0
-    p = p * z + 1.0 / 15.0
-    p = p * z + 1.0 / 13.0
-    p = p * z + 1.0 / 11.0
-    p = p * z + 1.0 / 9.0
-    p = p * z + 1.0 / 7.0
-    p = p * z + 1.0 / 5.0
-    p = p * z + 1.0 / 3.0
-    p = p * z + 1.0
-    out = ef * _LN2_HI + (2.0 * s * p + ef * _LN2_LO)
+    # log m = 2 atanh(s) = 2 s (1 + z h(z))
+    s2 = 2.0 * s
+    out = ef * _LN2_HI + (s2 + (s2 * z * _estrin6(z, _LOG) + ef * _LN2_LO))
     return -math.inf if x == 0.0 else out
 
 
@@ -103,27 +124,8 @@ def vsincos(x):
     k = math.floor(x * _TWO_OVER_PI + 0.5)
     r = ((x - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     z = r * r
-    # Taylor series on |r| <= pi/4: sin to r^19, cos to r^18.
-    sp = -1.0 / 121645100408832000.0
-    sp = sp * z + 1.0 / 355687428096000.0
-    sp = sp * z - 1.0 / 1307674368000.0
-    sp = sp * z + 1.0 / 6227020800.0
-    sp = sp * z - 1.0 / 39916800.0
-    sp = sp * z + 1.0 / 362880.0
-    sp = sp * z - 1.0 / 5040.0
-    sp = sp * z + 1.0 / 120.0
-    sp = sp * z - 1.0 / 6.0
-    sn = r + r * z * sp
-    cp = 1.0 / 6402373705728000.0
-    cp = cp * z - 1.0 / 20922789888000.0
-    cp = cp * z + 1.0 / 87178291200.0
-    cp = cp * z - 1.0 / 479001600.0
-    cp = cp * z + 1.0 / 3628800.0
-    cp = cp * z - 1.0 / 40320.0
-    cp = cp * z + 1.0 / 720.0
-    cp = cp * z - 1.0 / 24.0
-    cp = cp * z + 0.5
-    cs = 1.0 - z * cp
+    sn = r + r * z * _estrin5(z, _SIN)
+    cs = 1.0 - z * _estrin6(z, _COS)
     # Quadrant q = k mod 4 by bit arithmetic (a chain of comparisons becomes a switch,
     # which stops vectorisation): odd q swaps sin and cos, the sign follows q's bits.
     q = np.int64(k) & 3

@@ -39,6 +39,7 @@ import types
 
 import numba
 import numpy as np
+from numba.extending import intrinsic
 
 from ._jit import FASTMATH, jit
 from ._vmath import vexp, vlog, vpow, vsincos
@@ -50,8 +51,8 @@ from .plant import (P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C, P_INV_IX, P_INV
 from .references import N_REF, reference
 from .vehicle import E_IDEAL
 
-#: numba-level inlining for vpow, which LLVM leaves a call in the lane loop (a call stops
-#: its vectorisation); everything else is small enough for LLVM's own inliner.
+#: numba-level inlining for exp and log, which LLVM leaves calls in the lane loop (a call
+#: stops its vectorisation); everything else is small enough for LLVM's own inliner.
 _inline = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False,
                      inline="always")
 _iexp = _inline(vexp.py_func)
@@ -59,10 +60,28 @@ _ilog = _inline(vlog.py_func)
 
 
 @_inline
-def _ipow(x, g):
-    """`quadsmc._vmath.vpow`, inlined."""
-    out = _iexp(g * _ilog(x))
-    return 0.0 if x == 0.0 else out
+def _pows(x, lg, g):
+    """(x^g, x^(g - 1)) from lg = log x, x >= 0: the second replaces the division
+    x^g / x of dphi (eq. 40)."""
+    q = _iexp((g - 1.0) * lg)
+    return (0.0 if x == 0.0 else q * x), q
+
+
+@intrinsic
+def _wide_vectors(typingctx):
+    """Ask LLVM for 512-bit vectors in the function that calls this (where the CPU has
+    them): the function attribute ``"prefer-vector-width"="512"``. LLVM's x86 default is
+    256 bits even on AVX-512 CPUs; numba offers no per-function switch, and its
+    process-wide one (``NUMBA_CPU_FEATURES``) would change every compiled function and the
+    cache key. Without AVX-512 the attribute changes nothing."""
+    def codegen(context, builder, sig, args):
+        try:  # llvmlite checks attribute names against a list without string attributes
+            set.add(builder.function.attributes, '"prefer-vector-width"="512"')
+        except Exception:  # noqa: BLE001 (a later llvmlite: 256-bit vectors, still correct)
+            pass
+        return context.get_dummy_value()
+
+    return numba.types.none(), codegen
 
 
 #: Runs per block: the lane loop's trip count, a compile-time constant (four 4-wide AVX2
@@ -90,12 +109,13 @@ R_C = R_M + 13                # controller parameters:
 C4 = ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "thr")
 (G_ALPHA, G_ETA, G_BETA, G_GAMMA, G_B1, G_B2, G_V, G_LIP, G_R1C, G_R2C,
  G_THR) = (4 * k for k in range(len(C4)))
-G_NEPS, G_SEPS, G_ATHR, G_AFLOOR, G_ALEAK, G_LAM0, G_LAM1, G_USE_UN, G_TMIN, G_TMAX = (
-    4 * len(C4) + k for k in range(10))
-N_C = 4 * len(C4) + 10
+(G_NEPS, G_SEPS, G_ATHR, G_AFLOOR, G_ALEAK, G_LAM0, G_LAM1, G_USE_UN, G_TMIN, G_TMAX,
+ G_IX, G_IY, G_IZ) = (4 * len(C4) + k for k in range(13))
+N_C = 4 * len(C4) + 13
 R_LIM = R_C + N_C             # divergence limit of each state (NY)
 R_LIVE = R_LIM + NY           # 1 while the lane's run is alive and reported, else 0
-N_ROWS = R_LIVE + 1
+R_SIG = R_LIVE + 1            # the stage's sigma per channel (4), for the record
+N_ROWS = R_SIG + 4
 N_W = N_ROWS * L
 
 ZO = 12
@@ -189,6 +209,9 @@ def pack_blocks(packs):
         c[G_USE_UN] = cp[A.C_USE_UN]
         c[G_TMIN] = cp[A.C_TMIN]
         c[G_TMAX] = cp[A.C_TMAX]
+        c[G_IX] = 1.0 / cp[A.C_MODEL + P_INV_IX]
+        c[G_IY] = 1.0 / cp[A.C_MODEL + P_INV_IY]
+        c[G_IZ] = 1.0 / cp[A.C_MODEL + P_INV_IZ]
         w[R_LIM:R_LIM + NY] = packs[0].limits  # the scalar kernel's limits of the batch
         w[R_LIVE] = 1.0 if r < n else 0.0
     return W.reshape(nblk, N_W)
@@ -298,9 +321,9 @@ def _surface(W, b, i, y_i, dy_i, zeta, integ, acc, rshared, ref):
 
 
 @jit
-def _second(W, b, i, s, sdot, z2, muddot, pw, sing):
+def _second(W, b, i, s, sdot, z2, muddot, pw, pm1, sing):
     """Channel i's second layer sigma and the bracket of eq. (40) without -f' - g'u and
-    the switching terms, given pw = |s|^gamma."""
+    the switching terms, given pw = |s|^gamma and pm1 = |s|^(gamma - 1)."""
     c = R_C * L + b
     eta = W[c + (G_ETA + i) * L]
     beta = W[c + (G_BETA + i) * L]
@@ -317,7 +340,7 @@ def _second(W, b, i, s, sdot, z2, muddot, pw, sing):
         if sing == 1 and abs_s < eps_s:
             dphi = W[c + (G_THR + i) * L]
         else:
-            dphi = gam * pw / abs_s
+            dphi = gam * pm1
     else:
         phi = 0.0
         dphi = W[c + (G_THR + i) * L] if sing == 1 else 0.0
@@ -392,6 +415,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         share of the update (st 0..3: A = k1, A += 2 k, A += 2 k, Y += dt/6 (A + k4)).
         ``h``: how sgn() is held (see `_sign`); ``q``: the block's reference (16 values,
         with RSHARED)."""
+        _wide_vectors()
         dt6 = dt / 6.0
         (q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15) = q
         for b in range(L):
@@ -526,14 +550,22 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
                                                    (q8, q9, q10, q11))
             e3, z13, z23, md3, sf3, sd3 = _surface(W, b, 3, y3, y9, zt3, in3, c3, RSHARED,
                                                    (q12, q13, q14, q15))
-            pw0 = _ipow(abs(sf0), W[c + G_GAMMA * L])
-            pw1 = _ipow(abs(sf1), W[c + (G_GAMMA + 1) * L])
-            pw2 = _ipow(abs(sf2), W[c + (G_GAMMA + 2) * L])
-            pw3 = _ipow(abs(sf3), W[c + (G_GAMMA + 3) * L])
-            sig0, br0 = _second(W, b, 0, sf0, sd0, z20, md0, pw0, SING)
-            sig1, br1 = _second(W, b, 1, sf1, sd1, z21, md1, pw1, SING)
-            sig2, br2 = _second(W, b, 2, sf2, sd2, z22, md2, pw2, SING)
-            sig3, br3 = _second(W, b, 3, sf3, sd3, z23, md3, pw3, SING)
+            as0 = abs(sf0)
+            as1 = abs(sf1)
+            as2 = abs(sf2)
+            as3 = abs(sf3)
+            lg0 = _ilog(as0)
+            lg1 = _ilog(as1)
+            lg2 = _ilog(as2)
+            lg3 = _ilog(as3)
+            pw0, pm0 = _pows(as0, lg0, W[c + G_GAMMA * L])
+            pw1, pm1 = _pows(as1, lg1, W[c + (G_GAMMA + 1) * L])
+            pw2, pm2 = _pows(as2, lg2, W[c + (G_GAMMA + 2) * L])
+            pw3, pm3 = _pows(as3, lg3, W[c + (G_GAMMA + 3) * L])
+            sig0, br0 = _second(W, b, 0, sf0, sd0, z20, md0, pw0, pm0, SING)
+            sig1, br1 = _second(W, b, 1, sf1, sd1, z21, md1, pw1, pm1, SING)
+            sig2, br2 = _second(W, b, 2, sf2, sd2, z22, md2, pw2, pm2, SING)
+            sig3, br3 = _second(W, b, 3, sf3, sd3, z23, md3, pw3, pm3, SING)
             bsum = W[c + G_B1 * L] * abs(zt0) + W[c + G_B2 * L] * abs(e0)
             bsum += W[c + (G_B1 + 1) * L] * abs(zt1) + W[c + (G_B2 + 1) * L] * abs(e1)
             bsum += W[c + (G_B1 + 2) * L] * abs(zt2) + W[c + (G_B2 + 2) * L] * abs(e2)
@@ -543,9 +575,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             norm2 += sig2 * sig2
             norm2 += sig3 * sig3
             if NREG == 0:
-                inv_norm = 1.0 / (norm2 + W[c + G_NEPS * L])
+                nden = norm2 + W[c + G_NEPS * L]
             else:
-                inv_norm = 1.0 / max(norm2, W[c + G_NEPS * L])
+                nden = max(norm2, W[c + G_NEPS * L])
 
             # f' along the motion (Omega held) and -g_4' u_4
             fd0 = -((c1 * y8 + y7 * c2) * W[m + Q_RX * L] - W[m + Q_GX * L] * c1 * omm)
@@ -557,10 +589,14 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             s1 = _sign(W, b, 1, sig1, HELD, h)
             s2 = _sign(W, b, 2, sig2, HELD, h)
             s3 = _sign(W, b, 3, sig3, HELD, h)
-            du0 = (fd0 + br0 - kh0 * s0 - W[c + G_USE_UN * L] * bsum * sig0 * inv_norm) / gn0
-            du1 = (fd1 + br1 - kh1 * s1 - W[c + G_USE_UN * L] * bsum * sig1 * inv_norm) / gn1
-            du2 = (fd2 + br2 - kh2 * s2 - W[c + G_USE_UN * L] * bsum * sig2 * inv_norm) / gn2
-            du3 = (fd3 + br3 - kh3 * s3 - W[c + G_USE_UN * L] * bsum * sig3 * inv_norm) / gn3
+            # 1 / nden and 1 / g_4 from one division; g_1..3 are constants whose
+            # reciprocals (the design model's inertias) are per-lane data
+            rg = 1.0 / (nden * gn3)
+            inv_norm = rg * gn3
+            du0 = (fd0 + br0 - kh0 * s0 - W[c + G_USE_UN * L] * bsum * sig0 * inv_norm) * W[c + G_IX * L]
+            du1 = (fd1 + br1 - kh1 * s1 - W[c + G_USE_UN * L] * bsum * sig1 * inv_norm) * W[c + G_IY * L]
+            du2 = (fd2 + br2 - kh2 * s2 - W[c + G_USE_UN * L] * bsum * sig2 * inv_norm) * W[c + G_IZ * L]
+            du3 = (fd3 + br3 - kh3 * s3 - W[c + G_USE_UN * L] * bsum * sig3 * inv_norm) * (rg * nden)
             dk0 = _adapt(W, b, 0, kh0, abs(sig0), LAW, ADAPT)
             dk1 = _adapt(W, b, 1, kh1, abs(sig1), LAW, ADAPT)
             dk2 = _adapt(W, b, 2, kh2, abs(sig2), LAW, ADAPT)
@@ -573,6 +609,11 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
                 du3 = 0.0
                 dz3 = 0.0
                 di3 = 0.0
+
+            W[(R_SIG + 0) * L + b] = sig0
+            W[(R_SIG + 1) * L + b] = sig1
+            W[(R_SIG + 2) * L + b] = sig2
+            W[(R_SIG + 3) * L + b] = sig3
 
             # the stage's derivative, and its share of the RK4 update
             _put(W, b, 0, y6, st, dt6)
@@ -615,57 +656,103 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
 
     KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED)
 
-    def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n_steps, save_every, saved, info,
-              tmp):
-        """RK4 over ``n_steps`` for the runs r0 .. r0 + LANES - 1 of block array W."""
+    def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n0, n1, n_steps, save_every,
+              saved, info, tmp, tab, damp, dofs, rec):
+        """RK4 steps n0 .. n1 - 1 (of ``n_steps``) for the runs r0 .. r0 + LANES - 1 of
+        block array W. ``tab``: the time inputs of these steps (`_time_table`), or an
+        empty array to evaluate them here (runs that differ in more than amplitudes).
+        ``rec`` (n_save, N_REC * LANES), unless empty: record the signals `_record` lists
+        at every saved sample instead of saving states (only the initial one)."""
         if KEY[0] < 0:  # never: KEY is referenced so that it keys numba's cache
             return
+        _wide_vectors()
+        if n0 == 0:
+            for b in range(L):
+                if W[R_LIVE * L + b] != 0.0:
+                    _start(W, b, r0 + b, saved, info)
+            for k in range(NA * L):
+                W[R_K * L + k] = 0.0
         n_live = 0
         for b in range(L):
-            if W[R_LIVE * L + b] != 0.0:
+            if W[R_LIVE * L + b] == 1.0:
                 n_live += 1
-                _start(W, b, r0 + b, saved, info)
-        for k in range(NA * L):
-            W[R_K * L + k] = 0.0
+        if n_live == 0:
+            return
+        table = tab.shape[0] > 0
+        recording = rec.shape[0] > 0
         h1 = 1 if HELD else 0
         h2 = 2 if HELD else 0
         half = 0.5 * dt
-        for n in range(n_steps):
+        for n in range(n0, n1):
             t = t0 + n * dt
             # one call site of the stage, with a run-time stage number (constants would
             # compile one stage per value)
             for st in range(4):
-                if st == 0:
-                    _time_inputs(W, t, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
-                elif st == 1:
-                    _time_inputs(W, t + half, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
-                elif st == 3:
-                    _time_inputs(W, t + dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+                k = 0 if st == 0 else (1 if st < 3 else 2)
+                if table:
+                    if st != 2:
+                        _table_inputs(W, tab, n - n0, k, damp, dofs, r0)
+                elif st != 2:
+                    _time_inputs(W, t + (0.0 if k == 0 else (half if k == 1 else dt)), rtab,
+                                 dtab, r0, n_runs, RSHARED, dshared, tmp)
                 c_in = 0.0 if st == 0 else (half if st < 3 else dt)
-                _stage_(W, dt, c_in, st, h1 if st == 0 else h2, _ref16(tmp))
-            _update(W, NA, dt / 6.0)
-            if _n_bad(W) > 0:
+                q = _ref16(tab[n - n0, k]) if table else _ref16(tmp)
+                _stage_(W, dt, c_in, st, h1 if st == 0 else h2, q)
+                if st == 0 and recording and n % save_every == 0:
+                    _record(W, rec, n // save_every)  # f(t_n, y_n) is the sample's
+            if _update(W, NA, dt / 6.0) > 0:
                 n_live = _diverged(W, r0, n, t + dt, info, n_live)
                 if n_live == 0:
                     return
-            if (n + 1) % save_every == 0:
+            if not recording and (n + 1) % save_every == 0:
                 _save(W, r0, (n + 1) // save_every, saved)
-        for b in range(L):
-            if W[R_LIVE * L + b] != 0.0:
-                info[r0 + b, 3] = n_steps
+        if recording and n1 == n_steps and n_steps % save_every == 0:
+            # the last sample has no step after it: one more evaluation at t_N
+            _time_inputs(W, t0 + n_steps * dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
+            _stage_(W, dt, 0.0, 0, h1, _ref16(tmp))
+            _record(W, rec, n_steps // save_every)
+        if n1 == n_steps:
+            for b in range(L):
+                if W[R_LIVE * L + b] != 0.0:
+                    info[r0 + b, 3] = n_steps
 
-    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info):
+    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info,
+                  rec):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores; saves every ``save_every``-th state and reports each run's
         (status, failing state index, failing time, steps taken) in ``info`` as
-        `quadsmc.kernel.integrate_one` does."""
+        `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, n_save, N_REC * LANES), or
+        `no_record` to save states: record the signals of `_record` at the samples instead (``saved`` then gets
+        the initial states only).
+
+        When every run has the same reference and disturbance tables but for the
+        amplitudes, the time inputs of ``CHUNK`` steps are evaluated once for the batch
+        (`_time_table`) and the blocks advance chunk by chunk; otherwise each block
+        evaluates its own over the whole horizon."""
         if KEY[0] < 0:
             return
         nblk = W.shape[0]
         tmp = np.zeros((nblk, N_REF))
-        for blk in numba.prange(nblk):
-            _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n_steps,
-                    save_every, saved, info, tmp[blk])
+        shared = RSHARED and dshared
+        nd = dtab.shape[1]
+        damp = np.zeros((nd, nblk * L))
+        for row in range(nd):
+            for r in range(nblk * L):
+                damp[row, r] = dtab[min(r, n_runs - 1), row, 4]
+        dofs = np.zeros(nd, dtype=np.int64)
+        for row in range(nd):
+            ch = int(dtab[0, row, 0])
+            dofs[row] = ((R_RS if int(dtab[0, row, 1]) == K_RATE_SINE else R_DT) + ch) * L
+        tab = np.zeros((CHUNK if shared else 0, 3, 16 + nd))
+        step = CHUNK if shared else n_steps
+        for n0 in range(0, n_steps, step):
+            n1 = min(n0 + step, n_steps)
+            if shared:
+                _time_table(tab, rtab[0], dtab[0], t0, dt, n0, n1, tmp[0])
+            for blk in numba.prange(nblk):
+                _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n0, n1,
+                        n_steps, save_every, saved, info, tmp[blk], tab, damp, dofs,
+                        rec[blk] if rec.shape[0] == nblk else rec[0])
 
     # The callees are globals of these two functions, not closure variables: numba keys its
     # cache on a function's closure variables, and a dispatcher pickles differently in
@@ -691,12 +778,68 @@ def _put(W, b, j, k, st, dt6):
     W[oa] = k if st == 0 else (acc + 2.0 * k if st < 3 else acc)
 
 
+#: Steps whose time inputs `_time_table` evaluates at once (3 x 20 doubles per step: 0.5 MB
+#: for the paper's tables, in cache while the blocks use it).
+CHUNK = 2048
+
+
+@jit
+def _time_table(tab, rtab, dtab, t0, dt, n0, n1, tmp):
+    """The time inputs of steps n0 .. n1 - 1 shared by every run: at each step's three
+    stage times (t, t + dt/2, t + dt, computed as the block computes them), the 16
+    reference values, then each disturbance row's time factor (its sine, or 1 while a
+    step, rate_sine or pulse is on, 0 while off), as `_time_inputs` would multiply them by
+    each run's amplitude."""
+    half = 0.5 * dt
+    for n in range(n0, n1):
+        t = t0 + n * dt
+        for k in range(3):
+            tk = t if k == 0 else (t + half if k == 1 else t + dt)
+            reference(tk, rtab, tmp)
+            row_out = tab[n - n0, k]
+            for j in range(16):
+                row_out[j] = tmp[j]
+            for row in range(dtab.shape[0]):
+                ta = dtab[row, 2]
+                tb = dtab[row, 3]
+                kind = int(dtab[row, 1])
+                f = 0.0
+                if tk > ta and tk < tb:
+                    if kind == K_SINUSOID:
+                        f = math.sin(dtab[row, 5] * tk + dtab[row, 6])
+                    elif kind != K_PULSE or (tk - ta) % dtab[row, 7] < dtab[row, 8]:
+                        f = 1.0
+                row_out[16 + row] = f
+
+
+@jit
+def _table_inputs(W, tab, i, k, damp, dofs, r0):
+    """The disturbance rows of every lane from `_time_table`'s factors (step i of the
+    table, stage time k), each lane's amplitudes ``damp[row, run]`` and each term's row
+    of W ``dofs[row]``: `_time_inputs`' sums, term by term in the same order."""
+    for j in range(12 * L):
+        W[R_DT * L + j] = 0.0  # R_DT and R_RS
+    for row in range(damp.shape[0]):
+        f = tab[i, k, 16 + row]
+        if f != 0.0:
+            o = dofs[row]
+            for b in range(L):
+                W[o + b] += damp[row, r0 + b] * f
+
+
 @jit
 def _update(W, na, dt6):
-    """y += dt/6 (k1 + 2 k2 + 2 k3 + k4) for the first na states of every lane (one
-    vectorised pass)."""
+    """y += dt/6 (k1 + 2 k2 + 2 k3 + k4) for the first na states of every lane, and how
+    many states of the block are then outside their limits or not finite (one vectorised
+    pass; which lane and state only when there are any)."""
+    nb = 0
     for k in range(na * L):
-        W[R_Y * L + k] = W[R_Y * L + k] + dt6 * (W[R_A * L + k] + W[R_K * L + k])
+        y = W[R_Y * L + k] + dt6 * (W[R_A * L + k] + W[R_K * L + k])
+        W[R_Y * L + k] = y
+        nb += 0 if abs(y) <= W[R_LIM * L + k] else 1
+    for k in range(na * L, NY * L):
+        nb += 0 if abs(W[R_Y * L + k]) <= W[R_LIM * L + k] else 1
+    return nb
 
 
 @jit
@@ -714,16 +857,6 @@ def _start(W, b, r, saved, info):
     info[r, 3] = 0.0
     for j in range(NY):
         saved[r, 0, j] = W[(R_Y + j) * L + b]
-
-
-@jit
-def _n_bad(W):
-    """How many states of the block are outside their limits or not finite (one
-    vectorised pass; which lane and state only when there are any)."""
-    nb = 0
-    for k in range(NY * L):
-        nb += 0 if abs(W[R_Y * L + k]) <= W[R_LIM * L + k] else 1
-    return nb
 
 
 @jit
@@ -759,6 +892,34 @@ def _diverged(W, r0, n, t, info, n_live):
                 W[row * L + b] = W[row * L + src]
             W[R_LIVE * L + b] = 0.0
     return n_live
+
+
+#: Signals `_record` keeps per sample (rows of N_REC x LANES values): the four outputs
+#: (roll, pitch, yaw, altitude), the four inputs as applied (thrust within its bounds), their
+#: rates u' (the controller's derivative) and the four sigma of eq. (35).
+REC_Y, REC_U, REC_UDOT, REC_SIGMA = 0, 4, 8, 12
+N_REC = 16
+
+
+def no_record():
+    """The ``rec`` argument of a kernel call that saves states instead of recording."""
+    return np.zeros((1, 0, N_REC * L))
+
+
+@jit
+def _record(W, rec, row):
+    """The sample's signals of every lane, after the step's first stage (its derivative is
+    f(t_n, y_n)); lanes that are not live are recorded too (never read)."""
+    out = rec[row]
+    c = R_C * L
+    for j in range(4 * L):
+        out[REC_Y * L + j] = W[R_Y * L + j]
+        out[REC_U * L + j] = W[(R_Y + S_U) * L + j]
+        out[REC_UDOT * L + j] = W[(R_K + S_U) * L + j]
+        out[REC_SIGMA * L + j] = W[R_SIG * L + j]
+    for b in range(L):
+        out[(REC_U + 3) * L + b] = min(max(W[(R_Y + S_U + 3) * L + b], W[c + G_TMIN * L + b]),
+                                       W[c + G_TMAX * L + b])
 
 
 @jit
