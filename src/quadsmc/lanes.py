@@ -176,45 +176,45 @@ def batch_key(packs, held):
 def pack_blocks(packs):
     """Block arrays W (blocks, N_W) for packed runs; the last block is padded with copies
     of the last run (never reported)."""
-    n = len(packs)
+    return block_arrays(np.stack([p.y0 for p in packs]), np.stack([p.pp for p in packs]),
+                        np.stack([p.cp for p in packs]), packs[0].limits)
+
+
+def block_arrays(y0, pp, cp, limits):
+    """`pack_blocks` from the runs' stacked initial states (runs, NY), plant (runs, ...)
+    and controller (runs, N_CPARAM) parameters and the batch's divergence limits (NY,)."""
+    n = y0.shape[0]
     nblk = -(-n // L)
-    W = np.zeros((nblk, N_ROWS, L))
-    for r in range(nblk * L):
-        p = packs[min(r, n - 1)]
-        blk, b = divmod(r, L)
-        w = W[blk, :, b]
-        w[R_Y:R_Y + NY] = p.y0
-        w[R_P:R_P + 13] = p.pp[list(_PLANT)]
-        w[R_M:R_M + 13] = p.cp[[A.C_MODEL + k for k in _PLANT]]
-        c = w[R_C:R_C + N_C]
-        cp = p.cp
-        for g, off in ((G_ALPHA, A.C_ALPHA), (G_ETA, A.C_ETA), (G_BETA, A.C_BETA),
-                       (G_GAMMA, A.C_GAMMA), (G_B1, A.C_B1), (G_B2, A.C_B2), (G_V, A.C_V),
-                       (G_LIP, A.C_LIP)):
-            c[g:g + 4] = cp[off:off + 4]
-        eps = float(cp[A.C_SEPS])
-        for i in range(4):
-            gam = float(cp[A.C_GAMMA + i])
-            # the scalar kernel's own expressions (libm pow), evaluated once per run
-            c[G_R1C + i] = (2.0 - gam) * eps ** (gam - 1.0)
-            c[G_R2C + i] = (gam - 1.0) * eps ** (gam - 2.0)
-            c[G_THR + i] = gam * eps ** (gam - 1.0)
-        c[G_NEPS] = cp[A.C_NEPS]
-        c[G_SEPS] = eps
-        c[G_ATHR] = cp[A.C_ATHR]
-        c[G_AFLOOR] = cp[A.C_AFLOOR]
-        c[G_ALEAK] = cp[A.C_ALEAK]
-        c[G_LAM0] = cp[A.C_RED0]
-        c[G_LAM1] = cp[A.C_RED1]
-        c[G_USE_UN] = cp[A.C_USE_UN]
-        c[G_TMIN] = cp[A.C_TMIN]
-        c[G_TMAX] = cp[A.C_TMAX]
-        c[G_IX] = 1.0 / cp[A.C_MODEL + P_INV_IX]
-        c[G_IY] = 1.0 / cp[A.C_MODEL + P_INV_IY]
-        c[G_IZ] = 1.0 / cp[A.C_MODEL + P_INV_IZ]
-        w[R_LIM:R_LIM + NY] = packs[0].limits  # the scalar kernel's limits of the batch
-        w[R_LIVE] = 1.0 if r < n else 0.0
-    return W.reshape(nblk, N_W)
+    pad = np.minimum(np.arange(nblk * L), n - 1)
+    y0, pp, cp = y0[pad], pp[pad], cp[pad]
+    W = np.zeros((nblk * L, N_ROWS))  # (run, row), transposed to (block, row, lane) below
+    W[:, R_Y:R_Y + NY] = y0
+    W[:, R_P:R_P + 13] = pp[:, list(_PLANT)]
+    W[:, R_M:R_M + 13] = cp[:, [A.C_MODEL + k for k in _PLANT]]
+    c = W[:, R_C:R_C + N_C]
+    for g, off in ((G_ALPHA, A.C_ALPHA), (G_ETA, A.C_ETA), (G_BETA, A.C_BETA),
+                   (G_GAMMA, A.C_GAMMA), (G_B1, A.C_B1), (G_B2, A.C_B2), (G_V, A.C_V),
+                   (G_LIP, A.C_LIP)):
+        c[:, g:g + 4] = cp[:, off:off + 4]
+    eps = cp[:, A.C_SEPS]
+    for i in range(4):
+        gam = cp[:, A.C_GAMMA + i]
+        # the scalar kernel's own expressions (libm pow), evaluated once per run
+        c[:, G_R1C + i] = (2.0 - gam) * eps ** (gam - 1.0)
+        c[:, G_R2C + i] = (gam - 1.0) * eps ** (gam - 2.0)
+        c[:, G_THR + i] = gam * eps ** (gam - 1.0)
+    for g, off in ((G_NEPS, A.C_NEPS), (G_SEPS, A.C_SEPS), (G_ATHR, A.C_ATHR),
+                   (G_AFLOOR, A.C_AFLOOR), (G_ALEAK, A.C_ALEAK), (G_LAM0, A.C_RED0),
+                   (G_LAM1, A.C_RED1), (G_USE_UN, A.C_USE_UN), (G_TMIN, A.C_TMIN),
+                   (G_TMAX, A.C_TMAX)):
+        c[:, g] = cp[:, off]
+    c[:, G_IX] = 1.0 / cp[:, A.C_MODEL + P_INV_IX]
+    c[:, G_IY] = 1.0 / cp[:, A.C_MODEL + P_INV_IY]
+    c[:, G_IZ] = 1.0 / cp[:, A.C_MODEL + P_INV_IZ]
+    W[:, R_LIM:R_LIM + NY] = limits  # the scalar kernel's limits of the batch
+    W[:n, R_LIVE] = 1.0
+    return np.ascontiguousarray(W.reshape(nblk, L, N_ROWS).transpose(0, 2, 1)).reshape(
+        nblk, N_W)
 
 
 # ---- scalar per-lane pieces (time only) -----------------------------------------------
@@ -657,11 +657,11 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
     KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED)
 
     def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n0, n1, n_steps, save_every,
-              saved, info, tmp, tab, damp, dofs, rec):
+              saved, info, tmp, tab, damp, dofs, rec, buf):
         """RK4 steps n0 .. n1 - 1 (of ``n_steps``) for the runs r0 .. r0 + LANES - 1 of
         block array W. ``tab``: the time inputs of these steps (`_time_table`), or an
         empty array to evaluate them here (runs that differ in more than amplitudes).
-        ``rec`` (n_save, N_REC * LANES), unless empty: record the signals `_record` lists
+        ``rec`` (N_REC * LANES, n_save), unless empty: record the signals `_record` lists
         at every saved sample instead of saving states (only the initial one)."""
         if KEY[0] < 0:  # never: KEY is referenced so that it keys numba's cache
             return
@@ -699,7 +699,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
                 q = _ref16(tab[n - n0, k]) if table else _ref16(tmp)
                 _stage_(W, dt, c_in, st, h1 if st == 0 else h2, q)
                 if st == 0 and recording and n % save_every == 0:
-                    _record(W, rec, n // save_every)  # f(t_n, y_n) is the sample's
+                    _record(W, rec, n // save_every, buf)  # f(t_n, y_n) is the sample's
             if _update(W, NA, dt / 6.0) > 0:
                 n_live = _diverged(W, r0, n, t + dt, info, n_live)
                 if n_live == 0:
@@ -710,7 +710,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             # the last sample has no step after it: one more evaluation at t_N
             _time_inputs(W, t0 + n_steps * dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
             _stage_(W, dt, 0.0, 0, h1, _ref16(tmp))
-            _record(W, rec, n_steps // save_every)
+            _record(W, rec, n_steps // save_every, buf)
+        if recording and n1 == n_steps:
+            _flush(rec, (n_steps // save_every) + 1, buf)
         if n1 == n_steps:
             for b in range(L):
                 if W[R_LIVE * L + b] != 0.0:
@@ -721,7 +723,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores; saves every ``save_every``-th state and reports each run's
         (status, failing state index, failing time, steps taken) in ``info`` as
-        `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, n_save, N_REC * LANES), or
+        `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, N_REC * LANES, n_save), or
         `no_record` to save states: record the signals of `_record` at the samples instead (``saved`` then gets
         the initial states only).
 
@@ -744,6 +746,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             ch = int(dtab[0, row, 0])
             dofs[row] = ((R_RS if int(dtab[0, row, 1]) == K_RATE_SINE else R_DT) + ch) * L
         tab = np.zeros((CHUNK if shared else 0, 3, 16 + nd))
+        buf = np.zeros((nblk if rec.shape[0] == nblk else 1, REC_BUF, N_REC * L))
         step = CHUNK if shared else n_steps
         for n0 in range(0, n_steps, step):
             n1 = min(n0 + step, n_steps)
@@ -752,7 +755,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             for blk in numba.prange(nblk):
                 _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n0, n1,
                         n_steps, save_every, saved, info, tmp[blk], tab, damp, dofs,
-                        rec[blk] if rec.shape[0] == nblk else rec[0])
+                        rec[blk] if rec.shape[0] == nblk else rec[0], buf[blk])
 
     # The callees are globals of these two functions, not closure variables: numba keys its
     # cache on a function's closure variables, and a dispatcher pickles differently in
@@ -894,7 +897,8 @@ def _diverged(W, r0, n, t, info, n_live):
     return n_live
 
 
-#: Signals `_record` keeps per sample (rows of N_REC x LANES values): the four outputs
+#: Signals `_record` keeps per sample (rows of the record, N_REC x LANES, one per signal
+#: and lane, each a time series): the four outputs
 #: (roll, pitch, yaw, altitude), the four inputs as applied (thrust within its bounds), their
 #: rates u' (the controller's derivative) and the four sigma of eq. (35).
 REC_Y, REC_U, REC_UDOT, REC_SIGMA = 0, 4, 8, 12
@@ -903,14 +907,21 @@ N_REC = 16
 
 def no_record():
     """The ``rec`` argument of a kernel call that saves states instead of recording."""
-    return np.zeros((1, 0, N_REC * L))
+    return np.zeros((1, 0, 0))
+
+
+#: Samples `_record` gathers per block before writing them to the record (each signal's
+#: row of the record is a time series: writing one sample at a time would touch N_REC x
+#: LANES pages per sample).
+REC_BUF = 64
 
 
 @jit
-def _record(W, rec, row):
+def _record(W, rec, row, buf):
     """The sample's signals of every lane, after the step's first stage (its derivative is
-    f(t_n, y_n)); lanes that are not live are recorded too (never read)."""
-    out = rec[row]
+    f(t_n, y_n)), into the block's buffer; lanes that are not live are recorded too (never
+    read). A full buffer goes to the record."""
+    out = buf[row % REC_BUF]
     c = R_C * L
     for j in range(4 * L):
         out[REC_Y * L + j] = W[R_Y * L + j]
@@ -920,6 +931,17 @@ def _record(W, rec, row):
     for b in range(L):
         out[(REC_U + 3) * L + b] = min(max(W[(R_Y + S_U + 3) * L + b], W[c + G_TMIN * L + b]),
                                        W[c + G_TMAX * L + b])
+    if row % REC_BUF == REC_BUF - 1:
+        _flush(rec, row + 1, buf)
+
+
+@jit
+def _flush(rec, end, buf):
+    """Write the buffered samples before ``end`` (those since the last full buffer)."""
+    start = ((end - 1) // REC_BUF) * REC_BUF
+    for j in range(N_REC * L):
+        for k in range(start, end):
+            rec[j, k] = buf[k - start, j]
 
 
 @jit

@@ -280,7 +280,9 @@ def _write_parquet(path: Path, rows: list):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     try:
-        pq.write_table(pa.Table.from_pylist(rows), tmp)
+        table = pa.Table.from_pydict(rows) if isinstance(rows, dict) else pa.Table.from_pylist(
+            rows)
+        pq.write_table(table, tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -288,13 +290,18 @@ def _write_parquet(path: Path, rows: list):
         raise
 
 
-def chunk_rows(study: Study, controller: str, k: int) -> list:
-    """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its rows: the
+def chunk_rows(study: Study, controller: str, k: int):
+    """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its rows (a
+    list of dicts, or columns: a dict of lists, from the fast path `quadsmc.mcfast`): the
     unit of work, in this process or on a Dask worker."""
     from .engine import simulate_batch
+    from .mcfast import chunk_columns, plan_for
     from .metrics import flat_metrics
 
     idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
+    fast = plan_for(study, controller)
+    if fast is not None:  # sampled straight into the packed arrays, metrics compiled
+        return chunk_columns(study, controller, list(idx), fast)
     pairs = [study.run_scenario(controller, i) for i in idx]
     results = simulate_batch([s for s, _ in pairs])
     rows = []
@@ -380,10 +387,11 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
         bar = tqdm(total=len(todo) * study.chunk, unit="run", file=sys.stderr)
     def done(c, k, rows):
         _write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
+        n = len(rows["run"]) if isinstance(rows, dict) else len(rows)
         if bar:
-            bar.update(len(rows))
+            bar.update(n)
         elif log:
-            log(f"{c}: chunk {k + 1}/{n_chunks} ({len(rows)} runs)")
+            log(f"{c}: chunk {k + 1}/{n_chunks} ({n} runs)")
 
     if client is None:
         for c, k in todo:

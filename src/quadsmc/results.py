@@ -88,20 +88,12 @@ class Result:
     def from_run(cls, scenario, packed, t, saved, info, wall, method, extra=None):
         status_code, bad, t_fail, steps = info
         n_ok = saved.shape[0]
-        status, message = "ok", ""
-        if int(status_code) != kernel.STATUS_OK:
-            name = packed.labels[int(bad)] if bad >= 0 else "state"
+        status, message = failure_message(info, packed.labels, packed.limits)
+        if status != "ok":
             finite = np.all(np.isfinite(saved), axis=1)
             n_ok = int(np.argmin(finite)) if not finite.all() else saved.shape[0]
             # Keep only the saved rows before the failure: no NaN reaches a figure.
             n_ok = min(n_ok, int(np.searchsorted(t, t_fail, side="left")))
-            status = "diverged"
-            if int(status_code) == kernel.STATUS_NONFINITE:
-                message = f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
-            else:
-                lim = packed.limits[int(bad)]
-                message = (f"diverged: |{name}| exceeded its limit {lim:g} at "
-                           f"t = {t_fail:.4f} s")
         t = t[:n_ok]
         ys = np.ascontiguousarray(saved[:n_ok])
         signals = derive_signals(scenario, packed, t, ys)
@@ -301,6 +293,19 @@ def _tumbled(t, signals, limit):
 def _save_npz(path, result, meta):
     with open(path, "wb") as fh:
         np.savez_compressed(fh, t=result.t, __provenance__=np.array(meta), **result.signals)
+
+
+def failure_message(info, labels, limits):
+    """(status, message) of a run from the kernel's ``info`` row (status code, failing
+    state, time, steps), its state ``labels`` and divergence ``limits``."""
+    status_code, bad, t_fail, _ = info
+    if int(status_code) == kernel.STATUS_OK:
+        return "ok", ""
+    name = labels[int(bad)] if bad >= 0 else "state"
+    if int(status_code) == kernel.STATUS_NONFINITE:
+        return "diverged", f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
+    return "diverged", (f"diverged: |{name}| exceeded its limit {limits[int(bad)]:g} at "
+                        f"t = {t_fail:.4f} s")
 
 
 def derive_signals(scenario, packed, t, ys) -> dict:

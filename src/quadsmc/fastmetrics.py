@@ -1,0 +1,327 @@
+"""`quadsmc.metrics.flat_metrics` of lane-kernel batches, compiled, from the kernel's record.
+
+A Monte Carlo study keeps no trajectory: the lane kernel records the few signals the
+metrics read at every saved sample (`quadsmc.lanes.N_REC` rows per lane: outputs, applied
+inputs, their rates and sigma) and `batch_metrics` turns each block of 16 runs into its
+58 metrics in compiled code, the blocks spread over the cores. The definitions are those
+of `quadsmc.metrics` (the same window, the same transient instants, the same Welch
+estimate: detrended Hann segments overlapping by half, one-sided density), evaluated in a
+different order of summation, so the values agree with ``flat_metrics`` of the same
+samples to rounding (tests/test_fastmetrics.py: 1e-9 relative). The Welch power above the
+cutoff is a direct DFT of the bins above it, vectorised across the block's runs.
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numba
+import numpy as np
+
+from . import lanes
+from .metrics import (_ROUNDING, HF_CUTOFF_HZ, METRICS, REACHING_FLOOR, REACHING_REL_BAND,
+                      SETTLING_FLOOR, SIGN_REL_TOL, VEHICLE_METRICS, WELCH_SEGMENT_S,
+                      _all_instants, _uniform_step, transient_instants, window_mask)
+from .plant import CHANNELS
+from .references import N_REF, reference
+
+#: Column names of `batch_metrics`' rows, in `quadsmc.metrics.flat_metrics`' order.
+NAMES = tuple(f"{c}.{k}" for c in CHANNELS for k in METRICS) + tuple(
+    f"vehicle.{k}" for k in VEHICLE_METRICS)
+_NM = len(METRICS)
+_NRL = lanes.N_REC * lanes.L  # values per sample of a block's record
+L = lanes.L
+
+
+def plan(scenario, t, window):
+    """What `batch_metrics` needs besides the record, shared by every run of a batch with
+    the scenario's reference and transient instants: sample range, reference at the
+    samples, Welch set-up, reaching segments. ``t``: the sample times (s); ``window``:
+    (t0, t1) s or None (the run)."""
+    window = window or (float(t[0]), float(t[-1]))
+    m = window_mask(t, window)
+    idx = np.flatnonzero(m)
+    i0, i1 = int(idx[0]), int(idx[-1]) + 1
+    tw = t[i0:i1]
+    step = _uniform_step(tw)
+    fs = 1.0 / step
+    nper = max(2, min(int(round(WELCH_SEGMENT_S * fs)), i1 - i0))
+    f = np.fft.rfftfreq(nper, 1.0 / fs)
+    above = np.flatnonzero(f > HF_CUTOFF_HZ)
+    k_lo = int(above[0]) if above.size and HF_CUTOFF_HZ < 0.5 * fs else nper  # none: NaN
+    ks = np.arange(k_lo, nper // 2 + 1)
+    n = np.arange(nper)
+    ang = 2.0 * np.pi * ((ks[:, None] * n[None, :]) % nper) / nper
+    weight = np.where((ks >= 1) & (ks < (nper + 1) // 2), 2.0, 1.0)
+    win = 0.5 - 0.5 * np.cos(2.0 * np.pi * n / nper)
+    rtab = _reference_table(scenario)
+    refs = np.zeros((t.size, N_REF))
+    _references(t, rtab, refs)
+    # reaching segments, exactly as metrics._reaching_setup and reaching_times cut them
+    res = SimpleNamespace(t=t, scenario=scenario)
+    tk = transient_instants(res, window)
+    j1 = i1
+    if np.any(np.abs(_all_instants(res) - t[i1 - 1]) <= 1e-9):
+        j1 = i1 - 1
+    starts = i0 + np.searchsorted(t[i0:j1], tk - 1e-9, side="left")
+    ends = np.append(starts[1:], j1)
+    return (i0, i1, j1, float(tw[-1] - tw[0]), step, fs, nper, nper - nper // 2,
+            np.cos(ang), -np.sin(ang), weight, win, float(np.sum(win * win)),
+            float(f[1] - f[0]) if f.size > 1 else math.nan, refs[:, :16].copy(),
+            tk.astype(np.float64), starts.astype(np.int64), ends.astype(np.int64))
+
+
+def _reference_table(scenario):
+    from .references import pack_reference
+
+    return pack_reference(scenario.reference)
+
+
+@numba.njit(cache=True)
+def _references(t, rtab, out):
+    for n in range(t.size):
+        reference(t[n], rtab, out[n])
+
+
+def batch_metrics(W, rec, info, n_runs, t, p):
+    """Metrics (n_runs, len(NAMES)) of the lane kernel's record ``rec`` (blocks, n_save,
+    N_REC * LANES) with block arrays ``W`` and statuses ``info``; rows of runs that did not
+    finish are NaN. ``p``: `plan`."""
+    out = np.full((n_runs, len(NAMES)), np.nan)
+    (i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2, df, refs,
+     tk, starts, ends) = p
+    floors = np.array([SETTLING_FLOOR[c] for c in CHANNELS])
+    _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
+           weight, win, wsum2, df, refs, tk, starts, ends, floors, out)
+    return out
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
+           weight, win, wsum2, df, refs, tk, starts, ends, floors, out):
+    nblk = rec.shape[0]
+    for blk in numba.prange(nblk):
+        hf = np.zeros((4, L))
+        _hf_power(rec[blk], i0, i1, nper, hop, cos_t, sin_t, weight, win, hf)
+        for b in range(L):
+            r = blk * L + b
+            if r >= n_runs or info[r, 0] != 0.0:
+                continue
+            _run(W[blk], rec[blk], b, t, i0, i1, j1, span, step, fs, nper, wsum2, df, refs,
+                 tk, starts, ends, floors, hf, out[r])
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=True)
+def _hf_power(rb, i0, i1, nper, hop, cos_t, sin_t, weight, win, hf):
+    """Sum over the Welch segments of each lane's weighted |X_k|^2 above the cutoff, per
+    channel: each bin a dot product of the detrended, windowed segment with the bin's
+    cosines and sines (contiguous, so vectorised as reductions; fastmath lets LLVM
+    reorder their sums)."""
+    nseg = (i1 - i0 - nper) // hop + 1
+    nk = cos_t.shape[0]
+    x = np.empty(nper)
+    for ch in range(4):
+        for b in range(L):
+            u = rb[(lanes.REC_U + ch) * L + b]
+            acc = 0.0
+            for seg in range(nseg):
+                s0 = i0 + seg * hop
+                mean = 0.0
+                for n in range(nper):
+                    mean += u[s0 + n]
+                mean /= nper
+                for n in range(nper):
+                    x[n] = (u[s0 + n] - mean) * win[n]
+                for k in range(nk):
+                    re = 0.0
+                    im = 0.0
+                    for n in range(nper):
+                        re += x[n] * cos_t[k, n]
+                        im += x[n] * sin_t[k, n]
+                    acc += weight[k] * (re * re + im * im)
+            hf[ch, b] = acc
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _run(w, rb, b, t, i0, i1, j1, span, step, fs, nper, wsum2, df, refs, tk, starts, ends,
+         floors, hf, row):
+    n = i1 - i0
+    t0 = t[i0]
+    nseg = (n - nper) // (nper - nper // 2) + 1
+    for ch in range(4):
+        oy = (lanes.REC_Y + ch) * L + b
+        ou = (lanes.REC_U + ch) * L + b
+        od = (lanes.REC_UDOT + ch) * L + b
+        os_ = (lanes.REC_SIGMA + ch) * L + b
+        base = ch * _NM
+        # tracking metrics (metrics.tracking_metrics)
+        ise = 0.0
+        iae = 0.0
+        itae = 0.0
+        energy = 0.0
+        tv = 0.0
+        rate_tv = 0.0
+        max_ae = 0.0
+        rmin = math.inf
+        rmax = -math.inf
+        rabs = 0.0
+        up = 0.0
+        dp = 0.0
+        ep = 0.0
+        aep = 0.0
+        umax = -math.inf
+        umin = math.inf
+        uabs = 0.0
+        usum = 0.0
+        for i in range(i0, i1):
+            rr = refs[i, 4 * ch]
+            e = rb[oy, i] - rr
+            ae = abs(e)
+            u = rb[ou, i]
+            ud = rb[od, i]
+            if i > i0:
+                h = t[i] - t[i - 1]
+                ise += 0.5 * (e * e + ep * ep) * h
+                iae += 0.5 * (ae + aep) * h
+                itae += 0.5 * ((t[i] - t0) * ae + (t[i - 1] - t0) * aep) * h
+                energy += 0.5 * (u * u + up * up) * h
+                tv += abs(u - up)
+                rate_tv += abs(ud - dp)
+            ep = e
+            aep = ae
+            up = u
+            dp = ud
+            max_ae = max(max_ae, ae)
+            rmin = min(rmin, rr)
+            rmax = max(rmax, rr)
+            rabs = max(rabs, abs(rr))
+            umax = max(umax, u)
+            umin = min(umin, u)
+            uabs = max(uabs, abs(u))
+            usum += u
+        e0 = rb[oy, i0] - refs[i0, 4 * ch]
+        ae0 = abs(e0)
+        row[base + 0] = math.sqrt(ise / span) if span > 0 else ae0
+        row[base + 1] = iae
+        row[base + 2] = ise
+        row[base + 3] = itae
+        row[base + 4] = max_ae
+        band = max(0.02 * max(rmax - rmin, ae0), floors[ch])
+        last_out = -1
+        for i in range(i0, i1):
+            if abs(rb[oy, i] - refs[i, 4 * ch]) > band:
+                last_out = i
+        if last_out < 0:
+            row[base + 5] = 0.0
+        elif last_out == i1 - 1:
+            row[base + 5] = math.nan
+        else:
+            row[base + 5] = t[last_out + 1] - t0
+        r_first = refs[i0, 4 * ch]
+        r_last = refs[i1 - 1, 4 * ch]
+        dr = r_last - r_first
+        tiny = 1e-9 * (1.0 + rabs)
+        up_ok = True
+        down_ok = True
+        for i in range(i0 + 1, i1):
+            d = refs[i, 4 * ch] - refs[i - 1, 4 * ch]
+            if d < -tiny:
+                up_ok = False
+            if d > tiny:
+                down_ok = False
+        if not (up_ok or down_ok):
+            row[base + 6] = math.nan
+        elif abs(dr) > 1e-6 * (1.0 + rabs):
+            sg = 1.0 if dr > 0 else -1.0
+            peak = -math.inf
+            for i in range(i0, i1):
+                peak = max(peak, (rb[oy, i] - r_last) * sg)
+            row[base + 6] = max(0.0, peak / abs(dr) * 100)
+        elif ae0 > band:
+            sg = 1.0 if e0 > 0 else (-1.0 if e0 < 0 else 0.0)
+            peak = -math.inf
+            for i in range(i0, i1):
+                peak = max(peak, -(rb[oy, i] - refs[i, 4 * ch]) * sg)
+            row[base + 6] = max(0.0, peak / ae0 * 100)
+        else:
+            row[base + 6] = math.nan
+        row[base + 7] = energy
+        row[base + 8] = tv
+        row[base + 9] = rate_tv
+        # hf_power (metrics.hf_power) from the block's DFT sums
+        if hf[ch, b] != hf[ch, b] or df != df or not HF_CUTOFF_HZ < 0.5 * fs:
+            row[base + 10] = math.nan
+            row[base + 11] = math.nan
+        else:
+            power = hf[ch, b] / nseg / (fs * wsum2) * df
+            mean = usum / n
+            var = 0.0
+            for i in range(i0, i1):
+                d = rb[ou, i] - mean
+                var += d * d
+            var /= n
+            row[base + 10] = power
+            constant = (umax - umin) <= _ROUNDING * uabs
+            row[base + 11] = min(1.0, power / var) if var > 0.0 and not constant else math.nan
+        # udot_sign_changes_per_s of the forward difference (metrics.channel_metrics)
+        abs_tol = _ROUNDING * uabs / step
+        mag_max = 0.0
+        for i in range(i0, i1 - 1):
+            mag_max = max(mag_max, abs((rb[ou, i + 1] - rb[ou, i]) / step))
+        tol = max(SIGN_REL_TOL * mag_max, abs_tol)
+        changes = 0
+        prev = 0.0
+        for i in range(i0, i1 - 1):
+            rate = (rb[ou, i + 1] - rb[ou, i]) / step
+            if abs(rate) > tol:
+                sg = 1.0 if rate > 0 else -1.0
+                if prev != 0.0 and sg != prev:
+                    changes += 1
+                prev = sg
+        row[base + 12] = changes / (t[i1 - 2] - t0)
+        # reaching_time: the worst over the transients (metrics.reaching_times)
+        if tk.size == 0:
+            row[base + 13] = math.nan
+        else:
+            worst = -math.inf
+            for k in range(tk.size):
+                a, z = starts[k], ends[k]
+                if z <= a:
+                    worst = math.nan
+                    break
+                peak = 0.0
+                for i in range(a, z):
+                    peak = max(peak, abs(rb[os_, i]))
+                half = max(REACHING_REL_BAND * peak, REACHING_FLOOR)
+                last = -1
+                for i in range(a, z):
+                    if abs(rb[os_, i]) > half:
+                        last = i
+                if last < 0:
+                    v = max(0.0, t[a] - tk[k])
+                elif last < z - 1:
+                    v = t[last + 1] - tk[k]
+                else:
+                    worst = math.nan
+                    break
+                worst = max(worst, v)
+            row[base + 13] = worst
+    # vehicle: rotor thrusts of the applied inputs (plant.thrusts_of with the plant's mixer)
+    inv_c = w[(lanes.R_P + lanes.Q_INV_C) * L + b]
+    inv_arm = w[(lanes.R_P + lanes.Q_INV_ARM) * L + b]
+    fmax = -math.inf
+    fmin = math.inf
+    for i in range(i0, i1):
+        u0 = rb[lanes.REC_U * L + b, i]
+        u1 = rb[(lanes.REC_U + 1) * L + b, i]
+        u2 = rb[(lanes.REC_U + 2) * L + b, i]
+        u3 = rb[(lanes.REC_U + 3) * L + b, i]
+        a = 0.5 * (u3 + u2 * inv_c)
+        bb = 0.5 * (u3 - u2 * inv_c)
+        for f in (0.5 * (a - u0 * inv_arm), 0.5 * (bb + u1 * inv_arm),
+                  0.5 * (a + u0 * inv_arm), 0.5 * (bb - u1 * inv_arm)):
+            fmax = max(fmax, f)
+            fmin = min(fmin, f)
+    row[4 * _NM] = fmax
+    row[4 * _NM + 1] = fmin

@@ -1,0 +1,186 @@
+"""The fast path of a Monte Carlo chunk: sampled runs packed without scenarios, integrated
+by the lane kernel in record mode, their metrics compiled (`quadsmc.fastmetrics`).
+
+`quadsmc.montecarlo.chunk_rows` builds, validates and packs a `Scenario` per run and keeps
+its trajectory until its metrics are computed: about 1 ms of Python and 1 MB per run. Here
+each varied field gets a *setter* that writes the drawn values straight into the packed
+arrays of the nominal run, found when the plan is made:
+
+* ``plant.<field>``: the plant part of the packed vehicle, from
+  ``dataclasses.replace(plant, field=value).pack()`` (a few microseconds per run);
+* any other field that moves exactly one packed number, and by its own value (a
+  disturbance amplitude, a controller gain, an initial state the controller's initial
+  state does not depend on): that entry, for the whole chunk at once.
+
+The plan is accepted only if, for three runs, the arrays it builds equal bit for bit those
+of ``engine.pack(study.run_scenario(...))``, if the lane kernel can run them (ASOTBSMC on
+the ideal plant, `quadsmc.lanes.option_key`) and if every run keeps the scenario's
+reference and the times of its disturbances (so one metrics plan serves all); otherwise
+`plan_for` returns None and the chunk takes the general path. Both paths give the same
+rows up to rounding (1e-12 relative, tests/test_montecarlo.py); a study always takes the
+same path, so a resumed study equals an uninterrupted one exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from . import engine, fastmetrics, lanes
+from .controllers import asotbsmc as A
+from .plant import P_INV_ARM, P_INV_C, P_INV_K
+from .results import failure_message
+
+_PLANS = {}
+_ARRAYS = ("y0", "pp", "cp", "dtab")
+_AMPLITUDE = 4  # column of a disturbance table row (disturbances.pack_disturbances)
+
+
+@dataclasses.dataclass
+class FastPlan:
+    """How to pack chunk runs of one controller of a study, and the shared metrics set-up."""
+
+    base: object       # the nominal run's Packed
+    setters: tuple     # per varied field: ("plant", name) or ("entry", array, flat index)
+    option_key: tuple  # lanes.option_key of the nominal run
+    labels: tuple
+    t: np.ndarray      # sample times, s
+    metrics: tuple     # fastmetrics.plan
+    n_plant: int       # leading entries of pp that are the plant's
+
+
+def plan_for(study, controller):
+    """The `FastPlan` of ``controller``'s runs in ``study``, or None (general path)."""
+    key = (id(study), controller)
+    if key not in _PLANS:
+        _PLANS[key] = (study, _make_plan(study, controller))
+    return _PLANS[key][1]
+
+
+def _make_plan(study, controller):
+    solver = study.base.solver
+    if solver.kernel == "scalar" or solver.method != "rk4":
+        return None
+    nominal = study.base.with_controller(study.tables[controller])
+    base = engine.pack(nominal)
+    held = solver.sign_evaluation == "held"
+    okey = lanes.option_key(base, held)
+    if okey is None:
+        return None
+    setters = []
+    for v in study.varies:
+        s = _setter(study, controller, base, v)
+        if s is None:
+            return None
+        setters.append(s)
+    every = study.save_every
+    if solver.n_steps % every:
+        return None  # the last sample would not be a step of the record
+    n_save = solver.n_steps // every + 1
+    t = solver.t_start + np.arange(n_save) * solver.dt * every
+    window = study.window or nominal.report.get("metrics_window")
+    if window:
+        window = (max(window[0], float(t[0])), min(window[1], float(t[-1])))
+    try:
+        mplan = fastmetrics.plan(nominal, t, window)
+    except ValueError:
+        return None
+    fp = FastPlan(base, tuple(setters), okey, base.labels, t, mplan,
+                  nominal.plant.pack().size)
+    for i in range(min(3, study.runs)):  # the setters must rebuild engine.pack exactly
+        vals = _values(study, [i])
+        arrays = _arrays(study, fp, vals)
+        ref = engine.pack(study.run_scenario(controller, i)[0])
+        if not (all(np.array_equal(arrays[a][0], getattr(ref, a)) for a in _ARRAYS)
+                and np.array_equal(ref.rtab, base.rtab)
+                and np.array_equal(ref.limits, base.limits)):
+            return None
+    return fp
+
+
+def _setter(study, controller, base, vary):
+    f = vary.field
+    if f.startswith("plant.") and f.count(".") == 1:
+        return ("plant", f.split(".", 1)[1])
+    # Probe with two drawn values: the field must move one packed number, to the value.
+    draws = [vary.draw(np.random.default_rng(seed), study.nominals[f]) for seed in (1, 2)]
+    hit = None
+    for value in draws:
+        s = study.base.with_overrides([f"{f}={value!r}"]).with_controller(
+            study.tables[controller])
+        p = engine.pack(s)
+        if not np.array_equal(p.rtab, base.rtab):
+            return None
+        moved = [(a, np.flatnonzero(getattr(p, a).ravel() != getattr(base, a).ravel()))
+                 for a in _ARRAYS]
+        moved = [(a, idx) for a, idx in moved if idx.size]
+        if len(moved) != 1 or moved[0][1].size != 1:
+            return None
+        a, idx = moved[0][0], int(moved[0][1][0])
+        if getattr(p, a).ravel()[idx] != value or (hit and hit != (a, idx)):
+            return None
+        if a == "dtab" and idx % base.dtab.shape[1] != _AMPLITUDE:
+            return None  # a time, frequency or phase: the shared plans would not hold
+        hit = (a, idx)
+    return ("entry",) + hit
+
+
+def _values(study, idx):
+    from .montecarlo import samples
+
+    return [samples(study.seed, i, study.varies, study.nominals) for i in idx]
+
+
+def _arrays(study, fp, vals):
+    n = len(vals)
+    out = {a: np.repeat(getattr(fp.base, a)[None], n, axis=0) for a in _ARRAYS}
+    plant = None
+    for v, s in zip(study.varies, fp.setters):
+        col = [row[v.field] for row in vals]
+        if s[0] == "entry":
+            arr = out[s[1]]
+            arr.reshape(n, -1)[:, s[2]] = col
+        else:
+            if plant is None:
+                plant = [dict() for _ in range(n)]
+            for d, x in zip(plant, col):
+                d[s[1]] = x
+    if plant is not None:
+        p0 = study.base.plant
+        out["pp"][:, :fp.n_plant] = [dataclasses.replace(p0, **d).pack() for d in plant]
+    return out
+
+
+def chunk_columns(study, controller, idx, fp):
+    """Columns (name -> list) of the runs ``idx`` of ``controller``: what
+    `quadsmc.montecarlo.chunk_rows` returns, for the Parquet file."""
+    solver = study.base.solver
+    vals = _values(study, idx)
+    arr = _arrays(study, fp, vals)
+    n = len(idx)
+    same = bool(np.all([np.all(arr["cp"][:, A.C_MODEL + k] == arr["pp"][:, k])
+                        for k in (P_INV_C, P_INV_ARM, P_INV_K)])
+                and np.all(arr["cp"][:, A.C_TMIN] == -np.inf)
+                and np.all(arr["cp"][:, A.C_TMAX] == np.inf))
+    key = fp.option_key[:7] + (same, True)
+    fn = lanes.kernel_for(key)
+    W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
+    rtab = np.repeat(fp.base.rtab[None], n, axis=0)
+    dtab = np.ascontiguousarray(arr["dtab"])
+    dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
+    rec = np.empty((W.shape[0], lanes.N_REC * lanes.L, fp.t.size))
+    info = np.zeros((n, 4))
+    fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
+       study.save_every, np.zeros((n, 1, lanes.NY)), info, rec)
+    metrics = fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics)
+    status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits)
+                            for r in range(n)))
+    cols = {"controller": [controller] * n, "run": list(idx), "status": list(status),
+            "message": list(message)}
+    for v in study.varies:
+        cols[f"vary.{v.field}"] = [row[v.field] for row in vals]
+    failed = np.array([s != "ok" for s in status])
+    for j, name in enumerate(fastmetrics.NAMES):
+        cols[name] = [None if bad else x for bad, x in zip(failed, metrics[:, j].tolist())]
+    return cols
