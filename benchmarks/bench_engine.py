@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -87,8 +88,13 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-compile", action="store_true",
                     help="do not measure the cold-cache compile time")
     ap.add_argument("--json", help="also write the numbers to this file")
-    ap.add_argument("--montecarlo", type=int, default=200, metavar="N",
-                    help="runs of the Monte Carlo study timed end to end (0 skips it)")
+    ap.add_argument("--montecarlo", type=int, default=10000, metavar="N",
+                    help="runs of the Monte Carlo study timed end to end (0 skips it; the "
+                         "target is for 10,000)")
+    ap.add_argument("--mc-chunk", type=int, default=128, metavar="RUNS",
+                    help="runs per chunk of the Monte Carlo study (default 128)")
+    ap.add_argument("--mc-repeat", type=int, default=1, metavar="K",
+                    help="time the Monte Carlo study K times, keep the best")
     args = ap.parse_args(argv)
 
     import quadsmc
@@ -153,24 +159,38 @@ def main(argv=None) -> int:
                                                   equal_nan=True))
 
     if args.montecarlo:
+        from quadsmc import mcfast
         from quadsmc.montecarlo import Study, parse_vary, run_study
 
-        study = Study(paper, (parse_vary("plant.mass=±20%"),
-                              parse_vary("disturbance.3.amplitude=10..30")),
-                      args.montecarlo, ("asotbsmc",), seed=0, chunk=64)
+        varies = (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30"))
+        study = Study(paper, varies, args.montecarlo, ("asotbsmc",), seed=0,
+                      chunk=args.mc_chunk)
+        res["montecarlo_fast_path"] = mcfast.plan_for(study, "asotbsmc") is not None
         with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            run_study(study, d, progress=False)
-            mc_wall = time.perf_counter() - t0
+            # compiles (or loads) the record-mode kernel and the metrics once
+            run_study(Study(paper, varies, 16, ("asotbsmc",), seed=1, chunk=16),
+                      os.path.join(d, "warm-up"), progress=False)
+            best = (math.inf, math.inf)
+            for k in range(max(1, args.mc_repeat)):
+                c0 = os.times()
+                t0 = time.perf_counter()
+                run_study(study, os.path.join(d, f"study-{k}"), progress=False)
+                wall = time.perf_counter() - t0
+                c1 = os.times()
+                best = min(best, (wall, c1.user - c0.user + c1.system - c0.system))
         res["montecarlo_runs"] = args.montecarlo
-        res["montecarlo_wall_s"] = mc_wall
-        res["montecarlo_runs_per_s"] = args.montecarlo / mc_wall
+        res["montecarlo_chunk"] = args.mc_chunk
+        res["montecarlo_wall_s"], res["montecarlo_cpu_s"] = best
+        res["montecarlo_runs_per_s"] = args.montecarlo / best[0]
+        res["montecarlo_steps_per_s"] = args.montecarlo * paper.solver.n_steps / best[0]
 
     verdict = {
         "paper run <= 50 ms": single <= TARGET_SINGLE_S,
         "paper run >= 30x scipy RK45": res["ratio_scipy_over_rk4"] >= TARGET_SCIPY_RATIO,
         "batch >= 5e6 steps/s (lane kernel)": res["batch_steps_per_s"] >= TARGET_BATCH_STEPS,
     }
+    if args.montecarlo == 10000:
+        verdict["Monte Carlo 10,000 runs <= 30 s"] = res["montecarlo_wall_s"] <= 30.0
     res["verdict"] = verdict
     print(f"quadsmc {quadsmc.__version__} on {os.cpu_count()} cores")
     if "compile_cold_s" in res:
@@ -195,9 +215,12 @@ def main(argv=None) -> int:
           + " / ".join(", ".join(f"{v:.2f}" for v in res[k])
                        for k in ("load_average_before", "load_average_after")))
     if args.montecarlo:
-        print(f"Monte Carlo study, {args.montecarlo} runs      {res['montecarlo_wall_s']:8.2f} s   "
-              f"{res['montecarlo_runs_per_s']:.1f} runs/s end to end (simulation, metrics, "
-              "Parquet); 10,000 runs in <= 30 s needs 333 runs/s")
+        print(f"Monte Carlo study, {args.montecarlo} runs {res['montecarlo_wall_s']:8.2f} s   "
+              f"{res['montecarlo_runs_per_s']:.0f} runs/s, "
+              f"{res['montecarlo_steps_per_s'] / 1e6:.1f}e6 steps/s end to end (sampling, "
+              f"simulation, metrics, Parquet; chunks of {args.mc_chunk}; CPU "
+              f"{res['montecarlo_cpu_s']:.1f} s; fast path: {res['montecarlo_fast_path']}); "
+              "10,000 runs in <= 30 s needs 333 runs/s")
     for k, ok in verdict.items():
         print(f"  {'PASS' if ok else 'MISS'}  {k}")
     if args.json:

@@ -307,5 +307,6 @@ def test_every_compiled_module_keys_the_kernel_cache():
 
     here = Path(_jit.__file__).parent
     covered = {p for pattern in _jit.COMPILED_SOURCES for p in here.glob(pattern)}
-    compiled = {p for p in here.rglob("*.py") if "_jit import" in p.read_text()}
+    compiled = {p for p in here.rglob("*.py")
+                if "_jit import" in p.read_text() or "numba.njit" in p.read_text()}
     assert compiled <= covered, sorted(str(p.relative_to(here)) for p in compiled - covered)

@@ -32,6 +32,8 @@ COMPILED_SOURCES = (
     "kernel.py",
     "lanes.py",
     "interop.py",
+    "metrics.py",  # its constants are frozen into fastmetrics' compiled code
+    "fastmetrics.py",
 )
 
 

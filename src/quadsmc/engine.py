@@ -191,6 +191,13 @@ def run_kernel(packs, solver, save_every=None, choice=None):
     return saved, info, time.perf_counter() - t0
 
 
+def sample_times(solver, every, n_save):
+    """Times of the saved samples, s: ``t_start + (k every) dt``, the time of step k every
+    exactly as the kernels compute it (so a disturbance switching on a sample is seen at
+    the same instant by the integration and by the signals derived from its samples)."""
+    return solver.t_start + (np.arange(n_save) * every) * solver.dt
+
+
 def simulate(scenario, method: str | None = None) -> Result:
     """Simulate one scenario.
 
@@ -265,7 +272,7 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     every = save_every or solver.save_every
     which, key = choose_kernel(packs, solver)
     saved, info, wall = run_kernel(packs, solver, every, (which, key))
-    t = solver.t_start + np.arange(saved.shape[1]) * solver.dt * every
+    t = sample_times(solver, every, saved.shape[1])
     per_run = wall / len(scenarios)
     if key is None:
         key = (packs[0].cid, solver.sign_evaluation == "held")

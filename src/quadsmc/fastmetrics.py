@@ -85,8 +85,8 @@ def _references(t, rtab, out):
 
 
 def batch_metrics(W, rec, info, n_runs, t, p):
-    """Metrics (n_runs, len(NAMES)) of the lane kernel's record ``rec`` (blocks, n_save,
-    N_REC * LANES) with block arrays ``W`` and statuses ``info``; rows of runs that did not
+    """Metrics (n_runs, len(NAMES)) of the lane kernel's record ``rec`` (blocks,
+    N_REC * LANES, n_save) with block arrays ``W`` and statuses ``info``; rows of runs that did not
     finish are NaN. ``p``: `plan`."""
     out = np.full((n_runs, len(NAMES)), np.nan)
     (i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2, df, refs,

@@ -24,6 +24,7 @@ same path, so a resumed study equals an uninterrupted one exactly.
 from __future__ import annotations
 
 import dataclasses
+import weakref
 
 import numpy as np
 
@@ -54,15 +55,16 @@ def plan_for(study, controller):
     """The `FastPlan` of ``controller``'s runs in ``study``, or None (general path)."""
     key = (id(study), controller)
     if key not in _PLANS:
-        _PLANS[key] = (study, _make_plan(study, controller))
-    return _PLANS[key][1]
+        _PLANS[key] = _make_plan(study, controller)
+        weakref.finalize(study, _PLANS.pop, key, None)  # the id may be reused later
+    return _PLANS[key]
 
 
 def _make_plan(study, controller):
     solver = study.base.solver
     if solver.kernel == "scalar" or solver.method != "rk4":
         return None
-    nominal = study.base.with_controller(study.tables[controller])
+    nominal = study.scenario_with(controller, {})
     base = engine.pack(nominal)
     held = solver.sign_evaluation == "held"
     okey = lanes.option_key(base, held)
@@ -78,7 +80,7 @@ def _make_plan(study, controller):
     if solver.n_steps % every:
         return None  # the last sample would not be a step of the record
     n_save = solver.n_steps // every + 1
-    t = solver.t_start + np.arange(n_save) * solver.dt * every
+    t = engine.sample_times(solver, every, n_save)
     window = study.window or nominal.report.get("metrics_window")
     if window:
         window = (max(window[0], float(t[0])), min(window[1], float(t[-1])))
@@ -107,9 +109,7 @@ def _setter(study, controller, base, vary):
     draws = [vary.draw(np.random.default_rng(seed), study.nominals[f]) for seed in (1, 2)]
     hit = None
     for value in draws:
-        s = study.base.with_overrides([f"{f}={value!r}"]).with_controller(
-            study.tables[controller])
-        p = engine.pack(s)
+        p = engine.pack(study.scenario_with(controller, {f: value}))
         if not np.array_equal(p.rtab, base.rtab):
             return None
         moved = [(a, np.flatnonzero(getattr(p, a).ravel() != getattr(base, a).ravel()))

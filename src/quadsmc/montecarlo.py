@@ -241,9 +241,6 @@ class Study:
         if self.chunk < 1:
             raise ConfigError(f"--chunk = {self.chunk} must be >= 1")
         self.nominals = {v.field: _nominal(self.scenario, v.field) for v in self.varies}
-        for v in self.varies:  # every field validates with a drawn value before any run
-            value = v.draw(np.random.default_rng(0), self.nominals[v.field])
-            self.scenario.with_overrides([f"{v.field}={value!r}"])
         from .comparison import controller_table
 
         self.tables = {n: controller_table(n, self.scenario)[0] for n in self.controllers}
@@ -255,6 +252,15 @@ class Study:
 
         self.base = Scenario.from_dict(raw).with_overrides(
             [f"solver.save_every={self.save_every}"])
+        # every field validates with a drawn value, for every controller, before any run
+        drawn = {v.field: v.draw(np.random.default_rng(0), self.nominals[v.field])
+                 for v in self.varies}
+        for c in self.controllers:
+            for f, value in drawn.items():
+                try:
+                    self.scenario_with(c, {f: value})
+                except ConfigError as err:
+                    raise ConfigError(f"--vary {f} with controller {c}: {err}") from None
 
     def config(self) -> dict:
         return {"scenario": self.scenario.to_dict(), "vary": [v.__dict__ for v in self.varies],
@@ -262,10 +268,19 @@ class Study:
                 "chunk": self.chunk, "window": list(self.window) if self.window else None,
                 "save_every": self.save_every, "failure": FAILURE}
 
+    def scenario_with(self, controller: str, values: dict):
+        """The scenario of ``controller`` with ``values`` (field -> value) set: the
+        controller's table first, so that sampled ``controller.*`` fields apply to it."""
+        ctrl = {k: v for k, v in values.items() if k.startswith("controller.")}
+        rest = {k: v for k, v in values.items() if k not in ctrl}
+        s = self.base.with_overrides([f"{k}={v!r}" for k, v in rest.items()])
+        s = s.with_controller(self.tables[controller])
+        return s.with_overrides([f"{k}={v!r}" for k, v in ctrl.items()]) if ctrl else s
+
     def run_scenario(self, controller: str, index: int):
+        """(scenario, sampled values) of run ``index`` of ``controller``."""
         vals = samples(self.seed, index, self.varies, self.nominals)
-        s = self.base.with_overrides([f"{k}={v!r}" for k, v in vals.items()])
-        return s.with_controller(self.tables[controller]), vals
+        return self.scenario_with(controller, vals), vals
 
 
 def _fingerprint(cfg: dict) -> str:
@@ -280,8 +295,10 @@ def _write_parquet(path: Path, rows: list):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     try:
-        table = pa.Table.from_pydict(rows) if isinstance(rows, dict) else pa.Table.from_pylist(
-            rows)
+        if not isinstance(rows, dict):  # rows of dicts: columns in order of first appearance
+            names = list(dict.fromkeys(k for r in rows for k in r))  # (a failed run has no
+            rows = {k: [r.get(k) for r in rows] for k in names}       # metric keys)
+        table = pa.Table.from_pydict(rows)
         pq.write_table(table, tmp)
         os.replace(tmp, path)
     except BaseException:
