@@ -38,3 +38,12 @@ def test_log_exp_and_edges():
     assert vlog(0.0) == -math.inf
     assert vexp(-800.0) == 0.0 and vexp(800.0) == math.inf
     assert vsqrt(2.25) == 1.5
+
+
+def test_sin_alone_within_two_ulp_of_libm():
+    """`vsin` (reduced by pi, one degree-15 polynomial): the same accuracy as `vsincos`."""
+    from quadsmc._vmath import vsin
+
+    xs = np.concatenate([RNG.uniform(-1e3, 1e3, 3000), np.linspace(-7, 7, 1001)])
+    for x in xs:
+        assert abs(vsin(float(x)) - math.sin(x)) <= 2.3e-16 * max(1.0, abs(x) / 100)

@@ -50,6 +50,12 @@ _SIN = (-0.16666666666666666, 0.008333333333330948, -0.00019841269836756774,
 _COS = (0.5, -0.04166666666666664, 0.001388888888888077, -2.4801587293690305e-05,
         2.755731556524682e-07, -2.0875886564482672e-09, 1.1367988423294987e-11)
 
+#: (sin(r) - r) / r^3 in z = r^2, |r| <= pi / 2, degree 7 (`vsin`'s one polynomial).
+_SIN_HALF = (-0.16666666666666666, 0.008333333333333316, -0.00019841269841254966,
+             2.7557319219160833e-06, -2.505210761669045e-08, 1.6058977292642743e-10,
+             -7.643969663988074e-13, 2.7314368769379893e-15)
+_INV_PI = 0.3183098861837907
+
 # Estrin's scheme: the powers x^2, x^4 are shared, the pairs are independent, so the
 # dependent chain is about log2(degree) multiply-adds instead of Horner's degree (the
 # lane kernel's time was the latency of these chains, not their arithmetic).
@@ -66,6 +72,13 @@ def _estrin6(x, c):
     x2 = x * x
     return (((c[0] + c[1] * x) + (c[2] + c[3] * x) * x2)
             + ((c[4] + c[5] * x) + c[6] * x2) * (x2 * x2))
+
+
+@jit
+def _estrin7(x, c):
+    x2 = x * x
+    return (((c[0] + c[1] * x) + (c[2] + c[3] * x) * x2)
+            + ((c[4] + c[5] * x) + (c[6] + c[7] * x) * x2) * (x2 * x2))
 
 
 @jit
@@ -137,4 +150,9 @@ def vsincos(x):
 
 @jit
 def vsin(x):
-    return vsincos(x)[0]
+    """sin x alone, accurate for |x| < 1e5: reduced by pi (not pi/2), so one polynomial
+    on |r| <= pi/2 and a sign replace `vsincos`' two polynomials and quadrant swap."""
+    k = math.floor(x * _INV_PI + 0.5)
+    r = ((x - k * (2.0 * _PIO2_1)) - k * (2.0 * _PIO2_2)) - k * (2.0 * _PIO2_3)
+    z = r * r
+    return (r + r * z * _estrin7(z, _SIN_HALF)) * (1.0 - 2.0 * float(np.int64(k) & 1))

@@ -42,7 +42,7 @@ import numpy as np
 from numba.extending import intrinsic
 
 from ._jit import FASTMATH, jit
-from ._vmath import vexp, vlog, vpow, vsincos
+from ._vmath import vexp, vlog, vpow, vsin, vsincos
 from .controllers import asotbsmc as A
 from .controllers.base import sgn
 from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID, K_STEP
@@ -462,17 +462,17 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             d4 = W[(R_DT + 4) * L + b]
             d5 = W[(R_DT + 5) * L + b]
             if RS0:
-                d0 = d0 + W[(R_RS + 0) * L + b] * vsincos(y6)[0]
+                d0 = d0 + W[(R_RS + 0) * L + b] * vsin(y6)
             if RS1:
-                d1 = d1 + W[(R_RS + 1) * L + b] * vsincos(y7)[0]
+                d1 = d1 + W[(R_RS + 1) * L + b] * vsin(y7)
             if RS2:
-                d2 = d2 + W[(R_RS + 2) * L + b] * vsincos(y8)[0]
+                d2 = d2 + W[(R_RS + 2) * L + b] * vsin(y8)
             if RS3:
-                d3 = d3 + W[(R_RS + 3) * L + b] * vsincos(y9)[0]
+                d3 = d3 + W[(R_RS + 3) * L + b] * vsin(y9)
             if RS4:
-                d4 = d4 + W[(R_RS + 4) * L + b] * vsincos(y10)[0]
+                d4 = d4 + W[(R_RS + 4) * L + b] * vsin(y10)
             if RS5:
-                d5 = d5 + W[(R_RS + 5) * L + b] * vsincos(y11)[0]
+                d5 = d5 + W[(R_RS + 5) * L + b] * vsin(y11)
 
             # the plant, eqs. (16)-(20)
             om = _residual(u0, u1, u2, uo3, W[p + Q_INV_C * L], W[p + Q_INV_ARM * L],
