@@ -91,8 +91,9 @@ def main(argv=None) -> int:
     ap.add_argument("--montecarlo", type=int, default=10000, metavar="N",
                     help="runs of the Monte Carlo study timed end to end (0 skips it; the "
                          "target is for 10,000)")
-    ap.add_argument("--mc-chunk", type=int, default=128, metavar="RUNS",
-                    help="runs per chunk of the Monte Carlo study (default 128)")
+    ap.add_argument("--mc-chunk", type=int, default=None, metavar="RUNS",
+                    help="runs per chunk of the Monte Carlo study (default: the study's, "
+                         "128 on the fast path)")
     ap.add_argument("--mc-repeat", type=int, default=1, metavar="K",
                     help="time the Monte Carlo study K times, keep the best")
     args = ap.parse_args(argv)
@@ -179,7 +180,7 @@ def main(argv=None) -> int:
                 c1 = os.times()
                 best = min(best, (wall, c1.user - c0.user + c1.system - c0.system))
         res["montecarlo_runs"] = args.montecarlo
-        res["montecarlo_chunk"] = args.mc_chunk
+        res["montecarlo_chunk"] = study.chunk
         res["montecarlo_wall_s"], res["montecarlo_cpu_s"] = best
         res["montecarlo_runs_per_s"] = args.montecarlo / best[0]
         res["montecarlo_steps_per_s"] = args.montecarlo * paper.solver.n_steps / best[0]
@@ -218,7 +219,7 @@ def main(argv=None) -> int:
         print(f"Monte Carlo study, {args.montecarlo} runs {res['montecarlo_wall_s']:8.2f} s   "
               f"{res['montecarlo_runs_per_s']:.0f} runs/s, "
               f"{res['montecarlo_steps_per_s'] / 1e6:.1f}e6 steps/s end to end (sampling, "
-              f"simulation, metrics, Parquet; chunks of {args.mc_chunk}; CPU "
+              f"simulation, metrics, Parquet; chunks of {res['montecarlo_chunk']}; CPU "
               f"{res['montecarlo_cpu_s']:.1f} s; fast path: {res['montecarlo_fast_path']}); "
               "10,000 runs in <= 30 s needs 333 runs/s")
     for k, ok in verdict.items():

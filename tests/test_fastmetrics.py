@@ -67,9 +67,13 @@ def _lane_call(scens, record):
     else:
         saved = np.full((n, n_save, lanes.NY), np.nan)
         rec = None
+    # the time inputs from a table of the whole horizon when recording (as the Monte Carlo
+    # fast path passes it), evaluated by the kernel itself otherwise
+    ttab = (lanes.time_table(rtab[0], dtab[0], float(sv.t_start), float(sv.dt), sv.n_steps)
+            if record and dshared else lanes.no_table())
     lanes.kernel_for(key)(W, rtab, dtab, dshared, n, float(sv.t_start), float(sv.dt),
                           sv.n_steps, sv.save_every, saved, info,
-                          lanes.no_record() if rec is None else rec)
+                          lanes.no_record() if rec is None else rec, ttab)
     t = engine.sample_times(sv, sv.save_every, n_save)
     return W, saved, info, rec, t
 

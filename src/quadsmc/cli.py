@@ -115,8 +115,9 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--controllers", metavar="A,B,...",
                     help="comparison entries on identical samples (default: asotbsmc)")
     mc.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
-    mc.add_argument("--chunk", type=int, default=32,
-                    help="runs per compiled batch and per Parquet file (default 32)")
+    mc.add_argument("--chunk", type=int, default=None,
+                    help="runs per compiled batch and per Parquet file (default 128 on the "
+                         "fast path of the proposed controller on the ideal plant, else 32)")
     mc.add_argument("--window", metavar="T0:T1", help="metrics window in s")
     mc.add_argument("--scheduler", metavar="ADDRESS",
                     help="run the chunks on an existing Dask cluster (e.g. tcp://host:8786)")

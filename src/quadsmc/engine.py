@@ -142,7 +142,7 @@ def _warm_up_lanes(packs, key):
     fn = lanes.kernel_for(key)
     p = packs[:1]
     fn(lanes.pack_blocks(p), p[0].rtab[None], p[0].dtab[None], True, 1, 0.0, 1e-6, 1, 1,
-       np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 4)), lanes.no_record())
+       np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 4)), lanes.no_record(), lanes.no_table())
     _COMPILE[key] = time.perf_counter() - t0
     return _COMPILE[key]
 
@@ -178,7 +178,7 @@ def run_kernel(packs, solver, save_every=None, choice=None):
         t0 = time.perf_counter()
         lanes.kernel_for(key)(W, rtab, dtab, dshared, len(packs),
                               float(solver.t_start), float(solver.dt), n_steps, save_every,
-                              saved, info, lanes.no_record())
+                              saved, info, lanes.no_record(), lanes.no_table())
         return saved, info, time.perf_counter() - t0
     y0 = np.stack([p.y0 for p in packs])
     pp = np.stack([p.pp for p in packs])

@@ -42,7 +42,8 @@ import numpy as np
 from numba.extending import intrinsic
 
 from ._jit import FASTMATH, jit
-from ._vmath import vexp, vlog, vpow, vsin, vsincos
+from ._vmath import (_EXP, _INV_LN2, _LN2_HI, _LN2_LO, _estrin10, vexp, vlog, vpow, vsin,
+                     vsincos)
 from .controllers import asotbsmc as A
 from .controllers.base import sgn
 from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID, K_STEP
@@ -63,8 +64,20 @@ _ilog = _inline(vlog.py_func)
 def _pows(x, lg, g):
     """(x^g, x^(g - 1)) from lg = log x, x >= 0: the second replaces the division
     x^g / x of dphi (eq. 40)."""
-    q = _iexp((g - 1.0) * lg)
+    q = _exp_mid((g - 1.0) * lg)
     return (0.0 if x == 0.0 else q * x), q
+
+
+@_inline
+def _exp_mid(y):
+    """`quadsmc._vmath.vexp` for |y| <= 708, where 2^k is one normal number (y is
+    clamped there): the same values without the two-step scaling that denormal results
+    need. (g - 1) log|s| stays within +-372 for g in [0.5, 1.5] and every finite s."""
+    yc = min(max(y, -708.0), 708.0)
+    k = math.floor(yc * _INV_LN2 + 0.5)
+    r = (yc - k * _LN2_HI) - k * _LN2_LO
+    p = 1.0 + (r + r * r * _estrin10(r, _EXP))
+    return p * np.int64((np.int64(k) + 1023) << 52).view(np.float64)
 
 
 @intrinsic
@@ -719,7 +732,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
                     info[r0 + b, 3] = n_steps
 
     def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info,
-                  rec):
+                  rec, ttab):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores; saves every ``save_every``-th state and reports each run's
         (status, failing state index, failing time, steps taken) in ``info`` as
@@ -729,7 +742,8 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
 
         When every run has the same reference and disturbance tables but for the
         amplitudes, the time inputs of ``CHUNK`` steps are evaluated once for the batch
-        (`_time_table`) and the blocks advance chunk by chunk; otherwise each block
+        (`_time_table`) and the blocks advance chunk by chunk (``ttab``: `time_table` of
+        the whole horizon, when the caller has it; else `no_table`); otherwise each block
         evaluates its own over the whole horizon."""
         if KEY[0] < 0:
             return
@@ -745,16 +759,18 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         for row in range(nd):
             ch = int(dtab[0, row, 0])
             dofs[row] = ((R_RS if int(dtab[0, row, 1]) == K_RATE_SINE else R_DT) + ch) * L
-        tab = np.zeros((CHUNK if shared else 0, 3, 16 + nd))
+        full = shared and ttab.shape[0] == n_steps
+        tab = ttab if full else np.zeros((CHUNK if shared else 0, 3, 16 + nd))
         buf = np.zeros((nblk if rec.shape[0] == nblk else 1, REC_BUF, N_REC * L))
         step = CHUNK if shared else n_steps
         for n0 in range(0, n_steps, step):
             n1 = min(n0 + step, n_steps)
-            if shared:
+            if shared and not full:
                 _time_table(tab, rtab[0], dtab[0], t0, dt, n0, n1, tmp[0])
+            tb = tab[n0:n1] if full else tab
             for blk in numba.prange(nblk):
                 _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n0, n1,
-                        n_steps, save_every, saved, info, tmp[blk], tab, damp, dofs,
+                        n_steps, save_every, saved, info, tmp[blk], tb, damp, dofs,
                         rec[blk] if rec.shape[0] == nblk else rec[0], buf[blk])
 
     # The callees are globals of these two functions, not closure variables: numba keys its
@@ -903,6 +919,20 @@ def _diverged(W, r0, n, t, info, n_live):
 #: rates u' (the controller's derivative) and the four sigma of eq. (35).
 REC_Y, REC_U, REC_UDOT, REC_SIGMA = 0, 4, 8, 12
 N_REC = 16
+
+
+def no_table():
+    """The ``ttab`` argument of a kernel call that evaluates its own time inputs."""
+    return np.zeros((0, 3, 1))
+
+
+def time_table(rtab, dtab, t0, dt, n_steps):
+    """The time inputs of every step (`_time_table`) for runs with the reference table
+    ``rtab`` and disturbance table ``dtab`` but for the amplitudes: a kernel call's
+    ``ttab``, to compute once for many calls (3 x (16 + rows) doubles per step)."""
+    tab = np.zeros((n_steps, 3, 16 + dtab.shape[0]))
+    _time_table(tab, rtab, dtab, t0, dt, 0, n_steps, np.zeros(N_REF))
+    return tab
 
 
 def no_record():

@@ -49,6 +49,7 @@ class FastPlan:
     t: np.ndarray      # sample times, s
     metrics: tuple     # fastmetrics.plan
     n_plant: int       # leading entries of pp that are the plant's
+    ttab: object = None  # lanes.time_table of the horizon, once a chunk needed it
 
 
 def plan_for(study, controller):
@@ -171,8 +172,12 @@ def chunk_columns(study, controller, idx, fp):
     dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
     rec = np.empty((W.shape[0], lanes.N_REC * lanes.L, fp.t.size))
     info = np.zeros((n, 4))
+    if dshared and fp.ttab is None:  # the same for every chunk: computed once
+        fp.ttab = lanes.time_table(fp.base.rtab, dtab[0], float(solver.t_start),
+                                   float(solver.dt), solver.n_steps)
     fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
-       study.save_every, np.zeros((n, 1, lanes.NY)), info, rec)
+       study.save_every, np.zeros((n, 1, lanes.NY)), info, rec,
+       fp.ttab if dshared else lanes.no_table())
     metrics = fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics)
     status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits)
                             for r in range(n)))

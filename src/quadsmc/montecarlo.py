@@ -32,6 +32,10 @@ import numpy as np
 from ._schema import ConfigError
 
 FAILURE = "a run fails when it diverges (a state leaves its limit or becomes non-finite)"
+#: Default runs per chunk on the fast path (its record: 0.5 MB per run of the paper).
+FAST_CHUNK = 128
+#: Default runs per chunk on the general path (each run's trajectory and signals in flight).
+GENERAL_CHUNK = 32
 
 
 @dataclass(frozen=True)
@@ -203,8 +207,11 @@ class Study:
         samples.
     seed : int
         The study's seed, no unit: run i draws from ``SeedSequence(seed, spawn_key=(i,))``.
-    chunk : int
-        Runs per compiled batch and per Parquet file, runs. Range [1, inf).
+    chunk : int or None
+        Runs per compiled batch and per Parquet file, runs. Range [1, inf). None (the
+        default): `FAST_CHUNK` when every controller takes the fast path
+        (`quadsmc.mcfast`: 0.5 MB per run in flight), else `GENERAL_CHUNK` (a trajectory
+        and its derived signals per run in flight).
     window : (float, float) or None
         Metrics window, s (None: the scenario's ``report.metrics_window`` or the run).
     save_every : int
@@ -231,14 +238,14 @@ class Study:
     runs: int
     controllers: tuple
     seed: int
-    chunk: int = 32
+    chunk: int | None = None
     window: tuple | None = None
     save_every: int = 10
 
     def __post_init__(self):
         if self.runs < 1:
             raise ConfigError(f"--runs = {self.runs} must be >= 1")
-        if self.chunk < 1:
+        if self.chunk is not None and self.chunk < 1:
             raise ConfigError(f"--chunk = {self.chunk} must be >= 1")
         self.nominals = {v.field: _nominal(self.scenario, v.field) for v in self.varies}
         from .comparison import controller_table
@@ -261,6 +268,11 @@ class Study:
                     self.scenario_with(c, {f: value})
                 except ConfigError as err:
                     raise ConfigError(f"--vary {f} with controller {c}: {err}") from None
+        if self.chunk is None:
+            from .mcfast import plan_for
+
+            fast = all(plan_for(self, c) is not None for c in self.controllers)
+            self.chunk = FAST_CHUNK if fast else GENERAL_CHUNK
 
     def config(self) -> dict:
         return {"scenario": self.scenario.to_dict(), "vary": [v.__dict__ for v in self.varies],
@@ -671,5 +683,6 @@ def _worst_runs_figure(out, df, metric):
     return "figures/worst_runs.png"
 
 
-__all__ = ["FAILURE", "Study", "Vary", "load_study", "parse_vary", "regenerate", "report",
+__all__ = ["FAILURE", "FAST_CHUNK", "GENERAL_CHUNK", "Study", "Vary", "load_study",
+           "parse_vary", "regenerate", "report",
            "run_study", "samples"]
