@@ -66,10 +66,21 @@ def plan(scenario, t, window):
         j1 = i1 - 1
     starts = i0 + np.searchsorted(t[i0:j1], tk - 1e-9, side="left")
     ends = np.append(starts[1:], j1)
+    # what tracking_metrics takes from the reference alone, per channel: its range, the
+    # size of the overshoot's tolerance, its first and last value, whether it is monotone
+    facts = np.zeros((4, 6))
+    for ch in range(4):
+        r = refs[i0:i1, 4 * ch]
+        steps = np.diff(r)
+        rabs = float(np.abs(r).max())
+        tiny = 1e-9 * (1.0 + rabs)
+        monotone = bool(np.all(steps >= -tiny) or np.all(steps <= tiny))
+        facts[ch] = (float(r.max() - r.min()), rabs, float(r[0]), float(r[-1]),
+                     1.0 if monotone else 0.0, 0.0)
     return (i0, i1, j1, float(tw[-1] - tw[0]), step, fs, nper, nper - nper // 2,
             np.cos(ang), -np.sin(ang), weight, win, float(np.sum(win * win)),
             float(f[1] - f[0]) if f.size > 1 else math.nan, refs[:, :16].copy(),
-            tk.astype(np.float64), starts.astype(np.int64), ends.astype(np.int64))
+            tk.astype(np.float64), starts.astype(np.int64), ends.astype(np.int64), facts)
 
 
 def _reference_table(scenario):
@@ -90,16 +101,16 @@ def batch_metrics(W, rec, info, n_runs, t, p):
     finish are NaN. ``p``: `plan`."""
     out = np.full((n_runs, len(NAMES)), np.nan)
     (i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2, df, refs,
-     tk, starts, ends) = p
+     tk, starts, ends, facts) = p
     floors = np.array([SETTLING_FLOOR[c] for c in CHANNELS])
     _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
-           weight, win, wsum2, df, refs, tk, starts, ends, floors, out)
+           weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out)
     return out
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
-           weight, win, wsum2, df, refs, tk, starts, ends, floors, out):
+           weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out):
     nblk = rec.shape[0]
     for blk in numba.prange(nblk):
         hf = np.zeros((4, L))
@@ -108,19 +119,24 @@ def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t
             r = blk * L + b
             if r >= n_runs or info[r, 0] != 0.0:
                 continue
-            _run(W[blk], rec[blk], b, t, i0, i1, j1, span, step, fs, nper, wsum2, df, refs,
-                 tk, starts, ends, floors, hf, out[r])
+            _run(W[blk], rec[blk], b, t, i0, i1, span, step, fs, nper, wsum2, df, refs,
+                 tk, starts, ends, facts, floors, hf, out[r])
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=True)
 def _hf_power(rb, i0, i1, nper, hop, cos_t, sin_t, weight, win, hf):
     """Sum over the Welch segments of each lane's weighted |X_k|^2 above the cutoff, per
-    channel: each bin a dot product of the detrended, windowed segment with the bin's
-    cosines and sines (contiguous, so vectorised as reductions; fastmath lets LLVM
+    channel: each bin from dot products of the detrended, windowed segment with the bin's
+    cosines and sines, folded (x_n and x_(N-n) share cos and, with opposite signs, sin:
+    half the products); contiguous, so vectorised as reductions (fastmath lets LLVM
     reorder their sums)."""
     nseg = (i1 - i0 - nper) // hop + 1
     nk = cos_t.shape[0]
+    nh = (nper - 1) // 2  # pairs (n, N - n), n = 1 .. nh
+    even = nper % 2 == 0
     x = np.empty(nper)
+    a = np.empty(nh)
+    d = np.empty(nh)
     for ch in range(4):
         for b in range(L):
             u = rb[(lanes.REC_U + ch) * L + b]
@@ -133,53 +149,64 @@ def _hf_power(rb, i0, i1, nper, hop, cos_t, sin_t, weight, win, hf):
                 mean /= nper
                 for n in range(nper):
                     x[n] = (u[s0 + n] - mean) * win[n]
+                for n in range(nh):
+                    a[n] = x[n + 1] + x[nper - 1 - n]
+                    d[n] = x[n + 1] - x[nper - 1 - n]
                 for k in range(nk):
-                    re = 0.0
+                    re = x[0]
+                    if even:
+                        re += x[nper // 2] * cos_t[k, nper // 2]
                     im = 0.0
-                    for n in range(nper):
-                        re += x[n] * cos_t[k, n]
-                        im += x[n] * sin_t[k, n]
+                    for n in range(nh):
+                        re += a[n] * cos_t[k, n + 1]
+                        im += d[n] * sin_t[k, n + 1]
                     acc += weight[k] * (re * re + im * im)
             hf[ch, b] = acc
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(w, rb, b, t, i0, i1, j1, span, step, fs, nper, wsum2, df, refs, tk, starts, ends,
-         floors, hf, row):
+def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts, ends,
+         facts, floors, hf, row):
+    """The metrics of lane b, one pass over the window per channel for everything but the
+    sign changes (whose tolerance needs the window's largest rate first) and one per
+    reaching segment."""
     n = i1 - i0
     t0 = t[i0]
     nseg = (n - nper) // (nper - nper // 2) + 1
     for ch in range(4):
-        oy = (lanes.REC_Y + ch) * L + b
-        ou = (lanes.REC_U + ch) * L + b
-        od = (lanes.REC_UDOT + ch) * L + b
-        os_ = (lanes.REC_SIGMA + ch) * L + b
+        y_ = rb[(lanes.REC_Y + ch) * L + b]
+        u_ = rb[(lanes.REC_U + ch) * L + b]
+        d_ = rb[(lanes.REC_UDOT + ch) * L + b]
+        s_ = rb[(lanes.REC_SIGMA + ch) * L + b]
         base = ch * _NM
-        # tracking metrics (metrics.tracking_metrics)
-        ise = 0.0
-        iae = 0.0
-        itae = 0.0
-        energy = 0.0
-        tv = 0.0
-        rate_tv = 0.0
-        max_ae = 0.0
-        rmin = math.inf
-        rmax = -math.inf
-        rabs = 0.0
-        up = 0.0
-        dp = 0.0
-        ep = 0.0
-        aep = 0.0
+        rrange, rabs, r_first, r_last, monotone = (facts[ch, 0], facts[ch, 1], facts[ch, 2],
+                                                   facts[ch, 3], facts[ch, 4] != 0.0)
+        dr = r_last - r_first
+        e0 = y_[i0] - refs[i0, 4 * ch]
+        ae0 = abs(e0)
+        band = max(0.02 * max(rrange, ae0), floors[ch])
+        # which overshoot tracking_metrics takes: of the reference's change, of the initial
+        # error, or none
+        case = 0 if not monotone else (1 if abs(dr) > 1e-6 * (1.0 + rabs) else
+                                       (2 if ae0 > band else 0))
+        sg = (1.0 if dr > 0 else -1.0) if case == 1 else (
+            1.0 if e0 > 0 else (-1.0 if e0 < 0 else 0.0))
+        peak = -math.inf
+        ise = iae = itae = energy = tv = rate_tv = max_ae = 0.0
         umax = -math.inf
         umin = math.inf
         uabs = 0.0
-        usum = 0.0
+        dsum = dsq = 0.0  # sums of u - u(t0), for the variance
+        mag_max = 0.0
+        last_out = -1
+        ep = aep = up = dp = 0.0
+        u_first = u_[i0]
         for i in range(i0, i1):
-            rr = refs[i, 4 * ch]
-            e = rb[oy, i] - rr
+            yy = y_[i]
+            e = yy - refs[i, 4 * ch]
             ae = abs(e)
-            u = rb[ou, i]
-            ud = rb[od, i]
+            u = u_[i]
+            ud = d_[i]
             if i > i0:
                 h = t[i] - t[i - 1]
                 ise += 0.5 * (e * e + ep * ep) * h
@@ -188,61 +215,38 @@ def _run(w, rb, b, t, i0, i1, j1, span, step, fs, nper, wsum2, df, refs, tk, sta
                 energy += 0.5 * (u * u + up * up) * h
                 tv += abs(u - up)
                 rate_tv += abs(ud - dp)
+                mag_max = max(mag_max, abs((u - up) / step))
             ep = e
             aep = ae
             up = u
             dp = ud
             max_ae = max(max_ae, ae)
-            rmin = min(rmin, rr)
-            rmax = max(rmax, rr)
-            rabs = max(rabs, abs(rr))
+            if ae > band:
+                last_out = i
+            if case == 1:
+                peak = max(peak, (yy - r_last) * sg)
+            elif case == 2:
+                peak = max(peak, -e * sg)
             umax = max(umax, u)
             umin = min(umin, u)
             uabs = max(uabs, abs(u))
-            usum += u
-        e0 = rb[oy, i0] - refs[i0, 4 * ch]
-        ae0 = abs(e0)
+            d = u - u_first
+            dsum += d
+            dsq += d * d
         row[base + 0] = math.sqrt(ise / span) if span > 0 else ae0
         row[base + 1] = iae
         row[base + 2] = ise
         row[base + 3] = itae
         row[base + 4] = max_ae
-        band = max(0.02 * max(rmax - rmin, ae0), floors[ch])
-        last_out = -1
-        for i in range(i0, i1):
-            if abs(rb[oy, i] - refs[i, 4 * ch]) > band:
-                last_out = i
         if last_out < 0:
             row[base + 5] = 0.0
         elif last_out == i1 - 1:
             row[base + 5] = math.nan
         else:
             row[base + 5] = t[last_out + 1] - t0
-        r_first = refs[i0, 4 * ch]
-        r_last = refs[i1 - 1, 4 * ch]
-        dr = r_last - r_first
-        tiny = 1e-9 * (1.0 + rabs)
-        up_ok = True
-        down_ok = True
-        for i in range(i0 + 1, i1):
-            d = refs[i, 4 * ch] - refs[i - 1, 4 * ch]
-            if d < -tiny:
-                up_ok = False
-            if d > tiny:
-                down_ok = False
-        if not (up_ok or down_ok):
-            row[base + 6] = math.nan
-        elif abs(dr) > 1e-6 * (1.0 + rabs):
-            sg = 1.0 if dr > 0 else -1.0
-            peak = -math.inf
-            for i in range(i0, i1):
-                peak = max(peak, (rb[oy, i] - r_last) * sg)
+        if case == 1:
             row[base + 6] = max(0.0, peak / abs(dr) * 100)
-        elif ae0 > band:
-            sg = 1.0 if e0 > 0 else (-1.0 if e0 < 0 else 0.0)
-            peak = -math.inf
-            for i in range(i0, i1):
-                peak = max(peak, -(rb[oy, i] - refs[i, 4 * ch]) * sg)
+        elif case == 2:
             row[base + 6] = max(0.0, peak / ae0 * 100)
         else:
             row[base + 6] = math.nan
@@ -255,73 +259,75 @@ def _run(w, rb, b, t, i0, i1, j1, span, step, fs, nper, wsum2, df, refs, tk, sta
             row[base + 11] = math.nan
         else:
             power = hf[ch, b] / nseg / (fs * wsum2) * df
-            mean = usum / n
-            var = 0.0
-            for i in range(i0, i1):
-                d = rb[ou, i] - mean
-                var += d * d
-            var /= n
+            mean_d = dsum / n
+            var = max(dsq / n - mean_d * mean_d, 0.0)
             row[base + 10] = power
             constant = (umax - umin) <= _ROUNDING * uabs
             row[base + 11] = min(1.0, power / var) if var > 0.0 and not constant else math.nan
         # udot_sign_changes_per_s of the forward difference (metrics.channel_metrics)
-        abs_tol = _ROUNDING * uabs / step
-        mag_max = 0.0
-        for i in range(i0, i1 - 1):
-            mag_max = max(mag_max, abs((rb[ou, i + 1] - rb[ou, i]) / step))
-        tol = max(SIGN_REL_TOL * mag_max, abs_tol)
+        tol = max(SIGN_REL_TOL * mag_max, _ROUNDING * uabs / step)
         changes = 0
         prev = 0.0
         for i in range(i0, i1 - 1):
-            rate = (rb[ou, i + 1] - rb[ou, i]) / step
+            rate = (u_[i + 1] - u_[i]) / step
             if abs(rate) > tol:
-                sg = 1.0 if rate > 0 else -1.0
-                if prev != 0.0 and sg != prev:
+                sr = 1.0 if rate > 0 else -1.0
+                if prev != 0.0 and sr != prev:
                     changes += 1
-                prev = sg
+                prev = sr
         row[base + 12] = changes / (t[i1 - 2] - t0)
-        # reaching_time: the worst over the transients (metrics.reaching_times)
-        if tk.size == 0:
-            row[base + 13] = math.nan
-        else:
-            worst = -math.inf
-            for k in range(tk.size):
-                a, z = starts[k], ends[k]
-                if z <= a:
-                    worst = math.nan
-                    break
-                peak = 0.0
-                for i in range(a, z):
-                    peak = max(peak, abs(rb[os_, i]))
-                half = max(REACHING_REL_BAND * peak, REACHING_FLOOR)
-                last = -1
-                for i in range(a, z):
-                    if abs(rb[os_, i]) > half:
-                        last = i
-                if last < 0:
-                    v = max(0.0, t[a] - tk[k])
-                elif last < z - 1:
-                    v = t[last + 1] - tk[k]
-                else:
-                    worst = math.nan
-                    break
-                worst = max(worst, v)
-            row[base + 13] = worst
+        row[base + 13] = _worst_reaching(s_, t, tk, starts, ends)
     # vehicle: rotor thrusts of the applied inputs (plant.thrusts_of with the plant's mixer)
     inv_c = w[(lanes.R_P + lanes.Q_INV_C) * L + b]
     inv_arm = w[(lanes.R_P + lanes.Q_INV_ARM) * L + b]
+    u0_ = rb[lanes.REC_U * L + b]
+    u1_ = rb[(lanes.REC_U + 1) * L + b]
+    u2_ = rb[(lanes.REC_U + 2) * L + b]
+    u3_ = rb[(lanes.REC_U + 3) * L + b]
     fmax = -math.inf
     fmin = math.inf
     for i in range(i0, i1):
-        u0 = rb[lanes.REC_U * L + b, i]
-        u1 = rb[(lanes.REC_U + 1) * L + b, i]
-        u2 = rb[(lanes.REC_U + 2) * L + b, i]
-        u3 = rb[(lanes.REC_U + 3) * L + b, i]
-        a = 0.5 * (u3 + u2 * inv_c)
-        bb = 0.5 * (u3 - u2 * inv_c)
-        for f in (0.5 * (a - u0 * inv_arm), 0.5 * (bb + u1 * inv_arm),
-                  0.5 * (a + u0 * inv_arm), 0.5 * (bb - u1 * inv_arm)):
-            fmax = max(fmax, f)
-            fmin = min(fmin, f)
+        a = 0.5 * (u3_[i] + u2_[i] * inv_c)
+        bb = 0.5 * (u3_[i] - u2_[i] * inv_c)
+        f1 = 0.5 * (a - u0_[i] * inv_arm)
+        f2 = 0.5 * (bb + u1_[i] * inv_arm)
+        f3 = 0.5 * (a + u0_[i] * inv_arm)
+        f4 = 0.5 * (bb - u1_[i] * inv_arm)
+        fmax = max(fmax, max(max(f1, f2), max(f3, f4)))
+        fmin = min(fmin, min(min(f1, f2), min(f3, f4)))
     row[4 * _NM] = fmax
     row[4 * _NM + 1] = fmin
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _worst_reaching(sig, t, tk, starts, ends):
+    """max of metrics.reaching_times over the transients (NaN if any is NaN or none):
+    each segment in one pass. The band max(rel * peak, floor) only grows with the running
+    peak, and a new peak above the floor lies outside its own band and after every earlier
+    sample, so the last sample outside the final band is the last one outside the running
+    band at its time."""
+    if tk.size == 0:
+        return math.nan
+    worst = -math.inf
+    for k in range(tk.size):
+        a, z = starts[k], ends[k]
+        if z <= a:
+            return math.nan
+        peak = 0.0
+        half = REACHING_FLOOR
+        last = -1
+        for i in range(a, z):
+            m = abs(sig[i])
+            if m > peak:
+                peak = m
+                half = max(REACHING_REL_BAND * peak, REACHING_FLOOR)
+            if m > half:
+                last = i
+        if last < 0:
+            v = max(0.0, t[a] - tk[k])
+        elif last < z - 1:
+            v = t[last + 1] - tk[k]
+        else:
+            return math.nan
+        worst = max(worst, v)
+    return worst
