@@ -8,13 +8,14 @@ of `quadsmc.metrics` (the same window, the same transient instants, the same Wel
 estimate: detrended Hann segments overlapping by half, one-sided density), evaluated in a
 different order of summation, so the values agree with ``flat_metrics`` of the same
 samples to rounding (tests/test_fastmetrics.py: 1e-9 relative). The Welch power above the
-cutoff is a direct DFT of the bins above it, vectorised across the block's runs.
+cutoff is a direct DFT of the bins above it (folded: x_n and x_(N-n) share a cosine).
 """
 
 from __future__ import annotations
 
 import math
 from types import SimpleNamespace
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -24,7 +25,7 @@ from .metrics import (_ROUNDING, HF_CUTOFF_HZ, METRICS, REACHING_FLOOR, REACHING
                       SETTLING_FLOOR, SIGN_REL_TOL, VEHICLE_METRICS, WELCH_SEGMENT_S,
                       _all_instants, _uniform_step, transient_instants, window_mask)
 from .plant import CHANNELS
-from .references import N_REF, reference
+from .references import N_REF, pack_reference, reference
 
 #: Column names of `batch_metrics`' rows, in `quadsmc.metrics.flat_metrics`' order.
 NAMES = tuple(f"{c}.{k}" for c in CHANNELS for k in METRICS) + tuple(
@@ -34,11 +35,35 @@ _NRL = lanes.N_REC * lanes.L  # values per sample of a block's record
 L = lanes.L
 
 
+class Plan(NamedTuple):
+    """`plan`'s answer: what every run of a batch shares (indices, s, Hz, tables)."""
+
+    i0: int              # first sample of the window
+    i1: int              # one past its last
+    j1: int              # one past the reaching segments' last sample
+    span: float          # window length, s
+    step: float          # sampling period, s
+    fs: float            # sampling frequency, Hz
+    nper: int            # samples per Welch segment
+    hop: int             # samples between segment starts
+    cos_t: np.ndarray    # cos(2 pi k n / nper) of the bins above the cutoff
+    sin_t: np.ndarray    # -sin(...)
+    weight: np.ndarray   # one-sided weight of each bin (2, or 1 at Nyquist)
+    win: np.ndarray      # periodic Hann window
+    wsum2: float         # sum of its squares
+    df: float            # bin width, Hz
+    refs: np.ndarray     # reference at the samples (n_save, 16)
+    tk: np.ndarray       # transient instants, s
+    starts: np.ndarray   # first sample of each reaching segment
+    ends: np.ndarray     # one past its last
+    facts: np.ndarray    # per channel: reference range, max |r|, r first, r last, monotone
+
+
 def plan(scenario, t, window):
     """What `batch_metrics` needs besides the record, shared by every run of a batch with
     the scenario's reference and transient instants: sample range, reference at the
-    samples, Welch set-up, reaching segments. ``t``: the sample times (s); ``window``:
-    (t0, t1) s or None (the run)."""
+    samples, Welch set-up, reaching segments (`Plan`). ``t``: the sample times (s);
+    ``window``: (t0, t1) s or None (the run)."""
     window = window or (float(t[0]), float(t[-1]))
     m = window_mask(t, window)
     idx = np.flatnonzero(m)
@@ -55,7 +80,7 @@ def plan(scenario, t, window):
     ang = 2.0 * np.pi * ((ks[:, None] * n[None, :]) % nper) / nper
     weight = np.where((ks >= 1) & (ks < (nper + 1) // 2), 2.0, 1.0)
     win = 0.5 - 0.5 * np.cos(2.0 * np.pi * n / nper)
-    rtab = _reference_table(scenario)
+    rtab = pack_reference(scenario.reference)
     refs = np.zeros((t.size, N_REF))
     _references(t, rtab, refs)
     # reaching segments, exactly as metrics._reaching_setup and reaching_times cut them
@@ -68,7 +93,7 @@ def plan(scenario, t, window):
     ends = np.append(starts[1:], j1)
     # what tracking_metrics takes from the reference alone, per channel: its range, the
     # size of the overshoot's tolerance, its first and last value, whether it is monotone
-    facts = np.zeros((4, 6))
+    facts = np.zeros((4, 5))
     for ch in range(4):
         r = refs[i0:i1, 4 * ch]
         steps = np.diff(r)
@@ -76,17 +101,11 @@ def plan(scenario, t, window):
         tiny = 1e-9 * (1.0 + rabs)
         monotone = bool(np.all(steps >= -tiny) or np.all(steps <= tiny))
         facts[ch] = (float(r.max() - r.min()), rabs, float(r[0]), float(r[-1]),
-                     1.0 if monotone else 0.0, 0.0)
-    return (i0, i1, j1, float(tw[-1] - tw[0]), step, fs, nper, nper - nper // 2,
+                     1.0 if monotone else 0.0)
+    return Plan(i0, i1, j1, float(tw[-1] - tw[0]), step, fs, nper, nper - nper // 2,
             np.cos(ang), -np.sin(ang), weight, win, float(np.sum(win * win)),
             float(f[1] - f[0]) if f.size > 1 else math.nan, refs[:, :16].copy(),
             tk.astype(np.float64), starts.astype(np.int64), ends.astype(np.int64), facts)
-
-
-def _reference_table(scenario):
-    from .references import pack_reference
-
-    return pack_reference(scenario.reference)
 
 
 @numba.njit(cache=True)
