@@ -350,7 +350,8 @@ def test_monte_carlo_fast_path_rows_with_diverged_runs(monkeypatch):
     fast = _study(varies, runs=24, chunk=24)
     assert mcfast.plan_for(fast, "asotbsmc") is not None
     cols = montecarlo.chunk_rows(fast, "asotbsmc", 0)
-    assert isinstance(cols, dict)  # the fast path's columns
+    assert isinstance(cols, dict)  # the fast path's columns (lists, metric pyarrow arrays)
+    cols = {k: (v.to_pylist() if hasattr(v, "to_pylist") else v) for k, v in cols.items()}
     monkeypatch.setattr(mcfast, "_make_plan", lambda study, controller: None)
     general = _study(varies, runs=24, chunk=24)
     rows = montecarlo.chunk_rows(general, "asotbsmc", 0)
@@ -473,3 +474,33 @@ def test_a_sampled_controller_gain_reaches_the_runs(tmp_path):
     assert again.controller.beta[3] == df.loc[df["run"] == 5, "vary.controller.beta.3"].item()
     # the gain acts: the altitude error differs between the runs
     assert np.unique(df["altitude.rmse"].round(12)).size > 8
+
+
+def test_fields_the_fast_path_must_not_serve(tmp_path):
+    """A solver field moves one packed number by its value too (``solver.t_start``) but
+    changes what is integrated: no plan. Draws outside a field's range make the chunk take
+    the general path, which raises the scenario's error, as it did before the fast path."""
+    from quadsmc._schema import ConfigError
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
+    study = Study(s, (parse_vary("solver.t_start=0.0..0.5"),), runs=16,
+                  controllers=("asotbsmc",), seed=0, chunk=16)
+    assert mcfast._make_plan(study, "asotbsmc") is None
+    wide = Study(s, (parse_vary("controller.beta.3=N(20,30)"),), runs=32,
+                 controllers=("asotbsmc",), seed=0, chunk=32)
+    assert mcfast.plan_for(wide, "asotbsmc") is not None
+    with pytest.raises(ConfigError, match="beta"):
+        run_study(wide, tmp_path / "wide", progress=False)
+
+
+def test_a_chunk_whose_runs_all_failed_keeps_float_metric_columns(tmp_path):
+    """Fast-path chunks store the metrics of failed runs as float64 nulls, so a study
+    whose first chunks all diverge still loads with float metric columns."""
+    s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
+    study = Study(s, (parse_vary("disturbance.0.amplitude=3000..5000"),), runs=32,
+                  controllers=("asotbsmc",), seed=0, chunk=16)
+    assert mcfast.plan_for(study, "asotbsmc") is not None
+    run_study(study, tmp_path, progress=False)
+    df = load_study(tmp_path)
+    assert (df["status"] != "ok").all()
+    assert df["roll.rmse"].dtype == np.float64 and df["roll.rmse"].isna().all()

@@ -231,9 +231,13 @@ def _dispatch(args, argv) -> int:
         scenario = sc.load_scenario(args.scenario, args.set)
         if args.seed < 0:
             raise ValueError(f"--seed = {args.seed} must be >= 0")
+        chunk = args.chunk
+        stored = Path(args.out) / "study.json"
+        if chunk is None and stored.exists():  # resuming: the chunking the study began with
+            chunk = json.loads(stored.read_text()).get("config", {}).get("chunk")
         study = Study(scenario, tuple(parse_vary(v) for v in args.vary), args.runs,
                       parse_controllers(args.controllers or "asotbsmc"), args.seed,
-                      args.chunk, _window(args.window))
+                      chunk, _window(args.window))
         client = None
         if args.scheduler or args.local_cluster:
             from distributed import Client, LocalCluster

@@ -132,6 +132,13 @@ def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t
            weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out):
     nblk = rec.shape[0]
     for blk in numba.prange(nblk):
+        done = 0
+        for b in range(L):
+            r = blk * L + b
+            if r < n_runs and info[r, 0] == 0.0:
+                done += 1
+        if done == 0:
+            continue  # every run of the block failed: its record was not all written
         hf = np.zeros((4, L))
         _hf_power(rec[blk], i0, i1, nper, hop, cos_t, sin_t, weight, win, hf)
         for b in range(L):

@@ -606,10 +606,11 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             # reciprocals (the design model's inertias) are per-lane data
             rg = 1.0 / (nden * gn3)
             inv_norm = rg * gn3
-            du0 = (fd0 + br0 - kh0 * s0 - W[c + G_USE_UN * L] * bsum * sig0 * inv_norm) * W[c + G_IX * L]
-            du1 = (fd1 + br1 - kh1 * s1 - W[c + G_USE_UN * L] * bsum * sig1 * inv_norm) * W[c + G_IY * L]
-            du2 = (fd2 + br2 - kh2 * s2 - W[c + G_USE_UN * L] * bsum * sig2 * inv_norm) * W[c + G_IZ * L]
-            du3 = (fd3 + br3 - kh3 * s3 - W[c + G_USE_UN * L] * bsum * sig3 * inv_norm) * (rg * nden)
+            un = W[c + G_USE_UN * L] * bsum * inv_norm
+            du0 = (fd0 + br0 - kh0 * s0 - un * sig0) * W[c + G_IX * L]
+            du1 = (fd1 + br1 - kh1 * s1 - un * sig1) * W[c + G_IY * L]
+            du2 = (fd2 + br2 - kh2 * s2 - un * sig2) * W[c + G_IZ * L]
+            du3 = (fd3 + br3 - kh3 * s3 - un * sig3) * (rg * nden)
             dk0 = _adapt(W, b, 0, kh0, abs(sig0), LAW, ADAPT)
             dk1 = _adapt(W, b, 1, kh1, abs(sig1), LAW, ADAPT)
             dk2 = _adapt(W, b, 2, kh2, abs(sig2), LAW, ADAPT)
@@ -737,8 +738,8 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         over the cores; saves every ``save_every``-th state and reports each run's
         (status, failing state index, failing time, steps taken) in ``info`` as
         `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, N_REC * LANES, n_save), or
-        `no_record` to save states: record the signals of `_record` at the samples instead (``saved`` then gets
-        the initial states only).
+        `no_record` to save states: record the signals of `_record` at the samples
+        instead (``saved`` then gets the initial states only).
 
         When every run has the same reference and disturbance tables but for the
         amplitudes, the time inputs of ``CHUNK`` steps are evaluated once for the batch
@@ -771,7 +772,8 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             for blk in numba.prange(nblk):
                 _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n0, n1,
                         n_steps, save_every, saved, info, tmp[blk], tb, damp, dofs,
-                        rec[blk] if rec.shape[0] == nblk else rec[0], buf[blk])
+                        rec[blk] if rec.shape[0] == nblk else rec[0],
+                        buf[blk] if rec.shape[0] == nblk else buf[0])
 
     # The callees are globals of these two functions, not closure variables: numba keys its
     # cache on a function's closure variables, and a dispatcher pickles differently in

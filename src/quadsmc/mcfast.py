@@ -17,13 +17,15 @@ of ``engine.pack(study.run_scenario(...))``, if the lane kernel can run them (AS
 the ideal plant, `quadsmc.lanes.option_key`) and if every run keeps the scenario's
 reference and the times of its disturbances (so one metrics plan serves all); otherwise
 `plan_for` returns None and the chunk takes the general path. Both paths give the same
-rows up to rounding (1e-12 relative, tests/test_montecarlo.py); a study always takes the
+rows up to rounding (1e-9 relative asserted, tests/test_fastmetrics.py); a study always takes the
 same path, so a resumed study equals an uninterrupted one exactly.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import re
+import threading
 import weakref
 
 import numpy as np
@@ -31,9 +33,15 @@ import numpy as np
 from . import engine, fastmetrics, lanes
 from .controllers import asotbsmc as A
 from .plant import P_INV_ARM, P_INV_C, P_INV_K
+from ._schema import ConfigError
 from .results import failure_message
 
 _PLANS = {}
+_LOCK = threading.Lock()
+#: Fields a setter may serve: what the packed arrays of a run hold and the fast path reads
+#: per run (a solver or report field, say, moves a packed number too but changes what the
+#: kernel integrates or what the metrics are of).
+_FAST_FIELDS = re.compile(r"(plant|initial|controller)\.[\w.]+|disturbance\.\d+\.amplitude")
 _ARRAYS = ("y0", "pp", "cp", "dtab")
 _AMPLITUDE = 4  # column of a disturbance table row (disturbances.pack_disturbances)
 
@@ -47,18 +55,19 @@ class FastPlan:
     option_key: tuple  # lanes.option_key of the nominal run
     labels: tuple
     t: np.ndarray      # sample times, s
-    metrics: tuple     # fastmetrics.plan
+    metrics: object    # fastmetrics.Plan
     n_plant: int       # leading entries of pp that are the plant's
-    ttab: object = None  # lanes.time_table of the horizon, once a chunk needed it
+    ttab: np.ndarray   # lanes.time_table of the horizon (the runs differ in amplitudes only)
 
 
 def plan_for(study, controller):
     """The `FastPlan` of ``controller``'s runs in ``study``, or None (general path)."""
     key = (id(study), controller)
-    if key not in _PLANS:
-        _PLANS[key] = _make_plan(study, controller)
-        weakref.finalize(study, _PLANS.pop, key, None)  # the id may be reused later
-    return _PLANS[key]
+    with _LOCK:  # Dask may run several chunks of one study in threads of one worker
+        if key not in _PLANS:
+            _PLANS[key] = _make_plan(study, controller)
+            weakref.finalize(study, _PLANS.pop, key, None)  # the id may be reused later
+        return _PLANS[key]
 
 
 def _make_plan(study, controller):
@@ -90,12 +99,16 @@ def _make_plan(study, controller):
     except ValueError:
         return None
     fp = FastPlan(base, tuple(setters), okey, base.labels, t, mplan,
-                  nominal.plant.pack().size)
+                  nominal.plant.pack().size,
+                  lanes.time_table(base.rtab, base.dtab, float(solver.t_start),
+                                   float(solver.dt), solver.n_steps))
     for i in range(min(3, study.runs)):  # the setters must rebuild engine.pack exactly
         vals = _values(study, [i])
         arrays = _arrays(study, fp, vals)
-        ref = engine.pack(study.run_scenario(controller, i)[0])
-        if not (all(np.array_equal(arrays[a][0], getattr(ref, a)) for a in _ARRAYS)
+        run = study.run_scenario(controller, i)[0]
+        ref = engine.pack(run)
+        if not (run.solver == nominal.solver and run.report == nominal.report
+                and all(np.array_equal(arrays[a][0], getattr(ref, a)) for a in _ARRAYS)
                 and np.array_equal(ref.rtab, base.rtab)
                 and np.array_equal(ref.limits, base.limits)):
             return None
@@ -104,13 +117,18 @@ def _make_plan(study, controller):
 
 def _setter(study, controller, base, vary):
     f = vary.field
+    if not _FAST_FIELDS.fullmatch(f):
+        return None
     if f.startswith("plant.") and f.count(".") == 1:
         return ("plant", f.split(".", 1)[1])
     # Probe with two drawn values: the field must move one packed number, to the value.
     draws = [vary.draw(np.random.default_rng(seed), study.nominals[f]) for seed in (1, 2)]
     hit = None
     for value in draws:
-        p = engine.pack(study.scenario_with(controller, {f: value}))
+        try:
+            p = engine.pack(study.scenario_with(controller, {f: value}))
+        except ConfigError:
+            return None  # a probe the field's range refuses: let the general path decide
         if not np.array_equal(p.rtab, base.rtab):
             return None
         moved = [(a, np.flatnonzero(getattr(p, a).ravel() != getattr(base, a).ravel()))
@@ -154,10 +172,18 @@ def _arrays(study, fp, vals):
 
 
 def chunk_columns(study, controller, idx, fp):
-    """Columns (name -> list) of the runs ``idx`` of ``controller``: what
-    `quadsmc.montecarlo.chunk_rows` returns, for the Parquet file."""
+    """Columns (name -> list or pyarrow array) of the runs ``idx`` of ``controller``: what
+    `quadsmc.montecarlo.chunk_rows` returns, for the Parquet file; None when a drawn value
+    is outside its field's range (the general path then raises the scenario's error)."""
     solver = study.base.solver
     vals = _values(study, idx)
+    for v in study.varies:  # the schema's ranges, at the chunk's extremes (they are intervals)
+        col = [row[v.field] for row in vals]
+        for x in (min(col), max(col)):
+            try:
+                study.scenario_with(controller, {v.field: x})
+            except ConfigError:
+                return None  # the general path reports it, at the run that has it
     arr = _arrays(study, fp, vals)
     n = len(idx)
     same = bool(np.all([np.all(arr["cp"][:, A.C_MODEL + k] == arr["pp"][:, k])
@@ -172,9 +198,6 @@ def chunk_columns(study, controller, idx, fp):
     dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
     rec = np.empty((W.shape[0], lanes.N_REC * lanes.L, fp.t.size))
     info = np.zeros((n, 4))
-    if dshared and fp.ttab is None:  # the same for every chunk: computed once
-        fp.ttab = lanes.time_table(fp.base.rtab, dtab[0], float(solver.t_start),
-                                   float(solver.dt), solver.n_steps)
     fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
        study.save_every, np.zeros((n, 1, lanes.NY)), info, rec,
        fp.ttab if dshared else lanes.no_table())
@@ -185,7 +208,9 @@ def chunk_columns(study, controller, idx, fp):
             "message": list(message)}
     for v in study.varies:
         cols[f"vary.{v.field}"] = [row[v.field] for row in vals]
+    import pyarrow as pa
+
     failed = np.array([s != "ok" for s in status])
-    for j, name in enumerate(fastmetrics.NAMES):
-        cols[name] = [None if bad else x for bad, x in zip(failed, metrics[:, j].tolist())]
+    for j, name in enumerate(fastmetrics.NAMES):  # float64 even when every run failed
+        cols[name] = pa.array(metrics[:, j], type=pa.float64(), mask=failed)
     return cols

@@ -11,8 +11,10 @@ their samples, status and metrics written to one Parquet file per chunk and cont
 each atomically, so a killed study resumes where it stopped and never duplicates or loses a
 run; the study's configuration is stored beside them and a rerun with another
 configuration is refused. Sampled plant fields leave the controllers' design model at the
-scenario's nominal plant (robustness to model error). Metrics use the saved samples at ``save_every`` (default every
-10th step, 100 Hz at the paper's step), so chattering metrics differ from a full-rate run.
+scenario's nominal plant (robustness to model error). Metrics use the saved samples at
+``save_every`` (default every 10th step, 100 Hz at the paper's step), so chattering
+metrics differ from a full-rate run. No trajectory is kept: the proposed controller on the
+ideal plant takes the fast path (`quadsmc.mcfast`), the rest one chunk at a time.
 """
 
 from __future__ import annotations
@@ -330,7 +332,9 @@ def chunk_rows(study: Study, controller: str, k: int):
     idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
     fast = plan_for(study, controller)
     if fast is not None:  # sampled straight into the packed arrays, metrics compiled
-        return chunk_columns(study, controller, list(idx), fast)
+        cols = chunk_columns(study, controller, list(idx), fast)
+        if cols is not None:
+            return cols
     pairs = [study.run_scenario(controller, i) for i in idx]
     results = simulate_batch([s for s, _ in pairs])
     rows = []
