@@ -763,7 +763,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         full = shared and ttab.shape[0] == n_steps
         tab = ttab if full else np.zeros((CHUNK if shared else 0, 3, 16 + nd))
         buf = np.zeros((nblk if rec.shape[0] == nblk else 1, REC_BUF, N_REC * L))
-        step = CHUNK if shared else n_steps
+        # one parallel region per table chunk; one for the whole horizon when the caller
+        # gave the table (fewer barriers at which a block on a slower core holds the rest)
+        step = n_steps if full or not shared else CHUNK
         for n0 in range(0, n_steps, step):
             n1 = min(n0 + step, n_steps)
             if shared and not full:
