@@ -91,14 +91,18 @@ def _estrin10(x, c):
 
 
 @jit
+def _exp_reduced(y):
+    """(exp(r), k) with y = k ln2 + r, |r| <= ln2 / 2 (Cody-Waite): exp(y) = exp(r) 2^k."""
+    k = math.floor(y * _INV_LN2 + 0.5)
+    r = (y - k * _LN2_HI) - k * _LN2_LO
+    return 1.0 + (r + r * r * _estrin10(r, _EXP)), np.int64(k)
+
+
+@jit
 def vexp(y):
     """exp(y); 0 below -745, inf above 709.8."""
-    yc = min(max(y, -745.0), 709.78)
-    k = math.floor(yc * _INV_LN2 + 0.5)
-    r = (yc - k * _LN2_HI) - k * _LN2_LO
-    p = 1.0 + (r + r * r * _estrin10(r, _EXP))
+    p, ki = _exp_reduced(min(max(y, -745.0), 709.78))
     # 2^k in two halves so k down to -1074 (denormals) stays representable.
-    ki = np.int64(k)
     k1 = ki >> 1  # floor(k / 2) without a division's branches
     k2 = ki - k1
     s1 = np.int64((k1 + 1023) << 52).view(np.float64)

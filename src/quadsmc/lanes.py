@@ -42,11 +42,10 @@ import numpy as np
 from numba.extending import intrinsic
 
 from ._jit import FASTMATH, jit
-from ._vmath import (_EXP, _INV_LN2, _LN2_HI, _LN2_LO, _estrin10, vexp, vlog, vpow, vsin,
-                     vsincos)
+from ._vmath import _exp_reduced, vexp, vlog, vpow, vsin, vsincos
 from .controllers import asotbsmc as A
 from .controllers.base import sgn
-from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID, K_STEP
+from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID
 from .plant import (P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C, P_INV_IX, P_INV_IY,
                     P_INV_IZ, P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z)
 from .references import N_REF, reference
@@ -73,11 +72,8 @@ def _exp_mid(y):
     """`quadsmc._vmath.vexp` for |y| <= 708, where 2^k is one normal number (y is
     clamped there): the same values without the two-step scaling that denormal results
     need. (g - 1) log|s| stays within +-372 for g in [0.5, 1.5] and every finite s."""
-    yc = min(max(y, -708.0), 708.0)
-    k = math.floor(yc * _INV_LN2 + 0.5)
-    r = (yc - k * _LN2_HI) - k * _LN2_LO
-    p = 1.0 + (r + r * r * _estrin10(r, _EXP))
-    return p * np.int64((np.int64(k) + 1023) << 52).view(np.float64)
+    p, k = _exp_reduced(min(max(y, -708.0), 708.0))
+    return p * np.int64((k + 1023) << 52).view(np.float64)
 
 
 @intrinsic
@@ -162,10 +158,19 @@ def option_key(pack, held):
             mask |= 1 << ch
     # The design model's residual rotor speed equals the plant's when both have the same
     # mixer and rotors and the thrust is unbounded (then the plant gets u itself).
-    same = (all(cp[A.C_MODEL + k] == pp[k] for k in (P_INV_C, P_INV_ARM, P_INV_K))
-            and cp[A.C_TMIN] == -math.inf and cp[A.C_TMAX] == math.inf)
+    same = same_residual(pp[None], cp[None])
     return (src, int(cp[A.C_SING]), int(cp[A.C_NREG]), int(cp[A.C_ALAW]),
             int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask), bool(same))
+
+
+def same_residual(pp, cp):
+    """Whether the design model's residual rotor speed equals the plant's for every run of
+    stacked plant (runs, ...) and controller (runs, N_CPARAM) parameters: the same mixer
+    and rotors, and an unbounded thrust (then the plant gets u itself)."""
+    return bool(all(np.all(cp[:, A.C_MODEL + k] == pp[:, k])
+                    for k in (P_INV_C, P_INV_ARM, P_INV_K))
+                and np.all(cp[:, A.C_TMIN] == -math.inf)
+                and np.all(cp[:, A.C_TMAX] == math.inf))
 
 
 def batch_key(packs, held):
@@ -252,40 +257,37 @@ def _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp):
     if dshared:
         tab = dtab[r0]
         for row in range(tab.shape[0]):
-            t0 = tab[row, 2]
-            t1 = tab[row, 3]
-            if t <= t0 or t >= t1:
-                continue
-            ch = int(tab[row, 0])
-            kind = int(tab[row, 1])
-            o = (R_RS + ch) * L if kind == K_RATE_SINE else (R_DT + ch) * L
-            if kind == K_SINUSOID:
-                f = math.sin(tab[row, 5] * t + tab[row, 6])
+            f = _time_factor(tab[row], t)
+            if f != 0.0:  # (x 1.0 is exact: the scalar kernel's sums, term by term)
+                ch = int(tab[row, 0])
+                o = ((R_RS if int(tab[row, 1]) == K_RATE_SINE else R_DT) + ch) * L
                 for b in range(L):
                     W[o + b] += dtab[min(r0 + b, last), row, 4] * f
-            elif kind != K_PULSE or (t - t0) % tab[row, 7] < tab[row, 8]:
-                for b in range(L):
-                    W[o + b] += dtab[min(r0 + b, last), row, 4]
         return
     for b in range(L):
         tab = dtab[min(r0 + b, last)]
         for row in range(tab.shape[0]):
-            t0 = tab[row, 2]
-            t1 = tab[row, 3]
-            if t <= t0 or t >= t1:
-                continue
-            ch = int(tab[row, 0])
-            kind = int(tab[row, 1])
-            amp = tab[row, 4]
-            if kind == K_RATE_SINE:
-                W[(R_RS + ch) * L + b] += amp
-            elif kind == K_SINUSOID:
-                W[(R_DT + ch) * L + b] += amp * math.sin(tab[row, 5] * t + tab[row, 6])
-            elif kind == K_STEP:
-                W[(R_DT + ch) * L + b] += amp
-            elif kind == K_PULSE:
-                if (t - t0) % tab[row, 7] < tab[row, 8]:
-                    W[(R_DT + ch) * L + b] += amp
+            f = _time_factor(tab[row], t)
+            if f != 0.0:
+                ch = int(tab[row, 0])
+                o = ((R_RS if int(tab[row, 1]) == K_RATE_SINE else R_DT) + ch) * L
+                W[o + b] += tab[row, 4] * f
+
+
+@jit
+def _time_factor(term, t):
+    """What multiplies a disturbance term's amplitude at time t (one row of the table,
+    `quadsmc.disturbances.disturbance`): its sine for a sinusoid, 1 while a step, rate_sine
+    (whose sin(rate) the lane loop applies) or pulse is on, 0 outside its window."""
+    t0 = term[2]
+    if t <= t0 or t >= term[3]:
+        return 0.0
+    kind = int(term[1])
+    if kind == K_SINUSOID:
+        return math.sin(term[5] * t + term[6])
+    if kind == K_PULSE and not (t - t0) % term[7] < term[8]:
+        return 0.0
+    return 1.0
 
 
 # ---- the vector body's pieces (inlined by LLVM) -----------------------------------------
@@ -823,16 +825,7 @@ def _time_table(tab, rtab, dtab, t0, dt, n0, n1, tmp):
             for j in range(16):
                 row_out[j] = tmp[j]
             for row in range(dtab.shape[0]):
-                ta = dtab[row, 2]
-                tb = dtab[row, 3]
-                kind = int(dtab[row, 1])
-                f = 0.0
-                if tk > ta and tk < tb:
-                    if kind == K_SINUSOID:
-                        f = math.sin(dtab[row, 5] * tk + dtab[row, 6])
-                    elif kind != K_PULSE or (tk - ta) % dtab[row, 7] < dtab[row, 8]:
-                        f = 1.0
-                row_out[16 + row] = f
+                row_out[16 + row] = _time_factor(dtab[row], tk)
 
 
 @jit

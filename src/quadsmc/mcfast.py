@@ -31,8 +31,6 @@ import weakref
 import numpy as np
 
 from . import engine, fastmetrics, lanes
-from .controllers import asotbsmc as A
-from .plant import P_INV_ARM, P_INV_C, P_INV_K
 from ._schema import ConfigError
 from .results import failure_message
 
@@ -186,11 +184,7 @@ def chunk_columns(study, controller, idx, fp):
                 return None  # the general path reports it, at the run that has it
     arr = _arrays(study, fp, vals)
     n = len(idx)
-    same = bool(np.all([np.all(arr["cp"][:, A.C_MODEL + k] == arr["pp"][:, k])
-                        for k in (P_INV_C, P_INV_ARM, P_INV_K)])
-                and np.all(arr["cp"][:, A.C_TMIN] == -np.inf)
-                and np.all(arr["cp"][:, A.C_TMAX] == np.inf))
-    key = fp.option_key[:7] + (same, True)
+    key = fp.option_key[:7] + (lanes.same_residual(arr["pp"], arr["cp"]), True)
     fn = lanes.kernel_for(key)
     W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
     rtab = np.repeat(fp.base.rtab[None], n, axis=0)
