@@ -16,6 +16,7 @@ numba).
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -504,3 +505,30 @@ def test_a_chunk_whose_runs_all_failed_keeps_float_metric_columns(tmp_path):
     df = load_study(tmp_path)
     assert (df["status"] != "ok").all()
     assert df["roll.rmse"].dtype == np.float64 and df["roll.rmse"].isna().all()
+
+
+def test_a_chunk_does_not_see_the_record_of_the_chunk_before_it():
+    """The record array is reused by the chunks a thread runs (`FastPlan.record`): a chunk
+    run after others (one with runs that diverge, whose record stops early) gives exactly
+    the rows it gives with a fresh plan, and another thread gets its own array."""
+    varies = MC_VARY + (f"disturbance.0.amplitude=0..{DIVERGE_EARLY}",)
+    first = _study(varies, runs=48, chunk=16)
+    fp = mcfast.plan_for(first, "asotbsmc")
+    dirty = [montecarlo.chunk_rows(first, "asotbsmc", k) for k in (0, 2)]
+    assert any(s != "ok" for d in dirty for s in d["status"])  # a record that stopped early
+    assert any(s == "ok" for d in dirty for s in d["status"])
+    buf = fp.record(1)
+    after = montecarlo.chunk_rows(first, "asotbsmc", 1)
+    assert np.shares_memory(fp.record(1), buf)  # the same array served every chunk
+    fresh = montecarlo.chunk_rows(_study(varies, runs=48, chunk=16), "asotbsmc", 1)
+    assert after.keys() == fresh.keys()
+    for k in after:
+        x = after[k].to_pylist() if hasattr(after[k], "to_pylist") else after[k]
+        y = fresh[k].to_pylist() if hasattr(fresh[k], "to_pylist") else fresh[k]
+        assert x == y or np.array_equal(np.array(x, dtype=float), np.array(y, dtype=float),
+                                        equal_nan=True), k
+    other = []
+    t = threading.Thread(target=lambda: other.append(fp.record(1)))
+    t.start()
+    t.join()
+    assert not np.shares_memory(other[0], buf)

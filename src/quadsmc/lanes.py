@@ -76,21 +76,37 @@ def _exp_mid(y):
     return p * np.int64((k + 1023) << 52).view(np.float64)
 
 
-@intrinsic
-def _wide_vectors(typingctx):
-    """Ask LLVM for 512-bit vectors in the function that calls this (where the CPU has
-    them): the function attribute ``"prefer-vector-width"="512"``. LLVM's x86 default is
-    256 bits even on AVX-512 CPUs; numba offers no per-function switch, and its
-    process-wide one (``NUMBA_CPU_FEATURES``) would change every compiled function and the
-    cache key. Without AVX-512 the attribute changes nothing."""
-    def codegen(context, builder, sig, args):
-        try:  # llvmlite checks attribute names against a list without string attributes
-            set.add(builder.function.attributes, '"prefer-vector-width"="512"')
-        except Exception:  # noqa: BLE001 (a later llvmlite: 256-bit vectors, still correct)
-            pass
-        return context.get_dummy_value()
+def _function_attribute(attr, doc):
+    """An intrinsic that adds the LLVM function attribute ``attr`` to the function that
+    calls it (numba offers no per-function switch for either use below)."""
+    def add(typingctx):
+        def codegen(context, builder, sig, args):
+            try:  # llvmlite checks names against a list without string attributes
+                set.add(builder.function.attributes, attr)
+            except Exception:  # noqa: BLE001 (a later llvmlite: slower, still correct)
+                pass
+            return context.get_dummy_value()
 
-    return numba.types.none(), codegen
+        return numba.types.none(), codegen
+
+    add.__name__ = add.__qualname__ = "_" + "".join(c if c.isalnum() else "_" for c in attr)
+    add.__doc__ = doc
+    return intrinsic(add)
+
+
+_wide_vectors = _function_attribute(
+    '"prefer-vector-width"="512"',
+    """Ask LLVM for 512-bit vectors in the function that calls this (where the CPU has
+    them). LLVM's x86 default is 256 bits even on AVX-512 CPUs, and numba's process-wide
+    switch (``NUMBA_CPU_FEATURES``) would change every compiled function and the cache key.
+    Without AVX-512 the attribute changes nothing.""")
+_inline_into_callers = _function_attribute(
+    "alwaysinline",
+    """Have LLVM inline the function that calls this into its callers (the stage into the
+    block's step loop). Too large for LLVM's own threshold, a stage stayed a call, whose
+    prologue re-broadcast some 60 polynomial and layout constants to the stack at every
+    call (four per step and block); inlined, they are set once per block. Measured 12-15 %
+    off a step (docs/performance.md, fifth round).""")
 
 
 #: Runs per block: the lane loop's trip count, a compile-time constant (four 4-wide AVX2
@@ -431,6 +447,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
         ``h``: how sgn() is held (see `_sign`); ``q``: the block's reference (16 values,
         with RSHARED)."""
         _wide_vectors()
+        _inline_into_callers()
         dt6 = dt / 6.0
         (q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15) = q
         for b in range(L):

@@ -56,6 +56,18 @@ class FastPlan:
     metrics: object    # fastmetrics.Plan
     n_plant: int       # leading entries of pp that are the plant's
     ttab: np.ndarray   # lanes.time_table of the horizon (the runs differ in amplitudes only)
+    scratch: threading.local = dataclasses.field(default_factory=threading.local)
+
+    def record(self, n_blocks):
+        """The kernel's record for ``n_blocks`` blocks: one array per thread, reused by its
+        chunks. A fresh 64 MB record per chunk cost its page faults, which the kernel's
+        threads take in turn: 20-25 % of a chunk's time on 2 cores (docs/performance.md).
+        Every sample of a finished run is written before it is read, so nothing of an
+        earlier chunk is seen."""
+        rec = getattr(self.scratch, "rec", None)
+        if rec is None or rec.shape[0] < n_blocks:
+            rec = self.scratch.rec = np.empty((n_blocks, lanes.N_REC * lanes.L, self.t.size))
+        return rec[:n_blocks]
 
 
 def plan_for(study, controller):
@@ -190,7 +202,7 @@ def chunk_columns(study, controller, idx, fp):
     rtab = np.repeat(fp.base.rtab[None], n, axis=0)
     dtab = np.ascontiguousarray(arr["dtab"])
     dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
-    rec = np.empty((W.shape[0], lanes.N_REC * lanes.L, fp.t.size))
+    rec = fp.record(W.shape[0])
     info = np.zeros((n, 4))
     fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
        study.save_every, np.zeros((n, 1, lanes.NY)), info, rec,
