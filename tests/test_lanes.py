@@ -67,7 +67,7 @@ def _derivatives(scens, t, states):
 
     packs = [engine.pack(s) for s in scens]
     key = lanes.batch_key(packs, scens[0].solver.sign_evaluation == "held")
-    shared = key[-1]
+    shared = key[8]  # the reference table shared by every run
     fn = lanes.kernel_for(key)
     W = lanes.pack_blocks(packs)
     rtab = np.stack([p.rtab for p in packs])
@@ -218,6 +218,31 @@ def test_kernel_option_validated():
                                 paper("solver.t_final=0.01", "solver.kernel=scalar")])
 
 
+def test_terminal_exponent_in_fifths_is_a_compile_time_option():
+    """gamma = 0.6 on every channel of every run (the paper's) compiles the fifth-root
+    power (key entry 3), 0.8 the other fifth (4); any other gamma, on one channel or one
+    run of the batch, the log/exp power (0)."""
+    packs = [engine.pack(s) for s in _batch(3, "solver.t_final=0.05")]
+    assert lanes.batch_key(packs, False)[9] == 3
+    other = [engine.pack(s) for s in _batch(2, "solver.t_final=0.05",
+                                            "controller.gamma=[0.6,0.6,0.7,0.6]")]
+    assert lanes.batch_key(other, False)[9] == 0
+    assert lanes.batch_key(packs + other[:1], False)[9] == 0
+    assert lanes.batch_key([engine.pack(paper("controller.gamma=0.8"))], False)[9] == 4
+
+
+def test_log_exp_terminal_power_matches_scalar():
+    """Exponents that are not fifths (the stage's log/exp power): derivatives at random
+    states and 3 s trajectories against the scalar kernel (libm's pow)."""
+    scens = _batch(11, "solver.t_final=3", "controller.gamma=[0.7,0.6,0.65,0.55]")
+    assert lanes.batch_key([engine.pack(s) for s in scens], False)[9] == 0
+    _assert_same_derivatives(scens)
+    a, ia = _run(scens, "lanes")
+    b, ib = _run(scens, "scalar")
+    assert np.array_equal(ia, ib, equal_nan=True)
+    _assert_close(a, b)
+
+
 @pytest.mark.skipif(os.environ.get("QUADSMC_TEST_ALL_LANES") != "1",
                     reason="compiles one lane kernel per option set (~15-30 s each); "
                            "QUADSMC_TEST_ALL_LANES=1 runs it")
@@ -227,6 +252,7 @@ def test_kernel_option_validated():
     ("solver.sign_evaluation=held",),
     ("controller.singularity_remedy=threshold", "controller.norm_regularisation=floor",
      "controller.adaptation_law=plestan"),
+    ("controller.gamma=0.8",),
 ])
 def test_other_option_sets_match_scalar(overrides):
     """The derivatives agree at random states; trajectories over 1 s only: with the

@@ -165,3 +165,31 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     rc, _, err = run_cli(["montecarlo", "paper", "--runs", "2", "--out", str(tmp_path / "x"),
                           "--scheduler", "tcp://127.0.0.1:9"])
     assert rc == 2 and "unreachable" in err
+
+
+def test_chunks_run_in_threads_store_what_one_thread_stores(tmp_path, monkeypatch):
+    """With every controller on the fast path, `run_study` runs chunks in threads (one
+    core each, the GIL released in the kernel and metrics): the store equals the one of
+    chunks run one after the other, column for column, bit for bit. A controller on the
+    general path (PID) keeps one thread."""
+    from quadsmc import montecarlo
+
+    assert montecarlo._chunk_threads(_study(controllers=("asotbsmc", "pid"))) == 1
+    calls = []
+    real = montecarlo._serial_chunk
+    monkeypatch.setattr(montecarlo, "_serial_chunk",
+                        lambda *a: calls.append(a[2]) or real(*a))
+    monkeypatch.setattr(montecarlo, "_chunk_threads", lambda study: 2)
+    run_study(_study(runs=14), tmp_path / "threads", progress=False)
+    assert sorted(calls) == [0, 1, 2, 3]  # every chunk ran in a worker thread
+    monkeypatch.setattr(montecarlo, "_chunk_threads", lambda study: 1)
+    run_study(_study(runs=14), tmp_path / "one", progress=False)
+    assert len(calls) == 4
+    a = load_study(tmp_path / "threads").sort_values("run").reset_index(drop=True)
+    b = load_study(tmp_path / "one").sort_values("run").reset_index(drop=True)
+    assert list(a["run"]) == list(range(14)) and list(a.columns) == list(b.columns)
+    for c in a.columns:
+        if a[c].dtype.kind == "f":
+            np.testing.assert_array_equal(a[c].values, b[c].values)
+        else:
+            assert list(a[c]) == list(b[c]), c

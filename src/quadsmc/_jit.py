@@ -72,3 +72,22 @@ jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 
 #: For the few compiled functions that allocate (outside the time loop).
 alloc_jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+
+
+def function_copy(fn, qualname=None, **extra_globals):
+    """``fn`` (a plain function) with ``extra_globals`` added to its globals and, if given,
+    another ``__qualname__``: the same code and closure, to compile a second time.
+
+    numba names a function's cache files after its qualified name and keys their entries
+    on the signature, bytecode and closure variables, not on the compile options: a twin
+    compiled with other options (without ``parallel``, say) needs its own name, or the two
+    would load each other's machine code.
+    """
+    import types
+
+    # without extras, the module's own (live) globals: names defined after fn still resolve
+    g = {**fn.__globals__, **extra_globals} if extra_globals else fn.__globals__
+    out = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+    out.__qualname__ = qualname or fn.__qualname__
+    out.__doc__ = fn.__doc__
+    return out

@@ -135,6 +135,27 @@ def vpow(x, g):
     return 0.0 if x == 0.0 else out
 
 
+#: Seed of `vrfifth`: the bits of a positive double, read as an integer, are a scaled and
+#: shifted log2 of it, so bits(x^(-1/5)) ~ K - bits(x) / 5 (the trick of the fast inverse
+#: square root); K tuned for the smallest worst relative error of the seed, 3.2 %, over
+#: the normal numbers.
+_RFIFTH_K = 5.528353190182006e18
+
+
+@jit
+def vrfifth(x):
+    """x^(-1/5) for a normal x > 0, without division or logarithm: from the bit seed, two
+    steps of z <- z (1 - r)^(-1/5), r = 1 - x z^5, the binomial series to r^4 (a fifth-order
+    step: the seed's r <= 0.17 becomes 4e-5, then below 1e-20); within 2 ulp. For the lane
+    kernel's |s|^gamma with gamma = 3/5 or 4/5 (`quadsmc.lanes`)."""
+    z = np.int64(_RFIFTH_K - 0.2 * float(np.float64(x).view(np.int64))).view(np.float64)
+    for _ in range(2):  # unrolled by LLVM (a constant trip count)
+        z2 = z * z
+        r = 1.0 - x * (z2 * z2 * z)
+        z = z + z * (r * (0.2 + r * (0.12 + r * (0.088 + r * 0.0704))))  # one rounding
+    return z
+
+
 @jit
 def vsincos(x):
     """(sin x, cos x), accurate for |x| < 1e5."""

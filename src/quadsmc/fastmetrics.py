@@ -21,6 +21,7 @@ import numba
 import numpy as np
 
 from . import lanes
+from ._jit import function_copy
 from .metrics import (_ROUNDING, HF_CUTOFF_HZ, METRICS, REACHING_FLOOR, REACHING_REL_BAND,
                       SETTLING_FLOOR, SIGN_REL_TOL, VEHICLE_METRICS, WELCH_SEGMENT_S,
                       _all_instants, _uniform_step, transient_instants, window_mask)
@@ -114,20 +115,21 @@ def _references(t, rtab, out):
         reference(t[n], rtab, out[n])
 
 
-def batch_metrics(W, rec, info, n_runs, t, p):
+def batch_metrics(W, rec, info, n_runs, t, p, serial=False):
     """Metrics (n_runs, len(NAMES)) of the lane kernel's record ``rec`` (blocks,
     N_REC * LANES, n_save) with block arrays ``W`` and statuses ``info``; rows of runs that did not
-    finish are NaN. ``p``: `plan`."""
+    finish are NaN. ``p``: `plan`. ``serial``: on the calling thread only, the GIL
+    released (for callers that run several batches at once in threads)."""
     out = np.full((n_runs, len(NAMES)), np.nan)
     (i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2, df, refs,
      tk, starts, ends, facts) = p
     floors = np.array([SETTLING_FLOOR[c] for c in CHANNELS])
-    _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
-           weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out)
+    (_batch_serial if serial else _batch)(
+        W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
+        weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out)
     return out
 
 
-@numba.njit(cache=True, parallel=True, error_model="numpy")
 def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
            weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out):
     nblk = rec.shape[0]
@@ -147,6 +149,11 @@ def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t
                 continue
             _run(W[blk], rec[blk], b, t, i0, i1, span, step, fs, nper, wsum2, df, refs,
                  tk, starts, ends, facts, floors, hf, out[r])
+
+
+_batch_serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
+    function_copy(_batch, "_batch_serial"))
+_batch = numba.njit(cache=True, parallel=True, error_model="numpy")(_batch)
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=True)

@@ -35,14 +35,13 @@ kinds. Everything else runs the scalar kernel.
 from __future__ import annotations
 
 import math
-import types
 
 import numba
 import numpy as np
 from numba.extending import intrinsic
 
-from ._jit import FASTMATH, jit
-from ._vmath import _exp_reduced, vexp, vlog, vpow, vsin, vsincos
+from ._jit import FASTMATH, function_copy, jit
+from ._vmath import _exp_reduced, vexp, vlog, vpow, vrfifth, vsin, vsincos
 from .controllers import asotbsmc as A
 from .controllers.base import sgn
 from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID
@@ -57,6 +56,7 @@ _inline = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=Fa
                      inline="always")
 _iexp = _inline(vexp.py_func)
 _ilog = _inline(vlog.py_func)
+_irfifth = _inline(vrfifth.py_func)
 
 
 @_inline
@@ -64,6 +64,16 @@ def _pows(x, lg, g):
     """(x^g, x^(g - 1)) from lg = log x, x >= 0: the second replaces the division
     x^g / x of dphi (eq. 40)."""
     q = _exp_mid((g - 1.0) * lg)
+    return (0.0 if x == 0.0 else q * x), q
+
+
+@_inline
+def _fifths(x, p):
+    """`_pows` for g = p / 5 (p = 3 or 4: the terminal exponents 0.6 and 0.8 in fifths),
+    from z = x^(-1/5) (`quadsmc._vmath.vrfifth`): x^(g - 1) = z^(5 - p), no logarithm,
+    exponential or division; about half the time of `_pows`, within 4 ulp."""
+    z = _irfifth(x)
+    q = z * z if p == 3 else z
     return (0.0 if x == 0.0 else q * x), q
 
 
@@ -155,7 +165,7 @@ LANE_SOURCES = (0, 1, 2)
 def option_key(pack, held):
     """The compile-time option set of one packed run, or None when the lane kernel cannot
     run it: ``(source, remedy, regularisation, law, adapt, held, rate_sine channel mask,
-    same residual rotor speed in plant and model)``."""
+    same residual rotor speed in plant and model, terminal exponent in fifths)``."""
     pp, cp = pack.pp, pack.cp
     if pack.cid != A.ASOTBSMC.kernel_id or pp[E_IDEAL] != 1.0 or pack.y0.size != NY:
         return None
@@ -176,7 +186,20 @@ def option_key(pack, held):
     # mixer and rotors and the thrust is unbounded (then the plant gets u itself).
     same = same_residual(pp[None], cp[None])
     return (src, int(cp[A.C_SING]), int(cp[A.C_NREG]), int(cp[A.C_ALAW]),
-            int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask), bool(same))
+            int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask), bool(same),
+            terminal_fifths(cp[None]))
+
+
+def terminal_fifths(cp):
+    """p when every run of stacked controller parameters (runs, N_CPARAM) has the terminal
+    exponent gamma = p / 5 on all four channels with p = 3 or 4 (the paper's 0.6, or 0.8),
+    else 0: the stage then takes |s|^gamma from a fifth root (`_fifths`) rather than from
+    log and exp."""
+    g = cp[:, A.C_GAMMA:A.C_GAMMA + 4]
+    for p in (3, 4):
+        if np.all(g == p / 5.0):
+            return p
+    return 0
 
 
 def same_residual(pp, cp):
@@ -204,7 +227,15 @@ def batch_key(packs, held):
         mask |= k[6]
     rshared = all(p.rtab.shape == packs[0].rtab.shape and np.array_equal(p.rtab, packs[0].rtab)
                   for p in packs)
-    return first[:6] + (mask, all(k[7] for k in keys), rshared)
+    fifths = first[8] if all(k[8] == first[8] for k in keys) else 0
+    return first[:6] + (mask, all(k[7] for k in keys), rshared, fifths)
+
+
+def chunk_key(key, pp, cp):
+    """The option set of a batch whose runs share the reference table and the option set
+    ``key`` (`option_key`) but for the values in their stacked plant (runs, ...) and
+    controller (runs, N_CPARAM) parameters: what `batch_key` gives them, from the arrays."""
+    return key[:7] + (same_residual(pp, cp), True, terminal_fifths(cp))
 
 
 def pack_blocks(packs):
@@ -421,17 +452,7 @@ def kernel_for(key):
 _KERNELS = {}
 
 
-def _with_globals(fn, **extra):
-    """``fn`` with ``extra`` added to its globals (same code, closure and qualname)."""
-    g = dict(fn.__globals__)
-    g.update(extra)
-    out = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
-    out.__qualname__ = fn.__qualname__
-    out.__doc__ = fn.__doc__
-    return out
-
-
-def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
+def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS):
     NA = NY if SRC == 2 else S_RED0  # states that move (the differentiator's only if used)
     RS0 = (MASK & 1) != 0
     RS1 = (MASK & 2) != 0
@@ -586,14 +607,16 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
             as1 = abs(sf1)
             as2 = abs(sf2)
             as3 = abs(sf3)
-            lg0 = _ilog(as0)
-            lg1 = _ilog(as1)
-            lg2 = _ilog(as2)
-            lg3 = _ilog(as3)
-            pw0, pm0 = _pows(as0, lg0, W[c + G_GAMMA * L])
-            pw1, pm1 = _pows(as1, lg1, W[c + (G_GAMMA + 1) * L])
-            pw2, pm2 = _pows(as2, lg2, W[c + (G_GAMMA + 2) * L])
-            pw3, pm3 = _pows(as3, lg3, W[c + (G_GAMMA + 3) * L])
+            if FIFTHS:
+                pw0, pm0 = _fifths(as0, FIFTHS)
+                pw1, pm1 = _fifths(as1, FIFTHS)
+                pw2, pm2 = _fifths(as2, FIFTHS)
+                pw3, pm3 = _fifths(as3, FIFTHS)
+            else:
+                pw0, pm0 = _pows(as0, _ilog(as0), W[c + G_GAMMA * L])
+                pw1, pm1 = _pows(as1, _ilog(as1), W[c + (G_GAMMA + 1) * L])
+                pw2, pm2 = _pows(as2, _ilog(as2), W[c + (G_GAMMA + 2) * L])
+                pw3, pm3 = _pows(as3, _ilog(as3), W[c + (G_GAMMA + 3) * L])
             sig0, br0 = _second(W, b, 0, sf0, sd0, z20, md0, pw0, pm0, SING)
             sig1, br1 = _second(W, b, 1, sf1, sd1, z21, md1, pw1, pm1, SING)
             sig2, br2 = _second(W, b, 2, sf2, sd2, z22, md2, pw2, pm2, SING)
@@ -687,7 +710,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
                 _put(W, b, S_RED1 + 2, dr12, st, dt6)
                 _put(W, b, S_RED1 + 3, dr13, st, dt6)
 
-    KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED)
+    KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
 
     def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n0, n1, n_steps, save_every,
               saved, info, tmp, tab, damp, dofs, rec, buf):
@@ -800,12 +823,17 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED):
     # cache on a function's closure variables, and a dispatcher pickles differently in
     # every process (the cache would never hit). KEY, a closure variable, keys it instead.
     block = numba.njit(cache=True, error_model="numpy", _nrt=False)(
-        _with_globals(block, _stage_=stage))
-    integrate = numba.njit(cache=True, parallel=True, error_model="numpy")(
-        _with_globals(integrate, _block_=block))
-    integrate.stage = stage
-    integrate.block = block
-    return integrate
+        function_copy(block, _stage_=stage))
+    parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(
+        function_copy(integrate, _block_=block))
+    # the same driver on the calling thread only, the GIL released: several such calls run
+    # at once in threads (quadsmc.montecarlo runs its chunks so), which numba's threading
+    # layers do not all allow for parallel regions
+    parallel.serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
+        function_copy(integrate, integrate.__qualname__ + "_serial", _block_=block))
+    parallel.stage = stage
+    parallel.block = block
+    return parallel
 
 
 @jit

@@ -181,10 +181,11 @@ def _arrays(study, fp, vals):
     return out
 
 
-def chunk_columns(study, controller, idx, fp):
+def chunk_columns(study, controller, idx, fp, serial=False):
     """Columns (name -> list or pyarrow array) of the runs ``idx`` of ``controller``: what
     `quadsmc.montecarlo.chunk_rows` returns, for the Parquet file; None when a drawn value
-    is outside its field's range (the general path then raises the scenario's error)."""
+    is outside its field's range (the general path then raises the scenario's error).
+    ``serial``: kernel and metrics on the calling thread, the GIL released."""
     solver = study.base.solver
     vals = _values(study, idx)
     for v in study.varies:  # the schema's ranges, at the chunk's extremes (they are intervals)
@@ -196,8 +197,9 @@ def chunk_columns(study, controller, idx, fp):
                 return None  # the general path reports it, at the run that has it
     arr = _arrays(study, fp, vals)
     n = len(idx)
-    key = fp.option_key[:7] + (lanes.same_residual(arr["pp"], arr["cp"]), True)
+    key = lanes.chunk_key(fp.option_key, arr["pp"], arr["cp"])
     fn = lanes.kernel_for(key)
+    fn = fn.serial if serial else fn
     W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
     rtab = np.repeat(fp.base.rtab[None], n, axis=0)
     dtab = np.ascontiguousarray(arr["dtab"])
@@ -207,7 +209,7 @@ def chunk_columns(study, controller, idx, fp):
     fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
        study.save_every, np.zeros((n, 1, lanes.NY)), info, rec,
        fp.ttab if dshared else lanes.no_table())
-    metrics = fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics)
+    metrics = fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)
     status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits)
                             for r in range(n)))
     cols = {"controller": [controller] * n, "run": list(idx), "status": list(status),

@@ -19,6 +19,7 @@ ideal plant takes the fast path (`quadsmc.mcfast`), the rest one chunk at a time
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -26,6 +27,7 @@ import os
 import re
 import sys
 import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -321,10 +323,13 @@ def _write_parquet(path: Path, rows: list):
         raise
 
 
-def chunk_rows(study: Study, controller: str, k: int):
+def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
     """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its rows (a
     list of dicts, or columns: a dict of lists, from the fast path `quadsmc.mcfast`): the
-    unit of work, in this process or on a Dask worker."""
+    unit of work, in this process or on a Dask worker. ``serial``: the fast path's kernel
+    and metrics on the calling thread only, the GIL released, so that several chunks run
+    at once in threads (`run_study`); a chunk on the general path then waits for the
+    compiled batches of the other threads."""
     from .engine import simulate_batch
     from .mcfast import chunk_columns, plan_for
     from .metrics import flat_metrics
@@ -332,11 +337,12 @@ def chunk_rows(study: Study, controller: str, k: int):
     idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
     fast = plan_for(study, controller)
     if fast is not None:  # sampled straight into the packed arrays, metrics compiled
-        cols = chunk_columns(study, controller, list(idx), fast)
+        cols = chunk_columns(study, controller, list(idx), fast, serial)
         if cols is not None:
             return cols
     pairs = [study.run_scenario(controller, i) for i in idx]
-    results = simulate_batch([s for s, _ in pairs])
+    with _PARALLEL_REGION if serial else contextlib.nullcontext():
+        results = simulate_batch([s for s, _ in pairs])
     rows = []
     for i, (s, vals), r in zip(idx, pairs, results):
         row = {"controller": controller, "run": i, "status": r.status, "message": r.message,
@@ -348,6 +354,31 @@ def chunk_rows(study: Study, controller: str, k: int):
             row.update(flat_metrics(r, w))
         rows.append(row)
     return rows
+
+
+#: Held around the general path's compiled batches while chunks run in threads: numba's
+#: threading layers do not all allow parallel regions launched from two threads at once.
+_PARALLEL_REGION = threading.Lock()
+
+
+def _chunk_threads(study) -> int:
+    """Threads `run_study` runs chunks in: one per numba thread when every controller
+    takes the fast path (whose kernel and metrics release the GIL), else 1."""
+    import numba
+
+    from .mcfast import plan_for
+
+    n = numba.get_num_threads()
+    if n < 2 or not all(plan_for(study, c) is not None for c in study.controllers):
+        return 1
+    return n
+
+
+def _serial_chunk(study, controller, k):
+    import numba
+
+    numba.set_num_threads(1)  # per thread: what its parallel regions (if any) may use
+    return chunk_rows(study, controller, k, serial=True)
 
 
 def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
@@ -426,9 +457,29 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
         elif log:
             log(f"{c}: chunk {k + 1}/{n_chunks} ({n} runs)")
 
-    if client is None:
+    threads = _chunk_threads(study) if client is None else 1
+    if client is None and (threads == 1 or len(todo) < 2):
         for c, k in todo:
             done(c, k, chunk_rows(study, c, k))
+    elif client is None:
+        # one chunk per thread, each on one core: no core waits at the end of every chunk
+        # for the slower one (the cores of a shared machine differ by 15 % and more), and
+        # one thread's Python (sampling, Parquet) runs while the other's kernel does
+        from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+        with ThreadPoolExecutor(threads) as pool:
+            pending = {pool.submit(_serial_chunk, study, c, k): (c, k) for c, k in todo}
+            while pending:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in finished:
+                    c, k = pending.pop(fut)
+                    try:
+                        rows = fut.result()
+                    except BaseException:
+                        for other in pending:
+                            other.cancel()
+                        raise
+                    done(c, k, rows)
     else:
         from distributed import as_completed
 
