@@ -14,10 +14,17 @@ One run measures, on this machine:
   process, the ratio of the two, and the largest difference of their end states; the best
   of ``--repeat`` timings of each (the machine may be shared: the load average is printed).
 
+* the 10,000-run Monte Carlo study of the paper (``--montecarlo``, mass +-20 %, d_z
+  amplitude 10..30, the proposed controller, default step and chunk) end to end through
+  `quadsmc.montecarlo.run_study` into a temporary folder: the best of ``--mc-repeat``
+  timings, every repeat printed.
+
 Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
-scipy; batch >= 5e6 steps/s. The script prints each number, its target and the verdict.
+scipy; batch >= 5e6 steps/s; (issue "At scale") the 10,000-run study <= 30 s. The script
+prints each number, its target and the verdict.
 
 Usage: ``python benchmarks/bench_engine.py [--batch 1000] [--repeat 1] [--scipy-seconds 2]
+[--montecarlo 10000] [--mc-repeat 1] [--mc-chunk N]
 [--json F]``
 """
 
@@ -161,6 +168,7 @@ def main(argv=None) -> int:
 
     if args.montecarlo:
         from quadsmc import mcfast
+        from quadsmc import montecarlo
         from quadsmc.montecarlo import Study, parse_vary, run_study
 
         varies = (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30"))
@@ -172,6 +180,7 @@ def main(argv=None) -> int:
             run_study(Study(paper, varies, 16, ("asotbsmc",), seed=1, chunk=16),
                       os.path.join(d, "warm-up"), progress=False)
             best = (math.inf, math.inf)
+            walls_mc = []
             for k in range(max(1, args.mc_repeat)):
                 c0 = os.times()
                 t0 = time.perf_counter()
@@ -179,8 +188,11 @@ def main(argv=None) -> int:
                 wall = time.perf_counter() - t0
                 c1 = os.times()
                 best = min(best, (wall, c1.user - c0.user + c1.system - c0.system))
+                walls_mc.append(wall)
         res["montecarlo_runs"] = args.montecarlo
         res["montecarlo_chunk"] = study.chunk
+        res["montecarlo_chunk_threads"] = montecarlo._chunk_threads(study)
+        res["montecarlo_repeats_wall_s"] = walls_mc
         res["montecarlo_wall_s"], res["montecarlo_cpu_s"] = best
         res["montecarlo_runs_per_s"] = args.montecarlo / best[0]
         res["montecarlo_steps_per_s"] = args.montecarlo * paper.solver.n_steps / best[0]
@@ -220,8 +232,10 @@ def main(argv=None) -> int:
               f"{res['montecarlo_runs_per_s']:.0f} runs/s, "
               f"{res['montecarlo_steps_per_s'] / 1e6:.1f}e6 steps/s end to end (sampling, "
               f"simulation, metrics, Parquet; chunks of {res['montecarlo_chunk']}; CPU "
-              f"{res['montecarlo_cpu_s']:.1f} s; fast path: {res['montecarlo_fast_path']}); "
-              "10,000 runs in <= 30 s needs 333 runs/s")
+              f"{res['montecarlo_cpu_s']:.1f} s; fast path: {res['montecarlo_fast_path']}, "
+              f"{res['montecarlo_chunk_threads']} chunk threads; every repeat: "
+              + ", ".join(f"{w:.1f}" for w in res["montecarlo_repeats_wall_s"])
+              + " s); 10,000 runs in <= 30 s needs 333 runs/s")
     for k, ok in verdict.items():
         print(f"  {'PASS' if ok else 'MISS'}  {k}")
     if args.json:

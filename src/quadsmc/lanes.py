@@ -7,16 +7,19 @@ straight-line code that LLVM vectorises (several runs per instruction). What mak
 possible (see docs/performance.md for the two attempts before it):
 
 * the kernel is **specialised per option set**: the controller's switches (acceleration
-  source, singularity remedy, regularisation, adaptation law, sgn() held or per stage) and
-  the channels that carry a ``rate_sine`` disturbance are compile-time constants of a
-  closure (`kernel_for`), so the body evaluates only what the runs use; numeric options
-  (gains, use_norm_term's 0/1 weight, thrust bounds, ...) stay per-lane data;
+  source, singularity remedy, regularisation, adaptation law, sgn() held or per stage),
+  the channels that carry a ``rate_sine`` disturbance and whether the terminal exponent
+  is 3/5 or 4/5 everywhere (`terminal_fifths`) are compile-time constants of a closure
+  (`kernel_for`), so the body evaluates only what the runs use; numeric options (gains,
+  use_norm_term's 0/1 weight, thrust bounds, ...) stay per-lane data;
 * every per-lane quantity lives in one flat block array ``W`` indexed ``row * LANES + b``
   with ``LANES`` a compile-time constant: LLVM then proves the rows disjoint without a
   run-time check, and per-run scratch stays in local scalars;
 * no diagnostics are computed (`quadsmc.kernel.observe` re-evaluates them from the saved
   states), no inner loop and no libm call remain in the body: sin/cos and ``|s|^gamma``
-  come from `quadsmc._vmath`, square roots from ``sqrt(abs(.))``.
+  come from `quadsmc._vmath` (``|s|^gamma`` for gamma = 3/5 or 4/5 from a division-free
+  fifth root, `_fifths`), square roots from ``sqrt(abs(.))``; the stage is inlined into
+  the block's step loop (`_inline_into_callers`).
 
 What depends on time only is evaluated by scalar code before each stage, so it is exactly
 the scalar kernel's: the reference (`quadsmc.references.reference`, once per block and

@@ -14,7 +14,8 @@ configuration is refused. Sampled plant fields leave the controllers' design mod
 scenario's nominal plant (robustness to model error). Metrics use the saved samples at
 ``save_every`` (default every 10th step, 100 Hz at the paper's step), so chattering
 metrics differ from a full-rate run. No trajectory is kept: the proposed controller on the
-ideal plant takes the fast path (`quadsmc.mcfast`), the rest one chunk at a time.
+ideal plant takes the fast path (`quadsmc.mcfast`), its chunks in one thread per core;
+the rest one chunk at a time on all cores.
 """
 
 from __future__ import annotations
