@@ -176,9 +176,13 @@ def main(argv=None) -> int:
                       chunk=args.mc_chunk)
         res["montecarlo_fast_path"] = mcfast.plan_for(study, "asotbsmc") is not None
         with tempfile.TemporaryDirectory() as d:
-            # compiles (or loads) the record-mode kernel and the metrics once
-            run_study(Study(paper, varies, 16, ("asotbsmc",), seed=1, chunk=16),
+            # compiles (or loads) the record-mode kernel and the metrics once, both the
+            # parallel and the serial twins (two chunks per thread: run in threads)
+            n_warm = 32 * max(1, montecarlo._chunk_threads(study))
+            run_study(Study(paper, varies, n_warm, ("asotbsmc",), seed=1, chunk=16),
                       os.path.join(d, "warm-up"), progress=False)
+            run_study(Study(paper, varies, 16, ("asotbsmc",), seed=1, chunk=16),
+                      os.path.join(d, "warm-up-1"), progress=False)
             best = (math.inf, math.inf)
             walls_mc = []
             for k in range(max(1, args.mc_repeat)):

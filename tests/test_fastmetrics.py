@@ -517,9 +517,13 @@ def test_a_chunk_does_not_see_the_record_of_the_chunk_before_it():
     dirty = [montecarlo.chunk_rows(first, "asotbsmc", k) for k in (0, 2)]
     assert any(s != "ok" for d in dirty for s in d["status"])  # a record that stopped early
     assert any(s == "ok" for d in dirty for s in d["status"])
-    buf = fp.record(1)
+    buf = fp.scratch.rec
+    served = []
+    real = fp.record
+    fp.record = lambda n: served.append(real(n)) or served[-1]
     after = montecarlo.chunk_rows(first, "asotbsmc", 1)
-    assert np.shares_memory(fp.record(1), buf)  # the same array served every chunk
+    del fp.record
+    assert len(served) == 1 and np.shares_memory(served[0], buf)  # the dirty array
     fresh = montecarlo.chunk_rows(_study(varies, runs=48, chunk=16), "asotbsmc", 1)
     assert after.keys() == fresh.keys()
     for k in after:

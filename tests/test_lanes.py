@@ -265,3 +265,21 @@ def test_other_option_sets_match_scalar(overrides):
     b, ib = _run(scens, "scalar")
     assert np.array_equal(ia, ib, equal_nan=True)
     _assert_close(a, b)
+
+
+def test_function_attributes_reach_llvm():
+    """The stage's two LLVM function attributes (`lanes._function_attribute`) are set: a
+    later llvmlite that refused them would silently cost the 512-bit vectors and the
+    inlined stage (docs/performance.md)."""
+    import numba
+
+    @numba.njit(cache=False)
+    def probe(x):
+        lanes._wide_vectors()
+        lanes._inline_into_callers()
+        return x + 1.0
+
+    assert probe(1.0) == 2.0
+    ir = next(iter(probe.inspect_llvm().values()))
+    attrs = " ".join(line for line in ir.splitlines() if line.startswith("attributes #"))
+    assert '"prefer-vector-width"="512"' in attrs and "alwaysinline" in attrs

@@ -169,27 +169,68 @@ def test_unreachable_scheduler_is_a_clear_error(tmp_path):
 
 def test_chunks_run_in_threads_store_what_one_thread_stores(tmp_path, monkeypatch):
     """With every controller on the fast path, `run_study` runs chunks in threads (one
-    core each, the GIL released in the kernel and metrics): the store equals the one of
-    chunks run one after the other, column for column, bit for bit. A controller on the
-    general path (PID) keeps one thread."""
-    from quadsmc import montecarlo
+    core each: the serial, GIL-free twins of the kernel and the metrics): the store equals
+    the one of the same chunks run one after the other on all cores, column for column,
+    bit for bit. A study with a controller on the general path (PID) keeps one thread."""
+    import numba
 
-    assert montecarlo._chunk_threads(_study(controllers=("asotbsmc", "pid"))) == 1
+    from quadsmc import mcfast, montecarlo
+
+    def fast(controllers=("asotbsmc",)):
+        s = quadsmc.load_scenario("paper", SHORT)
+        return Study(s, (parse_vary("plant.mass=±20%"),
+                         parse_vary("disturbance.3.amplitude=10..30")), 14, controllers,
+                     seed=7, chunk=4)
+
+    assert mcfast.plan_for(fast(), "asotbsmc") is not None
+    assert montecarlo._chunk_threads(fast()) == numba.get_num_threads()
+    assert montecarlo._chunk_threads(fast(("asotbsmc", "pid"))) == 1
     calls = []
-    real = montecarlo._serial_chunk
-    monkeypatch.setattr(montecarlo, "_serial_chunk",
-                        lambda *a: calls.append(a[2]) or real(*a))
+    real = mcfast.chunk_columns
+    monkeypatch.setattr(mcfast, "chunk_columns",
+                        lambda *a, **kw: calls.append((a[2][0], a[4] if len(a) > 4 else
+                                                       kw.get("serial"))) or real(*a, **kw))
     monkeypatch.setattr(montecarlo, "_chunk_threads", lambda study: 2)
-    run_study(_study(runs=14), tmp_path / "threads", progress=False)
-    assert sorted(calls) == [0, 1, 2, 3]  # every chunk ran in a worker thread
+    run_study(fast(), tmp_path / "threads", progress=False)
+    assert sorted(calls) == [(0, True), (4, True), (8, True), (12, True)]  # serial twins
     monkeypatch.setattr(montecarlo, "_chunk_threads", lambda study: 1)
-    run_study(_study(runs=14), tmp_path / "one", progress=False)
-    assert len(calls) == 4
+    run_study(fast(), tmp_path / "one", progress=False)
+    assert sorted(calls[4:]) == [(0, False), (4, False), (8, False), (12, False)]
     a = load_study(tmp_path / "threads").sort_values("run").reset_index(drop=True)
     b = load_study(tmp_path / "one").sort_values("run").reset_index(drop=True)
     assert list(a["run"]) == list(range(14)) and list(a.columns) == list(b.columns)
+    assert set(a["status"]) == {"ok"}
     for c in a.columns:
         if a[c].dtype.kind == "f":
             np.testing.assert_array_equal(a[c].values, b[c].values)
         else:
             assert list(a[c]) == list(b[c]), c
+
+
+def test_an_interrupted_threaded_study_writes_its_running_chunks(tmp_path, monkeypatch):
+    """An error while chunks run in threads (here: writing the first finished chunk fails,
+    as a full disk would) cancels the chunks not started, writes the ones running, and is
+    raised; the rerun completes the study with every run once."""
+    from quadsmc import montecarlo
+
+    s = quadsmc.load_scenario("paper", SHORT)
+    study = Study(s, (parse_vary("plant.mass=±20%"),), 40, ("asotbsmc",), seed=7, chunk=4)
+    monkeypatch.setattr(montecarlo, "_chunk_threads", lambda st: 2)
+    real = montecarlo._write_parquet
+    writes = []
+
+    def flaky(path, rows):
+        writes.append(path.name)
+        if len(writes) == 1:
+            raise OSError("no space left on device")
+        real(path, rows)
+
+    monkeypatch.setattr(montecarlo, "_write_parquet", flaky)
+    with pytest.raises(OSError, match="no space"):
+        run_study(study, tmp_path / "s", progress=False)
+    stored = sorted((tmp_path / "s" / "runs" / "asotbsmc").glob("chunk-*.parquet"))
+    assert 1 <= len(stored) < 10  # the running chunk was written, the rest cancelled
+    monkeypatch.setattr(montecarlo, "_write_parquet", real)
+    done = run_study(study, tmp_path / "s", progress=False)
+    assert done["chunks_run"] == 10 - len(stored)
+    assert sorted(load_study(tmp_path / "s")["run"]) == list(range(40))

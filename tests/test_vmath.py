@@ -51,25 +51,31 @@ def test_sin_alone_within_two_ulp_of_libm():
 
 def test_fifth_root_within_one_ulp_and_the_powers_from_it():
     """`vrfifth` (bit seed, two fifth-order steps, no division) against 40-digit mpmath
-    over the whole normal range: x^(-1/5) within 1 ulp; the lane kernel's |s|^gamma and
-    |s|^(gamma - 1) for gamma = 3/5 and 4/5 (`lanes._fifths`) within 4 ulp."""
+    over the whole range of positive doubles, subnormals included: x^(-1/5) within 1 ulp;
+    the lane kernel's |s|^gamma and |s|^(gamma - 1) for gamma = 3/5 and 4/5
+    (`lanes._fifths`) within 4 ulp; the limits at 0 and inf."""
     import mpmath as mp
 
     from quadsmc._vmath import vrfifth
     from quadsmc.lanes import _fifths
 
-    mp.mp.dps = 40
     xs = np.concatenate([10.0 ** RNG.uniform(-307, 308, 1500), 10.0 ** RNG.uniform(-6, 3, 1500),
-                         [1.0, 2.0, 32.0, 2.0 ** -1022, np.nextafter(1.0, 2.0)]])
+                         10.0 ** RNG.uniform(-323, -308, 200),
+                         [1.0, 2.0, 32.0, 2.0 ** -1022, np.nextafter(1.0, 2.0), 5e-324,
+                          np.nextafter(2.0 ** -1022, 0.0), 1.7976931348623157e308]])
 
     def ulps(v, exact):
         return abs(v - float(exact)) / np.spacing(abs(float(exact)))
 
-    for x in xs:
-        m = mp.mpf(float(x))
-        assert ulps(vrfifth(float(x)), m ** (mp.mpf(-1) / 5)) <= 1.0, x
-        for p in (3, 4):
-            g = mp.mpf(p) / 5
-            pw, pm = _fifths(float(x), p)
-            assert ulps(pw, m ** g) <= 4.0 and ulps(pm, m ** (g - 1)) <= 4.0, (x, p)
-    assert vrfifth(32.0) == 0.5 and _fifths(0.0, 3)[0] == 0.0
+    with mp.workdps(40):
+        for x in xs:
+            m = mp.mpf(float(x))
+            assert ulps(vrfifth(float(x)), m ** (mp.mpf(-1) / 5)) <= 1.0, x
+            for p in (3, 4):
+                g = mp.mpf(p) / 5
+                pw, pm = _fifths(float(x), p)
+                assert ulps(pw, m ** g) <= 4.0 and ulps(pm, m ** (g - 1)) <= 4.0, (x, p)
+    assert vrfifth(32.0) == 0.5
+    assert vrfifth(0.0) == math.inf and vrfifth(math.inf) == 0.0
+    assert _fifths(0.0, 3) == (0.0, math.inf)
+    assert math.isnan(vrfifth(math.nan))

@@ -144,16 +144,20 @@ _RFIFTH_K = 5.528353190182006e18
 
 @jit
 def vrfifth(x):
-    """x^(-1/5) for a normal x > 0, without division or logarithm: from the bit seed, two
-    steps of z <- z (1 - r)^(-1/5), r = 1 - x z^5, the binomial series to r^4 (a fifth-order
-    step: the seed's r <= 0.17 becomes 4e-5, then below 1e-20); within 2 ulp. For the lane
-    kernel's |s|^gamma with gamma = 3/5 or 4/5 (`quadsmc.lanes`)."""
-    z = np.int64(_RFIFTH_K - 0.2 * float(np.float64(x).view(np.int64))).view(np.float64)
+    """x^(-1/5) for x >= 0 without division or logarithm: from the bit seed, two steps of
+    z <- z (1 - r)^(-1/5), r = 1 - x z^5, the binomial series to r^4 (a fifth-order step:
+    the seed's r <= 0.17 becomes 4e-5, then below 1e-20); within 1 ulp. Subnormal x is
+    scaled by 2^200 first (exactly; the seed needs a normal number), inf at 0, 0 at inf.
+    For the lane kernel's |s|^gamma with gamma = 3/5 or 4/5 (`quadsmc.lanes`)."""
+    tiny = x < 2.2250738585072014e-308
+    xs = x * 1.6069380442589903e60 if tiny else x  # 2^200
+    z = np.int64(_RFIFTH_K - 0.2 * float(np.float64(xs).view(np.int64))).view(np.float64)
     for _ in range(2):  # unrolled by LLVM (a constant trip count)
         z2 = z * z
-        r = 1.0 - x * (z2 * z2 * z)
+        r = 1.0 - xs * (z2 * z2 * z)
         z = z + z * (r * (0.2 + r * (0.12 + r * (0.088 + r * 0.0704))))  # one rounding
-    return z
+    z = z * 1099511627776.0 if tiny else z  # (x 2^200)^(-1/5) = x^(-1/5) 2^-40
+    return math.inf if x == 0.0 else (0.0 if x == math.inf else z)
 
 
 @jit

@@ -38,6 +38,7 @@ kinds. Everything else runs the scalar kernel.
 from __future__ import annotations
 
 import math
+import threading
 
 import numba
 import numpy as np
@@ -74,7 +75,8 @@ def _pows(x, lg, g):
 def _fifths(x, p):
     """`_pows` for g = p / 5 (p = 3 or 4: the terminal exponents 0.6 and 0.8 in fifths),
     from z = x^(-1/5) (`quadsmc._vmath.vrfifth`): x^(g - 1) = z^(5 - p), no logarithm,
-    exponential or division; about half the time of `_pows`, within 4 ulp."""
+    exponential or division; about half the time of `_pows`, within 4 ulp. At x = 0:
+    (0, inf)."""
     z = _irfifth(x)
     q = z * z if p == 3 else z
     return (0.0 if x == 0.0 else q * x), q
@@ -216,9 +218,12 @@ def same_residual(pp, cp):
 
 
 def batch_key(packs, held):
-    """The option set shared by every run, or None: `option_key` with the rate_sine masks
-    merged, the residual rotor speed shared only if it is for every run, and whether every
-    run has the same reference table (then evaluated once per block)."""
+    """The option set shared by every run, or None: ``(source, remedy, regularisation, law,
+    adapt, held, rate_sine mask, same residual, shared reference, fifths)``, i.e.
+    `option_key` with the rate_sine masks merged, the residual rotor speed and the
+    terminal exponent in fifths kept only where every run has them, and, before the last
+    entry, whether every run has the same reference table (then evaluated once per
+    block). `kernel_for` takes it."""
     keys = [option_key(p, held) for p in packs]
     if any(k is None for k in keys):
         return None
@@ -444,15 +449,20 @@ def _sign(W, b, k, v, held, h):
 
 
 def kernel_for(key):
-    """The compiled block integrator for one option set (see `option_key`); compiled once
-    per process and option set (cached on disk by numba)."""
+    """The compiled block integrator for one option set (`batch_key`'s tuple); compiled once
+    per process and option set (cached on disk by numba). Its ``serial`` attribute is the
+    same integrator on the calling thread only, the GIL released."""
     fn = _KERNELS.get(key)
     if fn is None:
-        fn = _KERNELS[key] = _build(*key)
+        with _KERNELS_LOCK:  # Monte Carlo chunks in threads ask for it at once
+            fn = _KERNELS.get(key)
+            if fn is None:
+                fn = _KERNELS[key] = _build(*key)
     return fn
 
 
 _KERNELS = {}
+_KERNELS_LOCK = threading.Lock()
 
 
 def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS):
@@ -744,8 +754,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
         half = 0.5 * dt
         for n in range(n0, n1):
             t = t0 + n * dt
-            # one call site of the stage, with a run-time stage number (constants would
-            # compile one stage per value)
+            # one call site of the stage in the step loop, with a run-time stage number
+            # (constants would compile one stage per value; inlined, the stage is
+            # compiled here and once more for the last sample below)
             for st in range(4):
                 k = 0 if st == 0 else (1 if st < 3 else 2)
                 if table:
@@ -780,7 +791,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
     def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info,
                   rec, ttab):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
-        over the cores; saves every ``save_every``-th state and reports each run's
+        over the cores (in the ``serial`` twin, all on the calling thread); saves every ``save_every``-th state and reports each run's
         (status, failing state index, failing time, steps taken) in ``info`` as
         `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, N_REC * LANES, n_save), or
         `no_record` to save states: record the signals of `_record` at the samples

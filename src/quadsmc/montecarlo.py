@@ -14,8 +14,8 @@ configuration is refused. Sampled plant fields leave the controllers' design mod
 scenario's nominal plant (robustness to model error). Metrics use the saved samples at
 ``save_every`` (default every 10th step, 100 Hz at the paper's step), so chattering
 metrics differ from a full-rate run. No trajectory is kept: the proposed controller on the
-ideal plant takes the fast path (`quadsmc.mcfast`), its chunks in one thread per core;
-the rest one chunk at a time on all cores.
+ideal plant takes the fast path (`quadsmc.mcfast`); when every controller of a study takes
+it, chunks run in one thread per core, else one chunk at a time on all cores.
 """
 
 from __future__ import annotations
@@ -329,8 +329,8 @@ def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
     list of dicts, or columns: a dict of lists, from the fast path `quadsmc.mcfast`): the
     unit of work, in this process or on a Dask worker. ``serial``: the fast path's kernel
     and metrics on the calling thread only, the GIL released, so that several chunks run
-    at once in threads (`run_study`); a chunk on the general path then waits for the
-    compiled batches of the other threads."""
+    at once in threads (`run_study`); a chunk that falls back to the general path then
+    waits for the general-path batches of the other threads (a parallel region each)."""
     from .engine import simulate_batch
     from .mcfast import chunk_columns, plan_for
     from .metrics import flat_metrics
@@ -363,8 +363,8 @@ _PARALLEL_REGION = threading.Lock()
 
 
 def _chunk_threads(study) -> int:
-    """Threads `run_study` runs chunks in: one per numba thread when every controller
-    takes the fast path (whose kernel and metrics release the GIL), else 1."""
+    """Threads `run_study` runs chunks in: one per numba thread when every controller of
+    the study takes the fast path (whose kernel and metrics release the GIL), else 1."""
     import numba
 
     from .mcfast import plan_for
@@ -373,6 +373,47 @@ def _chunk_threads(study) -> int:
     if n < 2 or not all(plan_for(study, c) is not None for c in study.controllers):
         return 1
     return n
+
+
+def _chunks_in_threads(study, todo, threads, done):
+    """Run the chunks ``todo`` in ``threads`` threads, one core each, and hand each finished
+    chunk to ``done`` in this thread: no core waits at the end of every chunk for the
+    slower one (the cores of a shared machine differ by 15 % and more), and one thread's
+    Python (sampling, packing, Parquet) runs while the other's kernel does. On an error or
+    an interrupt, chunks not started are cancelled, the running ones finish and are
+    written (nothing finished is lost), then the error is raised."""
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="quadsmc-chunk")
+    pending = {pool.submit(_serial_chunk, study, c, k): (c, k) for c, k in todo}
+    try:
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                c, k = pending.pop(fut)
+                done(c, k, fut.result())
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        for fut, (c, k) in pending.items():
+            if not fut.cancelled() and fut.exception() is None:
+                try:
+                    done(c, k, fut.result())
+                except Exception:  # noqa: BLE001 (the first error is the one to report)
+                    break
+        raise
+    pool.shutdown(wait=True)
+
+
+def _release_records(study):
+    """Drop this thread's record arrays of ``study``'s fast plans (64 MB per chunk of 128
+    runs), kept between chunks for reuse; the threads of `_chunks_in_threads` take theirs
+    with them when they end."""
+    from .mcfast import plan_for
+
+    for c in study.controllers:
+        fp = plan_for(study, c)
+        if fp is not None:
+            fp.scratch.__dict__.clear()
 
 
 def _serial_chunk(study, controller, k):
@@ -459,28 +500,15 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
             log(f"{c}: chunk {k + 1}/{n_chunks} ({n} runs)")
 
     threads = _chunk_threads(study) if client is None else 1
-    if client is None and (threads == 1 or len(todo) < 2):
-        for c, k in todo:
-            done(c, k, chunk_rows(study, c, k))
+    if client is None and (threads == 1 or len(todo) < 2 * threads):
+        # (with fewer chunks than two per thread, threads would leave cores idle)
+        try:
+            for c, k in todo:
+                done(c, k, chunk_rows(study, c, k))
+        finally:
+            _release_records(study)
     elif client is None:
-        # one chunk per thread, each on one core: no core waits at the end of every chunk
-        # for the slower one (the cores of a shared machine differ by 15 % and more), and
-        # one thread's Python (sampling, Parquet) runs while the other's kernel does
-        from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
-
-        with ThreadPoolExecutor(threads) as pool:
-            pending = {pool.submit(_serial_chunk, study, c, k): (c, k) for c, k in todo}
-            while pending:
-                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    c, k = pending.pop(fut)
-                    try:
-                        rows = fut.result()
-                    except BaseException:
-                        for other in pending:
-                            other.cancel()
-                        raise
-                    done(c, k, rows)
+        _chunks_in_threads(study, todo, threads, done)
     else:
         from distributed import as_completed
 
