@@ -24,7 +24,7 @@ scipy; batch >= 5e6 steps/s; (issue "At scale") the 10,000-run study <= 30 s. Th
 prints each number, its target and the verdict.
 
 Usage: ``python benchmarks/bench_engine.py [--batch 1000] [--repeat 1] [--scipy-seconds 2]
-[--montecarlo 10000] [--mc-repeat 1] [--mc-chunk N]
+[--montecarlo 10000] [--mc-repeat 3] [--mc-chunk N]
 [--json F]``
 """
 
@@ -101,8 +101,9 @@ def main(argv=None) -> int:
     ap.add_argument("--mc-chunk", type=int, default=None, metavar="RUNS",
                     help="runs per chunk of the Monte Carlo study (default: the study's, "
                          "128 on the fast path)")
-    ap.add_argument("--mc-repeat", type=int, default=1, metavar="K",
-                    help="time the Monte Carlo study K times, keep the best")
+    ap.add_argument("--mc-repeat", type=int, default=3, metavar="K",
+                    help="time the Monte Carlo study K times, keep the best (default 3: a "
+                         "shared machine's speed moves by 20 %% from minute to minute)")
     args = ap.parse_args(argv)
 
     import quadsmc
