@@ -45,7 +45,7 @@ import numpy as np
 from numba.extending import intrinsic
 
 from ._jit import FASTMATH, function_copy, jit
-from ._vmath import _exp_reduced, vexp, vlog, vpow, vrfifth, vsin, vsincos
+from ._vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
 from .controllers import asotbsmc as A
 from .controllers.base import sgn
 from .disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID
@@ -54,20 +54,20 @@ from .plant import (P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C, P_INV_IX, P_INV
 from .references import N_REF, reference
 from .vehicle import E_IDEAL
 
-#: numba-level inlining for exp and log, which LLVM leaves calls in the lane loop (a call
-#: stops its vectorisation); everything else is small enough for LLVM's own inliner.
+#: numba-level inlining for log and the fifth root, which LLVM leaves calls in the lane
+#: loop (a call stops its vectorisation); everything else is small enough for LLVM's own
+#: inliner.
 _inline = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False,
                      inline="always")
-_iexp = _inline(vexp.py_func)
 _ilog = _inline(vlog.py_func)
 _irfifth = _inline(vrfifth.py_func)
 
 
 @_inline
-def _pows(x, lg, g):
-    """(x^g, x^(g - 1)) from lg = log x, x >= 0: the second replaces the division
+def _pows(x, g):
+    """(x^g, x^(g - 1)) for x >= 0, by log and exp: the second replaces the division
     x^g / x of dphi (eq. 40)."""
-    q = _exp_mid((g - 1.0) * lg)
+    q = _exp_mid((g - 1.0) * _ilog(x))
     return (0.0 if x == 0.0 else q * x), q
 
 
@@ -626,10 +626,10 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 pw2, pm2 = _fifths(as2, FIFTHS)
                 pw3, pm3 = _fifths(as3, FIFTHS)
             else:
-                pw0, pm0 = _pows(as0, _ilog(as0), W[c + G_GAMMA * L])
-                pw1, pm1 = _pows(as1, _ilog(as1), W[c + (G_GAMMA + 1) * L])
-                pw2, pm2 = _pows(as2, _ilog(as2), W[c + (G_GAMMA + 2) * L])
-                pw3, pm3 = _pows(as3, _ilog(as3), W[c + (G_GAMMA + 3) * L])
+                pw0, pm0 = _pows(as0, W[c + G_GAMMA * L])
+                pw1, pm1 = _pows(as1, W[c + (G_GAMMA + 1) * L])
+                pw2, pm2 = _pows(as2, W[c + (G_GAMMA + 2) * L])
+                pw3, pm3 = _pows(as3, W[c + (G_GAMMA + 3) * L])
             sig0, br0 = _second(W, b, 0, sf0, sd0, z20, md0, pw0, pm0, SING)
             sig1, br1 = _second(W, b, 1, sf1, sd1, z21, md1, pw1, pm1, SING)
             sig2, br2 = _second(W, b, 2, sf2, sd2, z22, md2, pw2, pm2, SING)
@@ -791,8 +791,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
     def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info,
                   rec, ttab):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
-        over the cores (in the ``serial`` twin, all on the calling thread); saves every ``save_every``-th state and reports each run's
-        (status, failing state index, failing time, steps taken) in ``info`` as
+        over the cores (in the ``serial`` twin, all on the calling thread); saves every
+        ``save_every``-th state and reports each run's (status, failing state index,
+        failing time, steps taken) in ``info`` as
         `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, N_REC * LANES, n_save), or
         `no_record` to save states: record the signals of `_record` at the samples
         instead (``saved`` then gets the initial states only).

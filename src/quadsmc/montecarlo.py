@@ -274,10 +274,7 @@ class Study:
                 except ConfigError as err:
                     raise ConfigError(f"--vary {f} with controller {c}: {err}") from None
         if self.chunk is None:
-            from .mcfast import plan_for
-
-            fast = all(plan_for(self, c) is not None for c in self.controllers)
-            self.chunk = FAST_CHUNK if fast else GENERAL_CHUNK
+            self.chunk = FAST_CHUNK if _all_fast(self) else GENERAL_CHUNK
 
     def config(self) -> dict:
         return {"scenario": self.scenario.to_dict(), "vary": [v.__dict__ for v in self.varies],
@@ -304,7 +301,9 @@ def _fingerprint(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _write_parquet(path: Path, rows: list):
+def _write_parquet(path: Path, rows):
+    """``rows`` (a list of row dicts, or a dict of columns) to the Parquet file ``path``,
+    atomically (a temporary file, then a rename)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -362,17 +361,20 @@ def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
 _PARALLEL_REGION = threading.Lock()
 
 
+def _all_fast(study) -> bool:
+    """Whether every controller of ``study`` takes the fast path (`quadsmc.mcfast`)."""
+    from .mcfast import plan_for
+
+    return all(plan_for(study, c) is not None for c in study.controllers)
+
+
 def _chunk_threads(study) -> int:
     """Threads `run_study` runs chunks in: one per numba thread when every controller of
     the study takes the fast path (whose kernel and metrics release the GIL), else 1."""
     import numba
 
-    from .mcfast import plan_for
-
     n = numba.get_num_threads()
-    if n < 2 or not all(plan_for(study, c) is not None for c in study.controllers):
-        return 1
-    return n
+    return n if n >= 2 and _all_fast(study) else 1
 
 
 def _chunks_in_threads(study, todo, threads, done):
