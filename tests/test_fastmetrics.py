@@ -50,7 +50,8 @@ def _overrides(n, seed):
 
 def _lane_call(scens, record):
     """One call of the lane kernel on the scenarios as `engine.run_kernel` builds it;
-    returns (W after the run, saved, info, rec or None, sample times)."""
+    returns (W after the run, saved, info, rec or None, sample times); in save mode the
+    interval averages of the inputs as ``_lane_call.means``."""
     packs = [engine.pack(s) for s in scens]
     sv = scens[0].solver
     which, key = engine.choose_kernel(packs, sv)
@@ -72,8 +73,11 @@ def _lane_call(scens, record):
     # fast path passes it), evaluated by the kernel itself otherwise
     ttab = (lanes.time_table(rtab[0], dtab[0], float(sv.t_start), float(sv.dt), sv.n_steps)
             if record and dshared else lanes.no_table())
+    means = lanes.no_means() if record else np.full((n, n_save, 16), np.nan)
+    if not record:
+        _lane_call.means = means
     lanes.kernel_for(key)(W, rtab, dtab, dshared, n, float(sv.t_start), float(sv.dt),
-                          sv.n_steps, sv.save_every, saved, info,
+                          sv.n_steps, sv.save_every, saved, means, info,
                           lanes.no_record() if rec is None else rec, ttab)
     t = engine.sample_times(sv, sv.save_every, n_save)
     return W, saved, info, rec, t
@@ -107,13 +111,15 @@ def record_batch(request):
     scens = [base.with_overrides(o) for o in ovs]
     dtab = np.stack([engine.pack(s).dtab for s in scens])
     assert engine._shared_tables(dtab, free_cols=(4,)) is (request.param == "shared")
-    return scens, _lane_call(scens, record=False), _lane_call(scens, record=True)
+    saving = _lane_call(scens, record=False)
+    means = _lane_call.means
+    return scens, saving, _lane_call(scens, record=True), means
 
 
 def test_record_mode_reports_the_same_runs_as_save_mode(record_batch):
     """Record and save mode give the same info rows (status, failing state, time, steps),
     and record mode's ``saved`` holds exactly the initial states of save mode."""
-    scens, (_, saved, info, _, _), (_, saved_r, info_r, _, _) = record_batch
+    scens, (_, saved, info, _, _), (_, saved_r, info_r, _, _), _ = record_batch
     assert np.array_equal(info, info_r, equal_nan=True)
     status = info[:, 0]
     assert status[REC_DIVERGED] == lanes.STATUS_LIMIT
@@ -124,10 +130,12 @@ def test_record_mode_reports_the_same_runs_as_save_mode(record_batch):
 
 def test_recorded_outputs_and_inputs_equal_saved_states_bit_for_bit(record_batch):
     """At every sample the recorded roll, pitch, yaw and altitude equal the saved states 0..3
-    of the no-record run, and the recorded applied inputs equal the saved control states
-    (the thrust held within its bounds, infinite here), bit for bit; for the diverged run,
-    at every sample saved before it failed."""
-    scens, (_, saved, info, _, _), (_, _, _, rec, _) = record_batch
+    of the no-record run, and the recorded applied inputs equal the save mode's averages of
+    the input over each saved interval (`lanes._record_input`), bit for bit; at the last
+    sample, which has no interval, the saved control state (the thrust held within its
+    bounds, infinite here); for the diverged run, at every sample saved before it failed
+    (the last of which gets the average of its interval's steps before the failure)."""
+    scens, (_, saved, info, _, _), (_, _, _, rec, _), means = record_batch
     n_save = saved.shape[1]
     assert rec.shape == (2, lanes.N_REC * lanes.L, n_save) and n_save == 301
     for r, s in enumerate(scens):
@@ -142,26 +150,32 @@ def test_recorded_outputs_and_inputs_equal_saved_states_bit_for_bit(record_batch
         for ch in range(4):
             assert np.array_equal(_rec_row(rec, r, lanes.REC_Y, ch)[k], saved[r, k, ch]), \
                 (r, ch)
-            u = saved[r, k, lanes.S_U + ch]
-            if ch == 3:
-                u = np.minimum(np.maximum(u, tmin), tmax)
-            assert np.array_equal(_rec_row(rec, r, lanes.REC_U, ch)[k], u), (r, ch)
+            got = _rec_row(rec, r, lanes.REC_U, ch)
+            assert np.array_equal(got[k[:-1]], means[r, k[:-1], ch]), (r, ch)
+            if r != REC_DIVERGED:
+                assert got[-1] == saved[r, -1, lanes.S_U + ch], (r, ch)
+            else:
+                assert np.all(np.isnan(means[r, k.size:, ch]))
+            # an average over the interval, not the state at its start
+            assert not np.array_equal(got[k[:-1]], saved[r, k[:-1], lanes.S_U + ch])
     # the outputs move (the comparison is not of constants)
     assert np.ptp(_rec_row(rec, 0, lanes.REC_Y, 0)) > 0.05
 
 
-def test_recorded_rates_and_sigma_match_the_results_signals(record_batch):
-    """The recorded input rates and sigma equal the ``udot_*`` and ``sigma_*`` signals that
-    `Result` re-evaluates from the saved states (scalar kernel's right-hand side) to 1e-9
-    of each signal's range (they differ by the lane kernel's sin/cos/pow rounding)."""
-    scens, _, (_, _, _, rec, t) = record_batch
+def test_recorded_inputs_and_sigma_match_the_results_signals(record_batch):
+    """The recorded inputs and sigma equal the input and ``sigma_*`` signals of the
+    `Result` of the same run (its inputs averaged by the lane kernel, sigma re-evaluated
+    from the saved states by the scalar kernel's right-hand side) to 1e-9 of each signal's
+    range (they differ by the lane kernel's sin/cos/pow rounding)."""
+    scens, _, (_, _, _, rec, t), _ = record_batch
     ok = [r for r in range(len(scens)) if r != REC_DIVERGED]
     results = quadsmc.simulate_batch([scens[r].with_overrides(["solver.kernel=lanes"])
                                       for r in ok])
     for r, res in zip(ok, results):
         assert res.status == "ok" and np.array_equal(res.t, t)
         for ch, c in enumerate(quadsmc.metrics.CHANNELS):
-            for sig, name in ((lanes.REC_UDOT, f"udot_{c}"), (lanes.REC_SIGMA, f"sigma_{c}")):
+            for sig, name in ((lanes.REC_U, quadsmc.plant.INPUT_NAMES[ch]),
+                              (lanes.REC_SIGMA, f"sigma_{c}")):
                 want = res[name]
                 got = _rec_row(rec, r, sig, ch)
                 scale = max(np.max(np.abs(want)), 1e-6)

@@ -54,7 +54,8 @@ class Spec:
     """What one field may hold.
 
     kind: ``float``, ``int``, ``str``, ``bool``, ``vec4`` (four floats, one per channel),
-    ``vec3``, ``vec2`` or ``floats`` (a list of floats of any length, e.g. waypoints).
+    ``vec3``, ``vec2``, ``floats`` (a list of floats of any length, e.g. waypoints) or
+    ``strs`` (a list of distinct strings from ``choices``, possibly empty).
     low/high: bounds (``None``: unbounded); ``low_open``/``high_open``: exclusive bounds.
     choices: allowed strings for ``str``.
     """
@@ -68,6 +69,9 @@ class Spec:
     doc: str = ""
 
     def describe(self) -> str:
+        if self.kind == "strs":
+            return ("a list of distinct names from " + ", ".join(repr(c) for c in self.choices)
+                    + " (or [])")
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "bool":
@@ -131,6 +135,18 @@ def check(field: str, value, spec: Spec):
                               f"({'x, y' if n == 2 else 'x, y, z'}): {spec.describe()}")
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
+    if spec.kind == "strs":
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{field} = {value!r} must be a list: expected "
+                              f"{spec.describe()}")
+        for i, v in enumerate(value):
+            if not isinstance(v, str) or v not in spec.choices:
+                raise ConfigError(f"{field}[{i}] = {v!r} is not allowed: expected "
+                                  f"{spec.describe()}")
+        if len(set(value)) != len(value):
+            raise ConfigError(f"{field} = {list(value)!r} names an entry twice: expected "
+                              f"{spec.describe()}")
+        return tuple(value)
     if spec.kind == "floats":
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{field} = {value!r} must be a list of numbers: "

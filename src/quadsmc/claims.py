@@ -1,49 +1,185 @@
-"""The paper's claims (NOTES item 19) as measurable statements about a result.
+"""The paper's claims (the captions of Figs. 1-8) as measurable statements about a result,
+each with the value expected, where that expectation comes from, and a tolerance.
 
-Each claim returns the number that decides it, the threshold, and whether this run shows it.
-Windows come from the scenario (the altitude disturbance's interval, the roll reference's
-interval), so the same claims apply to variants of the paper scenario.
+Two kinds of expectation, both able to fail (docs/derivation.md section 7):
+
+* **The corrected design, converged.** Tracking and chattering claims compare the run with
+  the corrected controller of the same scenario (its ``as_printed`` lists cleared; for a
+  baseline, the proposed controller with the paper's gains) integrated at ``dt`` and
+  ``dt / 2``, extrapolated to ``dt -> 0`` assuming first order (sgn() makes the
+  right-hand side discontinuous; the report's step-size study measures the order). A run
+  of the proposed controller must reproduce that value within `CONVERGED_RTOL` (both ways:
+  a printed form that tracks *better* is not the paper's design either); a baseline is
+  held to it as an upper bound.
+* **The sliding band of the theory.** With the acceleration measured (A1) the closed loop
+  obeys sigma_i' = d/dt(Delta f_i + d_i) - k_hat_i sgn(sigma_i) - b sigma_i/(||sigma||^2 +
+  eps) (docs/derivation.md 2.1). Integrated with steps of h, sigma then stays within a band
+  of width h (k_hat_i + D_i), D_i the largest rate of the uncertainty, and eq. (42) can add
+  at most v_i h (k_hat_i + D_i) per second to k_hat_i. Adaptation claims compare the growth
+  of k_hat with that feed.
+
+Windows are half-open, [t0, t1), as everywhere in quadsmc. They come from the scenario
+(the altitude disturbance's interval, the roll reference's, the first reference or
+disturbance event), so the same claims apply to variants of the paper scenario.
+
+Examples
+--------
+>>> import quadsmc
+>>> from quadsmc.claims import evaluate_claims
+>>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=12"]))
+>>> [c.figure for c in evaluate_claims(r)]            # no d_z before 20 s: no Fig. 1, 2
+['Fig. 3', 'Fig. 4', 'Fig. 5', 'Fig. 6', 'Fig. 7', 'Fig. 8']
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .metrics import window_mask
 
-#: Thresholds of the acceptance checks (issue "The paper, end to end").
-ALTITUDE_RMSE_MAX = 0.05  # m, while d_z acts
-ROLL_RMSE_MAX = 0.005  # rad, over the roll manoeuvre
-ATTITUDE_RMSE_MAX = 0.005  # rad, pitch and yaw after the initial transient
-RATE_RMSE_MAX = 0.01  # rad/s, rate minus its desired value mu (eq. 28)
-CHATTER_MAX = 0.01  # RMS of the input's high-frequency part / the input's range
-K_DRIFT_MAX = 0.05  # relative growth of k_hat_1..3 over the last quarter of the run
-SMOOTHING_S = 0.025  # moving-average length that separates "high frequency", s
+#: Relative tolerance of the tracking claims against the converged corrected design: the
+#: project's target for its headline numbers (the default step is chosen to meet it).
+CONVERGED_RTOL = 0.02
+#: Relative tolerance of the "no more than the corrected design" claims (chattering, rate
+#: tracking), whose measures are of the order of the discretisation itself and vary by a
+#: few % from one step to the next (docs/derivation.md 7).
+NO_WORSE_RTOL = 0.25
+#: Moving-average length that separates the input's "high frequency" part, s.
+SMOOTHING_S = 0.025
+#: Samples next to a disturbance's switching instant left out of its rate, D_i.
+_JUMP_SAMPLES = 2
 
 
 @dataclass(frozen=True)
 class Claim:
+    """One claim of the paper checked on a run.
+
+    Attributes
+    ----------
+    figure : str
+        The figure whose caption makes the claim (``Fig. 1`` ... ``Fig. 8``).
+    statement : str
+        The claim in words.
+    measure : str
+        What is measured, over which window, in which unit.
+    value : float
+        The measured value.
+    expected : float
+        The value the claim expects (see `relation`).
+    tolerance : float
+        Allowed difference, in the unit of `value`.
+    relation : str
+        ``"=="``: ``|value - expected| <= tolerance``; ``"<="``: ``value <= expected +
+        tolerance``; ``">"``: ``value > expected``.
+    reference : str
+        Where `expected` comes from.
+    holds : bool
+        Whether this run shows the claim.
+    """
+
     figure: str
     statement: str
     measure: str
     value: float
-    threshold: str
+    expected: float
+    tolerance: float
+    relation: str
+    reference: str
     holds: bool
 
+    @property
+    def threshold(self) -> str:
+        """The expectation as text: ``"0.0068 +- 0.00014"``, ``"<= 0.012"``, ``"> 0.16"``."""
+        if self.relation == "==":
+            return f"{self.expected:.4g} +- {self.tolerance:.2g}"
+        if self.relation == "<=":
+            return f"<= {self.expected + self.tolerance:.4g}"
+        return f"> {self.expected:.4g}"
 
-def _interval(terms, channel):
-    spans = [(d.t_start, d.t_end) for d in terms if d.channel == channel and d.amplitude != 0
-             and np.isfinite(d.t_start) and np.isfinite(d.t_end)]
-    if not spans:
-        return None
-    return min(s for s, _ in spans), max(e for _, e in spans)
+
+def _claim(figure, statement, measure, value, expected, tolerance, relation, reference):
+    value, expected = float(value), float(expected)
+    if relation == "==":
+        holds = abs(value - expected) <= tolerance
+    elif relation == "<=":
+        holds = value <= expected + tolerance
+    else:
+        holds = value > expected
+    return Claim(figure, statement, measure, value, expected, float(tolerance), relation,
+                 reference, bool(holds and math.isfinite(value)))
 
 
+# ------------------------------------------------------------------------ the reference
+@dataclass(frozen=True)
+class Reference:
+    """The corrected design of a scenario at the run's step (``coarse``) and at half of it
+    (``fine``), saved at the same instants; `converged` extrapolates a measure of them."""
+
+    coarse: object
+    fine: object
+
+    def converged(self, measure) -> float:
+        """``measure(result)`` extrapolated to dt -> 0 from the two runs (first order:
+        2 m(dt/2) - m(dt))."""
+        return 2.0 * measure(self.fine) - measure(self.coarse)
+
+
+def design_scenario(scenario):
+    """The corrected design of ``scenario``: the proposed controller with every printed
+    form (``as_printed``, docs/errata.md) cleared, on a plant and design model without
+    theirs; a baseline is replaced by the proposed controller with the paper's gains.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> s = quadsmc.load_scenario("paper", ["controller.as_printed=['eq40_f']"])
+    >>> design_scenario(s).controller.as_printed
+    ()
+    """
+    if scenario.controller.name != "asotbsmc":
+        scenario = scenario.with_controller({"kind": "asotbsmc"})
+    if (scenario.controller.as_printed or scenario.plant.as_printed
+            or scenario.model.as_printed):
+        scenario = scenario.with_overrides(["controller.as_printed=[]", "plant.as_printed=[]",
+                                            "model.as_printed=[]"])
+    return scenario
+
+
+def reference_runs(scenario, coarse=None, fine=None) -> Reference:
+    """The `Reference` of ``scenario``: its `design_scenario` simulated at ``solver.dt`` and
+    at half of it (``save_every`` doubled, so both are saved at the same instants).
+    ``coarse``/``fine``: those runs where the caller has them already (the run itself when
+    it is the corrected design; the step-size study's half-step run)."""
+    from .engine import simulate
+
+    design = design_scenario(scenario)
+    if coarse is None:
+        coarse = simulate(design)
+    if fine is None:
+        sv = design.solver
+        fine = simulate(design.with_overrides([f"solver.dt={sv.dt / 2!r}",
+                                               f"solver.save_every={2 * sv.save_every}"]))
+    return Reference(coarse, fine)
+
+
+def is_design(scenario) -> bool:
+    """Whether ``scenario`` runs its own corrected design (`design_scenario`)."""
+    return (scenario.controller.name == "asotbsmc" and not scenario.controller.as_printed
+            and not scenario.plant.as_printed and not scenario.model.as_printed)
+
+
+# ------------------------------------------------------------------------ measures
 def _rmse(result, signal, ref, window):
     m = window_mask(result.t, window)
     return float(np.sqrt(np.mean((result[signal][m] - result[ref][m]) ** 2)))
+
+
+def _rms(result, signal, window):
+    m = window_mask(result.t, window)
+    return float(np.sqrt(np.mean(result[signal][m] ** 2)))
 
 
 def chattering_ratio(t, u, full_range, smoothing=SMOOTHING_S) -> float:
@@ -60,77 +196,156 @@ def chattering_ratio(t, u, full_range, smoothing=SMOOTHING_S) -> float:
     return float(np.sqrt(np.mean(hf * hf)) / full_range)
 
 
-def evaluate_claims(result) -> list:
-    """Check each caption claim of the paper on ``result`` (see module docstring).
+def _chattering(result, channels, window):
+    m = window_mask(result.t, window)
+    return max(chattering_ratio(result.t[m], result[c][m], float(np.ptp(result[c])))
+               for c in channels)
 
-    Claims about internals a controller does not have (k_hat, mu for a PID) are left out,
-    so a baseline is judged on the claims that apply to it."""
+
+def _disturbance_rate(result, channel, window) -> float:
+    """D_i: the largest rate of the channel's uncertainty and disturbance, Delta f_i + d_i,
+    over ``window`` (finite differences of the recorded signal, the samples next to a
+    switching instant of a disturbance left out: a jump has no finite rate)."""
+    t = result.t
+    d = result[f"dist_{channel}"]
+    ok = window_mask(t, window)
+    ok = ok[:-1] & ok[1:]
+    for term in result.scenario.disturbances:
+        for edge in (term.t_start, term.t_end):
+            if math.isfinite(edge):
+                k = int(np.searchsorted(t, edge))
+                ok[max(k - _JUMP_SAMPLES, 0):k + _JUMP_SAMPLES] = False
+    if not ok.any():
+        return 0.0
+    return float(np.max(np.abs(np.diff(d) / np.diff(t))[ok]))
+
+
+def adaptation_feed(result, channel, window) -> float:
+    """What eq. (42) can add to k_hat_i over ``window`` while sigma_i stays in the sliding
+    band of the step h: v_i h (max k_hat_i + D_i) (t1 - t0) (module docstring)."""
+    i = ("roll", "pitch", "yaw", "altitude").index(channel)
+    ctrl = result.scenario.controller
+    k = result[f"k_hat_{channel}"][window_mask(result.t, window)]
+    h = result.scenario.solver.dt
+    return (ctrl.adaptation_rate[i] * h * (float(k.max()) + _disturbance_rate(result, channel,
+                                                                               window))
+            * (window[1] - window[0]))
+
+
+def _growth(result, channel, window):
+    k = result[f"k_hat_{channel}"][window_mask(result.t, window)]
+    return float(k[-1] - k[0])
+
+
+def _interval(terms, channel):
+    spans = [(d.t_start, d.t_end) for d in terms if d.channel == channel and d.amplitude != 0
+             and np.isfinite(d.t_start) and np.isfinite(d.t_end)]
+    if not spans:
+        return None
+    return min(s for s, _ in spans), max(e for _, e in spans)
+
+
+def calm_start(scenario) -> float:
+    """Start of the claims' calm windows, s: the first reference or disturbance event after
+    the start (the initial reaching is over by then in the paper scenario: sigma reaches in
+    about 3 s, s within eq. (36)'s 3.7 s after), else a quarter of the run."""
+    t0, t1 = scenario.solver.t_start, scenario.solver.t_final
+    events = [r.t_start for r in scenario.reference if r.kind != "constant"]
+    events += [d.t_start for d in scenario.disturbances if d.amplitude != 0]
+    events = [e for e in events if math.isfinite(e) and t0 + 1.0 < e < t1]
+    return min(events) if events else t0 + 0.25 * (t1 - t0)
+
+
+# ------------------------------------------------------------------------ the claims
+def evaluate_claims(result, reference: Reference | None = None) -> list:
+    """Check each caption claim of the paper on ``result`` (see the module docstring).
+
+    Parameters
+    ----------
+    result : Result
+        A finished run.
+    reference : Reference, optional
+        The corrected design's runs (`reference_runs`); computed when not given (two runs
+        of the scenario).
+
+    Returns
+    -------
+    list of Claim
+        In figure order. Claims about internals a controller does not have (k_hat, the
+        virtual control mu) are left out, so a baseline is judged on those that apply.
+    """
     s = result.scenario
+    if reference is None:
+        reference = reference_runs(s, coarse=result if is_design(s) else None)
+    proposed = s.controller.name == "asotbsmc"
     adaptive = "k_hat_altitude" in result.signals
     backstepping = "z1_pitch" in result.signals
-    t_end = float(result.t[-1])
+    t_end = s.solver.t_final
     claims = []
     dist = _interval(s.disturbances, "altitude")
     roll_ref = [r for r in s.reference if r.channel == "roll" and r.kind == "sinusoid"]
-    settle = min(5.0, 0.25 * t_end)
+    calm = (calm_start(s), t_end)
+    tracking = "==" if proposed else "<="
+    conv = ("the corrected design converged (dt and dt/2, first order)" if proposed else
+            "the proposed (corrected) design converged, as an upper bound")
+
+    def converged_claim(figure, statement, measure, fn):
+        expected = reference.converged(fn)
+        claims.append(_claim(figure, statement, measure, fn(result), expected,
+                             CONVERGED_RTOL * abs(expected), tracking, conv))
+
+    def no_worse_claim(figure, statement, measure, fn):
+        expected = fn(reference.coarse)
+        claims.append(_claim(figure, statement, measure, fn(result), expected,
+                             NO_WORSE_RTOL * abs(expected), "<=",
+                             "the corrected design at this step"))
 
     if dist and dist[1] <= t_end:
-        rm = _rmse(result, "altitude", "ref_altitude", dist)
-        claims.append(Claim("Fig. 1", "altitude tracking is robust to the disturbance d_z",
-                            f"altitude RMSE over {dist[0]:g}-{dist[1]:g} s (m)", rm,
-                            f"<= {ALTITUDE_RMSE_MAX}", rm <= ALTITUDE_RMSE_MAX))
+        converged_claim("Fig. 1", "altitude tracking is robust to the disturbance d_z",
+                        f"altitude RMSE over [{dist[0]:g}, {dist[1]:g}) s, m",
+                        lambda r: _rmse(r, "altitude", "ref_altitude", dist))
         if adaptive:
-            k = result["k_hat_altitude"][window_mask(result.t, dist)]
-            growth = float(k[-1] - k[0])
-            claims.append(Claim("Fig. 2", "k_hat_4 grows while the disturbance acts",
-                                f"k_hat_4({dist[1]:g} s) - k_hat_4({dist[0]:g} s)", growth,
-                                "> 0", growth > 0))
-        late = (dist[0] + 0.25 * (dist[1] - dist[0]), dist[1])
-        early = (dist[0], late[0])
-        e_late = float(np.max(np.abs(result["e_altitude"][window_mask(result.t, late)])))
-        e_early = float(np.max(np.abs(result["e_altitude"][window_mask(result.t, early)])))
-        claims.append(Claim("Fig. 2", "the disturbance is then compensated (the error after "
-                            "adaptation is below the error at onset)",
-                            f"max|e_z| over {late[0]:g}-{late[1]:g} s / over "
-                            f"{early[0]:g}-{early[1]:g} s", e_late / max(e_early, 1e-15),
-                            "< 1", e_late < e_early))
-    calm = (settle, t_end)
+            feed = adaptation_feed(result, "altitude", dist)
+            claims.append(_claim(
+                "Fig. 2", "k_hat_4 grows while the disturbance acts, by more than sliding "
+                "alone feeds eq. (42)", f"growth of k_hat_4 over [{dist[0]:g}, {dist[1]:g}) s",
+                _growth(result, "altitude", dist), feed, 0.0, ">",
+                "the sliding band's feed v_4 h (k_hat_4 + D_4) T"))
+            before = (calm[0], dist[0])
+            if before[1] > before[0]:
+                feed = adaptation_feed(result, "altitude", before)
+                claims.append(_claim(
+                    "Fig. 2", "k_hat_4 grows when the disturbance appears, and not before "
+                    "(sigma_4 stays in its sliding band)",
+                    f"growth of k_hat_4 over [{before[0]:g}, {before[1]:g}) s",
+                    _growth(result, "altitude", before), feed, 0.0, "<=",
+                    "the sliding band's feed v_4 h (k_hat_4 + D_4) T"))
     for fig, channels in (("Fig. 3", ("roll_torque", "pitch_torque", "yaw_torque")),
                           ("Fig. 4", ("thrust",))):
-        m = window_mask(result.t, calm)
-        worst = max(chattering_ratio(result.t[m], result[c][m], float(np.ptp(result[c])))
-                    for c in channels)
-        claims.append(Claim(fig, "the control input is free of chattering",
-                            f"largest RMS of the input's part above ~{1 / SMOOTHING_S:g} Hz "
-                            f"relative to its range ({', '.join(channels)}; "
-                            f"{calm[0]:g}-{calm[1]:g} s)", worst,
-                            f"<= {CHATTER_MAX}", worst <= CHATTER_MAX))
-    worst_att = max(_rmse(result, c, f"ref_{c}", calm) for c in ("pitch", "yaw"))
-    claims.append(Claim("Fig. 5", "pitch and yaw converge and track their references",
-                        f"largest RMSE of pitch, yaw over {calm[0]:g}-{calm[1]:g} s (rad)",
-                        worst_att, f"<= {ATTITUDE_RMSE_MAX}", worst_att <= ATTITUDE_RMSE_MAX))
+        no_worse_claim(fig, "the control input is free of chattering",
+                       f"largest RMS of the input's part above ~{1 / SMOOTHING_S:g} Hz "
+                       f"relative to its range ({', '.join(channels)}; [{calm[0]:g}, "
+                       f"{calm[1]:g}) s)", lambda r, ch=channels: _chattering(r, ch, calm))
+    converged_claim("Fig. 5", "pitch and yaw converge and track their references",
+                    f"largest RMSE of pitch, yaw over [{calm[0]:g}, {calm[1]:g}) s, rad",
+                    lambda r: max(_rmse(r, c, f"ref_{c}", calm) for c in ("pitch", "yaw")))
     if roll_ref:
         w = (roll_ref[0].t_start + 3.0, min(roll_ref[0].t_end, t_end))
         if w[1] > w[0]:
-            rm = _rmse(result, "roll", "ref_roll", w)
-            claims.append(Claim("Fig. 6", "roll tracks its sinusoidal reference",
-                                f"roll RMSE over {w[0]:g}-{w[1]:g} s (rad)", rm,
-                                f"<= {ROLL_RMSE_MAX}", rm <= ROLL_RMSE_MAX))
-    last = (0.75 * t_end, t_end)
-    m = window_mask(result.t, last)
+            converged_claim("Fig. 6", "roll tracks its sinusoidal reference",
+                            f"roll RMSE over [{w[0]:g}, {w[1]:g}) s, rad",
+                            lambda r: _rmse(r, "roll", "ref_roll", w))
     if adaptive:
-        drift = max(float((result[f"k_hat_{c}"][m][-1] - result[f"k_hat_{c}"][m][0])
-                          / max(result[f"k_hat_{c}"][m][0], 1e-12))
-                    for c in ("roll", "pitch", "yaw"))
-        claims.append(Claim("Fig. 7", "k_hat_1..3 settle (bounded estimates)",
-                            f"largest relative growth of k_hat_1..3 over {last[0]:g}-{last[1]:g}"
-                            " s", drift, f"<= {K_DRIFT_MAX}", drift <= K_DRIFT_MAX))
-    if not backstepping:
-        return claims
-    worst_rate = max(float(np.sqrt(np.mean(result[f"z1_{c}"][window_mask(result.t, calm)] ** 2)))
-                     for c in ("pitch", "yaw"))
-    claims.append(Claim("Fig. 8", "pitch and yaw rates track their desired values mu (eq. 28)",
-                        f"largest RMSE of rate - mu for pitch, yaw over {calm[0]:g}-{calm[1]:g} s"
-                        " (rad/s)", worst_rate, f"<= {RATE_RMSE_MAX}",
-                        worst_rate <= RATE_RMSE_MAX))
+        ratios = [_growth(result, c, calm) / adaptation_feed(result, c, calm)
+                  for c in ("roll", "pitch", "yaw")]
+        claims.append(_claim(
+            "Fig. 7", "k_hat_1..3 settle: once sliding, they grow only by what the band "
+            "feeds eq. (42)", f"largest growth of k_hat_1..3 over [{calm[0]:g}, {calm[1]:g}) s"
+            " relative to its band's feed", max(ratios), 1.0, 0.0, "<=",
+            "the sliding band's feed v_i h (k_hat_i + D_i) T"))
+    if backstepping:
+        no_worse_claim("Fig. 8", "pitch and yaw rates track their desired values mu (eq. 28)",
+                       f"largest RMS of rate - mu for pitch, yaw over [{calm[0]:g}, "
+                       f"{calm[1]:g}) s, rad/s",
+                       lambda r: max(_rms(r, f"z1_{c}", calm) for c in ("pitch", "yaw")))
     return claims

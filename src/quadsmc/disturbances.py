@@ -5,8 +5,10 @@ Each term is one row of a float table for the compiled kernel::
     [channel, kind, t_start, t_end, amplitude, angular_frequency, phase, period, width]
 
 Channels: 0 roll, 1 pitch, 2 yaw (rad/s^2), 3 altitude, 4 x, 5 y (m/s^2). A term acts on
-``t_start < t < t_end`` (the open interval of eq. 63). Adding a model means one ``kind``
-branch in `disturbance` and one dataclass here.
+``t_start <= t < t_end``: the project's one window convention, [t0, t1), shared by
+references, disturbances, claims and metrics (eq. 63 prints the open interval 20 < t < 30;
+the two differ at the single instant t = 20 s, where the kernel evaluates a stage).
+Adding a model means one ``kind`` branch in `disturbance` and one dataclass here.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ def disturbance(t, x, table, out):
     for row in range(table.shape[0]):
         t0 = table[row, 2]
         t1 = table[row, 3]
-        if t <= t0 or t >= t1:
+        if t < t0 or t >= t1:
             continue
         ch = int(table[row, 0])
         kind = int(table[row, 1])
@@ -66,7 +68,7 @@ class DisturbanceTerm:
     amplitude : float
         rad/s^2 or m/s^2.
     t_start, t_end : float
-        s; the term acts on the open interval (t_start, t_end).
+        s; the term acts on [t_start, t_end).
     angular_frequency : float
         rad/s (``sinusoid``).
     phase : float

@@ -66,8 +66,10 @@ def evaluate(scenario, t, y) -> dict:
 
     ``y`` has shape (n, 12 + n_controller_states) in the order of `pack`'s labels
     (plant states, then ``controller.state_labels``); the controller's internals (sigma,
-    mu-dot, f-dot, ...) are evaluated as the kernel does, with sgn() per call. Used to
-    check the controller's derivatives against finite differences.
+    mu-dot, f-dot, ...) are evaluated as the kernel does, with sgn() per call, and so are
+    the inputs and accelerations: at each instant, not averaged over a step as a
+    `Result` records them. Used to check the controller's derivatives against finite
+    differences.
     """
     from .results import derive_signals
 
@@ -130,7 +132,8 @@ def _warm_up(packs, held, cid):
     t0 = time.perf_counter()
     kernel.integrate_batch(p.y0[None], cid, p.pp[None], p.cp[None], p.rtab[None],
                            p.dtab[None], 0.0, 1e-6, 1, 1, held, p.limits,
-                           np.zeros((1, 2, p.y0.size)), np.zeros((1, 4)))
+                           np.zeros((1, 2, p.y0.size)), np.zeros((1, 2, kernel.N_MEANS)),
+                           np.zeros((1, 4)))
     _COMPILE[key] = time.perf_counter() - t0
     return _COMPILE[key]
 
@@ -142,7 +145,8 @@ def _warm_up_lanes(packs, key):
     fn = lanes.kernel_for(key)
     p = packs[:1]
     fn(lanes.pack_blocks(p), p[0].rtab[None], p[0].dtab[None], True, 1, 0.0, 1e-6, 1, 1,
-       np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 4)), lanes.no_record(), lanes.no_table())
+       np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 2, kernel.N_MEANS)), np.zeros((1, 4)),
+       lanes.no_record(), lanes.no_table())
     _COMPILE[key] = time.perf_counter() - t0
     return _COMPILE[key]
 
@@ -155,11 +159,13 @@ def _shared_tables(tabs, free_cols=()):
     return bool(all(np.array_equal(t[:, keep], first) for t in tabs[1:]))
 
 
-def run_kernel(packs, solver, save_every=None, choice=None):
+def run_kernel(packs, solver, save_every=None, choice=None, means=None):
     """Integrate packed runs with the compiled RK4 kernel ``solver.kernel`` selects
     (`choose_kernel`; ``choice``: its answer, when the caller has it already).
 
-    Returns (saved states (runs, n_save, ny), info (runs, 4), wall time in s).
+    Returns (saved states (runs, n_save, ny), info (runs, 4), wall time in s). ``means``,
+    when given (runs, n_save, `quadsmc.kernel.N_MEANS`, NaN), gets the inputs the plant
+    integrated over each saved interval (`quadsmc.kernel.integrate_one`).
     """
     save_every = save_every or solver.save_every
     n_steps = solver.n_steps
@@ -168,6 +174,8 @@ def run_kernel(packs, solver, save_every=None, choice=None):
     n_save = n_steps // save_every + 1
     ny = packs[0].y0.size
     saved = np.full((len(packs), n_save, ny), np.nan)
+    if means is None:
+        means = np.full((len(packs), n_save, kernel.N_MEANS), np.nan)
     info = np.zeros((len(packs), 4))
     held = solver.sign_evaluation == "held"
     which, key = choice or choose_kernel(packs, solver)
@@ -178,7 +186,7 @@ def run_kernel(packs, solver, save_every=None, choice=None):
         t0 = time.perf_counter()
         lanes.kernel_for(key)(W, rtab, dtab, dshared, len(packs),
                               float(solver.t_start), float(solver.dt), n_steps, save_every,
-                              saved, info, lanes.no_record(), lanes.no_table())
+                              saved, means, info, lanes.no_record(), lanes.no_table())
         return saved, info, time.perf_counter() - t0
     y0 = np.stack([p.y0 for p in packs])
     pp = np.stack([p.pp for p in packs])
@@ -187,7 +195,7 @@ def run_kernel(packs, solver, save_every=None, choice=None):
     t0 = time.perf_counter()
     kernel.integrate_batch(y0, packs[0].cid, pp, cp, rtab, dtab, float(solver.t_start),
                            float(solver.dt), n_steps, save_every, held, packs[0].limits,
-                           saved, info)
+                           saved, means, info)
     return saved, info, time.perf_counter() - t0
 
 
@@ -271,14 +279,16 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     packs = [pack(s) for s in scenarios]
     every = save_every or solver.save_every
     which, key = choose_kernel(packs, solver)
-    saved, info, wall = run_kernel(packs, solver, every, (which, key))
+    means = np.full((len(packs), solver.n_steps // every + 1, kernel.N_MEANS), np.nan)
+    saved, info, wall = run_kernel(packs, solver, every, (which, key), means)
     t = sample_times(solver, every, saved.shape[1])
     per_run = wall / len(scenarios)
     if key is None:
         key = (packs[0].cid, solver.sign_evaluation == "held")
     extra = {"batch_size": len(scenarios), "batch_wall_time_s": wall, "kernel": which,
              "compile_or_load_s": _COMPILE[key]}
-    return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra)
+    return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra,
+                            means=means[r])
             for r, (s, p) in enumerate(zip(scenarios, packs))]
 
 

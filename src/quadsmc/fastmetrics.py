@@ -209,7 +209,6 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts,
     for ch in range(4):
         y_ = rb[(lanes.REC_Y + ch) * L + b]
         u_ = rb[(lanes.REC_U + ch) * L + b]
-        d_ = rb[(lanes.REC_UDOT + ch) * L + b]
         s_ = rb[(lanes.REC_SIGMA + ch) * L + b]
         base = ch * _NM
         rrange, rabs, r_first, r_last, monotone = (facts[ch, 0], facts[ch, 1], facts[ch, 2],
@@ -225,21 +224,20 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts,
         sg = (1.0 if dr > 0 else -1.0) if case == 1 else (
             1.0 if e0 > 0 else (-1.0 if e0 < 0 else 0.0))
         peak = -math.inf
-        ise = iae = itae = energy = tv = rate_tv = max_ae = 0.0
+        ise = iae = itae = energy = tv = max_ae = 0.0
         umax = -math.inf
         umin = math.inf
         uabs = 0.0
         dsum = dsq = 0.0  # sums of u - u(t0), for the variance
         mag_max = 0.0
         last_out = -1
-        ep = aep = up = dp = 0.0
+        ep = aep = up = 0.0
         u_first = u_[i0]
         for i in range(i0, i1):
             yy = y_[i]
             e = yy - refs[i, 4 * ch]
             ae = abs(e)
             u = u_[i]
-            ud = d_[i]
             if i > i0:
                 h = t[i] - t[i - 1]
                 ise += 0.5 * (e * e + ep * ep) * h
@@ -247,12 +245,10 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts,
                 itae += 0.5 * ((t[i] - t0) * ae + (t[i - 1] - t0) * aep) * h
                 energy += 0.5 * (u * u + up * up) * h
                 tv += abs(u - up)
-                rate_tv += abs(ud - dp)
                 mag_max = max(mag_max, abs((u - up) / step))
             ep = e
             aep = ae
             up = u
-            dp = ud
             max_ae = max(max_ae, ae)
             if ae > band:
                 last_out = i
@@ -285,7 +281,6 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts,
             row[base + 6] = math.nan
         row[base + 7] = energy
         row[base + 8] = tv
-        row[base + 9] = rate_tv
         # hf_power (metrics.hf_power) from the block's DFT sums
         if hf[ch, b] != hf[ch, b] or df != df or not HF_CUTOFF_HZ < 0.5 * fs:
             row[base + 10] = math.nan
@@ -297,17 +292,24 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts,
             row[base + 10] = power
             constant = (umax - umin) <= _ROUNDING * uabs
             row[base + 11] = min(1.0, power / var) if var > 0.0 and not constant else math.nan
-        # udot_sign_changes_per_s of the forward difference (metrics.channel_metrics)
+        # control_rate_tv and udot_sign_changes_per_s of the forward difference
+        # (metrics.channel_metrics)
         tol = max(SIGN_REL_TOL * mag_max, _ROUNDING * uabs / step)
         changes = 0
         prev = 0.0
+        rate_tv = 0.0
+        rate_p = 0.0
         for i in range(i0, i1 - 1):
             rate = (u_[i + 1] - u_[i]) / step
+            if i > i0:
+                rate_tv += abs(rate - rate_p)
+            rate_p = rate
             if abs(rate) > tol:
                 sr = 1.0 if rate > 0 else -1.0
                 if prev != 0.0 and sr != prev:
                     changes += 1
                 prev = sr
+        row[base + 9] = rate_tv
         row[base + 12] = changes / (t[i1 - 2] - t0)
         row[base + 13] = _worst_reaching(s_, t, tk, starts, ends)
     # vehicle: rotor thrusts of the applied inputs (plant.thrusts_of with the plant's mixer)

@@ -147,14 +147,55 @@ def _check(y, limits):
     return -1
 
 
-#: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag, gw.
-N_SCRATCH = N_REF + 4 + 4 + 6 + 16 + 8 + MAX_DIAG + N_GENERAL
+#: Entries the kernel averages over each saved interval (the input applied, then on the
+#: realistic vehicle the rotor thrusts it produced): the first 8 of `N_MEANS`.
+N_KERNEL_MEANS = 8
+#: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag, gw, and
+#: the interval's and the step's sums of the averaged signals and their first values.
+N_SCRATCH = N_REF + 4 + 4 + 6 + 16 + 8 + MAX_DIAG + N_GENERAL + 3 * N_KERNEL_MEANS
+
+
+@jit
+def _accumulate(acc, first, w, general, sampled, held_at, y, u, gw, start):
+    """Add ``w`` times one stage's applied input (and, on the general path, the rotor
+    thrusts it produced) to ``acc``, as differences from the interval's first stage values
+    ``first`` (set when ``start``), so that an input held constant averages to itself
+    exactly. On the ideal plant the thrusts are the mixer of the input and are derived
+    from its average instead (`rotor_signals`)."""
+    for j in range(4):
+        # the actuators get the held input (a state) when the control is sampled
+        v = y[held_at + j] if sampled else u[j]
+        if start:
+            first[j] = v
+        acc[j] += w * (v - first[j])
+    if general:
+        for j in range(4):
+            v = gw[G_F + j]
+            if start:
+                first[4 + j] = v
+            acc[4 + j] += w * (v - first[4 + j])
+
+
+@jit
+def _write_means(means, row, acc, first, scale, n):
+    for j in range(n):
+        means[row, j] = first[j] + acc[j] * scale
+        acc[j] = 0.0
 
 
 @jit
 def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
-                  saved, info, work):
+                  saved, means, info, work):
     """Classical RK4 over ``n_steps`` of ``dt``; saves every ``save_every``-th state.
+
+    ``means`` (rows as ``saved``, the first `N_KERNEL_MEANS` columns of `N_MEANS`) gets,
+    at each saved row k, the average of the input the plant integrated over the saved
+    interval that starts there, [t_k, t_(k+1)): each step's four stage inputs weighted
+    (1, 2, 2, 1)/6 as RK4 weights them, averaged over the interval's steps (and on the
+    realistic vehicle the rotor thrusts produced, likewise). A sample of the input at t_k alone would alias
+    an input that switches from one step to the next. Rows without a complete interval
+    (the last one; the one in which a run fails, which gets the steps before the failure)
+    are averaged over the steps they have; a row with none is left as it is.
 
     ``info`` returns (status, failing state index, failing time, steps taken). ``work`` is
     scratch of at least ``6 * len(y0) + N_SCRATCH`` floats (this function cannot allocate).
@@ -175,12 +216,25 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     cw = work[o + 14:o + 30]
     sbuf = work[o + 30:o + 38]
     diag = work[o + 38:o + 38 + MAX_DIAG]
-    gw = work[o + 38 + MAX_DIAG:o + 38 + MAX_DIAG + N_GENERAL]
+    o += 38 + MAX_DIAG
+    gw = work[o:o + N_GENERAL]
+    o += N_GENERAL
+    acc = work[o:o + N_KERNEL_MEANS]
+    sacc = work[o + N_KERNEL_MEANS:o + 2 * N_KERNEL_MEANS]
+    first = work[o + 2 * N_KERNEL_MEANS:o + 3 * N_KERNEL_MEANS]
     for j in range(8):
         sbuf[j] = 0.0  # a held sign is always written before it is read; zero it anyway
+    for j in range(N_KERNEL_MEANS):
+        acc[j] = 0.0
+        sacc[j] = 0.0
+        first[j] = 0.0
     gw[G_DUE] = -1.0
     every = int(pp[E_CTRL_EVERY])
     delay = int(pp[E_DELAY])
+    general = pp[E_IDEAL] != 1.0
+    n_avg = N_KERNEL_MEANS if general else 4  # the ideal plant's thrusts: rotor_signals
+    sampled = every > 0
+    held_at = int(pp[E_HELD])
     for j in range(ny):
         y[j] = y0[j]
     # A sample's discrete update happens at its instant, before that instant is saved, so
@@ -197,23 +251,28 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     h1 = 1 if held else 0
     h2 = 2 if held else 0
     half = 0.5 * dt
+    count = 0  # steps summed in acc
     for n in range(n_steps):
         t = t0 + n * dt
         gw[G_TSTEP] = t
         closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf,
                         diag, gw, k1)
+        _accumulate(sacc, first, 1.0, general, sampled, held_at, y, u, gw, count == 0)
         for j in range(ny):
             ytmp[j] = y[j] + half * k1[j]
         closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
                         diag, gw, k2)
+        _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + half * k2[j]
         closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
                         diag, gw, k3)
+        _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + dt * k3[j]
         closed_loop_rhs(t + dt, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
                         diag, gw, k4)
+        _accumulate(sacc, first, 1.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if every > 0:
@@ -225,11 +284,21 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
             info[1] = bad
             info[2] = t + dt
             info[3] = n + 1
+            if count > 0:  # the failing step's inputs are left out (they may be inf)
+                _write_means(means, n // save_every, acc, first, 1.0 / (6.0 * count), n_avg)
             return
+        for j in range(n_avg):
+            acc[j] += sacc[j]
+            sacc[j] = 0.0
+        count += 1
         if (n + 1) % save_every == 0:
             row = (n + 1) // save_every
+            _write_means(means, row - 1, acc, first, 1.0 / (6.0 * count), n_avg)
+            count = 0
             for j in range(ny):
                 saved[row, j] = y[j]
+    if count > 0:
+        _write_means(means, n_steps // save_every, acc, first, 1.0 / (6.0 * count), n_avg)
     info[3] = n_steps
 
 
@@ -270,58 +339,94 @@ def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
 def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
-                    saved, info):
+                    saved, means, info):
     """`integrate_one` for every run of the batch, runs spread over the cores."""
     work = np.zeros((y0.shape[0], 6 * y0.shape[1] + N_SCRATCH))
     for r in numba.prange(y0.shape[0]):
         integrate_one(y0[r], cid, pp[r], cp[r], rtab[r], dtab[r], t0, dt, n_steps,
-                      save_every, held, limits, saved[r], info[r], work[r])
+                      save_every, held, limits, saved[r], means[r], info[r], work[r])
+
+
+#: Columns of the input-side record (`integrate_one`'s ``means``, completed by `observe`):
+#: the input applied (4: the generalised input the plant, or on the realistic vehicle the
+#: actuators, received) and the rotor thrusts (4, N), each averaged over the interval it
+#: stands for, then the rotor speeds (4, rad/s) at the sample (on the realistic vehicle
+#: the rotors' own; on the paper's plant those that produce the recorded thrusts).
+M_INPUT, M_THRUST, M_SPEED = 0, 4, 8
+N_MEANS = 12
+
+
+@jit
+def _stage_signals(general, sampled, held_at, y, u, gw, out):
+    """The input-side signals of one right-hand-side evaluation (``closed_loop_rhs`` just
+    ran on ``y``), in the layout of `N_MEANS`."""
+    for j in range(4):
+        out[M_INPUT + j] = y[held_at + j] if sampled else u[j]
+        out[M_THRUST + j] = gw[G_F + j] if general else 0.0
+        out[M_SPEED + j] = gw[G_W + j] if general else 0.0
+
+
+@jit
+def rotor_signals(means, pp):
+    """On the paper's ideal plant the rotors are the mixer of the input (eq. 10): each
+    row's rotor thrusts are those of its averaged input (so they are the average of the
+    stage thrusts too, the mixer being linear) and its rotor speeds those that produce
+    them (signed, as `quadsmc.plant.signed_rotor_speed`)."""
+    for n in range(means.shape[0]):
+        f1, f2, f3, f4 = thrusts_of(means[n, M_INPUT], means[n, M_INPUT + 1],
+                                    means[n, M_INPUT + 2], means[n, M_INPUT + 3], pp, 0)
+        means[n, M_THRUST] = f1
+        means[n, M_THRUST + 1] = f2
+        means[n, M_THRUST + 2] = f3
+        means[n, M_THRUST + 3] = f4
+        for j in range(4):
+            means[n, M_SPEED + j] = signed_rotor_speed(means[n, M_THRUST + j], pp[P_INV_K])
 
 
 @alloc_jit
-def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, us, dists, diags, views, dviews, fs,
-            ws, accels):
-    """Re-evaluate the closed loop at saved points: derivative, reference, commanded input,
-    disturbance and controller diagnostics for each row (sgn evaluated afresh), the plant's
-    12-entry view with its derivative, the rotor thrusts and speeds produced and the
-    accelerometer's reading (left as it is when there is no accelerometer)."""
+def observe(ts, ys, cid, pp, cp, rtab, dtab, held, dys, refs, dists, diags, views, dviews,
+            accels, means):
+    """Re-evaluate the closed loop at saved points (t_n, y_n): derivative, reference,
+    disturbance and controller diagnostics at that instant (sgn evaluated there, as the
+    first RK4 stage of the step from y_n evaluates it: held or not as ``held`` says), the
+    plant's 12-entry view with its derivative and the accelerometer's reading (left as it
+    is when there is no accelerometer).
+
+    Rows of ``means`` whose input the kernel left NaN (`integrate_one` averages every saved
+    interval; the last sample has none after it, and scipy's results have no kernel
+    averages) get the input-side signals at the instant; the rotor speed columns get them
+    for every row."""
     trig = np.zeros(4)
+    u = np.zeros(4)
     cw = np.zeros(16)
     sbuf = np.zeros(8)
     gw = np.zeros(N_GENERAL)
-    ideal = pp[E_IDEAL] == 1.0
+    sig = np.zeros(N_MEANS)
+    general = pp[E_IDEAL] != 1.0
+    sampled = pp[E_CTRL_EVERY] > 0.0
+    held_at = int(pp[E_HELD])
     for n in range(ts.shape[0]):
         if not np.isfinite(ys[n, 0]):
             continue
         gw[G_TSTEP] = ts[n]
-        closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 0, refs[n], trig, us[n],
-                        dists[n], cw, sbuf, diags[n], gw, dys[n])
-        if ideal:
-            for j in range(12):
-                views[n, j] = ys[n, j]
-                dviews[n, j] = dys[n, j]
-            f1, f2, f3, f4 = thrusts_of(us[n, 0], us[n, 1], us[n, 2], us[n, 3], pp, 0)
-            fs[n, 0] = f1
-            fs[n, 1] = f2
-            fs[n, 2] = f3
-            fs[n, 3] = f4
-            for j in range(4):
-                ws[n, j] = signed_rotor_speed(fs[n, j], pp[P_INV_K])
-        else:
+        closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 1 if held else 0, refs[n],
+                        trig, u, dists[n], cw, sbuf, diags[n], gw, dys[n])
+        if general:
             for j in range(12):
                 views[n, j] = gw[G_TV + j]
                 dviews[n, j] = gw[G_TDV + j]
-            for j in range(4):
-                fs[n, j] = gw[G_F + j]
-                ws[n, j] = gw[G_W + j]
             if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
                 for j in range(N_ACCEL):
                     accels[n, j] = gw[G_ACCEL + j]
-            if pp[E_CTRL_EVERY] > 0.0:
-                # the input applied is the held one (the controller's output at this
-                # instant would be applied only at a sample)
-                for j in range(4):
-                    us[n, j] = ys[n, int(pp[E_HELD]) + j]
+        else:
+            for j in range(12):
+                views[n, j] = ys[n, j]
+                dviews[n, j] = dys[n, j]
+        _stage_signals(general, sampled, held_at, ys[n], u, gw, sig)
+        kept = np.isfinite(means[n, M_INPUT])
+        for j in range(N_MEANS):
+            if j >= M_SPEED or not kept:
+                means[n, j] = sig[j]
 
 
 @alloc_jit

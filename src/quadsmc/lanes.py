@@ -155,7 +155,9 @@ N_C = 4 * len(C4) + 13
 R_LIM = R_C + N_C             # divergence limit of each state (NY)
 R_LIVE = R_LIM + NY           # 1 while the lane's run is alive and reported, else 0
 R_SIG = R_LIVE + 1            # the stage's sigma per channel (4), for the record
-N_ROWS = R_SIG + 4
+R_UB = R_SIG + 4              # the step's RK4-weighted sum of the stage inputs (4)
+R_UM = R_UB + 4               # the saved interval's sum of the steps' R_UB (4)
+N_ROWS = R_UM + 4
 N_W = N_ROWS * L
 
 ZO = 12
@@ -176,6 +178,8 @@ def option_key(pack, held):
         return None
     if cp.size != A.N_CPARAM or cp[A.C_SECOND_LAYER] != 1.0 or cp[A.C_ORATE] != 0.0:
         return None
+    if np.any(cp[A.C_PR_ZETA:A.C_PR_OUTSIDE + 1] != 0.0):
+        return None  # the printed forms of the law (docs/errata.md) run on the scalar kernel
     src = int(cp[A.C_ACC])
     if src not in LANE_SOURCES:
         return None
@@ -335,7 +339,7 @@ def _time_factor(term, t):
     `quadsmc.disturbances.disturbance`): its sine for a sinusoid, 1 while a step, rate_sine
     (whose sin(rate) the lane loop applies) or pulse is on, 0 outside its window."""
     t0 = term[2]
-    if t <= t0 or t >= term[3]:
+    if t < t0 or t >= term[3]:
         return 0.0
     kind = int(term[1])
     if kind == K_SINUSOID:
@@ -683,6 +687,12 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             W[(R_SIG + 1) * L + b] = sig1
             W[(R_SIG + 2) * L + b] = sig2
             W[(R_SIG + 3) * L + b] = sig3
+            # the input the plant got at this stage, RK4-weighted into the step's sum
+            # (weights 1, 2, 2, 1; the interval's average is taken in the block loop)
+            _weigh(W, b, 0, u0, st)
+            _weigh(W, b, 1, u1, st)
+            _weigh(W, b, 2, u2, st)
+            _weigh(W, b, 3, uo3, st)
 
             # the stage's derivative, and its share of the RK4 update
             _put(W, b, 0, y6, st, dt6)
@@ -726,12 +736,15 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
     KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
 
     def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n0, n1, n_steps, save_every,
-              saved, info, tmp, tab, damp, dofs, rec, buf):
+              saved, means, info, tmp, tab, damp, dofs, rec, buf):
         """RK4 steps n0 .. n1 - 1 (of ``n_steps``) for the runs r0 .. r0 + LANES - 1 of
         block array W. ``tab``: the time inputs of these steps (`_time_table`), or an
         empty array to evaluate them here (runs that differ in more than amplitudes).
         ``rec`` (N_REC * LANES, n_save), unless empty: record the signals `_record` lists
-        at every saved sample instead of saving states (only the initial one)."""
+        at every saved sample instead of saving states (only the initial one) and input
+        averages. ``means``: each lane's average input over each saved interval, as
+        `quadsmc.kernel.integrate_one` computes it (not written when recording: the record
+        holds them)."""
         if KEY[0] < 0:  # never: KEY is referenced so that it keys numba's cache
             return
         _wide_vectors()
@@ -769,18 +782,41 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 q = _ref16(tab[n - n0, k]) if table else _ref16(tmp)
                 _stage_(W, dt, c_in, st, h1 if st == 0 else h2, q)
                 if st == 0 and recording and n % save_every == 0:
-                    _record(W, rec, n // save_every, buf)  # f(t_n, y_n) is the sample's
+                    _record(W, n // save_every, buf)  # f(t_n, y_n) is the sample's
+            done = n % save_every  # steps of this saved interval before this one
             if _update(W, NA, dt / 6.0) > 0:
-                n_live = _diverged(W, r0, n, t + dt, info, n_live)
+                # lanes that fail now get the average of the interval's earlier steps
+                n_live = _diverged(W, r0, n, t + dt, info, n_live, n // save_every,
+                                   1.0 / (6.0 * done) if done > 0 else 0.0, means)
                 if n_live == 0:
+                    if recording and done > 0:
+                        _record_input(W, rec, n // save_every, 1.0 / (6.0 * done), buf)
+                    if recording:
+                        _flush(rec, n // save_every + 1, buf)
                     return
-            if not recording and (n + 1) % save_every == 0:
-                _save(W, r0, (n + 1) // save_every, saved)
+            _interval(W, done)
+            if (n + 1) % save_every == 0:
+                row = (n + 1) // save_every
+                scale = 1.0 / (6.0 * save_every)
+                if recording:
+                    _record_input(W, rec, row - 1, scale, buf)
+                else:
+                    _save(W, r0, row, saved)
+                    _save_means(W, r0, row - 1, scale, means)
+        if n1 == n_steps and n_steps % save_every != 0:
+            # the last saved sample's interval is cut short by t_final
+            last = n_steps // save_every
+            scale = 1.0 / (6.0 * (n_steps % save_every))
+            if recording:
+                _record_input(W, rec, last, scale, buf)
+            else:
+                _save_means(W, r0, last, scale, means)
         if recording and n1 == n_steps and n_steps % save_every == 0:
-            # the last sample has no step after it: one more evaluation at t_N
+            # the last sample has no step after it: one more evaluation at t_N (its input:
+            # the one applied at that instant)
             _time_inputs(W, t0 + n_steps * dt, rtab, dtab, r0, n_runs, RSHARED, dshared, tmp)
             _stage_(W, dt, 0.0, 0, h1, _ref16(tmp))
-            _record(W, rec, n_steps // save_every, buf)
+            _record(W, n_steps // save_every, buf)
         if recording and n1 == n_steps:
             _flush(rec, (n_steps // save_every) + 1, buf)
         if n1 == n_steps:
@@ -788,12 +824,13 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 if W[R_LIVE * L + b] != 0.0:
                     info[r0 + b, 3] = n_steps
 
-    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, info,
-                  rec, ttab):
+    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, means,
+                  info, rec, ttab):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores (in the ``serial`` twin, all on the calling thread); saves every
-        ``save_every``-th state and reports each run's (status, failing state index,
-        failing time, steps taken) in ``info`` as
+        ``save_every``-th state, in ``means`` each saved interval's average input, and
+        reports each run's (status, failing state index, failing time, steps taken) in
+        ``info`` as
         `quadsmc.kernel.integrate_one` does. ``rec`` (blocks, N_REC * LANES, n_save), or
         `no_record` to save states: record the signals of `_record` at the samples
         instead (``saved`` then gets the initial states only).
@@ -830,7 +867,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             tb = tab[n0:n1] if full else tab
             for blk in numba.prange(nblk):
                 _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n0, n1,
-                        n_steps, save_every, saved, info, tmp[blk], tb, damp, dofs,
+                        n_steps, save_every, saved, means, info, tmp[blk], tb, damp, dofs,
                         rec[blk] if rec.shape[0] == nblk else rec[0],
                         buf[blk] if rec.shape[0] == nblk else buf[0])
 
@@ -849,6 +886,32 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
     parallel.stage = stage
     parallel.block = block
     return parallel
+
+
+@jit
+def _weigh(W, b, j, v, st):
+    """Add stage st's value v of input j to the step's RK4-weighted sum (row R_UB + j):
+    v at the first stage, + 2 v at the middle two, + v at the last (selects, as `_put`)."""
+    o = (R_UB + j) * L + b
+    acc = W[o]
+    W[o] = v if st == 0 else (acc + 2.0 * v if st < 3 else acc + v)
+
+
+@jit
+def _interval(W, n):
+    """Add the step's input sums (R_UB) to the saved interval's (R_UM), which the step
+    that starts an interval (``n`` = its steps so far, 0) replaces."""
+    for k in range(4 * L):
+        W[R_UM * L + k] = (0.0 if n == 0 else W[R_UM * L + k]) + W[R_UB * L + k]
+
+
+@jit
+def _save_means(W, r0, row, scale, means):
+    """Each live lane's average input over the interval that starts at saved ``row``."""
+    for b in range(L):
+        if W[R_LIVE * L + b] != 0.0:
+            for j in range(4):
+                means[r0 + b, row, j] = W[(R_UM + j) * L + b] * scale
 
 
 @jit
@@ -936,11 +999,13 @@ def _start(W, b, r, saved, info):
 
 
 @jit
-def _diverged(W, r0, n, t, info, n_live):
+def _diverged(W, r0, n, t, info, n_live, row, scale, means):
     """Report the live lanes whose state left its limits after step n (ending at t), as
-    `quadsmc.kernel.integrate_one` does; every lane that left them (reported now, earlier,
-    or padding) becomes a copy of a live lane, so the block's next steps stay finite and
-    the fast check stays clean. Returns the number of live lanes."""
+    `quadsmc.kernel.integrate_one` does, with their average input over the saved interval
+    ``row`` before this step (``scale`` 0: none; not written when ``means`` is empty);
+    every lane that left them (reported now, earlier, or padding) becomes a copy of a live
+    lane, so the block's next steps stay finite and the fast check stays clean. Returns
+    the number of live lanes."""
     for b in range(L):
         for j in range(NY):
             v = W[(R_Y + j) * L + b]
@@ -951,6 +1016,9 @@ def _diverged(W, r0, n, t, info, n_live):
                     info[r, 1] = j
                     info[r, 2] = t
                     info[r, 3] = n + 1
+                    if scale > 0.0 and means.shape[1] > row:
+                        for c in range(4):
+                            means[r, row, c] = W[(R_UM + c) * L + b] * scale
                     W[R_LIVE * L + b] = 0.0
                     n_live -= 1
                 W[R_LIVE * L + b] = -1.0  # to be replaced
@@ -971,11 +1039,12 @@ def _diverged(W, r0, n, t, info, n_live):
 
 
 #: Signals `_record` keeps per sample (rows of the record, N_REC x LANES, one per signal
-#: and lane, each a time series): the four outputs
-#: (roll, pitch, yaw, altitude), the four inputs as applied (thrust within its bounds), their
-#: rates u' (the controller's derivative) and the four sigma of eq. (35).
-REC_Y, REC_U, REC_UDOT, REC_SIGMA = 0, 4, 8, 12
-N_REC = 16
+#: and lane, each a time series): the four outputs (roll, pitch, yaw, altitude) and the
+#: four sigma of eq. (35) at the sample, and the four inputs averaged over the saved
+#: interval that starts there as the plant integrated them (`_record_input`; at the last
+#: sample, which has no interval after it, the input applied at that instant).
+REC_Y, REC_U, REC_SIGMA = 0, 4, 8
+N_REC = 12
 
 
 def no_table():
@@ -997,6 +1066,11 @@ def no_record():
     return np.zeros((1, 0, 0))
 
 
+def no_means():
+    """The ``means`` argument of a recording kernel call (the record holds the inputs)."""
+    return np.zeros((1, 0, 4))
+
+
 #: Samples `_record` gathers per block before writing them to the record (each signal's
 #: row of the record is a time series: writing one sample at a time would touch N_REC x
 #: LANES pages per sample).
@@ -1004,20 +1078,29 @@ REC_BUF = 64
 
 
 @jit
-def _record(W, rec, row, buf):
-    """The sample's signals of every lane, after the step's first stage (its derivative is
-    f(t_n, y_n)), into the block's buffer; lanes that are not live are recorded too (never
-    read). A full buffer goes to the record."""
+def _record(W, row, buf):
+    """The sample's outputs and sigma of every lane, after the step's first stage (its
+    derivative is f(t_n, y_n)), and the input applied at that instant (replaced by the
+    interval's average by `_record_input`, where the sample has an interval), into the
+    block's buffer; lanes that are not live are recorded too (never read)."""
     out = buf[row % REC_BUF]
     c = R_C * L
     for j in range(4 * L):
         out[REC_Y * L + j] = W[R_Y * L + j]
         out[REC_U * L + j] = W[(R_Y + S_U) * L + j]
-        out[REC_UDOT * L + j] = W[(R_K + S_U) * L + j]
         out[REC_SIGMA * L + j] = W[R_SIG * L + j]
     for b in range(L):
         out[(REC_U + 3) * L + b] = min(max(W[(R_Y + S_U + 3) * L + b], W[c + G_TMIN * L + b]),
                                        W[c + G_TMAX * L + b])
+
+
+@jit
+def _record_input(W, rec, row, scale, buf):
+    """Saved ``row``'s input averaged over its interval (the interval's sums R_UM times
+    ``scale``) into the block's buffer, which goes to the record once full."""
+    out = buf[row % REC_BUF]
+    for j in range(4 * L):
+        out[REC_U * L + j] = W[R_UM * L + j] * scale
     if row % REC_BUF == REC_BUF - 1:
         _flush(rec, row + 1, buf)
 

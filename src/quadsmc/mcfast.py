@@ -207,7 +207,7 @@ def chunk_columns(study, controller, idx, fp, serial=False):
     rec = fp.record(W.shape[0])
     info = np.zeros((n, 4))
     fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
-       study.save_every, np.zeros((n, 1, lanes.NY)), info, rec,
+       study.save_every, np.zeros((n, 1, lanes.NY)), lanes.no_means(), info, rec,
        fp.ttab if dshared else lanes.no_table())
     metrics = fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)
     status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits)

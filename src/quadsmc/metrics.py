@@ -71,11 +71,26 @@ def _trapz(y, x):
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
 
 
+#: Tolerance of a window's edges, s: a sample time within it of t0 counts as t0, of t1 as
+#: t1 (sample times t_start + k dt carry rounding).
+WINDOW_EDGE_S = 1e-9
+
+
 def window_mask(t, window):
+    """The samples of ``t`` in ``window`` = (t0, t1): t0 <= t < t1, the half-open window of
+    every reference, disturbance, claim and metric (a sample at t1 belongs to the next
+    window), edges within `WINDOW_EDGE_S`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> window_mask(np.array([0.0, 1.0, 2.0, 3.0]), (1.0, 3.0)).tolist()
+    [False, True, True, False]
+    """
     t0, t1 = window
     if not t0 < t1:
         raise ValueError(f"window = {window!r}: T0 must be smaller than T1")
-    m = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+    m = (t >= t0 - WINDOW_EDGE_S) & (t < t1 - WINDOW_EDGE_S)
     if m.sum() < 2:
         raise ValueError(f"window = {window!r} holds fewer than two samples of the run "
                          f"(t from {t[0]:g} to {t[-1]:g} s)")
@@ -591,20 +606,19 @@ def channel_metrics(result, window=None) -> dict:
     idx, tk = _reaching_setup(result, window)
     out = {}
     for i, c in enumerate(CHANNELS):
-        udot = result.signals.get(f"udot_{c}")
-        u_run = result[INPUT_NAMES[i]]
-        u = u_run[m]
-        out[c] = tracking_metrics(
-            tw, result[c][m], result[f"ref_{c}"][m], u,
-            None if udot is None else udot[m], settling_floor=SETTLING_FLOOR[c])
+        u = result[INPUT_NAMES[i]][m]
+        # One estimator of du/dt for every controller, so the rate metrics compare them:
+        # the forward difference of the recorded input, i.e. the rate the plant's input
+        # had over each saved interval (a central difference would cancel an alternation
+        # at the sampling rate; the proposed controller's analytic u' at the samples is a
+        # sample of a switching signal and is not used here).
+        step = _uniform_step(tw)
+        rate = np.diff(u) / step
+        out[c] = tracking_metrics(tw, result[c][m], result[f"ref_{c}"][m], u, rate,
+                                  settling_floor=SETTLING_FLOOR[c])
         hf = hf_power(tw, u)
         out[c]["hf_power"] = hf.power
         out[c]["hf_power_fraction"] = hf.fraction
-        # One estimator for every controller, so the count compares them: the forward
-        # difference of the saved input (a central difference would cancel an alternation
-        # at the sampling rate; the proposed controller's analytic u' is not used here).
-        step = _uniform_step(tw)
-        rate = np.diff(u) / step
         abs_tol = _ROUNDING * float(np.max(np.abs(u))) / step
         out[c]["udot_sign_changes_per_s"] = sign_changes_per_s(tw[:-1], rate, abs_tol=abs_tol)
         sliding = sliding_signal(result, c)

@@ -258,9 +258,9 @@ class Study:
         self.tables = {n: controller_table(n, self.scenario)[0] for n in self.controllers}
         # The controllers' design model stays the scenario's nominal plant (a scenario
         # without [model] would otherwise carry every sampled plant field into it).
-        raw = dict(self.scenario.source)
-        raw.setdefault("model", self.scenario.model.to_dict())
-        from .scenario import Scenario
+        from .scenario import Scenario, pin_design_model
+
+        raw = pin_design_model(self.scenario.source)
 
         self.base = Scenario.from_dict(raw).with_overrides(
             [f"solver.save_every={self.save_every}"])

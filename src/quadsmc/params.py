@@ -36,6 +36,14 @@ class PlantParams:
     drag_factor : float
         Rotor drag (reaction-moment) factor d in tau_i = d w_i^2, N m s^2. Not given by the
         paper: the OS4 value 7.5e-7 (NOTES item 2). Range (0, inf).
+    as_printed : tuple of str
+        Equations of the model taken as the paper prints them rather than as corrected
+        (docs/errata.md), no unit: ``eq18_gyro_signs`` (erratum E3: the gyroscopic terms
+        of roll and pitch with the same sign, -J_p/I_y phi' Omega in pitch; such a model
+        does work on the body, so it is not energy-consistent; the paper's model of
+        eqs. 16-20 only, not the rigid body), ``eq20_input_gains`` (erratum E4: input gains
+        l/I_x, l/I_y, l/I_z of eq. 20 for torque inputs; a belief of a design model only,
+        ``[model]``, never the simulated vehicle). Default (): the corrected model.
 
     Examples
     --------
@@ -53,6 +61,7 @@ class PlantParams:
     rotor_inertia: float = 6.5e-5
     thrust_factor: float = 3.13e-5
     drag_factor: float = 7.5e-7
+    as_printed: tuple = ()
 
     @property
     def moment_factor(self) -> float:
@@ -65,7 +74,9 @@ class PlantParams:
         return self.mass * self.gravity
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["as_printed"] = list(self.as_printed)
+        return d
 
     def pack(self) -> np.ndarray:
         """Flat float array in the layout of `PLANT_LAYOUT` for the compiled kernel.
@@ -74,6 +85,10 @@ class PlantParams:
         so the hot loop multiplies instead of dividing.
         """
         ix, iy, iz, jp = self.inertia_x, self.inertia_y, self.inertia_z, self.rotor_inertia
+        # erratum E3: the printed eq. (18) gives pitch's gyroscopic term roll's sign
+        gyro_y = -jp / iy if "eq18_gyro_signs" in self.as_printed else jp / iy
+        # erratum E4: the printed eq. (20) divides the torques by I / l, not I
+        gain = self.arm_length if "eq20_input_gains" in self.as_printed else 1.0
         return np.array(
             [
                 self.mass,
@@ -85,15 +100,15 @@ class PlantParams:
                 jp,
                 self.thrust_factor,
                 self.moment_factor,
-                1.0 / ix,
-                1.0 / iy,
-                1.0 / iz,
+                gain / ix,
+                gain / iy,
+                gain / iz,
                 1.0 / self.mass,
                 (iy - iz) / ix,
                 (iz - ix) / iy,
                 (ix - iy) / iz,
                 jp / ix,
-                jp / iy,
+                gyro_y,
                 1.0 / self.arm_length,
                 1.0 / self.moment_factor,
                 1.0 / self.thrust_factor,
@@ -144,5 +159,8 @@ PLANT_RANGES = {
 PAPER_2015 = PlantParams()
 
 PLANT_PRESETS = {"PAPER_2015": PAPER_2015}
+
+#: Printed forms of the model (`PlantParams.as_printed`): name -> erratum (docs/errata.md).
+PRINTED_MODEL_FORMS = {"eq18_gyro_signs": "E3", "eq20_input_gains": "E4"}
 
 PLANT_FIELDS = tuple(f.name for f in fields(PlantParams))

@@ -18,6 +18,7 @@ from . import kernel
 from .plant import CHANNELS, INPUT_NAMES, STATE_NAMES
 from .references import N_REF, REF_CHANNELS
 from .provenance import provenance
+from .vehicle import E_IDEAL
 
 DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
 
@@ -85,7 +86,7 @@ class Result:
 
     # -------------------------------------------------------------- construction
     @classmethod
-    def from_run(cls, scenario, packed, t, saved, info, wall, method, extra=None):
+    def from_run(cls, scenario, packed, t, saved, info, wall, method, extra=None, means=None):
         status_code, bad, t_fail, steps = info
         n_ok = saved.shape[0]
         status, message = failure_message(info, packed.labels, packed.limits)
@@ -96,7 +97,9 @@ class Result:
             n_ok = min(n_ok, int(np.searchsorted(t, t_fail, side="left")))
         t = t[:n_ok]
         ys = np.ascontiguousarray(saved[:n_ok])
-        signals = derive_signals(scenario, packed, t, ys)
+        # scipy's adaptive steps give no averages: its inputs are those at the instant
+        signals = derive_signals(scenario, packed, t, ys,
+                                 None if means is None else means[:n_ok])
         if status == "ok" and scenario.dynamics.model != "paper":
             t, signals, status, message = _tumbled(t, signals, scenario.solver.attitude_limit)
         prov = provenance(scenario) | {
@@ -308,23 +311,36 @@ def failure_message(info, labels, limits):
                         f"t = {t_fail:.4f} s")
 
 
-def derive_signals(scenario, packed, t, ys) -> dict:
-    """All named signals from the saved closed-loop states (re-evaluating the closed loop)."""
+def derive_signals(scenario, packed, t, ys, means=None) -> dict:
+    """All named signals from the saved closed-loop states (re-evaluating the closed loop).
+
+    ``means`` (samples, `quadsmc.kernel.N_MEANS`): the kernel's averages of the input the
+    plant integrated over each saved interval (`quadsmc.kernel.integrate_one`), so that the
+    input (and the rotor thrusts) recorded at t_k are those applied over [t_k, t_(k+1));
+    rows it lacks (NaN, or no ``means`` at all: the last sample, a scipy result,
+    `quadsmc.engine.evaluate`) get the values at the instant. Everything else (states,
+    accelerations, references, disturbances, the controller's internals, rotor speeds) is
+    the value at the instant t_k."""
     n = t.size
     ny = ys.shape[1]
     dys = np.zeros((n, ny))
     refs = np.zeros((n, N_REF))
-    us = np.zeros((n, 4))
     dists = np.zeros((n, 6))
     diags = np.zeros((n, kernel.MAX_DIAG))
     views = np.zeros((n, 12))
     dviews = np.zeros((n, 12))
-    thrusts = np.zeros((n, 4))
-    speeds = np.zeros((n, 4))
     accels = np.zeros((n, 3))
+    means = (np.array(means[:n], dtype=np.float64, order="C") if means is not None
+             else np.full((n, kernel.N_MEANS), np.nan))
     if n:
-        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
-                       refs, us, dists, diags, views, dviews, thrusts, speeds, accels)
+        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab,
+                       scenario.solver.sign_evaluation == "held", dys, refs, dists, diags,
+                       views, dviews, accels, means)
+        if packed.pp[E_IDEAL] == 1.0:
+            kernel.rotor_signals(means, packed.pp)
+    us = means[:, kernel.M_INPUT:kernel.M_INPUT + 4]
+    thrusts = means[:, kernel.M_THRUST:kernel.M_THRUST + 4]
+    speeds = means[:, kernel.M_SPEED:kernel.M_SPEED + 4]
     sig = {}
     # The paper-form state first (the rigid body's Euler-form view), then the plant's own
     # states where they differ, then the controller's.
@@ -333,10 +349,12 @@ def derive_signals(scenario, packed, t, ys) -> dict:
     for j, name in enumerate(packed.labels):
         sig[name] = ys[:, j]
     for j, name in enumerate(INPUT_NAMES):
-        sig[name] = us[:, j]  # as the controller commands it (the rotors may not follow)
+        # the input applied over the step from t (the plant's; on the realistic vehicle
+        # what the actuators were asked for, which the rotors may not follow)
+        sig[name] = np.ascontiguousarray(us[:, j])
     for j in range(4):
-        sig[f"thrust_{j + 1}"] = thrusts[:, j]
-        sig[f"rotor_speed_{j + 1}"] = speeds[:, j]
+        sig[f"thrust_{j + 1}"] = np.ascontiguousarray(thrusts[:, j])
+        sig[f"rotor_speed_{j + 1}"] = np.ascontiguousarray(speeds[:, j])
     sig["residual_rotor_speed"] = speeds[:, 1] + speeds[:, 3] - speeds[:, 0] - speeds[:, 2]
     if scenario.sensors.accelerometer:
         # the specific force as measured (noise and bias included), body axes, m/s^2

@@ -27,7 +27,7 @@ import tomli_w
 from ._schema import ConfigError, Spec, check, check_keywords, check_section
 from .controllers import CONTROLLERS
 from .disturbances import DIST_CHANNELS, DisturbanceTerm
-from .params import PLANT_PRESETS, PLANT_RANGES, PlantParams
+from .params import PLANT_PRESETS, PLANT_RANGES, PRINTED_MODEL_FORMS, PlantParams
 from .plant import STATE_NAMES
 from .actuators import ALLOCATIONS, Actuators
 from .sensors import Sensors
@@ -139,7 +139,7 @@ SOLVER_SPECS = {
 PLANT_SPECS = {"preset": Spec("str", choices=tuple(PLANT_PRESETS))} | {
     k: Spec("float", low=lo, high=None if math.isinf(hi) else hi, low_open=not inc)
     for k, (lo, hi, inc) in PLANT_RANGES.items()
-}
+} | {"as_printed": Spec("strs", choices=tuple(PRINTED_MODEL_FORMS))}
 INITIAL_SPECS = {k: Spec("float") for k in STATE_NAMES}
 
 _REF_SPECS = {
@@ -381,6 +381,7 @@ class Scenario:
         report = _report(raw.get("report", {}))
         dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}),
                                             DYNAMICS_SPECS))
+        _check_printed_model(plant, model, dynamics)
         actuators = _actuators(raw.get("actuators", {}), plant)
         sensors = Sensors(**check_section("sensors", raw.get("sensors", {}), SENSOR_SPECS))
         if sensors.rate > 1.0 / solver.dt + 1e-9:
@@ -701,6 +702,19 @@ def _actuators(raw: dict, plant: PlantParams) -> Actuators:
     return act
 
 
+def _check_printed_model(plant, model, dynamics) -> None:
+    """The printed forms of the model (`PlantParams.as_printed`) where they mean something:
+    eq. (20)'s gains are a controller's belief, and eq. (18) is the paper's model's."""
+    if "eq20_input_gains" in plant.as_printed:
+        raise ConfigError("plant.as_printed = ['eq20_input_gains'] is not allowed: the printed "
+                          "input gains l/I (erratum E4) are a belief of the design model; set "
+                          "model.as_printed instead (the vehicle's torques act through 1/I)")
+    if "eq18_gyro_signs" in plant.as_printed and dynamics.model != "paper":
+        raise ConfigError(f"plant.as_printed = ['eq18_gyro_signs'] needs dynamics.model = "
+                          f"'paper' (got {dynamics.model!r}): the rigid body computes its "
+                          "gyroscopic torque from the rotors' angular momentum")
+
+
 def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
     vals = check_section(section, raw, PLANT_SPECS)
     preset = vals.pop("preset", None)
@@ -776,7 +790,30 @@ def read_scenario_file(name_or_path: str, _chain=()) -> dict:
     if base in chain or len(chain) > 8:
         raise ConfigError(f"extends: scenario {name_or_path!r} extends itself through "
                           f"{' -> '.join(chain + (base,))}")
-    return _merge(read_scenario_file(base, chain), raw)
+    start = read_scenario_file(base, chain)
+    if "plant" in raw:
+        # a file that changes the base's vehicle changes the true vehicle only
+        start = pin_design_model(start)
+    return _merge(start, raw)
+
+
+def pin_design_model(raw: dict) -> dict:
+    """``raw`` with its design model written out: when it has no ``[model]`` table (the
+    design model is then the plant), the resolved ``[plant]`` becomes ``[model]``, so a
+    later change of ``[plant]`` (an override, a sweep, a sampled value, a file that extends
+    this one) changes the true vehicle and leaves the controller's belief where it was.
+    Returns a new dict; ``raw`` is not modified.
+
+    Examples
+    --------
+    >>> pinned = pin_design_model({"plant": {"mass": 0.7}})
+    >>> pinned["model"]["mass"], pinned["plant"]
+    (0.7, {'mass': 0.7})
+    """
+    out = copy.deepcopy(raw)
+    if "model" not in out:
+        out["model"] = _plant("plant", out.get("plant", {}), PlantParams()).to_dict()
+    return out
 
 
 def scenario_texts(name_or_path: str) -> list:
@@ -875,9 +912,22 @@ def _parse_value(text: str):
 
 
 def apply_overrides(raw: dict, overrides) -> dict:
-    """Apply ``FIELD=VALUE`` strings to a raw configuration (a new dict is returned)."""
+    """Apply ``FIELD=VALUE`` strings to a raw configuration (a new dict is returned).
+
+    An override of ``plant.*`` changes the true vehicle only: a configuration without
+    ``[model]`` (whose design model is its plant) first gets its plant written out as the
+    design model (`pin_design_model`); ``model.*`` changes the controller's belief."""
+    if isinstance(overrides, str):
+        raise ConfigError(f"overrides = {overrides!r} must be a list of FIELD=VALUE strings, "
+                          "not one string")
+    overrides = list(overrides or ())
+    if any(isinstance(o, str) and o.split("=", 1)[0].strip().split(".")[0] == "plant"
+           for o in overrides):
+        raw = pin_design_model(raw)
     raw = copy.deepcopy(raw)
-    for item in overrides or ():
+    for item in overrides:
+        if not isinstance(item, str):
+            raise ConfigError(f"override {item!r} must be a FIELD=VALUE string")
         if "=" not in item:
             raise ConfigError(f"--set {item!r} must have the form FIELD=VALUE")
         path, text = item.split("=", 1)

@@ -20,10 +20,11 @@ current time inside the integral (NOTES item 10). The control u itself is a stat
 plant input is a function of the state and the measured acceleration needs no algebraic loop.
 See docs/derivation.md for the derivation and every option.
 
-Controller state (24): zeta (4), integral of z1 (4), u (4), k_hat (4), and the robust
-exact differentiator's two states per channel (8; frozen on the channels whose
-acceleration does not come from it: all but with ``acceleration_source='estimated'``, the
-altitude's with ``'accelerometer'``).
+Controller state (25): zeta (4), integral of z1 (4), u (4), k_hat (4), the robust exact
+differentiator's two states per channel (8; frozen on the channels whose acceleration does
+not come from it: all but with ``acceleration_source='estimated'``, the altitude's with
+``'accelerometer'``), and the integral of eq. (43)'s altitude term that its printed form
+needs (1; frozen at 0 unless ``as_printed`` has ``eq43_outside_integral``).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .._jit import jit
-from .._schema import Spec
+from .._schema import ConfigError, Spec
 from ..plant import (N_PLANT_PARAM, N_STATE, P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
                      P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
                      residual_of, thrusts_of)
@@ -50,13 +51,18 @@ C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK = 37, 38, 39, 40
 C_ORATE, C_RED0, C_RED1 = 41, 42, 43
 C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER = 44, 45, 46
 C_TMIN, C_TMAX = 47, 48
-C_MODEL = 49  # packed plant parameters of the controller's design model
+# printed forms of the law (as_printed, docs/errata.md), 1.0 where taken as printed
+C_PR_ZETA, C_PR_F, C_PR_MUDDOT, C_PR_UNREG, C_PR_OUTSIDE = 49, 50, 51, 52, 53
+C_MODEL = 54  # packed plant parameters of the controller's design model
 N_CPARAM = C_MODEL + N_PLANT_PARAM
 
 # ---- state layout (offsets from ZO, where the controller's states start in y) -------
 ZO = N_STATE
 Z_ZETA, Z_INT, Z_U, Z_K, Z_RED0, Z_RED1 = 0, 4, 8, 12, 16, 20
-N_CSTATE = 24
+# the integral of b sigma_4 / ||sigma||^2 that the printed eq. (43) divides by g_4 outside
+# the integral (erratum E10); frozen at 0 otherwise
+Z_UN = 24
+N_CSTATE = 25
 
 # ---- diagnostics layout (per channel blocks of 4) --------------------------------------
 D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D_UDOT = (
@@ -75,6 +81,12 @@ SINGULARITY_REMEDIES = {"band": 0, "threshold": 1, "paper": 2}
 ADAPTATION_LAWS = {"paper": 0, "plestan": 1, "deadzone": 2, "leakage": 3}
 ROTOR_RATE_MODELS = {"neglect": 0, "exact": 1}
 INITIAL_CONTROLS = ("hover", "zero", "sliding")
+#: Printed forms of the control law (`ASOTBSMC.as_printed`): name -> (erratum of
+#: docs/errata.md, packed flag).
+PRINTED_LAW_FORMS = {"eq25_zeta": ("E6", C_PR_ZETA), "eq40_f": ("E9", C_PR_F),
+                     "eq40_mu_ddot_sign": ("E9", C_PR_MUDDOT),
+                     "eq43_unregularised": ("E12", C_PR_UNREG),
+                     "eq43_outside_integral": ("E10", C_PR_OUTSIDE)}
 
 #: Rotor thrust below which d(omega)/df is evaluated at this floor (N) in the exact
 #: Omega-dot model, because the signed rotor speed has an infinite slope at zero thrust.
@@ -113,6 +125,7 @@ SPECS = {
     "thrust_max": Spec("float"),
     "lyapunov_bound": Spec("vec4", **NONNEGATIVE),
     "lyapunov_gamma": Spec("vec4", **POSITIVE),
+    "as_printed": Spec("strs", choices=tuple(PRINTED_LAW_FORMS)),
 }
 
 
@@ -213,6 +226,17 @@ class ASOTBSMC:
         k_i of k_tilde = k_hat - k in V2 (eq. 47): the bound the analysis assumes.
     lyapunov_gamma : tuple of 4 float
         Gamma_i of V2 (eq. 47), which appears only in the proof. Range (0, inf).
+    as_printed : tuple of str
+        Equations of the law taken as the paper prints them instead of as corrected
+        (docs/errata.md, which shows what each does to the paper's run; ``quadsmc errata``
+        runs them), no unit: ``eq25_zeta`` (E6: the integral variable zeta = e itself
+        rather than zeta' = e), ``eq40_f`` (E9: -f_i in eq. 40 where the derivation needs
+        -f_i'), ``eq40_mu_ddot_sign`` (E9: -mu_i'' in eq. 40 where cancelling it needs
+        +mu_i''), ``eq43_unregularised`` (E12: b sigma / ||sigma||^2 without
+        ``norm_epsilon``), ``eq43_outside_integral`` (E10: g_i^-1 outside the integral of
+        eq. 43, which for the time-varying g_4 adds I g_4' / g_4^2 to u_4', I the integral
+        of b sigma_4 / ||sigma||^2, a state). Needs ``second_layer``. Default (): the
+        corrected law.
 
     Examples
     --------
@@ -260,11 +284,18 @@ class ASOTBSMC:
     thrust_max: float = math.inf
     lyapunov_bound: tuple = (0.0, 0.0, 0.0, 0.0)
     lyapunov_gamma: tuple = (1.0, 1.0, 1.0, 1.0)
+    as_printed: tuple = ()
 
     name = "asotbsmc"
     title = "adaptive second-order terminal backstepping sliding mode (the paper)"
     kernel_id = 0
     state_labels = None  # set below the class (needs the module constants)
+
+    def __post_init__(self):
+        if self.as_printed and not self.second_layer:
+            raise ConfigError(f"controller.as_printed = {list(self.as_printed)!r} needs "
+                              "controller.second_layer = true: the printed equations are "
+                              "those of the second-layer law (eqs. 25-43)")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -332,6 +363,8 @@ class ASOTBSMC:
         cp[C_TMAX] = self.thrust_max
         if not self.terminal:
             cp[C_GAMMA:C_GAMMA + 4] = 1.0
+        for form in self.as_printed:
+            cp[PRINTED_LAW_FORMS[form][1]] = 1.0
         cp[C_MODEL:] = model_params.pack()
         return cp
 
@@ -422,6 +455,7 @@ def _first_order_derivative(y, ref, cp, dy, diag):
         dy[ZO + Z_RED0 + i] = 0.0
         dy[ZO + Z_RED1 + i] = 0.0
         dy[ZO + Z_K + i] = _adaptation(cp, i, y[ZO + Z_K + i], abs(s))
+        dy[ZO + Z_UN] = 0.0
         for k in range(N_DIAG // 4):
             diag[4 * k + i] = 0.0
         diag[D_E + i] = e
@@ -515,6 +549,8 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     # Backstepping errors and the two sliding layers, eqs. (26)-(38).
     sing = int(cp[C_SING])
     eps_s = cp[C_SEPS]
+    zeta_is_e = cp[C_PR_ZETA] != 0.0
+    muddot_sign = -1.0 if cp[C_PR_MUDDOT] != 0.0 else 1.0
     bsum = 0.0
     norm2 = 0.0
     for i in range(4):
@@ -526,14 +562,21 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         eta = cp[C_ETA + i]
         beta = cp[C_BETA + i]
         gam = cp[C_GAMMA + i]
-        zeta = y[ZO + Z_ZETA + i]
         acc = cw[i]
         e = y[i] - r0
         edot = y[6 + i] - r1
         eddot = acc - r2
-        mu = -zeta + r1 - alpha * e
-        mudot = -e + r2 - alpha * edot
-        muddot = -edot + r3 - alpha * eddot
+        if zeta_is_e:
+            # erratum E6 as printed: "zeta_i = e_i", the error itself, so zeta' = e'
+            zeta = e
+            mu = -zeta + r1 - alpha * e
+            mudot = -edot + r2 - alpha * edot
+            muddot = -eddot + r3 - alpha * eddot
+        else:
+            zeta = y[ZO + Z_ZETA + i]
+            mu = -zeta + r1 - alpha * e
+            mudot = -e + r2 - alpha * edot
+            muddot = -edot + r3 - alpha * eddot
         z1 = y[6 + i] - mu
         z2 = acc - mudot
         s = z1 + eta * y[ZO + Z_INT + i]
@@ -570,8 +613,9 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         diag[D_MUDOT + i] = mudot
         diag[D_MUDDOT + i] = muddot
         diag[D_ACC + i] = acc
-        # The bracket of eq. (40) without -f' - g'u and the switching terms.
-        cw[12 + i] = muddot - eta * z2 - beta * dphi * sdot
+        # The bracket of eq. (40) without -f' - g'u and the switching terms (erratum E9:
+        # the paper prints -mu'', which adds -2 mu'' to sigma').
+        cw[12 + i] = muddot_sign * muddot - eta * z2 - beta * dphi * sdot
         bsum += cp[C_B1 + i] * abs(zeta) + cp[C_B2 + i] * abs(e)
         norm2 += sigma * sigma
         dy[ZO + Z_ZETA + i] = e
@@ -579,7 +623,9 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     diag[D_B] = bsum
     diag[D_NORM2] = norm2
 
-    if int(cp[C_NREG]) == 0:
+    if cp[C_PR_UNREG] != 0.0:
+        inv_norm = 1.0 / norm2  # erratum E12 as printed: unbounded as sigma -> 0
+    elif int(cp[C_NREG]) == 0:
         inv_norm = 1.0 / (norm2 + cp[C_NEPS])
     else:
         inv_norm = 1.0 / max(norm2, cp[C_NEPS])
@@ -598,6 +644,12 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     # -g_4' u_4 with g_4 = c theta c phi / m; g_1..g_3 are constant (remark under eq. 40).
     gdot3 = -(trig[2] * trig[1] * dth + trig[3] * trig[0] * dphi_) * cp[m + P_INV_MASS]
     cw[11] = -gdot3 * u3
+    if cp[C_PR_F] != 0.0:
+        # erratum E9 as printed: -f_i in eq. (40) where the derivation has -f_i'
+        cw[8] = -fn0
+        cw[9] = -fn1
+        cw[10] = -fn2
+        cw[11] = -fn3 - gdot3 * u3
 
     for i in range(4):
         sigma = diag[D_SIGMA + i]
@@ -611,6 +663,12 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         bracket = cw[8 + i] + cw[12 + i] - khat * sg - use_un * bsum * sigma * inv_norm
         dy[ZO + Z_U + i] = bracket / cw[4 + i]
         dy[ZO + Z_K + i] = _adaptation(cp, i, khat, abs(sigma))
+    dy[ZO + Z_UN] = 0.0
+    if cp[C_PR_OUTSIDE] != 0.0:
+        # erratum E10 as printed: u_n4 = -(1/g_4) I with I' = b sigma_4 / ||sigma||^2, so
+        # u_4' gains I g_4' / g_4^2 beside -I' / g_4 (inside the integral it has not)
+        dy[ZO + Z_UN] = use_un * bsum * diag[D_SIGMA + 3] * inv_norm
+        dy[ZO + Z_U + 3] += y[ZO + Z_UN] * gdot3 / (cw[7] * cw[7])
 
     omega_dot = 0.0
     if int(cp[C_ORATE]) == 1:
@@ -709,7 +767,8 @@ def _nominal_acceleration(x0, u, model_params) -> np.ndarray:
 
 
 STATE_LABELS = tuple(f"{name}_{c}" for name in ("zeta", "int_z1", "u", "k_hat", "red_rate",
-                                                 "red_acc") for c in CHANNEL_NAMES)
+                                                 "red_acc") for c in CHANNEL_NAMES) + (
+    "int_norm_term_altitude",)
 
 ASOTBSMC.state_labels = STATE_LABELS
 ASOTBSMC.specs = SPECS
