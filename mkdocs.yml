@@ -61,6 +61,7 @@ nav:
       - Figure-eight on the realistic plant: tutorials/figure-eight.md
   - Theory:
       - Derivation (eqs. 1-63): derivation.md
+      - The paper's errata (E1-E17): errata.md
   - Guides:
       - Comparing controllers: comparison.md
       - Realistic flight: realistic.md

@@ -2,7 +2,7 @@
 rotor-speed quantisation, and allocation of the commanded input under saturation.
 
 The paper's model has none of these (its thrusts are instantaneous and may be negative,
-NOTES item 17); each is an option of the scenario's ``[actuators]`` table, off by default.
+erratum E17); each is an option of the scenario's ``[actuators]`` table, off by default.
 
 Per rotor, the command chain is::
 

@@ -34,7 +34,7 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -78,6 +78,8 @@ class Claim:
         Where `expected` comes from.
     holds : bool
         Whether this run shows the claim.
+    label : str
+        The figure, with a letter where it makes several claims (``Fig. 2a``).
     """
 
     figure: str
@@ -89,6 +91,7 @@ class Claim:
     relation: str
     reference: str
     holds: bool
+    label: str = ""
 
     @property
     def threshold(self) -> str:
@@ -127,25 +130,52 @@ class Reference:
         return 2.0 * measure(self.fine) - measure(self.coarse)
 
 
+#: What the paper's design fixes, whatever a scenario chooses (`design_scenario`): the
+#: acceleration of assumption A1 measured, the full law (no ablation), and the project's
+#: remedy where eq. (61)'s printed one is chosen (erratum E13).
+DESIGN_FIELDS = {"acceleration_source": "measured", "use_adaptation": True,
+                 "second_layer": True, "use_norm_term": True, "terminal": True,
+                 "as_printed": ()}
+
+
 def design_scenario(scenario):
-    """The corrected design of ``scenario``: the proposed controller with every printed
-    form (``as_printed``, docs/errata.md) cleared, on a plant and design model without
-    theirs; a baseline is replaced by the proposed controller with the paper's gains.
+    """The paper's design, corrected, on ``scenario``: the proposed controller with the
+    scenario's gains and numerical options but every printed form (``as_printed``, eq.
+    (61)'s remedy; docs/errata.md) replaced by its correction, the acceleration measured
+    (A1) and no ablation, on a plant and design model without printed forms; a baseline
+    is replaced by the proposed controller with the paper's gains.
 
     Examples
     --------
     >>> import quadsmc
-    >>> s = quadsmc.load_scenario("paper", ["controller.as_printed=['eq40_f']"])
-    >>> design_scenario(s).controller.as_printed
-    ()
+    >>> s = quadsmc.load_scenario("paper", ["controller.as_printed=['eq40_f']",
+    ...                                     "controller.acceleration_source=nominal"])
+    >>> d = design_scenario(s).controller
+    >>> d.as_printed, d.acceleration_source
+    ((), 'measured')
     """
     if scenario.controller.name != "asotbsmc":
         scenario = scenario.with_controller({"kind": "asotbsmc"})
-    if (scenario.controller.as_printed or scenario.plant.as_printed
-            or scenario.model.as_printed):
-        scenario = scenario.with_overrides(["controller.as_printed=[]", "plant.as_printed=[]",
-                                            "model.as_printed=[]"])
+    if is_design(scenario):
+        return scenario
+    ctrl = scenario.controller
+    changes = {k: v for k, v in DESIGN_FIELDS.items() if getattr(ctrl, k) != v}
+    if ctrl.singularity_remedy == "paper":
+        changes["singularity_remedy"] = "band"
+    if changes:
+        scenario = scenario.replace_controller(**{k: list(v) if isinstance(v, tuple) else v
+                                                  for k, v in changes.items()})
+    if scenario.plant.as_printed or scenario.model.as_printed:
+        scenario = scenario.with_overrides(["plant.as_printed=[]", "model.as_printed=[]"])
     return scenario
+
+
+def is_design(scenario) -> bool:
+    """Whether ``scenario`` runs the paper's corrected design itself (`design_scenario`)."""
+    ctrl = scenario.controller
+    return (ctrl.name == "asotbsmc" and ctrl.singularity_remedy != "paper"
+            and all(getattr(ctrl, k) == v for k, v in DESIGN_FIELDS.items())
+            and not scenario.plant.as_printed and not scenario.model.as_printed)
 
 
 def reference_runs(scenario, coarse=None, fine=None) -> Reference:
@@ -163,12 +193,6 @@ def reference_runs(scenario, coarse=None, fine=None) -> Reference:
         fine = simulate(design.with_overrides([f"solver.dt={sv.dt / 2!r}",
                                                f"solver.save_every={2 * sv.save_every}"]))
     return Reference(coarse, fine)
-
-
-def is_design(scenario) -> bool:
-    """Whether ``scenario`` runs its own corrected design (`design_scenario`)."""
-    return (scenario.controller.name == "asotbsmc" and not scenario.controller.as_printed
-            and not scenario.plant.as_printed and not scenario.model.as_printed)
 
 
 # ------------------------------------------------------------------------ measures
@@ -348,4 +372,18 @@ def evaluate_claims(result, reference: Reference | None = None) -> list:
                        f"largest RMS of rate - mu for pitch, yaw over [{calm[0]:g}, "
                        f"{calm[1]:g}) s, rad/s",
                        lambda r: max(_rms(r, f"z1_{c}", calm) for c in ("pitch", "yaw")))
-    return claims
+    return _labelled(claims)
+
+
+def _labelled(claims) -> list:
+    """The claims with their `Claim.label`: the figure, lettered where it has several."""
+    figures = [c.figure for c in claims]
+    seen = {}
+    out = []
+    for c in claims:
+        if figures.count(c.figure) > 1:
+            seen[c.figure] = seen.get(c.figure, 0) + 1
+            out.append(replace(c, label=f"{c.figure}{'abcdefgh'[seen[c.figure] - 1]}"))
+        else:
+            out.append(replace(c, label=c.figure))
+    return out

@@ -134,6 +134,18 @@ def _parser() -> argparse.ArgumentParser:
                         description="List the scenarios shipped with quadsmc.")
     sc.set_defaults()
 
+    err = sub.add_parser("errata", help="run a scenario once per printed form of the paper "
+                                        "(docs/errata.md) against the corrected controller",
+                         description="Run SCENARIO with the corrected controller, then once "
+                                     "per equation the paper prints differently "
+                                     "(controller.as_printed, plant/model.as_printed, eq. 61's "
+                                     "remedy) and once with all of them; write errata.md (which "
+                                     "claims each breaks, the headline numbers), errata.json and "
+                                     "figures/errata.png into DIR.")
+    err.add_argument("scenario", help="built-in scenario name (e.g. paper) or a TOML file")
+    err.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    _add_set(err)
+
     show = sub.add_parser("show", help="print a scenario's full configuration as TOML",
                           description="Validate SCENARIO (with overrides) and print every "
                                       "field, defaults included, as TOML.")
@@ -198,7 +210,18 @@ def _dispatch(args, argv) -> int:
             print(f"{name:16s} {desc}")
         return 0
     if args.command == "show":
-        print(sc.load_scenario(args.scenario, args.set).to_toml(), end="")
+        scenario = sc.load_scenario(args.scenario, args.set)
+        print(f"# {sc.describe_mismatch(scenario)}")
+        print(scenario.to_toml(), end="")
+        return 0
+    if args.command == "errata":
+        from .errata_report import run_errata
+
+        scenario = sc.load_scenario(args.scenario, args.set)
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out {args.out!r} exists and is not a directory")
+        run_errata(scenario, out, log=lambda m: print(m, file=sys.stderr))
         return 0
     if args.command == "metrics":
         from .metrics import channel_metrics, jsonable

@@ -40,7 +40,7 @@ CHANNEL_COLORS = {"roll": "#1f77b4", "pitch": "#ff7f0e", "yaw": "#2ca02c",
                   "altitude": "#d62728"}
 #: One colour per rotor.
 ROTOR_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
-#: One colour per acceleration source (eq. (34), NOTES item 8); other keys cycle.
+#: One colour per acceleration source (eq. (34), erratum E8); other keys cycle.
 SOURCE_COLORS = {"measured": "#1f77b4", "nominal": "#d62728", "estimated": "#2ca02c"}
 _CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
           "#bcbd22", "#17becf", "#ff7f0e")
@@ -632,7 +632,7 @@ def negative_thrust_fraction(result) -> float:
 
 def fig_rotor_thrusts(result, *, shade=True) -> Figure:
     """Per-rotor thrusts f_1..f_4 (eq. 10) with a zero line; a fixed-pitch rotor cannot
-    push down, so the fraction of time any f_i < 0 is annotated (NOTES item 17)."""
+    push down, so the fraction of time any f_i < 0 is annotated (erratum E17)."""
     title = "Rotor thrusts $f_1 \\ldots f_4$"
     if not _enough(result):
         return _no_data_figure(result, title, "rotor thrust $f_i$ (N)")
@@ -662,13 +662,13 @@ def fig_rotor_thrusts(result, *, shade=True) -> Figure:
 
 # ------------------------------------------------------------------ multi-result figures
 def fig_source_comparison(results, *, channels=("altitude", "roll"), absolute=True,
-                          shade=True) -> Figure:
+                          shade=True,
+                          title="Acceleration source comparison: tracking errors") -> Figure:
     """Tracking errors of several runs that differ in the acceleration source of eq. (34)
-    (NOTES item 8). ``results`` maps a source name (measured, nominal, estimated, ...) to a
-    Result. With ``absolute`` (default) |e| is drawn on a log scale, since the sources
-    differ by orders of magnitude; otherwise e on a linear scale."""
+    (erratum E8), or in anything else: ``results`` maps a name (measured, nominal,
+    estimated, ...) to a Result. With ``absolute`` (default) |e| is drawn on a log scale,
+    since the runs differ by orders of magnitude; otherwise e on a linear scale."""
     results = OrderedDict(results)
-    title = "Acceleration source comparison: tracking errors"
     first = next(iter(results.values()), None)
     fig, axes = _new_figure(len(channels), 1, figsize=(7.0, 2.6 * len(channels) + 0.6))
     any_data = False
@@ -724,6 +724,13 @@ def fig_source_comparison(results, *, channels=("altitude", "roll"), absolute=Tr
     _footer(fig, first, scenario=_scenario_name(first) if first is not None else "?",
             source=", ".join(map(str, results)) or "none")
     return fig
+
+
+def fig_errata(results) -> Figure:
+    """Tracking errors of the corrected controller and of each printed form of the paper
+    (`quadsmc.errata_report`): ``results`` maps a form's name to its Result."""
+    return fig_source_comparison(results, channels=("altitude", "roll", "pitch"),
+                                 title="The paper as printed: tracking errors")
 
 
 def fig_step_study(dts, errors, *, orders=(1, 4), scenario=None,
@@ -820,7 +827,7 @@ PAPER_FIGURES = OrderedDict([
                          "Extra: tracking errors e_i (eq. 26) per channel.")),
     ("rotor_thrusts", (fig_rotor_thrusts, "extra_rotor_thrusts",
                        "Extra: per-rotor thrusts f_1..f_4 with the fraction of time any is "
-                       "negative (NOTES item 17).")),
+                       "negative (erratum E17).")),
 ])
 """key -> (function(result) -> Figure, filename stem, caption): the paper's eight figures
 (``fig1`` ... ``fig8``) then the single-result extras, in presentation order."""

@@ -27,15 +27,15 @@ class PlantParams:
         Gravitational acceleration g, m/s^2. Range [0, inf).
     inertia_x, inertia_y, inertia_z : float
         Body moments of inertia I_x, I_y, I_z, kg m^2 (eq. 18, printed there as l_x, l_y,
-        l_z; NOTES item 3). Range (0, inf).
+        l_z; erratum E3). Range (0, inf).
     rotor_inertia : float
         Propeller/rotor inertia J_p about its spin axis, kg m^2 (eq. 18's l_p). Range [0, inf).
     thrust_factor : float
         Rotor thrust factor k in f_i = k w_i^2, N s^2 (eq. 3). Not given by the paper: the
-        OS4 value b = 3.13e-5 of Bouabdallah et al. (NOTES item 2). Range (0, inf).
+        OS4 value b = 3.13e-5 of Bouabdallah et al. (erratum E2). Range (0, inf).
     drag_factor : float
         Rotor drag (reaction-moment) factor d in tau_i = d w_i^2, N m s^2. Not given by the
-        paper: the OS4 value 7.5e-7 (NOTES item 2). Range (0, inf).
+        paper: the OS4 value 7.5e-7 (erratum E2). Range (0, inf).
     as_printed : tuple of str
         Equations of the model taken as the paper prints them rather than as corrected
         (docs/errata.md), no unit: ``eq18_gyro_signs`` (erratum E3: the gyroscopic terms
@@ -155,7 +155,7 @@ PLANT_RANGES = {
     "drag_factor": (0.0, np.inf, False),
 }
 
-#: Table 1 of the paper, completed with the OS4 thrust and drag factors (NOTES item 2).
+#: Table 1 of the paper, completed with the OS4 thrust and drag factors (erratum E2).
 PAPER_2015 = PlantParams()
 
 PLANT_PRESETS = {"PAPER_2015": PAPER_2015}

@@ -5,7 +5,7 @@ State layout (12 entries), positions then rates::
     0 roll phi   1 pitch theta   2 yaw psi   3 altitude z   4 x   5 y        (rad, m)
     6..11 their time derivatives                                           (rad/s, m/s)
 
-Generalised input ``u`` (4 entries), in the controller's channel order (NOTES item 4)::
+Generalised input ``u`` (4 entries), in the controller's channel order (erratum E4)::
 
     0 roll torque tau_phi (N m)  1 pitch torque tau_theta (N m)
     2 yaw torque tau_psi (N m)   3 total thrust T (N)
@@ -50,7 +50,7 @@ def mixer_inverse(u, p, f):
 
 @jit
 def mixer(f, p, u):
-    """Generalised input from rotor thrusts, eq. (10) (NOTES item 2)."""
+    """Generalised input from rotor thrusts, eq. (10) (erratum E2)."""
     arm = p[P_ARM]
     c = p[P_C]
     u[0] = arm * (f[2] - f[0])
@@ -64,8 +64,8 @@ def signed_rotor_speed(thrust, inv_k):
     """Rotor speed (rad/s) from f = k w^2 (``inv_k`` = 1/k), signed so a negative thrust
     spins it backwards.
 
-    The paper's model leaves the inputs unsaturated, so thrusts can be negative (NOTES item
-    17); a signed speed keeps Omega defined there.
+    The paper's model leaves the inputs unsaturated, so thrusts can be negative (erratum
+    E17); a signed speed keeps Omega defined there.
     """
     w = math.sqrt(abs(thrust) * inv_k)
     return w if thrust >= 0.0 else -w
@@ -101,7 +101,7 @@ def drift_and_gain(x, omega, cphi, ctheta, p, po):
 
     ``p[po:]`` holds the packed plant parameters (an offset rather than a slice, since
     slicing costs a reference count in the hot loop). The gyroscopic terms carry opposite
-    signs in roll and pitch (NOTES item 3), so they do no work.
+    signs in roll and pitch (erratum E3), so they do no work.
     """
     dphi = x[6]
     dtheta = x[7]
@@ -152,7 +152,7 @@ def _model_rhs(x, u0, u1, u2, u3, omega, dist, p, trig, dx):
     dx[7] = f1 + g1 * u1 + dist[1]
     dx[8] = f2 + g2 * u2 + dist[2]
     dx[9] = f3 + g3 * u3 + dist[3]
-    # Eq. (16) for x and y: thrust direction (-s theta, c theta s phi) (NOTES item 1).
+    # Eq. (16) for x and y: thrust direction (-s theta, c theta s phi) (erratum E1).
     thrust_acc = u3 * p[P_INV_MASS]
     dx[10] = -stheta * thrust_acc + dist[4]
     dx[11] = ctheta * sphi * thrust_acc + dist[5]

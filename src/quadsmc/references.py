@@ -1,6 +1,6 @@
 """Reference commands per channel with their first three time derivatives.
 
-The controller needs the reference up to its third derivative (mu-double-dot, NOTES item 9),
+The controller needs the reference up to its third derivative (mu-double-dot, erratum E9),
 so every primitive here is at least C^3 unless the user asks for a hard step (or a minimum-
 jerk kind, C^2). A channel's reference is the sum of its primitives. Each primitive is one
 row of a float table so the compiled kernel can evaluate it:

@@ -16,13 +16,13 @@ Newton-Euler equations::
     I w' = tau - w x (I w) - w x (0, 0, J_p Omega) + I alpha_dist
 
 with Omega = w2 + w4 - w1 - w3 the residual rotor speed of eq. (18), so the gyroscopic
-torque is (-J_p q Omega, J_p p Omega, 0): the paper's terms of eq. (18) (NOTES item 3).
+torque is (-J_p q Omega, J_p p Omega, 0): the paper's terms of eq. (18) (erratum E3).
 
 **The Euler-form view.** Controllers, references, disturbances and metrics see the
 12-entry state of the paper's model (`quadsmc.plant.STATE_NAMES`): Z-Y-X Euler angles
 (roll phi about body x, pitch theta, yaw psi) of R, the altitude z_w, and the horizontal
 position in the paper's axes, which point along -x_w and -y_w: the paper's thrust
-direction (-s theta, c theta s phi, c theta c phi) of eq. (16) (NOTES item 1) is then the
+direction (-s theta, c theta s phi, c theta c phi) of eq. (16) (erratum E1) is then the
 rigid body's to first order in the angles, so for small angles and rates both models agree
 in all twelve entries. Disturbances on the roll/pitch/yaw channels are body angular
 accelerations, on altitude/x/y accelerations along z_w and the paper's x and y.

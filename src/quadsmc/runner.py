@@ -8,6 +8,7 @@ through scipy for a short horizon (the cross-check).
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -15,6 +16,7 @@ import numpy as np
 
 from .engine import simulate, simulate_batch
 from .metrics import channel_metrics, jsonable, position_metrics
+from .claims import Reference, is_design
 from .report import build_report
 from .results import atomic_write_text
 
@@ -122,27 +124,89 @@ def _write_reports(out, text, results):
                       title=f"quadsmc run {main.scenario.name}", provenance=main.provenance)
 
 
-def step_study(scenario, factors=STEP_FACTORS) -> dict:
-    """Rerun ``scenario`` at ``dt * factor`` for each factor and compare with the finest."""
+#: The project's target for its headline numbers: within this fraction of their values as
+#: dt -> 0 at the default step (the step-size study reports how far each is).
+CONVERGENCE_TARGET = 0.02
+
+
+def headline_measures(scenario) -> dict:
+    """The headline numbers of a run of ``scenario``: name (with window and unit) ->
+    function of a Result. The altitude RMSE while d_z acts, the roll RMSE over the roll
+    manoeuvre, the larger pitch/yaw RMSE after the initial transient and the final k_hat_4,
+    where the scenario has them."""
+    from .claims import calm_start
+
+    win = metric_windows(scenario)
+    calm = (calm_start(scenario), scenario.solver.t_final)
+    out = {}
+
+    def rmse(c, w):
+        return lambda r: channel_metrics(r, w)[c]["rmse"]
+
+    if "while d_z acts" in win:
+        w = win["while d_z acts"]
+        out[f"altitude RMSE [{w[0]:g}, {w[1]:g}) s (m)"] = rmse("altitude", w)
+    if "roll manoeuvre" in win:
+        w = win["roll manoeuvre"]
+        out[f"roll RMSE [{w[0]:g}, {w[1]:g}) s (rad)"] = rmse("roll", w)
+    out[f"pitch/yaw RMSE [{calm[0]:g}, {calm[1]:g}) s (rad)"] = (
+        lambda r: max(channel_metrics(r, calm)[c]["rmse"] for c in ("pitch", "yaw")))
+    if scenario.controller.name == "asotbsmc":
+        out["k_hat_4 at the end"] = lambda r: float(r["k_hat_altitude"][-1])
+    return out
+
+
+def _richardson(values):
+    """(observed order, converged value) from a measure at steps h, h/2, h/4 (coarse
+    first): p = log2((m1 - m2) / (m2 - m3)), m = m3 + (m3 - m2) / (2^p - 1); p is NaN (and
+    the finest value is returned) where the differences do not shrink monotonically."""
+    m1, m2, m3 = values
+    d1, d2 = m1 - m2, m2 - m3
+    if d2 == 0.0:
+        return float("nan"), m3
+    q = d1 / d2
+    if not q > 1.0:
+        return float("nan"), m3
+    p = math.log2(q)
+    return p, m3 + d2 / (2.0 ** p - 1.0)
+
+
+def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
+    """Rerun ``scenario`` at ``dt * factor`` for each factor (saved at the coarsest run's
+    instants) and measure its headline numbers (`headline_measures`) at each step: each
+    number's observed order, its Richardson estimate as dt -> 0 from the three finest
+    steps, and the default step's relative error against it. ``runs``: step -> Result of
+    the steps the caller has already (the main run)."""
     dt = scenario.solver.dt
-    coarse_every = max(factors) * dt * scenario.solver.save_every
-    runs = {}
+    interval = dt * scenario.solver.save_every  # every run saved at the scenario's instants
+    runs = dict(runs or {})
     from ._schema import ConfigError
 
     for f in factors:
-        every = max(1, int(round(coarse_every / (dt * f))))
+        if any(math.isclose(dt * f, h) for h in runs):
+            continue
+        every = max(1, int(round(interval / (dt * f))))
         try:
             s = scenario.with_overrides([f"solver.dt={dt * f!r}", f"solver.save_every={every}"])
         except ConfigError:
             continue  # e.g. a sensor or control rate this step cannot carry
         runs[dt * f] = simulate(s)
-    finest = runs[min(runs)]
-    diffs = {}
-    for step, r in runs.items():
-        n = min(r.t.size, finest.t.size)
-        diffs[step] = {f"max |d {k}|": float(np.max(np.abs(r[k][:n] - finest[k][:n])))
-                       for k in STUDY_SIGNALS if k in finest.signals}
-    return {"runs": runs, "differences": diffs}
+    measures = headline_measures(scenario)
+    ok = {h: r for h, r in runs.items() if r.ok}
+    values = {h: {k: fn(r) for k, fn in measures.items()} for h, r in ok.items()}
+    steps = sorted(values)
+    order, converged, error = {}, {}, {}
+    default = next((h for h in steps if math.isclose(h, dt)), None)
+    for k in measures:
+        if len(steps) >= 3:
+            p, m = _richardson([values[h][k] for h in steps[2::-1]])
+        else:
+            p, m = float("nan"), values[steps[0]][k] if steps else float("nan")
+        order[k], converged[k] = p, m
+        error[k] = ((values[default][k] - m) / m if default is not None and m != 0
+                    else float("nan"))
+    return {"runs": runs, "values": values, "order": order, "converged": converged,
+            "default_error": error, "target": CONVERGENCE_TARGET}
 
 
 def cross_check(scenario, rk4_result, seconds=2.0, method="RK45") -> dict:
@@ -198,7 +262,7 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         fig = fig_source_comparison({main_source: main} | {k: v[0] for k, v in extra.items()})
         save_figure(fig, out / "figures" / "extra_source_comparison.png",
                     provenance=main.provenance)
-        captions.append(("Extra: tracking errors under each acceleration source (NOTES 8).",
+        captions.append(("Extra: tracking errors under each acceleration source (erratum E8).",
                          "figures/extra_source_comparison.png"))
 
     realistic = None
@@ -220,33 +284,26 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         log(f"  realistic counterpart {counterpart!r}: {real.status} {real.message}".rstrip())
 
     study = None
+    reference = None
     if steps and main.ok:
-        study = step_study(scenario)
-        dts = sorted(study["differences"])[1:][::-1]
-        finest = min(study["differences"])
-        default = study["differences"][scenario.solver.dt]
-        errs = {k: [study["differences"][d][k] for d in dts]
-                for k in ("max |d altitude|", "max |d roll|", "max |d k_hat_altitude|")
-                if k in default}
-        study["verdict"] = (
-            f"At the default dt = {scenario.solver.dt:g} s the altitude differs from the "
-            f"dt = {finest:g} s run by at most {default['max |d altitude|']:.2e} m and roll by "
-            f"{default['max |d roll|']:.2e} rad; halving the step roughly halves the "
-            "difference (first order, because sgn() makes the right-hand side "
-            "discontinuous), and the difference is far below the tracking errors reported "
-            "above.")
-        if "max |d k_hat_altitude|" in default:
-            study["verdict"] += (
-                " The adaptive gain converges more slowly (k_hat_4 differs by "
-                f"{default['max |d k_hat_altitude|']:.2g} at the default step): in discrete "
-                "time sigma chatters with an amplitude proportional to the step, and eq. (42) "
-                "integrates |sigma|, so k_hat keeps growing by an amount that shrinks with the "
-                "step (NOTES item 11).")
-        save_figure(fig_step_study(dts, errs, scenario=scenario),
+        study = step_study(scenario, runs={scenario.solver.dt: main})
+        half = next((r for h, r in study["runs"].items()
+                     if math.isclose(h, scenario.solver.dt / 2)), None)
+        if is_design(scenario) and half is not None and half.ok:
+            reference = Reference(main, half)  # the claims' reference, already run
+        names = list(study["converged"])
+        dts = sorted(h for h in study["values"])
+        errs = {k: [abs(study["values"][h][k] - study["converged"][k]) for h in dts]
+                for k in names}
+        save_figure(fig_step_study(dts, errs, scenario=scenario,
+                                   ylabel="|value - converged value|"),
                     out / "figures" / "extra_step_study.png", provenance=main.provenance)
-        captions.append(("Extra: step-size study (difference to the finest step).",
-                         "figures/extra_step_study.png"))
-        log(f"  step study: {study['verdict'][:90]}...")
+        captions.append(("Extra: step-size study (each headline number's distance to its "
+                         "Richardson estimate as dt -> 0).", "figures/extra_step_study.png"))
+        worst = max(names, key=lambda k: abs(study["default_error"][k])
+                    if np.isfinite(study["default_error"][k]) else -1.0)
+        log(f"  step study: {len(dts)} steps; at the default step the largest error against "
+            f"the converged value is {100 * study['default_error'][worst]:+.2g} % ({worst})")
 
     check = None
     if scipy_seconds and main.ok and scenario.control.rate <= 0:
@@ -258,7 +315,8 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
                         windows={k: tuple(v) for k, v in metrics["windows"].items()},
                         figures=captions,
                         variants=extra, step_study=study, cross_check=check,
-                        scenario_text=scenario_text, command=command, realistic=realistic)
+                        scenario_text=scenario_text, command=command, realistic=realistic,
+                        reference=reference)
     _write_reports(out, text, [main] + [r for r, _ in extra.values()])
     log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")
     return results

@@ -4,7 +4,7 @@ Per channel i (roll, pitch, yaw, altitude), with the reference r and its derivat
 r', r'', r''' and the channel acceleration a_i (from the chosen acceleration source)::
 
     e      = y - r                              error, eq. (26)
-    zeta'  = e                                  integral state (NOTES item 6)
+    zeta'  = e                                  integral state (erratum E6)
     mu     = -zeta + r' - alpha e               virtual control, eq. (28)
     z1     = x_{2i} - mu                        virtual-control error
     z2     = a - mu'                            eq. (34)
@@ -15,8 +15,8 @@ r', r'', r''' and the channel acceleration a_i (from the chosen acceleration sou
              - k_hat sgn(sigma) - b sigma / (||sigma||^2 + eps)      eqs. (39)-(43)
     k_hat' = v |sigma|                          eq. (42)
 
-with the sign of mu'' and f' corrected (NOTES item 9) and everything divided by g at the
-current time inside the integral (NOTES item 10). The control u itself is a state, so the
+with the sign of mu'' and f' corrected (erratum E9) and everything divided by g at the
+current time inside the integral (erratum E10). The control u itself is a state, so the
 plant input is a function of the state and the measured acceleration needs no algebraic loop.
 See docs/derivation.md for the derivation and every option.
 
@@ -163,7 +163,7 @@ class ASOTBSMC:
     adaptation_leakage : float
         Leakage rate, 1/s. Range [0, inf).
     acceleration_source : str
-        Where the controller's channel acceleration x_{2i}' comes from (NOTES item 8):
+        Where the controller's channel acceleration x_{2i}' comes from (erratum E8):
         ``measured`` (the plant's true acceleration, assumption A1 read literally),
         ``nominal`` (f + g u of the design model, without Delta f + d) or ``estimated``
         (Levant's first-order robust exact differentiator of the measured rates) or
@@ -173,12 +173,12 @@ class ASOTBSMC:
         which no sensor measures, from the differentiator as ``estimated``; needs
         ``sensors.accelerometer``, see `quadsmc.sensors`).
     norm_regularisation : str
-        Regularisation of 1/||sigma||^2 in eq. (43) (NOTES item 12): ``additive``
+        Regularisation of 1/||sigma||^2 in eq. (43) (erratum E12): ``additive``
         (1/(||sigma||^2 + norm_epsilon)) or ``floor`` (1/max(||sigma||^2, norm_epsilon)).
     norm_epsilon : float
         epsilon of the regularisation, unit of sigma^2. Range (0, inf).
     singularity_remedy : str
-        Remedy for |s|^(gamma-1) s' (NOTES item 13): ``band`` (inside |s| <
+        Remedy for |s|^(gamma-1) s' (erratum E13): ``band`` (inside |s| <
         singularity_epsilon, phi(s) = |s|^gamma sgn s is replaced by the C^1 polynomial
         r1 s + r2 s|s| of Zhao, Li & Gao 2009, in sigma and in its derivative alike),
         ``threshold`` (|s| floored at singularity_epsilon in |s|^(gamma-1) only), or
@@ -371,7 +371,7 @@ class ASOTBSMC:
 
 @jit
 def _adaptation(cp, i, khat, asig):
-    """k_hat' of eq. (42) and its bounded variants (NOTES item 11) for |sigma| = asig."""
+    """k_hat' of eq. (42) and its bounded variants (erratum E11) for |sigma| = asig."""
     v = cp[C_V + i]
     law = int(cp[C_ALAW])
     if cp[C_USE_ADAPT] == 0.0:
@@ -499,7 +499,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     omega = residual_of(f1, f2, f3, f4, inv_k)
     fn0, fn1, fn2, fn3, gn0, gn1, gn2, gn3 = drift_and_gain(y, omega, trig[1], trig[3], cp, m)
 
-    # Channel accelerations seen by the controller (NOTES item 8), kept in cw[0:4].
+    # Channel accelerations seen by the controller (erratum E8), kept in cw[0:4].
     src = int(cp[C_ACC])
     if src == 0:
         for i in range(4):
@@ -631,7 +631,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         inv_norm = 1.0 / max(norm2, cp[C_NEPS])
     use_un = cp[C_USE_UN]
 
-    # f' of eq. (18) along the motion (NOTES item 9), Omega held (Omega' handled below).
+    # f' of eq. (18) along the motion (erratum E9), Omega held (Omega' handled below).
     dphi_ = y[6]
     dth = y[7]
     dps = y[8]

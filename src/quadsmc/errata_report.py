@@ -1,0 +1,127 @@
+"""`quadsmc errata`: the scenario once per printed form of the paper (docs/errata.md), and
+once with all of them together, against the corrected controller.
+
+For each form: its status, which claims it shows and which it breaks, and the headline
+numbers beside the corrected run's. A form *changes the behaviour* when at least one claim's
+measure moves from the corrected run's value by more than that claim's tolerance; the
+report's sentences are computed from those numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .claims import NO_WORSE_RTOL, evaluate_claims, reference_runs
+from .engine import simulate
+from .errata import ERRATA, all_printed, printed_forms
+from .metrics import jsonable
+from .results import atomic_write_text
+
+__all__ = ["run_errata"]
+
+
+def _moved(claim, base) -> float:
+    """How far ``claim``'s measure moved from the corrected run's (``base``), in units of
+    the claim's tolerance; for a bound without one (the adaptation claims), in units of
+    `quadsmc.claims.NO_WORSE_RTOL` times the corrected run's value."""
+    scale = claim.tolerance if claim.tolerance > 0 else NO_WORSE_RTOL * abs(base.value)
+    return abs(claim.value - base.value) / scale if scale > 0 else float("inf")
+
+
+def _fmt(v) -> str:
+    if v is None or not np.isfinite(v):
+        return "n/a"
+    a = abs(v)
+    return f"{v:.3e}" if a != 0 and (a < 1e-3 or a >= 1e4) else f"{v:.4g}"
+
+
+def run_errata(scenario, out_dir, log=print) -> dict:
+    """Run ``scenario`` under the corrected controller, each printed form of
+    `quadsmc.errata.printed_forms` and all of them together; write ``errata.md``,
+    ``errata.json`` and ``figures/errata.png`` into ``out_dir``. Returns the JSON data."""
+    from .figures import fig_errata, save_figure
+
+    out = Path(out_dir)
+    t0 = time.perf_counter()
+    forms = [("corrected", [])] + printed_forms() + [("all printed forms", all_printed())]
+    scens = [(name, scenario.with_overrides(ov), ov) for name, ov in forms]
+    ref = reference_runs(scenario)
+    log(f"errata: the corrected design at dt and dt/2 ({time.perf_counter() - t0:.1f} s)")
+    rows, runs = [], {}
+    base_claims = None
+    for name, s, ov in scens:
+        r = ref.coarse if name == "corrected" else simulate(s)
+        runs[name] = r
+        claims = evaluate_claims(r, ref) if r.ok else []
+        if name == "corrected":
+            base_claims = {c.label: c for c in claims}
+        failed = [c for c in claims if not c.holds]
+        moved = {c.label: _moved(c, base_claims[c.label]) for c in claims
+                 if c.label in base_claims}
+        rows.append({"form": name, "overrides": ov, "status": r.status, "message": r.message,
+                     "claims_shown": sum(c.holds for c in claims), "claims": len(claims),
+                     "failed": [c.label for c in failed],
+                     "measures": {c.label: c.value for c in claims},
+                     "moved": moved,
+                     "changes_behaviour": bool(r.ok and max(moved.values(), default=0) > 1.0)
+                     or not r.ok})
+        log(f"  {name}: {r.status}, {rows[-1]['claims_shown']} of {len(claims)} claims")
+    data = {"scenario": scenario.name, "rows": rows,
+            "provenance": ref.coarse.provenance,
+            "errata": {k: {"equations": e.equations, "kind": e.kind, "title": e.title,
+                           "resolution": e.resolution,
+                           "switches": [name for name, _ in e.switches]}
+                       for k, e in ERRATA.items()}}
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "errata.json", json.dumps(jsonable(data), indent=2, default=str)
+                      + "\n")
+    save_figure(fig_errata(runs), out / "figures" / "errata.png", provenance=ref.coarse.provenance)
+    atomic_write_text(out / "errata.md", _markdown(scenario, rows, base_claims,
+                                                   ref.coarse.provenance))
+    log(f"wrote {out / 'errata.md'} ({time.perf_counter() - t0:.1f} s)")
+    return data
+
+
+def _markdown(scenario, rows, base_claims, prov) -> str:
+    from .report import md_table
+
+    keys = list(rows[0]["measures"])
+    lines = [f"# The paper as printed: scenario `{scenario.name}`", "",
+             "Each row runs one equation as the paper prints it (docs/errata.md gives the "
+             "printed and the corrected form); the last row runs all of them together. "
+             "`claims` counts the paper's claims the run shows (quadsmc.claims: each "
+             "measured against the corrected design converged, or the sliding band of the "
+             "theory); a form changes the behaviour when some claim's measure moves from "
+             "the corrected run's by more than that claim's tolerance.", "",
+             f"- made by quadsmc {prov.get('version')} at commit `{prov.get('git_commit')}`; "
+             f"seed {scenario.seed}", ""]
+    head = ["form", "status", "claims shown", "claims broken"] + keys
+    body = [[row["form"], row["status"], f"{row['claims_shown']}/{row['claims']}",
+             ", ".join(row["failed"]) or "none"]
+            + [_fmt(row["measures"].get(k)) for k in keys] for row in rows]
+    lines += [md_table(head, body), ""]
+    lines += ["Measures (columns): " + "; ".join(
+        f"{k}: {base_claims[k].measure}" for k in keys if k in base_claims) + ".", ""]
+    lines += ["## What each printed form does", ""]
+    for row in rows[1:]:
+        if row["status"] != "ok":
+            lines.append(f"- **{row['form']}** {row['message']}.")
+            continue
+        worst = max(row["moved"].items(), key=lambda kv: kv[1])
+        if row["changes_behaviour"]:
+            what = (f"breaks {len(row['failed'])} of {row['claims']} claims "
+                    f"({', '.join(row['failed'])})" if row["failed"]
+                    else "still shows every claim")
+            lines.append(f"- **{row['form']}** changes the behaviour and {what}; its "
+                         f"largest move is {worst[1]:.3g} tolerances ({worst[0]}).")
+        else:
+            lines.append(f"- **{row['form']}** leaves every claim's measure within its "
+                         f"tolerance of the corrected run's (largest move {worst[1]:.2g} "
+                         f"tolerances, {worst[0]}): in this scenario the printed equation "
+                         "and the corrected one behave alike.")
+    lines += ["", "![Tracking errors of each printed form](figures/errata.png)", ""]
+    return "\n".join(lines) + "\n"
