@@ -128,7 +128,11 @@ def test_in_hover_it_reads_plus_g_along_body_z(model):
              "initial.roll=0", "initial.pitch=0", "initial.yaw=0", *NO_DISTURBANCE,
              *NO_REFERENCE)
     reading = _reading(r)
-    thrust = sum(r[f"thrust_{j}"] for j in range(1, 5))
+    # the reading is taken at the instant; the recorded thrusts are averages over each
+    # saved interval (the input the plant integrated), so compare at the instant
+    inst = quadsmc.engine.evaluate(r.scenario, r.t, np.column_stack(
+        [r[n] for n in quadsmc.engine.pack(r.scenario).labels]))
+    thrust = sum(inst[f"thrust_{j}"] for j in range(1, 5))
     np.testing.assert_allclose(reading[:, :2], 0.0, atol=1e-9)
     np.testing.assert_allclose(reading[:, 2], thrust / quadsmc.PAPER_2015.mass, rtol=1e-12)
     np.testing.assert_allclose(reading[:, 2], G, atol=1e-3)

@@ -203,7 +203,7 @@ def test_the_terminal_exponent_is_what_makes_s_reach_zero_in_finite_time():
 def disturbed_runs():
     from quadsmc.comparison import compare
 
-    return compare(quadsmc.load_scenario("paper"),
+    return compare(quadsmc.load_scenario("paper", ["solver.dt=1e-3", "solver.save_every=2"]),
                    ("asotbsmc", "smc", "smc_boundary_layer", "adaptive_smc",
                     "asotbsmc_first_order", "asotbsmc_fixed_gain"), gains=DEFAULT_GAINS,
                    window=(0.0, 40.0))

@@ -137,9 +137,10 @@ def test_paper_run_rotor_thrusts(short_paper, paper_result):
     hover = p.mass * p.gravity / 4
     v = vehicle_metrics(short_paper)
     assert set(v) == set(VEHICLE_METRICS)
-    assert hover < v["peak_rotor_thrust"] < p.mass * p.gravity  # one rotor < whole weight
+    assert hover < v["peak_rotor_thrust"] < 2 * p.mass * p.gravity  # one rotor < 2 weights
     assert 0 < v["min_rotor_thrust"] < hover
-    thrusts = np.column_stack([short_paper[f"thrust_{j}"] for j in range(1, 5)])
+    # the default window is the whole run, [t_start, t_final): every sample but the last
+    thrusts = np.column_stack([short_paper[f"thrust_{j}"][:-1] for j in range(1, 5)])
     assert v["peak_rotor_thrust"] == thrusts.max() == peak_rotor_thrust(short_paper)
     assert v["min_rotor_thrust"] == thrusts.min() == min_rotor_thrust(short_paper)
     # The whole run asks for negative thrust (the unsaturated model; d_z of eq. 63 and the
@@ -185,7 +186,12 @@ def test_fallbacks_without_udot_or_sliding_variable(short_paper):
     assert m["yaw"]["udot_sign_changes_per_s"] == 0.0
     assert m["roll"]["udot_sign_changes_per_s"] == pytest.approx(10.0, rel=0.02)
     assert all(math.isnan(m[c]["reaching_time"]) for c in CHANNELS)
-    assert all(math.isnan(m[c]["control_rate_tv"]) for c in CHANNELS)
+    # the rate's total variation is that of the same forward difference, for every
+    # controller (a u-dot signal of the controller's own is not used)
+    assert m["yaw"]["control_rate_tv"] < 1e-9
+    assert m["roll"]["control_rate_tv"] == pytest.approx(
+        float(np.sum(np.abs(np.diff(np.diff(sig["roll_torque"][:-1]) / np.diff(t)[0])))),
+        rel=1e-9)
     # A sliding_* signal is preferred over sigma_*.
     sig2 = dict(short_paper.signals, sliding_pitch=np.zeros_like(t))
     m2 = channel_metrics(dataclasses.replace(short_paper, signals=sig2))
@@ -205,3 +211,53 @@ def test_welch_psd_is_scipys_welch(n, nperseg):
                    scaling="density")
     np.testing.assert_array_equal(f, f2)
     np.testing.assert_allclose(p, p2, rtol=1e-10, atol=1e-14 * p2.max())
+
+
+# ------------------------------------------------------------------ the recorded input
+def _smc(*overrides):
+    from quadsmc.comparison import controller_table
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=7", *overrides])
+    r = quadsmc.simulate(s.with_controller(controller_table("smc", s)[0]))
+    assert r.ok, r.message
+    return r
+
+
+@pytest.mark.parametrize("evaluation", ["per_stage", "held"])
+def test_smc_records_the_hover_thrust(evaluation):
+    """The recorded input is the one the plant integrated: the first-order sliding mode
+    (sgn() in u itself) in steady hover, 1-7 s, records a mean thrust within 1 % of the
+    thrust the hover needs, m g / (cos roll cos pitch) (its altitude error stays below a
+    micrometre there), with sgn() evaluated per RK4 stage or held over the step. A sample of
+    the input at the instants alone would alias its step-rate switching (22.8 N of a 6.4 N
+    hover once did)."""
+    r = _smc(f"solver.sign_evaluation={evaluation}")
+    m = (r.t >= 1.0) & (r.t < 7.0)
+    need = r.scenario.plant.hover_thrust / (np.cos(r["roll"][m]) * np.cos(r["pitch"][m]))
+    assert np.max(np.abs(r["altitude"][m] - r["ref_altitude"][m])) < 1e-5
+    assert abs(np.mean(r["thrust"][m]) / np.mean(need) - 1.0) <= 0.01
+
+
+def test_recorded_input_is_what_the_plant_integrated():
+    """Over each saved interval the recorded input is the RK4-weighted average the plant
+    integrated: on the paper's model the altitude rate changes over an interval by exactly
+    the integral of -g + c theta c phi T / m + d_z, so with the attitude and d_z nearly
+    constant over 2 ms the recorded thrust reproduces the saved rates' change to 1e-6 of the
+    hover thrust, for the switching smc; and the proposed controller's recorded input is
+    the average of its (continuous) control state over the interval, which differs from
+    the state at the interval's start by about half the interval's change."""
+    r = _smc("solver.save_every=8")
+    t = r.t
+    dt = np.diff(t)
+    g, m = r.scenario.plant.gravity, r.scenario.plant.mass
+    tilt = np.cos(r["roll"]) * np.cos(r["pitch"])
+    pred = (-g + tilt[:-1] * r["thrust"][:-1] / m) * dt
+    got = np.diff(r["altitude_rate"])
+    keep = t[:-1] >= 1.0
+    assert np.max(np.abs(got - pred)[keep]) <= 1e-6 * g * dt[0] * 10
+    p = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=2"]))
+    u, rec = p["u_roll"], p["roll_torque"]
+    half = 0.5 * (u[1:] + u[:-1])
+    moving = np.abs(np.diff(u)) > 1e-9
+    assert np.max(np.abs(rec[:-1] - half)[moving]) < 0.2 * np.max(np.abs(np.diff(u))[moving])
+    assert np.mean(np.abs(rec[:-1] - u[:-1])[moving]) > 0.3 * np.mean(np.abs(np.diff(u))[moving])

@@ -7,10 +7,13 @@
   Results of the same runs to 1e-9 relative (measured: about 2e-14), NaN where it is NaN,
   and a whole NaN row for a run that diverged;
 * a Monte Carlo study run through `quadsmc.mcfast` stores what the general path stores;
-* `mcfast` takes the fast path only for the fields and set-ups it can rebuild exactly.
+* `mcfast` takes the fast path only for the fields and set-ups it can rebuild exactly;
+* a run's row depends on the run alone, bit for bit: not on which compiled copy of the
+  metrics a process runs, nor on the option sets of its chunk-mates.
 
-Every test reuses the paper option set's lane kernel (compiled once, cached on disk by
-numba).
+Every test but one reuses the paper option set's lane kernel (compiled once, cached on
+disk by numba); `test_a_runs_kernel_option_set_is_its_own` also compiles the one with log
+and exp for |s|^gamma.
 """
 
 from __future__ import annotations
@@ -96,13 +99,13 @@ REC_DIVERGED = 5
 
 @pytest.fixture(scope="module", params=["shared", "per_run"])
 def record_batch(request):
-    """20 randomised paper runs over 3 s (two blocks, the second partly padding; 3000
-    steps: two of the kernel's chunks of `lanes.CHUNK` steps), every 10th step; run
+    """20 randomised paper runs over 3 s at dt = 1 ms (two blocks, the second partly
+    padding; 3000 steps: two of the kernel's chunks of `lanes.CHUNK` steps), every 10th step; run
     `REC_DIVERGED` diverges at about 0.6 s. ``per_run``: each run's d_z also starts at its
     own time in the horizon, so the tables differ in more than amplitudes and every block
     evaluates its own time inputs (``dshared`` False)."""
-    base = quadsmc.load_scenario("paper", ["solver.t_final=3", "solver.save_every=10",
-                                           "disturbance.3.t_end=2.5"])
+    base = quadsmc.load_scenario("paper", ["solver.dt=1e-3", "solver.t_final=3",
+                                           "solver.save_every=10", "disturbance.3.t_end=2.5"])
     ovs = _overrides(20, seed=5)
     ovs[REC_DIVERGED].append(f"disturbance.0.amplitude={DIVERGE_EARLY!r}")
     if request.param == "per_run":
@@ -390,7 +393,7 @@ def test_general_path_keeps_metrics_when_a_chunk_starts_with_a_diverged_run(tmp_
     """A PID study (general path) whose first run diverges still stores the metrics of its
     finished runs."""
     s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
-    varies = (parse_vary(f"disturbance.0.amplitude=0..{1e4}"),)
+    varies = (parse_vary("disturbance.0.amplitude=0..3000"),)
     study = Study(s, varies, 8, ("pid",), seed=3, chunk=8)
     status = [r["status"] for r in montecarlo.chunk_rows(study, "pid", 0)]
     if mcfast.plan_for(study, "pid") is not None or status[0] != "diverged" or (
@@ -463,10 +466,10 @@ def test_no_plan_with_the_scalar_kernel_or_another_controller():
 def test_no_plan_when_the_last_sample_is_not_a_step_of_the_record():
     """A horizon that is not a whole number of saved samples (n_steps % save_every != 0)
     gives no plan (the record's last sample would not be the run's end)."""
-    study = _study(MC_VARY, runs=4, chunk=4, overrides=["solver.t_final=1.005"])
+    study = _study(MC_VARY, runs=4, chunk=4, overrides=["solver.dt=1e-3", "solver.t_final=1.005"])
     assert study.base.solver.n_steps % study.save_every != 0
     assert mcfast._make_plan(study, "asotbsmc") is None
-    ok = _study(MC_VARY, runs=4, chunk=4, overrides=["solver.t_final=1.01"])
+    ok = _study(MC_VARY, runs=4, chunk=4, overrides=["solver.dt=1e-3", "solver.t_final=1.01"])
     assert mcfast._make_plan(ok, "asotbsmc") is not None
 
 
@@ -550,3 +553,90 @@ def test_a_chunk_does_not_see_the_record_of_the_chunk_before_it():
     t.start()
     t.join()
     assert not np.shares_memory(other[0], buf)
+
+
+# ---- 5. a run's row depends on the run alone -----------------------------------------
+_COPIES = """
+import sys
+import numpy as np
+import quadsmc
+from quadsmc import engine, fastmetrics, lanes
+
+s = quadsmc.load_scenario("paper", ["solver.t_final=4"])
+t = engine.sample_times(s.solver, 10, s.solver.n_steps // 10 + 1)
+p = fastmetrics.plan(s, t, None)
+rng = np.random.default_rng(0)
+rec = rng.standard_normal((2, lanes.N_REC * lanes.L, t.size)) + np.sin(0.3 * np.arange(t.size))
+if sys.argv[2] == "standalone first":
+    fastmetrics._hf_power(rec[0, lanes.REC_U * lanes.L], p.i0, p.i1, p.nper, p.hop, p.cos_t,
+                          p.sin_t, p.weight, p.win, np.empty((5, p.nper)))
+info = np.zeros((32, 4))
+info[[3, 20], 0] = 1.0  # two runs did not finish
+W = np.ones((2, lanes.N_W))
+np.save(sys.argv[1], np.stack([fastmetrics.batch_metrics(W, rec, info, 30, t, p, serial)
+                               for serial in (True, False)]))
+"""
+
+
+def test_metrics_are_the_same_bits_whichever_compiled_copy_runs(tmp_path):
+    """numba keeps a compiled function twice: on its own and linked into each caller,
+    where it is optimised again; which copy a call runs depends on the process (compiled
+    there, or loaded from the cache with or without the callee before it). The metrics are
+    the same bits in this process and in two fresh ones, one that loads `batch_metrics`
+    alone, one that calls `fastmetrics._hf_power` on its own first, serial and parallel
+    alike (with reassociation allowed, as the Welch sums once were, the copies differed
+    by up to 7e-15 relative in hf_power)."""
+    import subprocess
+    import sys
+
+    here = tmp_path / "here.npy"
+    script = tmp_path / "copies.py"
+    script.write_text(_COPIES)
+    sys.argv, argv = ["copies.py", str(here), "batch alone"], sys.argv
+    try:
+        exec(compile(_COPIES, str(script), "exec"), {})  # compiles or loads, fills the cache
+    finally:
+        sys.argv = argv
+    ref = np.load(here)
+    assert ref.shape == (2, 30, len(fastmetrics.NAMES)) and np.isnan(ref[:, [3, 20]]).all()
+    hf = [j for j, name in enumerate(fastmetrics.NAMES) if name.endswith(".hf_power")]
+    done = [r for r in range(30) if r not in (3, 20)]
+    assert (ref[:, done][:, :, hf] > 0).all()
+    assert np.array_equal(ref[0].view(np.uint64), ref[1].view(np.uint64))  # serial, parallel
+    for mode in ("batch alone", "standalone first"):
+        out = tmp_path / f"{mode}.npy"
+        subprocess.run([sys.executable, str(script), str(out), mode], check=True)
+        assert np.array_equal(np.load(out).view(np.uint64), ref.view(np.uint64)), mode
+
+
+def test_a_runs_kernel_option_set_is_its_own(tmp_path, monkeypatch):
+    """The lane kernel's option set is compiled in (`lanes.chunk_key`): gamma = 3/5 on every
+    channel takes the fifth root, any other gamma log and exp. A run with gamma = 0.6
+    beside one with another gamma is still run with the fifth root (the chunk's runs are
+    run in groups of one option set), so its row is the one it gets alone: chunks of 1
+    and of 8 store the same bits."""
+    def draw(seed, index, varies, nominals):  # gamma 0.6 exactly in every other run
+        return {"controller.gamma.0": 0.6 if index % 2 == 0 else 0.6 + 0.01 * index}
+
+    monkeypatch.setattr(montecarlo, "samples", draw)
+    s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
+
+    def study(chunk):
+        return Study(s, (parse_vary("controller.gamma.0=0.55..0.7"),), 8, ("asotbsmc",),
+                     seed=0, chunk=chunk)
+
+    fp = mcfast.plan_for(study(8), "asotbsmc")
+    assert fp is not None and fp.setters == (("entry", "cp", A.C_GAMMA),)
+    cp = mcfast._arrays(study(8), fp, [draw(0, i, (), {}) for i in range(8)])["cp"]
+    pp = np.repeat(fp.base.pp[None], 8, axis=0)
+    assert lanes.chunk_key(fp.option_key, pp[:1], cp[:1])[-1] == 3  # alone: fifth root
+    assert lanes.chunk_key(fp.option_key, pp, cp)[-1] == 0  # the chunk's: log and exp
+    run_study(study(1), tmp_path / "1", progress=False)
+    run_study(study(8), tmp_path / "8", progress=False)
+    a = load_study(tmp_path / "1").sort_values("run").reset_index(drop=True)
+    b = load_study(tmp_path / "8").sort_values("run").reset_index(drop=True)
+    assert list(a.columns) == list(b.columns) and set(a["status"]) == {"ok"}
+    assert a["vary.controller.gamma.0"].tolist()[:2] == [0.6, 0.61]
+    for c in fastmetrics.NAMES:
+        x, y = a[c].to_numpy(), b[c].to_numpy()
+        assert np.array_equal(x.view(np.uint64), y.view(np.uint64)), c

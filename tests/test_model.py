@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import quadsmc
 from quadsmc import PAPER_2015, plant
 from quadsmc.disturbances import DisturbanceTerm, evaluate_disturbance
 from quadsmc.references import ReferenceTerm, evaluate_reference
@@ -225,31 +226,60 @@ def test_rate_sine_uncertainty():
         np.testing.assert_array_equal(out[3:], 0.0)
 
 
-def test_sinusoid_acts_on_the_open_interval():
-    """Eq. (63): d_z = 20 sin(t) m/s^2 for 20 s < t < 30 s in absolute time: zero at and
-    outside the ends, 20 sin t inside (jumping by 20 sin 20 = 18.26 and -20 sin 30 =
-    19.76, derivation §6.4)."""
+def test_sinusoid_acts_on_the_half_open_interval():
+    """Eq. (63): d_z = 20 sin(t) m/s^2 from 20 s to 30 s in absolute time, on the project's
+    one window convention [t_start, t_end): on at t = 20 exactly, off at t = 30 exactly and
+    outside; 20 sin t inside (jumping by 20 sin 20 = 18.26 and -20 sin 30 = 19.76,
+    derivation §6.4). The paper prints the open interval; the two differ at t = 20 only."""
     d = [DisturbanceTerm("altitude", "sinusoid", 20.0, 20.0, 30.0, angular_frequency=1.0)]
-    for t in (0.0, 19.999999, 20.0, 30.0, 30.000001, 35.0):
+    for t in (0.0, 19.999999, 20.0 - 1e-12, 30.0, 30.000001, 35.0):
         np.testing.assert_array_equal(evaluate_disturbance(d, t), 0.0)
-    for t in (20.0 + 1e-9, 21.3, 25.0, 29.999999):
+    for t in (20.0, 20.0 + 1e-9, 21.3, 25.0, 29.999999, 30.0 - 1e-12):
         out = evaluate_disturbance(d, t)
         assert out[3] == pytest.approx(20.0 * math.sin(t), rel=1e-12)
         np.testing.assert_array_equal(np.delete(out, 3), 0.0)
-    jump_on = evaluate_disturbance(d, 20.0 + 1e-9)[3] - evaluate_disturbance(d, 20.0)[3]
+    jump_on = evaluate_disturbance(d, 20.0)[3] - evaluate_disturbance(d, 20.0 - 1e-12)[3]
     assert jump_on == pytest.approx(20 * math.sin(20.0), rel=1e-6)
     phased = [DisturbanceTerm("x", "sinusoid", 2.0, 0.0, 10.0, angular_frequency=3.0,
                               phase=0.4)]
     assert evaluate_disturbance(phased, 1.1)[4] == pytest.approx(2.0 * math.sin(3.3 + 0.4))
 
 
+def test_windows_are_half_open_everywhere():
+    """One window convention, [t0, t1): a disturbance acting on [20, 30) and a metric or claim
+    window [20, 30) take the same samples; the sample at t1 belongs to the next window.
+    A roll reference that ends exactly at a window's end without a fade adds nothing to
+    that window's RMSE from its last sample."""
+    from quadsmc.metrics import window_mask
+
+    t = np.arange(0, 41) * 1.0
+    m = window_mask(t, (20.0, 30.0))
+    assert t[m][0] == 20.0 and t[m][-1] == 29.0 and m.sum() == 10
+    s = quadsmc.load_scenario("paper", ["solver.t_final=31", "solver.dt=1e-3",
+                                        "solver.save_every=2"])
+    r = quadsmc.simulate(s)
+    on = r["dist_altitude"] != 0.0
+    assert np.array_equal(on, window_mask(r.t, (20.0, 30.0)))
+    # a roll reference switched hard at 30 s: its last value inside [10, 30) is that of the
+    # sinusoid, and the window's RMSE does not see the value at 30 s
+    hard = s.with_overrides(["reference.2.duration=0", "reference.2.t_end=30"])
+    rr = quadsmc.simulate(hard)
+    k = int(np.searchsorted(rr.t, 30.0 - 1e-9))
+    assert rr["ref_roll"][k] == 0.0 and rr["ref_roll"][k - 1] != 0.0
+    e = (rr["roll"] - rr["ref_roll"])[window_mask(rr.t, (10.0, 30.0))]
+    assert quadsmc.channel_metrics(rr, (10.0, 30.0))["roll"]["rmse"] == pytest.approx(
+        float(np.sqrt(np.trapezoid(e ** 2, rr.t[window_mask(rr.t, (10.0, 30.0))]) / 19.998)),
+        rel=1e-9)
+
+
 def test_step_and_pulse_disturbances():
-    """The step is its amplitude on (t_start, t_end); the pulse is its amplitude during
+    """The step is its amplitude on [t_start, t_end); the pulse is its amplitude during
     the first ``width`` seconds of every ``period`` counted from t_start, zero otherwise
     (DisturbanceTerm docstring); they enter eq. (20) as d_i like eq. (63). Terms on one
     channel add."""
     step = DisturbanceTerm("y", "step", 3.0, 1.0, 4.0)
-    assert evaluate_disturbance([step], 1.0)[5] == 0.0
+    assert evaluate_disturbance([step], 1.0 - 1e-12)[5] == 0.0
+    assert evaluate_disturbance([step], 1.0)[5] == 3.0
     assert evaluate_disturbance([step], 2.5)[5] == 3.0
     assert evaluate_disturbance([step], 4.0)[5] == 0.0
     pulse = DisturbanceTerm("pitch", "pulse", -1.5, 2.0, 20.0, period=2.0, width=0.5)

@@ -19,6 +19,26 @@ def _study(runs=10, chunk=4, controllers=("asotbsmc",)):
                  runs, controllers, seed=7, chunk=chunk)
 
 
+def _assert_same_store(a, b):
+    """Two `load_study` frames sorted by run: the same columns, and every value the same,
+    floats bit for bit (NaN in the same places)."""
+    assert list(a.columns) == list(b.columns)
+    for c in a.columns:
+        if a[c].dtype.kind == "f":
+            assert b[c].dtype.kind == "f", c
+            x, y = a[c].to_numpy(), b[c].to_numpy()
+            assert np.array_equal(np.isnan(x), np.isnan(y)), c
+            same = x.view(np.uint64) == y.view(np.uint64)
+            assert same.all(), (c, int((~same).sum()),
+                                float(np.nanmax(np.abs(x - y) / np.abs(x))))
+        else:
+            assert list(a[c]) == list(b[c]), c
+
+
+def _sorted_store(out):
+    return load_study(out).sort_values("run", kind="stable").reset_index(drop=True)
+
+
 def test_samples_are_a_pure_function_of_seed_and_index():
     st = _study()
     a = samples(7, 3, st.varies, st.nominals)
@@ -51,10 +71,9 @@ def test_a_killed_study_resumes_without_losing_or_duplicating_runs(tmp_path):
     (cut / "runs" / "asotbsmc" / ".chunk-00002.parquet.x.part").write_text("half")
     done = run_study(_study(), cut, progress=False)
     assert done["chunks_run"] == 1
-    a = load_study(full).sort_values("run").reset_index(drop=True)
-    b = load_study(cut).sort_values("run").reset_index(drop=True)
-    assert sorted(b["run"]) == list(range(10))
-    np.testing.assert_allclose(a["altitude.rmse"], b["altitude.rmse"], rtol=0, atol=0)
+    a, b = _sorted_store(full), _sorted_store(cut)
+    assert list(b["run"]) == list(range(10))
+    _assert_same_store(a, b)
     with pytest.raises(quadsmc.ConfigError, match="another configuration"):
         run_study(_study(runs=12), cut, progress=False)
 
@@ -109,7 +128,9 @@ def test_negative_run_count_is_rejected(tmp_path):
 
 def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     """Kill a running `quadsmc montecarlo` with SIGKILL once its first chunk is on disk, rerun
-    the same command: exactly N unique runs whose metrics equal an uninterrupted study's."""
+    the same command: exactly N unique runs, the store equal to an uninterrupted study's
+    bit for bit, every column (the killed process, the rerun and the uninterrupted study
+    each load or compile the kernel and the metrics in their own way)."""
     import os
     import signal
     import subprocess
@@ -133,10 +154,10 @@ def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     assert rc == 0, err
     rc, _, err = run_cli([*args, "--out", str(tmp_path / "whole")])
     assert rc == 0, err
-    a = load_study(out).sort_values("run").reset_index(drop=True)
-    b = load_study(tmp_path / "whole").sort_values("run").reset_index(drop=True)
+    a, b = _sorted_store(out), _sorted_store(tmp_path / "whole")
     assert list(a["run"]) == list(range(24))
-    np.testing.assert_array_equal(a["altitude.rmse"].values, b["altitude.rmse"].values)
+    assert a["altitude.hf_power"].notna().all()
+    _assert_same_store(a, b)
 
 
 def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
@@ -149,15 +170,9 @@ def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         run_study(_study(runs=8, chunk=2), tmp_path / "dask", progress=False, client=client)
-    a = load_study(single).sort_values("run").reset_index(drop=True)
-    b = load_study(tmp_path / "dask").sort_values("run").reset_index(drop=True)
+    a, b = _sorted_store(single), _sorted_store(tmp_path / "dask")
     assert list(b["run"]) == list(range(8))
-    cols = [c for c in a.columns if c != "message"]
-    for c in cols:
-        if a[c].dtype.kind == "f":
-            np.testing.assert_array_equal(a[c].values, b[c].values)
-        else:
-            assert list(a[c]) == list(b[c])
+    _assert_same_store(a, b)
 
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
@@ -196,15 +211,10 @@ def test_chunks_run_in_threads_store_what_one_thread_stores(tmp_path, monkeypatc
     monkeypatch.setattr(montecarlo, "_chunk_threads", lambda study: 1)
     run_study(fast(), tmp_path / "one", progress=False)
     assert sorted(calls[4:]) == [(0, False), (4, False), (8, False), (12, False)]
-    a = load_study(tmp_path / "threads").sort_values("run").reset_index(drop=True)
-    b = load_study(tmp_path / "one").sort_values("run").reset_index(drop=True)
-    assert list(a["run"]) == list(range(14)) and list(a.columns) == list(b.columns)
+    a, b = _sorted_store(tmp_path / "threads"), _sorted_store(tmp_path / "one")
+    assert list(a["run"]) == list(range(14))
     assert set(a["status"]) == {"ok"}
-    for c in a.columns:
-        if a[c].dtype.kind == "f":
-            np.testing.assert_array_equal(a[c].values, b[c].values)
-        else:
-            assert list(a[c]) == list(b[c]), c
+    _assert_same_store(a, b)
 
 
 def test_an_interrupted_threaded_study_writes_its_running_chunks(tmp_path, monkeypatch):
@@ -234,3 +244,98 @@ def test_an_interrupted_threaded_study_writes_its_running_chunks(tmp_path, monke
     done = run_study(study, tmp_path / "s", progress=False)
     assert done["chunks_run"] == 10 - len(stored)
     assert sorted(load_study(tmp_path / "s")["run"]) == list(range(40))
+
+
+def test_stores_are_bit_identical_across_chunk_sizes_threads_and_resumes(tmp_path,
+                                                                          monkeypatch):
+    """One fast-path study (150 runs, a roll disturbance that makes some of them diverge)
+    stored with chunks of 128 on all cores, of 32 in threads, of 37 (runs in other lanes
+    and blocks, partial blocks) on all cores and in threads, and resumed after losing
+    three of its five chunks of 32 (the rest then run one at a time, on all cores): every
+    store equals the first bit for bit, NaN and failed runs in the same places."""
+    from quadsmc import mcfast, montecarlo
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=3",
+                                        "report.metrics_window=[0.0, 3.0]"])
+
+    def study(chunk):
+        return Study(s, (parse_vary("plant.mass=±20%"),
+                         parse_vary("disturbance.0.amplitude=100..600")), 150,
+                     ("asotbsmc",), seed=11, chunk=chunk)
+
+    assert mcfast.plan_for(study(32), "asotbsmc") is not None
+
+    def store(name, chunk, threads):
+        monkeypatch.setattr(montecarlo, "_chunk_threads", lambda st: threads)
+        run_study(study(chunk), tmp_path / name, progress=False)
+        return _sorted_store(tmp_path / name)
+
+    ref = store("128", 128, 1)
+    assert list(ref["run"]) == list(range(150))
+    n_bad = int((ref["status"] != "ok").sum())
+    assert 10 <= n_bad <= 140, n_bad  # finished and diverged runs side by side
+    ok = ref["status"] == "ok"
+    assert ref.loc[ok, "altitude.hf_power"].notna().all()
+    assert ref.loc[~ok, "altitude.hf_power"].isna().all()
+    for name, chunk, threads in (("32-threads", 32, 2), ("37", 37, 1),
+                                 ("37-threads", 37, 2)):
+        _assert_same_store(ref, store(name, chunk, threads))
+    # killed between chunks: three chunk files lost, a temporary file left
+    cut = tmp_path / "32-threads" / "runs" / "asotbsmc"
+    for k in (0, 2, 4):
+        (cut / f"chunk-{k:05d}.parquet").unlink()
+    (cut / ".chunk-00002.parquet.x.part").write_text("half")
+    monkeypatch.setattr(montecarlo, "_chunk_threads", lambda st: 2)
+    assert run_study(study(32), tmp_path / "32-threads", progress=False)["chunks_run"] == 3
+    _assert_same_store(ref, _sorted_store(tmp_path / "32-threads"))
+
+
+def test_general_path_stores_are_bit_identical_across_chunk_sizes(tmp_path):
+    """A PID study (general path: scalar kernel, numpy metrics) with chunks of 3 and of 10
+    stores the same bits."""
+    from quadsmc import mcfast
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=2",
+                                        "report.metrics_window=[0.0, 2.0]"])
+
+    def study(chunk):
+        return Study(s, (parse_vary("plant.mass=±20%"),), 10, ("pid",), seed=5, chunk=chunk)
+
+    assert mcfast.plan_for(study(3), "pid") is None
+    run_study(study(3), tmp_path / "3", progress=False)
+    run_study(study(10), tmp_path / "10", progress=False)
+    a, b = _sorted_store(tmp_path / "3"), _sorted_store(tmp_path / "10")
+    assert list(a["run"]) == list(range(10)) and a["altitude.rmse"].notna().all()
+    _assert_same_store(a, b)
+
+
+def test_general_path_lane_runs_agree_across_chunk_sizes_to_rounding(tmp_path):
+    """The documented exception (`quadsmc.montecarlo`): the proposed controller on the
+    general path (d_z's start varied, which the fast path cannot set) in chunks of 4
+    (scalar kernel) and of 16 (lane kernel, ``solver.kernel = "auto"``): the same
+    statuses, messages and samples, every metric to 1e-9 relative, NaN in the same places."""
+    from quadsmc import fastmetrics, mcfast
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=2", "report.metrics_window=[0.0, 2.0]",
+                                        "disturbance.3.t_end=1.8"])
+
+    def study(chunk):
+        return Study(s, (parse_vary("plant.mass=±20%"),
+                         parse_vary("disturbance.3.t_start=0.5..1.5")), 16, ("asotbsmc",),
+                     seed=3, chunk=chunk)
+
+    assert mcfast.plan_for(study(4), "asotbsmc") is None
+    run_study(study(4), tmp_path / "4", progress=False)
+    run_study(study(16), tmp_path / "16", progress=False)
+    a, b = _sorted_store(tmp_path / "4"), _sorted_store(tmp_path / "16")
+    assert list(a.columns) == list(b.columns) and set(a["status"]) == {"ok"}
+    for c in a.columns:
+        if c not in fastmetrics.NAMES:
+            assert list(a[c]) == list(b[c]), c
+            continue
+        x, y = a[c].to_numpy(), b[c].to_numpy()
+        assert np.array_equal(np.isnan(x), np.isnan(y)), c
+        f = np.isfinite(x)
+        if f.any():
+            np.testing.assert_allclose(y[f], x[f], rtol=1e-9,
+                                       atol=1e-12 * np.abs(x[f]).max(), err_msg=c)

@@ -1,9 +1,9 @@
 """The issue's "Done when": the paper's Section 5 reproduced end to end.
 
-Thresholds are those of the issue (quadsmc.claims: altitude RMSE <= 0.05 m while d_z
-acts, roll RMSE <= 0.005 rad over the roll manoeuvre); the full ``quadsmc run paper``
-output is checked once (about 30 s: three acceleration sources, the step-size study and
-the scipy cross-check).
+The claims (quadsmc.claims) hold for the corrected controller and fail for the printed
+forms of the paper that change its behaviour (docs/errata.md); the full ``quadsmc run
+paper`` output is checked once (three acceleration sources, the realistic counterpart,
+the step-size study and the scipy cross-check).
 """
 
 from __future__ import annotations
@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import quadsmc
-from quadsmc.claims import ALTITUDE_RMSE_MAX, ROLL_RMSE_MAX, evaluate_claims
+from quadsmc.claims import CONVERGED_RTOL, evaluate_claims, reference_runs
+from quadsmc.errata import all_printed, printed_forms
 from quadsmc.figures import PAPER_FIGURES
 
 from conftest import paper, run_cli, window
@@ -31,25 +32,31 @@ def by_source(paper_result):
 
 
 # ------------------------------------------------------------------------- 20. numbers
-def test_thresholds_are_the_issues():
-    """The claims module uses the issue's acceptance thresholds."""
-    assert ALTITUDE_RMSE_MAX == 0.05 and ROLL_RMSE_MAX == 0.005
+@pytest.fixture(scope="module")
+def reference(paper_result):
+    """The corrected design of the paper scenario at dt and dt/2 (the claims' reference)."""
+    return reference_runs(paper_result.scenario, coarse=paper_result)
 
 
-def test_altitude_robust_to_dz(paper_result):
+def test_altitude_robust_to_dz(paper_result, reference):
     """Fig. 1 / eq. (63): with the measured acceleration the altitude RMSE over the d_z
-    interval 20-30 s is at most 0.05 m, although d_z reaches 20 m/s^2 (about 2 g)."""
+    interval [20, 30) s is within 2 % of the corrected design's converged value (about
+    6.8 mm, although d_z reaches 20 m/s^2, about 2 g)."""
     assert paper_result.scenario.controller.acceleration_source == "measured"
-    m = quadsmc.channel_metrics(paper_result, (20.0, 30.0))
-    assert m["altitude"]["rmse"] <= ALTITUDE_RMSE_MAX
+    m = quadsmc.channel_metrics(paper_result, (20.0, 30.0))["altitude"]["rmse"]
+    conv = reference.converged(
+        lambda r: quadsmc.channel_metrics(r, (20.0, 30.0))["altitude"]["rmse"])
+    assert abs(m - conv) <= CONVERGED_RTOL * conv
+    assert 0.005 < conv < 0.008
     assert np.max(np.abs(paper_result["dist_altitude"])) > 19.0, "d_z did not act"
 
 
 def test_roll_tracks_sinusoid(paper_result):
-    """Fig. 6: roll RMSE over 10-30 s (after the fade-in and the first periods) is at most
-    0.005 rad against a 0.2 rad sinusoid."""
+    """Fig. 6: roll RMSE over [10, 30) s (after the fade-in and the first periods) is about
+    2.2e-4 rad against a 0.2 rad sinusoid: the error left by the slow pole -0.101 of the
+    design (derivation 4c), decaying from the initial 0.1 rad."""
     m = quadsmc.channel_metrics(paper_result, (10.0, 30.0))
-    assert m["roll"]["rmse"] <= ROLL_RMSE_MAX
+    assert 2.0e-4 < m["roll"]["rmse"] < 2.5e-4
     assert np.ptp(paper_result["ref_roll"][window(paper_result, 10.0, 30.0)]) > 0.39
 
 
@@ -91,14 +98,44 @@ def test_status_ok_for_every_source(by_source, source):
     assert np.all(np.isfinite(r["altitude"]))
 
 
-def test_all_claims_hold_with_measured_acceleration(paper_result):
-    """NOTES 19: every caption claim of Figs. 1-8 is shown by the measured-acceleration
-    run (claims.evaluate_claims)."""
-    claims = evaluate_claims(paper_result)
+def test_all_claims_hold_with_measured_acceleration(paper_result, reference):
+    """Every caption claim of Figs. 1-8 is shown by the measured-acceleration run
+    (claims.evaluate_claims): 9 of 9, each with its expected value and tolerance."""
+    claims = evaluate_claims(paper_result, reference)
     assert {c.figure for c in claims} == {f"Fig. {i}" for i in range(1, 9)}
-    failing = [f"{c.figure}: {c.statement} ({c.value:g} vs {c.threshold})"
+    assert len(claims) == 9
+    failing = [f"{c.label}: {c.statement} ({c.value:g} vs {c.threshold})"
                for c in claims if not c.holds]
     assert not failing, failing
+    for c in claims:
+        assert np.isfinite(c.value) and np.isfinite(c.expected) and c.reference
+
+
+#: The printed forms that change the paper run's behaviour, and the claims each breaks at
+#: least (docs/errata.md, "What the printed forms do").
+BREAKS = {"E4 eq20_input_gains": {"Fig. 3", "Fig. 5", "Fig. 7"},
+          "E6 eq25_zeta": {"Fig. 1", "Fig. 5", "Fig. 6"},
+          "E9 eq40_f": {"Fig. 1"},
+          "E9 eq40_mu_ddot_sign": {"Fig. 1", "Fig. 2b", "Fig. 6", "Fig. 7"},
+          "E12 eq43_unregularised": {"Fig. 2b", "Fig. 5", "Fig. 7", "Fig. 8"},
+          "E13 eq61_singularity": {"Fig. 1"},
+          "all printed forms": {"Fig. 1", "Fig. 2b", "Fig. 5", "Fig. 6", "Fig. 7"}}
+
+
+@pytest.mark.parametrize("form", [name for name, _ in printed_forms()] + ["all printed forms"])
+def test_printed_forms_break_claims(paper_result, reference, form):
+    """Each printed form of the paper that changes the behaviour breaks at least the claims
+    listed in `BREAKS`; E3 (gyroscopic signs) and E10 (g_4^-1 outside eq. 43's integral)
+    change nothing measurable in this scenario and show all nine. The claims' reference is
+    the corrected design either way."""
+    overrides = dict(printed_forms()).get(form) or all_printed()
+    r = quadsmc.simulate(paper(*overrides))
+    assert r.ok, r.message
+    claims = evaluate_claims(r, reference)
+    broken = {c.label for c in claims if not c.holds}
+    assert broken >= BREAKS.get(form, set()), broken
+    if form not in BREAKS:
+        assert not broken, broken
 
 
 # ---------------------------------------------------------------- 21. full quadsmc run
@@ -161,18 +198,21 @@ def test_full_run_metrics_json_provenance(full_run):
 
 
 def test_full_run_report_tables(full_run):
-    """Issue "Done when" / NOTES 19: report.md states the claims table (one row per claim of
-    claims.evaluate_claims, with the count shown) and the acceleration-source table (one row
-    per source)."""
+    """Issue "Done when": report.md states the claims table (one row per claim of
+    claims.evaluate_claims, with its measured value, expected value and tolerance, where
+    the expectation comes from, and the count shown: 9 of 9) and the acceleration-source
+    table (one row per source)."""
     _, _, out = full_run
     text = (out / "report.md").read_text()
     claims = evaluate_claims(quadsmc.Result.load(out))
-    assert "| figure | claim | measured | value | threshold | shown by this run |" in text
+    assert ("| figure | claim | measured | value | expected | expected from | shown by this "
+            "run |") in text
     m = re.search(r"(\d+) of (\d+) claims are shown by this run", text)
-    assert m and int(m.group(2)) == len(claims)
-    assert int(m.group(1)) == sum(c.holds for c in claims)
+    assert m and int(m.group(2)) == len(claims) == 9
+    assert int(m.group(1)) == sum(c.holds for c in claims) == 9
     for c in claims:
-        assert f"| {c.figure} | {c.statement} |" in text
+        assert f"| {c.label} | {c.statement} |" in text
+        assert c.threshold in text
     section = text.split("## Acceleration source", 1)[1].split("\n## ", 1)[0]
     rows = [line for line in section.splitlines() if line.startswith("| ")
             and not line.startswith("| source") and not line.startswith("|---")]

@@ -18,6 +18,10 @@ from quadsmc.vehicle import E_IDEAL
 
 CALM = [f"disturbance.{i}.amplitude=0" for i in range(4)]
 
+#: The realistic features are exercised at the 1 kHz plant step of paper-realistic (the
+#: paper scenario itself runs at 0.25 ms).
+KHZ = ["solver.dt=1e-3", "solver.save_every=2"]
+
 
 def _rk4(f, x, dt, n):
     out = [x.copy()]
@@ -127,7 +131,7 @@ def small_angle_pair():
     ov = CALM + ["initial.roll=0.02", "initial.pitch=0.02", "initial.yaw=0.02",
                  "reference.2.amplitude=0.02", "reference.0.amplitude=1",
                  "reference.1.amplitude=-1", "solver.t_final=20"]
-    s = quadsmc.load_scenario("paper", ov)
+    s = quadsmc.load_scenario("paper", [*KHZ, *ov])
     return (quadsmc.simulate(s),
             quadsmc.simulate(s.with_overrides(["dynamics.model=rigid_body"])))
 
@@ -153,7 +157,7 @@ def test_rigid_body_agrees_with_the_paper_model_at_small_angles(small_angle_pair
 
 
 def test_rigid_body_run_keeps_a_valid_rotation_and_names_both_states():
-    r = quadsmc.simulate(quadsmc.load_scenario("paper", ["dynamics.model=rigid_body"]))
+    r = quadsmc.simulate(quadsmc.load_scenario("paper", [*KHZ, "dynamics.model=rigid_body"]))
     assert r.ok, r.message
     q = np.column_stack([r[f"quat_{k}"] for k in "wxyz"])
     np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-9)
@@ -167,7 +171,7 @@ def test_rigid_body_run_keeps_a_valid_rotation_and_names_both_states():
 def test_the_general_path_reproduces_the_ideal_paper_plant():
     """The vehicle path (actuators + model) with every actuator option off is the paper's
     plant: forcing it on the paper scenario reproduces the fast path to 1e-9."""
-    s = quadsmc.load_scenario("paper", ["solver.t_final=25"])
+    s = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=25"])
     fast = engine.pack(s)
     general = engine.pack(s)
     general.pp[E_IDEAL] = 0.0
@@ -212,7 +216,7 @@ def test_attitude_first_allocation_keeps_torques_and_gives_up_thrust():
 
 @pytest.fixture(scope="module")
 def limited_run():
-    s = quadsmc.load_scenario("paper", ["actuators.max_rotor_speed=600",
+    s = quadsmc.load_scenario("paper", [*KHZ, "actuators.max_rotor_speed=600",
                                         "actuators.min_rotor_speed=100",
                                         "actuators.motor_time_constant=0.03",
                                         "disturbance.3.amplitude=0"])
@@ -241,7 +245,7 @@ def test_rotor_limits_and_motor_lag(limited_run):
 
 
 def test_a_lagging_motor_changes_the_response():
-    base = quadsmc.load_scenario("paper", ["solver.t_final=12"])
+    base = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=12"])
     ideal = quadsmc.simulate(base)
     lag = quadsmc.simulate(base.with_overrides(["actuators.motor_time_constant=0.05"]))
     assert lag.ok
@@ -249,7 +253,7 @@ def test_a_lagging_motor_changes_the_response():
 
 
 def test_speed_quantisation():
-    s = quadsmc.load_scenario("paper", ["actuators.speed_quantum=2.0", "solver.t_final=5"])
+    s = quadsmc.load_scenario("paper", [*KHZ, "actuators.speed_quantum=2.0", "solver.t_final=5"])
     r = quadsmc.simulate(s)
     assert r.ok
     w = r["rotor_speed_1"]
@@ -261,7 +265,7 @@ def test_paper_up_disturbance_with_non_negative_thrust_winds_up_the_integrated_c
     """What d_z = 20 sin t does when thrust cannot go negative (rotor limits): the upward
     half of the disturbance cannot be rejected, the altitude error grows, and the paper's
     integrated control (no anti-windup) runs away: the run stops with a clear status."""
-    r = quadsmc.simulate(quadsmc.load_scenario("paper", ["actuators.max_rotor_speed=600"]))
+    r = quadsmc.simulate(quadsmc.load_scenario("paper", [*KHZ, "actuators.max_rotor_speed=600"]))
     assert r.status == "diverged" and "u_altitude" in r.message
     assert min(r[f"thrust_{j}"].min() for j in range(1, 5)) >= 0.0
 
@@ -278,7 +282,7 @@ def test_impossible_actuators_are_rejected(override, expected):
     ov = [override] if "min_rotor" not in override else [override,
                                                           "actuators.max_rotor_speed=600"]
     with pytest.raises(quadsmc.ConfigError, match=expected):
-        quadsmc.load_scenario("paper", ov)
+        quadsmc.load_scenario("paper", [*KHZ, *ov])
 
 
 # ------------------------------------------------------------------ sensors
@@ -299,7 +303,7 @@ def test_gaussian_is_standard_and_independent():
 def test_noise_is_held_over_its_sample_period():
     from quadsmc.sensors import corrupt_view
 
-    s = quadsmc.load_scenario("paper", ["sensors.position_noise=[0.1, 0.1, 0.1, 0.1]",
+    s = quadsmc.load_scenario("paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]",
                                         "sensors.rate=100"])
     pp = engine.pack(s).pp
     from quadsmc.vehicle import E_SENSORS
@@ -314,7 +318,7 @@ def test_noise_is_held_over_its_sample_period():
 
 @pytest.fixture(scope="module")
 def biased_and_noisy():
-    base = quadsmc.load_scenario("paper", ["solver.t_final=20"])
+    base = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=20"])
     bias = quadsmc.simulate(base.with_overrides(["sensors.position_bias=[0.01, 0, 0, 0.1]"]))
     noisy = [quadsmc.simulate(base.with_overrides(
         [f"seed={k}", "sensors.position_noise=[1e-3, 1e-3, 1e-3, 1e-2]",
@@ -344,12 +348,12 @@ def test_noise_is_seeded_and_changes_the_run(biased_and_noisy):
 
 def test_sensor_rate_above_plant_rate_is_rejected():
     with pytest.raises(quadsmc.ConfigError, match="sensors.rate = 2000 Hz is above"):
-        quadsmc.load_scenario("paper", ["sensors.rate=2000"])
+        quadsmc.load_scenario("paper", [*KHZ, "sensors.rate=2000"])
 
 
 # ------------------------------------------------------------------ sampled control
 def _sampled(*ov, kind=None, t_final=6.0):
-    s = quadsmc.load_scenario("paper", [f"solver.t_final={t_final}", "solver.save_every=1",
+    s = quadsmc.load_scenario("paper", [*KHZ, f"solver.t_final={t_final}", "solver.save_every=1",
                                         *ov])
     if kind:
         s = s.with_controller({"kind": kind})
@@ -398,7 +402,7 @@ def test_fast_sampling_approaches_the_continuous_controller():
     """At the plant rate (1 kHz) the sampled proposed controller tracks like the continuous
     one: roll RMSE (10-30 s) within 10 % and altitude RMSE under d_z within a factor 2; at
     100 Hz its thrust varies more (the held sgn switching of eq. 40 at the sample rate)."""
-    base = quadsmc.load_scenario("paper")
+    base = quadsmc.load_scenario("paper", KHZ)
     cont = quadsmc.simulate(base)
     fast = quadsmc.simulate(base.with_overrides(["control.rate=1000"]))
     slow = quadsmc.simulate(base.with_overrides(["control.rate=100"]))
@@ -419,7 +423,7 @@ def test_fast_sampling_approaches_the_continuous_controller():
 ])
 def test_bad_sampling_is_rejected(ov, expected):
     with pytest.raises(quadsmc.ConfigError, match=expected):
-        quadsmc.load_scenario("paper", ov)
+        quadsmc.load_scenario("paper", [*KHZ, *ov])
 
 
 # ------------------------------------------------------------------ wind
@@ -461,7 +465,7 @@ def test_constant_wind_acts_through_drag():
     """A 3 m/s wind along x on a vehicle with drag D = 0.25 N s/m: the disturbance on x is
     D w / m, and with nothing holding position the vehicle drifts at the wind's speed
     (time constant m / D = 2.6 s)."""
-    s = quadsmc.load_scenario("paper", CALM + ["dynamics.linear_drag=[0.25, 0.25, 0.25]",
+    s = quadsmc.load_scenario("paper", KHZ + CALM + ["dynamics.linear_drag=[0.25, 0.25, 0.25]",
                                                "wind.mean=[3, 0, 0]", "solver.t_final=20"])
     r = quadsmc.simulate(s)
     assert r.ok
@@ -471,7 +475,7 @@ def test_constant_wind_acts_through_drag():
 
 def test_wind_without_drag_is_rejected():
     with pytest.raises(quadsmc.ConfigError, match="acts through drag"):
-        quadsmc.load_scenario("paper", ["wind.mean=[3, 0, 0]"])
+        quadsmc.load_scenario("paper", [*KHZ, "wind.mean=[3, 0, 0]"])
 
 
 # ------------------------------------------------------------------ anti-windup, scenario
@@ -575,7 +579,7 @@ def test_tilt_commands_are_limited():
 
 def test_position_loop_takes_over_roll_and_pitch_references():
     with pytest.raises(quadsmc.ConfigError, match="come from the position loop"):
-        quadsmc.load_scenario("paper", ["position.enabled=true"])
+        quadsmc.load_scenario("paper", [*KHZ, "position.enabled=true"])
 
 
 def test_run_of_a_sampled_noisy_scenario_writes_its_report(tmp_path):
@@ -633,7 +637,7 @@ def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
     from quadsmc import kernel
     from quadsmc.kernel import G_CV, G_TSTEP, N_GENERAL
 
-    s = quadsmc.load_scenario("paper", ["sensors.position_noise=[0.1, 0.1, 0.1, 0.1]"])
+    s = quadsmc.load_scenario("paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]"])
     p = engine.pack(s)
     seen = []
     for t in (0.005, 0.0055, 0.006):
@@ -654,7 +658,7 @@ def test_wind_torque_sign_and_air_relative_velocity():
     the air. On the rigid body the wind pushes the vehicle along +y too."""
     from quadsmc.vehicle import add_wind
 
-    s = quadsmc.load_scenario("paper", ["dynamics.linear_drag=[0.2, 0.3, 0.4]",
+    s = quadsmc.load_scenario("paper", [*KHZ, "dynamics.linear_drag=[0.2, 0.3, 0.4]",
                                         "wind.mean=[0, 4, 0]", "wind.pressure_height=0.05"])
     pp = engine.pack(s).pp
     p = s.plant
@@ -713,11 +717,11 @@ def test_position_step_with_yaw_on_both_plants(model):
 ])
 def test_inconsistent_realistic_options_are_rejected(ov, expected):
     with pytest.raises(quadsmc.ConfigError, match=expected):
-        quadsmc.load_scenario("paper", ov)
+        quadsmc.load_scenario("paper", [*KHZ, *ov])
 
 
 def test_quantised_command_stays_within_the_rotor_limit():
-    s = quadsmc.load_scenario("paper", ["actuators.max_rotor_speed=452",
+    s = quadsmc.load_scenario("paper", [*KHZ, "actuators.max_rotor_speed=452",
                                         "actuators.speed_quantum=7", "solver.t_final=8",
                                         "disturbance.3.amplitude=0"])
     r = quadsmc.simulate(s)
@@ -727,7 +731,7 @@ def test_quantised_command_stays_within_the_rotor_limit():
 
 
 def test_x_references_need_the_position_loop():
-    raw = dict(quadsmc.load_scenario("paper").source)
+    raw = dict(quadsmc.load_scenario("paper", KHZ).source)
     raw["reference"] = list(raw["reference"]) + [{"channel": "x", "kind": "constant",
                                                   "amplitude": 1.0}]
     with pytest.raises(quadsmc.ConfigError, match="needs the position loop"):

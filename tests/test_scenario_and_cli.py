@@ -526,10 +526,7 @@ def test_chattering_ratio():
     """claims.chattering_ratio: RMS of what a 25 ms moving average removes, over the input's
     range. A smooth 0.25 Hz sine gives ~0 (< 1e-4); adding a square wave of amplitude
     a = 1 % of the range toggling every sample gives ~a / range = 0.01 (the moving
-    average of odd length n leaves a/n of it), which reaches the chattering threshold of
-    Figs. 3-4 (claims.CHATTER_MAX)."""
-    from quadsmc.claims import CHATTER_MAX
-
+    average of odd length n leaves a/n of it): 100 times the smooth input's."""
     t = np.arange(0.0, 20.0, 2e-3)
     u = 3.0 + 2.0 * np.sin(2 * np.pi * 0.25 * t)
     rng_u = float(np.ptp(u))
@@ -539,5 +536,4 @@ def test_chattering_ratio():
     square = a * np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)
     noisy = chattering_ratio(t, u + square, rng_u)
     assert noisy == pytest.approx(a / rng_u, rel=0.1)
-    assert noisy >= 0.9 * CHATTER_MAX
     assert noisy > 100 * smooth

@@ -209,24 +209,35 @@ SLIDING_START = ("controller.initial_control=sliding", "controller.rotor_rate_mo
                  *NO_DISTURBANCE, *NO_REFERENCE, "solver.t_final=2", "solver.save_every=1")
 
 
-@pytest.fixture(scope="module")
-def sliding_run():
-    """Start on sigma = 0 (initial_control = sliding) with no disturbance and zero
-    references, attitude 0.1 rad: s(0) = alpha e(0) on roll, pitch and yaw."""
-    r = quadsmc.simulate(paper(*SLIDING_START))
+def _sliding(remedy):
+    r = quadsmc.simulate(paper(*SLIDING_START, f"controller.singularity_remedy={remedy}"))
     assert r.status == "ok", r.message
     return r
 
 
+@pytest.fixture(scope="module")
+def sliding_run():
+    """Start on sigma = 0 (initial_control = sliding) with no disturbance and zero
+    references, attitude 0.1 rad: s(0) = alpha e(0) on roll, pitch and yaw."""
+    return _sliding("band")
+
+
+@pytest.fixture(scope="module", params=["band", "threshold", "paper"])
+def sliding_runs(request, sliding_run):
+    """`sliding_run` under each singularity remedy (E13)."""
+    return sliding_run if request.param == "band" else _sliding(request.param)
+
+
 @pytest.mark.parametrize("channel", ATTITUDE)
-def test_reaching_time_of_s(sliding_run, channel):
-    """Eq. (36): on sigma = 0, s' = -beta |s|^gamma sgn s, so |s| reaches 0 at
-    t_r = |s0|^(1-gamma) / (beta (1-gamma)). With the band remedy (derivation §4c) the
-    power law holds down to |s| = eps, reached at
-    t_eps = (|s0|^(1-gamma) - eps^(1-gamma)) / (beta (1-gamma)) < t_r. The first saved
-    time with |s| <= eps must be <= t_r and within 2 % (+ one step) of t_eps; and
-    |s|^(1-gamma) must fall linearly at the rate beta (1-gamma), to 0.1 %."""
-    r = sliding_run
+def test_reaching_time_of_s(sliding_runs, channel):
+    """Eq. (36), for every singularity remedy: on sigma = 0, s' = -beta |s|^gamma sgn s, so
+    |s| reaches 0 at t_r = |s0|^(1-gamma) / (beta (1-gamma)). Above |s| = eps every remedy
+    has the power law, so the first saved time with |s| <= eps is within 2 % (+ one step)
+    of t_eps = (|s0|^(1-gamma) - eps^(1-gamma)) / (beta (1-gamma)) < t_r, and
+    |s|^(1-gamma) falls linearly at the rate beta (1-gamma), to 0.1 %. Below eps the band
+    replaces the power law (an exponential, next test), while ``threshold`` and ``paper``
+    keep it: they reach eps/100 within 1 % (+ one step) of the power law's time."""
+    r = sliding_runs
     ctrl = r.scenario.controller
     i = CHANNELS.index(channel)
     beta, gam, eps = ctrl.beta[i], ctrl.gamma[i], ctrl.singularity_epsilon
@@ -236,15 +247,21 @@ def test_reaching_time_of_s(sliding_run, channel):
     assert s0 == pytest.approx(ctrl.alpha[i] * abs(r.scenario.initial[i]), rel=1e-9)
     assert s0 > 10 * eps
     assert abs(r[f"sigma_{channel}"][0]) < 1e-8 * s0, "initial_control=sliding: sigma(0) != 0"
+
+    def t_power(level):
+        return (s0 ** (1 - gam) - level ** (1 - gam)) / (beta * (1 - gam))
+
     t_r = s0 ** (1 - gam) / (beta * (1 - gam))
-    t_eps = (s0 ** (1 - gam) - eps ** (1 - gam)) / (beta * (1 - gam))
     t_hit = first_time(r.t, np.abs(s) <= eps)
     assert t_hit is not None, f"|s_{channel}| never reached {eps}"
     assert t_hit <= t_r
-    assert abs(t_hit - t_eps) <= 0.02 * t_eps + dt, (t_hit, t_eps)
+    assert abs(t_hit - t_power(eps)) <= 0.02 * t_power(eps) + dt, (t_hit, t_power(eps))
     power = np.abs(s) >= 10 * eps
     slope = np.polyfit(r.t[power], np.abs(s[power]) ** (1 - gam), 1)[0]
     assert slope == pytest.approx(-beta * (1 - gam), rel=1e-3)
+    if ctrl.singularity_remedy != "band":
+        deep = first_time(r.t, np.abs(s) <= eps / 100)
+        assert deep is not None and abs(deep - t_power(eps / 100)) <= 0.01 * t_r + dt
 
 
 @pytest.mark.parametrize("channel", ATTITUDE)
@@ -279,6 +296,41 @@ def test_sigma_stays_on_the_second_layer(sliding_run):
         assert np.max(np.abs(r[f"sigma_{c}"])) <= 2 * k.max() * dt
         v = r.scenario.controller.adaptation_rate[i]
         assert k[-1] - k[0] <= v * 2 * k.max() * dt * T
+
+
+@pytest.mark.parametrize("channel", CHANNELS)
+def test_sigma_stays_in_its_sliding_band(paper_result, channel):
+    """Docs/derivation.md 7: once sliding, the measured-acceleration closed loop keeps
+    |sigma_i| within the discrete-time band h (k_hat_i + D_i) (one step of the largest
+    sigma' the law allows, D_i the largest rate of Delta f_i + d_i), in every window of the
+    paper run where no disturbance jumps: before d_z ([7, 20) s) and after it has been
+    reached again ([31, 40) s); roll and yaw also while d_z acts (pitch then carries the
+    neglected Omega' term, derivation 2.1, and altitude d_z's rate). Measured: at most half
+    the band. A law whose known terms do not cancel leaves it (next test)."""
+    from quadsmc.claims import _disturbance_rate
+
+    r = paper_result
+    h = r.scenario.solver.dt
+    windows = [(7.0, 20.0), (31.0, 40.0)] + ([(20.5, 30.0)] if channel in ("roll", "yaw")
+                                              else [])
+    for w in windows:
+        m = (r.t >= w[0]) & (r.t < w[1])
+        band = h * (r[f"k_hat_{channel}"][m].max() + _disturbance_rate(r, channel, w))
+        assert np.max(np.abs(r[f"sigma_{channel}"][m])) <= band, (channel, w)
+
+
+def test_sigma_leaves_its_band_under_the_printed_eq40():
+    """The band test can fail: with eq. (40)'s printed -mu'' (erratum E9) the known term
+    2 mu'' is left in sigma', and sigma_1 leaves its band by orders of magnitude while the
+    roll reference moves."""
+    from quadsmc.claims import _disturbance_rate
+
+    r = quadsmc.simulate(paper("controller.as_printed=['eq40_mu_ddot_sign']",
+                               "solver.t_final=20"))
+    m = (r.t >= 7.0) & (r.t < 20.0)
+    band = r.scenario.solver.dt * (r["k_hat_roll"][m].max()
+                                   + _disturbance_rate(r, "roll", (7.0, 20.0)))
+    assert np.max(np.abs(r["sigma_roll"][m])) > 100 * band
 
 
 # --------------------------------------------------------------- 3. eq. (46), 4. eq. (47)
@@ -344,6 +396,34 @@ def test_lyapunov_V3_non_increasing_until_reaching(hover_run, lyap_gamma):
     assert np.max(dV[above]) <= 1e-9 * V3[0], f"V3 rose by {np.max(dV[above]):.3e}"
     k = int(np.argmax(norm <= thr))
     assert r["V2"][k] < r["V2"][0]
+
+
+def test_lyapunov_V2_non_increasing_where_the_theorem_holds(hover_run):
+    """V2 = V1 + V3 of eq. (47) as corrected (derivation 4a, 4d): V2' = sum(-alpha_i e_i^2 +
+    e_i z1_i) + sum k_hat_i |sigma_i| (v_i/Gamma_i - 1) - b ||sigma||^2/(||sigma||^2 + eps).
+    Along the reaching phase of the hover run (no disturbance, exact cancellation,
+    Gamma >= v: the theorem's assumptions), np.gradient of V2 equals that expression to
+    0.1 % while sgn(sigma) is constant; and on every step where the cross term the paper's
+    eq. (30) drops is dominated (sum e z1 <= sum alpha e^2) and ||sigma|| is above the
+    chattering threshold, V2 decreases (a segment of well over 1000 steps)."""
+    r = hover_run
+    ctrl = r.scenario.controller
+    E, Z, S, K = r.channel("e"), r.channel("z1"), r.channel("sigma"), r.channel("k_hat")
+    alpha = np.array(ctrl.alpha)
+    v, G = np.array(ctrl.adaptation_rate), np.array(ctrl.lyapunov_gamma)
+    cross = np.sum(E * Z, axis=1)
+    damp = np.sum(alpha * E ** 2, axis=1)
+    pred = (-damp + cross + np.sum(K * np.abs(S) * (v / G - 1), axis=1)
+            - r["b"] * r["sigma_norm2"] / (r["sigma_norm2"] + ctrl.norm_epsilon))
+    fd = np.gradient(r["V2"], r.t)
+    far = np.all(np.abs(S[:, :3]) > 0.05, axis=1)
+    keep = np.arange(2, int(np.argmin(far)) - 2)
+    assert keep.size > 50
+    np.testing.assert_allclose(fd[keep], pred[keep], rtol=1e-3)
+    norm = np.linalg.norm(S, axis=1)
+    seg = (cross <= damp) & (norm > _chatter_threshold(r))
+    assert seg.sum() > 1000
+    assert np.max(np.diff(r["V2"])[seg[:-1]]) < 0.0
 
 
 def test_lyapunov_V3_rises_when_gamma_below_v():

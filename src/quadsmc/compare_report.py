@@ -19,6 +19,7 @@ from .metrics import HF_CUTOFF_HZ, jsonable
 from .plant import CHANNELS
 from .provenance import provenance
 from .results import atomic_write_text
+from .scenario import describe_mismatch
 
 _METRIC_WORDS = {
     "rmse": ("RMSE", "{pos}"),
@@ -142,10 +143,13 @@ def report_text(comp, command, figures) -> str:
     lines = [f"# Comparison on scenario `{sc.name}`", "",
              f"{sc.description}", "",
              f"_{provenance_line(comp, command)}._", "",
-             f"Metrics window: {comp.window[0]:g}-{comp.window[1]:g} s;"
+             f"Metrics window: [{comp.window[0]:g}, {comp.window[1]:g}) s;"
              f" every controller on the same compiled RK4 engine (dt = {sc.solver.dt:g} s,"
              f" sgn evaluated {sc.solver.sign_evaluation}), the same plant, reference,"
-             f" disturbances and initial state.", ""]
+             f" disturbances and initial state; {describe_mismatch(sc)}"
+             + (f" (the swept field {comp.sweep[0]} changes it per column)"
+                if comp.sweep and comp.sweep[0].startswith(("plant.", "model.")) else "")
+             + ".", ""]
     lines += ["## Controllers", "",
               "`asotbsmc` runs as the paper assumes (A1): it reads the plant's true channel "
               "accelerations, which contain the disturbance. No baseline gets that "

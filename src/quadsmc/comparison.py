@@ -238,7 +238,7 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
     simulating asotbsmc (1 run, one batch)
     simulating pid (1 run, one batch)
     >>> [(r["controller"], r["status"], round(r["roll.rmse"], 4)) for r in comp.rows]
-    [('asotbsmc', 'ok', 0.0724), ('pid', 'ok', 0.0437)]
+    [('asotbsmc', 'ok', 0.0725), ('pid', 'ok', 0.0437)]
 
     A sweep runs each controller at each value of one scenario field:
 

@@ -9,6 +9,17 @@ estimate: detrended Hann segments overlapping by half, one-sided density), evalu
 different order of summation, so the values agree with ``flat_metrics`` of the same
 samples to rounding (tests/test_fastmetrics.py: 1e-9 relative). The Welch power above the
 cutoff is a direct DFT of the bins above it (folded: x_n and x_(N-n) share a cosine).
+
+Reproducible bit for bit: a run's metrics are a function of its own record and the
+study's `plan` alone, summed in a fixed order, whatever the block, the lane, the chunk,
+the thread, the process. Nothing here is compiled with ``fastmath``: numba keeps a
+function's code twice, on its own and linked into each caller (re-optimised there), and
+which copy runs depends on the process's history (compiled in it, or loaded from numba's
+cache before or after its caller). With reassociation allowed, the copies summed the Welch
+DFT in different orders: a study resumed in a fresh process differed from the
+uninterrupted one in ``hf_power`` by up to 7e-15 relative. Without it, LLVM may vectorise
+only what keeps IEEE order (the bins, each summed over n in order, `_hf_power`), so every
+copy gives the same bits.
 """
 
 from __future__ import annotations
@@ -47,8 +58,8 @@ class Plan(NamedTuple):
     fs: float            # sampling frequency, Hz
     nper: int            # samples per Welch segment
     hop: int             # samples between segment starts
-    cos_t: np.ndarray    # cos(2 pi k n / nper) of the bins above the cutoff
-    sin_t: np.ndarray    # -sin(...)
+    cos_t: np.ndarray    # cos(2 pi k n / nper): row n = 0 .. nper // 2, column k a bin
+    sin_t: np.ndarray    # -sin(...)     above the cutoff
     weight: np.ndarray   # one-sided weight of each bin (2, or 1 at Nyquist)
     win: np.ndarray      # periodic Hann window
     wsum2: float         # sum of its squares
@@ -78,7 +89,8 @@ def plan(scenario, t, window):
     k_lo = int(above[0]) if above.size and HF_CUTOFF_HZ < 0.5 * fs else nper  # none: NaN
     ks = np.arange(k_lo, nper // 2 + 1)
     n = np.arange(nper)
-    ang = 2.0 * np.pi * ((ks[:, None] * n[None, :]) % nper) / nper
+    # (n, k): the bins of one sample contiguous (the DFT's inner loop runs over the bins)
+    ang = 2.0 * np.pi * ((n[:nper // 2 + 1, None] * ks[None, :]) % nper) / nper
     weight = np.where((ks >= 1) & (ks < (nper + 1) // 2), 2.0, 1.0)
     win = 0.5 - 0.5 * np.cos(2.0 * np.pi * n / nper)
     rtab = pack_reference(scenario.reference)
@@ -104,7 +116,8 @@ def plan(scenario, t, window):
         facts[ch] = (float(r.max() - r.min()), rabs, float(r[0]), float(r[-1]),
                      1.0 if monotone else 0.0)
     return Plan(i0, i1, j1, float(tw[-1] - tw[0]), step, fs, nper, nper - nper // 2,
-            np.cos(ang), -np.sin(ang), weight, win, float(np.sum(win * win)),
+            np.ascontiguousarray(np.cos(ang)), np.ascontiguousarray(-np.sin(ang)), weight,
+            win, float(np.sum(win * win)),
             float(f[1] - f[0]) if f.size > 1 else math.nan, refs[:, :16].copy(),
             tk.astype(np.float64), starts.astype(np.int64), ends.astype(np.int64), facts)
 
@@ -134,21 +147,15 @@ def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t
            weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out):
     nblk = rec.shape[0]
     for blk in numba.prange(nblk):
-        done = 0
-        for b in range(L):
-            r = blk * L + b
-            if r < n_runs and info[r, 0] == 0.0:
-                done += 1
-        if done == 0:
-            continue  # every run of the block failed: its record was not all written
-        hf = np.zeros((4, L))
-        _hf_power(rec[blk], i0, i1, nper, hop, cos_t, sin_t, weight, win, hf)
+        # the Welch DFT's scratch: segment, its folded sums and differences, re and im of
+        # the bins
+        work = np.empty((5, max(nper, cos_t.shape[1])))
         for b in range(L):
             r = blk * L + b
             if r >= n_runs or info[r, 0] != 0.0:
-                continue
-            _run(W[blk], rec[blk], b, t, i0, i1, span, step, fs, nper, wsum2, df, refs,
-                 tk, starts, ends, facts, floors, hf, out[r])
+                continue  # padding, or a run that did not finish (its row stays NaN)
+            _run(W[blk], rec[blk], b, t, i0, i1, span, step, fs, nper, hop, cos_t, sin_t,
+                 weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, work, out[r])
 
 
 _batch_serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
@@ -156,50 +163,83 @@ _batch_serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
 _batch = numba.njit(cache=True, parallel=True, error_model="numpy")(_batch)
 
 
-@numba.njit(cache=True, error_model="numpy", fastmath=True)
-def _hf_power(rb, i0, i1, nper, hop, cos_t, sin_t, weight, win, hf):
-    """Sum over the Welch segments of each lane's weighted |X_k|^2 above the cutoff, per
-    channel: each bin from dot products of the detrended, windowed segment with the bin's
-    cosines and sines, folded (x_n and x_(N-n) share cos and, with opposite signs, sin:
-    half the products); contiguous, so vectorised as reductions (fastmath lets LLVM
-    reorder their sums)."""
+@numba.njit(cache=True, error_model="numpy")
+def _hf_power(u, i0, i1, nper, hop, cos_t, sin_t, weight, win, work):
+    """Sum over the Welch segments of the weighted |X_k|^2 of the signal ``u`` (a
+    record row) above the cutoff: each bin from the detrended, windowed segment x with
+    the bins' cosines and sines (``cos_t``, ``sin_t``: row n, column k), folded (x_n and
+    x_(N-n) share cos and, with opposite signs, sin: half the products). Every sum in a
+    fixed order: the mean over n, each bin's re and im over n = 0, N/2, 1, 2, ... (four
+    n per pass over the bins, the same additions), the total over the segments and bins;
+    the bins are independent, so LLVM vectorises over them without reordering a sum.
+    ``work``: scratch (5, max(nper, bins))."""
     nseg = (i1 - i0 - nper) // hop + 1
-    nk = cos_t.shape[0]
+    nk = cos_t.shape[1]
     nh = (nper - 1) // 2  # pairs (n, N - n), n = 1 .. nh
     even = nper % 2 == 0
-    x = np.empty(nper)
-    a = np.empty(nh)
-    d = np.empty(nh)
-    for ch in range(4):
-        for b in range(L):
-            u = rb[(lanes.REC_U + ch) * L + b]
-            acc = 0.0
-            for seg in range(nseg):
-                s0 = i0 + seg * hop
-                mean = 0.0
-                for n in range(nper):
-                    mean += u[s0 + n]
-                mean /= nper
-                for n in range(nper):
-                    x[n] = (u[s0 + n] - mean) * win[n]
-                for n in range(nh):
-                    a[n] = x[n + 1] + x[nper - 1 - n]
-                    d[n] = x[n + 1] - x[nper - 1 - n]
-                for k in range(nk):
-                    re = x[0]
-                    if even:
-                        re += x[nper // 2] * cos_t[k, nper // 2]
-                    im = 0.0
-                    for n in range(nh):
-                        re += a[n] * cos_t[k, n + 1]
-                        im += d[n] * sin_t[k, n + 1]
-                    acc += weight[k] * (re * re + im * im)
-            hf[ch, b] = acc
+    x = work[0]
+    a = work[1]
+    d = work[2]
+    re = work[3]
+    im = work[4]
+    acc = 0.0
+    for seg in range(nseg):
+        s0 = i0 + seg * hop
+        mean = 0.0
+        for n in range(nper):
+            mean += u[s0 + n]
+        mean /= nper
+        for n in range(nper):
+            x[n] = (u[s0 + n] - mean) * win[n]
+        for n in range(nh):
+            a[n] = x[n + 1] + x[nper - 1 - n]
+            d[n] = x[n + 1] - x[nper - 1 - n]
+        x0 = x[0]
+        for k in range(nk):
+            re[k] = x0
+            im[k] = 0.0
+        if even:
+            xm = x[nper // 2]
+            cm = cos_t[nper // 2]
+            for k in range(nk):
+                re[k] += xm * cm[k]
+        n = 0
+        while n + 4 <= nh:  # re[k] += a_n cos_nk for four n in turn, one load of re[k]
+            a0, a1, a2, a3 = a[n], a[n + 1], a[n + 2], a[n + 3]
+            d0, d1, d2, d3 = d[n], d[n + 1], d[n + 2], d[n + 3]
+            c0, c1, c2, c3 = cos_t[n + 1], cos_t[n + 2], cos_t[n + 3], cos_t[n + 4]
+            q0, q1, q2, q3 = sin_t[n + 1], sin_t[n + 2], sin_t[n + 3], sin_t[n + 4]
+            for k in range(nk):
+                v = re[k]
+                v += a0 * c0[k]
+                v += a1 * c1[k]
+                v += a2 * c2[k]
+                v += a3 * c3[k]
+                re[k] = v
+                w = im[k]
+                w += d0 * q0[k]
+                w += d1 * q1[k]
+                w += d2 * q2[k]
+                w += d3 * q3[k]
+                im[k] = w
+            n += 4
+        while n < nh:
+            an = a[n]
+            dn = d[n]
+            c = cos_t[n + 1]
+            q = sin_t[n + 1]
+            for k in range(nk):
+                re[k] += an * c[k]
+                im[k] += dn * q[k]
+            n += 1
+        for k in range(nk):
+            acc += weight[k] * (re[k] * re[k] + im[k] * im[k])
+    return acc
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts, ends,
-         facts, floors, hf, row):
+def _run(w, rb, b, t, i0, i1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2,
+         df, refs, tk, starts, ends, facts, floors, work, row):
     """The metrics of lane b, one pass over the window per channel for everything but the
     sign changes (whose tolerance needs the window's largest rate first) and one per
     reaching segment."""
@@ -281,12 +321,15 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, wsum2, df, refs, tk, starts,
             row[base + 6] = math.nan
         row[base + 7] = energy
         row[base + 8] = tv
-        # hf_power (metrics.hf_power) from the block's DFT sums
-        if hf[ch, b] != hf[ch, b] or df != df or not HF_CUTOFF_HZ < 0.5 * fs:
+        # hf_power (metrics.hf_power) from the lane's own DFT sums
+        hf = math.nan
+        if df == df and HF_CUTOFF_HZ < 0.5 * fs:
+            hf = _hf_power(u_, i0, i1, nper, hop, cos_t, sin_t, weight, win, work)
+        if hf != hf:
             row[base + 10] = math.nan
             row[base + 11] = math.nan
         else:
-            power = hf[ch, b] / nseg / (fs * wsum2) * df
+            power = hf / nseg / (fs * wsum2) * df
             mean_d = dsum / n
             var = max(dsq / n - mean_d * mean_d, 0.0)
             row[base + 10] = power

@@ -196,7 +196,7 @@ def controller_system(scenario, name="controller"):
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> ctrl = controller_system(s)
     >>> ctrl.nstates, ctrl.ninputs, ctrl.output_labels
-    (24, 12, ['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'])
+    (25, 12, ['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'])
     >>> controller_system(s.with_controller({"kind": "pid"})).state_labels
     ['zeta_roll', 'zeta_pitch', 'zeta_yaw', 'zeta_altitude']
     """
@@ -242,7 +242,7 @@ def closed_loop(scenario):
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.2"])
     >>> system, y0 = closed_loop(s)
     >>> system.nstates, system.ninputs, y0.shape
-    (36, 0, (36,))
+    (37, 0, (37,))
     >>> resp = control.input_output_response(system, np.linspace(0.0, 0.2, 21), 0, y0)
     >>> r = quadsmc.simulate(s)
     >>> roll = float(resp.outputs[0, -1])

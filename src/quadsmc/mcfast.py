@@ -18,7 +18,14 @@ the ideal plant, `quadsmc.lanes.option_key`) and if every run keeps the scenario
 reference and the times of its disturbances (so one metrics plan serves all); otherwise
 `plan_for` returns None and the chunk takes the general path. Both paths give the same
 rows up to rounding (1e-9 relative asserted, tests/test_fastmetrics.py); a study always takes the
-same path, so a resumed study equals an uninterrupted one exactly.
+same path.
+
+A run's row depends on the run alone, bit for bit, not on the chunk, its size, the lane or
+block the run gets, the thread or the process (so a resumed study, or one run with another
+``--chunk``, in threads or on Dask, stores what an uninterrupted one does;
+tests/test_montecarlo.py): the lanes of a block are independent, the kernel's option set
+is the run's own (`chunk_columns` runs the runs of a chunk that differ in it apart), and
+the metrics are compiled without reassociation (`quadsmc.fastmetrics`).
 """
 
 from __future__ import annotations
@@ -186,7 +193,6 @@ def chunk_columns(study, controller, idx, fp, serial=False):
     `quadsmc.montecarlo.chunk_rows` returns, for the Parquet file; None when a drawn value
     is outside its field's range (the general path then raises the scenario's error).
     ``serial``: kernel and metrics on the calling thread, the GIL released."""
-    solver = study.base.solver
     vals = _values(study, idx)
     for v in study.varies:  # the schema's ranges, at the chunk's extremes (they are intervals)
         col = [row[v.field] for row in vals]
@@ -197,19 +203,20 @@ def chunk_columns(study, controller, idx, fp, serial=False):
                 return None  # the general path reports it, at the run that has it
     arr = _arrays(study, fp, vals)
     n = len(idx)
-    key = lanes.chunk_key(fp.option_key, arr["pp"], arr["cp"])
-    fn = lanes.kernel_for(key)
-    fn = fn.serial if serial else fn
-    W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
-    rtab = np.repeat(fp.base.rtab[None], n, axis=0)
-    dtab = np.ascontiguousarray(arr["dtab"])
-    dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
-    rec = fp.record(W.shape[0])
+    # The kernel's option set, of each run alone: a chunk's runs that share one run
+    # together (lanes are independent), so no run's result depends on its chunk-mates
+    # (with the set of the whole chunk, a run with gamma = 0.6 would take the fifth root
+    # alone and log and exp beside a run with another gamma).
+    groups = {}
+    for r in range(n):
+        key = lanes.chunk_key(fp.option_key, arr["pp"][r:r + 1], arr["cp"][r:r + 1])
+        groups.setdefault(key, []).append(r)
     info = np.zeros((n, 4))
-    fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
-       study.save_every, np.zeros((n, 1, lanes.NY)), lanes.no_means(), info, rec,
-       fp.ttab if dshared else lanes.no_table())
-    metrics = fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)
+    metrics = np.empty((n, len(fastmetrics.NAMES)))
+    for key, rows in groups.items():
+        sel = np.array(rows) if len(groups) > 1 else slice(None)
+        info[sel], metrics[sel] = _simulate(study, fp, key, {a: v[sel] for a, v in arr.items()},
+                                            serial)
     status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits)
                             for r in range(n)))
     cols = {"controller": [controller] * n, "run": list(idx), "status": list(status),
@@ -222,3 +229,23 @@ def chunk_columns(study, controller, idx, fp, serial=False):
     for j, name in enumerate(fastmetrics.NAMES):  # float64 even when every run failed
         cols[name] = pa.array(metrics[:, j], type=pa.float64(), mask=failed)
     return cols
+
+
+def _simulate(study, fp, key, arr, serial):
+    """(info, metrics) of the runs of the packed arrays ``arr`` (name -> stacked array),
+    one call of the lane kernel for the option set ``key`` in record mode, then
+    `fastmetrics.batch_metrics`."""
+    solver = study.base.solver
+    n = arr["y0"].shape[0]
+    fn = lanes.kernel_for(key)
+    fn = fn.serial if serial else fn
+    W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
+    rtab = np.repeat(fp.base.rtab[None], n, axis=0)
+    dtab = np.ascontiguousarray(arr["dtab"])
+    dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
+    rec = fp.record(W.shape[0])
+    info = np.zeros((n, 4))
+    fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
+       study.save_every, np.zeros((n, 1, lanes.NY)), lanes.no_means(), info, rec,
+       fp.ttab if dshared else lanes.no_table())
+    return info, fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)

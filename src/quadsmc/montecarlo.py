@@ -16,6 +16,21 @@ scenario's nominal plant (robustness to model error). Metrics use the saved samp
 metrics differ from a full-rate run. No trajectory is kept: the proposed controller on the
 ideal plant takes the fast path (`quadsmc.mcfast`); when every controller of a study takes
 it, chunks run in one thread per core, else one chunk at a time on all cores.
+
+A store is reproducible bit for bit: every column of every run is the same whatever the
+chunk size, the number of threads, Dask or a resume after a kill (tests/test_montecarlo.py
+compares them with the bits of the floats, NaN in the same places). On the fast path a
+run's row depends on the run alone (`quadsmc.mcfast`: independent lanes, the run's own
+kernel options, metrics compiled without reassociation, so whichever compiled copy a
+process runs gives the same bits); on the general path each run is simulated and measured
+on its own. One exception, across chunk sizes only: with ``solver.kernel = "auto"`` the
+general path gives a chunk of at least 16 runs the lane kernel can run (the proposed
+controller on the ideal plant, in a study whose varied fields the fast path cannot set) to
+the lane kernel, with the options its runs share (`quadsmc.lanes.batch_key`), and a
+smaller chunk to the scalar kernel; such a study stored with another ``--chunk`` has the
+same statuses, messages and samples, and metrics that agree to the two kernels' rounding:
+1e-9 relative asserted (as between the kernels in tests/test_lanes.py), 6e-14 measured
+over 3 s; its resumes and Dask runs (the same chunks) are still bit for bit.
 """
 
 from __future__ import annotations

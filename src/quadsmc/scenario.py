@@ -535,7 +535,7 @@ class Scenario:
         >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
         >>> d = s.to_dict()
         >>> d["controller"]["kind"], d["solver"]["dt"], d["plant"]["mass"]
-        ('asotbsmc', 0.001, 0.65)
+        ('asotbsmc', 0.00025, 0.65)
         >>> quadsmc.Scenario.from_dict(d) == s
         True
         """

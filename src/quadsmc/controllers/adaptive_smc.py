@@ -79,7 +79,7 @@ class AdaptiveSlidingMode(ChannelGainController):
     ...     {"kind": "adaptive_smc"})
     >>> r = quadsmc.simulate(s)
     >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
-    ('ok', 0.0425)
+    ('ok', 0.0426)
     """
 
     slope: tuple = (2.0, 2.0, 2.0, 2.0)

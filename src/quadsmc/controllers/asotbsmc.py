@@ -243,7 +243,7 @@ class ASOTBSMC:
     >>> import quadsmc
     >>> c = quadsmc.ASOTBSMC(acceleration_source="estimated")
     >>> c.alpha, c.gamma[0], c.acceleration_source, len(c.state_labels)
-    ((10.0, 2.0, 2.0, 3.0), 0.6, 'estimated', 24)
+    ((10.0, 2.0, 2.0, 3.0), 0.6, 'estimated', 25)
 
     The paper scenario runs it with the paper's gains:
 

@@ -74,7 +74,7 @@ class SlidingMode(ChannelGainController):
     ...     {"kind": "smc"})
     >>> r = quadsmc.simulate(s)
     >>> r.status, round(float(r["roll"][-1]), 4)     # roll(0) = 0.1 rad, after 0.5 s
-    ('ok', 0.0401)
+    ('ok', 0.0402)
     """
 
     slope: tuple = (2.0, 2.0, 2.0, 2.0)
