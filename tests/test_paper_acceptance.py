@@ -222,3 +222,19 @@ def test_full_run_report_tables(full_run):
     for heading in ("## Step-size study", "## Cross-check against scipy", "## Figures",
                     "## Assumptions"):
         assert heading in text
+
+
+def test_full_run_reports_its_realistic_counterpart(full_run):
+    """The paper report compares the run with its realistic counterpart (paper-realistic)
+    in numbers: a table of the measures on both vehicles, the time each rotor spends at its
+    limits, and sentences computed from those numbers; the counterpart's own report and
+    figures are in realistic/."""
+    _, _, out = full_run
+    text = (out / "report.md").read_text()
+    section = text.split("## The realistic counterpart: `paper-realistic`", 1)[1]
+    section = section.split("\n## ", 1)[0]
+    assert "| measure | paper's model | realistic |" in section
+    assert "Time each rotor's thrust spends at its limits" in section
+    assert "In numbers: " in section and "realistic/report.md" in section
+    assert (out / "realistic" / "report.md").is_file()
+    assert (out / "realistic" / "figures" / "fig01_altitude.png").is_file()

@@ -497,19 +497,6 @@ def test_anti_windup_lets_the_paper_controller_survive_non_negative_thrust():
     assert quadsmc.channel_metrics(r, (10.0, 30.0))["roll"]["rmse"] < 5e-3
 
 
-def test_paper_run_reports_its_realistic_counterpart(tmp_path):
-    from conftest import run_cli
-
-    rc, _, err = run_cli(["run", "paper", "--out", str(tmp_path), "--scipy-seconds", "0",
-                          "--set", "report.acceleration_sources=[]"])
-    assert rc == 0, err
-    text = (tmp_path / "report.md").read_text()
-    assert "## The realistic counterpart: `paper-realistic`" in text
-    assert "lifted by up to" in text and "realistic/report.md" in text
-    assert (tmp_path / "realistic" / "report.md").is_file()
-    assert (tmp_path / "realistic" / "figures" / "fig01_altitude.png").is_file()
-
-
 def test_gust_scenario_shows_the_gust_and_holds_hover():
     """Against the same run without the gust (same seed, same turbulence): identical until
     the gust starts at 8 s; then the lateral gust pushes the vehicle sideways (y rate

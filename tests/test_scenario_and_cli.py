@@ -537,3 +537,49 @@ def test_chattering_ratio():
     noisy = chattering_ratio(t, u + square, rng_u)
     assert noisy == pytest.approx(a / rng_u, rel=0.1)
     assert noisy > 100 * smooth
+
+
+def test_readme_robustness_example_changes_only_the_vehicle():
+    """The README's `simulate_batch` example with ``plant.mass={m}`` is a robustness study:
+    a change of the true vehicle never moves the controller's design model (an override of
+    ``plant.*`` writes the plant out as ``[model]`` first), so the lighter and heavier
+    vehicles track differently from the nominal one while every design model stays 0.65 kg;
+    ``model.*`` moves the belief, and a TOML file that extends another and changes its
+    ``[plant]`` changes the vehicle only, likewise."""
+    import pathlib
+    import tempfile
+
+    from quadsmc.scenario import describe_mismatch
+
+    scenario = quadsmc.load_scenario("paper", ["controller.acceleration_source=estimated",
+                                               "solver.t_final=25"])
+    results = quadsmc.simulate_batch([scenario.with_overrides([f"plant.mass={m}"])
+                                      for m in (0.55, 0.65, 0.75)])
+    assert [r.scenario.plant.mass for r in results] == [0.55, 0.65, 0.75]
+    assert [r.scenario.model.mass for r in results] == [0.65, 0.65, 0.65]
+    rmse = [quadsmc.channel_metrics(r, (20.0, 25.0))["altitude"]["rmse"] for r in results]
+    assert abs(rmse[0] / rmse[1] - 1) > 1e-3 and abs(rmse[2] / rmse[1] - 1) > 1e-3, rmse
+    assert "mass 0.55 kg (model 0.65 kg" in describe_mismatch(results[0].scenario)
+    both = scenario.with_overrides(["plant.mass=0.8", "model.mass=0.8"])
+    assert both.model.mass == both.plant.mass == 0.8
+    with tempfile.TemporaryDirectory() as d:
+        path = pathlib.Path(d) / "heavy.toml"
+        path.write_text('extends = "paper"\n[plant]\nmass = 0.8\n')
+        heavy = quadsmc.load_scenario(str(path))
+    assert heavy.plant.mass == 0.8 and heavy.model.mass == 0.65
+
+
+def test_run_with_a_heavier_vehicle_says_so(tmp_path):
+    """`quadsmc run paper --set plant.mass=0.8` changes only the true vehicle, and its report
+    says so in numbers."""
+    from conftest import run_cli
+
+    out = tmp_path / "heavy"
+    rc, _, err = run_cli(["run", "paper", "--out", str(out), "--quick",
+                          "--set", "plant.mass=0.8", "--set", "solver.t_final=2"])
+    assert rc == 0, err
+    text = (out / "report.md").read_text()
+    assert "vehicle differs from the controller's design model: mass 0.8 kg (model 0.65 kg, " \
+           "+23.1 %)" in text
+    back = quadsmc.Result.load(out)
+    assert back.scenario.model.mass == 0.65 and back.scenario.plant.mass == 0.8

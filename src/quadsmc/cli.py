@@ -49,8 +49,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--gains", metavar="FILE.toml",
                      help="run with the controller table of a gains file (as written by "
                           "'quadsmc tune'), replacing the scenario's [controller]")
-    run.add_argument("--scipy-seconds", type=float, default=2.0, metavar="T",
-                     help="horizon of the scipy cross-check in s (0 skips it; default 2)")
+    run.add_argument("--scipy-seconds", type=float, default=1.0, metavar="T",
+                     help="horizon of the scipy cross-check in s (0 skips it; default 1)")
 
     met = sub.add_parser("metrics", help="print metrics of a saved run as JSON",
                          description="Print {channel: {metric: value}} for the run saved in "

@@ -12,8 +12,8 @@ each atomically, so a killed study resumes where it stopped and never duplicates
 run; the study's configuration is stored beside them and a rerun with another
 configuration is refused. Sampled plant fields leave the controllers' design model at the
 scenario's nominal plant (robustness to model error). Metrics use the saved samples at
-``save_every`` (default every 10th step, 100 Hz at the paper's step), so chattering
-metrics differ from a full-rate run. No trajectory is kept: the proposed controller on the
+``save_every`` (by default every `SAVE_INTERVAL_S`, 100 Hz), so chattering metrics differ
+from a full-rate run. No trajectory is kept: the proposed controller on the
 ideal plant takes the fast path (`quadsmc.mcfast`); when every controller of a study takes
 it, chunks run in one thread per core, else one chunk at a time on all cores.
 
@@ -52,6 +52,10 @@ import numpy as np
 from ._schema import ConfigError
 
 FAILURE = "a run fails when it diverges (a state leaves its limit or becomes non-finite)"
+#: The saved-sample interval of a study's runs by default, s: fine enough for the tracking
+#: metrics and the high-frequency power above 10 Hz (Nyquist 50 Hz), coarse enough that the
+#: metrics stay a small part of a run's cost whatever the step.
+SAVE_INTERVAL_S = 0.01
 #: Default runs per chunk on the fast path (its record: 0.5 MB per run of the paper).
 FAST_CHUNK = 128
 #: Default runs per chunk on the general path (each run's trajectory and signals in flight).
@@ -234,8 +238,10 @@ class Study:
         and its derived signals per run in flight).
     window : (float, float) or None
         Metrics window, s (None: the scenario's ``report.metrics_window`` or the run).
-    save_every : int
+    save_every : int or None
         Saved-sample decimation of every run, steps (the metrics use these samples).
+        None (the default): every `SAVE_INTERVAL_S` (100 Hz: every 10th step at dt = 1 ms,
+        every 40th at the paper scenario's 0.25 ms), which `Study` stores resolved.
 
     Examples
     --------
@@ -260,9 +266,11 @@ class Study:
     seed: int
     chunk: int | None = None
     window: tuple | None = None
-    save_every: int = 10
+    save_every: int | None = None
 
     def __post_init__(self):
+        if self.save_every is None:
+            self.save_every = max(1, int(round(SAVE_INTERVAL_S / self.scenario.solver.dt)))
         if self.runs < 1:
             raise ConfigError(f"--runs = {self.runs} must be >= 1")
         if self.chunk is not None and self.chunk < 1:
@@ -784,6 +792,6 @@ def _worst_runs_figure(out, df, metric):
     return "figures/worst_runs.png"
 
 
-__all__ = ["FAILURE", "FAST_CHUNK", "GENERAL_CHUNK", "Study", "Vary", "load_study",
+__all__ = ["SAVE_INTERVAL_S", "FAILURE", "FAST_CHUNK", "GENERAL_CHUNK", "Study", "Vary", "load_study",
            "parse_vary", "regenerate", "report",
            "run_study", "samples"]

@@ -214,8 +214,7 @@ class Result:
             atomic_write(out / "result.npz", lambda p: _save_npz(p, self, meta))
             written.append(out / "result.npz")
         if "csv" in formats:
-            atomic_write(out / "result.csv", lambda p: self.to_pandas().to_csv(
-                p, float_format="%.9g", lineterminator="\n"))
+            atomic_write(out / "result.csv", lambda p: _save_csv(p, self))
             written.append(out / "result.csv")
         if "mat" in formats:
             from scipy.io import savemat
@@ -291,6 +290,18 @@ def _tumbled(t, signals, limit):
                f"t = {t[first]:.4f} s (rigid body, first saved sample outside: the vehicle "
                "tumbled)")
     return t[:first], {k: v[:first] for k, v in signals.items()}, "diverged", message
+
+
+def _save_csv(path, result):
+    """``t`` then every signal, one row per saved time, each float in its shortest exact
+    decimal form (pyarrow's C++ writer: pandas' formatting took minutes for the paper's
+    runs)."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    table = pa.table({"t": result.t, **{k: np.asarray(v, dtype=np.float64)
+                                        for k, v in result.signals.items()}})
+    pcsv.write_csv(table, path, pcsv.WriteOptions(quoting_style="none"))
 
 
 def _save_npz(path, result, meta):

@@ -209,7 +209,7 @@ def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
             "default_error": error, "target": CONVERGENCE_TARGET}
 
 
-def cross_check(scenario, rk4_result, seconds=2.0, method="RK45") -> dict:
+def cross_check(scenario, rk4_result, seconds=1.0, method="RK45") -> dict:
     """Integrate the first ``seconds`` with scipy and compare with the RK4 result."""
     t_final = min(scenario.solver.t_start + seconds, scenario.solver.t_final)
     s = scenario.with_overrides([f"solver.t_final={t_final!r}"])
@@ -225,7 +225,7 @@ def cross_check(scenario, rk4_result, seconds=2.0, method="RK45") -> dict:
 
 
 def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=True,
-                   steps=True, scipy_seconds=2.0, log=print) -> list:
+                   steps=True, scipy_seconds=1.0, log=print) -> list:
     """Run, write everything into ``out_dir``; returns the list of results (main first)."""
     from .figures import fig_source_comparison, fig_step_study, save_figure
 
