@@ -164,6 +164,8 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=int, default=1800, help="seconds per mutant")
     ap.add_argument("--list", action="store_true", help="print the list and exit")
     ap.add_argument("--fresh", action="store_true", help="ignore earlier results")
+    ap.add_argument("--skip-baseline", action="store_true",
+                    help="do not first run the tests unmutated (for a quick check)")
     args = ap.parse_args(argv)
     mutants = load_mutants()
     if args.list:
@@ -185,7 +187,7 @@ def main(argv=None) -> int:
         tmp.write_text(json.dumps({"key": key, "results": results}, indent=2))
         os.replace(tmp, store)
 
-    if "__baseline__" not in results:
+    if "__baseline__" not in results and not args.skip_baseline:
         print("baseline: the unmutated tests ...", flush=True)
         base = run_tests(None, args.timeout)
         if base["returncode"] != 0:

@@ -2,6 +2,17 @@
 
 Signals are 1-D arrays over the saved times, indexable by name (``result["roll"]``,
 ``result["sigma_altitude"]``, ``result["thrust_1"]``); ``result.names`` lists them.
+
+What a sample means. States, references, disturbances, accelerations, rotor speeds and the
+controller's internals (sigma, u', V2, ...) are their values at the saved instant t_k.
+The inputs (``roll_torque`` ... ``thrust``, the generalised input the plant, or on the
+realistic vehicle the actuators, received) and the rotor thrusts (``thrust_1`` ...) are the
+ones the plant integrated over the saved interval [t_k, t_(k+1)): the RK4-weighted average
+of every stage's input over the interval's steps (`quadsmc.kernel.integrate_one`). A
+switching input (sgn() per RK4 stage) is thus recorded as what it did to the plant, not as
+the value its sign happened to have at t_k, and metrics of u (energy, total variation,
+power above 10 Hz) are of the input applied. The last sample, which has no interval after
+it, and scipy's results (adaptive steps) record the inputs at the instant.
 """
 
 from __future__ import annotations

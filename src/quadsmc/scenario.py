@@ -237,7 +237,12 @@ class Scenario:
     plant : PlantParams
         The simulated vehicle.
     model : PlantParams
-        The design model the controller uses (the plant unless ``[model]`` is given).
+        The design model the controller uses. A file that describes one vehicle (a
+        ``[plant]`` and no ``[model]``) describes both; from then on a change of the
+        vehicle (``--set plant.*``, `with_overrides`, a sweep, a sampled value, a file
+        that ``extends`` this one and gives ``[plant]``) changes the true vehicle only and
+        leaves the design model where it was (`pin_design_model`); ``model.*`` changes the
+        controller's belief. `model_mismatch` lists where they differ.
     controller : object
         The controller: an instance of a class of `quadsmc.CONTROLLERS` (gains and
         options).
