@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples
+.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples mutants
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -54,6 +54,11 @@ examples: $(STAMP)
 # The documentation site into out/site, warnings as errors (after the examples it shows).
 docs: $(DOCS_STAMP) examples
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
+# The mutation harness (docs/mutants.md): every listed wrong version of the code must be
+# caught by the tests CI runs. Not part of `make test` (each mutant recompiles the kernels).
+mutants: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 $(BIN)/python tools/mutants.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_engine.py

@@ -261,3 +261,17 @@ def test_recorded_input_is_what_the_plant_integrated():
     moving = np.abs(np.diff(u)) > 1e-9
     assert np.max(np.abs(rec[:-1] - half)[moving]) < 0.2 * np.max(np.abs(np.diff(u))[moving])
     assert np.mean(np.abs(rec[:-1] - u[:-1])[moving]) > 0.3 * np.mean(np.abs(np.diff(u))[moving])
+
+
+def test_compare_records_the_smc_hover_thrust():
+    """`quadsmc compare paper` saves every step; there too the recorded thrust of the
+    switching smc is the one the plant integrated, within 1 % of the hover thrust on
+    average over the hover (1-7 s)."""
+    from quadsmc.comparison import compare
+
+    comp = compare(quadsmc.load_scenario("paper", ["solver.t_final=7"]), ["smc"])
+    r = comp.result("smc")
+    assert r.scenario.solver.save_every == 1
+    m = (r.t >= 1.0) & (r.t < 7.0)
+    need = r.scenario.plant.hover_thrust / (np.cos(r["roll"][m]) * np.cos(r["pitch"][m]))
+    assert abs(np.mean(r["thrust"][m]) / np.mean(need) - 1.0) <= 0.01

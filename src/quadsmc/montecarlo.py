@@ -692,10 +692,17 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
     meta = json.loads((out / "study.json").read_text())
     cfg = meta["config"]
     fields = [c for c in df.columns if c.startswith("vary.")]
+    from .scenario import Scenario, describe_mismatch
+
+    plant_fields = [v["field"] for v in cfg["vary"] if v["field"].startswith("plant.")]
+    nominal = describe_mismatch(Scenario.from_dict(cfg["scenario"]))
     lines = [f"# Monte Carlo study of `{cfg['scenario']['name']}`", "",
              f"{cfg['runs']} runs per controller, seed {cfg['seed']}; varied: "
              + ", ".join(f"`{v['field']}` ({v['kind']} {v['a']:g}, {v['b']:g})"
-                         for v in cfg["vary"]) + f". Failure: {FAILURE}.", "",
+                         for v in cfg["vary"]) + f". Failure: {FAILURE}. Nominally {nominal}"
+             + ("; each run's vehicle differs from it by its sampled "
+                + ", ".join(f"`{f}`" for f in plant_fields)
+                + " (the design model stays nominal)" if plant_fields else "") + ".", "",
              "| controller | runs | success rate | " + " | ".join(
                  f"{m} median (5-95 %)" for m in metrics) + " |",
              "|---|---|---|" + "---|" * len(metrics)]
