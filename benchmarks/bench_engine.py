@@ -46,11 +46,14 @@ TARGET_SCIPY_RATIO = 30.0
 TARGET_BATCH_STEPS = 5e6
 
 
+#: The step every benchmark pins (the targets' 40,000-step paper run).
+BENCH_STEP = ["solver.dt=1e-3", "solver.save_every=2"]
+
 def _compile_probe() -> float:
     import quadsmc
 
     t0 = time.perf_counter()
-    quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.002",
+    quadsmc.simulate(quadsmc.load_scenario("paper", [*BENCH_STEP, "solver.t_final=0.002",
                                                      "solver.save_every=1"]))
     return time.perf_counter() - t0
 
@@ -61,7 +64,8 @@ def _compile_probe_lanes() -> float:
     import quadsmc
     from quadsmc import engine
 
-    scen = quadsmc.load_scenario("paper", ["solver.t_final=0.002", "solver.kernel=lanes"])
+    scen = quadsmc.load_scenario("paper", [*BENCH_STEP, "solver.t_final=0.002",
+                                           "solver.kernel=lanes"])
     packs = [engine.pack(scen)] * 8
     t0 = time.perf_counter()
     engine.run_kernel(packs, scen.solver)
@@ -117,7 +121,10 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as cache:
             res["compile_cold_lanes_s"] = _subprocess_compile(cache, "_compile_probe_lanes")
 
-    paper = quadsmc.load_scenario("paper")
+    # The targets were set for the paper's 40 s at dt = 1 ms (40,000 steps); the paper
+    # scenario itself now runs at 0.25 ms (its headline numbers within 2 % of dt -> 0), so
+    # the step is pinned here to keep the numbers comparable across rounds.
+    paper = quadsmc.load_scenario("paper", BENCH_STEP)
     quadsmc.simulate(paper)  # warm-up (compiles or loads in this process)
     packs = [engine.pack(paper)]
     walls = []

@@ -90,7 +90,7 @@ def test_disturbance_interval(result):
 
 def test_negative_thrust_fraction(result):
     frac = figures.negative_thrust_fraction(result)
-    assert 0.0 < frac < 1.0  # NOTES item 17: the paper's run asks for negative thrust
+    assert 0.0 < frac < 1.0  # erratum E17: the paper's run asks for negative thrust
 
 
 def test_source_comparison_and_step_study(result, tiny):

@@ -74,7 +74,7 @@ def test_mixer_inverse_round_trip():
 
 
 def test_mixer_matrix_of_eq10():
-    """The mixer is the matrix of eq. (10) (NOTES 2), column by column for unit rotor
+    """The mixer is the matrix of eq. (10) (erratum E2), column by column for unit rotor
     thrusts: T = f1+f2+f3+f4, tau_phi = l (f3 - f1), tau_theta = l (f2 - f4),
     tau_psi = c (f1 - f2 + f3 - f4), with c = drag_factor / thrust_factor."""
     p = PAPER_2015
@@ -110,7 +110,7 @@ def test_hover_thrusts_are_equal():
 
 # ---------------------------------------------------------------- 10. gyroscopic power
 def test_gyroscopic_terms_do_no_work():
-    """NOTES 3 / derivation §1.2: the gyroscopic torque -omega x (0, 0, Jp Omega) has
+    """erratum E3 / derivation §1.2: the gyroscopic torque -omega x (0, 0, Jp Omega) has
     zero power, so with Delta = plant_rhs(Jp) - plant_rhs(Jp = 0),
     Ix Delta(phi'') phi' + Iy Delta(theta'') theta' = 0 at any state and input, while each
     Delta itself is non-zero (Omega != 0 under a yaw torque). Yaw, altitude and x, y are
@@ -132,7 +132,7 @@ def test_gyroscopic_terms_do_no_work():
 
 
 def test_gyroscopic_sign_convention():
-    """The sign of eq. (18) as corrected (NOTES 3): roll gets -Jp theta' Omega / Ix, pitch
+    """The sign of eq. (18) as corrected (erratum E3): roll gets -Jp theta' Omega / Ix, pitch
     +Jp phi' Omega / Iy, with Omega = w2 + w4 - w1 - w3 from the signed rotor speeds."""
     p = PAPER_2015
     p0 = replace(p, rotor_inertia=0.0)
@@ -161,8 +161,8 @@ def test_hover_is_an_equilibrium():
 
 
 def test_thrust_direction_and_input_gains():
-    """Eq. (16) with the thrust direction (-s theta, c theta s phi, c theta c phi) (NOTES
-    1) and eq. (20)'s gains g = (1/Ix, 1/Iy, 1/Iz, c theta c phi / m) (NOTES 4): at random
+    """Eq. (16) with the thrust direction (-s theta, c theta s phi, c theta c phi) (erratum
+    E1) and eq. (20)'s gains g = (1/Ix, 1/Iy, 1/Iz, c theta c phi / m) (erratum E4): at random
     attitudes, at rest (f_i = 0 except gravity), with thrust T and torques tau."""
     rng = np.random.default_rng(RNG_SEED + 2)
     p = PAPER_2015
@@ -297,7 +297,7 @@ def _ref(terms, t, channel, order):
 
 
 def test_smooth_step_is_c3():
-    """The septic smoothstep of derivation §6.5 (NOTES 15: the climb of Section 5 must be
+    """The septic smoothstep of derivation §6.5 (erratum E15: the climb of Section 5 must be
     C^3 because mu'' needs r'''): value 0 before t_start and the amplitude after
     t_start + duration; r', r'', r''' vanish at and outside both ends and tend to 0 from
     inside (|r^(k)(t0 + d)| = O(d^(4-k))); peak velocity 35/16 A/D at the midpoint."""
@@ -324,7 +324,7 @@ def test_sinusoid_fade_keeps_derivatives_continuous():
     """The roll sinusoid of the paper scenario (0.2 rad at pi/2 rad/s on [7, 30) s, 1 s
     septic fades; paper.toml ASSUMPTION): r, r', r'', r''' have no jump at t_start,
     t_start + fade, t_end - fade and t_end (each jump across +-1e-9 s below 1e-6 of that
-    derivative's scale; mu'' of eq. 28 needs a continuous third derivative, NOTES 9
+    derivative's scale; mu'' of eq. 28 needs a continuous third derivative, erratum E9
     and 15), while the same sinusoid switched hard (fade 0) jumps in r' by
     A omega at t_start, which this check detects."""
     kw = dict(amplitude=0.2, t_start=7.0, t_end=30.0, angular_frequency=math.pi / 2)
@@ -358,7 +358,7 @@ def test_references_sum_per_channel():
 
 def test_reference_derivatives_are_consistent_over_the_paper_horizon():
     """r', r'', r''' of every primitive are the time derivatives of r, r', r'' (the
-    controller's mu' and mu'' of eq. 28 use them, NOTES 9), over the whole paper
+    controller's mu' and mu'' of eq. 28 use them, erratum E9), over the whole paper
     scenario (0-40 s: climb, roll sinusoid with fade-in and fade-out, return). Central
     differences at h = 2e-4 s, tolerance 1e-5 of each derivative's scale; samples within
     3 h of a knot (where r'''' jumps, derivation §6.5) are left out."""

@@ -26,7 +26,7 @@ SOURCES = ("measured", "nominal", "estimated")
 
 @pytest.fixture(scope="module")
 def by_source(paper_result):
-    """The paper scenario under each acceleration source (NOTES 8), in one batch."""
+    """The paper scenario under each acceleration source (erratum E8), in one batch."""
     others = [paper(f"controller.acceleration_source={s}") for s in SOURCES[1:]]
     return {"measured": paper_result} | dict(zip(SOURCES[1:], quadsmc.simulate_batch(others)))
 
@@ -89,7 +89,7 @@ def test_k_hat_4_grows_while_dz_acts(paper_result):
 
 @pytest.mark.parametrize("source", SOURCES)
 def test_status_ok_for_every_source(by_source, source):
-    """NOTES 8: the paper scenario runs to 40 s without divergence under each
+    """erratum E8: the paper scenario runs to 40 s without divergence under each
     acceleration source, and the result says which source it used."""
     r = by_source[source]
     assert r.status == "ok", r.message

@@ -50,7 +50,7 @@ def test_overrides_reach_the_right_field():
 
 
 def test_paper_scenario_matches_section_5():
-    """paper.toml carries the Section 5 gains (NOTES 18), Table 1 plant, the initial
+    """paper.toml carries the Section 5 gains (the gains of Section 5), Table 1 plant, the initial
     attitude 0.1 rad and eqs. (62)-(63)."""
     s = paper()
     c = s.controller
@@ -365,7 +365,7 @@ def test_metrics_default_window_is_whole_run(saved, paper_result):
 
 def test_scenarios_lists_paper():
     """quadsmc scenarios lists every built-in scenario with its description (Section 5's
-    `paper` among them, NOTES 15)."""
+    `paper` among them, erratum E15)."""
     rc, stdout, _ = run_cli(["scenarios"])
     assert rc == 0
     names = [line.split()[0] for line in stdout.splitlines() if line.strip()]

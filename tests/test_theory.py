@@ -1,6 +1,6 @@
 """The controller's theory, checked on simulated closed loops.
 
-Derivatives against finite differences (eqs. 28-40 with NOTES 9), the closed-loop sigma
+Derivatives against finite differences (eqs. 28-40 with erratum E9), the closed-loop sigma
 identity (docs/derivation.md §2.1), the reaching laws of eq. (36) and the corrected
 eq. (46), the Lyapunov function of eq. (47), continuity of u (eqs. 39-43), the adaptation
 law eq. (42), the sign-evaluation option and the scipy cross-check.
@@ -58,7 +58,7 @@ DERIVATIVE_PAIRS = [("f_{c}", "fdot_{c}"), ("g_{c}", "gdot_{c}"), ("mu_{c}", "mu
 @pytest.mark.parametrize("pair", DERIVATIVE_PAIRS, ids=lambda p: f"{p[0]}->{p[1]}")
 def test_derivatives_match_finite_differences(smooth_run, channel, pair):
     """Each reported derivative is the time derivative of its signal along the run:
-    f' and g' of eq. (18)/(20) (NOTES 9, with Omega' exact), mu' and mu'' of eq. (28),
+    f' and g' of eq. (18)/(20) (erratum E9with Omega' exact), mu' and mu'' of eq. (28),
     s' of eq. (33), the reference derivatives r', r'', r''' of the C^3 references and
     u' of eqs. (39)-(43). Central differences at h = 1e-4 s have a truncation error
     h^2/6 |x'''| ~ 1e-8 relative and a round-off error ~ eps X / h, X the magnitude of
@@ -146,7 +146,7 @@ def _flow_difference(scenario, t, y, p, h=1e-6):
 
 
 def test_sigma_identity_at_random_states():
-    """Closed-loop identity of derivation §2.1 (eqs. 37-43 with NOTES 9 and 10): with the
+    """Closed-loop identity of derivation §2.1 (eqs. 37-43 with errata E9, E10): with the
     measured acceleration, the design model equal to the plant and Omega' exact,
     sigma_i' = Delta f_i' + d_i' - k_hat_i sgn(sigma_i) - b sigma_i / (||sigma||^2 + eps)
     at any state. Here Delta f_i' = cos(x_2i) x_2i' (eq. 62) and d_z' = 20 cos t inside
@@ -268,7 +268,7 @@ def test_reaching_time_of_s(sliding_runs, channel):
 def test_band_phase_is_exponential(sliding_run, channel):
     """Derivation §4c: inside the band |s| < eps the Zhao-Li-Gao polynomial makes
     s' = -beta s (r1 + r2 |s|), an exponential decay at a rate between
-    beta eps^(gamma-1) and beta (2-gamma) eps^(gamma-1) (eq. 61 remedy, NOTES 13); s then
+    beta eps^(gamma-1) and beta (2-gamma) eps^(gamma-1) (eq. 61 remedy, erratum E13); s then
     never leaves the band. Rate fitted over the 50 ms after entry."""
     r = sliding_run
     ctrl = r.scenario.controller
@@ -481,7 +481,7 @@ def _away_from_switches(t):
 
 @pytest.mark.parametrize("channel", CHANNELS)
 def test_control_is_continuous(step_pair, channel):
-    """u is the integral of a bounded u' (eqs. 39-43, NOTES 10; Figs. 3-4: no chattering
+    """u is the integral of a bounded u' (eqs. 39-43, erratum E10; Figs. 3-4: no chattering
     in u): the largest step-to-step increment of u scales with dt (halving dt gives a
     ratio in [0.35, 0.65]; a jump in u would give a ratio near 1), and
     |u_(n+1) - u_n| <= max|u'| dt (1 + 10 %), the 10 % covering RK4 stage values of u'
@@ -510,7 +510,7 @@ def test_paper_adaptation_is_non_decreasing(paper_result):
 
 @pytest.fixture(scope="module")
 def plestan_runs():
-    """Plestan's bounded law (NOTES 11) with threshold 0.05 and the floor at k_hat(0) = 1
+    """Plestan's bounded law (erratum E11) with threshold 0.05 and the floor at k_hat(0) = 1
     (so the floor is active from the start), and the same law with the default floor 0.1."""
     law = ("controller.adaptation_law=plestan", "controller.adaptation_threshold=0.05")
     floored = quadsmc.simulate(paper(*law, "controller.adaptation_floor=1.0"))
@@ -520,7 +520,7 @@ def plestan_runs():
 
 
 def test_plestan_law_decreases_and_respects_floor(plestan_runs):
-    """Plestan's law k_hat' = v|sigma| sgn(|sigma| - eps_a) (NOTES 11, option of eq. 42):
+    """Plestan's law k_hat' = v|sigma| sgn(|sigma| - eps_a) (erratum E11option of eq. 42):
     after d_z switches on at 20 s k_hat_4 decreases somewhere (where |sigma_4| < eps_a),
     unlike eq. (42); and k_hat never goes below adaptation_floor by more than one RK4
     step's worth of decrease, v eps_a dt."""
@@ -539,7 +539,7 @@ def test_plestan_law_decreases_and_respects_floor(plestan_runs):
 
 
 def test_plestan_floor_is_what_holds_k_hat(plestan_runs):
-    """Companion of the floor test (eq. 42 variant, NOTES 11): with the floor at 0.1,
+    """Companion of the floor test (eq. 42 variant, erratum E11): with the floor at 0.1,
     k_hat_4 falls below its initial value 1 (sigma_4 is tiny during the climb), so with the
     floor at 1 the floor clause of the law is what keeps it there."""
     _, free = plestan_runs

@@ -97,11 +97,17 @@ def _ratio_words(a, b, what) -> str:
     return f"{what} {r:.3g} times the paper model's ({_fmt(b)} against {_fmt(a)})"
 
 
+#: A rotor's thrust counts as at a limit within this fraction of its range (idle k w_min^2
+#: to full k w_max^2) from it: a lagging motor approaches a limit its command sits at
+#: exponentially and never reaches it exactly.
+SATURATION_BAND = 0.05
+
+
 def saturation(result, window) -> dict:
     """Per rotor, the percentage of the samples of ``window`` at which its recorded thrust
-    (averaged over the saved interval) sits at the idle limit k w_min^2 or at the full
-    limit k w_max^2 of ``[actuators]`` (within 1e-6 relative): ``{"idle": [4], "full":
-    [4]}``; None on a vehicle without rotor limits."""
+    (averaged over the saved interval) is within `SATURATION_BAND` of its range from the
+    idle limit k w_min^2 or from the full limit k w_max^2 of ``[actuators]``:
+    ``{"idle": [4], "full": [4]}``; None on a vehicle without rotor limits."""
     s = result.scenario
     act = s.actuators
     if not act.limited:
@@ -112,8 +118,9 @@ def saturation(result, window) -> dict:
 
     m = window_mask(result.t, window)
     thr = np.column_stack([result[f"thrust_{j}"][m] for j in range(1, 5)])
-    return {"idle": (100.0 * np.mean(thr <= lo * (1 + 1e-6) + 1e-12, axis=0)).tolist(),
-            "full": (100.0 * np.mean(thr >= hi * (1 - 1e-6), axis=0)).tolist()}
+    band = SATURATION_BAND * (hi - lo)
+    return {"idle": (100.0 * np.mean(thr <= lo + band, axis=0)).tolist(),
+            "full": (100.0 * np.mean(thr >= hi - band, axis=0)).tolist()}
 
 
 def _span(values) -> str:
@@ -166,7 +173,8 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
                        [[k, _fmt(a[k]), _fmt(b[k])] for k in a]), ""]
     sat = {name: saturation(real, w) for name, w in windows.items()}
     if any(v is not None for v in sat.values()):
-        lines += ["Time each rotor's thrust spends at its limits (idle k w_min^2, full "
+        lines += [f"Time each rotor's thrust spends at its limits (within "
+                  f"{100 * SATURATION_BAND:g} % of its range from idle k w_min^2 or full "
                   "k w_max^2), % of the window:", ""]
         lines += [md_table(["window"] + [f"rotor {j} idle" for j in range(1, 5)]
                            + [f"rotor {j} full" for j in range(1, 5)],
@@ -180,10 +188,10 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
         v = sat.get(name)
         if v is not None:
             if max(v["idle"]) == 0 and max(v["full"]) == 0:
-                words.append(f"{name}, no rotor reaches a limit")
+                words.append(f"{name}, no rotor comes near a limit")
             else:
-                words.append(f"{name}, the rotors sit at idle for {_span(v['idle'])} and "
-                             f"at full for {_span(v['full'])} of the time")
+                words.append(f"{name}, the rotors are near idle for {_span(v['idle'])} and "
+                             f"near full for {_span(v['full'])} of the time")
         if "k_hat_altitude" in real.signals:
             grow = b[f"growth of k_hat_4 {name}"]
             feed = adaptation_feed(real, "altitude", w)
