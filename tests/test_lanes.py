@@ -178,6 +178,25 @@ def test_divergence_reported_identically():
     assert ra[2].message == rb[2].message and ra[9].message == rb[9].message
 
 
+def test_recorded_inputs_agree_with_partial_and_failed_intervals():
+    """Both kernels record the input averaged over each saved interval alike: where t_final
+    cuts the last interval short (3.0075 s, saved every 8 steps of 0.25 ms: 30 steps over)
+    and in the interval in which a run fails (averaged over the steps before it), to the
+    kernels' agreement; every recorded input is finite."""
+    scens = _batch(10, "solver.t_final=3.0075")
+    scens[2] = scens[2].with_overrides(["disturbance.0.amplitude=3000"])
+    assert scens[0].solver.n_steps % scens[0].solver.save_every != 0
+    ra = quadsmc.simulate_batch(_with_kernel(scens, "lanes"))
+    rb = quadsmc.simulate_batch(_with_kernel(scens, "scalar"))
+    assert rb[2].status == "diverged" and rb[2].t.size < rb[0].t.size
+    for x, y in zip(ra, rb):
+        assert x.t.size == y.t.size
+        for name in ("roll_torque", "pitch_torque", "yaw_torque", "thrust"):
+            assert np.all(np.isfinite(y[name])), name
+            scale = max(np.max(np.abs(y[name])), 1e-6)
+            assert np.max(np.abs(x[name] - y[name])) <= RTOL * scale, name
+
+
 @pytest.mark.parametrize("overrides", [
     ("controller.rotor_rate_model=exact",),
     ("controller.second_layer=false",),

@@ -184,6 +184,39 @@ def test_thrust_direction_and_input_gains():
         assert dx[8] == pytest.approx(u[2] / p.inertia_z, rel=1e-12)
 
 
+def test_input_gains_use_each_channels_own_inertia():
+    """Eq. (20)'s attitude gains on a vehicle whose three inertias differ (the paper's
+    I_x = I_y would hide an index error): at rest, tau_i / I_i on each channel."""
+    p = replace(PAPER_2015, inertia_x=0.006, inertia_y=0.009, inertia_z=0.015)
+    u = np.array([0.02, -0.03, 0.01, p.mass * p.gravity])
+    dx = rhs(np.zeros(12), u, np.zeros(6), p)
+    np.testing.assert_allclose(dx[6:9], u[:3] / np.array([0.006, 0.009, 0.015]), rtol=1e-12)
+
+
+def test_rigid_body_gyroscopic_torque_is_the_papers_at_level_attitude():
+    """At level attitude the rigid body's body rates are the Euler rates, so its angular
+    accelerations must equal eq. (18)'s drift on the paper's model (coupling and the
+    corrected gyroscopic terms -Jp theta' Omega / Ix, +Jp phi' Omega / Iy, erratum E3) for
+    the same rates, rotor thrusts and residual rotor speed Omega."""
+    from quadsmc.rigid_body import rigid_body_rhs, rigid_state_from_euler
+
+    p = replace(PAPER_2015, inertia_x=0.007, inertia_y=0.009, rotor_inertia=2e-3)
+    x = np.zeros(12)
+    x[6:9] = 0.7, -0.4, 0.3                       # body rates at level attitude
+    f = np.array([1.5, 1.7, 1.6, 1.4])
+    omega = 35.0
+    xs = rigid_state_from_euler(x)
+    dx = np.zeros(13)
+    rigid_body_rhs(xs, 0, *f, omega, np.zeros(6), p.pack(), 0.0, 0.0, 0.0, dx)
+    u = plant.generalised_input(f, p)
+    f0, f1, f2, *_ = plant.drift_and_gain(x, omega, 1.0, 1.0, p.pack(), 0)
+    expect = np.array([f0 + u[0] / p.inertia_x, f1 + u[1] / p.inertia_y,
+                       f2 + u[2] / p.inertia_z])
+    np.testing.assert_allclose(dx[10:13], expect, rtol=1e-12)
+    gyro = p.rotor_inertia * omega * np.array([-x[7] / p.inertia_x, x[6] / p.inertia_y])
+    assert np.max(np.abs(gyro)) > 1.0  # the gyroscopic terms matter in this check
+
+
 def test_euler_coupling_terms():
     """Eq. (18)'s coupling, f_1 = theta' psi' (Iy - Iz)/Ix, f_2 = phi' psi' (Iz - Ix)/Iy,
     f_3 = phi' theta' (Ix - Iy)/Iz (Jp = 0 so only the coupling acts), and its zero power

@@ -111,31 +111,29 @@ def test_all_claims_hold_with_measured_acceleration(paper_result, reference):
         assert np.isfinite(c.value) and np.isfinite(c.expected) and c.reference
 
 
-#: The printed forms that change the paper run's behaviour, and the claims each breaks at
-#: least (docs/errata.md, "What the printed forms do").
-BREAKS = {"E4 eq20_input_gains": {"Fig. 3", "Fig. 5", "Fig. 7"},
+#: The printed forms that change the paper run's behaviour, and the claims each breaks
+#: (docs/errata.md, "What the printed forms do").
+BREAKS = {"E4 eq20_input_gains": {"Fig. 5", "Fig. 7"},
           "E6 eq25_zeta": {"Fig. 1", "Fig. 5", "Fig. 6"},
           "E9 eq40_f": {"Fig. 1"},
-          "E9 eq40_mu_ddot_sign": {"Fig. 1", "Fig. 2b", "Fig. 6", "Fig. 7"},
-          "E12 eq43_unregularised": {"Fig. 2b", "Fig. 5", "Fig. 7", "Fig. 8"},
+          "E9 eq40_mu_ddot_sign": {"Fig. 1", "Fig. 2b", "Fig. 5", "Fig. 6", "Fig. 7"},
+          "E12 eq43_unregularised": {"Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 7", "Fig. 8"},
           "E13 eq61_singularity": {"Fig. 1"},
-          "all printed forms": {"Fig. 1", "Fig. 2b", "Fig. 5", "Fig. 6", "Fig. 7"}}
+          "all printed forms": {"Fig. 1", "Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 6", "Fig. 7"}}
 
 
 @pytest.mark.parametrize("form", [name for name, _ in printed_forms()] + ["all printed forms"])
 def test_printed_forms_break_claims(paper_result, reference, form):
-    """Each printed form of the paper that changes the behaviour breaks at least the claims
-    listed in `BREAKS`; E3 (gyroscopic signs) and E10 (g_4^-1 outside eq. 43's integral)
-    change nothing measurable in this scenario and show all nine. The claims' reference is
-    the corrected design either way."""
+    """Each printed form of the paper that changes the behaviour breaks the claims listed in
+    `BREAKS`; E3 (gyroscopic signs) and E10 (g_4^-1 outside eq. 43's integral) change
+    nothing measurable in this scenario and show all nine. The claims' reference is the
+    corrected design either way."""
     overrides = dict(printed_forms()).get(form) or all_printed()
     r = quadsmc.simulate(paper(*overrides))
     assert r.ok, r.message
     claims = evaluate_claims(r, reference)
     broken = {c.label for c in claims if not c.holds}
-    assert broken >= BREAKS.get(form, set()), broken
-    if form not in BREAKS:
-        assert not broken, broken
+    assert broken == BREAKS.get(form, set()), broken
 
 
 # ---------------------------------------------------------------- 21. full quadsmc run

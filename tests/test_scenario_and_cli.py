@@ -583,3 +583,12 @@ def test_run_with_a_heavier_vehicle_says_so(tmp_path):
            "+23.1 %)" in text
     back = quadsmc.Result.load(out)
     assert back.scenario.model.mass == 0.65 and back.scenario.plant.mass == 0.8
+
+
+def test_a_partial_design_model_does_not_follow_the_vehicle():
+    """A ``[model]`` that names some fields takes the others from the plant; a later change
+    of the vehicle must not move those either (the model is written out in full first)."""
+    s = quadsmc.load_scenario("paper", ["model.mass=0.7"])
+    changed = s.with_overrides(["plant.inertia_x=0.01"])
+    assert changed.plant.inertia_x == 0.01
+    assert changed.model.inertia_x == 0.0075 and changed.model.mass == 0.7

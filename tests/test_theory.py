@@ -560,6 +560,31 @@ def test_held_and_per_stage_signs_agree(paper_result):
     assert np.max(np.abs(held["altitude"] - paper_result["altitude"])) <= 1e-3
 
 
+# ------------------------------------------------------------------------ 8. RK4's order
+def test_rk4_is_fourth_order_on_a_smooth_time_varying_closed_loop():
+    """On a closed loop without switching (k_hat = 0 frozen, Omega' exact, the band of the
+    singularity remedy shrunk to 1e-12 so its C^1 seam is never crossed, the attitude at
+    rest) driven by a disturbance that varies smoothly in time (d_z = 20 sin t over the
+    whole run) and an initial altitude error, the
+    compiled RK4's error at t = 2 s falls 16-fold per halving of the step: the weights
+    (1, 2, 2, 1)/6 and the stage times t, t + dt/2, t + dt are right (a wrong weight or
+    stage time leaves order 1 or 2). Errors against dt = 1.25e-4 s; the ratio of the
+    errors at 2 ms and 1 ms must exceed 12."""
+    base = paper("controller.rotor_rate_model=exact", "controller.initial_gain=0",
+                 "controller.use_adaptation=false", "controller.singularity_epsilon=1e-12",
+                 "disturbance.3.t_start=-1", "disturbance.3.t_end=100", "solver.t_final=2",
+                 "initial.altitude=-0.3", "initial.roll=0", "initial.pitch=0", "initial.yaw=0")
+    end = {}
+    for dt in (2e-3, 1e-3, 1.25e-4):
+        r = quadsmc.simulate(base.with_overrides([f"solver.dt={dt!r}",
+                                                  f"solver.save_every={int(round(2 / dt))}"]))
+        assert r.ok, r.message
+        end[dt] = np.array([r[c][-1] for c in ("roll", "altitude", "altitude_rate", "u_altitude")])
+    e1 = np.max(np.abs(end[2e-3] - end[1.25e-4]))
+    e2 = np.max(np.abs(end[1e-3] - end[1.25e-4]))
+    assert e1 > 1e-12 and e1 / e2 > 12.0, (e1, e2)
+
+
 # ------------------------------------------------------------------------ 8. scipy check
 def test_scipy_rk45_agrees_with_rk4():
     """Section 5 integrates with ODE45: the compiled RK4 and scipy's RK45 (the same

@@ -127,17 +127,26 @@ def mutant_union() -> list:
 
 
 def verdict(mutant, outcome) -> str:
-    failed = outcome["returncode"] not in (0, 5)
-    if outcome["returncode"] == -1:
+    """``caught``, ``equivalent`` (listed so, and its tests stayed green), or a failure of
+    the harness's promise: ``SURVIVED``, ``NO TESTS RAN`` (pytest's exit 5: a mistyped test
+    id proves nothing), ``NOT EQUIVALENT`` (listed as equivalent, yet its tests failed)."""
+    code = outcome["returncode"]
+    if code == 5:
+        return "NO TESTS RAN"
+    if code == -1:
         return "caught (timeout)"
+    failed = code != 0
     if mutant.get("equivalent"):
-        return "equivalent" if not failed else "caught (listed as equivalent)"
+        return "NOT EQUIVALENT" if failed else "equivalent"
     return "caught" if failed else "SURVIVED"
 
 
+def _good(v) -> bool:
+    return v.startswith("caught") or v == "equivalent"
+
+
 def write_doc(mutants, results, key) -> None:
-    caught = sum(1 for m in mutants if results.get(m["id"], {}).get("verdict", "").startswith(
-        "caught") or results.get(m["id"], {}).get("verdict") == "equivalent")
+    caught = sum(1 for m in mutants if _good(results.get(m["id"], {}).get("verdict", "")))
     lines = ["# The mutation harness", "",
              "`make mutants` (`tools/mutants.py`) applies each plausible wrong version listed "
              "in `tools/mutants.toml` to a copy of the source and runs the tests named for it, "
@@ -207,7 +216,7 @@ def main(argv=None) -> int:
             print(f"{m['id']}: {outcome['verdict']} ({outcome['seconds']} s) {m['what']}",
                   flush=True)
     write_doc(mutants, results, key)
-    bad = [m["id"] for m in chosen if results[m["id"]]["verdict"] in ("SURVIVED",)]
+    bad = [m["id"] for m in chosen if not _good(results[m["id"]]["verdict"])]
     print(f"{len(chosen) - len(bad)} of {len(chosen)} caught or equivalent"
           + (f"; survived: {', '.join(bad)}" if bad else ""))
     return 1 if bad else 0

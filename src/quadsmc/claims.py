@@ -38,15 +38,18 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .metrics import window_mask
+from .engine import simulate
+from .metrics import HF_CUTOFF_HZ, hf_power, window_mask
 
 #: Relative tolerance of the tracking claims against the converged corrected design: the
 #: project's target for its headline numbers (the default step is chosen to meet it).
 CONVERGED_RTOL = 0.02
-#: Relative tolerance of the "no more than the corrected design" claims (chattering, rate
-#: tracking), whose measures are of the order of the discretisation itself and vary by a
-#: few % from one step to the next (docs/derivation.md 7).
+#: Relative tolerance used to compare bounds between runs (how far a claim's measure moved,
+#: `quadsmc.errata_report`), for measures of the order of the discretisation itself.
 NO_WORSE_RTOL = 0.25
+#: "Free of chattering": at most this fraction of the power above `HF_CUTOFF_HZ` of the same
+#: design switching in u itself (an order of magnitude less; docs/derivation.md 7).
+CHATTER_FRACTION = 0.1
 #: Moving-average length that separates the input's "high frequency" part, s.
 SMOOTHING_S = 0.025
 #: Samples next to a disturbance's switching instant left out of its rate, D_i.
@@ -119,10 +122,13 @@ def _claim(figure, statement, measure, value, expected, tolerance, relation, ref
 @dataclass(frozen=True)
 class Reference:
     """The corrected design of a scenario at the run's step (``coarse``) and at half of it
-    (``fine``), saved at the same instants; `converged` extrapolates a measure of them."""
+    (``fine``), saved at the same instants, and the same design switching in u itself
+    (``switching``: ``second_layer = false``, at the run's step); `converged` extrapolates a
+    measure of the first two."""
 
     coarse: object
     fine: object
+    switching: object = None
 
     def converged(self, measure) -> float:
         """``measure(result)`` extrapolated to dt -> 0 from the two runs (first order:
@@ -180,11 +186,10 @@ def is_design(scenario) -> bool:
 
 def reference_runs(scenario, coarse=None, fine=None) -> Reference:
     """The `Reference` of ``scenario``: its `design_scenario` simulated at ``solver.dt`` and
-    at half of it (``save_every`` doubled, so both are saved at the same instants).
-    ``coarse``/``fine``: those runs where the caller has them already (the run itself when
-    it is the corrected design; the step-size study's half-step run)."""
-    from .engine import simulate
-
+    at half of it (``save_every`` doubled, so both are saved at the same instants), and
+    without the second layer at ``solver.dt``. ``coarse``/``fine``: those runs where the
+    caller has them already (the run itself when it is the corrected design; the step-size
+    study's half-step run)."""
     design = design_scenario(scenario)
     if coarse is None:
         coarse = simulate(design)
@@ -192,7 +197,8 @@ def reference_runs(scenario, coarse=None, fine=None) -> Reference:
         sv = design.solver
         fine = simulate(design.with_overrides([f"solver.dt={sv.dt / 2!r}",
                                                f"solver.save_every={2 * sv.save_every}"]))
-    return Reference(coarse, fine)
+    switching = simulate(design.replace_controller(second_layer=False))
+    return Reference(coarse, fine, switching)
 
 
 # ------------------------------------------------------------------------ measures
@@ -220,10 +226,20 @@ def chattering_ratio(t, u, full_range, smoothing=SMOOTHING_S) -> float:
     return float(np.sqrt(np.mean(hf * hf)) / full_range)
 
 
-def _chattering(result, channels, window):
+def chattering_against(result, switching, channels, window) -> float:
+    """The largest ratio, over ``channels``, of the input's power above the cutoff
+    (`quadsmc.metrics.hf_power`, Welch) in ``window`` to that of ``switching`` (the same
+    design switching in u itself); channels on which ``switching`` has no power above the
+    cutoff beyond rounding (it does not switch there) are left out; 0 when none is left."""
     m = window_mask(result.t, window)
-    return max(chattering_ratio(result.t[m], result[c][m], float(np.ptp(result[c])))
-               for c in channels)
+    ms = window_mask(switching.t, window)
+    ratios = []
+    for c in channels:
+        ref = hf_power(switching.t[ms], switching[c][ms]).power
+        scale = float(np.ptp(switching[c][ms])) or 1.0
+        if ref > (1e-6 * scale) ** 2:
+            ratios.append(hf_power(result.t[m], result[c][m]).power / ref)
+    return max(ratios, default=0.0)
 
 
 def _disturbance_rate(result, channel, window) -> float:
@@ -246,14 +262,40 @@ def _disturbance_rate(result, channel, window) -> float:
 
 def adaptation_feed(result, channel, window) -> float:
     """What eq. (42) can add to k_hat_i over ``window`` while sigma_i stays in the sliding
-    band of the step h: v_i h (max k_hat_i + D_i) (t1 - t0) (module docstring)."""
+    band of the controller's step h (`controller_step`): v_i h (max k_hat_i + D_i)
+    (t1 - t0) (module docstring)."""
     i = ("roll", "pitch", "yaw", "altitude").index(channel)
     ctrl = result.scenario.controller
     k = result[f"k_hat_{channel}"][window_mask(result.t, window)]
-    h = result.scenario.solver.dt
-    return (ctrl.adaptation_rate[i] * h * (float(k.max()) + _disturbance_rate(result, channel,
-                                                                               window))
+    return (ctrl.adaptation_rate[i] * controller_step(result.scenario)
+            * (float(k.max()) + _disturbance_rate(result, channel, window))
             * (window[1] - window[0]))
+
+
+def controller_step(scenario) -> float:
+    """The step h at which the controller's sgn() and states advance, s: the RK4 step, or
+    with sampled control (``[control] rate``) its sample period."""
+    every, _ = scenario.control.steps(scenario.solver.dt)
+    return scenario.solver.dt * max(1, every)
+
+
+def _ratio(a, b) -> float:
+    """a / b, with 0 / 0 = 0 (no growth where nothing feeds it) and a / 0 = inf."""
+    if b > 0:
+        return a / b
+    return 0.0 if a <= 0 else float("inf")
+
+
+def rate_error_ratio(result, channel, window) -> float:
+    """RMS of z1 = x2 - mu over ``window`` relative to 2 h (k_hat + D) / eta: once sigma is in
+    its band B = h (k_hat + D) and s in its own, s' = sigma - beta phi(s) stays within 2 B,
+    and z1' = -eta z1 + s' (eq. 33) keeps |z1| within 2 B / eta."""
+    i = ("roll", "pitch", "yaw", "altitude").index(channel)
+    m = window_mask(result.t, window)
+    band = controller_step(result.scenario) * (float(result[f"k_hat_{channel}"][m].max())
+                                               + _disturbance_rate(result, channel, window))
+    bound = 2.0 * band / result.scenario.controller.eta[i]
+    return _rms(result, f"z1_{channel}", window) / bound if bound > 0 else float("inf")
 
 
 def _growth(result, channel, window):
@@ -261,8 +303,20 @@ def _growth(result, channel, window):
     return float(k[-1] - k[0])
 
 
-def _interval(terms, channel):
-    spans = [(d.t_start, d.t_end) for d in terms if d.channel == channel and d.amplitude != 0
+def disturbance_interval(scenario, channel="altitude"):
+    """[t0, t1) spanning the scenario's disturbance terms on ``channel`` with a finite
+    interval and a nonzero amplitude (the paper's d_z: (20.0, 30.0)), or None.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> disturbance_interval(quadsmc.load_scenario("paper"))
+    (20.0, 30.0)
+    >>> disturbance_interval(quadsmc.load_scenario("no_disturbance")) is None
+    True
+    """
+    spans = [(d.t_start, d.t_end) for d in scenario.disturbances
+             if d.channel == channel and d.amplitude != 0
              and np.isfinite(d.t_start) and np.isfinite(d.t_end)]
     if not spans:
         return None
@@ -306,7 +360,7 @@ def evaluate_claims(result, reference: Reference | None = None) -> list:
     backstepping = "z1_pitch" in result.signals
     t_end = s.solver.t_final
     claims = []
-    dist = _interval(s.disturbances, "altitude")
+    dist = disturbance_interval(s)
     roll_ref = [r for r in s.reference if r.channel == "roll" and r.kind == "sinusoid"]
     calm = (calm_start(s), t_end)
     tracking = "==" if proposed else "<="
@@ -317,12 +371,6 @@ def evaluate_claims(result, reference: Reference | None = None) -> list:
         expected = reference.converged(fn)
         claims.append(_claim(figure, statement, measure, fn(result), expected,
                              CONVERGED_RTOL * abs(expected), tracking, conv))
-
-    def no_worse_claim(figure, statement, measure, fn):
-        expected = fn(reference.coarse)
-        claims.append(_claim(figure, statement, measure, fn(result), expected,
-                             NO_WORSE_RTOL * abs(expected), "<=",
-                             "the corrected design at this step"))
 
     if dist and dist[1] <= t_end:
         converged_claim("Fig. 1", "altitude tracking is robust to the disturbance d_z",
@@ -344,12 +392,17 @@ def evaluate_claims(result, reference: Reference | None = None) -> list:
                     f"growth of k_hat_4 over [{before[0]:g}, {before[1]:g}) s",
                     _growth(result, "altitude", before), feed, 0.0, "<=",
                     "the sliding band's feed v_4 h (k_hat_4 + D_4) T"))
+    # chattering where the switching works hardest: while d_z acts, past its onset's jump
+    busy = (dist[0] + 0.5, dist[1]) if dist and dist[1] <= t_end else calm
     for fig, channels in (("Fig. 3", ("roll_torque", "pitch_torque", "yaw_torque")),
                           ("Fig. 4", ("thrust",))):
-        no_worse_claim(fig, "the control input is free of chattering",
-                       f"largest RMS of the input's part above ~{1 / SMOOTHING_S:g} Hz "
-                       f"relative to its range ({', '.join(channels)}; [{calm[0]:g}, "
-                       f"{calm[1]:g}) s)", lambda r, ch=channels: _chattering(r, ch, calm))
+        claims.append(_claim(
+            fig, "the control input is free of chattering",
+            f"largest power above {HF_CUTOFF_HZ:g} Hz of {', '.join(channels)} over "
+            f"[{busy[0]:g}, {busy[1]:g}) s relative to the same design switching in u",
+            chattering_against(result, reference.switching, channels, busy),
+            CHATTER_FRACTION, 0.0, "<=",
+            "the same design switching in u (second_layer = false), at this step"))
     converged_claim("Fig. 5", "pitch and yaw converge and track their references",
                     f"largest RMSE of pitch, yaw over [{calm[0]:g}, {calm[1]:g}) s, rad",
                     lambda r: max(_rmse(r, c, f"ref_{c}", calm) for c in ("pitch", "yaw")))
@@ -360,18 +413,21 @@ def evaluate_claims(result, reference: Reference | None = None) -> list:
                             f"roll RMSE over [{w[0]:g}, {w[1]:g}) s, rad",
                             lambda r: _rmse(r, "roll", "ref_roll", w))
     if adaptive:
-        ratios = [_growth(result, c, calm) / adaptation_feed(result, c, calm)
+        ratios = [_ratio(_growth(result, c, calm), adaptation_feed(result, c, calm))
                   for c in ("roll", "pitch", "yaw")]
         claims.append(_claim(
             "Fig. 7", "k_hat_1..3 settle: once sliding, they grow only by what the band "
             "feeds eq. (42)", f"largest growth of k_hat_1..3 over [{calm[0]:g}, {calm[1]:g}) s"
             " relative to its band's feed", max(ratios), 1.0, 0.0, "<=",
             "the sliding band's feed v_i h (k_hat_i + D_i) T"))
-    if backstepping:
-        no_worse_claim("Fig. 8", "pitch and yaw rates track their desired values mu (eq. 28)",
-                       f"largest RMS of rate - mu for pitch, yaw over [{calm[0]:g}, "
-                       f"{calm[1]:g}) s, rad/s",
-                       lambda r: max(_rms(r, f"z1_{c}", calm) for c in ("pitch", "yaw")))
+    if backstepping and proposed:
+        quiet = (calm[0], dist[0]) if dist and dist[0] > calm[0] else calm
+        claims.append(_claim(
+            "Fig. 8", "pitch and yaw rates track their desired values mu (eq. 28) as the "
+            "sliding band allows", f"largest RMS of rate - mu for pitch, yaw over "
+            f"[{quiet[0]:g}, {quiet[1]:g}) s relative to 2 h (k_hat + D) / eta",
+            max(rate_error_ratio(result, c, quiet) for c in ("pitch", "yaw")), 1.0, 0.0,
+            "<=", "the first layer driven by the sliding band: z1' = -eta z1 + s'"))
     return _labelled(claims)
 
 

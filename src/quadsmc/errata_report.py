@@ -15,7 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .claims import NO_WORSE_RTOL, evaluate_claims, reference_runs
+from ._schema import ConfigError
+from .claims import NO_WORSE_RTOL, design_scenario, evaluate_claims, reference_runs
+from .figures import fig_errata, save_figure
+from .report import md_table
 from .engine import simulate
 from .errata import ERRATA, all_printed, printed_forms
 from .metrics import jsonable
@@ -40,37 +43,56 @@ def _fmt(v) -> str:
 
 
 def run_errata(scenario, out_dir, log=print) -> dict:
-    """Run ``scenario`` under the corrected controller, each printed form of
-    `quadsmc.errata.printed_forms` and all of them together; write ``errata.md``,
-    ``errata.json`` and ``figures/errata.png`` into ``out_dir``. Returns the JSON data."""
-    from .figures import fig_errata, save_figure
+    """Run the paper's corrected design of ``scenario`` (`quadsmc.claims.design_scenario`),
+    each printed form of `quadsmc.errata.printed_forms` that applies to it, and all of them
+    together; write ``errata.md``, ``errata.json`` and ``figures/errata.png`` into
+    ``out_dir``. Returns the JSON data.
 
+    Raises
+    ------
+    ConfigError
+        The scenario's controller is not the paper's (``asotbsmc``).
+    """
+    if scenario.controller.name != "asotbsmc":
+        raise ConfigError(f"quadsmc errata runs the paper's controller: the scenario's "
+                          f"controller.kind is {scenario.controller.name!r}; give a scenario "
+                          "with controller.kind = 'asotbsmc' (its printed forms are the "
+                          "paper's equations)")
     out = Path(out_dir)
     t0 = time.perf_counter()
-    forms = [("corrected", [])] + printed_forms() + [("all printed forms", all_printed())]
-    scens = [(name, scenario.with_overrides(ov), ov) for name, ov in forms]
-    ref = reference_runs(scenario)
+    # every form against the paper's corrected design of this scenario (A1 measured, no
+    # ablation): a form's row then differs from the first only by that form
+    design = design_scenario(scenario)
+    forms, skipped = [("corrected", [])], []
+    for name, ov in printed_forms() + [("all printed forms", all_printed())]:
+        try:
+            design.with_overrides(ov)
+        except ConfigError as exc:
+            skipped.append((name, str(exc)))
+            continue
+        forms.append((name, ov))
+    ref = reference_runs(design)
     log(f"errata: the corrected design at dt and dt/2 ({time.perf_counter() - t0:.1f} s)")
     rows, runs = [], {}
-    base_claims = None
-    for name, s, ov in scens:
-        r = ref.coarse if name == "corrected" else simulate(s)
+    base = None
+    for name, ov in forms:
+        r = ref.coarse if name == "corrected" else simulate(design.with_overrides(ov))
         runs[name] = r
         claims = evaluate_claims(r, ref) if r.ok else []
         if name == "corrected":
-            base_claims = {c.label: c for c in claims}
-        failed = [c for c in claims if not c.holds]
-        moved = {c.label: _moved(c, base_claims[c.label]) for c in claims
-                 if c.label in base_claims}
+            base = {c.label: c for c in claims}
+        moved = {c.label: _moved(c, base[c.label]) for c in claims if c.label in base}
+        # what the form breaks: the claims it fails that the corrected run shows
+        broken = ([c.label for c in claims if not c.holds and base.get(c.label) is not None
+                   and base[c.label].holds] if r.ok else ["all (diverged)"])
         rows.append({"form": name, "overrides": ov, "status": r.status, "message": r.message,
                      "claims_shown": sum(c.holds for c in claims), "claims": len(claims),
-                     "failed": [c.label for c in failed],
+                     "failed": [c.label for c in claims if not c.holds], "broken": broken,
                      "measures": {c.label: c.value for c in claims},
                      "moved": moved,
-                     "changes_behaviour": bool(r.ok and max(moved.values(), default=0) > 1.0)
-                     or not r.ok})
+                     "changes_behaviour": not r.ok or max(moved.values(), default=0.0) > 1.0})
         log(f"  {name}: {r.status}, {rows[-1]['claims_shown']} of {len(claims)} claims")
-    data = {"scenario": scenario.name, "rows": rows,
+    data = {"scenario": scenario.name, "rows": rows, "skipped": dict(skipped),
             "provenance": ref.coarse.provenance,
             "errata": {k: {"equations": e.equations, "kind": e.kind, "title": e.title,
                            "resolution": e.resolution,
@@ -80,42 +102,47 @@ def run_errata(scenario, out_dir, log=print) -> dict:
     atomic_write_text(out / "errata.json", json.dumps(jsonable(data), indent=2, default=str)
                       + "\n")
     save_figure(fig_errata(runs), out / "figures" / "errata.png", provenance=ref.coarse.provenance)
-    atomic_write_text(out / "errata.md", _markdown(scenario, rows, base_claims,
+    atomic_write_text(out / "errata.md", _markdown(scenario, rows, base, skipped,
                                                    ref.coarse.provenance))
     log(f"wrote {out / 'errata.md'} ({time.perf_counter() - t0:.1f} s)")
     return data
 
 
-def _markdown(scenario, rows, base_claims, prov) -> str:
-    from .report import md_table
-
+def _markdown(scenario, rows, base, skipped, prov) -> str:
     keys = list(rows[0]["measures"])
     lines = [f"# The paper as printed: scenario `{scenario.name}`", "",
              "Each row runs one equation as the paper prints it (docs/errata.md gives the "
-             "printed and the corrected form); the last row runs all of them together. "
-             "`claims` counts the paper's claims the run shows (quadsmc.claims: each "
-             "measured against the corrected design converged, or the sliding band of the "
-             "theory); a form changes the behaviour when some claim's measure moves from "
-             "the corrected run's by more than that claim's tolerance.", "",
+             "printed and the corrected form) in the paper's corrected design of this "
+             "scenario (A1 read as a measured acceleration, no ablation); the last row "
+             "runs all of them together. `claims shown` counts the paper's claims the run "
+             "shows (quadsmc.claims), `claims broken` those it fails that the corrected run "
+             "shows; a form changes the behaviour when some claim's measure moves from the "
+             "corrected run's by more than that claim's tolerance.", "",
              f"- made by quadsmc {prov.get('version')} at commit `{prov.get('git_commit')}`; "
              f"seed {scenario.seed}", ""]
     head = ["form", "status", "claims shown", "claims broken"] + keys
     body = [[row["form"], row["status"], f"{row['claims_shown']}/{row['claims']}",
-             ", ".join(row["failed"]) or "none"]
+             ", ".join(row["broken"]) or "none"]
             + [_fmt(row["measures"].get(k)) for k in keys] for row in rows]
     lines += [md_table(head, body), ""]
     lines += ["Measures (columns): " + "; ".join(
-        f"{k}: {base_claims[k].measure}" for k in keys if k in base_claims) + ".", ""]
+        f"{k}: {base[k].measure}" for k in keys if k in base) + ".", ""]
+    if skipped:
+        lines += ["Not run here (the form does not apply to this scenario): " + "; ".join(
+            f"{name} ({why})" for name, why in skipped) + ".", ""]
     lines += ["## What each printed form does", ""]
     for row in rows[1:]:
         if row["status"] != "ok":
             lines.append(f"- **{row['form']}** {row['message']}.")
             continue
+        if not row["moved"]:
+            lines.append(f"- **{row['form']}**: no claim to compare.")
+            continue
         worst = max(row["moved"].items(), key=lambda kv: kv[1])
         if row["changes_behaviour"]:
-            what = (f"breaks {len(row['failed'])} of {row['claims']} claims "
-                    f"({', '.join(row['failed'])})" if row["failed"]
-                    else "still shows every claim")
+            what = (f"breaks {len(row['broken'])} of {row['claims']} claims "
+                    f"({', '.join(row['broken'])})" if row["broken"]
+                    else "breaks none of the claims the corrected run shows")
             lines.append(f"- **{row['form']}** changes the behaviour and {what}; its "
                          f"largest move is {worst[1]:.3g} tolerances ({worst[0]}).")
         else:

@@ -384,13 +384,13 @@ def rotor_signals(means, pp):
 
 
 @alloc_jit
-def observe(ts, ys, cid, pp, cp, rtab, dtab, held, dys, refs, dists, diags, views, dviews,
+def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dviews,
             accels, means):
     """Re-evaluate the closed loop at saved points (t_n, y_n): derivative, reference,
     disturbance and controller diagnostics at that instant (sgn evaluated there, as the
-    first RK4 stage of the step from y_n evaluates it: held or not as ``held`` says), the
-    plant's 12-entry view with its derivative and the accelerometer's reading (left as it
-    is when there is no accelerometer).
+    first RK4 stage of the step from y_n evaluates it, held or not), the plant's 12-entry
+    view with its derivative and the accelerometer's reading (left as it is when there is
+    no accelerometer).
 
     Rows of ``means`` whose input the kernel left NaN (`integrate_one` averages every saved
     interval; the last sample has none after it, and scipy's results have no kernel
@@ -409,8 +409,8 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, held, dys, refs, dists, diags, view
         if not np.isfinite(ys[n, 0]):
             continue
         gw[G_TSTEP] = ts[n]
-        closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 1 if held else 0, refs[n],
-                        trig, u, dists[n], cw, sbuf, diags[n], gw, dys[n])
+        closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 0, refs[n], trig, u, dists[n],
+                        cw, sbuf, diags[n], gw, dys[n])
         if general:
             for j in range(12):
                 views[n, j] = gw[G_TV + j]

@@ -1032,8 +1032,9 @@ def _diverged(W, r0, n, t, info, n_live, row, scale, means):
         return 0
     for b in range(L):
         if W[R_LIVE * L + b] == -1.0:
-            for row in range(N_ROWS):
-                W[row * L + b] = W[row * L + src]
+            # (its input sums too: a later record of this lane is never read)
+            for k in range(N_ROWS):
+                W[k * L + b] = W[k * L + src]
             W[R_LIVE * L + b] = 0.0
     return n_live
 

@@ -7,7 +7,9 @@ import re
 
 import numpy as np
 
-from .claims import evaluate_claims
+from .claims import adaptation_feed, disturbance_interval, evaluate_claims
+from .metrics import channel_metrics, position_metrics, window_mask
+from .scenario import describe_mismatch
 
 UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
 
@@ -114,8 +116,6 @@ def saturation(result, window) -> dict:
         return None
     k = s.plant.thrust_factor
     lo, hi = k * act.min_rotor_speed ** 2, k * act.max_rotor_speed ** 2
-    from .metrics import window_mask
-
     m = window_mask(result.t, window)
     thr = np.column_stack([result[f"thrust_{j}"][m] for j in range(1, 5)])
     band = SATURATION_BAND * (hi - lo)
@@ -133,9 +133,6 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
     on a realistic vehicle), with the numbers that change and sentences computed from them;
     ``text`` and ``main_text`` are the two scenarios' TOML, so only the counterpart's added
     assumptions are listed."""
-    from .claims import adaptation_feed
-    from .metrics import channel_metrics
-
     rs = real.scenario
     lines = [f"## The realistic counterpart: `{rs.name}`", "",
              f"{rs.description}. Its full report, figures and data are in "
@@ -147,9 +144,7 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
         return lines + [f"It **diverged**: {real.message}.", ""]
     t0, t1 = main.scenario.solver.t_start, min(main.scenario.solver.t_final,
                                                rs.solver.t_final)
-    dist = [(d.t_start, d.t_end) for d in main.scenario.disturbances
-            if d.channel == "altitude" and np.isfinite(d.t_start) and np.isfinite(d.t_end)]
-    d0, d1 = (min(a for a, _ in dist), max(b for _, b in dist)) if dist else (t1, t1)
+    d0, d1 = disturbance_interval(main.scenario) or (t1, t1)
     windows = {"before d_z": (t0, d0), "while d_z acts": (d0, d1), "after d_z": (d1, t1)}
     windows = {k: w for k, w in windows.items() if w[1] - w[0] > 1e-9}
 
@@ -161,9 +156,8 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
             row[f"largest altitude error {name} (m)"] = m["altitude"]["max_abs_error"]
             row[f"roll RMSE {name} (rad)"] = m["roll"]["rmse"]
             if "k_hat_altitude" in r.signals:
-                k = r["k_hat_altitude"]
-                mk = (r.t >= w[0]) & (r.t < w[1])
-                row[f"growth of k_hat_4 {name}"] = float(k[mk][-1] - k[mk][0])
+                k = r["k_hat_altitude"][window_mask(r.t, w)]
+                row[f"growth of k_hat_4 {name}"] = float(k[-1] - k[0])
         thr = np.column_stack([r[f"thrust_{j}"] for j in range(1, 5)])
         row["smallest rotor thrust (N)"] = float(thr.min())
         row["largest rotor thrust (N)"] = float(thr.max())
@@ -196,9 +190,10 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
             grow = b[f"growth of k_hat_4 {name}"]
             feed = adaptation_feed(real, "altitude", w)
             if grow > feed:
-                words.append(f"{name}, k_hat_4 grows by {_fmt(grow)}, {grow / feed:.3g} times "
-                             "what sliding feeds eq. (42) (sigma_4 is off its sliding band: "
-                             "the gain winds up)")
+                times = f"{grow / feed:.3g} times" if feed > 0 else "more than"
+                words.append(f"{name}, k_hat_4 grows by {_fmt(grow)}, {times} what sliding "
+                             "feeds eq. (42) (sigma_4 is off its sliding band: the gain "
+                             "winds up)")
             else:
                 words.append(f"{name}, k_hat_4 grows by {_fmt(grow)}, within what sliding "
                              f"feeds eq. (42) ({_fmt(feed)})")
@@ -230,7 +225,6 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
                  reference=None) -> str:
     """Markdown text of the report for ``result`` and its companions; ``reference``: the
     corrected design's runs for its claims (`quadsmc.claims.reference_runs`)."""
-    from .scenario import describe_mismatch
 
     s = result.scenario
     p = result.provenance
@@ -274,8 +268,6 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
         lines += ["## The paper's claims", "", f"Not evaluated: the run {result.message}.", ""]
 
     lines += ["## Metrics", ""]
-    from .metrics import position_metrics
-
     for label, (t0, t1) in windows.items():
         lines += [f"### {label}: {t0:g}-{t1:g} s", "", metrics_table(metrics[label]), ""]
         pos = position_metrics(result, (t0, t1)) if result.t.size > 1 else None
@@ -319,8 +311,9 @@ def _variants_section(main, variants, reference=None) -> list:
              "`estimated` uses a robust exact differentiator of the measured rates; "
              "`accelerometer` (with `[sensors] accelerometer = true`) reconstructs the "
              "altitude acceleration from the accelerometer's specific force and the "
-             "measured attitude, and differentiates the rates for the angles. Each source's "
-             "claims are measured against its own corrected design converged.", ""]
+             "measured attitude, and differentiates the rates for the angles. Every source's "
+             "claims are measured against the paper's design, which reads A1 as a measured "
+             "acceleration: the claims a source breaks are those it does not reproduce.", ""]
     rows = [(main.scenario.controller.acceleration_source, main, ".")]
     rows += [(name, r, folder) for name, (r, folder) in variants.items()]
     body = []

@@ -3,9 +3,11 @@
 Signals are 1-D arrays over the saved times, indexable by name (``result["roll"]``,
 ``result["sigma_altitude"]``, ``result["thrust_1"]``); ``result.names`` lists them.
 
-What a sample means. States, references, disturbances, accelerations, rotor speeds and the
-controller's internals (sigma, u', V2, ...) are their values at the saved instant t_k.
-The inputs (``roll_torque`` ... ``thrust``, the generalised input the plant, or on the
+What a sample means. States, references, disturbances, accelerations, the controller's
+internals (sigma, u', V2, ...) and, on the realistic vehicle, the rotor speeds are their
+values at the saved instant t_k (on the paper's plant, whose rotors are the mixer of the
+input, the rotor speeds and ``residual_rotor_speed`` are those that produce the recorded
+thrusts). The inputs (``roll_torque`` ... ``thrust``, the generalised input the plant, or on the
 realistic vehicle the actuators, received) and the rotor thrusts (``thrust_1`` ...) are the
 ones the plant integrated over the saved interval [t_k, t_(k+1)): the RK4-weighted average
 of every stage's input over the interval's steps (`quadsmc.kernel.integrate_one`). A
@@ -355,9 +357,8 @@ def derive_signals(scenario, packed, t, ys, means=None) -> dict:
     means = (np.array(means[:n], dtype=np.float64, order="C") if means is not None
              else np.full((n, kernel.N_MEANS), np.nan))
     if n:
-        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab,
-                       scenario.solver.sign_evaluation == "held", dys, refs, dists, diags,
-                       views, dviews, accels, means)
+        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
+                       refs, dists, diags, views, dviews, accels, means)
         if packed.pp[E_IDEAL] == 1.0:
             kernel.rotor_signals(means, packed.pp)
     us = means[:, kernel.M_INPUT:kernel.M_INPUT + 4]

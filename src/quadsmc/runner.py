@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from .engine import simulate, simulate_batch
-from .metrics import channel_metrics, jsonable, position_metrics
-from .claims import Reference, is_design
+from .metrics import WINDOW_EDGE_S, channel_metrics, jsonable, position_metrics
+from ._schema import ConfigError
+from .claims import calm_start, disturbance_interval, is_design, reference_runs
 from .report import build_report
 from .results import atomic_write_text
 
 STEP_FACTORS = (2.0, 1.0, 0.5, 0.25)
-STUDY_SIGNALS = ("altitude", "roll", "pitch", "k_hat_altitude", "k_hat_roll", "thrust")
 
 
 def metric_windows(scenario) -> dict:
@@ -29,10 +29,9 @@ def metric_windows(scenario) -> dict:
     roll manoeuvre when the scenario has them."""
     t0, t1 = scenario.solver.t_start, scenario.solver.t_final
     win = {"whole run": tuple(scenario.report.get("metrics_window", (t0, t1)))}
-    dist = [(d.t_start, d.t_end) for d in scenario.disturbances
-            if d.channel == "altitude" and np.isfinite(d.t_start) and np.isfinite(d.t_end)]
-    if dist and max(e for _, e in dist) <= t1:
-        win["while d_z acts"] = (min(s for s, _ in dist), max(e for _, e in dist))
+    dist = disturbance_interval(scenario)
+    if dist and dist[1] <= t1:
+        win["while d_z acts"] = dist
     roll = [r for r in scenario.reference if r.channel == "roll" and r.kind == "sinusoid"]
     if roll and roll[0].t_start + 3 < min(roll[0].t_end, t1):
         win["roll manoeuvre"] = (roll[0].t_start + 3.0, min(roll[0].t_end, t1))
@@ -45,7 +44,8 @@ def clip_windows(windows, t) -> dict:
     out = {}
     for name, (t0, t1) in windows.items():
         lo, hi = max(t0, float(t[0])) if t.size else t0, min(t1, float(t[-1])) if t.size else t0
-        if t.size >= 2 and np.count_nonzero((t >= lo) & (t <= hi)) >= 2 and hi > lo:
+        if t.size >= 2 and hi > lo and np.count_nonzero(
+                (t >= lo - WINDOW_EDGE_S) & (t < hi - WINDOW_EDGE_S)) >= 2:
             out[name] = (lo, hi)
     return out
 
@@ -134,8 +134,6 @@ def headline_measures(scenario) -> dict:
     function of a Result. The altitude RMSE while d_z acts, the roll RMSE over the roll
     manoeuvre, the larger pitch/yaw RMSE after the initial transient and the final k_hat_4,
     where the scenario has them."""
-    from .claims import calm_start
-
     win = metric_windows(scenario)
     calm = (calm_start(scenario), scenario.solver.t_final)
     out = {}
@@ -156,32 +154,46 @@ def headline_measures(scenario) -> dict:
     return out
 
 
-def _richardson(values):
+#: Observed orders outside this range are not trusted for an extrapolation (the
+#: differences do not shrink like a power of the step there).
+ORDER_RANGE = (0.5, 6.0)
+
+
+def richardson(values):
     """(observed order, converged value) from a measure at steps h, h/2, h/4 (coarse
-    first): p = log2((m1 - m2) / (m2 - m3)), m = m3 + (m3 - m2) / (2^p - 1); p is NaN (and
-    the finest value is returned) where the differences do not shrink monotonically."""
+    first): p = log2((m1 - m2) / (m2 - m3)), m = m3 + (m3 - m2) / (2^p - 1). Where the
+    differences do not shrink like a power of the step (p outside `ORDER_RANGE`), p is NaN
+    and the finest value is returned.
+
+    Examples
+    --------
+    >>> p, m = richardson([1 + 0.5 * h for h in (4.0, 2.0, 1.0)])    # first order
+    >>> round(p, 12), round(m, 12)
+    (1.0, 1.0)
+    >>> p, m = richardson([3 - h ** 2 for h in (0.4, 0.2, 0.1)])      # second order
+    >>> round(p, 12), round(m, 12)
+    (2.0, 3.0)
+    """
     m1, m2, m3 = values
     d1, d2 = m1 - m2, m2 - m3
-    if d2 == 0.0:
+    if d2 == 0.0 or not d1 / d2 > 0.0:
         return float("nan"), m3
-    q = d1 / d2
-    if not q > 1.0:
+    p = math.log2(d1 / d2)
+    if not ORDER_RANGE[0] <= p <= ORDER_RANGE[1]:
         return float("nan"), m3
-    p = math.log2(q)
-    return p, m3 + d2 / (2.0 ** p - 1.0)
+    return p, m3 - d2 / (2.0 ** p - 1.0)
 
 
 def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
-    """Rerun ``scenario`` at ``dt * factor`` for each factor (saved at the coarsest run's
-    instants) and measure its headline numbers (`headline_measures`) at each step: each
+    """Rerun ``scenario`` at ``dt * factor`` for each factor (saved at the scenario's own
+    instants where the step divides its interval; a coarser step than that is saved at
+    every step) and measure its headline numbers (`headline_measures`) at each step: each
     number's observed order, its Richardson estimate as dt -> 0 from the three finest
     steps, and the default step's relative error against it. ``runs``: step -> Result of
     the steps the caller has already (the main run)."""
     dt = scenario.solver.dt
     interval = dt * scenario.solver.save_every  # every run saved at the scenario's instants
     runs = dict(runs or {})
-    from ._schema import ConfigError
-
     for f in factors:
         if any(math.isclose(dt * f, h) for h in runs):
             continue
@@ -199,7 +211,7 @@ def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
     default = next((h for h in steps if math.isclose(h, dt)), None)
     for k in measures:
         if len(steps) >= 3:
-            p, m = _richardson([values[h][k] for h in steps[2::-1]])
+            p, m = richardson([values[h][k] for h in steps[2::-1]])
         else:
             p, m = float("nan"), values[steps[0]][k] if steps else float("nan")
         order[k], converged[k] = p, m
@@ -290,7 +302,8 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         half = next((r for h, r in study["runs"].items()
                      if math.isclose(h, scenario.solver.dt / 2)), None)
         if is_design(scenario) and half is not None and half.ok:
-            reference = Reference(main, half)  # the claims' reference, already run
+            # the claims' reference: the run and its half-step rerun are already there
+            reference = reference_runs(scenario, coarse=main, fine=half)
         names = list(study["converged"])
         dts = sorted(h for h in study["values"])
         errs = {k: [abs(study["values"][h][k] - study["converged"][k]) for h in dts]

@@ -139,7 +139,10 @@ SOLVER_SPECS = {
 PLANT_SPECS = {"preset": Spec("str", choices=tuple(PLANT_PRESETS))} | {
     k: Spec("float", low=lo, high=None if math.isinf(hi) else hi, low_open=not inc)
     for k, (lo, hi, inc) in PLANT_RANGES.items()
-} | {"as_printed": Spec("strs", choices=tuple(PRINTED_MODEL_FORMS))}
+} | {"as_printed": Spec("strs", choices=("eq18_gyro_signs",))}
+#: The design model's fields: the plant's, and every printed form of the model (eq. 20's
+#: gains are a belief only).
+MODEL_SPECS = PLANT_SPECS | {"as_printed": Spec("strs", choices=tuple(PRINTED_MODEL_FORMS))}
 INITIAL_SPECS = {k: Spec("float") for k in STATE_NAMES}
 
 _REF_SPECS = {
@@ -756,12 +759,9 @@ def _actuators(raw: dict, plant: PlantParams) -> Actuators:
 
 
 def _check_printed_model(plant, model, dynamics) -> None:
-    """The printed forms of the model (`PlantParams.as_printed`) where they mean something:
-    eq. (20)'s gains are a controller's belief, and eq. (18) is the paper's model's."""
-    if "eq20_input_gains" in plant.as_printed:
-        raise ConfigError("plant.as_printed = ['eq20_input_gains'] is not allowed: the printed "
-                          "input gains l/I (erratum E4) are a belief of the design model; set "
-                          "model.as_printed instead (the vehicle's torques act through 1/I)")
+    """The printed forms of the vehicle (`PlantParams.as_printed`) where they mean something:
+    eq. (18) is the paper's model's (eq. 20's gains, a belief only, are not among the
+    vehicle's choices at all)."""
     if "eq18_gyro_signs" in plant.as_printed and dynamics.model != "paper":
         raise ConfigError(f"plant.as_printed = ['eq18_gyro_signs'] needs dynamics.model = "
                           f"'paper' (got {dynamics.model!r}): the rigid body computes its "
@@ -769,7 +769,7 @@ def _check_printed_model(plant, model, dynamics) -> None:
 
 
 def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
-    vals = check_section(section, raw, PLANT_SPECS)
+    vals = check_section(section, raw, MODEL_SPECS if section == "model" else PLANT_SPECS)
     preset = vals.pop("preset", None)
     start = PLANT_PRESETS[preset] if preset else base
     return replace(start, **vals)
@@ -851,8 +851,8 @@ def read_scenario_file(name_or_path: str, _chain=()) -> dict:
 
 
 def pin_design_model(raw: dict) -> dict:
-    """``raw`` with its design model written out: when it has no ``[model]`` table (the
-    design model is then the plant), the resolved ``[plant]`` becomes ``[model]``, so a
+    """``raw`` with its design model written out in full (every field resolved: a missing
+    ``[model]`` is the plant, a partial one takes its other fields from the plant), so a
     later change of ``[plant]`` (an override, a sweep, a sampled value, a file that extends
     this one) changes the true vehicle and leaves the controller's belief where it was.
     Returns a new dict; ``raw`` is not modified.
@@ -864,8 +864,10 @@ def pin_design_model(raw: dict) -> dict:
     (0.7, {'mass': 0.7})
     """
     out = copy.deepcopy(raw)
-    if "model" not in out:
-        out["model"] = _plant("plant", out.get("plant", {}), PlantParams()).to_dict()
+    plant = _plant("plant", out.get("plant", {}), PlantParams())
+    # written out in full: a [model] table that names some fields takes the others from
+    # the plant, which must not follow it either
+    out["model"] = _plant("model", out.get("model", {}), plant).to_dict()
     return out
 
 

@@ -231,12 +231,13 @@ class ASOTBSMC:
         (docs/errata.md, which shows what each does to the paper's run; ``quadsmc errata``
         runs them), no unit: ``eq25_zeta`` (E6: the integral variable zeta = e itself
         rather than zeta' = e), ``eq40_f`` (E9: -f_i in eq. 40 where the derivation needs
-        -f_i'), ``eq40_mu_ddot_sign`` (E9: -mu_i'' in eq. 40 where cancelling it needs
-        +mu_i''), ``eq43_unregularised`` (E12: b sigma / ||sigma||^2 without
-        ``norm_epsilon``), ``eq43_outside_integral`` (E10: g_i^-1 outside the integral of
-        eq. 43, which for the time-varying g_4 adds I g_4' / g_4^2 to u_4', I the integral
-        of b sigma_4 / ||sigma||^2, a state). Needs ``second_layer``. Default (): the
-        corrected law.
+        -f_i'; the ``fdot_*`` signals then record the f the law used, and the exact
+        rotor-rate term is not added), ``eq40_mu_ddot_sign`` (E9: -mu_i'' in eq. 40 where
+        cancelling it needs +mu_i''), ``eq43_unregularised`` (E12: b sigma / ||sigma||^2
+        without ``norm_epsilon``), ``eq43_outside_integral`` (E10: g_i^-1 outside the
+        integral of eq. 43, which for the time-varying g_4 adds I g_4' / g_4^2 to u_4', I
+        the integral of eq. 43's b sigma_4 / (||sigma||^2 + eps), a state). Needs
+        ``second_layer``. Default (): the corrected law.
 
     Examples
     --------
@@ -671,7 +672,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         dy[ZO + Z_U + 3] += y[ZO + Z_UN] * gdot3 / (cw[7] * cw[7])
 
     omega_dot = 0.0
-    if int(cp[C_ORATE]) == 1:
+    if int(cp[C_ORATE]) == 1 and cp[C_PR_F] == 0.0:  # (eq. 40 as printed has no f' at all)
         # Omega' = w . u' with w from the mixer; g1 u1' and g2 u2' contain +/- Jp Omega'
         # terms, so u' = u0' + q Omega' and Omega' = w.u0' / (1 - w.q) (Sherman-Morrison).
         fl = ROTOR_THRUST_FLOOR
