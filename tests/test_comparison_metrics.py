@@ -275,3 +275,17 @@ def test_compare_records_the_smc_hover_thrust():
     m = (r.t >= 1.0) & (r.t < 7.0)
     need = r.scenario.plant.hover_thrust / (np.cos(r["roll"][m]) * np.cos(r["pitch"][m]))
     assert abs(np.mean(r["thrust"][m]) / np.mean(need) - 1.0) <= 0.01
+
+
+def test_rmse_and_energy_of_a_sine_are_analytic():
+    """tracking_metrics on an error e = A sin(2 pi t) over whole periods: RMSE A / sqrt(2),
+    IAE 2 A / pi per second, ISE A^2 / 2 per second; the control energy of u = B is B^2 T."""
+    from quadsmc.metrics import tracking_metrics
+
+    t = np.linspace(0.0, 4.0, 40001)
+    A, B = 0.3, 2.0
+    m = tracking_metrics(t, A * np.sin(2 * np.pi * t), np.zeros_like(t), np.full_like(t, B))
+    assert m["rmse"] == pytest.approx(A / math.sqrt(2), rel=1e-6)
+    assert m["iae"] == pytest.approx(4 * 2 * A / math.pi, rel=1e-6)
+    assert m["ise"] == pytest.approx(4 * A * A / 2, rel=1e-6)
+    assert m["control_energy"] == pytest.approx(B * B * 4.0, rel=1e-12)

@@ -105,7 +105,7 @@ def run_tests(mutant, timeout) -> dict:
                    OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
         env.pop("NUMBA_CACHE_DIR", None)
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-               "--no-header", "-o", "addopts=", *tests]
+               "--no-header", "-o", "addopts=--doctest-modules", *tests]
         t0 = time.perf_counter()
         try:
             proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True,
