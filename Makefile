@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples mutants
+.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples mutants golden
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -80,3 +80,8 @@ bench-rotorpy: $(TORCH_STAMP)
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
+
+# The golden numbers (tools/golden.py): the paper run, a comparison table and a 512-run Monte
+# Carlo store, checked bit for bit against tests/golden (the tests hold them to 1e-9).
+golden: $(STAMP)
+	$(BIN)/python tools/golden.py
