@@ -102,7 +102,8 @@ def run_tests(mutant, timeout) -> dict:
             p = tmp / mutant["file"]
             p.write_text(p.read_text().replace(mutant["find"], mutant["replace"], 1))
         env = dict(os.environ, PYTHONPATH=str(tmp / "src"), XDG_CACHE_HOME=str(tmp / "cache"),
-                   OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg", NUMBA_NUM_THREADS="1")
+                   OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg", NUMBA_NUM_THREADS="1",
+                   QUADSMC_TEST_SLOW="1")  # the opt-in tests run too: .ci/run runs them
         env.pop("NUMBA_CACHE_DIR", None)
         cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
                "--no-header", "-o", "addopts=--doctest-modules", *tests]
