@@ -10,13 +10,13 @@ One run measures, on this machine:
   40 s run takes minutes; the ratio RK4 / RK45 is per simulated second;
 * a batch of ``--batch`` randomised paper runs (mass +-20 %, d_z amplitude 10..30 m/s^2),
   only the end state kept: closed-loop RK4 steps per second over all cores, with the scalar
-  kernel and with the lane kernel (`quadsmc.lanes`, ``solver.kernel = "lanes"``) in the same
+  kernel and with the lane kernel (`quadsmc.sim.lanes`, ``solver.kernel = "lanes"``) in the same
   process, the ratio of the two, and the largest difference of their end states; the best
   of ``--repeat`` timings of each (the machine may be shared: the load average is printed).
 
 * the 10,000-run Monte Carlo study of the paper (``--montecarlo``, mass +-20 %, d_z
   amplitude 10..30, the proposed controller, default step and chunk) end to end through
-  `quadsmc.montecarlo.run_study` into a temporary folder: the best of ``--mc-repeat``
+  `quadsmc.studies.montecarlo.run_study` into a temporary folder: the best of ``--mc-repeat``
   timings, every repeat printed.
 
 Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
@@ -62,7 +62,7 @@ def _compile_probe_lanes() -> float:
     """Compile (or load) the lane kernel of the paper's option set alone (no scalar kernel,
     no observe)."""
     import quadsmc
-    from quadsmc import engine
+    from quadsmc.sim import engine
 
     scen = quadsmc.load_scenario("paper", [*BENCH_STEP, "solver.t_final=0.002",
                                            "solver.kernel=lanes"])
@@ -111,7 +111,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     import quadsmc
-    from quadsmc import engine
+    from quadsmc.sim import engine
 
     res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
     if not args.skip_compile:
@@ -175,9 +175,9 @@ def main(argv=None) -> int:
                                                   equal_nan=True))
 
     if args.montecarlo:
-        from quadsmc import mcfast
-        from quadsmc import montecarlo
-        from quadsmc.montecarlo import Study, parse_vary, run_study
+        from quadsmc.studies import mc_fast as mcfast
+        from quadsmc.studies import montecarlo
+        from quadsmc.studies.montecarlo import Study, parse_vary, run_study
 
         varies = (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30"))
         study = Study(paper, varies, args.montecarlo, ("asotbsmc",), seed=0,

@@ -34,7 +34,7 @@ with references and disturbances removed. Rows:
   rotors, continuous control, classical RK4 at 1 ms): quadsmc's ideal path;
 * ``quadsmc rigid dt=1e-3``: the like-for-like 6-DOF plant: ``dynamics.model =
   rigid_body`` (quaternion rigid body) with RotorPy's hummingbird parameters
-  (``quadsmc.rotorpy_frames.plant_params_from_rotorpy``), its 5 ms motor lag and rotor
+  (``quadsmc.interop.rotorpy_frames.plant_params_from_rotorpy``), its 5 ms motor lag and rotor
   range, quadsmc's position loop with the adapter's ``rotorpy`` tuning, and the command
   held at 100 Hz (``[control] rate``) as RotorPy holds it; RK4 at 1 ms;
 * ``quadsmc rigid dt=1e-2``: the same with one 10 ms RK4 step per 100 Hz control period:
@@ -184,9 +184,9 @@ def quadsmc_raw(model, dt, seconds, quad_params):
     """Raw scenario (as from TOML) of the hover: the paper scenario without references and
     disturbances; ``rigid_body``: on RotorPy's vehicle, with its rotors and a 100 Hz
     held command."""
-    from quadsmc.rotorpy_adapter import TUNINGS
-    from quadsmc.rotorpy_frames import plant_params_from_rotorpy
-    from quadsmc.scenario import read_scenario_file
+    from quadsmc.interop.rotorpy_adapter import TUNINGS
+    from quadsmc.interop.rotorpy_frames import plant_params_from_rotorpy
+    from quadsmc.scenario.model import read_scenario_file
 
     raw = read_scenario_file("paper")
     raw.pop("report", None)
@@ -218,10 +218,10 @@ def quadsmc_raw(model, dt, seconds, quad_params):
 
 def quadsmc_batch(model, dt, seconds, pos, ang, quad_params):
     """Packed runs of the hover batch (one scenario per vehicle, its initial state)."""
-    from quadsmc import engine
-    from quadsmc.plant import STATE_NAMES
-    from quadsmc.rotorpy_frames import euler_state, hover_state
-    from quadsmc.scenario import Scenario
+    from quadsmc.sim import engine
+    from quadsmc.vehicle.paper_model import STATE_NAMES
+    from quadsmc.interop.rotorpy_frames import euler_state, hover_state
+    from quadsmc.scenario.model import Scenario
 
     raw = quadsmc_raw(model, dt, seconds, quad_params)
     packs, first = [], None
@@ -253,7 +253,7 @@ def quadsmc_hover_check(model, packs, final):
 def time_quadsmc(label, model, dt, seconds, pos, ang, quad_params, repeat, budget,
                  threads=None):
     import numba
-    from quadsmc import engine
+    from quadsmc.sim import engine
 
     t0 = time.perf_counter()
     scen, packs = quadsmc_batch(model, dt, seconds, pos, ang, quad_params)
@@ -289,7 +289,7 @@ def rotorpy_objects(n, rate, integrator, pos, ang, quad_params):
     from rotorpy.wind.default_winds import BatchedNoWind
     from rotorpy.world import World
 
-    from quadsmc.rotorpy_frames import hover_state
+    from quadsmc.interop.rotorpy_frames import hover_state
 
     dev = torch.device("cpu")
     states = [hover_state(quad_params, position=p, roll=a[0], pitch=a[1], yaw=a[2])
@@ -584,7 +584,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(args.torch_threads)
     t0 = time.perf_counter()
     import quadsmc  # noqa: F401
-    from quadsmc import engine  # noqa: F401
+    from quadsmc.sim import engine  # noqa: F401
     import_quadsmc = time.perf_counter() - t0
 
     res = {"machine": machine(torch), "load_start": list(os.getloadavg()),

@@ -1,6 +1,6 @@
 """Flights of RotorPy's vehicles with quadsmc's controllers: the numbers in docs/rotorpy.md.
 
-Two flights, as in tests/test_rotorpy.py, in RotorPy's own Environment:
+Two flights, as in tests/interop/test_rotorpy.py, in RotorPy's own Environment:
 
 * hover: from rest 0.1 m off in x and y and 0.05 m in z at the paper's initial attitude
   (roll = pitch = yaw = 0.1 rad), 6 s; reported: the largest position error after 5 s (m)
@@ -27,8 +27,8 @@ from rotorpy.trajectories.hover_traj import HoverTraj
 from scipy.spatial.transform import Rotation
 
 from quadsmc import CONTROLLERS
-from quadsmc.rotorpy_adapter import fly, rotorpy_quad_params
-from quadsmc.rotorpy_frames import hover_state
+from quadsmc.interop.rotorpy_adapter import fly, rotorpy_quad_params
+from quadsmc.interop.rotorpy_frames import hover_state
 
 
 def hover(quad_params, rate, **options):

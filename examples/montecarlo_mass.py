@@ -13,10 +13,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from quadsmc import ConfigError  # noqa: E402
-from quadsmc.figures import save_figure  # noqa: E402
-from quadsmc.montecarlo import Study, load_study, parse_vary, run_study  # noqa: E402
-from quadsmc.provenance import provenance  # noqa: E402
-from quadsmc.scenario import load_scenario  # noqa: E402
+from quadsmc.reports.figures import save_figure  # noqa: E402
+from quadsmc.studies.montecarlo import Study, load_study, parse_vary, run_study  # noqa: E402
+from quadsmc.core.provenance import provenance  # noqa: E402
+from quadsmc.scenario.model import load_scenario  # noqa: E402
 from _common import WORK, out_dir  # noqa: E402
 
 out = out_dir(__doc__)

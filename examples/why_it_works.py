@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import quadsmc  # noqa: E402
-from quadsmc.figures import save_figure  # noqa: E402
+from quadsmc.reports.figures import save_figure  # noqa: E402
 from _common import out_dir  # noqa: E402
 
 out = out_dir(__doc__)

@@ -4,7 +4,7 @@ A behaviour-preserving change (a refactor, a move, a new layout) must leave thes
 as they were. ``python tools/golden.py --write`` records them in ``tests/golden/``;
 ``python tools/golden.py`` (``make golden``) recomputes them and checks every float bit
 for bit on this machine, printing the largest relative difference of each set when they
-differ. ``tests/test_golden.py`` recomputes the same sets and holds them to
+differ. ``tests/sim/test_golden.py`` recomputes the same sets and holds them to
 ``GOLDEN_RTOL`` (another CPU may round a few operations differently: AVX2 and AVX-512
 machines vectorise the same loop in different orders).
 
@@ -61,7 +61,7 @@ def paper_set() -> dict:
 def compare_set() -> dict:
     """The comparison table: "controller|metric" -> (value, digest)."""
     import quadsmc
-    from quadsmc.comparison import compare
+    from quadsmc.studies.comparison import compare
 
     comp = compare(quadsmc.load_scenario("paper", list(COMPARE_OVERRIDES)))
     out = {}
@@ -76,7 +76,7 @@ def compare_set() -> dict:
 def montecarlo_set() -> dict:
     """The store's numeric columns, sorted by (controller, run): column -> (array, digest)."""
     import quadsmc
-    from quadsmc.montecarlo import Study, load_study, parse_vary, run_study
+    from quadsmc.studies.montecarlo import Study, load_study, parse_vary, run_study
 
     s = quadsmc.load_scenario("paper", list(MC_OVERRIDES))
     out = {}

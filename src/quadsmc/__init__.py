@@ -8,17 +8,30 @@ The public API: load a scenario, simulate it, compute metrics.
 'ok'
 """
 
-from .controllers import (ASOTBSMC, CONTROLLERS, PID, AdaptiveSlidingMode, Backstepping,
+from quadsmc import _compat
+
+_compat.install()  # the 0.x module names (quadsmc.kernel, quadsmc.engine, ...) keep working
+
+from quadsmc.controllers import (ASOTBSMC, CONTROLLERS, PID, AdaptiveSlidingMode, Backstepping,
                           BoundaryLayerSlidingMode, IntegralBackstepping, SlidingMode,
                           SuperTwisting)
-from .engine import simulate, simulate_batch
-from .metrics import channel_metrics
-from .params import PAPER_2015, PlantParams
-from .provenance import package_version as _pv
-from .results import Result
-from .scenario import ConfigError, Scenario, SolverSettings, builtin_scenarios, load_scenario
+from quadsmc.sim.engine import simulate, simulate_batch
+from quadsmc.metrics.formulas import channel_metrics
+from quadsmc.vehicle.params import PAPER_2015, PlantParams
+from quadsmc.core.provenance import package_version as _pv
+from quadsmc.sim.result import Result
+from quadsmc.scenario.model import ConfigError, Scenario, SolverSettings, builtin_scenarios, load_scenario
 
 __version__ = _pv()
+
+
+def __getattr__(name: str):
+    # ``quadsmc.engine`` and the other 0.x module names as attributes of the package
+    module = _compat.old_name(name)
+    if module is None:
+        raise AttributeError(f"module 'quadsmc' has no attribute {name!r}")
+    return module
+
 
 __all__ = [
     "ASOTBSMC",

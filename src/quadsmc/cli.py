@@ -152,7 +152,7 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("scenario")
     _add_set(show)
 
-    from .tuning import add_parser as add_tune_parser
+    from quadsmc.studies.tuning import add_parser as add_tune_parser
 
     add_tune_parser(sub)
     return p
@@ -185,14 +185,14 @@ def _window(text):
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     if args.version:
-        from . import __version__
+        from quadsmc import __version__
 
         print(__version__)
         return 0
     if args.command is None:
         _parser().print_help()
         return 0
-    from ._schema import ConfigError
+    from quadsmc.core.schema import ConfigError
 
     try:
         return _dispatch(args, argv)
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
 
 
 def _dispatch(args, argv) -> int:
-    from . import scenario as sc
+    from quadsmc.scenario import model as sc
 
     if args.command == "scenarios":
         for name, desc in sc.builtin_scenarios().items():
@@ -215,7 +215,7 @@ def _dispatch(args, argv) -> int:
         print(scenario.to_toml(), end="")
         return 0
     if args.command == "errata":
-        from .errata_report import run_errata
+        from quadsmc.reports.errata import run_errata
 
         scenario = sc.load_scenario(args.scenario, args.set)
         out = Path(args.out)
@@ -224,16 +224,16 @@ def _dispatch(args, argv) -> int:
         run_errata(scenario, out, log=lambda m: print(m, file=sys.stderr))
         return 0
     if args.command == "metrics":
-        from .metrics import channel_metrics, jsonable
-        from .results import Result
+        from quadsmc.metrics.formulas import channel_metrics, jsonable
+        from quadsmc.sim.result import Result
 
         window = _window(args.window)
         result = Result.load(args.dir)
         print(json.dumps(jsonable(channel_metrics(result, window)), indent=2))
         return 0
     if args.command == "controllers":
-        from .comparison import ABLATIONS, controller_names, shipped_gains
-        from .controllers import CONTROLLERS
+        from quadsmc.studies.comparison import ABLATIONS, controller_names, shipped_gains
+        from quadsmc.controllers import CONTROLLERS
 
         for name in controller_names():
             if name in ABLATIONS:
@@ -248,8 +248,8 @@ def _dispatch(args, argv) -> int:
     if args.command == "animate":
         return _animate(args)
     if args.command == "montecarlo":
-        from .comparison import parse_controllers
-        from .montecarlo import Study, parse_vary, report, run_study
+        from quadsmc.studies.comparison import parse_controllers
+        from quadsmc.studies.montecarlo import Study, parse_vary, report, run_study
 
         scenario = sc.load_scenario(args.scenario, args.set)
         if args.seed < 0:
@@ -288,7 +288,7 @@ def _dispatch(args, argv) -> int:
               "chunks run now, the rest kept)", file=sys.stderr)
         return 0
     if args.command == "tune":
-        from .tuning import run_cli
+        from quadsmc.studies.tuning import run_cli
 
         return run_cli(args)
     if args.command == "run":
@@ -298,12 +298,12 @@ def _dispatch(args, argv) -> int:
             raise ValueError("give either --controller or --gains (a gains file names its "
                              "controller)")
         if args.controller:
-            from .comparison import controller_table, parse_controllers
+            from quadsmc.studies.comparison import controller_table, parse_controllers
 
             parse_controllers(args.controller)
             scenario = scenario.with_controller(controller_table(args.controller, scenario)[0])
         if args.gains:
-            from .tuning import load_gains
+            from quadsmc.studies.tuning import load_gains
 
             scenario = scenario.with_controller(load_gains(args.gains))
         if args.method:
@@ -315,11 +315,11 @@ def _dispatch(args, argv) -> int:
             raise ValueError(f"--out {args.out!r} exists and is not a directory")
         text = "\n".join(sc.scenario_texts(args.scenario))
         if args.controller or args.gains:
-            from .report import without_section
+            from quadsmc.reports.run_report import without_section
 
             # the file's [controller] assumptions are not those of the controller that ran
             text = without_section(text, "controller")
-        from .runner import run_and_report
+        from quadsmc.reports.run import run_and_report
 
         command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
         quick = args.quick or scenario.solver.method != "rk4"
@@ -338,8 +338,8 @@ def _dispatch(args, argv) -> int:
 
 
 def _animate(args) -> int:
-    from .animate import animate, ffmpeg_available, render_frame
-    from .results import Result
+    from quadsmc.reports.animate import animate, ffmpeg_available, render_frame
+    from quadsmc.sim.result import Result
 
     for name, value, low in (("--fps", args.fps, 1), ("--max-frames", args.max_frames, 2)):
         if value < low:
@@ -366,15 +366,15 @@ def _animate(args) -> int:
 
 
 def _compare(args, argv) -> int:
-    from . import scenario as sc
-    from .compare_report import write_comparison
-    from .comparison import compare, parse_controllers, parse_sweep
+    from quadsmc.scenario import model as sc
+    from quadsmc.reports.compare_report import write_comparison
+    from quadsmc.studies.comparison import compare, parse_controllers, parse_sweep
 
     scenario = sc.load_scenario(args.scenario, args.set)
     names = parse_controllers(args.controllers)
     gains = {}
     for path in args.gains:
-        from .tuning import load_gains
+        from quadsmc.studies.tuning import load_gains
 
         table = load_gains(path)
         kind = table["kind"]

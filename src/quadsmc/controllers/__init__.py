@@ -1,12 +1,12 @@
 """Controllers behind one interface (`quadsmc.controllers.base.Controller`)."""
 
-from .adaptive_smc import AdaptiveSlidingMode
-from .asotbsmc import ASOTBSMC
-from .backstepping import Backstepping, IntegralBackstepping
-from .base import Controller
-from .pid import PID
-from .smc import BoundaryLayerSlidingMode, SlidingMode
-from .supertwisting import SuperTwisting
+from quadsmc.controllers.adaptive_smc import AdaptiveSlidingMode
+from quadsmc.controllers.asotbsmc import ASOTBSMC
+from quadsmc.controllers.backstepping import Backstepping, IntegralBackstepping
+from quadsmc.controllers.base import Controller
+from quadsmc.controllers.pid import PID
+from quadsmc.controllers.smc import BoundaryLayerSlidingMode, SlidingMode
+from quadsmc.controllers.supertwisting import SuperTwisting
 
 #: Registry: scenario ``controller.kind`` -> controller class.
 CONTROLLERS = {c.name: c for c in (ASOTBSMC, PID, Backstepping, IntegralBackstepping,

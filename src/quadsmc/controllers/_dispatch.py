@@ -10,14 +10,14 @@ the engine never changes. Signatures are shared by every controller:
 * ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
   part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations
   and, on the general path with ``sensors.accelerometer``, dy's last
-  `quadsmc.sensors.N_ACCEL` entries the accelerometer's specific force.
+  `quadsmc.vehicle.sensors.N_ACCEL` entries the accelerometer's specific force.
 
 Whole arrays and offsets are passed rather than slices, because every slice costs a
 reference count in the hot loop (measured: about half the step time).
 """
 
-from .._jit import jit
-from . import adaptive_smc, asotbsmc, backstepping, pid, smc, supertwisting
+from quadsmc.core.jit import jit
+from quadsmc.controllers import adaptive_smc, asotbsmc, backstepping, pid, smc, supertwisting
 
 _MODULES = (asotbsmc, pid, backstepping, smc, supertwisting, adaptive_smc)
 

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import jit
-from .._schema import Spec
-from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, four_floats, held_sign,
+from quadsmc.core.jit import jit
+from quadsmc.core.schema import Spec
+from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
+from quadsmc.controllers.base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, four_floats, held_sign,
                    inputs_for_accelerations, linear_surface, store_channel)
 
 C_SLOPE, C_RATE, C_EPS, C_MU = 0, 4, 8, 12

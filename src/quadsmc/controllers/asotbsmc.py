@@ -34,13 +34,13 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .._jit import jit
-from .._schema import ConfigError, Spec
-from ..plant import (N_PLANT_PARAM, N_STATE, P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
+from quadsmc.core.jit import jit
+from quadsmc.core.schema import ConfigError, Spec
+from quadsmc.vehicle.paper_model import (N_PLANT_PARAM, N_STATE, P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
                      P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
                      residual_of, thrusts_of)
-from ..sensors import N_ACCEL, vertical_acceleration
-from .base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
+from quadsmc.vehicle.sensors import N_ACCEL, vertical_acceleration
+from quadsmc.controllers.base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
                    inputs_for_accelerations, sgn)
 
 # ---- packed-parameter layout ---------------------------------------------------------
@@ -171,7 +171,7 @@ class ASOTBSMC:
         the accelerometer's specific force, rotated to the world frame with the measured
         roll and pitch, gravity of the design model added back; the angular accelerations,
         which no sensor measures, from the differentiator as ``estimated``; needs
-        ``sensors.accelerometer``, see `quadsmc.sensors`).
+        ``sensors.accelerometer``, see `quadsmc.vehicle.sensors`).
     norm_regularisation : str
         Regularisation of 1/||sigma||^2 in eq. (43) (erratum E12): ``additive``
         (1/(||sigma||^2 + norm_epsilon)) or ``floor`` (1/max(||sigma||^2, norm_epsilon)).
@@ -728,7 +728,7 @@ def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
     cp = ctrl.pack(model_params)
     u = np.zeros(4)
     u[3] = model_params.mass * model_params.gravity
-    from ..plant import residual_rotor_speed
+    from quadsmc.vehicle.paper_model import residual_rotor_speed
 
     for _ in range(20):
         omega = residual_rotor_speed(u[0], u[1], u[2], u[3], pm, 0)
@@ -759,7 +759,7 @@ def _phi(s, gam, ctrl):
 
 def _nominal_acceleration(x0, u, model_params) -> np.ndarray:
     """f + g u of the design model (eq. 20 without Delta f + d)."""
-    from ..plant import residual_rotor_speed
+    from quadsmc.vehicle.paper_model import residual_rotor_speed
 
     pm = model_params.pack()
     omega = residual_rotor_speed(u[0], u[1], u[2], u[3], pm, 0)

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .._jit import jit
-from .._schema import Spec
-from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (NONNEGATIVE, POSITIVE, ChannelGainController, inputs_for_accelerations,
+from quadsmc.core.jit import jit
+from quadsmc.core.schema import Spec
+from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
+from quadsmc.controllers.base import (NONNEGATIVE, POSITIVE, ChannelGainController, inputs_for_accelerations,
                    store_channel)
 
 C_C1, C_C2, C_LAMBDA = 0, 4, 8

@@ -8,8 +8,8 @@ from typing import Protocol
 
 import numpy as np
 
-from .._jit import jit
-from ..plant import CHANNELS, N_PLANT_PARAM, drift_and_gain
+from quadsmc.core.jit import jit
+from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, drift_and_gain
 
 #: Diagnostics of the first-order sliding-mode baselines (blocks of four, one per channel;
 #: written by `store_channel`).
@@ -46,7 +46,7 @@ class Controller(Protocol):
     state_labels : tuple of str
         Names of the controller's internal states, in order.
     specs : dict
-        Field name -> `quadsmc._schema.Spec`, used by scenario validation.
+        Field name -> `quadsmc.core.schema.Spec`, used by scenario validation.
     """
 
     name: str

@@ -24,10 +24,10 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .._jit import jit
-from .._schema import Spec
-from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_MASS
-from .base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
+from quadsmc.core.jit import jit
+from quadsmc.core.schema import Spec
+from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_MASS
+from quadsmc.controllers.base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_KP, C_KI, C_KD = 0, 4, 8

@@ -19,10 +19,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .._jit import jit
-from .._schema import Spec
-from ..plant import N_PLANT_PARAM
-from .base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, held_sign,
+from quadsmc.core.jit import jit
+from quadsmc.core.schema import Spec
+from quadsmc.vehicle.paper_model import N_PLANT_PARAM
+from quadsmc.controllers.base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, held_sign,
                    inputs_for_accelerations, linear_surface, saturation, store_channel)
 
 C_SLOPE, C_K, C_Q, C_PHI = 0, 4, 8, 12

@@ -14,7 +14,7 @@ the derivative of the matched perturbation is bounded by L and the gains are lar
 The defaults use k1 = 1.5 sqrt(L), k2 = 1.1 L, the tuning Levant (1998, "Robust exact
 differentiation") gives for his differentiator; it is not the conservative sufficient
 condition of Levant (1993) (for k2 = 1.1 L that asks for k1 >= 9.2 sqrt(L)), but it
-converges on every scenario here (tests/test_baselines.py), and the tuned gains replace it.
+converges on every scenario here (tests/controllers/test_baselines.py), and the tuned gains replace it.
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .._jit import jit
-from .._schema import Spec
-from ..plant import CHANNELS, N_PLANT_PARAM, N_STATE
-from .base import (SLIDING_DIAG_FIELDS, POSITIVE, ChannelGainController, held_sign, inputs_for_accelerations,
+from quadsmc.core.jit import jit
+from quadsmc.core.schema import Spec
+from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
+from quadsmc.controllers.base import (SLIDING_DIAG_FIELDS, POSITIVE, ChannelGainController, held_sign, inputs_for_accelerations,
                    linear_surface, store_channel)
 
 C_SLOPE, C_K1, C_K2 = 0, 4, 8

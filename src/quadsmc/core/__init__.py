@@ -1,0 +1,4 @@
+"""The package's foundations, imported by every layer above: numba's configuration
+(`quadsmc.core.jit`), validation (`quadsmc.core.schema`), small compiled vector maths
+(`quadsmc.core.vmath`) and provenance (`quadsmc.core.provenance`). Imports nothing from
+the rest of quadsmc."""

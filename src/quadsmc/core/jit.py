@@ -1,0 +1,83 @@
+"""One place that configures numba for the package.
+
+numba's on-disk cache is invalidated only when the decorated function's own file changes,
+not when a function it calls (in another module) changes. The cache directory is therefore
+keyed by a hash of every compiled module's source, so a stale kernel can never be loaded.
+A read-only install works too because the cache lives under the user's cache directory
+unless ``NUMBA_CACHE_DIR`` is set.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parents[1]  # the quadsmc package
+#: Modules whose functions are compiled (glob patterns, relative to the package); their
+#: sources key the cache, so a new module in these subpackages is covered unlisted.
+COMPILED_SOURCES = (
+    "core/*.py",
+    "vehicle/*.py",
+    "inputs/*.py",
+    "controllers/*.py",
+    "sim/*.py",
+    "metrics/*.py",  # formulas' constants are frozen into the compiled metrics
+    "interop/python_control.py",
+)
+
+
+def _source_hash() -> str:
+    h = hashlib.sha256()
+    for pattern in COMPILED_SOURCES:
+        for p in sorted(_HERE.glob(pattern)):
+            h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _cache_dir() -> str:
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "quadsmc", "numba", _source_hash())
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    os.environ["NUMBA_CACHE_DIR"] = _cache_dir()
+
+import numba  # noqa: E402  (after the cache directory is chosen)
+
+# numba may have been imported before us, having read its configuration already.
+numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+
+#: Floating-point freedoms granted to LLVM. Not 'reassoc': it would undo the Cody-Waite
+#: range reductions of _vmath; not 'nnan'/'ninf': divergence is detected by NaN/inf checks.
+FASTMATH = {"nsz", "arcp", "contract"}
+
+#: The hot path: compiled, cached, no Python objects, and no numba runtime (``_nrt=False``),
+#: so passing an array to a helper costs no atomic reference count. Measured: those counts
+#: took about 30 % of a closed-loop evaluation, and in a batch both cores counted on the same
+#: parent arrays, so the cache line bounced between them. Functions compiled this way cannot
+#: allocate; their callers pass work arrays in. ``error_model='numpy'`` keeps divisions
+#: branch-free.
+jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+
+#: For the few compiled functions that allocate (outside the time loop).
+alloc_jit = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
+
+
+def function_copy(fn, qualname=None, **extra_globals):
+    """``fn`` (a plain function) with ``extra_globals`` added to its globals and, if given,
+    another ``__qualname__``: the same code and closure, to compile a second time.
+
+    numba names a function's cache files after its qualified name and keys their entries
+    on the signature, bytecode and closure variables, not on the compile options: a twin
+    compiled with other options (without ``parallel``, say) needs its own name, or the two
+    would load each other's machine code.
+    """
+    import types
+
+    # without extras, the module's own (live) globals: names defined after fn still resolve
+    g = {**fn.__globals__, **extra_globals} if extra_globals else fn.__globals__
+    out = types.FunctionType(fn.__code__, g, fn.__name__, fn.__defaults__, fn.__closure__)
+    out.__qualname__ = qualname or fn.__qualname__
+    out.__doc__ = fn.__doc__
+    return out

@@ -1,0 +1,401 @@
+"""The result object: named signals, status, the scenario that made it and its provenance.
+
+Signals are 1-D arrays over the saved times, indexable by name (``result["roll"]``,
+``result["sigma_altitude"]``, ``result["thrust_1"]``); ``result.names`` lists them.
+
+What a sample means. States, references, disturbances, accelerations, the controller's
+internals (sigma, u', V2, ...) and, on the realistic vehicle, the rotor speeds are their
+values at the saved instant t_k (on the paper's plant, whose rotors are the mixer of the
+input, the rotor speeds and ``residual_rotor_speed`` are those that produce the recorded
+thrusts). The inputs (``roll_torque`` ... ``thrust``, the generalised input the plant, or on the
+realistic vehicle the actuators, received) and the rotor thrusts (``thrust_1`` ...) are the
+ones the plant integrated over the saved interval [t_k, t_(k+1)): the RK4-weighted average
+of every stage's input over the interval's steps (`quadsmc.sim.scalar.integrate_one`). A
+switching input (sgn() per RK4 stage) is thus recorded as what it did to the plant, not as
+the value its sign happened to have at t_k, and metrics of u (energy, total variation,
+power above 10 Hz) are of the input applied. The last sample, which has no interval after
+it, and scipy's results (adaptive steps) record the inputs at the instant.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from quadsmc.sim import scalar as kernel
+from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
+from quadsmc.inputs.references import N_REF, REF_CHANNELS
+from quadsmc.core.provenance import provenance
+from quadsmc.vehicle.assembly import E_IDEAL
+
+DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
+
+
+def atomic_write(path, write) -> None:
+    """Write a file through ``write(tmp_path)`` then move it into place, so an interrupted
+    run never leaves a half-written file under the final name."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_text(path, text: str) -> None:
+    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+
+
+@dataclass
+class Result:
+    """Outcome of one simulation.
+
+    Attributes
+    ----------
+    t : ndarray
+        Saved times, s.
+    signals : dict of str -> ndarray
+        Every named signal at the saved times (see `names`).
+    status : str
+        ``ok`` or ``diverged``.
+    message : str
+        What diverged and when, or ``''``.
+    scenario : Scenario
+        The validated scenario that produced the result.
+    provenance : dict
+        Package version, git commit, versions, wall time, steps, seed, method.
+
+    Examples
+    --------
+    `quadsmc.simulate` makes one:
+
+    >>> import quadsmc
+    >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+    >>> r.status, r.t.size, float(r.t[-1])
+    ('ok', 251, 0.5)
+    >>> r["roll"].shape, round(float(r["roll"][0]), 3), r.provenance["method"]
+    ((251,), 0.1, 'rk4')
+    """
+
+    t: np.ndarray
+    signals: dict
+    status: str
+    message: str
+    scenario: object
+    provenance: dict = field(default_factory=dict)
+
+    # -------------------------------------------------------------- construction
+    @classmethod
+    def from_run(cls, scenario, packed, t, saved, info, wall, method, extra=None, means=None):
+        status_code, bad, t_fail, steps = info
+        n_ok = saved.shape[0]
+        status, message = failure_message(info, packed.labels, packed.limits)
+        if status != "ok":
+            finite = np.all(np.isfinite(saved), axis=1)
+            n_ok = int(np.argmin(finite)) if not finite.all() else saved.shape[0]
+            # Keep only the saved rows before the failure: no NaN reaches a figure.
+            n_ok = min(n_ok, int(np.searchsorted(t, t_fail, side="left")))
+        t = t[:n_ok]
+        ys = np.ascontiguousarray(saved[:n_ok])
+        # scipy's adaptive steps give no averages: its inputs are those at the instant
+        signals = derive_signals(scenario, packed, t, ys,
+                                 None if means is None else means[:n_ok])
+        if status == "ok" and scenario.dynamics.model != "paper":
+            t, signals, status, message = _tumbled(t, signals, scenario.solver.attitude_limit)
+        prov = provenance(scenario) | {
+            "method": method,
+            "dt": scenario.solver.dt,
+            "steps": int(steps),
+            "wall_time_s": float(wall),
+            "status": status,
+            "message": message,
+        }
+        if extra:
+            prov |= extra
+        return cls(t, signals, status, message, scenario, prov)
+
+    # -------------------------------------------------------------- access
+    @property
+    def names(self) -> list:
+        """Every signal's name (states, inputs, references, disturbances, rotor thrusts,
+        the controller's internals), in the order of `signals`."""
+        return list(self.signals)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in ("t", "time"):
+            return self.t
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r}; signals are: {', '.join(self.signals)}") \
+                from None
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run finished (``status == "ok"``) rather than diverged."""
+        return self.status == "ok"
+
+    def channel(self, field: str) -> np.ndarray:
+        """(n, 4) array of ``field`` over the controlled channels, e.g. ``'sigma'``.
+
+        Parameters
+        ----------
+        field : str
+            Signal prefix: the columns are ``{field}_roll``, ``{field}_pitch``,
+            ``{field}_yaw`` and ``{field}_altitude`` (e.g. ``sigma``, ``k_hat``, ``ref``).
+
+        Returns
+        -------
+        ndarray
+            Shape (samples, 4), in the channels' order and the signals' units.
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> r.channel("k_hat").shape
+        (251, 4)
+        >>> r.channel("k_hat")[0].tolist()              # k_hat(0), the initial gains
+        [1.0, 1.0, 1.0, 1.0]
+        """
+        return np.column_stack([self.signals[f"{field}_{c}"] for c in CHANNELS])
+
+    def to_pandas(self):
+        """Every signal as a column of a DataFrame indexed by time ``t`` (s).
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per saved time, one column per signal (`names`).
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> df = r.to_pandas()
+        >>> df.shape == (r.t.size, len(r.names)), df.index.name, list(df.columns[:3])
+        (True, 't', ['roll', 'pitch', 'yaw'])
+        """
+        import pandas as pd
+
+        return pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
+
+    # -------------------------------------------------------------- persistence
+    def save(self, out_dir, formats=("npz", "csv", "mat")) -> list:
+        """Write the result (each file atomically) into ``out_dir``; returns the paths.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Folder to write into (created if missing; files of an earlier result there are
+            replaced).
+        formats : iterable of str
+            Any of ``npz`` (what `load` reads), ``csv`` and ``mat`` (MATLAB). The scenario
+            (``scenario.toml``) and the provenance (``provenance.json``) are always written.
+
+        Returns
+        -------
+        list of Path
+            The files written.
+
+        Examples
+        --------
+        >>> import tempfile, quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     [p.name for p in r.save(d, formats=("npz", "csv"))]
+        ['result.npz', 'result.csv', 'scenario.toml', 'provenance.json']
+        """
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        written = []
+        meta = json.dumps(self.provenance, indent=2, default=str)
+        if "npz" in formats:
+            atomic_write(out / "result.npz", lambda p: _save_npz(p, self, meta))
+            written.append(out / "result.npz")
+        if "csv" in formats:
+            atomic_write(out / "result.csv", lambda p: _save_csv(p, self))
+            written.append(out / "result.csv")
+        if "mat" in formats:
+            from scipy.io import savemat
+
+            def _mat(p):
+                with open(p, "wb") as fh:
+                    savemat(fh, {"t": self.t, **self.signals,
+                                 "status": self.status, "message": self.message,
+                                 "provenance": meta}, do_compression=True)
+
+            atomic_write(out / "result.mat", _mat)
+            written.append(out / "result.mat")
+        atomic_write_text(out / "scenario.toml", self.scenario.to_toml())
+        atomic_write_text(out / "provenance.json", meta + "\n")
+        return written + [out / "scenario.toml", out / "provenance.json"]
+
+    @classmethod
+    def load(cls, out_dir) -> "Result":
+        """Read a result written by `save` (its NPZ and scenario).
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The folder `save` wrote (``result.npz`` and ``scenario.toml``).
+
+        Returns
+        -------
+        Result
+
+        Raises
+        ------
+        FileNotFoundError
+            ``out_dir`` holds no ``result.npz``.
+
+        Examples
+        --------
+        >>> import tempfile, numpy as np, quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> with tempfile.TemporaryDirectory() as d:
+        ...     _ = r.save(d, formats=("npz",))
+        ...     back = quadsmc.Result.load(d)
+        >>> back.status, np.array_equal(back["roll"], r["roll"]), back.scenario == r.scenario
+        ('ok', True, True)
+        """
+        from quadsmc.scenario.model import Scenario, read_scenario_file
+
+        out = Path(out_dir)
+        npz = out / "result.npz"
+        if not npz.is_file():
+            raise FileNotFoundError(f"{out} holds no result.npz (run 'quadsmc run' first)")
+        with np.load(npz, allow_pickle=False) as data:
+            t = data["t"]
+            meta = json.loads(str(data["__provenance__"]))
+            signals = {k: data[k] for k in data.files if not k.startswith("__") and k != "t"}
+        scenario = Scenario.from_dict(read_scenario_file(str(out / "scenario.toml")))
+        return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario,
+                   meta)
+
+
+def _tumbled(t, signals, limit):
+    """A rigid body has no attitude singularity, so the kernel integrates through any
+    attitude; but the controllers' design model loses its thrust gain cos(phi)cos(theta)
+    at pi/2, so a run whose roll or pitch (of the Euler view) leaves ``solver.attitude_limit``
+    has lost control, as on the paper's model. Checked at the saved samples: the time is the
+    first saved one outside the limit. Returns (t, signals, status, message), truncated to
+    the samples before it."""
+    hits = [(int(out[0]), name) for name in ("roll", "pitch")
+            if (out := np.flatnonzero(np.abs(signals[name]) > limit)).size]
+    if not hits:
+        return t, signals, "ok", ""
+    first, name = min(hits)
+    message = (f"diverged: |{name}| exceeded solver.attitude_limit {limit:g} rad at "
+               f"t = {t[first]:.4f} s (rigid body, first saved sample outside: the vehicle "
+               "tumbled)")
+    return t[:first], {k: v[:first] for k, v in signals.items()}, "diverged", message
+
+
+def _save_csv(path, result):
+    """``t`` then every signal, one row per saved time, each float in its shortest exact
+    decimal form (pyarrow's C++ writer: pandas' formatting took minutes for the paper's
+    runs)."""
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    table = pa.table({"t": result.t, **{k: np.asarray(v, dtype=np.float64)
+                                        for k, v in result.signals.items()}})
+    pcsv.write_csv(table, path, pcsv.WriteOptions(quoting_style="none"))
+
+
+def _save_npz(path, result, meta):
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, t=result.t, __provenance__=np.array(meta), **result.signals)
+
+
+def failure_message(info, labels, limits):
+    """(status, message) of a run from the kernel's ``info`` row (status code, failing
+    state, time, steps), its state ``labels`` and divergence ``limits``."""
+    status_code, bad, t_fail, _ = info
+    if int(status_code) == kernel.STATUS_OK:
+        return "ok", ""
+    name = labels[int(bad)] if bad >= 0 else "state"
+    if int(status_code) == kernel.STATUS_NONFINITE:
+        return "diverged", f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
+    return "diverged", (f"diverged: |{name}| exceeded its limit {limits[int(bad)]:g} at "
+                        f"t = {t_fail:.4f} s")
+
+
+def derive_signals(scenario, packed, t, ys, means=None) -> dict:
+    """All named signals from the saved closed-loop states (re-evaluating the closed loop).
+
+    ``means`` (samples, `quadsmc.sim.scalar.N_MEANS`): the kernel's averages of the input the
+    plant integrated over each saved interval (`quadsmc.sim.scalar.integrate_one`), so that the
+    input (and the rotor thrusts) recorded at t_k are those applied over [t_k, t_(k+1));
+    rows it lacks (NaN, or no ``means`` at all: the last sample, a scipy result,
+    `quadsmc.sim.engine.evaluate`) get the values at the instant. Everything else (states,
+    accelerations, references, disturbances, the controller's internals, rotor speeds) is
+    the value at the instant t_k."""
+    n = t.size
+    ny = ys.shape[1]
+    dys = np.zeros((n, ny))
+    refs = np.zeros((n, N_REF))
+    dists = np.zeros((n, 6))
+    diags = np.zeros((n, kernel.MAX_DIAG))
+    views = np.zeros((n, 12))
+    dviews = np.zeros((n, 12))
+    accels = np.zeros((n, 3))
+    means = (np.array(means[:n], dtype=np.float64, order="C") if means is not None
+             else np.full((n, kernel.N_MEANS), np.nan))
+    if n:
+        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
+                       refs, dists, diags, views, dviews, accels, means)
+        if packed.pp[E_IDEAL] == 1.0:
+            kernel.rotor_signals(means, packed.pp)
+    us = means[:, kernel.M_INPUT:kernel.M_INPUT + 4]
+    thrusts = means[:, kernel.M_THRUST:kernel.M_THRUST + 4]
+    speeds = means[:, kernel.M_SPEED:kernel.M_SPEED + 4]
+    sig = {}
+    # The paper-form state first (the rigid body's Euler-form view), then the plant's own
+    # states where they differ, then the controller's.
+    for j, name in enumerate(STATE_NAMES):
+        sig[name] = views[:, j]
+    for j, name in enumerate(packed.labels):
+        sig[name] = ys[:, j]
+    for j, name in enumerate(INPUT_NAMES):
+        # the input applied over the step from t (the plant's; on the realistic vehicle
+        # what the actuators were asked for, which the rotors may not follow)
+        sig[name] = np.ascontiguousarray(us[:, j])
+    for j in range(4):
+        sig[f"thrust_{j + 1}"] = np.ascontiguousarray(thrusts[:, j])
+        sig[f"rotor_speed_{j + 1}"] = np.ascontiguousarray(speeds[:, j])
+    sig["residual_rotor_speed"] = speeds[:, 1] + speeds[:, 3] - speeds[:, 0] - speeds[:, 2]
+    if scenario.sensors.accelerometer:
+        # the specific force as measured (noise and bias included), body axes, m/s^2
+        for j, axis in enumerate("xyz"):
+            sig[f"accelerometer_{axis}"] = accels[:, j]
+    for i, c in enumerate(CHANNELS):
+        for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
+            sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
+        sig[f"accel_{c}"] = dviews[:, 6 + i]
+    if scenario.position.enabled or any(r.channel in ("x", "y") for r in scenario.reference):
+        for i, c in enumerate(REF_CHANNELS[4:], start=4):
+            for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
+                sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
+    for j, c in enumerate(DIST_NAMES):
+        sig[f"dist_{c}"] = dists[:, j]
+    # The controller names its own diagnostics (each controller has its own internals).
+    sig.update(scenario.controller.diagnostics(diags, sig))
+    return sig
+
+
+__all__ = ["Result", "atomic_write", "atomic_write_text", "STATE_NAMES"]

@@ -1,0 +1,223 @@
+"""The plant the engine integrates: the paper's model or the rigid body, behind actuators.
+
+``[dynamics] model`` chooses the equations (``paper``: eqs. 16-20, the default; ``rigid_body``:
+`quadsmc.vehicle.rigid_body`), ``[actuators]`` the rotors (`quadsmc.vehicle.actuators`). The
+packed vehicle parameters are the plant's 21 (`quadsmc.vehicle.params.PLANT_LAYOUT`) followed
+by the entries ``E_*`` below. The plant's states come first in the closed-loop state:
+the model's (12 or 13), then one rotor speed per rotor when the motors lag.
+
+Every consumer of the plant (controllers, references, disturbances, metrics) sees the
+12-entry *view* of `quadsmc.vehicle.paper_model.STATE_NAMES`: the state itself for the paper's
+model, the Euler-form state for the rigid body.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from quadsmc.core.jit import jit
+from quadsmc.vehicle.actuators import allocate, commanded_speed, rotor_thrust
+from quadsmc.vehicle.paper_model import (N_PLANT_PARAM, P_INV_IX, P_INV_IY, P_INV_K, P_INV_MASS, STATE_NAMES,
+                    attitude_trig, plant_rhs_with_residual)
+from quadsmc.vehicle.rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
+from quadsmc.vehicle.sensors import N_SENSOR_PARAM, Sensors
+from quadsmc.controllers.position import N_POSITION_PARAM, Position
+from quadsmc.vehicle.wind import N_WIND_PARAM, Wind, wind_velocity
+
+(E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
+ E_ALLOC, E_NPLANT) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
+#: Sensor parameters (`quadsmc.vehicle.sensors`), then the noise seed, the start time and
+#: whether any sensor is not ideal.
+E_SENSORS = N_PLANT_PARAM + 12
+E_SEED = E_SENSORS + N_SENSOR_PARAM
+E_T0 = E_SEED + 1
+E_NOISY = E_T0 + 1
+#: Sampled control: plant steps per control sample (0: continuous), delay in plant steps,
+#: and where the held input starts in the plant's states.
+E_CTRL_EVERY = E_NOISY + 1
+E_DELAY = E_CTRL_EVERY + 1
+E_HELD = E_DELAY + 1
+#: Wind (`quadsmc.vehicle.wind`): whether there is any, then its packed parameters.
+E_WINDY = E_HELD + 1
+E_WIND = E_WINDY + 1
+#: Position loop (`quadsmc.controllers.position`): enabled flag, then its parameters.
+E_POSITION = E_WIND + N_WIND_PARAM
+N_VEHICLE_PARAM = E_POSITION + N_POSITION_PARAM
+
+MODELS = {"paper": 0, "rigid_body": 1}
+MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
+
+
+@dataclass(frozen=True)
+class Dynamics:
+    """Which equations of motion the plant integrates.
+
+    Attributes
+    ----------
+    model : str
+        ``paper`` (eqs. 16-20, small-angle Euler model; the default) or ``rigid_body``
+        (Newton-Euler with a quaternion, `quadsmc.vehicle.rigid_body`).
+    linear_drag : tuple of 3 float
+        Linear drag D per axis (x, y, z), N s/m: a force -D v on the vehicle's velocity
+        relative to the air, through which wind acts (`quadsmc.vehicle.wind`). Range [0, inf).
+    """
+
+    model: str = "paper"
+    linear_drag: tuple = (0.0, 0.0, 0.0)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Control:
+    """How the controller runs: continuously (the paper) or as a flight computer would.
+
+    Attributes
+    ----------
+    rate : float
+        Controller sample rate, Hz; 0 (the default) means continuous time, the controller's
+        states advanced by the same RK4 as the plant. With a rate, at each sample the
+        sensors are read, the control law is evaluated and its states advanced by one
+        forward-Euler step of the sample period (the integrated control of eq. 39
+        included: u_{k+1} = u_k + T u'_k), and the input is held (zero-order hold) while
+        the plant is integrated at ``solver.dt``; the rate must divide 1/solver.dt.
+        Range [0, 1/solver.dt].
+    delay : float
+        Computation delay between a sample and the moment its input is applied, s: a
+        multiple of solver.dt, at most one sample period. Range [0, 1/rate].
+    """
+
+    rate: float = 0.0
+    delay: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    def steps(self, dt: float) -> tuple:
+        """(plant steps per sample, delay in plant steps); (0, 0) when continuous."""
+        if self.rate <= 0:
+            return 0, 0
+        return int(round(1.0 / (self.rate * dt))), int(round(self.delay / dt))
+
+
+HELD_NAMES = ("held_roll_torque", "held_pitch_torque", "held_yaw_torque", "held_thrust")
+
+
+def n_model_states(dynamics) -> int:
+    return N_RB if dynamics.model == "rigid_body" else len(STATE_NAMES)
+
+
+def plant_labels(dynamics, actuators, control=Control()) -> tuple:
+    base = RB_STATE_NAMES if dynamics.model == "rigid_body" else STATE_NAMES
+    return (base + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
+            + (HELD_NAMES if control.rate > 0 else ()))
+
+
+def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
+                 dt=1e-3, control=Control(), wind=Wind(), position=Position()) -> np.ndarray:
+    """Packed parameters of plant + dynamics + actuators + sensors + control + wind for the
+    kernel (``dt``: the RK4 step, the default noise sample period)."""
+    ideal = (dynamics.model == "paper" and actuators.ideal and sensors.ideal
+             and control.rate <= 0 and not any(dynamics.linear_drag) and wind.calm
+             and not position.enabled)
+    held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
+    n = held + (4 if control.rate > 0 else 0)
+    every, delay = control.steps(dt)
+    ext = [float(MODELS[dynamics.model]), 1.0 if ideal else 0.0,
+           *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n),
+           *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0,
+           float(every), float(delay), float(held), 0.0 if wind.calm else 1.0]
+    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed),
+                           np.array(position.pack())])
+
+
+def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
+    """Plant state whose view is the scenario's initial state ``x12``; lagging motors start
+    at the speed that holds hover thrust (within their limits); a held input starts at 0 and
+    takes the controller's first output at the first sample, before the first step."""
+    from quadsmc.vehicle.rigid_body import rigid_state_from_euler
+
+    base = rigid_state_from_euler(x12) if dynamics.model == "rigid_body" else np.array(x12)
+    if actuators.motor_time_constant > 0:
+        w = math.sqrt(plant.hover_thrust / (4 * plant.thrust_factor))
+        if actuators.limited:
+            w = min(max(w, actuators.min_rotor_speed), actuators.max_rotor_speed)
+        base = np.concatenate([base, np.full(4, w)])
+    if control.rate > 0:
+        base = np.concatenate([base, np.zeros(4)])
+    return base
+
+
+@jit
+def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
+    """Plant derivative ``dy[0:n_plant]`` for the commanded input ``u``; leaves the rotor
+    thrusts and speeds actually produced in ``f`` and ``w`` and the derivative of the view
+    ``cv[0:12]`` (already filled by `view`) in ``cdv[0:12]``."""
+    allocate(u[0], u[1], u[2], u[3], pp, pp[E_LIMITED], pp[E_WMIN] ** 2 / pp[P_INV_K],
+             pp[E_WMAX] ** 2 / pp[P_INV_K], pp[E_ALLOC], f)
+    nm = 12 if pp[E_KIND] == 0.0 else N_RB
+    tau = pp[E_TAU]
+    for j in range(4):
+        wc = commanded_speed(f[j], pp[P_INV_K], pp[E_QUANT])
+        if pp[E_LIMITED] != 0.0:  # a rounded command stays within the rotor's range
+            wc = min(pp[E_WMAX], max(pp[E_WMIN], wc))
+        if tau > 0.0:
+            w[j] = y[nm + j]
+            dy[nm + j] = (wc - w[j]) / tau
+        else:
+            w[j] = wc
+        f[j] = rotor_thrust(w[j], pp)
+    omega = w[1] + w[3] - w[0] - w[2]
+    if pp[E_KIND] == 0.0:
+        plant_rhs_with_residual(y, f, omega, dist, pp, trig, dy)
+        # linear drag on the paper's x, y and altitude (the model of eq. 16 has none)
+        dy[9] -= pp[E_DRAG_Z] * pp[P_INV_MASS] * y[9]
+        dy[10] -= pp[E_DRAG_X] * pp[P_INV_MASS] * y[10]
+        dy[11] -= pp[E_DRAG_Y] * pp[P_INV_MASS] * y[11]
+        for j in range(12):
+            cdv[j] = dy[j]
+    else:
+        rigid_body_rhs(y, 0, f[0], f[1], f[2], f[3], omega, dist, pp, pp[E_DRAG_X],
+                       pp[E_DRAG_Y], pp[E_DRAG_Z], dy)
+        euler_accelerations(y, 0, dy, cv, cdv)
+
+
+@jit
+def add_wind(t, pp, v, dist):
+    """The wind's accelerations through drag (see `quadsmc.vehicle.wind`) added to ``dist``;
+    ``v`` is the true view (its x, y rates give the air-relative velocity of the torque)."""
+    wx = wind_velocity(t, pp, E_WIND, 0)
+    wy = wind_velocity(t, pp, E_WIND, 1)
+    wz = wind_velocity(t, pp, E_WIND, 2)
+    inv_m = pp[P_INV_MASS]
+    h = pp[E_WIND + 8]
+    dist[4] += pp[E_DRAG_X] * wx * inv_m
+    dist[5] += pp[E_DRAG_Y] * wy * inv_m
+    dist[3] += pp[E_DRAG_Z] * wz * inv_m
+    # Torque h e_z x F of the drag on the air-relative velocity; body x and y point along
+    # -x and -y of the paper's axes, hence the signs.
+    dist[0] += h * pp[E_DRAG_Y] * (wy - v[11]) * pp[P_INV_IX]
+    dist[1] += -h * pp[E_DRAG_X] * (wx - v[10]) * pp[P_INV_IY]
+
+
+@jit
+def view(y, pp, cv, trig):
+    """The 12-entry view of the plant state into ``cv[0:12]`` and its attitude trig."""
+    if pp[E_KIND] == 0.0:
+        for j in range(12):
+            cv[j] = y[j]
+        attitude_trig(y, trig)
+        return
+    sphi, cphi, stheta, ctheta = euler_view(y, 0, cv)
+    trig[0] = sphi
+    trig[1] = cphi
+    trig[2] = stheta
+    trig[3] = ctheta
+
+
+__all__ = ["Dynamics", "MODELS", "N_VEHICLE_PARAM", "initial_plant_state", "pack_vehicle",
+           "plant_labels", "vehicle_rhs", "view"]
