@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: paper test bench bench-rotorpy install clean gains compare docs examples mutants golden
+.PHONY: lint paper test bench bench-rotorpy install clean gains compare docs examples mutants golden
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,19 @@ paper: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# Lint, format, types and the layers (docs/architecture.md): ruff, mypy, import-linter.
+LINT_STAMP := $(VENV)/.installed-lint
+$(LINT_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,lint]"
+	touch $(LINT_STAMP)
+
+LINTED := src tests tools benchmarks examples
+lint: $(LINT_STAMP)
+	$(BIN)/ruff check $(LINTED)
+	$(BIN)/ruff format --check $(LINTED)
+	$(BIN)/mypy
+	$(BIN)/lint-imports
 
 # Tuned gains shipped with the package: every baseline gets the same budget and cost on the
 # tuning scenario (which differs from the evaluation scenarios); studies resume from out/gains.

@@ -49,12 +49,14 @@ TARGET_BATCH_STEPS = 5e6
 #: The step every benchmark pins (the targets' 40,000-step paper run).
 BENCH_STEP = ["solver.dt=1e-3", "solver.save_every=2"]
 
+
 def _compile_probe() -> float:
     import quadsmc
 
     t0 = time.perf_counter()
-    quadsmc.simulate(quadsmc.load_scenario("paper", [*BENCH_STEP, "solver.t_final=0.002",
-                                                     "solver.save_every=1"]))
+    quadsmc.simulate(
+        quadsmc.load_scenario("paper", [*BENCH_STEP, "solver.t_final=0.002", "solver.save_every=1"])
+    )
     return time.perf_counter() - t0
 
 
@@ -64,8 +66,9 @@ def _compile_probe_lanes() -> float:
     import quadsmc
     from quadsmc.sim import engine
 
-    scen = quadsmc.load_scenario("paper", [*BENCH_STEP, "solver.t_final=0.002",
-                                           "solver.kernel=lanes"])
+    scen = quadsmc.load_scenario(
+        "paper", [*BENCH_STEP, "solver.t_final=0.002", "solver.kernel=lanes"]
+    )
     packs = [engine.pack(scen)] * 8
     t0 = time.perf_counter()
     engine.run_kernel(packs, scen.solver)
@@ -74,10 +77,11 @@ def _compile_probe_lanes() -> float:
 
 def _subprocess_compile(cache_dir: str, probe: str = "_compile_probe") -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    code = ("import sys; sys.path.insert(0, %r); import bench_engine as b; print(b.%s())"
-            % (os.path.dirname(__file__), probe))
-    out = subprocess.run([sys.executable, "-c", code], env=env,
-                         capture_output=True, text=True, check=True)
+    here = os.path.dirname(__file__)
+    code = f"import sys; sys.path.insert(0, {here!r}); import bench_engine as b; print(b.{probe}())"
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -86,28 +90,49 @@ def batch_overrides(n, seed=1):
     rng = np.random.default_rng(seed)
     masses = 0.65 * (1.0 + 0.2 * (2.0 * rng.random(n) - 1.0))
     amps = 10.0 + 20.0 * rng.random(n)
-    return [[f"plant.mass={m!r}", f"disturbance.3.amplitude={a!r}"]
-            for m, a in zip(masses.tolist(), amps.tolist())]
+    return [
+        [f"plant.mass={m!r}", f"disturbance.3.amplitude={a!r}"]
+        for m, a in zip(masses.tolist(), amps.tolist())
+    ]
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--batch", type=int, default=1000)
-    ap.add_argument("--repeat", type=int, default=1,
-                    help="time each kernel's batch this many times, keep the best")
+    ap.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="time each kernel's batch this many times, keep the best",
+    )
     ap.add_argument("--scipy-seconds", type=float, default=2.0)
-    ap.add_argument("--skip-compile", action="store_true",
-                    help="do not measure the cold-cache compile time")
+    ap.add_argument(
+        "--skip-compile", action="store_true", help="do not measure the cold-cache compile time"
+    )
     ap.add_argument("--json", help="also write the numbers to this file")
-    ap.add_argument("--montecarlo", type=int, default=10000, metavar="N",
-                    help="runs of the Monte Carlo study timed end to end (0 skips it; the "
-                         "target is for 10,000)")
-    ap.add_argument("--mc-chunk", type=int, default=None, metavar="RUNS",
-                    help="runs per chunk of the Monte Carlo study (default: the study's, "
-                         "128 on the fast path)")
-    ap.add_argument("--mc-repeat", type=int, default=3, metavar="K",
-                    help="time the Monte Carlo study K times, keep the best (default 3: a "
-                         "shared machine's speed moves by 20 %% from minute to minute)")
+    ap.add_argument(
+        "--montecarlo",
+        type=int,
+        default=10000,
+        metavar="N",
+        help="runs of the Monte Carlo study timed end to end (0 skips it; the "
+        "target is for 10,000)",
+    )
+    ap.add_argument(
+        "--mc-chunk",
+        type=int,
+        default=None,
+        metavar="RUNS",
+        help="runs per chunk of the Monte Carlo study (default: the study's, 128 on the fast path)",
+    )
+    ap.add_argument(
+        "--mc-repeat",
+        type=int,
+        default=3,
+        metavar="K",
+        help="time the Monte Carlo study K times, keep the best (default 3: a "
+        "shared machine's speed moves by 20 %% from minute to minute)",
+    )
     args = ap.parse_args(argv)
 
     import quadsmc
@@ -144,8 +169,9 @@ def main(argv=None) -> int:
     res["scipy_rk45_horizon_s"] = args.scipy_seconds
     res["scipy_rk45_nfev"] = ref.provenance.get("nfev")
     res["scipy_rk45_s_per_40s_extrapolated"] = per_second * 40.0
-    res["ratio_scipy_over_rk4"] = per_second * (paper.solver.t_final - paper.solver.t_start) \
-        / single
+    res["ratio_scipy_over_rk4"] = (
+        per_second * (paper.solver.t_final - paper.solver.t_start) / single
+    )
 
     scen = [paper.with_overrides(o) for o in batch_overrides(args.batch)]
     bpacks = [engine.pack(s) for s in scen]
@@ -171,8 +197,9 @@ def main(argv=None) -> int:
     a, b = ends["lanes"][0], ends["scalar"][0]
     big = np.abs(b) > 1e-6
     res["batch_end_state_max_rel_diff"] = float(np.max(np.abs(a - b)[big] / np.abs(b)[big]))
-    res["batch_info_equal"] = bool(np.array_equal(ends["lanes"][1], ends["scalar"][1],
-                                                  equal_nan=True))
+    res["batch_info_equal"] = bool(
+        np.array_equal(ends["lanes"][1], ends["scalar"][1], equal_nan=True)
+    )
 
     if args.montecarlo:
         from quadsmc.studies import mc_fast as mcfast
@@ -180,17 +207,22 @@ def main(argv=None) -> int:
         from quadsmc.studies.montecarlo import Study, parse_vary, run_study
 
         varies = (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30"))
-        study = Study(paper, varies, args.montecarlo, ("asotbsmc",), seed=0,
-                      chunk=args.mc_chunk)
+        study = Study(paper, varies, args.montecarlo, ("asotbsmc",), seed=0, chunk=args.mc_chunk)
         res["montecarlo_fast_path"] = mcfast.plan_for(study, "asotbsmc") is not None
         with tempfile.TemporaryDirectory() as d:
             # compiles (or loads) the record-mode kernel and the metrics once, both the
             # parallel and the serial twins (two chunks per thread: run in threads)
             n_warm = 32 * max(1, montecarlo._chunk_threads(study))
-            run_study(Study(paper, varies, n_warm, ("asotbsmc",), seed=1, chunk=16),
-                      os.path.join(d, "warm-up"), progress=False)
-            run_study(Study(paper, varies, 16, ("asotbsmc",), seed=1, chunk=16),
-                      os.path.join(d, "warm-up-1"), progress=False)
+            run_study(
+                Study(paper, varies, n_warm, ("asotbsmc",), seed=1, chunk=16),
+                os.path.join(d, "warm-up"),
+                progress=False,
+            )
+            run_study(
+                Study(paper, varies, 16, ("asotbsmc",), seed=1, chunk=16),
+                os.path.join(d, "warm-up-1"),
+                progress=False,
+            )
             best = (math.inf, math.inf)
             walls_mc = []
             for k in range(max(1, args.mc_repeat)):
@@ -219,35 +251,55 @@ def main(argv=None) -> int:
     res["verdict"] = verdict
     print(f"quadsmc {quadsmc.__version__} on {os.cpu_count()} cores")
     if "compile_cold_s" in res:
-        print(f"compile (cold cache)            {res['compile_cold_s']:8.2f} s;"
-              f" load (cached) {res['load_cached_s']:.2f} s;"
-              f" lane kernel alone {res['compile_cold_lanes_s']:.2f} s")
-    print(f"paper run, {paper.solver.n_steps} RK4 steps    {single * 1e3:8.1f} ms   "
-          f"(target <= {TARGET_SINGLE_S * 1e3:.0f} ms)")
-    print(f"scipy RK45 over {args.scipy_seconds:g} s             {scipy_wall:8.2f} s   "
-          f"-> {res['scipy_rk45_s_per_40s_extrapolated']:.0f} s per 40 s (extrapolated)")
-    print(f"ratio scipy / RK4                {res['ratio_scipy_over_rk4']:8.0f} x   "
-          f"(target >= {TARGET_SCIPY_RATIO:.0f} x)")
-    print(f"batch {args.batch} runs x 40 s, scalar    {walls['scalar']:8.2f} s   "
-          f"{res['batch_scalar_steps_per_s'] / 1e6:.2f}e6 steps/s")
-    print(f"batch {args.batch} runs x 40 s, lanes     {walls['lanes']:8.2f} s   "
-          f"{res['batch_steps_per_s'] / 1e6:.2f}e6 steps/s (target >= "
-          f"{TARGET_BATCH_STEPS / 1e6:.0f}e6); {res['batch_diverged']} diverged")
-    print(f"ratio lanes / scalar             {res['batch_ratio_lanes_over_scalar']:8.2f} x   "
-          f"end states differ by <= {res['batch_end_state_max_rel_diff']:.1e} (relative); "
-          f"status equal: {res['batch_info_equal']}")
-    print("load average before / after the batches: "
-          + " / ".join(", ".join(f"{v:.2f}" for v in res[k])
-                       for k in ("load_average_before", "load_average_after")))
+        print(
+            f"compile (cold cache)            {res['compile_cold_s']:8.2f} s;"
+            f" load (cached) {res['load_cached_s']:.2f} s;"
+            f" lane kernel alone {res['compile_cold_lanes_s']:.2f} s"
+        )
+    print(
+        f"paper run, {paper.solver.n_steps} RK4 steps    {single * 1e3:8.1f} ms   "
+        f"(target <= {TARGET_SINGLE_S * 1e3:.0f} ms)"
+    )
+    print(
+        f"scipy RK45 over {args.scipy_seconds:g} s             {scipy_wall:8.2f} s   "
+        f"-> {res['scipy_rk45_s_per_40s_extrapolated']:.0f} s per 40 s (extrapolated)"
+    )
+    print(
+        f"ratio scipy / RK4                {res['ratio_scipy_over_rk4']:8.0f} x   "
+        f"(target >= {TARGET_SCIPY_RATIO:.0f} x)"
+    )
+    print(
+        f"batch {args.batch} runs x 40 s, scalar    {walls['scalar']:8.2f} s   "
+        f"{res['batch_scalar_steps_per_s'] / 1e6:.2f}e6 steps/s"
+    )
+    print(
+        f"batch {args.batch} runs x 40 s, lanes     {walls['lanes']:8.2f} s   "
+        f"{res['batch_steps_per_s'] / 1e6:.2f}e6 steps/s (target >= "
+        f"{TARGET_BATCH_STEPS / 1e6:.0f}e6); {res['batch_diverged']} diverged"
+    )
+    print(
+        f"ratio lanes / scalar             {res['batch_ratio_lanes_over_scalar']:8.2f} x   "
+        f"end states differ by <= {res['batch_end_state_max_rel_diff']:.1e} (relative); "
+        f"status equal: {res['batch_info_equal']}"
+    )
+    print(
+        "load average before / after the batches: "
+        + " / ".join(
+            ", ".join(f"{v:.2f}" for v in res[k])
+            for k in ("load_average_before", "load_average_after")
+        )
+    )
     if args.montecarlo:
-        print(f"Monte Carlo study, {args.montecarlo} runs {res['montecarlo_wall_s']:8.2f} s   "
-              f"{res['montecarlo_runs_per_s']:.0f} runs/s, "
-              f"{res['montecarlo_steps_per_s'] / 1e6:.1f}e6 steps/s end to end (sampling, "
-              f"simulation, metrics, Parquet; chunks of {res['montecarlo_chunk']}; CPU "
-              f"{res['montecarlo_cpu_s']:.1f} s; fast path: {res['montecarlo_fast_path']}, "
-              f"{res['montecarlo_chunk_threads']} chunk threads; every repeat: "
-              + ", ".join(f"{w:.1f}" for w in res["montecarlo_repeats_wall_s"])
-              + " s); 10,000 runs in <= 30 s needs 333 runs/s")
+        print(
+            f"Monte Carlo study, {args.montecarlo} runs {res['montecarlo_wall_s']:8.2f} s   "
+            f"{res['montecarlo_runs_per_s']:.0f} runs/s, "
+            f"{res['montecarlo_steps_per_s'] / 1e6:.1f}e6 steps/s end to end (sampling, "
+            f"simulation, metrics, Parquet; chunks of {res['montecarlo_chunk']}; CPU "
+            f"{res['montecarlo_cpu_s']:.1f} s; fast path: {res['montecarlo_fast_path']}, "
+            f"{res['montecarlo_chunk_threads']} chunk threads; every repeat: "
+            + ", ".join(f"{w:.1f}" for w in res["montecarlo_repeats_wall_s"])
+            + " s); 10,000 runs in <= 30 s needs 333 runs/s"
+        )
     for k, ok in verdict.items():
         print(f"  {'PASS' if ok else 'MISS'}  {k}")
     if args.json:

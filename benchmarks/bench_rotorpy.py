@@ -76,8 +76,8 @@ from dataclasses import asdict
 import numpy as np
 
 POSITION_SPREAD = 0.1  # m, per axis
-ANGLE_SPREAD = 0.1     # rad, roll, pitch and yaw
-OUTPUT_RATE = 100.0    # Hz, quadsmc's saved history (RotorPy keeps every 100 Hz step)
+ANGLE_SPREAD = 0.1  # rad, roll, pitch and yaw
+OUTPUT_RATE = 100.0  # Hz, quadsmc's saved history (RotorPy keeps every 100 Hz step)
 
 #: Why quadsmc's rows run in a child process (one per batch size, between RotorPy's rows).
 THREADING_NOTE = (
@@ -88,11 +88,14 @@ THREADING_NOTE = (
     "instead left some batches on one thread. So quadsmc's rows run in a fresh child "
     "interpreter that never imports torch, with numba's default threading layer, as "
     "quadsmc runs anywhere else; RotorPy's run in this process, torch's thread count set "
-    "before each row.")
+    "before each row."
+)
 
-QUADSMC_ROWS = (("quadsmc paper dt=1e-3", "paper", 1e-3),
-                ("quadsmc rigid dt=1e-3", "rigid_body", 1e-3),
-                ("quadsmc rigid dt=1e-2", "rigid_body", 1e-2))
+QUADSMC_ROWS = (
+    ("quadsmc paper dt=1e-3", "paper", 1e-3),
+    ("quadsmc rigid dt=1e-3", "rigid_body", 1e-3),
+    ("quadsmc rigid dt=1e-2", "rigid_body", 1e-2),
+)
 
 
 def require_batched_rotorpy():
@@ -109,7 +112,8 @@ def require_batched_rotorpy():
             f"bench_rotorpy: {', '.join(missing)} not installed. RotorPy's batched simulator "
             "needs PyTorch (the CPU build is enough) and RotorPy's 'batched' extras: "
             "pip install torch==2.13.0 torchdiffeq roma opt-einsum rotorpy "
-            "(or: make bench-rotorpy)")
+            "(or: make bench-rotorpy)"
+        )
     import torch
 
     return torch
@@ -143,6 +147,7 @@ def machine(torch=None):
     except OSError:
         pass
     import numba
+
     import quadsmc
 
     def version(dist):
@@ -152,19 +157,32 @@ def machine(torch=None):
             return None
 
     try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, cwd=os.path.dirname(os.path.abspath(__file__)),
-                                check=True).stdout.strip()
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            cwd=os.path.dirname(os.path.abspath(__file__)),
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = None
     out = {
-        "cpu": cpu, "cpu_vector_flags": flags, "cpus": os.cpu_count(),
+        "cpu": cpu,
+        "cpu_vector_flags": flags,
+        "cpus": os.cpu_count(),
         "cpus_usable": len(os.sched_getaffinity(0)),
-        "platform": platform.platform(), "python": sys.version.split()[0],
-        "numpy": np.__version__, "numba": numba.__version__, "quadsmc": quadsmc.__version__,
-        "quadsmc_commit": commit, "numba_threads": numba.config.NUMBA_NUM_THREADS,
-        "torch": None, "torch_threads": None, "rotorpy": version("rotorpy"),
-        "torchdiffeq": version("torchdiffeq"), "roma": version("roma"),
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "quadsmc": quadsmc.__version__,
+        "quadsmc_commit": commit,
+        "numba_threads": numba.config.NUMBA_NUM_THREADS,
+        "torch": None,
+        "torch_threads": None,
+        "rotorpy": version("rotorpy"),
+        "torchdiffeq": version("torchdiffeq"),
+        "roma": version("roma"),
         "date": time.strftime("%Y-%m-%d %H:%M %Z"),
     }
     if torch is not None:
@@ -195,20 +213,23 @@ def quadsmc_raw(model, dt, seconds, quad_params):
     raw["disturbance"] = []
     n_steps = int(round(seconds / dt))
     every = max(1, int(round(1.0 / (OUTPUT_RATE * dt))))
-    raw["solver"].update(t_final=float(seconds), dt=float(dt),
-                         save_every=every if n_steps % every == 0 else n_steps)
+    raw["solver"].update(
+        t_final=float(seconds), dt=float(dt), save_every=every if n_steps % every == 0 else n_steps
+    )
     if model == "rigid_body":
         qp = quad_params
         raw["plant"] = asdict(plant_params_from_rotorpy(qp))
         raw["dynamics"] = {"model": "rigid_body"}
-        raw["actuators"] = {"max_rotor_speed": float(qp["rotor_speed_max"]),
-                            "min_rotor_speed": float(qp["rotor_speed_min"]),
-                            "motor_time_constant": float(qp["tau_m"])}
+        raw["actuators"] = {
+            "max_rotor_speed": float(qp["rotor_speed_max"]),
+            "min_rotor_speed": float(qp["rotor_speed_min"]),
+            "motor_time_constant": float(qp["tau_m"]),
+        }
         tuning = TUNINGS["rotorpy"]
         raw["position"] = {"enabled": True} | {
-            k: list(v) if isinstance(v, tuple) else v for k, v in tuning["position"].items()}
-        raw["controller"].update({k: list(v) for k, v in
-                                  tuning["controller"]["asotbsmc"].items()})
+            k: list(v) if isinstance(v, tuple) else v for k, v in tuning["position"].items()
+        }
+        raw["controller"].update({k: list(v) for k, v in tuning["controller"]["asotbsmc"].items()})
         # the adapter's anti-windup: the integrated thrust within what the rotors give
         raw["controller"]["thrust_min"] = 4 * qp["k_eta"] * qp["rotor_speed_min"] ** 2
         raw["controller"]["thrust_max"] = 4 * qp["k_eta"] * qp["rotor_speed_max"] ** 2
@@ -218,16 +239,15 @@ def quadsmc_raw(model, dt, seconds, quad_params):
 
 def quadsmc_batch(model, dt, seconds, pos, ang, quad_params):
     """Packed runs of the hover batch (one scenario per vehicle, its initial state)."""
-    from quadsmc.sim import engine
-    from quadsmc.vehicle.paper_model import STATE_NAMES
     from quadsmc.interop.rotorpy_frames import euler_state, hover_state
     from quadsmc.scenario.model import Scenario
+    from quadsmc.sim import engine
+    from quadsmc.vehicle.paper_model import STATE_NAMES
 
     raw = quadsmc_raw(model, dt, seconds, quad_params)
     packs, first = [], None
     for p, a in zip(pos, ang):
-        x12 = euler_state(hover_state(quad_params, position=p, roll=a[0], pitch=a[1],
-                                      yaw=a[2]))
+        x12 = euler_state(hover_state(quad_params, position=p, roll=a[0], pitch=a[1], yaw=a[2]))
         r = dict(raw)
         r["initial"] = dict(zip(STATE_NAMES, x12.tolist()))
         s = Scenario.from_dict(r)
@@ -242,17 +262,19 @@ def quadsmc_hover_check(model, packs, final):
     if model == "rigid_body":
         i = labels.index("world_x")
         q = labels.index("quat_w")
-        err = np.linalg.norm(final[:, i:i + 3], axis=1)
+        err = np.linalg.norm(final[:, i : i + 3], axis=1)
         quat = final[:, [q + 1, q + 2, q + 3, q]]
         return float(err.max()), _euler_max(quat)
     # the paper's model: attitude and altitude are controlled; x and y are not
-    return (float(np.abs(final[:, labels.index("altitude")]).max()),
-            float(np.abs(final[:, 0:3]).max()))
+    return (
+        float(np.abs(final[:, labels.index("altitude")]).max()),
+        float(np.abs(final[:, 0:3]).max()),
+    )
 
 
-def time_quadsmc(label, model, dt, seconds, pos, ang, quad_params, repeat, budget,
-                 threads=None):
+def time_quadsmc(label, model, dt, seconds, pos, ang, quad_params, repeat, budget, threads=None):
     import numba
+
     from quadsmc.sim import engine
 
     t0 = time.perf_counter()
@@ -267,16 +289,33 @@ def time_quadsmc(label, model, dt, seconds, pos, ang, quad_params, repeat, budge
         numba.set_num_threads(threads)
     try:
         walls, cpus, (saved, info, _) = _repeat(
-            lambda: engine.run_kernel(packs, solver, solver.save_every), repeat, budget,
-            wall_of=lambda out: out[2])
+            lambda: engine.run_kernel(packs, solver, solver.save_every),
+            repeat,
+            budget,
+            wall_of=lambda out: out[2],
+        )
     finally:
         numba.set_num_threads(full)
     n = len(packs)
     err, angle = quadsmc_hover_check(model, packs, saved[:, -1, :])
-    return _row("quadsmc", label, n, seconds, dt, solver.n_steps, walls, cpus, setup, warm,
-                err, angle, diverged=int(np.sum(info[:, 0] != 0)),
-                threads=threads or full, integrator="RK4 (classical), compiled",
-                evaluations_per_step=4)
+    return _row(
+        "quadsmc",
+        label,
+        n,
+        seconds,
+        dt,
+        solver.n_steps,
+        walls,
+        cpus,
+        setup,
+        warm,
+        err,
+        angle,
+        diverged=int(np.sum(info[:, 0] != 0)),
+        threads=threads or full,
+        integrator="RK4 (classical), compiled",
+        evaluations_per_step=4,
+    )
 
 
 # ------------------------------------------------------------------ RotorPy
@@ -292,18 +331,26 @@ def rotorpy_objects(n, rate, integrator, pos, ang, quad_params):
     from quadsmc.interop.rotorpy_frames import hover_state
 
     dev = torch.device("cpu")
-    states = [hover_state(quad_params, position=p, roll=a[0], pitch=a[1], yaw=a[2])
-              for p, a in zip(pos, ang)]
-    x0 = {k: torch.from_numpy(np.stack([s[k] for s in states]).astype(np.float64))
-          for k in ("x", "v", "q", "w", "wind", "rotor_speeds")}
+    states = [
+        hover_state(quad_params, position=p, roll=a[0], pitch=a[1], yaw=a[2])
+        for p, a in zip(pos, ang)
+    ]
+    x0 = {
+        k: torch.from_numpy(np.stack([s[k] for s in states]).astype(np.float64))
+        for k in ("x", "v", "q", "w", "wind", "rotor_speeds")
+    }
     params = BatchedMultirotorParams([dict(quad_params) for _ in range(n)], n, dev)
     vehicle = BatchedMultirotor(params, n, x0, dev, integrator=integrator)
     controller = BatchedSE3Control(params, n, dev)
-    return {"x0": x0, "vehicle": vehicle, "controller": controller,
-            "traj": BatchedHoverTraj(n), "wind": BatchedNoWind(n),
-            "imu": BatchedImu(n, sampling_rate=int(rate)),
-            "world": World({"bounds": {"extents": [-10, 10, -10, 10, -10, 10]},
-                            "blocks": []})}
+    return {
+        "x0": x0,
+        "vehicle": vehicle,
+        "controller": controller,
+        "traj": BatchedHoverTraj(n),
+        "wind": BatchedNoWind(n),
+        "imu": BatchedImu(n, sampling_rate=int(rate)),
+        "world": World({"bounds": {"extents": [-10, 10, -10, 10, -10, 10]}, "blocks": []}),
+    }
 
 
 def _count_evaluations(vehicle):
@@ -322,9 +369,19 @@ def _count_evaluations(vehicle):
 def rotorpy_simulate(o, n, seconds, dt):
     from rotorpy.simulate import simulate_batch
 
-    res = simulate_batch(o["world"], o["x0"], o["vehicle"], o["controller"], o["traj"],
-                         o["wind"], o["imu"], np.full(n, float(seconds)), dt, 0.25,
-                         terminate=False)
+    res = simulate_batch(
+        o["world"],
+        o["x0"],
+        o["vehicle"],
+        o["controller"],
+        o["traj"],
+        o["wind"],
+        o["imu"],
+        np.full(n, float(seconds)),
+        dt,
+        0.25,
+        terminate=False,
+    )
     state, exit_steps = res[1], res[7]
     return state["x"][-1], state["q"][-1], int(np.sum(exit_steps - 1)), res[6]
 
@@ -344,8 +401,9 @@ def rotorpy_bare(o, n, seconds, dt):
     return state["x"].numpy(), state["q"].numpy(), steps * n, None
 
 
-def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params, repeat,
-                 budget, threads=1):
+def time_rotorpy(
+    label, how, n, rate, integrator, seconds, pos, ang, quad_params, repeat, budget, threads=1
+):
     import torch
 
     torch.set_num_threads(threads)  # again: see THREADING_NOTE
@@ -365,12 +423,27 @@ def time_rotorpy(label, how, n, rate, integrator, seconds, pos, ang, quad_params
     evals = (counter[0] - before) / len(walls) / (per_run or 1)
     err = float(np.linalg.norm(x, axis=1).max())
     bad = 0 if exits is None else int(sum(e is None or e.name != "TIMEOUT" for e in exits))
-    return _row("rotorpy", label, n, seconds, dt, int(round(per_run)), walls, cpus, setup,
-                warm,
-                err, _euler_max(q), diverged=bad, threads=torch.get_num_threads(),
-                integrator={"rk4": "RK4 (3/8 rule), torchdiffeq",
-                            "dopri5": "dopri5 (adaptive), torchdiffeq"}[integrator],
-                evaluations_per_step=round(evals, 2))
+    return _row(
+        "rotorpy",
+        label,
+        n,
+        seconds,
+        dt,
+        int(round(per_run)),
+        walls,
+        cpus,
+        setup,
+        warm,
+        err,
+        _euler_max(q),
+        diverged=bad,
+        threads=torch.get_num_threads(),
+        integrator={
+            "rk4": "RK4 (3/8 rule), torchdiffeq",
+            "dopri5": "dopri5 (adaptive), torchdiffeq",
+        }[integrator],
+        evaluations_per_step=round(evals, 2),
+    )
 
 
 # ------------------------------------------------------------------ common
@@ -389,19 +462,50 @@ def _repeat(fn, repeat, budget, wall_of=None):
     return walls, cpus, out
 
 
-def _row(side, label, n, seconds, dt, steps_per_run, walls, cpus, setup, warm, err, angle,
-         diverged, threads, integrator, evaluations_per_step):
+def _row(
+    side,
+    label,
+    n,
+    seconds,
+    dt,
+    steps_per_run,
+    walls,
+    cpus,
+    setup,
+    warm,
+    err,
+    angle,
+    diverged,
+    threads,
+    integrator,
+    evaluations_per_step,
+):
     wall, cpu = statistics.median(walls), statistics.median(cpus)
     return {
-        "side": side, "label": label, "n": n, "seconds": seconds, "dt": dt,
-        "integrator": integrator, "steps_per_run": steps_per_run,
-        "evaluations_per_step": evaluations_per_step, "threads": threads,
-        "wall_s": wall, "walls_s": walls, "wall_min_s": min(walls), "runs_per_s": n / wall,
-        "steps_per_s": n * steps_per_run / wall, "sim_s_per_wall_s": n * seconds / wall,
-        "cpu_s": cpu, "cpus_s": cpus, "steps_per_cpu_s": n * steps_per_run / cpu,
+        "side": side,
+        "label": label,
+        "n": n,
+        "seconds": seconds,
+        "dt": dt,
+        "integrator": integrator,
+        "steps_per_run": steps_per_run,
+        "evaluations_per_step": evaluations_per_step,
+        "threads": threads,
+        "wall_s": wall,
+        "walls_s": walls,
+        "wall_min_s": min(walls),
+        "runs_per_s": n / wall,
+        "steps_per_s": n * steps_per_run / wall,
+        "sim_s_per_wall_s": n * seconds / wall,
+        "cpu_s": cpu,
+        "cpus_s": cpus,
+        "steps_per_cpu_s": n * steps_per_run / cpu,
         "cpu_per_wall": cpu / wall,
-        "setup_s": setup, "warmup_s": warm, "hover_position_error_m": err,
-        "hover_max_angle_rad": angle, "not_ok": diverged,
+        "setup_s": setup,
+        "warmup_s": warm,
+        "hover_position_error_m": err,
+        "hover_max_angle_rad": angle,
+        "not_ok": diverged,
         "load_1min": os.getloadavg()[0],
     }
 
@@ -410,17 +514,24 @@ def _compile_probe() -> float:
     import quadsmc
 
     t0 = time.perf_counter()
-    quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.002",
-                                                     "solver.save_every=1"]))
+    quadsmc.simulate(
+        quadsmc.load_scenario("paper", ["solver.t_final=0.002", "solver.save_every=1"])
+    )
     return time.perf_counter() - t0
 
 
 def _subprocess_compile(cache_dir: str) -> float:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    code = ("import sys; sys.path.insert(0, %r); import bench_rotorpy as b; "
-            "print(b._compile_probe())")
-    out = subprocess.run([sys.executable, "-c", code % os.path.dirname(__file__)], env=env,
-                         capture_output=True, text=True, check=True)
+    code = (
+        "import sys; sys.path.insert(0, %r); import bench_rotorpy as b; print(b._compile_probe())"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code % os.path.dirname(__file__)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -434,17 +545,33 @@ def ratios(rows):
             continue
         for r in rows:
             if r["side"] == "rotorpy" and r["n"] == q["n"]:
-                out.append({"n": q["n"], "quadsmc": q["label"], "rotorpy": r["label"],
-                            "runs_per_s": q["runs_per_s"] / r["runs_per_s"],
-                            "steps_per_s": q["steps_per_s"] / r["steps_per_s"],
-                            "steps_per_cpu_s": q["steps_per_cpu_s"] / r["steps_per_cpu_s"]})
+                out.append(
+                    {
+                        "n": q["n"],
+                        "quadsmc": q["label"],
+                        "rotorpy": r["label"],
+                        "runs_per_s": q["runs_per_s"] / r["runs_per_s"],
+                        "steps_per_s": q["steps_per_s"] / r["steps_per_s"],
+                        "steps_per_cpu_s": q["steps_per_cpu_s"] / r["steps_per_cpu_s"],
+                    }
+                )
     return out
 
 
 def quadsmc_child(n, seconds, repeat, budget, one_thread):
     """quadsmc's rows of one batch size, timed in a child interpreter (THREADING_NOTE)."""
-    cmd = [sys.executable, os.path.abspath(__file__), "--quadsmc-child", str(n),
-           "--seconds", repr(seconds), "--repeat", str(repeat), "--row-budget", repr(budget)]
+    cmd = [
+        sys.executable,
+        os.path.abspath(__file__),
+        "--quadsmc-child",
+        str(n),
+        "--seconds",
+        repr(seconds),
+        "--repeat",
+        str(repeat),
+        "--row-budget",
+        repr(budget),
+    ]
     if one_thread:
         cmd.append("--one-thread")
     out = subprocess.run(cmd, capture_output=True, text=True)
@@ -461,12 +588,25 @@ def _quadsmc_child_main(args) -> int:
     pos, ang = initial_conditions(n)
     rows = []
     for label, model, dt in QUADSMC_ROWS:
-        rows.append(time_quadsmc(label, model, dt, args.seconds, pos, ang, qp, args.repeat,
-                                 args.row_budget))
+        rows.append(
+            time_quadsmc(label, model, dt, args.seconds, pos, ang, qp, args.repeat, args.row_budget)
+        )
     if args.one_thread:
         for label, model, dt in QUADSMC_ROWS:
-            rows.append(time_quadsmc(label + " 1 thread", model, dt, args.seconds, pos, ang,
-                                     qp, args.repeat, args.row_budget, threads=1))
+            rows.append(
+                time_quadsmc(
+                    label + " 1 thread",
+                    model,
+                    dt,
+                    args.seconds,
+                    pos,
+                    ang,
+                    qp,
+                    args.repeat,
+                    args.row_budget,
+                    threads=1,
+                )
+            )
     for r in rows:
         r["numba_threading_layer"] = numba.threading_layer()
     print(json.dumps(rows))
@@ -476,31 +616,45 @@ def _quadsmc_child_main(args) -> int:
 def print_ratios(pairs):
     """Per batch size, a table: quadsmc rows down, RotorPy rows across, each cell
     'runs/s ratio (steps/s ratio)'."""
-    print("\nquadsmc / RotorPy: runs/s ratio = simulated s per wall s ratio "
-          "(steps/s ratio; steps per CPU second ratio)")
+    print(
+        "\nquadsmc / RotorPy: runs/s ratio = simulated s per wall s ratio "
+        "(steps/s ratio; steps per CPU second ratio)"
+    )
     for n in sorted({p["n"] for p in pairs}):
         here = [p for p in pairs if p["n"] == n]
         cols = list(dict.fromkeys(p["rotorpy"] for p in here))
         print(f"N = {n}: " + " | ".join(c.replace("rotorpy ", "") for c in cols))
         for q in dict.fromkeys(p["quadsmc"] for p in here):
             cells = {p["rotorpy"]: p for p in here if p["quadsmc"] == q}
-            print(f"  {q:32} " + " | ".join(
-                f"{cells[c]['runs_per_s']:7.0f} ({cells[c]['steps_per_s']:.0f}; "
-                f"{cells[c]['steps_per_cpu_s']:.0f})"
-                for c in cols))
+            print(
+                f"  {q:32} "
+                + " | ".join(
+                    f"{cells[c]['runs_per_s']:7.0f} ({cells[c]['steps_per_s']:.0f}; "
+                    f"{cells[c]['steps_per_cpu_s']:.0f})"
+                    for c in cols
+                )
+            )
 
 
 #: The pairs the docs table shows: (quadsmc row, RotorPy row, what the pair compares).
 PAIRS = (
-    ("quadsmc rigid dt=1e-2", "rotorpy rk4 100 Hz", "like for like: 6-DOF plant, 10 ms RK4 step "
-     "per held 100 Hz command"),
-    ("quadsmc rigid dt=1e-2", "rotorpy bare rk4 100 Hz", "the same, RotorPy without "
-     "simulate_batch's IMU, checks and history"),
+    (
+        "quadsmc rigid dt=1e-2",
+        "rotorpy rk4 100 Hz",
+        "like for like: 6-DOF plant, 10 ms RK4 step per held 100 Hz command",
+    ),
+    (
+        "quadsmc rigid dt=1e-2",
+        "rotorpy bare rk4 100 Hz",
+        "the same, RotorPy without simulate_batch's IMU, checks and history",
+    ),
     ("quadsmc rigid dt=1e-3", "rotorpy rk4 1 kHz", "6-DOF plant, 1 ms steps on both sides"),
-    ("quadsmc paper dt=1e-3", "rotorpy rk4 100 Hz", "quadsmc's ideal path against RotorPy's "
-     "fastest integrator"),
-    ("quadsmc paper dt=1e-3", "rotorpy dopri5 100 Hz", "... against RotorPy's default "
-     "integrator"),
+    (
+        "quadsmc paper dt=1e-3",
+        "rotorpy rk4 100 Hz",
+        "quadsmc's ideal path against RotorPy's fastest integrator",
+    ),
+    ("quadsmc paper dt=1e-3", "rotorpy dopri5 100 Hz", "... against RotorPy's default integrator"),
 )
 
 
@@ -512,59 +666,99 @@ def _fmt(x):
 def markdown(res) -> str:
     """The measured tables of docs/performance.md's "Against RotorPy" section."""
     m = res["machine"]
-    out = [f"{m['cpu']} ({', '.join(m['cpu_vector_flags'])}), {m['cpus']} cores; "
-           f"{m['platform']}; Python {m['python']}, numpy {m['numpy']}, numba {m['numba']} "
-           f"({m['numba_threading_layer']} threading layer), quadsmc {m['quadsmc']} "
-           f"({m['quadsmc_commit']}), torch {m['torch']} ({m['torch_threads']} thread(s)), "
-           f"torchdiffeq {m['torchdiffeq']}, roma {m['roma']}, RotorPy {m['rotorpy']}; "
-           f"{m['date']}. Load average (1, 5, 15 min) "
-           + ", ".join(f"{x:.2f}" for x in res["load_start"]) + " at the start, "
-           + ", ".join(f"{x:.2f}" for x in res["load_end"]) + " at the end.", "",
-           "| N | row | step | wall (s) | runs/s | steps/s | sim. s per wall s | CPU (s) "
-           "| steps per CPU s | hover error at T (m) |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        f"{m['cpu']} ({', '.join(m['cpu_vector_flags'])}), {m['cpus']} cores; "
+        f"{m['platform']}; Python {m['python']}, numpy {m['numpy']}, numba {m['numba']} "
+        f"({m['numba_threading_layer']} threading layer), quadsmc {m['quadsmc']} "
+        f"({m['quadsmc_commit']}), torch {m['torch']} ({m['torch_threads']} thread(s)), "
+        f"torchdiffeq {m['torchdiffeq']}, roma {m['roma']}, RotorPy {m['rotorpy']}; "
+        f"{m['date']}. Load average (1, 5, 15 min) "
+        + ", ".join(f"{x:.2f}" for x in res["load_start"])
+        + " at the start, "
+        + ", ".join(f"{x:.2f}" for x in res["load_end"])
+        + " at the end.",
+        "",
+        "| N | row | step | wall (s) | runs/s | steps/s | sim. s per wall s | CPU (s) "
+        "| steps per CPU s | hover error at T (m) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in res["rows"]:
         step = f"{r['dt'] * 1e3:g} ms"
-        out.append(f"| {r['n']} | `{r['label']}` | {step} | {r['wall_s']:.3g} "
-                   f"| {_fmt(r['runs_per_s'])} | {_fmt(r['steps_per_s'])} "
-                   f"| {_fmt(r['sim_s_per_wall_s'])} | {r['cpu_s']:.3g} "
-                   f"| {_fmt(r['steps_per_cpu_s'])} | {r['hover_position_error_m']:.2g} |")
-    out += ["", "| N | quadsmc row | RotorPy row | runs/s ratio (= sim. s per wall s) "
-            "| steps/s ratio | steps per CPU s ratio |", "|---|---|---|---|---|---|"]
+        out.append(
+            f"| {r['n']} | `{r['label']}` | {step} | {r['wall_s']:.3g} "
+            f"| {_fmt(r['runs_per_s'])} | {_fmt(r['steps_per_s'])} "
+            f"| {_fmt(r['sim_s_per_wall_s'])} | {r['cpu_s']:.3g} "
+            f"| {_fmt(r['steps_per_cpu_s'])} | {r['hover_position_error_m']:.2g} |"
+        )
+    out += [
+        "",
+        "| N | quadsmc row | RotorPy row | runs/s ratio (= sim. s per wall s) "
+        "| steps/s ratio | steps per CPU s ratio |",
+        "|---|---|---|---|---|---|",
+    ]
     by = {(p["n"], p["quadsmc"], p["rotorpy"]): p for p in res["ratios"]}
     for n in sorted({p["n"] for p in res["ratios"]}):
         for q, r, _ in PAIRS:
             for qq in (q, q + " 1 thread"):
                 p = by.get((n, qq, r))
                 if p is not None:
-                    out.append(f"| {n} | `{qq}` | `{r}` | {_fmt(p['runs_per_s'])} "
-                               f"| {_fmt(p['steps_per_s'])} | {_fmt(p['steps_per_cpu_s'])} |")
+                    out.append(
+                        f"| {n} | `{qq}` | `{r}` | {_fmt(p['runs_per_s'])} "
+                        f"| {_fmt(p['steps_per_s'])} | {_fmt(p['steps_per_cpu_s'])} |"
+                    )
     return "\n".join(out) + "\n"
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--batch", type=int, nargs="+", default=[1, 100, 1000],
-                    help="batch sizes N (default 1 100 1000)")
+    ap.add_argument(
+        "--batch",
+        type=int,
+        nargs="+",
+        default=[1, 100, 1000],
+        help="batch sizes N (default 1 100 1000)",
+    )
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated time T, s")
     ap.add_argument("--repeat", type=int, default=5, help="timed runs per row (median)")
-    ap.add_argument("--row-budget", type=float, default=20.0,
-                    help="no further repeat of a row once its runs took this long, s")
-    ap.add_argument("--max-n-1khz", type=int, default=100,
-                    help="largest N of the RotorPy 1 kHz rows")
-    ap.add_argument("--max-n-dopri5", type=int, default=100,
-                    help="largest N of the RotorPy dopri5 rows")
-    ap.add_argument("--torch-threads", type=int, default=1,
-                    help="torch.set_num_threads for RotorPy (RotorPy's examples use 1)")
-    ap.add_argument("--skip-compile", action="store_true",
-                    help="do not measure quadsmc's cold-cache compile in a subprocess")
-    ap.add_argument("--quick", action="store_true",
-                    help="N = 1 and 10, T = 1 s, one repeat, no compile subprocess")
+    ap.add_argument(
+        "--row-budget",
+        type=float,
+        default=20.0,
+        help="no further repeat of a row once its runs took this long, s",
+    )
+    ap.add_argument(
+        "--max-n-1khz", type=int, default=100, help="largest N of the RotorPy 1 kHz rows"
+    )
+    ap.add_argument(
+        "--max-n-dopri5", type=int, default=100, help="largest N of the RotorPy dopri5 rows"
+    )
+    ap.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        help="torch.set_num_threads for RotorPy (RotorPy's examples use 1)",
+    )
+    ap.add_argument(
+        "--skip-compile",
+        action="store_true",
+        help="do not measure quadsmc's cold-cache compile in a subprocess",
+    )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="N = 1 and 10, T = 1 s, one repeat, no compile subprocess",
+    )
     ap.add_argument("--json", help="also write the numbers to this file")
-    ap.add_argument("--markdown", metavar="FILE",
-                    help="also write the tables of docs/performance.md's section to FILE")
-    ap.add_argument("--from-json", metavar="FILE",
-                    help="measure nothing: print the tables of an earlier --json FILE")
+    ap.add_argument(
+        "--markdown",
+        metavar="FILE",
+        help="also write the tables of docs/performance.md's section to FILE",
+    )
+    ap.add_argument(
+        "--from-json",
+        metavar="FILE",
+        help="measure nothing: print the tables of an earlier --json FILE",
+    )
     ap.add_argument("--quadsmc-child", type=int, metavar="N", help=argparse.SUPPRESS)
     ap.add_argument("--one-thread", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -580,16 +774,21 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     torch = require_batched_rotorpy()
     from rotorpy.simulate import simulate_batch  # noqa: F401  (import cost measured here)
+
     import_rotorpy = time.perf_counter() - t0
     torch.set_num_threads(args.torch_threads)
     t0 = time.perf_counter()
     import quadsmc  # noqa: F401
     from quadsmc.sim import engine  # noqa: F401
+
     import_quadsmc = time.perf_counter() - t0
 
-    res = {"machine": machine(torch), "load_start": list(os.getloadavg()),
-           "settings": {k: v for k, v in vars(args).items() if k != "json"},
-           "import_s": {"torch_and_rotorpy": import_rotorpy, "quadsmc": import_quadsmc}}
+    res = {
+        "machine": machine(torch),
+        "load_start": list(os.getloadavg()),
+        "settings": {k: v for k, v in vars(args).items() if k != "json"},
+        "import_s": {"torch_and_rotorpy": import_rotorpy, "quadsmc": import_quadsmc},
+    }
     if not args.skip_compile:
         with tempfile.TemporaryDirectory() as cache:
             res["quadsmc_compile_cold_s"] = _subprocess_compile(cache)
@@ -601,27 +800,75 @@ def main(argv=None) -> int:
 
     def add(row):
         rows.append(row)
-        print(f"{row['label']:34} N={row['n']:<5} {row['wall_s']:9.3f} s "
-              f"{row['runs_per_s']:10.2f} runs/s {row['steps_per_s']:11.4g} steps/s "
-              f"{row['sim_s_per_wall_s']:10.1f} sim-s/s  cpu {row['cpu_s']:8.3f} s "
-              f"({row['threads']} thr)  "
-              f"err {row['hover_position_error_m']:.3g} m  (x{len(row['walls_s'])}, "
-              f"load {row['load_1min']:.2f})", flush=True)
+        print(
+            f"{row['label']:34} N={row['n']:<5} {row['wall_s']:9.3f} s "
+            f"{row['runs_per_s']:10.2f} runs/s {row['steps_per_s']:11.4g} steps/s "
+            f"{row['sim_s_per_wall_s']:10.1f} sim-s/s  cpu {row['cpu_s']:8.3f} s "
+            f"({row['threads']} thr)  "
+            f"err {row['hover_position_error_m']:.3g} m  (x{len(row['walls_s'])}, "
+            f"load {row['load_1min']:.2f})",
+            flush=True,
+        )
 
     for n in sorted(args.batch):
         pos, ang = initial_conditions(n)
         for row in quadsmc_child(n, T, rep, bud, one_thread=True):
             add(row)
-        add(time_rotorpy("rotorpy rk4 100 Hz", "simulate_batch", n, 100.0, "rk4", T, pos,
-                         ang, qp, rep, bud, tt))
-        add(time_rotorpy("rotorpy bare rk4 100 Hz", "bare", n, 100.0, "rk4", T, pos, ang,
-                         qp, rep, bud, tt))
+        add(
+            time_rotorpy(
+                "rotorpy rk4 100 Hz",
+                "simulate_batch",
+                n,
+                100.0,
+                "rk4",
+                T,
+                pos,
+                ang,
+                qp,
+                rep,
+                bud,
+                tt,
+            )
+        )
+        add(
+            time_rotorpy(
+                "rotorpy bare rk4 100 Hz", "bare", n, 100.0, "rk4", T, pos, ang, qp, rep, bud, tt
+            )
+        )
         if n <= args.max_n_1khz:
-            add(time_rotorpy("rotorpy rk4 1 kHz", "simulate_batch", n, 1000.0, "rk4", T,
-                             pos, ang, qp, rep, bud, tt))
+            add(
+                time_rotorpy(
+                    "rotorpy rk4 1 kHz",
+                    "simulate_batch",
+                    n,
+                    1000.0,
+                    "rk4",
+                    T,
+                    pos,
+                    ang,
+                    qp,
+                    rep,
+                    bud,
+                    tt,
+                )
+            )
         if n <= args.max_n_dopri5:
-            add(time_rotorpy("rotorpy dopri5 100 Hz", "simulate_batch", n, 100.0, "dopri5",
-                             T, pos, ang, qp, rep, bud, tt))
+            add(
+                time_rotorpy(
+                    "rotorpy dopri5 100 Hz",
+                    "simulate_batch",
+                    n,
+                    100.0,
+                    "dopri5",
+                    T,
+                    pos,
+                    ang,
+                    qp,
+                    rep,
+                    bud,
+                    tt,
+                )
+            )
 
     res["machine"]["numba_threading_layer"] = rows[0]["numba_threading_layer"]
     res["threading_note"] = THREADING_NOTE
@@ -629,15 +876,21 @@ def main(argv=None) -> int:
     res["ratios"] = ratios(rows)
     res["load_end"] = list(os.getloadavg())
     m = res["machine"]
-    print(f"\n{m['cpu']}, {m['cpus']} cores; Python {m['python']}, numpy {m['numpy']}, "
-          f"numba {m['numba']}, torch {m['torch']} ({m['torch_threads']} threads), "
-          f"rotorpy {m['rotorpy']}; load average {res['load_start'][0]:.2f} at the start, "
-          f"{res['load_end'][0]:.2f} at the end")
-    print(f"imports: torch + rotorpy {import_rotorpy:.2f} s, quadsmc {import_quadsmc:.2f} s; "
-          f"numba threading layer {m['numba_threading_layer']}")
+    print(
+        f"\n{m['cpu']}, {m['cpus']} cores; Python {m['python']}, numpy {m['numpy']}, "
+        f"numba {m['numba']}, torch {m['torch']} ({m['torch_threads']} threads), "
+        f"rotorpy {m['rotorpy']}; load average {res['load_start'][0]:.2f} at the start, "
+        f"{res['load_end'][0]:.2f} at the end"
+    )
+    print(
+        f"imports: torch + rotorpy {import_rotorpy:.2f} s, quadsmc {import_quadsmc:.2f} s; "
+        f"numba threading layer {m['numba_threading_layer']}"
+    )
     if "quadsmc_compile_cold_s" in res:
-        print(f"quadsmc kernel compile (cold cache) {res['quadsmc_compile_cold_s']:.1f} s; "
-              f"load (cached) {res['quadsmc_load_cached_s']:.2f} s")
+        print(
+            f"quadsmc kernel compile (cold cache) {res['quadsmc_compile_cold_s']:.1f} s; "
+            f"load (cached) {res['quadsmc_load_cached_s']:.2f} s"
+        )
     print_ratios(res["ratios"])
     if args.json:
         with open(args.json, "w") as fh:

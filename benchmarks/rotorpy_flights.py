@@ -44,7 +44,7 @@ def circle(quad_params, rate, **options):
     r = fly(ThreeDCircularTraj(), None, 6.0, quad_params, rate, **options)
     late = r["time"] >= 2.0
     err = r["state"]["x"][late] - r["flat"]["x"][late]
-    return r["exit"].name, float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+    return r["exit"].name, float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
 def rows(rate, quick):
@@ -67,8 +67,10 @@ def main(argv=None):
     ap.add_argument("--rate", type=float, default=100.0, help="RotorPy sim_rate, Hz")
     ap.add_argument("--quick", action="store_true", help="the default row only")
     args = ap.parse_args(argv)
-    print(f"{'vehicle':12} {'Hz':>4} {'options':45} {'hover err':>9} {'angle':>7} "
-          f"{'circle rmse':>11} {'exits':16} {'wall s':>6}")
+    print(
+        f"{'vehicle':12} {'Hz':>4} {'options':45} {'hover err':>9} {'angle':>7} "
+        f"{'circle rmse':>11} {'exits':16} {'wall s':>6}"
+    )
     for vehicle, rate, options in rows(args.rate, args.quick):
         qp = rotorpy_quad_params(vehicle)
         t0 = time.perf_counter()
@@ -76,8 +78,10 @@ def main(argv=None):
         c_exit, c_rmse = circle(qp, rate, **options)
         wall = time.perf_counter() - t0
         label = ", ".join(f"{k}={v}" for k, v in options.items()) or "defaults"
-        print(f"{vehicle:12} {rate:4.0f} {label:45} {h_err:9.4f} {h_ang:7.4f} {c_rmse:11.4f} "
-              f"{h_exit[:7] + '/' + c_exit[:7]:16} {wall:6.1f}")
+        print(
+            f"{vehicle:12} {rate:4.0f} {label:45} {h_err:9.4f} {h_ang:7.4f} {c_rmse:11.4f} "
+            f"{h_exit[:7] + '/' + c_exit[:7]:16} {wall:6.1f}"
+        )
 
 
 if __name__ == "__main__":

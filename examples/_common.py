@@ -14,8 +14,12 @@ WORK = Path(__file__).resolve().parent.parent / "out" / "examples"
 def out_dir(description: str) -> Path:
     """Parse ``--out DIR`` (default ``docs/generated``) and create the folder."""
     parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
-                        help="folder for the figure (default: docs/generated)")
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=DEFAULT_OUT,
+        help="folder for the figure (default: docs/generated)",
+    )
     out = parser.parse_args().out
     out.mkdir(parents=True, exist_ok=True)
     return out

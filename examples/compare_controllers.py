@@ -8,12 +8,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from _common import out_dir  # noqa: E402
 
 import quadsmc  # noqa: E402
-from quadsmc.studies.comparison import compare  # noqa: E402
-from quadsmc.reports.figures import save_figure  # noqa: E402
 from quadsmc.core.provenance import provenance  # noqa: E402
-from _common import out_dir  # noqa: E402
+from quadsmc.reports.figures import save_figure  # noqa: E402
+from quadsmc.studies.comparison import compare  # noqa: E402
 
 out = out_dir(__doc__)
 scenario = quadsmc.load_scenario("paper")
@@ -23,8 +23,9 @@ comp = compare(scenario, names, window=(20.0, 30.0))
 columns = ["altitude.rmse", "altitude.control_tv", "roll.rmse"]
 lines = ["| controller | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
 for row in comp.rows:
-    lines.append(f"| {row['controller']} | "
-                 + " | ".join(f"{float(row[c]):.3g}" for c in columns) + " |")
+    lines.append(
+        f"| {row['controller']} | " + " | ".join(f"{float(row[c]):.3g}" for c in columns) + " |"
+    )
 table = "\n".join(lines) + "\n"
 (out / "compare_table.md").write_text(table)
 print(table)
@@ -40,5 +41,11 @@ ax.set_ylabel("altitude error (m)")
 ax.set_title("Altitude error under d_z (eq. 63), window 20-30 s")
 ax.legend(ncol=2, fontsize=8)
 ax.grid(alpha=0.3)
-print("wrote", save_figure(fig, out / "compare_controllers.png",
-                           provenance=provenance(scenario) | {"controllers": names}))
+print(
+    "wrote",
+    save_figure(
+        fig,
+        out / "compare_controllers.png",
+        provenance=provenance(scenario) | {"controllers": names},
+    ),
+)

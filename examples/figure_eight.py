@@ -9,20 +9,20 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from _common import out_dir  # noqa: E402
 
 import quadsmc  # noqa: E402
 from quadsmc.reports.figures import save_figure  # noqa: E402
-from _common import out_dir  # noqa: E402
 
 out = out_dir(__doc__)
 r = quadsmc.simulate(quadsmc.load_scenario("figure-eight"))
 assert r.ok, r.message
 err = np.hypot(r["x"] - r["ref_x"], r["y"] - r["ref_y"])
-print(f"horizontal position error: RMSE {np.sqrt(np.mean(err ** 2)):.3f} m, "
-      f"max {err.max():.3f} m")
+print(f"horizontal position error: RMSE {np.sqrt(np.mean(err**2)):.3f} m, max {err.max():.3f} m")
 
-fig, (ax_xy, ax_e) = plt.subplots(1, 2, figsize=(9, 3.8), layout="constrained",
-                                  width_ratios=(1.4, 1))
+fig, (ax_xy, ax_e) = plt.subplots(
+    1, 2, figsize=(9, 3.8), layout="constrained", width_ratios=(1.4, 1)
+)
 ax_xy.plot(r["ref_x"], r["ref_y"], "k--", lw=1, label="reference")
 ax_xy.plot(r["x"], r["y"], lw=1.2, label="flown")
 ax_xy.set_aspect("equal")

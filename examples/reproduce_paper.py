@@ -7,17 +7,19 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from _common import out_dir  # noqa: E402
 
 import quadsmc  # noqa: E402
 from quadsmc.reports.figures import save_figure  # noqa: E402
-from _common import out_dir  # noqa: E402
 
 out = out_dir(__doc__)
 result = quadsmc.simulate(quadsmc.load_scenario("paper"))
 assert result.ok, result.message
 metrics = quadsmc.channel_metrics(result, (20.0, 30.0))
-print(f"altitude RMSE 20-30 s: {metrics['altitude']['rmse']:.4f} m; "
-      f"roll RMSE: {metrics['roll']['rmse']:.2e} rad")
+print(
+    f"altitude RMSE 20-30 s: {metrics['altitude']['rmse']:.4f} m; "
+    f"roll RMSE: {metrics['roll']['rmse']:.2e} rad"
+)
 
 fig, (ax_z, ax_phi) = plt.subplots(2, 1, figsize=(7, 5), sharex=True, layout="constrained")
 ax_z.plot(result.t, result["altitude"], label="altitude z")

@@ -8,18 +8,20 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from _common import out_dir  # noqa: E402
 
-from quadsmc.reports.figures import save_figure  # noqa: E402
 from quadsmc.core.provenance import provenance  # noqa: E402
+from quadsmc.reports.figures import save_figure  # noqa: E402
 from quadsmc.scenario.model import load_scenario  # noqa: E402
 from quadsmc.studies.tuning import tune  # noqa: E402
-from _common import out_dir  # noqa: E402
 
 out = out_dir(__doc__)
 scenario = load_scenario("tuning", ["solver.t_final=10"])
 result = tune("pid", scenario, budget=24, seed=0, progress=False)
-print(f"baseline cost {result.baseline_cost:.3f} -> best {result.best_cost:.3f} "
-      f"(trial {result.best_trial})")
+print(
+    f"baseline cost {result.baseline_cost:.3f} -> best {result.best_cost:.3f} "
+    f"(trial {result.best_trial})"
+)
 
 costs = np.array([t.value for t in result.study.trials if t.value is not None])
 fig, ax = plt.subplots(figsize=(7, 3.4), layout="constrained")
@@ -32,5 +34,9 @@ ax.set_ylabel("cost (normalised ITAE + energy + TV)")
 ax.set_title("Tuning the PID baseline (Optuna TPE, 24 trials)")
 ax.legend()
 ax.grid(alpha=0.3)
-print("wrote", save_figure(fig, out / "tune_pid.png",
-                           provenance=provenance(scenario) | {"budget": 24, "tuned": "pid"}))
+print(
+    "wrote",
+    save_figure(
+        fig, out / "tune_pid.png", provenance=provenance(scenario) | {"budget": 24, "tuned": "pid"}
+    ),
+)

@@ -8,15 +8,16 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from _common import out_dir  # noqa: E402
 
 import quadsmc  # noqa: E402
 from quadsmc.reports.figures import save_figure  # noqa: E402
-from _common import out_dir  # noqa: E402
 
 out = out_dir(__doc__)
 # Without disturbances every transient is a reaching phase the proof describes.
 scenario = quadsmc.load_scenario(
-    "paper", [f"disturbance.{i}.amplitude=0" for i in range(4)] + ["solver.t_final=6"])
+    "paper", [f"disturbance.{i}.amplitude=0" for i in range(4)] + ["solver.t_final=6"]
+)
 r = quadsmc.simulate(scenario)
 assert r.ok, r.message
 
@@ -33,6 +34,8 @@ axes[3].set_xlabel("time (s)")
 axes[0].set_title("Sliding variables, adaptive gain and Lyapunov function (no disturbance)")
 for ax in axes:
     ax.grid(alpha=0.3)
-print(f"|sigma_phi| at the end: {abs(r['sigma_altitude'][-1]):.2e}; "
-      f"V2 from {r['V2'][0]:.3g} to {r['V2'][-1]:.3g}")
+print(
+    f"|sigma_phi| at the end: {abs(r['sigma_altitude'][-1]):.2e}; "
+    f"V2 from {r['V2'][0]:.3g} to {r['V2'][-1]:.3g}"
+)
 print("wrote", save_figure(fig, out / "why_it_works.png", provenance=r.provenance))

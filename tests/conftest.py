@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 
 import numpy as np
 import pytest
@@ -23,6 +24,26 @@ ATTITUDE = ("roll", "pitch", "yaw")
 NO_DISTURBANCE = tuple(f"disturbance.{i}.amplitude=0" for i in range(4))
 #: Overrides that hold every reference of the paper scenario at zero.
 NO_REFERENCE = tuple(f"reference.{i}.amplitude=0" for i in range(3))
+
+
+#: Set to 1 to run the tests marked ``slow`` too (`.ci/run` and the mutation harness do):
+#: each compiles a kernel specialisation no other test needs or runs a whole CLI study.
+SLOW = os.environ.get("QUADSMC_TEST_SLOW") == "1"
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "slow: opt-in (QUADSMC_TEST_SLOW=1): a compile or a whole study of its own"
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    if SLOW:
+        return
+    skip = pytest.mark.skip(reason="slow: QUADSMC_TEST_SLOW=1 runs it (CI does)")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
 
 
 def paper(*overrides):

@@ -54,8 +54,10 @@ def paper_set() -> dict:
     assert res.ok, res.message
     out = {"t": res.t}
     out.update(res.signals)
-    return {k: (np.asarray(v, dtype=float)[::DECIMATE], _digest(np.asarray(v, dtype=float)))
-            for k, v in out.items()}
+    return {
+        k: (np.asarray(v, dtype=float)[::DECIMATE], _digest(np.asarray(v, dtype=float)))
+        for k, v in out.items()
+    }
 
 
 def compare_set() -> dict:
@@ -81,8 +83,7 @@ def montecarlo_set() -> dict:
     s = quadsmc.load_scenario("paper", list(MC_OVERRIDES))
     out = {}
     for controllers, runs in MC_STUDIES:
-        study = Study(s, tuple(parse_vary(v) for v in MC_VARY), runs, controllers,
-                      seed=MC_SEED)
+        study = Study(s, tuple(parse_vary(v) for v in MC_VARY), runs, controllers, seed=MC_SEED)
         with tempfile.TemporaryDirectory() as tmp:
             run_study(study, tmp, progress=False)
             df = load_study(tmp)
@@ -101,7 +102,8 @@ def write(name: str, values: dict) -> None:
     GOLDEN.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(GOLDEN / f"{name}.npz", **{k: v[0] for k, v in values.items()})
     (GOLDEN / f"{name}.json").write_text(
-        json.dumps({k: v[1] for k, v in values.items()}, indent=0, sort_keys=True) + "\n")
+        json.dumps({k: v[1] for k, v in values.items()}, indent=0, sort_keys=True) + "\n"
+    )
 
 
 def load(name: str) -> tuple[dict, dict]:
@@ -124,10 +126,13 @@ def differences(name: str, values: dict, rtol: float = 0.0) -> list[str]:
         if rtol == 0.0:
             if values[k][1] != digests[k]:
                 rel = _max_rel(now, then) if now.shape == then.shape else float("nan")
-                lines.append(f"{name}: {k} differs (largest relative difference of the "
-                             f"recorded samples {rel:.3g})")
-        elif now.shape != then.shape or not np.allclose(now, then, rtol=rtol, atol=0.0,
-                                                        equal_nan=True):
+                lines.append(
+                    f"{name}: {k} differs (largest relative difference of the "
+                    f"recorded samples {rel:.3g})"
+                )
+        elif now.shape != then.shape or not np.allclose(
+            now, then, rtol=rtol, atol=0.0, equal_nan=True
+        ):
             rel = _max_rel(now, then) if now.shape == then.shape else float("nan")
             lines.append(f"{name}: {k} differs by {rel:.3g} relative (allowed {rtol:g})")
     return lines
@@ -158,8 +163,10 @@ def main(argv=None) -> int:
         else:
             lines = differences(name, values)
             bad += lines
-            print(f"{name}: {len(values)} entries, "
-                  f"{'bit-identical' if not lines else f'{len(lines)} differ'}")
+            print(
+                f"{name}: {len(values)} entries, "
+                f"{'bit-identical' if not lines else f'{len(lines)} differ'}"
+            )
     for line in bad:
         print(line)
     return 1 if bad else 0

@@ -63,8 +63,10 @@ def load_mutants(path=LIST) -> list:
         text = (ROOT / m["file"]).read_text()
         n = text.count(m["find"])
         if n != 1:
-            raise SystemExit(f"{path}: mutant {m['id']}: 'find' occurs {n} times in "
-                             f"{m['file']} (it must occur once)")
+            raise SystemExit(
+                f"{path}: mutant {m['id']}: 'find' occurs {n} times in "
+                f"{m['file']} (it must occur once)"
+            )
         out.append(m)
     ids = [m["id"] for m in out]
     if len(set(ids)) != len(ids):
@@ -86,8 +88,11 @@ def _copy(dest: Path) -> None:
     for name in COPIED:
         src = ROOT / name
         if src.is_dir():
-            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns(
-                "__pycache__", "*.nbi", "*.nbc", "*.egg-info"))
+            shutil.copytree(
+                src,
+                dest / name,
+                ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.egg-info"),
+            )
         else:
             shutil.copy2(src, dest / name)
 
@@ -101,21 +106,38 @@ def run_tests(mutant, timeout) -> dict:
         if mutant:
             p = tmp / mutant["file"]
             p.write_text(p.read_text().replace(mutant["find"], mutant["replace"], 1))
-        env = dict(os.environ, PYTHONPATH=str(tmp / "src"), XDG_CACHE_HOME=str(tmp / "cache"),
-                   OPENBLAS_NUM_THREADS="1", MPLBACKEND="Agg", NUMBA_NUM_THREADS="1",
-                   QUADSMC_TEST_SLOW="1")  # the opt-in tests run too: .ci/run runs them
+        env = dict(
+            os.environ,
+            PYTHONPATH=str(tmp / "src"),
+            XDG_CACHE_HOME=str(tmp / "cache"),
+            OPENBLAS_NUM_THREADS="1",
+            MPLBACKEND="Agg",
+            NUMBA_NUM_THREADS="1",
+            QUADSMC_TEST_SLOW="1",
+        )  # the opt-in tests run too: .ci/run runs them
         env.pop("NUMBA_CACHE_DIR", None)
-        cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
-               "--no-header", "-o", "addopts=--doctest-modules", *tests]
+        cmd = [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-x",
+            "-q",
+            "-p",
+            "no:cacheprovider",
+            "--no-header",
+            "-o",
+            "addopts=--doctest-modules",
+            *tests,
+        ]
         t0 = time.perf_counter()
         try:
-            proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True,
-                                  timeout=timeout)
+            proc = subprocess.run(
+                cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout
+            )
             code, tail = proc.returncode, (proc.stdout + proc.stderr).strip().splitlines()[-3:]
         except subprocess.TimeoutExpired:
             code, tail = -1, [f"timed out after {timeout} s"]
-        return {"returncode": code, "seconds": round(time.perf_counter() - t0, 1),
-                "tail": tail}
+        return {"returncode": code, "seconds": round(time.perf_counter() - t0, 1), "tail": tail}
 
 
 def mutant_union() -> list:
@@ -148,22 +170,30 @@ def _good(v) -> bool:
 
 def write_doc(mutants, results, key) -> None:
     caught = sum(1 for m in mutants if _good(results.get(m["id"], {}).get("verdict", "")))
-    lines = ["# The mutation harness", "",
-             "`make mutants` (`tools/mutants.py`) applies each plausible wrong version listed "
-             "in `tools/mutants.toml` to a copy of the source and runs the tests named for it, "
-             "as CI runs them; every mutant must be caught, or be listed as equivalent with the "
-             "reason (and leave those tests green). It is not part of `make test` (each mutant "
-             "recompiles the numba kernels: about an hour for the list on 2 cores).", "",
-             f"Last result: **{caught} of {len(mutants)}** mutants caught or equivalent "
-             f"(source key `{key}`, {time.strftime('%Y-%m-%d', time.gmtime())}).", "",
-             "| id | area | what is wrong | caught by | result | s |", "|---|---|---|---|---|---|"]
+    lines = [
+        "# The mutation harness",
+        "",
+        "`make mutants` (`tools/mutants.py`) applies each plausible wrong version listed "
+        "in `tools/mutants.toml` to a copy of the source and runs the tests named for it, "
+        "as CI runs them; every mutant must be caught, or be listed as equivalent with the "
+        "reason (and leave those tests green). It is not part of `make test` (each mutant "
+        "recompiles the numba kernels: about an hour for the list on 2 cores).",
+        "",
+        f"Last result: **{caught} of {len(mutants)}** mutants caught or equivalent "
+        f"(source key `{key}`, {time.strftime('%Y-%m-%d', time.gmtime())}).",
+        "",
+        "| id | area | what is wrong | caught by | result | s |",
+        "|---|---|---|---|---|---|",
+    ]
     for m in mutants:
         r = results.get(m["id"], {})
         tests = ", ".join(f"`{t.split('::')[-1]}`" for t in m["tests"])
         what = m["what"].replace("|", "\\|")
         eq = f" (equivalent: {m['equivalent']})" if m.get("equivalent") else ""
-        lines.append(f"| {m['id']} | {m.get('area', '')} | {what}{eq} | {tests} | "
-                     f"{r.get('verdict', 'not run')} | {r.get('seconds', '')} |")
+        lines.append(
+            f"| {m['id']} | {m.get('area', '')} | {what}{eq} | {tests} | "
+            f"{r.get('verdict', 'not run')} | {r.get('seconds', '')} |"
+        )
     DOC.write_text("\n".join(lines) + "\n")
 
 
@@ -174,8 +204,11 @@ def main(argv=None) -> int:
     ap.add_argument("--timeout", type=int, default=1800, help="seconds per mutant")
     ap.add_argument("--list", action="store_true", help="print the list and exit")
     ap.add_argument("--fresh", action="store_true", help="ignore earlier results")
-    ap.add_argument("--skip-baseline", action="store_true",
-                    help="do not first run the tests unmutated (for a quick check)")
+    ap.add_argument(
+        "--skip-baseline",
+        action="store_true",
+        help="do not first run the tests unmutated (for a quick check)",
+    )
     args = ap.parse_args(argv)
     mutants = load_mutants()
     if args.list:
@@ -214,12 +247,15 @@ def main(argv=None) -> int:
             outcome["verdict"] = verdict(m, outcome)
             results[m["id"]] = outcome
             save()
-            print(f"{m['id']}: {outcome['verdict']} ({outcome['seconds']} s) {m['what']}",
-                  flush=True)
+            print(
+                f"{m['id']}: {outcome['verdict']} ({outcome['seconds']} s) {m['what']}", flush=True
+            )
     write_doc(mutants, results, key)
     bad = [m["id"] for m in chosen if not _good(results[m["id"]]["verdict"])]
-    print(f"{len(chosen) - len(bad)} of {len(chosen)} caught or equivalent"
-          + (f"; survived: {', '.join(bad)}" if bad else ""))
+    print(
+        f"{len(chosen) - len(bad)} of {len(chosen)} caught or equivalent"
+        + (f"; survived: {', '.join(bad)}" if bad else "")
+    )
     return 1 if bad else 0
 
 

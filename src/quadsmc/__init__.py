@@ -9,20 +9,32 @@ The public API: load a scenario, simulate it, compute metrics.
 """
 
 from quadsmc import _compat
-
-_compat.install()  # the 0.x module names (quadsmc.kernel, quadsmc.engine, ...) keep working
-
-from quadsmc.controllers import (ASOTBSMC, CONTROLLERS, PID, AdaptiveSlidingMode, Backstepping,
-                          BoundaryLayerSlidingMode, IntegralBackstepping, SlidingMode,
-                          SuperTwisting)
-from quadsmc.sim.engine import simulate, simulate_batch
-from quadsmc.metrics.formulas import channel_metrics
-from quadsmc.vehicle.params import PAPER_2015, PlantParams
+from quadsmc.controllers import (
+    ASOTBSMC,
+    CONTROLLERS,
+    PID,
+    AdaptiveSlidingMode,
+    Backstepping,
+    BoundaryLayerSlidingMode,
+    IntegralBackstepping,
+    SlidingMode,
+    SuperTwisting,
+)
 from quadsmc.core.provenance import package_version as _pv
+from quadsmc.metrics.formulas import channel_metrics
+from quadsmc.scenario.model import (
+    ConfigError,
+    Scenario,
+    SolverSettings,
+    builtin_scenarios,
+    load_scenario,
+)
+from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import Result
-from quadsmc.scenario.model import ConfigError, Scenario, SolverSettings, builtin_scenarios, load_scenario
+from quadsmc.vehicle.params import PAPER_2015, PlantParams
 
 __version__ = _pv()
+_compat.install()  # the 0.x module names (quadsmc.kernel, quadsmc.engine, ...) keep working
 
 
 def __getattr__(name: str):

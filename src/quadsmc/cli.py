@@ -19,136 +19,220 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="quadsmc",
         description="Adaptive second-order terminal backstepping sliding-mode control of "
-                    "quadrotors: reproduce the paper, simulate, measure.")
+        "quadrotors: reproduce the paper, simulate, measure.",
+    )
     p.add_argument("--version", action="store_true", help="print the version and exit")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
-    run = sub.add_parser("run", help="simulate a scenario; write result, figures, "
-                                     "metrics.json, report.md and report.html",
-                         description="Simulate SCENARIO (a built-in name or a TOML file) and "
-                                     "write result.{npz,csv,mat}, figures/, metrics.json, "
-                                     "report.md and report.html (the same report, interactive, "
-                                     "self-contained) into DIR. The report also reruns the "
-                                     "scenario under the other acceleration sources "
-                                     "(subfolders), at "
-                                     "several step sizes, and through scipy for a short "
-                                     "horizon.")
-    run.add_argument("scenario", help="built-in scenario name (see 'quadsmc scenarios') or a "
-                                      "path to a TOML file")
+    run = sub.add_parser(
+        "run",
+        help="simulate a scenario; write result, figures, metrics.json, report.md and report.html",
+        description="Simulate SCENARIO (a built-in name or a TOML file) and "
+        "write result.{npz,csv,mat}, figures/, metrics.json, "
+        "report.md and report.html (the same report, interactive, "
+        "self-contained) into DIR. The report also reruns the "
+        "scenario under the other acceleration sources "
+        "(subfolders), at "
+        "several step sizes, and through scipy for a short "
+        "horizon.",
+    )
+    run.add_argument(
+        "scenario", help="built-in scenario name (see 'quadsmc scenarios') or a path to a TOML file"
+    )
     run.add_argument("--out", required=True, metavar="DIR", help="output directory")
     _add_set(run)
-    run.add_argument("--method", choices=("rk4", "RK45", "DOP853", "LSODA"),
-                     help="integrator (default: the scenario's solver.method)")
-    run.add_argument("--quick", action="store_true",
-                     help="only the scenario itself: no other acceleration sources, no "
-                          "step-size study, no scipy cross-check")
-    run.add_argument("--controller", metavar="NAME",
-                     help="run another controller on the scenario: a name from 'quadsmc "
-                          "controllers' (baselines with their shipped tuned gains, ablations "
-                          "with the scenario's gains), replacing the scenario's [controller]")
-    run.add_argument("--gains", metavar="FILE.toml",
-                     help="run with the controller table of a gains file (as written by "
-                          "'quadsmc tune'), replacing the scenario's [controller]")
-    run.add_argument("--scipy-seconds", type=float, default=1.0, metavar="T",
-                     help="horizon of the scipy cross-check in s (0 skips it; default 1)")
+    run.add_argument(
+        "--method",
+        choices=("rk4", "RK45", "DOP853", "LSODA"),
+        help="integrator (default: the scenario's solver.method)",
+    )
+    run.add_argument(
+        "--quick",
+        action="store_true",
+        help="only the scenario itself: no other acceleration sources, no "
+        "step-size study, no scipy cross-check",
+    )
+    run.add_argument(
+        "--controller",
+        metavar="NAME",
+        help="run another controller on the scenario: a name from 'quadsmc "
+        "controllers' (baselines with their shipped tuned gains, ablations "
+        "with the scenario's gains), replacing the scenario's [controller]",
+    )
+    run.add_argument(
+        "--gains",
+        metavar="FILE.toml",
+        help="run with the controller table of a gains file (as written by "
+        "'quadsmc tune'), replacing the scenario's [controller]",
+    )
+    run.add_argument(
+        "--scipy-seconds",
+        type=float,
+        default=1.0,
+        metavar="T",
+        help="horizon of the scipy cross-check in s (0 skips it; default 1)",
+    )
 
-    met = sub.add_parser("metrics", help="print metrics of a saved run as JSON",
-                         description="Print {channel: {metric: value}} for the run saved in "
-                                     "DIR over a time window.")
+    met = sub.add_parser(
+        "metrics",
+        help="print metrics of a saved run as JSON",
+        description="Print {channel: {metric: value}} for the run saved in DIR over a time window.",
+    )
     met.add_argument("dir", help="directory written by 'quadsmc run'")
-    met.add_argument("--window", metavar="T0:T1",
-                     help="time window in s (default: the whole run)")
+    met.add_argument("--window", metavar="T0:T1", help="time window in s (default: the whole run)")
 
     cmp_ = sub.add_parser(
-        "compare", help="run a scenario under several controllers; write a metrics table, "
-                        "overlay plots and a ranking report",
+        "compare",
+        help="run a scenario under several controllers; write a metrics table, "
+        "overlay plots and a ranking report",
         description="Run SCENARIO under each controller (batched on the compiled engine) and "
-                    "write metrics.csv, table.md, metrics.json, figures/, report.md and "
-                    "report.html into DIR. Without --controllers every controller runs: the "
-                    "proposed one with "
-                    "the scenario's gains, its ablations, and every baseline with the tuned "
-                    "gains shipped with quadsmc.")
+        "write metrics.csv, table.md, metrics.json, figures/, report.md and "
+        "report.html into DIR. Without --controllers every controller runs: the "
+        "proposed one with "
+        "the scenario's gains, its ablations, and every baseline with the tuned "
+        "gains shipped with quadsmc.",
+    )
     cmp_.add_argument("scenario", help="built-in scenario name or a TOML file")
     cmp_.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    cmp_.add_argument("--controllers", metavar="A,B,...",
-                      help="comma-separated comparison entries (default: all); see "
-                           "'quadsmc controllers'")
-    cmp_.add_argument("--gains", action="append", default=[], metavar="FILE.toml",
-                      help="gains file (as written by 'quadsmc tune') for its controller, "
-                           "replacing the shipped gains (repeatable)")
-    cmp_.add_argument("--sweep", metavar="FIELD=V1,V2,...",
-                      help="run every controller at each value of a scenario field, e.g. "
-                           "disturbance.3.amplitude=0,10,20,30")
-    cmp_.add_argument("--window", metavar="T0:T1",
-                      help="metrics window in s (default: the scenario's report window)")
+    cmp_.add_argument(
+        "--controllers",
+        metavar="A,B,...",
+        help="comma-separated comparison entries (default: all); see 'quadsmc controllers'",
+    )
+    cmp_.add_argument(
+        "--gains",
+        action="append",
+        default=[],
+        metavar="FILE.toml",
+        help="gains file (as written by 'quadsmc tune') for its controller, "
+        "replacing the shipped gains (repeatable)",
+    )
+    cmp_.add_argument(
+        "--sweep",
+        metavar="FIELD=V1,V2,...",
+        help="run every controller at each value of a scenario field, e.g. "
+        "disturbance.3.amplitude=0,10,20,30",
+    )
+    cmp_.add_argument(
+        "--window",
+        metavar="T0:T1",
+        help="metrics window in s (default: the scenario's report window)",
+    )
     _add_set(cmp_)
 
-    ani = sub.add_parser("animate", help="render a saved run as a 3D animation (MP4 or GIF)",
-                         description="Render the run saved in RESULT (a directory written by "
-                                     "'quadsmc run') as a 3D view of the vehicle (body axes "
-                                     "and rotors) along its path with the reference: MP4 when "
-                                     "ffmpeg is installed, GIF otherwise.")
+    ani = sub.add_parser(
+        "animate",
+        help="render a saved run as a 3D animation (MP4 or GIF)",
+        description="Render the run saved in RESULT (a directory written by "
+        "'quadsmc run') as a 3D view of the vehicle (body axes "
+        "and rotors) along its path with the reference: MP4 when "
+        "ffmpeg is installed, GIF otherwise.",
+    )
     ani.add_argument("result", help="directory written by 'quadsmc run'")
-    ani.add_argument("--out", metavar="FILE",
-                     help="output file, .mp4 or .gif (default: RESULT/animation.mp4, or .gif "
-                          "without ffmpeg)")
+    ani.add_argument(
+        "--out",
+        metavar="FILE",
+        help="output file, .mp4 or .gif (default: RESULT/animation.mp4, or .gif without ffmpeg)",
+    )
     ani.add_argument("--fps", type=int, default=15, help="frames per second (default 15)")
-    ani.add_argument("--speed", type=float, default=2.0,
-                     help="playback speed, times real time (default 2)")
-    ani.add_argument("--max-frames", type=int, default=400,
-                     help="at most this many frames; the speed rises to fit (default 400)")
-    ani.add_argument("--frame", type=float, metavar="T",
-                     help="write only the frame at time T (s) as a PNG instead")
+    ani.add_argument(
+        "--speed", type=float, default=2.0, help="playback speed, times real time (default 2)"
+    )
+    ani.add_argument(
+        "--max-frames",
+        type=int,
+        default=400,
+        help="at most this many frames; the speed rises to fit (default 400)",
+    )
+    ani.add_argument(
+        "--frame",
+        type=float,
+        metavar="T",
+        help="write only the frame at time T (s) as a PNG instead",
+    )
 
-    mc = sub.add_parser("montecarlo", help="Monte Carlo robustness study of a scenario",
-                        description="Run SCENARIO N times per controller with fields sampled "
-                                    "per run (seeded: run i is regenerated from the seed and "
-                                    "i), stream status and metrics to Parquet files in DIR "
-                                    "(a killed study resumes), and write report.md and "
-                                    "report.html.")
+    mc = sub.add_parser(
+        "montecarlo",
+        help="Monte Carlo robustness study of a scenario",
+        description="Run SCENARIO N times per controller with fields sampled "
+        "per run (seeded: run i is regenerated from the seed and "
+        "i), stream status and metrics to Parquet files in DIR "
+        "(a killed study resumes), and write report.md and "
+        "report.html.",
+    )
     mc.add_argument("scenario")
     mc.add_argument("--runs", type=int, required=True, metavar="N")
-    mc.add_argument("--vary", action="append", default=[], metavar="FIELD=SPEC",
-                    help="sampled field: A..B (uniform), ±P%% (within P %% of the scenario's "
-                         "value) or N(MU,SIGMA) (normal); repeatable")
+    mc.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="FIELD=SPEC",
+        help="sampled field: A..B (uniform), ±P%% (within P %% of the scenario's "
+        "value) or N(MU,SIGMA) (normal); repeatable",
+    )
     mc.add_argument("--out", required=True, metavar="DIR")
-    mc.add_argument("--controllers", metavar="A,B,...",
-                    help="comparison entries on identical samples (default: asotbsmc)")
+    mc.add_argument(
+        "--controllers",
+        metavar="A,B,...",
+        help="comparison entries on identical samples (default: asotbsmc)",
+    )
     mc.add_argument("--seed", type=int, default=0, help="study seed (default 0)")
-    mc.add_argument("--chunk", type=int, default=None,
-                    help="runs per compiled batch and per Parquet file (default 128 on the "
-                         "fast path of the proposed controller on the ideal plant, else 32)")
+    mc.add_argument(
+        "--chunk",
+        type=int,
+        default=None,
+        help="runs per compiled batch and per Parquet file (default 128 on the "
+        "fast path of the proposed controller on the ideal plant, else 32)",
+    )
     mc.add_argument("--window", metavar="T0:T1", help="metrics window in s")
-    mc.add_argument("--scheduler", metavar="ADDRESS",
-                    help="run the chunks on an existing Dask cluster (e.g. tcp://host:8786)")
-    mc.add_argument("--local-cluster", type=int, metavar="WORKERS",
-                    help="start an in-process Dask LocalCluster with this many workers")
+    mc.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the chunks on an existing Dask cluster (e.g. tcp://host:8786)",
+    )
+    mc.add_argument(
+        "--local-cluster",
+        type=int,
+        metavar="WORKERS",
+        help="start an in-process Dask LocalCluster with this many workers",
+    )
     _add_set(mc)
 
-    ctl = sub.add_parser("controllers", help="list the controllers and ablations to compare",
-                         description="List every comparison entry and where its gains "
-                                     "come from.")
+    ctl = sub.add_parser(
+        "controllers",
+        help="list the controllers and ablations to compare",
+        description="List every comparison entry and where its gains come from.",
+    )
     ctl.set_defaults()
 
-    sc = sub.add_parser("scenarios", help="list the built-in scenarios",
-                        description="List the scenarios shipped with quadsmc.")
+    sc = sub.add_parser(
+        "scenarios",
+        help="list the built-in scenarios",
+        description="List the scenarios shipped with quadsmc.",
+    )
     sc.set_defaults()
 
-    err = sub.add_parser("errata", help="run a scenario once per printed form of the paper "
-                                        "(docs/errata.md) against the corrected controller",
-                         description="Run SCENARIO with the corrected controller, then once "
-                                     "per equation the paper prints differently "
-                                     "(controller.as_printed, plant/model.as_printed, eq. 61's "
-                                     "remedy) and once with all of them; write errata.md (which "
-                                     "claims each breaks, the headline numbers), errata.json and "
-                                     "figures/errata.png into DIR.")
+    err = sub.add_parser(
+        "errata",
+        help="run a scenario once per printed form of the paper "
+        "(docs/errata.md) against the corrected controller",
+        description="Run SCENARIO with the corrected controller, then once "
+        "per equation the paper prints differently "
+        "(controller.as_printed, plant/model.as_printed, eq. 61's "
+        "remedy) and once with all of them; write errata.md (which "
+        "claims each breaks, the headline numbers), errata.json and "
+        "figures/errata.png into DIR.",
+    )
     err.add_argument("scenario", help="built-in scenario name (e.g. paper) or a TOML file")
     err.add_argument("--out", required=True, metavar="DIR", help="output directory")
     _add_set(err)
 
-    show = sub.add_parser("show", help="print a scenario's full configuration as TOML",
-                          description="Validate SCENARIO (with overrides) and print every "
-                                      "field, defaults included, as TOML.")
+    show = sub.add_parser(
+        "show",
+        help="print a scenario's full configuration as TOML",
+        description="Validate SCENARIO (with overrides) and print every "
+        "field, defaults included, as TOML.",
+    )
     show.add_argument("scenario")
     _add_set(show)
 
@@ -159,10 +243,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _add_set(p):
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a scenario field, e.g. --set controller.acceleration_source="
-                        "nominal, --set solver.dt=5e-4, --set disturbance.3.amplitude=10 "
-                        "(repeatable)")
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field, e.g. --set controller.acceleration_source="
+        "nominal, --set solver.dt=5e-4, --set disturbance.3.amplitude=10 "
+        "(repeatable)",
+    )
 
 
 def _fail(msg: str, code: int = EXIT_BAD_INPUT) -> int:
@@ -232,15 +321,16 @@ def _dispatch(args, argv) -> int:
         print(json.dumps(jsonable(channel_metrics(result, window)), indent=2))
         return 0
     if args.command == "controllers":
-        from quadsmc.studies.comparison import ABLATIONS, controller_names, shipped_gains
         from quadsmc.controllers import CONTROLLERS
+        from quadsmc.studies.comparison import ABLATIONS, controller_names, shipped_gains
 
         for name in controller_names():
             if name in ABLATIONS:
                 what = ABLATIONS[name][1]
             else:
                 what = CONTROLLERS[name].title + (
-                    "  [tuned gains shipped]" if shipped_gains(name) else "")
+                    "  [tuned gains shipped]" if shipped_gains(name) else ""
+                )
             print(f"{name:24s} {what}")
         return 0
     if args.command == "compare":
@@ -248,8 +338,9 @@ def _dispatch(args, argv) -> int:
     if args.command == "animate":
         return _animate(args)
     if args.command == "montecarlo":
+        from quadsmc.reports.montecarlo import report
         from quadsmc.studies.comparison import parse_controllers
-        from quadsmc.studies.montecarlo import Study, parse_vary, report, run_study
+        from quadsmc.studies.montecarlo import Study, parse_vary, run_study
 
         scenario = sc.load_scenario(args.scenario, args.set)
         if args.seed < 0:
@@ -258,9 +349,15 @@ def _dispatch(args, argv) -> int:
         stored = Path(args.out) / "study.json"
         if chunk is None and stored.exists():  # resuming: the chunking the study began with
             chunk = json.loads(stored.read_text()).get("config", {}).get("chunk")
-        study = Study(scenario, tuple(parse_vary(v) for v in args.vary), args.runs,
-                      parse_controllers(args.controllers or "asotbsmc"), args.seed,
-                      chunk, _window(args.window))
+        study = Study(
+            scenario,
+            tuple(parse_vary(v) for v in args.vary),
+            args.runs,
+            parse_controllers(args.controllers or "asotbsmc"),
+            args.seed,
+            chunk,
+            _window(args.window),
+        )
         client = None
         if args.scheduler or args.local_cluster:
             from distributed import Client, LocalCluster
@@ -269,23 +366,29 @@ def _dispatch(args, argv) -> int:
                 try:
                     client = Client(args.scheduler, timeout=10)
                 except (OSError, TimeoutError) as exc:
-                    raise ValueError(f"--scheduler {args.scheduler!r} is unreachable: "
-                                     f"{exc}") from None
+                    raise ValueError(
+                        f"--scheduler {args.scheduler!r} is unreachable: {exc}"
+                    ) from None
             else:
                 if args.local_cluster < 1:
                     raise ValueError(f"--local-cluster = {args.local_cluster} must be >= 1")
-                client = Client(LocalCluster(n_workers=args.local_cluster,
-                                             threads_per_worker=1, processes=True))
+                client = Client(
+                    LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, processes=True)
+                )
         try:
-            done = run_study(study, args.out, log=lambda m: print(m, file=sys.stderr),
-                             client=client)
+            done = run_study(
+                study, args.out, log=lambda m: print(m, file=sys.stderr), client=client
+            )
         finally:
             if client is not None:
                 client.close()
         report(args.out)
-        print(f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of "
-              f"{done['chunks_total']} "
-              "chunks run now, the rest kept)", file=sys.stderr)
+        print(
+            f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of "
+            f"{done['chunks_total']} "
+            "chunks run now, the rest kept)",
+            file=sys.stderr,
+        )
         return 0
     if args.command == "tune":
         from quadsmc.studies.tuning import run_cli
@@ -295,8 +398,9 @@ def _dispatch(args, argv) -> int:
         # Validate everything before any work starts.
         scenario = sc.load_scenario(args.scenario, args.set)
         if args.controller and args.gains:
-            raise ValueError("give either --controller or --gains (a gains file names its "
-                             "controller)")
+            raise ValueError(
+                "give either --controller or --gains (a gains file names its controller)"
+            )
         if args.controller:
             from quadsmc.studies.comparison import controller_table, parse_controllers
 
@@ -323,15 +427,23 @@ def _dispatch(args, argv) -> int:
 
         command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
         quick = args.quick or scenario.solver.method != "rk4"
-        results = run_and_report(scenario, out, scenario_text=text, command=command,
-                                 variants=not quick, steps=not quick,
-                                 scipy_seconds=0 if quick else args.scipy_seconds,
-                                 log=lambda m: print(m, file=sys.stderr))
+        results = run_and_report(
+            scenario,
+            out,
+            scenario_text=text,
+            command=command,
+            variants=not quick,
+            steps=not quick,
+            scipy_seconds=0 if quick else args.scipy_seconds,
+            log=lambda m: print(m, file=sys.stderr),
+        )
         bad = [r for r in results if not r.ok]
         if bad:
             names = "; ".join(
                 f"{r.scenario.name} ({getattr(r.scenario.controller, 'acceleration_source', '')})"
-                f" {r.message}" for r in bad)
+                f" {r.message}"
+                for r in bad
+            )
             return _fail(names, EXIT_DIVERGED)
         return 0
     raise AssertionError(args.command)
@@ -366,8 +478,8 @@ def _animate(args) -> int:
 
 
 def _compare(args, argv) -> int:
-    from quadsmc.scenario import model as sc
     from quadsmc.reports.compare_report import write_comparison
+    from quadsmc.scenario import model as sc
     from quadsmc.studies.comparison import compare, parse_controllers, parse_sweep
 
     scenario = sc.load_scenario(args.scenario, args.set)
@@ -379,12 +491,14 @@ def _compare(args, argv) -> int:
         table = load_gains(path)
         kind = table["kind"]
         if kind in gains:
-            raise ValueError(f"--gains {path!r}: a second gains file for {kind!r}; give one "
-                             "per controller")
-        if not any(n == kind or (kind == "asotbsmc" and n.startswith("asotbsmc"))
-                   for n in names):
-            raise ValueError(f"--gains {path!r} is for {kind!r}, which is not among the "
-                             f"compared controllers ({', '.join(names)})")
+            raise ValueError(
+                f"--gains {path!r}: a second gains file for {kind!r}; give one per controller"
+            )
+        if not any(n == kind or (kind == "asotbsmc" and n.startswith("asotbsmc")) for n in names):
+            raise ValueError(
+                f"--gains {path!r} is for {kind!r}, which is not among the "
+                f"compared controllers ({', '.join(names)})"
+            )
         gains[kind] = table
     sweep = parse_sweep(args.sweep)
     if sweep:
@@ -394,12 +508,13 @@ def _compare(args, argv) -> int:
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {args.out!r} exists and is not a directory")
     log = lambda m: print(m, file=sys.stderr)  # noqa: E731
-    comp = compare(scenario, names, gains=gains, sweep=sweep, window=_window(args.window),
-                   log=log)
+    comp = compare(scenario, names, gains=gains, sweep=sweep, window=_window(args.window), log=log)
     command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
     write_comparison(comp, out, command=command, log=log)
-    print(f"wrote {out}/report.md, report.html, table.md, metrics.csv, metrics.json, figures/",
-          file=sys.stderr)
+    print(
+        f"wrote {out}/report.md, report.html, table.md, metrics.csv, metrics.json, figures/",
+        file=sys.stderr,
+    )
     bad = [r for r in comp.rows if r["status"] != "ok"]
     for r in bad:
         print(f"quadsmc: note: {r['controller']} diverged: {r['message']}", file=sys.stderr)

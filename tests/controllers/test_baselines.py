@@ -44,9 +44,14 @@ def test_pid_altitude_has_the_designed_poles():
     model obeys e''' + kd e'' + kp e' + ki e = 0; from e(0) = 1 m at rest the simulated
     altitude equals the matrix-exponential solution of that linear system to 1e-8 m."""
     pid = quadsmc.PID()
-    s = quadsmc.Scenario.from_dict({"name": "pid-poles", "controller": {"kind": "pid"},
-                                    "initial": {"altitude": 1.0},
-                                    "solver": {"t_final": 6.0, "save_every": 10}})
+    s = quadsmc.Scenario.from_dict(
+        {
+            "name": "pid-poles",
+            "controller": {"kind": "pid"},
+            "initial": {"altitude": 1.0},
+            "solver": {"t_final": 6.0, "save_every": 10},
+        }
+    )
     r = quadsmc.simulate(s)
     kp, ki, kd = pid.proportional[3], pid.integral[3], pid.derivative[3]
     a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -kp, -kd]])  # (zeta, e, e')
@@ -76,9 +81,8 @@ def test_pid_gains_validated_before_any_work():
 
 
 # ----------------------------------------------------------------- every baseline
-from quadsmc.studies.comparison import ABLATIONS, BASELINES, controller_names, controller_table  # noqa: E402
 from quadsmc.metrics.formulas import channel_metrics  # noqa: E402
-
+from quadsmc.studies.comparison import ABLATIONS, BASELINES, controller_names, controller_table  # noqa: E402
 
 #: Gains tables that make the comparison use every baseline's documented defaults instead
 #: of the tuned gains shipped with the package.
@@ -111,10 +115,14 @@ def test_every_controller_stabilises_the_disturbance_free_scenario(calm_runs, na
 
 def _design_model_altitude(kind, **gains):
     """Altitude step of 1 m from rest on the exact design model (no disturbance)."""
-    return quadsmc.Scenario.from_dict({"name": "altitude-step", "controller": {"kind": kind,
-                                                                           **gains},
-                                       "initial": {"altitude": 1.0},
-                                       "solver": {"t_final": 6.0, "save_every": 1}})
+    return quadsmc.Scenario.from_dict(
+        {
+            "name": "altitude-step",
+            "controller": {"kind": kind, **gains},
+            "initial": {"altitude": 1.0},
+            "solver": {"t_final": 6.0, "save_every": 1},
+        }
+    )
 
 
 def test_backstepping_lyapunov_derivative_matches_finite_differences():
@@ -125,12 +133,13 @@ def test_backstepping_lyapunov_derivative_matches_finite_differences():
     r = quadsmc.simulate(_design_model_altitude("integral_backstepping"))
     c1, c2, lam = ctrl.error_gain[3], ctrl.rate_error_gain[3], ctrl.integral_gain[3]
     e, z2, chi = r["e_altitude"], r["rate_error_altitude"], r["chi_altitude"]
-    v = 0.5 * (e ** 2 + lam * chi ** 2 + z2 ** 2)
+    v = 0.5 * (e**2 + lam * chi**2 + z2**2)
     vdot_fd = np.gradient(v, r.t)
-    vdot = -c1 * e ** 2 - c2 * z2 ** 2
+    vdot = -c1 * e**2 - c2 * z2**2
     inner = slice(2, -2)
-    np.testing.assert_allclose(vdot_fd[inner], vdot[inner], rtol=1e-4,
-                               atol=1e-4 * np.max(np.abs(vdot)))
+    np.testing.assert_allclose(
+        vdot_fd[inner], vdot[inner], rtol=1e-4, atol=1e-4 * np.max(np.abs(vdot))
+    )
     assert np.all(np.diff(v) <= 1e-12 * v[0])
     assert v[-1] < 1e-3 * v[0]
 
@@ -145,8 +154,7 @@ def test_integral_backstepping_altitude_has_the_stated_poles():
     r = quadsmc.simulate(_design_model_altitude("integral_backstepping"))
     c1, c2, lam = ctrl.error_gain[3], ctrl.rate_error_gain[3], ctrl.integral_gain[3]
     # state (chi, e, e'): chi' = e, e'' = a = -(c1 + c2) e' - (1 + lam + c1 c2) e - c2 lam chi
-    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
-                  [-c2 * lam, -(1 + lam + c1 * c2), -(c1 + c2)]])
+    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-c2 * lam, -(1 + lam + c1 * c2), -(c1 + c2)]])
     expected = np.array([(expm(a * t) @ [0.0, 1.0, 0.0])[1] for t in r.t])
     np.testing.assert_allclose(r["altitude"], expected, atol=1e-8)
     assert abs(expected[-1]) < 0.05
@@ -187,8 +195,9 @@ def test_the_terminal_exponent_is_what_makes_s_reach_zero_in_finite_time():
     from test_theory import SLIDING_START
 
     term = quadsmc.simulate(quadsmc.load_scenario("paper", list(SLIDING_START)))
-    lin = quadsmc.simulate(quadsmc.load_scenario("paper", list(SLIDING_START)
-                                                 + ["controller.terminal=false"]))
+    lin = quadsmc.simulate(
+        quadsmc.load_scenario("paper", list(SLIDING_START) + ["controller.terminal=false"])
+    )
     ctrl = term.scenario.controller
     beta, gam, eps = ctrl.beta[0], ctrl.gamma[0], ctrl.singularity_epsilon
     s0 = abs(term["s_roll"][0])
@@ -203,14 +212,22 @@ def test_the_terminal_exponent_is_what_makes_s_reach_zero_in_finite_time():
 def disturbed_runs():
     from quadsmc.studies.comparison import compare
 
-    return compare(quadsmc.load_scenario("paper", ["solver.dt=1e-3", "solver.save_every=2"]),
-                   ("asotbsmc", "smc", "smc_boundary_layer", "adaptive_smc",
-                    "asotbsmc_first_order", "asotbsmc_fixed_gain"), gains=DEFAULT_GAINS,
-                   window=(0.0, 40.0))
+    return compare(
+        quadsmc.load_scenario("paper", ["solver.dt=1e-3", "solver.save_every=2"]),
+        (
+            "asotbsmc",
+            "smc",
+            "smc_boundary_layer",
+            "adaptive_smc",
+            "asotbsmc_first_order",
+            "asotbsmc_fixed_gain",
+        ),
+        gains=DEFAULT_GAINS,
+        window=(0.0, 40.0),
+    )
 
 
-def test_sign_smc_has_a_larger_total_variation_of_u_than_the_proposed_controller(
-        disturbed_runs):
+def test_sign_smc_has_a_larger_total_variation_of_u_than_the_proposed_controller(disturbed_runs):
     """The paper's chattering claim, as an assertion: at the same step (1 ms), the control
     of first-order sgn SMC varies at least 10x more than the proposed controller's on roll
     and on altitude, and so does the ablation without the second layer."""
@@ -239,8 +256,7 @@ def test_plestan_gain_grows_under_the_disturbance_and_shrinks_after(disturbed_ru
 
 def test_baseline_gains_validated_with_the_valid_names():
     with pytest.raises(quadsmc.ConfigError, match=r"controller\.switching_gain"):
-        quadsmc.Scenario.from_dict({"controller": {"kind": "smc",
-                                                   "switching_gain": [1, 1, 1, -1]}})
+        quadsmc.Scenario.from_dict({"controller": {"kind": "smc", "switching_gain": [1, 1, 1, -1]}})
     with pytest.raises(quadsmc.ConfigError, match="slope"):
         quadsmc.Scenario.from_dict({"controller": {"kind": "super_twisting", "alpha": [1] * 4}})
     with pytest.raises(quadsmc.ConfigError, match="valid controllers are .*super_twisting"):
@@ -274,9 +290,9 @@ def test_packed_layouts_are_complete_and_disjoint():
         ctrl = cls()
         cp = ctrl.pack(model)
         assert cp.size == mod.N_CPARAM
-        np.testing.assert_array_equal(cp[mod.C_MODEL:], model.pack())
+        np.testing.assert_array_equal(cp[mod.C_MODEL :], model.pack())
         for fname, off in cls.packed_offsets.items():
-            np.testing.assert_array_equal(cp[off:off + 4], getattr(ctrl, fname), err_msg=name)
+            np.testing.assert_array_equal(cp[off : off + 4], getattr(ctrl, fname), err_msg=name)
         assert set(cls.packed_offsets) | {"initial_gain"} >= set(cls.specs), name
 
 
@@ -288,10 +304,8 @@ def test_held_sign_evaluation_matches_per_stage(name):
     (a stage that skips the branch must still leave a held sign)."""
     runs = {}
     for mode in ("per_stage", "held"):
-        s = quadsmc.load_scenario("paper", ["solver.t_final=25",
-                                            f"solver.sign_evaluation={mode}"])
-        table = {"kind": name} if name in BASELINES else {"kind": "asotbsmc",
-                                                          "second_layer": False}
+        s = quadsmc.load_scenario("paper", ["solver.t_final=25", f"solver.sign_evaluation={mode}"])
+        table = {"kind": name} if name in BASELINES else {"kind": "asotbsmc", "second_layer": False}
         if name == "adaptive_smc":
             table["initial_gain"] = [0.0] * 4
         runs[mode] = quadsmc.simulate(s.with_controller(table))

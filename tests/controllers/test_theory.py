@@ -8,22 +8,26 @@ law eq. (42), the sign-evaluation option and the scipy cross-check.
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
 import quadsmc
-from quadsmc.sim import engine
-
 from conftest import ATTITUDE, CHANNELS, NO_DISTURBANCE, NO_REFERENCE, first_time, paper
+from quadsmc.sim import engine
 
 EPS = np.finfo(float).eps
 
 
 # --------------------------------------------------------------------------- 1. FD checks
-SMOOTH = ("controller.rotor_rate_model=exact", "controller.initial_gain=0",
-          "controller.use_adaptation=false", "disturbance.3.amplitude=0", "solver.dt=1e-4",
-          "solver.save_every=1", "solver.t_final=12")
+SMOOTH = (
+    "controller.rotor_rate_model=exact",
+    "controller.initial_gain=0",
+    "controller.use_adaptation=false",
+    "disturbance.3.amplitude=0",
+    "solver.dt=1e-4",
+    "solver.save_every=1",
+    "solver.t_final=12",
+)
 
 
 @pytest.fixture(scope="module")
@@ -43,15 +47,26 @@ def _knots(scenario):
         if term.kind == "smooth_step":
             out += [term.t_start, term.t_start + term.duration]
         elif term.kind == "sinusoid":
-            out += [term.t_start, term.t_start + term.duration, term.t_end - term.duration,
-                    term.t_end]
+            out += [
+                term.t_start,
+                term.t_start + term.duration,
+                term.t_end - term.duration,
+                term.t_end,
+            ]
     return out
 
 
-DERIVATIVE_PAIRS = [("f_{c}", "fdot_{c}"), ("g_{c}", "gdot_{c}"), ("mu_{c}", "mudot_{c}"),
-                    ("mudot_{c}", "muddot_{c}"), ("s_{c}", "sdot_{c}"),
-                    ("ref_{c}", "ref_{c}_d1"), ("ref_{c}_d1", "ref_{c}_d2"),
-                    ("ref_{c}_d2", "ref_{c}_d3"), ("u_{c}", "udot_{c}")]
+DERIVATIVE_PAIRS = [
+    ("f_{c}", "fdot_{c}"),
+    ("g_{c}", "gdot_{c}"),
+    ("mu_{c}", "mudot_{c}"),
+    ("mudot_{c}", "muddot_{c}"),
+    ("s_{c}", "sdot_{c}"),
+    ("ref_{c}", "ref_{c}_d1"),
+    ("ref_{c}_d1", "ref_{c}_d2"),
+    ("ref_{c}_d2", "ref_{c}_d3"),
+    ("u_{c}", "udot_{c}"),
+]
 
 
 @pytest.mark.parametrize("channel", CHANNELS)
@@ -79,9 +94,11 @@ def test_derivatives_match_finite_differences(smooth_run, channel, pair):
     tol = 1e-4 * scale + 1e3 * EPS * max(np.max(np.abs(x)), 10.0) / h
     err = np.abs(fd - d)[keep]
     worst = int(np.argmax(err))
-    assert err[worst] <= tol, (f"{pair[1].format(c=channel)} differs from d/dt "
-                               f"{pair[0].format(c=channel)} by {err[worst]:.3e} "
-                               f"(tolerance {tol:.3e}) at t = {r.t[keep][worst]:.4f} s")
+    assert err[worst] <= tol, (
+        f"{pair[1].format(c=channel)} differs from d/dt "
+        f"{pair[0].format(c=channel)} by {err[worst]:.3e} "
+        f"(tolerance {tol:.3e}) at t = {r.t[keep][worst]:.4f} s"
+    )
 
 
 def test_smooth_run_is_not_trivial(smooth_run):
@@ -105,17 +122,18 @@ def _random_states(scenario, n, seed):
     base = quadsmc.simulate(scenario.with_overrides(["solver.save_every=20"]))
     assert base.ok
     p = engine.pack(scenario)
-    assert p.labels[12:28] == tuple(f"{k}_{c}" for k in ("zeta", "int_z1", "u", "k_hat")
-                                    for c in CHANNELS)
+    assert p.labels[12:28] == tuple(
+        f"{k}_{c}" for k in ("zeta", "int_z1", "u", "k_hat") for c in CHANNELS
+    )
     Y = np.column_stack([base[name] for name in p.labels])
     rng = np.random.default_rng(seed)
     rows = rng.choice(base.t.size, n, replace=False)
     t = base.t[rows]
     y = Y[rows].copy()
-    y[:, 6:10] += rng.normal(0.0, 0.5, (n, 4))       # rates
-    y[:, 12:20] += rng.normal(0.0, 0.05, (n, 8))     # zeta, integral of z1
-    y[:, 20:23] += rng.normal(0.0, 0.01, (n, 3))     # torques (N m)
-    y[:, 24:28] = rng.uniform(0.5, 5.0, (n, 4))      # k_hat
+    y[:, 6:10] += rng.normal(0.0, 0.5, (n, 4))  # rates
+    y[:, 12:20] += rng.normal(0.0, 0.05, (n, 8))  # zeta, integral of z1
+    y[:, 20:23] += rng.normal(0.0, 0.01, (n, 3))  # torques (N m)
+    y[:, 24:28] = rng.uniform(0.5, 5.0, (n, 4))  # k_hat
     return t, y, p
 
 
@@ -169,8 +187,9 @@ def test_sigma_identity_at_random_states():
         pred = dist_rate - khat * np.sign(sig) - mid["b"] * sig / (mid["sigma_norm2"] + eps)
         clear = np.abs(sig) > 1e-3  # sgn(sigma) constant over the difference
         assert clear.sum() >= 20
-        np.testing.assert_allclose(fd[clear], pred[clear], rtol=1e-5, atol=1e-5,
-                                   err_msg=f"sigma identity fails on {c}")
+        np.testing.assert_allclose(
+            fd[clear], pred[clear], rtol=1e-5, atol=1e-5, err_msg=f"sigma identity fails on {c}"
+        )
 
 
 def test_sigma_identity_residual_without_exact_rotor_rate():
@@ -187,26 +206,38 @@ def test_sigma_identity_residual_without_exact_rotor_rate():
     eps = s.controller.norm_epsilon
     pp = s.plant
     omega_dot = (hi["residual_rotor_speed"] - lo["residual_rotor_speed"]) / (2 * h)
-    delta = {"roll": -pp.rotor_inertia * y[:, 7] * omega_dot / pp.inertia_x,
-             "pitch": pp.rotor_inertia * y[:, 6] * omega_dot / pp.inertia_y,
-             "yaw": 0.0, "altitude": 0.0}
+    delta = {
+        "roll": -pp.rotor_inertia * y[:, 7] * omega_dot / pp.inertia_x,
+        "pitch": pp.rotor_inertia * y[:, 6] * omega_dot / pp.inertia_y,
+        "yaw": 0.0,
+        "altitude": 0.0,
+    }
     for i, c in enumerate(CHANNELS):
         fd = (hi[f"sigma_{c}"] - lo[f"sigma_{c}"]) / (2 * h)
         sig = mid[f"sigma_{c}"]
-        dist_rate = np.cos(y[:, 6 + i]) * dy[:, 6 + i] if i < 3 else np.where(
-            (t > 20.0) & (t < 30.0), 20.0 * np.cos(t), 0.0)
-        pred = (dist_rate - y[:, 24 + i] * np.sign(sig)
-                - mid["b"] * sig / (mid["sigma_norm2"] + eps))
+        dist_rate = (
+            np.cos(y[:, 6 + i]) * dy[:, 6 + i]
+            if i < 3
+            else np.where((t > 20.0) & (t < 30.0), 20.0 * np.cos(t), 0.0)
+        )
+        pred = dist_rate - y[:, 24 + i] * np.sign(sig) - mid["b"] * sig / (mid["sigma_norm2"] + eps)
         clear = np.abs(sig) > 1e-3
         expected = np.broadcast_to(delta[c], fd.shape)[clear]
-        np.testing.assert_allclose((fd - pred)[clear], expected, rtol=1e-4, atol=1e-4,
-                                   err_msg=f"residual on {c}")
+        np.testing.assert_allclose(
+            (fd - pred)[clear], expected, rtol=1e-4, atol=1e-4, err_msg=f"residual on {c}"
+        )
     assert np.max(np.abs(delta["roll"])) > 1e-2, "delta_Omega too small to test anything"
 
 
 # --------------------------------------------------------------------------- 2. eq. (36)
-SLIDING_START = ("controller.initial_control=sliding", "controller.rotor_rate_model=exact",
-                 *NO_DISTURBANCE, *NO_REFERENCE, "solver.t_final=2", "solver.save_every=1")
+SLIDING_START = (
+    "controller.initial_control=sliding",
+    "controller.rotor_rate_model=exact",
+    *NO_DISTURBANCE,
+    *NO_REFERENCE,
+    "solver.t_final=2",
+    "solver.save_every=1",
+)
 
 
 def _sliding(remedy):
@@ -311,8 +342,7 @@ def test_sigma_stays_in_its_sliding_band(paper_result, channel):
 
     r = paper_result
     h = r.scenario.solver.dt
-    windows = [(7.0, 20.0), (31.0, 40.0)] + ([(20.5, 30.0)] if channel in ("roll", "yaw")
-                                              else [])
+    windows = [(7.0, 20.0), (31.0, 40.0)] + ([(20.5, 30.0)] if channel in ("roll", "yaw") else [])
     for w in windows:
         m = (r.t >= w[0]) & (r.t < w[1])
         band = h * (r[f"k_hat_{channel}"][m].max() + _disturbance_rate(r, channel, w))
@@ -325,17 +355,22 @@ def test_sigma_leaves_its_band_under_the_printed_eq40():
     roll reference moves."""
     from quadsmc.studies.claims import _disturbance_rate
 
-    r = quadsmc.simulate(paper("controller.as_printed=['eq40_mu_ddot_sign']",
-                               "solver.t_final=20"))
+    r = quadsmc.simulate(paper("controller.as_printed=['eq40_mu_ddot_sign']", "solver.t_final=20"))
     m = (r.t >= 7.0) & (r.t < 20.0)
-    band = r.scenario.solver.dt * (r["k_hat_roll"][m].max()
-                                   + _disturbance_rate(r, "roll", (7.0, 20.0)))
+    band = r.scenario.solver.dt * (
+        r["k_hat_roll"][m].max() + _disturbance_rate(r, "roll", (7.0, 20.0))
+    )
     assert np.max(np.abs(r["sigma_roll"][m])) > 100 * band
 
 
 # --------------------------------------------------------------- 3. eq. (46), 4. eq. (47)
-HOVER = ("controller.rotor_rate_model=exact", *NO_DISTURBANCE,
-         "controller.initial_gain=[5,5,5,5]", "solver.t_final=6", "solver.save_every=1")
+HOVER = (
+    "controller.rotor_rate_model=exact",
+    *NO_DISTURBANCE,
+    "controller.initial_gain=[5,5,5,5]",
+    "solver.t_final=6",
+    "solver.save_every=1",
+)
 
 
 def _hover_run(*extra):
@@ -383,8 +418,13 @@ def test_lyapunov_V3_non_increasing_until_reaching(hover_run, lyap_gamma):
     Gamma_i >= v_i. On every saved step while ||sigma|| is above the chattering threshold
     10 k_hat dt, V3 does not increase (tolerance 1e-9 V3(0)); Gamma = v is the boundary
     case. And V2 = V1 + V3 at the end of the reaching phase is below V2(0)."""
-    r = hover_run if lyap_gamma is None else _hover_run(
-        f"controller.lyapunov_gamma=[{lyap_gamma},{lyap_gamma},{lyap_gamma},{lyap_gamma}]")
+    r = (
+        hover_run
+        if lyap_gamma is None
+        else _hover_run(
+            f"controller.lyapunov_gamma=[{lyap_gamma},{lyap_gamma},{lyap_gamma},{lyap_gamma}]"
+        )
+    )
     ctrl = r.scenario.controller
     assert all(g >= v for g, v in zip(ctrl.lyapunov_gamma, ctrl.adaptation_rate))
     norm = np.linalg.norm(r.channel("sigma"), axis=1)
@@ -412,9 +452,13 @@ def test_lyapunov_V2_non_increasing_where_the_theorem_holds(hover_run):
     alpha = np.array(ctrl.alpha)
     v, G = np.array(ctrl.adaptation_rate), np.array(ctrl.lyapunov_gamma)
     cross = np.sum(E * Z, axis=1)
-    damp = np.sum(alpha * E ** 2, axis=1)
-    pred = (-damp + cross + np.sum(K * np.abs(S) * (v / G - 1), axis=1)
-            - r["b"] * r["sigma_norm2"] / (r["sigma_norm2"] + ctrl.norm_epsilon))
+    damp = np.sum(alpha * E**2, axis=1)
+    pred = (
+        -damp
+        + cross
+        + np.sum(K * np.abs(S) * (v / G - 1), axis=1)
+        - r["b"] * r["sigma_norm2"] / (r["sigma_norm2"] + ctrl.norm_epsilon)
+    )
     fd = np.gradient(r["V2"], r.t)
     far = np.all(np.abs(S[:, :3]) > 0.05, axis=1)
     keep = np.arange(2, int(np.argmin(far)) - 2)
@@ -445,8 +489,9 @@ def test_lyapunov_V3_rate_matches_formula():
     ctrl = r.scenario.controller
     S, K = r.channel("sigma"), r.channel("k_hat")
     v, G = np.array(ctrl.adaptation_rate), np.array(ctrl.lyapunov_gamma)
-    pred = (np.sum(K * np.abs(S) * (v / G - 1), axis=1)
-            - r["b"] * r["sigma_norm2"] / (r["sigma_norm2"] + ctrl.norm_epsilon))
+    pred = np.sum(K * np.abs(S) * (v / G - 1), axis=1) - r["b"] * r["sigma_norm2"] / (
+        r["sigma_norm2"] + ctrl.norm_epsilon
+    )
     fd = np.gradient(r["V3"], r.t)
     active = np.abs(S[0]) > 0.05
     assert active[:3].all()
@@ -570,14 +615,24 @@ def test_rk4_is_fourth_order_on_a_smooth_time_varying_closed_loop():
     (1, 2, 2, 1)/6 and the stage times t, t + dt/2, t + dt are right (a wrong weight or
     stage time leaves order 1 or 2). Errors against dt = 1.25e-4 s; the ratio of the
     errors at 2 ms and 1 ms must exceed 12."""
-    base = paper("controller.rotor_rate_model=exact", "controller.initial_gain=0",
-                 "controller.use_adaptation=false", "controller.singularity_epsilon=1e-12",
-                 "disturbance.3.t_start=-1", "disturbance.3.t_end=100", "solver.t_final=2",
-                 "initial.altitude=-0.3", "initial.roll=0", "initial.pitch=0", "initial.yaw=0")
+    base = paper(
+        "controller.rotor_rate_model=exact",
+        "controller.initial_gain=0",
+        "controller.use_adaptation=false",
+        "controller.singularity_epsilon=1e-12",
+        "disturbance.3.t_start=-1",
+        "disturbance.3.t_end=100",
+        "solver.t_final=2",
+        "initial.altitude=-0.3",
+        "initial.roll=0",
+        "initial.pitch=0",
+        "initial.yaw=0",
+    )
     end = {}
     for dt in (2e-3, 1e-3, 1.25e-4):
-        r = quadsmc.simulate(base.with_overrides([f"solver.dt={dt!r}",
-                                                  f"solver.save_every={int(round(2 / dt))}"]))
+        r = quadsmc.simulate(
+            base.with_overrides([f"solver.dt={dt!r}", f"solver.save_every={int(round(2 / dt))}"])
+        )
         assert r.ok, r.message
         end[dt] = np.array([r[c][-1] for c in ("roll", "altitude", "altitude_rate", "u_altitude")])
     e1 = np.max(np.abs(end[2e-3] - end[1.25e-4]))

@@ -24,7 +24,7 @@ def test_pow_relative_error(g):
     """vpow(x, g) = exp(g log x) over 24 decades: the relative error grows like the
     rounding of g ln x (a few ulp times 1 + |g ln x|), and vpow(0, g) = 0."""
     for x in np.logspace(-12, 12, 2001):
-        ref = x ** g
+        ref = x**g
         assert abs(vpow(float(x), g) - ref) <= 4e-16 * (1 + abs(g * math.log(x))) * ref
     assert vpow(0.0, g) == 0.0
 
@@ -59,10 +59,23 @@ def test_fifth_root_within_one_ulp_and_the_powers_from_it():
     from quadsmc.core.vmath import vrfifth
     from quadsmc.sim.lanes import _fifths
 
-    xs = np.concatenate([10.0 ** RNG.uniform(-307, 308, 1500), 10.0 ** RNG.uniform(-6, 3, 1500),
-                         10.0 ** RNG.uniform(-323, -308, 200),
-                         [1.0, 2.0, 32.0, 2.0 ** -1022, np.nextafter(1.0, 2.0), 5e-324,
-                          np.nextafter(2.0 ** -1022, 0.0), 1.7976931348623157e308]])
+    xs = np.concatenate(
+        [
+            10.0 ** RNG.uniform(-307, 308, 1500),
+            10.0 ** RNG.uniform(-6, 3, 1500),
+            10.0 ** RNG.uniform(-323, -308, 200),
+            [
+                1.0,
+                2.0,
+                32.0,
+                2.0**-1022,
+                np.nextafter(1.0, 2.0),
+                5e-324,
+                np.nextafter(2.0**-1022, 0.0),
+                1.7976931348623157e308,
+            ],
+        ]
+    )
 
     def ulps(v, exact):
         return abs(v - float(exact)) / np.spacing(abs(float(exact)))
@@ -74,7 +87,7 @@ def test_fifth_root_within_one_ulp_and_the_powers_from_it():
             for p in (3, 4):
                 g = mp.mpf(p) / 5
                 pw, pm = _fifths(float(x), p)
-                assert ulps(pw, m ** g) <= 4.0 and ulps(pm, m ** (g - 1)) <= 4.0, (x, p)
+                assert ulps(pw, m**g) <= 4.0 and ulps(pm, m ** (g - 1)) <= 4.0, (x, p)
     assert vrfifth(32.0) == 0.5
     assert vrfifth(0.0) == math.inf and vrfifth(math.inf) == 0.0
     assert _fifths(0.0, 3) == (0.0, math.inf)

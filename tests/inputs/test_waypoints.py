@@ -11,8 +11,14 @@ import numpy.polynomial.polynomial as P
 import pytest
 
 import quadsmc
-from quadsmc.inputs.references import (MAX_WAYPOINTS, REF_CHANNELS, WAYPOINT_ORDER, ReferenceTerm,
-                                evaluate_reference, waypoint_polynomials)
+from quadsmc.inputs.references import (
+    MAX_WAYPOINTS,
+    REF_CHANNELS,
+    WAYPOINT_ORDER,
+    ReferenceTerm,
+    evaluate_reference,
+    waypoint_polynomials,
+)
 
 #: Uneven legs (0.7 s to 4 s) and a reversal, so that nothing is symmetric by accident.
 TIMES = (1.0, 2.5, 3.2, 6.0, 10.0)
@@ -29,8 +35,16 @@ def _flown(kind, times=TIMES, values=VALUES, channel="x"):
 
 def _stopping(kind, times=TIMES, values=VALUES, channel="x"):
     """The same waypoints as a sequence of rest-to-rest segments (plus the start value)."""
-    steps = [ReferenceTerm(channel, REST_TO_REST[kind], values[i + 1] - values[i], times[i],
-                           duration=times[i + 1] - times[i]) for i in range(len(times) - 1)]
+    steps = [
+        ReferenceTerm(
+            channel,
+            REST_TO_REST[kind],
+            values[i + 1] - values[i],
+            times[i],
+            duration=times[i + 1] - times[i],
+        )
+        for i in range(len(times) - 1)
+    ]
     return [ReferenceTerm(channel, "constant", values[0])] + steps
 
 
@@ -71,9 +85,10 @@ def test_continuity_at_the_waypoints(kind):
         for k in range(2 * r):
             left = P.polyval(1.0, P.polyder(coeffs[i], k)) / dur[i] ** k
             right = P.polyval(0.0, P.polyder(coeffs[i + 1], k)) / dur[i + 1] ** k
-            scale = max(np.max(np.abs(P.polyval(np.linspace(0, 1, 11),
-                                                P.polyder(c, k)) / d ** k))
-                        for c, d in zip(coeffs, dur))
+            scale = max(
+                np.max(np.abs(P.polyval(np.linspace(0, 1, 11), P.polyder(c, k)) / d**k))
+                for c, d in zip(coeffs, dur)
+            )
             if k <= 2 * r - 2:
                 assert abs(left - right) <= 1e-9 * scale, (i, k)
             else:
@@ -98,7 +113,7 @@ def test_passes_every_waypoint_and_rests_at_the_ends(kind):
     assert np.all(hold[:, 1:] == 0.0)
     rest = WAYPOINT_ORDER[kind] - 1
     scale = np.max(np.abs(evaluate_reference([term], _grid(1e-2))[:, X, :]), axis=0)
-    assert np.all(np.abs(r[[0, -1], 1:rest + 1]) <= 1e-9 * scale[1:rest + 1])
+    assert np.all(np.abs(r[[0, -1], 1 : rest + 1]) <= 1e-9 * scale[1 : rest + 1])
     if rest < 3:  # minimum jerk: the jerk jumps at the ends (C^2 there, as documented)
         just_after = evaluate_reference([term], [TIMES[0] + 1e-6])[0, X, 3]
         assert abs(just_after) > 1e-3 * scale[3]
@@ -130,7 +145,8 @@ def test_costs_less_than_stopping_at_every_waypoint(kind):
     def cost(terms):
         jerk = evaluate_reference(terms, t)[:, X, 3]
         x = np.gradient(jerk, h) if WAYPOINT_ORDER[kind] == 4 else jerk
-        return np.trapezoid(x * x, t) if hasattr(np, "trapezoid") else np.trapz(x * x, t)
+        integrate = getattr(np, "trapezoid", None) or np.trapz  # noqa: NPY201 (numpy < 2)
+        return integrate(x * x, t)
 
     flown, stopping = cost([_flown(kind)]), cost(_stopping(kind))
     assert flown < 0.8 * stopping
@@ -143,26 +159,45 @@ def _raw_with(term: dict) -> dict:
     return raw
 
 
-GOOD = {"channel": "x", "kind": "min_snap_waypoints", "times": [5.0, 8.0, 11.0],
-        "waypoints": [0.0, 1.0, 0.0]}
+GOOD = {
+    "channel": "x",
+    "kind": "min_snap_waypoints",
+    "times": [5.0, 8.0, 11.0],
+    "waypoints": [0.0, 1.0, 0.0],
+}
 BAD = [
-    ({"times": [5.0, 8.0, 8.0]}, r"reference\.1\.times\[2\] = 8\.0 must exceed "
-                                 r"reference\.1\.times\[1\] = 8\.0"),
+    (
+        {"times": [5.0, 8.0, 8.0]},
+        r"reference\.1\.times\[2\] = 8\.0 must exceed "
+        r"reference\.1\.times\[1\] = 8\.0",
+    ),
     ({"times": [5.0, 8.0]}, r"reference\.1\.times has 2 entries and reference\.1\.waypoints 3"),
-    ({"times": [5.0], "waypoints": [1.0]}, r"reference\.1\.waypoints has 1 entries: .* between "
-                                           r"2 and \d+ waypoints"),
-    ({"times": [float(i) for i in range(MAX_WAYPOINTS + 1)],
-      "waypoints": [0.0] * (MAX_WAYPOINTS + 1)},
-     rf"reference\.1\.waypoints has {MAX_WAYPOINTS + 1} entries: .* between 2 and "
-     rf"{MAX_WAYPOINTS}"),
-    ({"times": [5.0, float("inf"), 11.0]}, r"reference\.1\.times\[1\] = inf is outside the "
-                                           r"allowed range: a finite number"),
+    (
+        {"times": [5.0], "waypoints": [1.0]},
+        r"reference\.1\.waypoints has 1 entries: .* between "
+        r"2 and \d+ waypoints",
+    ),
+    (
+        {
+            "times": [float(i) for i in range(MAX_WAYPOINTS + 1)],
+            "waypoints": [0.0] * (MAX_WAYPOINTS + 1),
+        },
+        rf"reference\.1\.waypoints has {MAX_WAYPOINTS + 1} entries: .* between 2 and "
+        rf"{MAX_WAYPOINTS}",
+    ),
+    (
+        {"times": [5.0, float("inf"), 11.0]},
+        r"reference\.1\.times\[1\] = inf is outside the "
+        r"allowed range: a finite number",
+    ),
     ({"waypoints": [0.0, "a", 0.0]}, r"reference\.1\.waypoints\[1\] = 'a' has the wrong type"),
     ({"waypoints": 1.0}, r"reference\.1\.waypoints = 1\.0 must be a list of numbers"),
     ({"times": None}, r"reference\.1\.times is missing"),
     ({"amplitude": 1.0}, r"reference\.1\.amplitude is not a field of a min_snap_waypoints"),
-    ({"kind": "smooth_step", "amplitude": 1.0, "duration": 2.0},
-     r"reference\.1\.waypoints is only used by the waypoint kinds"),
+    (
+        {"kind": "smooth_step", "amplitude": 1.0, "duration": 2.0},
+        r"reference\.1\.waypoints is only used by the waypoint kinds",
+    ),
 ]
 
 
@@ -189,8 +224,10 @@ LOOP = {"x": [0.0, 1.5, 2.0, 0.5], "y": [0.0, 0.5, 2.0, 2.5], "altitude": [0.0, 
 @pytest.fixture(scope="module")
 def flown_loop():
     raw = dict(quadsmc.load_scenario("figure-eight").source)
-    raw["reference"] = [{"channel": c, "kind": "min_snap_waypoints", "times": LOOP_TIMES,
-                         "waypoints": w} for c, w in LOOP.items()]
+    raw["reference"] = [
+        {"channel": c, "kind": "min_snap_waypoints", "times": LOOP_TIMES, "waypoints": w}
+        for c, w in LOOP.items()
+    ]
     raw["solver"] = dict(raw["solver"], t_final=13.0)
     raw["report"] = dict(raw["report"], metrics_window=[1.0, 13.0])
     r = quadsmc.simulate(quadsmc.Scenario.from_dict(raw))

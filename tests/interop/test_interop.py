@@ -15,10 +15,14 @@ from quadsmc.interop.python_control import closed_loop, controller_system, plant
 def _compare(scenario, rtol_kw, names=("roll", "pitch", "yaw", "altitude")):
     r = quadsmc.simulate(scenario)
     sys, x0 = closed_loop(scenario)
-    resp = control.input_output_response(sys, r.t, 0, x0, solve_ivp_method="RK45",
-                                         solve_ivp_kwargs=rtol_kw)
-    return {n: float(np.max(np.abs(resp.outputs[j] - r[n])))
-            for j, n in enumerate(quadsmc.vehicle.paper_model.STATE_NAMES) if n in names}
+    resp = control.input_output_response(
+        sys, r.t, 0, x0, solve_ivp_method="RK45", solve_ivp_kwargs=rtol_kw
+    )
+    return {
+        n: float(np.max(np.abs(resp.outputs[j] - r[n])))
+        for j, n in enumerate(quadsmc.vehicle.paper_model.STATE_NAMES)
+        if n in names
+    }
 
 
 def test_python_control_reproduces_the_pid_closed_loop():
@@ -43,8 +47,11 @@ def test_linearised_plant_at_hover():
     s = quadsmc.load_scenario("no_disturbance")
     p = s.plant
     lin = control.linearize(plant_system(s), np.zeros(12), [0, 0, 0, p.mass * p.gravity])
-    np.testing.assert_allclose(np.diag(lin.B[6:10]), [1 / p.inertia_x, 1 / p.inertia_y,
-                                                      1 / p.inertia_z, 1 / p.mass], rtol=1e-6)
+    np.testing.assert_allclose(
+        np.diag(lin.B[6:10]),
+        [1 / p.inertia_x, 1 / p.inertia_y, 1 / p.inertia_z, 1 / p.mass],
+        rtol=1e-6,
+    )
     assert lin.A[10, 1] == pytest.approx(-p.gravity, rel=1e-6)
     assert lin.A[11, 0] == pytest.approx(p.gravity, rel=1e-6)
     np.testing.assert_allclose(lin.A[0:6, 6:12], np.eye(6), atol=1e-9)

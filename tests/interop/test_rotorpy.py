@@ -20,10 +20,15 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from quadsmc import ConfigError  # noqa: E402
 from quadsmc.inputs.disturbances import pack_disturbances  # noqa: E402
 from quadsmc.interop.python_control import controller_rates, plant_derivative  # noqa: E402
-from quadsmc.vehicle.paper_model import CHANNELS  # noqa: E402
 from quadsmc.interop.rotorpy_adapter import RotorPyController, fly, require_rotorpy  # noqa: E402
-from quadsmc.interop.rotorpy_frames import (euler_state, hover_state, motor_speeds,  # noqa: E402
-                                    plant_params_from_rotorpy, reference_vector)
+from quadsmc.interop.rotorpy_frames import (
+    euler_state,
+    hover_state,
+    motor_speeds,  # noqa: E402
+    plant_params_from_rotorpy,
+    reference_vector,
+)
+from quadsmc.vehicle.paper_model import CHANNELS  # noqa: E402
 
 SIM_RATE = 100  # RotorPy's default
 
@@ -36,8 +41,12 @@ def test_quaternion_to_euler_angles_and_rates():
     roll, pitch, yaw = 0.4, -0.3, 0.7
     rot = Rotation.from_euler("ZYX", [yaw, pitch, roll])
     w = np.array([0.5, -0.2, 0.3])
-    state = {"x": np.array([1.0, 2.0, 3.0]), "v": np.array([0.1, -0.2, 0.3]),
-             "q": rot.as_quat(), "w": w}
+    state = {
+        "x": np.array([1.0, 2.0, 3.0]),
+        "v": np.array([0.1, -0.2, 0.3]),
+        "q": rot.as_quat(),
+        "w": w,
+    }
     x = euler_state(state)
     np.testing.assert_allclose(x[0:3], [roll, pitch, yaw], atol=1e-12)
     np.testing.assert_allclose(x[3:6], [3.0, -1.0, -2.0])
@@ -69,10 +78,12 @@ def test_design_model_and_reference_from_rotorpy():
     assert p.arm_length == pytest.approx(0.17) and p.rotor_inertia == 0.0
     ref = reference_vector(ThreeDCircularTraj().update(0.3))
     flat = ThreeDCircularTraj().update(0.3)
-    np.testing.assert_allclose(ref[12:16], [flat[k][2] for k in
-                                            ("x", "x_dot", "x_ddot", "x_dddot")])
-    np.testing.assert_allclose(ref[16:20], [-flat[k][0] for k in
-                                            ("x", "x_dot", "x_ddot", "x_dddot")])
+    np.testing.assert_allclose(
+        ref[12:16], [flat[k][2] for k in ("x", "x_dot", "x_ddot", "x_dddot")]
+    )
+    np.testing.assert_allclose(
+        ref[16:20], [-flat[k][0] for k in ("x", "x_dot", "x_ddot", "x_dddot")]
+    )
 
 
 # ---- the discrete rule ------------------------------------------------------------------
@@ -112,11 +123,13 @@ def test_first_step_is_the_compiled_derivative_at_the_first_call():
     ref = reference_vector(flat)  # the command filters start at 0, as ref[0:8]
     u = np.array([ctrl.states[f"u_{c}"] for c in CHANNELS])  # the integrated control
     acc = plant_derivative(0.0, x, u, ctrl.model.pack(), pack_disturbances([]))[6:10]
-    dz = controller_rates(ctrl.controller.kernel_id, 0.0, x, z0, ref,
-                          ctrl.controller.pack(ctrl.model), acc)
+    dz = controller_rates(
+        ctrl.controller.kernel_id, 0.0, x, z0, ref, ctrl.controller.pack(ctrl.model), acc
+    )
     ctrl.update(0.01, state, flat)
-    np.testing.assert_allclose(np.array(list(ctrl.states.values()))[:n], z0 + 0.01 * dz,
-                               rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        np.array(list(ctrl.states.values()))[:n], z0 + 0.01 * dz, rtol=1e-12, atol=1e-15
+    )
 
 
 def test_yaw_error_is_taken_on_the_references_branch():
@@ -145,10 +158,17 @@ def test_bad_input_names_the_field():
     with pytest.raises(ConfigError, match="tuning = 'fast'"):
         RotorPyController(HUMMINGBIRD, tuning="fast")
     with pytest.raises(ValueError, match="flat_output is missing 'x_dddot'"):
-        RotorPyController(HUMMINGBIRD).update(0.0, hover_state(HUMMINGBIRD),
-                                              {"x": np.zeros(3), "x_dot": np.zeros(3),
-                                               "x_ddot": np.zeros(3), "yaw": 0.0,
-                                               "yaw_dot": 0.0})
+        RotorPyController(HUMMINGBIRD).update(
+            0.0,
+            hover_state(HUMMINGBIRD),
+            {
+                "x": np.zeros(3),
+                "x_dot": np.zeros(3),
+                "x_ddot": np.zeros(3),
+                "yaw": 0.0,
+                "yaw_dot": 0.0,
+            },
+        )
 
 
 def test_missing_rotorpy_says_how_to_install(monkeypatch):
@@ -185,7 +205,7 @@ def test_follows_rotorpys_circular_trajectory():
     assert r["exit"].name == "TIMEOUT"
     late = r["time"] >= CIRCLE_SKIP_S
     err = r["state"]["x"][late] - r["flat"]["x"][late]
-    rmse = float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+    rmse = float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
     assert rmse < CIRCLE_RMSE_M, rmse
     # the path is really flown, not approached from the centre
     assert np.ptp(r["state"]["x"][late, 2]) > 1.5

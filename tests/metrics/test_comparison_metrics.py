@@ -12,14 +12,36 @@ import numpy as np
 import pytest
 
 import quadsmc
-from quadsmc.metrics.formulas import (COMPARISON_METRICS, METRICS, TRACKING_METRICS, VEHICLE_METRICS,
-                             channel_metrics, channel_reaching_times, hf_power, jsonable,
-                             min_rotor_thrust, peak_rotor_thrust, reaching_times,
-                             sign_changes_per_s, transient_instants, vehicle_metrics)
+from quadsmc.metrics.formulas import (
+    COMPARISON_METRICS,
+    METRICS,
+    TRACKING_METRICS,
+    VEHICLE_METRICS,
+    channel_metrics,
+    channel_reaching_times,
+    hf_power,
+    jsonable,
+    min_rotor_thrust,
+    peak_rotor_thrust,
+    reaching_times,
+    sign_changes_per_s,
+    transient_instants,
+    vehicle_metrics,
+)
 
 CHANNELS = ("roll", "pitch", "yaw", "altitude")
-OLD_KEYS = ("rmse", "iae", "ise", "itae", "max_abs_error", "settling_time", "overshoot",
-            "control_energy", "control_tv", "control_rate_tv")
+OLD_KEYS = (
+    "rmse",
+    "iae",
+    "ise",
+    "itae",
+    "max_abs_error",
+    "settling_time",
+    "overshoot",
+    "control_energy",
+    "control_tv",
+    "control_rate_tv",
+)
 NEW_KEYS = ("hf_power", "hf_power_fraction", "udot_sign_changes_per_s", "reaching_time")
 
 
@@ -43,8 +65,8 @@ def test_hf_power_of_two_sines_is_the_fast_sines_power():
     a1, a50 = 1.0, 0.2
     t, u = _two_sines(a1, a50)
     p = hf_power(t, u, cutoff_hz=10.0)
-    assert p.power == pytest.approx(a50 ** 2 / 2, rel=0.03)
-    assert p.fraction == pytest.approx(a50 ** 2 / (a1 ** 2 + a50 ** 2), rel=0.03)
+    assert p.power == pytest.approx(a50**2 / 2, rel=0.03)
+    assert p.fraction == pytest.approx(a50**2 / (a1**2 + a50**2), rel=0.03)
     power, fraction = p  # unpacks as a pair
     assert (power, fraction) == (p.power, p.fraction)
 
@@ -99,7 +121,8 @@ def test_reaching_time_of_exponential_decays_is_analytic():
     assert np.all(times >= np.array(expect) - 1e-9)  # never before the analytic entry
     # An absolute band: |s| = 0.1 is reached tau ln(peak / 0.1) after each transient.
     assert reaching_times(t, s, [1.0, 6.0], band=0.1) == pytest.approx(
-        [0.5 * math.log(30.0), 0.3 * math.log(50.0)], abs=dt + 1e-9)
+        [0.5 * math.log(30.0), 0.3 * math.log(50.0)], abs=dt + 1e-9
+    )
 
 
 def test_reaching_time_is_nan_when_never_reached_and_zero_when_never_left():
@@ -150,7 +173,7 @@ def test_paper_run_rotor_thrusts(short_paper, paper_result):
 
 def test_channel_metrics_keys_and_json(short_paper):
     """The JSON contract: every old key kept, the new ones added, all in METRICS."""
-    assert METRICS[:len(OLD_KEYS)] == OLD_KEYS == TRACKING_METRICS
+    assert METRICS[: len(OLD_KEYS)] == OLD_KEYS == TRACKING_METRICS
     assert set(NEW_KEYS) <= set(METRICS) and set(NEW_KEYS) <= set(COMPARISON_METRICS)
     m = channel_metrics(short_paper, (0.0, 10.0))
     assert set(m) == set(CHANNELS)
@@ -176,8 +199,11 @@ def test_fallbacks_without_udot_or_sliding_variable(short_paper):
     """A controller without u-dot or sliding signals (e.g. the PID baseline): u-dot is the
     finite difference of the input (a constant input has no sign changes, even with rounding
     noise) and the reaching time is NaN."""
-    sig = {k: v for k, v in short_paper.signals.items()
-           if not k.startswith(("udot_", "sigma_", "sliding_"))}
+    sig = {
+        k: v
+        for k, v in short_paper.signals.items()
+        if not k.startswith(("udot_", "sigma_", "sliding_"))
+    }
     t = short_paper.t
     sig["yaw_torque"] = np.full_like(t, 0.02) * (1 + 4e-16 * np.sin(1e3 * t))  # rounding
     sig["roll_torque"] = 0.01 * np.sin(2 * np.pi * 5 * t)
@@ -190,8 +216,8 @@ def test_fallbacks_without_udot_or_sliding_variable(short_paper):
     # controller (a u-dot signal of the controller's own is not used)
     assert m["yaw"]["control_rate_tv"] < 1e-9
     assert m["roll"]["control_rate_tv"] == pytest.approx(
-        float(np.sum(np.abs(np.diff(np.diff(sig["roll_torque"][:-1]) / np.diff(t)[0])))),
-        rel=1e-9)
+        float(np.sum(np.abs(np.diff(np.diff(sig["roll_torque"][:-1]) / np.diff(t)[0])))), rel=1e-9
+    )
     # A sliding_* signal is preferred over sigma_*.
     sig2 = dict(short_paper.signals, sliding_pitch=np.zeros_like(t))
     m2 = channel_metrics(dataclasses.replace(short_paper, signals=sig2))
@@ -207,8 +233,7 @@ def test_welch_psd_is_scipys_welch(n, nperseg):
 
     u = np.random.default_rng(n).standard_normal(n) + np.linspace(0.0, 3.0, n)
     f, p = welch_psd(u, 500.0, nperseg)
-    f2, p2 = welch(u, 500.0, window="hann", nperseg=nperseg, detrend="constant",
-                   scaling="density")
+    f2, p2 = welch(u, 500.0, window="hann", nperseg=nperseg, detrend="constant", scaling="density")
     np.testing.assert_array_equal(f, f2)
     np.testing.assert_allclose(p, p2, rtol=1e-10, atol=1e-14 * p2.max())
 

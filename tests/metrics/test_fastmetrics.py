@@ -25,13 +25,12 @@ import numpy as np
 import pytest
 
 import quadsmc
-from quadsmc.sim import engine
+from quadsmc.controllers import asotbsmc as A
 from quadsmc.metrics import compiled as fastmetrics
-from quadsmc.sim import lanes
+from quadsmc.metrics.formulas import flat_metrics
+from quadsmc.sim import engine, lanes
 from quadsmc.studies import mc_fast as mcfast
 from quadsmc.studies import montecarlo
-from quadsmc.controllers import asotbsmc as A
-from quadsmc.metrics.formulas import flat_metrics
 from quadsmc.studies.montecarlo import Study, load_study, parse_vary, run_study
 
 RTOL = 1e-9
@@ -51,8 +50,10 @@ def _overrides(n, seed):
     rng = np.random.default_rng(seed)
     masses = 0.65 * (1.0 + 0.2 * (2.0 * rng.random(n) - 1.0))
     amps = 10.0 + 20.0 * rng.random(n)
-    return [[f"plant.mass={m!r}", f"disturbance.3.amplitude={a!r}"]
-            for m, a in zip(masses.tolist(), amps.tolist())]
+    return [
+        [f"plant.mass={m!r}", f"disturbance.3.amplitude={a!r}"]
+        for m, a in zip(masses.tolist(), amps.tolist())
+    ]
 
 
 def _lane_call(scens, record):
@@ -78,14 +79,30 @@ def _lane_call(scens, record):
         rec = None
     # the time inputs from a table of the whole horizon when recording (as the Monte Carlo
     # fast path passes it), evaluated by the kernel itself otherwise
-    ttab = (lanes.time_table(rtab[0], dtab[0], float(sv.t_start), float(sv.dt), sv.n_steps)
-            if record and dshared else lanes.no_table())
+    ttab = (
+        lanes.time_table(rtab[0], dtab[0], float(sv.t_start), float(sv.dt), sv.n_steps)
+        if record and dshared
+        else lanes.no_table()
+    )
     means = lanes.no_means() if record else np.full((n, n_save, 16), np.nan)
     if not record:
         _lane_call.means = means
-    lanes.kernel_for(key)(W, rtab, dtab, dshared, n, float(sv.t_start), float(sv.dt),
-                          sv.n_steps, sv.save_every, saved, means, info,
-                          lanes.no_record() if rec is None else rec, ttab)
+    lanes.kernel_for(key)(
+        W,
+        rtab,
+        dtab,
+        dshared,
+        n,
+        float(sv.t_start),
+        float(sv.dt),
+        sv.n_steps,
+        sv.save_every,
+        saved,
+        means,
+        info,
+        lanes.no_record() if rec is None else rec,
+        ttab,
+    )
     t = engine.sample_times(sv, sv.save_every, n_save)
     return W, saved, info, rec, t
 
@@ -108,8 +125,10 @@ def record_batch(request):
     `REC_DIVERGED` diverges at about 0.6 s. ``per_run``: each run's d_z also starts at its
     own time in the horizon, so the tables differ in more than amplitudes and every block
     evaluates its own time inputs (``dshared`` False)."""
-    base = quadsmc.load_scenario("paper", ["solver.dt=1e-3", "solver.t_final=3",
-                                           "solver.save_every=10", "disturbance.3.t_end=2.5"])
+    base = quadsmc.load_scenario(
+        "paper",
+        ["solver.dt=1e-3", "solver.t_final=3", "solver.save_every=10", "disturbance.3.t_end=2.5"],
+    )
     ovs = _overrides(20, seed=5)
     ovs[REC_DIVERGED].append(f"disturbance.0.amplitude={DIVERGE_EARLY!r}")
     if request.param == "per_run":
@@ -155,14 +174,13 @@ def test_recorded_outputs_and_inputs_equal_saved_states_bit_for_bit(record_batch
         else:
             k = np.arange(n_save)
         for ch in range(4):
-            assert np.array_equal(_rec_row(rec, r, lanes.REC_Y, ch)[k], saved[r, k, ch]), \
-                (r, ch)
+            assert np.array_equal(_rec_row(rec, r, lanes.REC_Y, ch)[k], saved[r, k, ch]), (r, ch)
             got = _rec_row(rec, r, lanes.REC_U, ch)
             assert np.array_equal(got[k[:-1]], means[r, k[:-1], ch]), (r, ch)
             if r != REC_DIVERGED:
                 assert got[-1] == saved[r, -1, lanes.S_U + ch], (r, ch)
             else:
-                assert np.all(np.isnan(means[r, k.size:, ch]))
+                assert np.all(np.isnan(means[r, k.size :, ch]))
             # an average over the interval, not the state at its start
             assert not np.array_equal(got[k[:-1]], saved[r, k[:-1], lanes.S_U + ch])
     # the outputs move (the comparison is not of constants)
@@ -176,13 +194,14 @@ def test_recorded_inputs_and_sigma_match_the_results_signals(record_batch):
     range (they differ by the lane kernel's sin/cos/pow rounding)."""
     scens, _, (_, _, _, rec, t), _ = record_batch
     ok = [r for r in range(len(scens)) if r != REC_DIVERGED]
-    results = quadsmc.simulate_batch([scens[r].with_overrides(["solver.kernel=lanes"])
-                                      for r in ok])
+    results = quadsmc.simulate_batch([scens[r].with_overrides(["solver.kernel=lanes"]) for r in ok])
     for r, res in zip(ok, results):
         assert res.status == "ok" and np.array_equal(res.t, t)
         for ch, c in enumerate(quadsmc.metrics.CHANNELS):
-            for sig, name in ((lanes.REC_U, quadsmc.vehicle.paper_model.INPUT_NAMES[ch]),
-                              (lanes.REC_SIGMA, f"sigma_{c}")):
+            for sig, name in (
+                (lanes.REC_U, quadsmc.vehicle.paper_model.INPUT_NAMES[ch]),
+                (lanes.REC_SIGMA, f"sigma_{c}"),
+            ):
                 want = res[name]
                 got = _rec_row(rec, r, sig, ch)
                 scale = max(np.max(np.abs(want)), 1e-6)
@@ -218,14 +237,16 @@ def test_batch_metrics_equal_flat_metrics(metric_batch, window):
     segment)."""
     base, results, W, info, rec, t = metric_batch
     assert all(r.provenance["kernel"] == "lanes" for r in results)
-    assert [r.status for r in results] == ["diverged" if i == MET_DIVERGED else "ok"
-                                           for i in range(len(results))]
+    assert [r.status for r in results] == [
+        "diverged" if i == MET_DIVERGED else "ok" for i in range(len(results))
+    ]
     assert results[MET_DIVERGED].t[-1] < 2.0  # it left its limits early in the horizon
     assert info[MET_DIVERGED, 0] == lanes.STATUS_LIMIT
     assert np.all(np.delete(info[:, 0], MET_DIVERGED) == lanes.STATUS_OK)
 
-    got = fastmetrics.batch_metrics(W, rec, info, len(results), t,
-                                    fastmetrics.plan(base, t, window))
+    got = fastmetrics.batch_metrics(
+        W, rec, info, len(results), t, fastmetrics.plan(base, t, window)
+    )
     assert got.shape == (len(results), len(fastmetrics.NAMES)) == (20, 58)
     assert np.all(np.isnan(got[MET_DIVERGED]))
     ok = [i for i, r in enumerate(results) if r.ok]
@@ -235,7 +256,8 @@ def test_batch_metrics_equal_flat_metrics(metric_batch, window):
     got = got[ok]
     assert np.array_equal(np.isnan(got), np.isnan(want)), [
         (fastmetrics.NAMES[j], np.isnan(got[:, j]).sum(), np.isnan(want[:, j]).sum())
-        for j in np.flatnonzero(np.any(np.isnan(got) != np.isnan(want), axis=0))]
+        for j in np.flatnonzero(np.any(np.isnan(got) != np.isnan(want), axis=0))
+    ]
     finite = np.isfinite(want)
     assert np.all(np.isfinite(got) == finite)  # no infinities either side
     assert finite.all(axis=0).sum() >= 50  # the comparison is not vacuous
@@ -243,8 +265,10 @@ def test_batch_metrics_equal_flat_metrics(metric_batch, window):
     err = np.where(finite, np.abs(got - want), 0.0)
     tol = RTOL * np.abs(np.where(finite, want, 0.0)) + ATOL_OF_SCALE * scale
     bad = err > tol
-    assert not bad.any(), [(fastmetrics.NAMES[j], float(np.max(err[:, j] / scale[j])))
-                           for j in np.flatnonzero(bad.any(axis=0))]
+    assert not bad.any(), [
+        (fastmetrics.NAMES[j], float(np.max(err[:, j] / scale[j])))
+        for j in np.flatnonzero(bad.any(axis=0))
+    ]
 
 
 def test_batch_metrics_see_the_transients(metric_batch):
@@ -253,8 +277,9 @@ def test_batch_metrics_see_the_transients(metric_batch):
     and a non-zero high-frequency power of every input, so agreement is not of trivial
     values."""
     base, results, W, info, rec, t = metric_batch
-    got = fastmetrics.batch_metrics(W, rec, info, len(results), t,
-                                    fastmetrics.plan(base, t, (0.0, T_FINAL)))
+    got = fastmetrics.batch_metrics(
+        W, rec, info, len(results), t, fastmetrics.plan(base, t, (0.0, T_FINAL))
+    )
     col = {k: j for j, k in enumerate(fastmetrics.NAMES)}
     ok = np.delete(np.arange(len(results)), MET_DIVERGED)
     for name in ("roll.reaching_time", "roll.settling_time"):
@@ -270,8 +295,15 @@ def test_batch_metrics_equal_flat_metrics_when_a_disturbance_starts_on_a_sample(
     """d_z switching on exactly at a saved sample time (about 0.95 s, as the kernel computes
     the time of that step): the recorded input rate at that sample is the one `Result`
     gives (its samples are at the kernel's step times), so ``control_rate_tv`` agrees."""
-    base = quadsmc.load_scenario("paper", ["solver.t_final=2", "solver.save_every=10",
-                                           "solver.kernel=lanes", "disturbance.3.t_end=1.5"])
+    base = quadsmc.load_scenario(
+        "paper",
+        [
+            "solver.t_final=2",
+            "solver.save_every=10",
+            "solver.kernel=lanes",
+            "disturbance.3.t_end=1.5",
+        ],
+    )
     t_on = float(engine.sample_times(base.solver, 10, 96)[95])
     base = base.with_overrides([f"disturbance.3.t_start={t_on!r}"])
     scens = [base.with_overrides(o) for o in _overrides(16, seed=1)]
@@ -294,8 +326,9 @@ MC_VARY = ("plant.mass=±20%", "disturbance.3.amplitude=10..30")
 
 def _study(varies, runs=40, chunk=16, controller="asotbsmc", seed=3, overrides=MC_SET):
     s = quadsmc.load_scenario("paper", list(overrides))
-    return Study(s, tuple(parse_vary(v) for v in varies), runs, (controller,), seed=seed,
-                 chunk=chunk)
+    return Study(
+        s, tuple(parse_vary(v) for v in varies), runs, (controller,), seed=seed, chunk=chunk
+    )
 
 
 def _run_both(tmp_path, monkeypatch, varies, **kw):
@@ -332,22 +365,25 @@ def _assert_same_metrics(a, b, names):
         assert np.array_equal(np.isnan(x), np.isnan(y)), name
         f = np.isfinite(y)
         scale = np.max(np.abs(y[f])) if f.any() else 0.0
-        assert np.all(np.abs(x[f] - y[f]) <= RTOL * np.abs(y[f]) + ATOL_OF_SCALE * scale), \
-            (name, np.max(np.abs(x[f] - y[f])), scale)
+        assert np.all(np.abs(x[f] - y[f]) <= RTOL * np.abs(y[f]) + ATOL_OF_SCALE * scale), (
+            name,
+            np.max(np.abs(x[f] - y[f])),
+            scale,
+        )
 
 
-@pytest.mark.parametrize("varies", [MC_VARY, MC_VARY + ("initial.yaw=-0.1..0.1",
-                                                        "disturbance.0.amplitude=0.5..1.5")])
-def test_monte_carlo_fast_path_stores_what_the_general_path_stores(tmp_path, monkeypatch,
-                                                                   varies):
+@pytest.mark.parametrize(
+    "varies", [MC_VARY, MC_VARY + ("initial.yaw=-0.1..0.1", "disturbance.0.amplitude=0.5..1.5")]
+)
+def test_monte_carlo_fast_path_stores_what_the_general_path_stores(tmp_path, monkeypatch, varies):
     """40 runs in chunks of 16 (the last one partial): the fast path's store has the
     general path's columns in the same order and dtypes, statuses, messages and drawn
     values exactly, and every metric to 1e-9 relative with the same NaN pattern."""
     a, b = _run_both(tmp_path, monkeypatch, varies)
     assert list(a.columns) == list(b.columns)
     assert list(a.columns[:4]) == ["controller", "run", "status", "message"]
-    assert list(a.columns[4:4 + len(varies)]) == [f"vary.{v.split('=')[0]}" for v in varies]
-    assert list(a.columns[4 + len(varies):]) == list(fastmetrics.NAMES)
+    assert list(a.columns[4 : 4 + len(varies)]) == [f"vary.{v.split('=')[0]}" for v in varies]
+    assert list(a.columns[4 + len(varies) :]) == list(fastmetrics.NAMES)
     assert (a.dtypes == b.dtypes).all(), a.dtypes[a.dtypes != b.dtypes]
     assert a["run"].tolist() == list(range(40))
     for col in ("controller", "run", "status", "message"):
@@ -390,7 +426,8 @@ def test_monte_carlo_fast_path_rows_with_diverged_runs(monkeypatch):
         for k in fastmetrics.NAMES:
             x, y = cols[k][i], r[k]
             assert (math.isnan(x) and math.isnan(y)) or math.isclose(
-                x, y, rel_tol=RTOL, abs_tol=1e-12), (i, k, x, y)
+                x, y, rel_tol=RTOL, abs_tol=1e-12
+            ), (i, k, x, y)
 
 
 def test_general_path_keeps_metrics_when_a_chunk_starts_with_a_diverged_run(tmp_path):
@@ -400,8 +437,9 @@ def test_general_path_keeps_metrics_when_a_chunk_starts_with_a_diverged_run(tmp_
     varies = (parse_vary("disturbance.0.amplitude=0..3000"),)
     study = Study(s, varies, 8, ("pid",), seed=3, chunk=8)
     status = [r["status"] for r in montecarlo.chunk_rows(study, "pid", 0)]
-    if mcfast.plan_for(study, "pid") is not None or status[0] != "diverged" or (
-            "ok" not in status):  # not the case in question
+    if (
+        mcfast.plan_for(study, "pid") is not None or status[0] != "diverged" or ("ok" not in status)
+    ):  # not the case in question
         raise RuntimeError(f"precondition: {status}")
     run_study(study, tmp_path, progress=False)
     df = load_study(tmp_path)
@@ -410,11 +448,14 @@ def test_general_path_keeps_metrics_when_a_chunk_starts_with_a_diverged_run(tmp_
 
 
 # ---- 4. which studies take the fast path ----------------------------------------------
-@pytest.mark.parametrize("vary, setter", [
-    ("plant.mass=±20%", ("plant", "mass")),
-    ("plant.inertia_x=±10%", ("plant", "inertia_x")),
-    ("initial.yaw=-0.1..0.1", ("entry", "y0", 2)),
-])
+@pytest.mark.parametrize(
+    "vary, setter",
+    [
+        ("plant.mass=±20%", ("plant", "mass")),
+        ("plant.inertia_x=±10%", ("plant", "inertia_x")),
+        ("initial.yaw=-0.1..0.1", ("entry", "y0", 2)),
+    ],
+)
 def test_setters_of_fields_the_fast_path_rebuilds(vary, setter):
     """A plant field is set through the plant's pack; an initial yaw (on which the
     controller's initial state does not depend) is one entry of y0."""
@@ -436,18 +477,22 @@ def test_disturbance_amplitude_setter_is_its_dtab_entry(index):
     vals = mcfast._values(study, [0, 1])
     arr = mcfast._arrays(study, plan, vals)
     assert arr["dtab"][:, index, mcfast._AMPLITUDE].tolist() == [
-        v[f"disturbance.{index}.amplitude"] for v in vals]
+        v[f"disturbance.{index}.amplitude"] for v in vals
+    ]
 
 
-@pytest.mark.parametrize("vary", [
-    "initial.roll=-0.1..0.1",        # the initial hover thrust depends on it (two entries)
-    "initial.pitch=-0.1..0.1",
-    "reference.0.amplitude=5..15",   # the reference table is shared by the metrics plan
-    "reference.2.amplitude=0.1..0.3",
-    "disturbance.3.t_start=1.0..2.0",  # a disturbance time: the transients would move
-    "disturbance.3.angular_frequency=0.5..1.5",
-    "model.mass=±10%",               # moves the design model (1/m and its products)
-])
+@pytest.mark.parametrize(
+    "vary",
+    [
+        "initial.roll=-0.1..0.1",  # the initial hover thrust depends on it (two entries)
+        "initial.pitch=-0.1..0.1",
+        "reference.0.amplitude=5..15",  # the reference table is shared by the metrics plan
+        "reference.2.amplitude=0.1..0.3",
+        "disturbance.3.t_start=1.0..2.0",  # a disturbance time: the transients would move
+        "disturbance.3.angular_frequency=0.5..1.5",
+        "model.mass=±10%",  # moves the design model (1/m and its products)
+    ],
+)
 def test_fields_the_fast_path_cannot_rebuild_give_no_plan(vary):
     """A varied field that moves more than one packed number, the reference, or a
     disturbance's timing sends the study to the general path."""
@@ -459,8 +504,7 @@ def test_no_plan_with_the_scalar_kernel_or_another_controller():
     """``solver.kernel = scalar`` and a controller the lane kernel has not (PID) give no
     plan; ``lanes`` and ``auto`` with the same study give one."""
     for kernel, expected in (("scalar", False), ("lanes", True), ("auto", True)):
-        study = _study(MC_VARY, runs=4, chunk=4,
-                       overrides=MC_SET + [f"solver.kernel={kernel}"])
+        study = _study(MC_VARY, runs=4, chunk=4, overrides=MC_SET + [f"solver.kernel={kernel}"])
         assert (mcfast._make_plan(study, "asotbsmc") is not None) is expected, kernel
     for controller in ("pid", "smc"):
         study = _study(MC_VARY, runs=4, chunk=4, controller=controller)
@@ -484,8 +528,14 @@ def test_a_sampled_controller_gain_reaches_the_runs(tmp_path):
     from quadsmc.studies.montecarlo import regenerate
 
     s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
-    study = Study(s, (parse_vary("controller.beta.3=15..25"),), runs=16,
-                  controllers=("asotbsmc",), seed=2, chunk=16)
+    study = Study(
+        s,
+        (parse_vary("controller.beta.3=15..25"),),
+        runs=16,
+        controllers=("asotbsmc",),
+        seed=2,
+        chunk=16,
+    )
     plan = mcfast._make_plan(study, "asotbsmc")
     assert plan is not None and plan.setters[0][:2] == ("entry", "cp")
     run_study(study, tmp_path, progress=False)
@@ -505,11 +555,23 @@ def test_fields_the_fast_path_must_not_serve(tmp_path):
     from quadsmc.core.schema import ConfigError
 
     s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
-    study = Study(s, (parse_vary("solver.t_start=0.0..0.5"),), runs=16,
-                  controllers=("asotbsmc",), seed=0, chunk=16)
+    study = Study(
+        s,
+        (parse_vary("solver.t_start=0.0..0.5"),),
+        runs=16,
+        controllers=("asotbsmc",),
+        seed=0,
+        chunk=16,
+    )
     assert mcfast._make_plan(study, "asotbsmc") is None
-    wide = Study(s, (parse_vary("controller.beta.3=N(20,30)"),), runs=32,
-                 controllers=("asotbsmc",), seed=0, chunk=32)
+    wide = Study(
+        s,
+        (parse_vary("controller.beta.3=N(20,30)"),),
+        runs=32,
+        controllers=("asotbsmc",),
+        seed=0,
+        chunk=32,
+    )
     assert mcfast.plan_for(wide, "asotbsmc") is not None
     with pytest.raises(ConfigError, match="beta"):
         run_study(wide, tmp_path / "wide", progress=False)
@@ -519,8 +581,14 @@ def test_a_chunk_whose_runs_all_failed_keeps_float_metric_columns(tmp_path):
     """Fast-path chunks store the metrics of failed runs as float64 nulls, so a study
     whose first chunks all diverge still loads with float metric columns."""
     s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
-    study = Study(s, (parse_vary("disturbance.0.amplitude=3000..5000"),), runs=32,
-                  controllers=("asotbsmc",), seed=0, chunk=16)
+    study = Study(
+        s,
+        (parse_vary("disturbance.0.amplitude=3000..5000"),),
+        runs=32,
+        controllers=("asotbsmc",),
+        seed=0,
+        chunk=16,
+    )
     assert mcfast.plan_for(study, "asotbsmc") is not None
     run_study(study, tmp_path, progress=False)
     df = load_study(tmp_path)
@@ -550,8 +618,9 @@ def test_a_chunk_does_not_see_the_record_of_the_chunk_before_it():
     for k in after:
         x = after[k].to_pylist() if hasattr(after[k], "to_pylist") else after[k]
         y = fresh[k].to_pylist() if hasattr(fresh[k], "to_pylist") else fresh[k]
-        assert x == y or np.array_equal(np.array(x, dtype=float), np.array(y, dtype=float),
-                                        equal_nan=True), k
+        assert x == y or np.array_equal(
+            np.array(x, dtype=float), np.array(y, dtype=float), equal_nan=True
+        ), k
     other = []
     t = threading.Thread(target=lambda: other.append(fp.record(1)))
     t.start()
@@ -615,12 +684,14 @@ def test_metrics_are_the_same_bits_whichever_compiled_copy_runs(tmp_path):
         assert np.array_equal(np.load(out).view(np.uint64), ref.view(np.uint64)), mode
 
 
+@pytest.mark.slow
 def test_a_runs_kernel_option_set_is_its_own(tmp_path, monkeypatch):
     """The lane kernel's option set is compiled in (`lanes.chunk_key`): gamma = 3/5 on every
     channel takes the fifth root, any other gamma log and exp. A run with gamma = 0.6
     beside one with another gamma is still run with the fifth root (the chunk's runs are
     run in groups of one option set), so its row is the one it gets alone: chunks of 1
     and of 8 store the same bits."""
+
     def draw(seed, index, varies, nominals):  # gamma 0.6 exactly in every other run
         return {"controller.gamma.0": 0.6 if index % 2 == 0 else 0.6 + 0.01 * index}
 
@@ -628,8 +699,9 @@ def test_a_runs_kernel_option_set_is_its_own(tmp_path, monkeypatch):
     s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
 
     def study(chunk):
-        return Study(s, (parse_vary("controller.gamma.0=0.55..0.7"),), 8, ("asotbsmc",),
-                     seed=0, chunk=chunk)
+        return Study(
+            s, (parse_vary("controller.gamma.0=0.55..0.7"),), 8, ("asotbsmc",), seed=0, chunk=chunk
+        )
 
     fp = mcfast.plan_for(study(8), "asotbsmc")
     assert fp is not None and fp.setters == (("entry", "cp", A.C_GAMMA),)

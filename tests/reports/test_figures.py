@@ -20,8 +20,9 @@ def result():
 
 @pytest.fixture(scope="module")
 def tiny():
-    r = quadsmc.simulate(quadsmc.load_scenario(
-        "paper", ["solver.t_final=0.004", "solver.save_every=2"]))
+    r = quadsmc.simulate(
+        quadsmc.load_scenario("paper", ["solver.t_final=0.004", "solver.save_every=2"])
+    )
     return r
 
 
@@ -44,7 +45,7 @@ def _labelled(fig):
 def test_registry_order_and_keys():
     keys = list(PAPER_FIGURES)
     assert keys[:8] == [f"fig{i}" for i in range(1, 9)]
-    for key, (fn, stem, caption) in PAPER_FIGURES.items():
+    for fn, stem, caption in PAPER_FIGURES.values():
         assert callable(fn) and stem and caption
     stems = [stem for _, stem, _ in PAPER_FIGURES.values()]
     assert len(set(stems)) == len(stems)
@@ -83,7 +84,7 @@ def test_save_svg_and_bad_suffix(result, tmp_path):
 
 
 def test_disturbance_interval(result):
-    (t0, t1), = figures.disturbance_intervals(result)
+    ((t0, t1),) = figures.disturbance_intervals(result)
     assert t0 == pytest.approx(20.0, abs=0.01)
     assert t1 == pytest.approx(25.0, abs=0.01)  # this run stops at 25 s
 
@@ -96,10 +97,11 @@ def test_negative_thrust_fraction(result):
 def test_source_comparison_and_step_study(result, tiny):
     fig = figures.fig_source_comparison({"measured": result, "nominal": tiny})
     _labelled(fig)
-    fig = figures.fig_step_study([4e-3, 2e-3, 1e-3],
-                                 {"altitude": [1e-3, 2.5e-4, 6.25e-5],
-                                  "roll": [1e-4, np.nan, 0.0]},
-                                 scenario=result.scenario)
+    fig = figures.fig_step_study(
+        [4e-3, 2e-3, 1e-3],
+        {"altitude": [1e-3, 2.5e-4, 6.25e-5], "roll": [1e-4, np.nan, 0.0]},
+        scenario=result.scenario,
+    )
     _labelled(fig)
     ax = fig.get_axes()[0]
     assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
@@ -118,9 +120,10 @@ def test_one_sample_result(tiny):
 
 def test_empty_nan_and_diverged_results(result, tiny, tmp_path):
     empty = _truncate(tiny, 0, status="diverged")
-    nan = replace(result, signals={**result.signals,
-                                   "altitude": np.where(result.t > 10, np.nan,
-                                                        result["altitude"])})
+    nan = replace(
+        result,
+        signals={**result.signals, "altitude": np.where(result.t > 10, np.nan, result["altitude"])},
+    )
     diverged = _truncate(result, result.t.size // 2, status="diverged")
     for r in (empty, nan, diverged, tiny):
         for fn, _stem, _ in PAPER_FIGURES.values():

@@ -15,9 +15,9 @@ import shutil
 
 import numpy as np
 import pytest
-from conftest import paper, run_cli
 
 import quadsmc
+from conftest import paper, run_cli
 from quadsmc.reports.html import page
 from quadsmc.reports.interactive import MAX_POINTS, channel_figure, result_figures
 from quadsmc.reports.run import run_and_report
@@ -29,15 +29,38 @@ SHORT = ["solver.t_final=4", "report.metrics_window=[0.0, 4.0]"]
 def reports(tmp_path_factory):
     """One report.html of each kind: a run, a comparison and a Monte Carlo study."""
     base = tmp_path_factory.mktemp("html")
-    run_and_report(paper(*SHORT), base / "run", variants=False, steps=False, scipy_seconds=0,
-                   log=lambda *_: None)
+    run_and_report(
+        paper(*SHORT),
+        base / "run",
+        variants=False,
+        steps=False,
+        scipy_seconds=0,
+        log=lambda *_: None,
+    )
     sets = sum((["--set", s] for s in SHORT), [])
-    rc, _, err = run_cli(["compare", "paper", "--out", str(base / "compare"),
-                          "--controllers", "asotbsmc,pid", *sets])
+    rc, _, err = run_cli(
+        ["compare", "paper", "--out", str(base / "compare"), "--controllers", "asotbsmc,pid", *sets]
+    )
     assert rc == 0, err
-    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "6", "--chunk", "3",
-                          "--vary", "plant.mass=±10%", "--controllers", "asotbsmc,pid",
-                          "--out", str(base / "mc"), *sets, "--window", "0:4"])
+    rc, _, err = run_cli(
+        [
+            "montecarlo",
+            "paper",
+            "--runs",
+            "6",
+            "--chunk",
+            "3",
+            "--vary",
+            "plant.mass=±10%",
+            "--controllers",
+            "asotbsmc,pid",
+            "--out",
+            str(base / "mc"),
+            *sets,
+            "--window",
+            "0:4",
+        ]
+    )
     assert rc == 0, err
     return {k: base / k / "report.html" for k in ("run", "compare", "mc")}
 
@@ -53,8 +76,14 @@ def test_every_report_has_a_self_contained_html_twin(reports, kind, n_plots):
     assert imgs == [] or all(src.startswith("data:image/png;base64,") for src in imgs)
     assert len(imgs) == md.count("![")
     assert html.count('class="plotly-graph-div"') == n_plots
-    prov = json.loads(re.search(r'<script type="application/json" id="provenance">(.*?)'
-                                r"</script>", html, re.S).group(1))
+    prov = json.loads(
+        re.search(
+            r'<script type="application/json" id="provenance">(.*?)'
+            r"</script>",
+            html,
+            re.S,
+        ).group(1)
+    )
     assert prov["git_commit"] and prov["version"]
     # the report's text is there, tables as tables
     first_heading = next(line for line in md.splitlines() if line.startswith("# "))[2:]
@@ -87,8 +116,12 @@ def test_a_closing_script_tag_in_provenance_cannot_break_the_page():
 
 # ------------------------------------------------------------------ headless Chromium
 def _chromium():
-    for name in (os.environ.get("QUADSMC_CHROMIUM"), "chromium", "chromium-browser",
-                 "google-chrome"):
+    for name in (
+        os.environ.get("QUADSMC_CHROMIUM"),
+        "chromium",
+        "chromium-browser",
+        "google-chrome",
+    ):
         if name and shutil.which(name):
             return shutil.which(name)
     return None
@@ -117,12 +150,19 @@ def browser():
 def _open(browser, path):
     pg = browser.new_page(viewport={"width": 1200, "height": 900})
     problems = []
-    pg.on("console", lambda m: problems.append(f"{m.type}: {m.text}")
-          if m.type in ("error", "warning") else None)
+    pg.on(
+        "console",
+        lambda m: (
+            problems.append(f"{m.type}: {m.text}") if m.type in ("error", "warning") else None
+        ),
+    )
     pg.on("pageerror", lambda e: problems.append(f"pageerror: {e}"))
     pg.goto(path.as_uri())
-    pg.wait_for_function("[...document.querySelectorAll('.plotly-graph-div')]"
-                         ".every(d => d.querySelector('.main-svg'))", timeout=30_000)
+    pg.wait_for_function(
+        "[...document.querySelectorAll('.plotly-graph-div')]"
+        ".every(d => d.querySelector('.main-svg'))",
+        timeout=30_000,
+    )
     return pg, problems
 
 
@@ -147,8 +187,12 @@ def test_report_html_renders_in_headless_chromium(browser, reports, kind):
             ink, colored = _not_blank(div.screenshot())
             # axes and labels, and coloured traces: not an empty white box or bare axes
             assert ink > 0.003 and colored > 0.0003, (div.get_attribute("id"), ink, colored)
-            assert pg.evaluate("id => document.getElementById(id).data.length",
-                               div.get_attribute("id")) > 0
+            assert (
+                pg.evaluate(
+                    "id => document.getElementById(id).data.length", div.get_attribute("id")
+                )
+                > 0
+            )
         assert problems == []
     finally:
         pg.close()
@@ -162,25 +206,30 @@ def test_report_html_zooms_hovers_and_toggles(browser, reports):
         x0, y0 = box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.5
         # hover: a value label appears
         pg.mouse.move(x0, y0)
-        pg.wait_for_selector(f"#{plot} .hoverlayer .hovertext, #{plot} .hoverlayer .legend",
-                             timeout=5_000)
+        pg.wait_for_selector(
+            f"#{plot} .hoverlayer .hovertext, #{plot} .hoverlayer .legend", timeout=5_000
+        )
         # zoom: a drag narrows the time axis
         before = pg.evaluate(f"document.getElementById('{plot}')._fullLayout.xaxis.range")
         pg.mouse.down()
         pg.mouse.move(x0 + box["width"] * 0.2, y0, steps=8)
         pg.mouse.up()
-        pg.wait_for_function(f"document.getElementById('{plot}')._fullLayout.xaxis.range[1]"
-                             f" < {before[1]} - 1e-9", timeout=5_000)
+        pg.wait_for_function(
+            f"document.getElementById('{plot}')._fullLayout.xaxis.range[1] < {before[1]} - 1e-9",
+            timeout=5_000,
+        )
         after = pg.evaluate(f"document.getElementById('{plot}')._fullLayout.xaxis.range")
         assert after[1] - after[0] < 0.5 * (before[1] - before[0])
         # legend: clicking an entry hides that trace in every row
         pg.click(f"#{plot} .legend .traces >> nth=1")
-        pg.wait_for_function(f"document.getElementById('{plot}').data[1].visible"
-                             " === 'legendonly'", timeout=5_000)
+        pg.wait_for_function(
+            f"document.getElementById('{plot}').data[1].visible === 'legendonly'", timeout=5_000
+        )
         # channel button: only the altitude row stays visible
         pg.click(f"#{plot} .updatemenu-button >> text=altitude")
-        pg.wait_for_function(f"document.getElementById('{plot}').layout.yaxis.visible"
-                             " === false", timeout=5_000)
+        pg.wait_for_function(
+            f"document.getElementById('{plot}').layout.yaxis.visible === false", timeout=5_000
+        )
         vis = pg.evaluate(f"document.getElementById('{plot}').data.map(d => d.visible)")
         assert vis[-2:] == [True, True] and not any(v is True for v in vis[:-2])
         assert problems == []

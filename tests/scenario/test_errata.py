@@ -7,10 +7,9 @@ import json
 import pytest
 
 import quadsmc
-from quadsmc.scenario.errata import ERRATA, all_printed, printed_forms
-from quadsmc.reports.errata import run_errata
-
 from conftest import run_cli
+from quadsmc.reports.errata import run_errata
+from quadsmc.scenario.errata import ERRATA, all_printed, printed_forms
 
 
 def test_every_typo_with_a_computation_has_a_switch():
@@ -19,9 +18,16 @@ def test_every_typo_with_a_computation_has_a_switch():
     assert list(ERRATA) == [f"E{i}" for i in range(1, 18)]
     assert {e.kind for e in ERRATA.values()} <= {"typo", "gap", "proof", "physics"}
     names = [label for label, _ in printed_forms()]
-    assert names == ["E3 eq18_gyro_signs", "E4 eq20_input_gains", "E6 eq25_zeta",
-                     "E9 eq40_f", "E9 eq40_mu_ddot_sign", "E10 eq43_outside_integral",
-                     "E12 eq43_unregularised", "E13 eq61_singularity"]
+    assert names == [
+        "E3 eq18_gyro_signs",
+        "E4 eq20_input_gains",
+        "E6 eq25_zeta",
+        "E9 eq40_f",
+        "E9 eq40_mu_ddot_sign",
+        "E10 eq43_outside_integral",
+        "E12 eq43_unregularised",
+        "E13 eq61_singularity",
+    ]
     for _, overrides in printed_forms() + [("all", all_printed())]:
         quadsmc.load_scenario("paper", overrides)
 
@@ -33,19 +39,22 @@ def test_printed_forms_are_validated():
     with pytest.raises(quadsmc.ConfigError, match="plant.as_printed"):
         quadsmc.load_scenario("paper", ["plant.as_printed=['eq20_input_gains']"])
     with pytest.raises(quadsmc.ConfigError, match="needs dynamics.model = 'paper'"):
-        quadsmc.load_scenario("paper", ["dynamics.model=rigid_body",
-                                        "plant.as_printed=['eq18_gyro_signs']"])
+        quadsmc.load_scenario(
+            "paper", ["dynamics.model=rigid_body", "plant.as_printed=['eq18_gyro_signs']"]
+        )
     with pytest.raises(quadsmc.ConfigError, match="second_layer"):
-        quadsmc.load_scenario("paper", ["controller.second_layer=false",
-                                        "controller.as_printed=['eq40_f']"])
+        quadsmc.load_scenario(
+            "paper", ["controller.second_layer=false", "controller.as_printed=['eq40_f']"]
+        )
 
 
 @pytest.fixture(scope="module")
 def short_errata(tmp_path_factory):
     """The errata of the paper scenario cut to 12 s (no d_z yet: Figs. 1-2 absent)."""
     out = tmp_path_factory.mktemp("errata")
-    data = run_errata(quadsmc.load_scenario("paper", ["solver.t_final=12"]), out,
-                      log=lambda m: None)
+    data = run_errata(
+        quadsmc.load_scenario("paper", ["solver.t_final=12"]), out, log=lambda m: None
+    )
     return out, data
 
 
@@ -84,8 +93,10 @@ def test_errata_refuses_a_baseline_and_skips_what_does_not_apply(tmp_path):
     rc, _, err = run_cli(["errata", str(toml), "--out", str(tmp_path / "pid")])
     assert rc == 2 and "asotbsmc" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "pid").exists()
-    data = run_errata(quadsmc.load_scenario("paper", ["solver.t_final=1",
-                                                      "dynamics.model=rigid_body"]),
-                      tmp_path / "rb", log=lambda m: None)
+    data = run_errata(
+        quadsmc.load_scenario("paper", ["solver.t_final=1", "dynamics.model=rigid_body"]),
+        tmp_path / "rb",
+        log=lambda m: None,
+    )
     assert "E3 eq18_gyro_signs" in data["skipped"]
     assert "E3 eq18_gyro_signs" not in [r["form"] for r in data["rows"]]

@@ -21,12 +21,11 @@ import pandas as pd
 import pytest
 
 import quadsmc
+from conftest import CHANNELS, paper, run_cli
 from quadsmc import ConfigError, Result
-from quadsmc.studies.claims import chattering_ratio
 from quadsmc.metrics.formulas import METRICS, channel_metrics, tracking_metrics
 from quadsmc.sim.result import atomic_write
-
-from conftest import CHANNELS, paper, run_cli
+from quadsmc.studies.claims import chattering_ratio
 
 QUICK_PAPER = ["run", "paper", "--quick"]
 
@@ -37,9 +36,13 @@ def test_overrides_reach_the_right_field():
     list entries by index, one number for all four channels of a vec4, bare words as
     strings; nothing else changes."""
     base = paper()
-    s = paper("disturbance.3.amplitude=0", "controller.gamma=0.7",
-              "controller.acceleration_source=nominal", "reference.2.amplitude=0.1",
-              "solver.dt=5e-4")
+    s = paper(
+        "disturbance.3.amplitude=0",
+        "controller.gamma=0.7",
+        "controller.acceleration_source=nominal",
+        "reference.2.amplitude=0.1",
+        "solver.dt=5e-4",
+    )
     assert s.disturbances[3].amplitude == 0.0 and base.disturbances[3].amplitude == 20.0
     assert [d.amplitude for d in s.disturbances[:3]] == [1.0, 1.0, 1.0]
     assert s.controller.gamma == (0.7, 0.7, 0.7, 0.7)
@@ -60,19 +63,25 @@ def test_paper_scenario_matches_section_5():
     assert s.plant == quadsmc.PAPER_2015 and s.plant.mass == 0.65
     assert s.initial[:4] == (0.1, 0.1, 0.1, 0.0)
     assert [(d.channel, d.kind) for d in s.disturbances] == [
-        ("roll", "rate_sine"), ("pitch", "rate_sine"), ("yaw", "rate_sine"),
-        ("altitude", "sinusoid")]
+        ("roll", "rate_sine"),
+        ("pitch", "rate_sine"),
+        ("yaw", "rate_sine"),
+        ("altitude", "sinusoid"),
+    ]
     dz = s.disturbances[3]
     assert (dz.amplitude, dz.angular_frequency, dz.t_start, dz.t_end) == (20, 1, 20, 30)
 
 
-@pytest.mark.parametrize("override, field, allowed", [
-    ("controller.gamma=1.2", "controller.gamma", "(0.5, 1)"),
-    ("controller.adaptation_rate=1.0", "controller.adaptation_rate", "(0, 1)"),
-    ("plant.mass=-1", "plant.mass", "(0, inf)"),
-    ("solver.dt=0", "solver.dt", "(0, inf)"),
-    ("solver.attitude_limit=2", "solver.attitude_limit", "(0, 1.5708]"),
-])
+@pytest.mark.parametrize(
+    "override, field, allowed",
+    [
+        ("controller.gamma=1.2", "controller.gamma", "(0.5, 1)"),
+        ("controller.adaptation_rate=1.0", "controller.adaptation_rate", "(0, 1)"),
+        ("plant.mass=-1", "plant.mass", "(0, inf)"),
+        ("solver.dt=0", "solver.dt", "(0, inf)"),
+        ("solver.attitude_limit=2", "solver.attitude_limit", "(0, 1.5708]"),
+    ],
+)
 def test_config_error_names_field_and_range(override, field, allowed):
     """Every value is validated in one place (issue item 9): ConfigError names the
     field, the offending value and the allowed range."""
@@ -108,8 +117,10 @@ BAD_RUN = [
     (["--set", "controller.alpha=[1,2]"], ["controller.alpha", "four numbers"]),
     (["--set", "solverdt"], ["solverdt", "FIELD=VALUE"]),
     (["--set", "disturbance.9.amplitude=1"], ["disturbance.9", "out of range", "4"]),
-    (["--set", "controller.acceleration_source=guessed"],
-     ["controller.acceleration_source", "'measured'", "'nominal'", "'estimated'"]),
+    (
+        ["--set", "controller.acceleration_source=guessed"],
+        ["controller.acceleration_source", "'measured'", "'nominal'", "'estimated'"],
+    ),
 ]
 
 
@@ -133,14 +144,20 @@ def test_run_rejects_bad_input_before_any_work(tmp_path, extra, needles):
     assert stdout == ""
 
 
-@pytest.mark.parametrize("text, needles", [
-    (None, ["missing.toml", "does not exist"]),
-    ("name = 'x'\n[contoller]\nalpha = 1\n", ["'contoller'", "allowed top-level fields"]),
-    ("[controller]\ngamma = 'steep'\n", ["controller.gamma", "four numbers"]),
-    ("[solver]\ndt = = 1\n", ["not valid TOML"]),
-    ("[[reference]]\nchannel = 'roll'\nkind = 'smooth_step'\namplitude = 1.0\n",
-     ["reference.0.duration", "> 0"]),
-], ids=["missing-file", "unknown-section", "wrong-type", "bad-toml", "cross-field"])
+@pytest.mark.parametrize(
+    "text, needles",
+    [
+        (None, ["missing.toml", "does not exist"]),
+        ("name = 'x'\n[contoller]\nalpha = 1\n", ["'contoller'", "allowed top-level fields"]),
+        ("[controller]\ngamma = 'steep'\n", ["controller.gamma", "four numbers"]),
+        ("[solver]\ndt = = 1\n", ["not valid TOML"]),
+        (
+            "[[reference]]\nchannel = 'roll'\nkind = 'smooth_step'\namplitude = 1.0\n",
+            ["reference.0.duration", "> 0"],
+        ),
+    ],
+    ids=["missing-file", "unknown-section", "wrong-type", "bad-toml", "cross-field"],
+)
 def test_run_rejects_bad_scenario_file(tmp_path, text, needles):
     """Scenario files go through the same validation as --set (issue item 9): exit 2,
     one line naming the field (or the file), no output directory."""
@@ -170,13 +187,16 @@ def saved(tmp_path_factory, paper_result):
     return out, written
 
 
-@pytest.mark.parametrize("window, needles", [
-    ("30:20", ["--window", "T0 must be smaller than T1"]),
-    ("abc", ["--window", "T0:T1"]),
-    ("1:2:3", ["--window", "T0:T1"]),
-    ("20:", ["--window", "T0:T1"]),
-    ("100:200", ["window", "fewer than two samples", "0 to 40"]),
-])
+@pytest.mark.parametrize(
+    "window, needles",
+    [
+        ("30:20", ["--window", "T0 must be smaller than T1"]),
+        ("abc", ["--window", "T0:T1"]),
+        ("1:2:3", ["--window", "T0:T1"]),
+        ("20:", ["--window", "T0:T1"]),
+        ("100:200", ["window", "fewer than two samples", "0 to 40"]),
+    ],
+)
 def test_metrics_rejects_bad_window(saved, window, needles):
     """Issue item 9: quadsmc metrics --window T0:T1 is validated: exit 2, one line saying what is
     wrong and what is allowed, nothing on stdout."""
@@ -193,8 +213,12 @@ def test_metrics_on_a_folder_without_result(tmp_path):
 
 
 # ------------------------------------------------------------------------ 15. divergence
-LOW_LIPSCHITZ = ["--set", "controller.acceleration_source=estimated",
-                 "--set", "controller.differentiator_lipschitz=[1,1,1,1]"]
+LOW_LIPSCHITZ = [
+    "--set",
+    "controller.acceleration_source=estimated",
+    "--set",
+    "controller.differentiator_lipschitz=[1,1,1,1]",
+]
 DIVERGED_LINE = re.compile(r"\|(\w+)\| exceeded its limit \S+ at t = ([0-9.]+) s")
 
 
@@ -206,8 +230,9 @@ def diverged_run(tmp_path_factory):
     controller acts on a wrong acceleration and the attitude runs away (about 6 s).
     The first 10 s of the paper scenario."""
     out = tmp_path_factory.mktemp("diverged") / "run"
-    rc, stdout, err = run_cli(QUICK_PAPER + ["--out", str(out), "--set", "solver.t_final=10"]
-                              + LOW_LIPSCHITZ)
+    rc, stdout, err = run_cli(
+        QUICK_PAPER + ["--out", str(out), "--set", "solver.t_final=10"] + LOW_LIPSCHITZ
+    )
     return rc, stdout, err, out
 
 
@@ -246,6 +271,7 @@ def test_divergence_leaves_a_clean_result(diverged_run):
     assert "diverged" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("extra", [LOW_LIPSCHITZ], ids=["estimated-L1-40s"])
 def test_divergence_of_the_full_paper_horizon(tmp_path, extra):
     """Issue item 9: the same divergence over the paper's full 40 s, before the metric
@@ -268,8 +294,7 @@ def test_initial_state_beyond_its_limit_is_bad_input(tmp_path):
     0.05 rad is rejected (exit 2, one line naming initial.roll and the limit), not reported
     as a divergence after one step."""
     out = tmp_path / "run"
-    rc, _, err = run_cli(QUICK_PAPER + ["--out", str(out), "--set",
-                                        "solver.attitude_limit=0.05"])
+    rc, _, err = run_cli(QUICK_PAPER + ["--out", str(out), "--set", "solver.attitude_limit=0.05"])
     assert rc == 2
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "initial.roll" in lines[0] and "attitude_limit" in lines[0]
@@ -344,8 +369,7 @@ def test_metrics_command_prints_channel_metrics(saved, paper_result):
     loaded = channel_metrics(Result.load(saved[0]), (20.0, 30.0))
     direct = channel_metrics(paper_result, (20.0, 30.0))
     for c in CHANNELS:
-        for m in ("rmse", "iae", "ise", "itae", "max_abs_error", "control_energy",
-                  "control_tv"):
+        for m in ("rmse", "iae", "ise", "itae", "max_abs_error", "control_energy", "control_tv"):
             assert m in data[c]
         assert set(data[c]) == set(METRICS)
         for m in METRICS:
@@ -410,8 +434,12 @@ def test_console_script_and_module_entry_point():
         assert p.returncode == 0 and p.stdout.strip() == quadsmc.__version__
     p = subprocess.run(cmds[-1] + ["scenarios"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0 and "paper" in p.stdout
-    p = subprocess.run(cmds[-1] + ["show", "paper", "--set", "controller.gamma=2"],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        cmds[-1] + ["show", "paper", "--set", "controller.gamma=2"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2
     assert p.stderr.strip().startswith("quadsmc: error: controller.gamma")
 
@@ -422,8 +450,13 @@ def test_save_load_preserves_every_signal(saved, paper_result):
     times, status and scenario come back bit for bit (NPZ), and save reports every file it
     wrote."""
     out, written = saved
-    assert {p.name for p in written} >= {"result.npz", "result.csv", "result.mat",
-                                         "scenario.toml", "provenance.json"}
+    assert {p.name for p in written} >= {
+        "result.npz",
+        "result.csv",
+        "result.mat",
+        "scenario.toml",
+        "provenance.json",
+    }
     assert all(Path(p).is_file() for p in written)
     back = Result.load(out)
     assert back.names == paper_result.names
@@ -445,8 +478,9 @@ def test_to_pandas_and_csv(saved, paper_result):
     np.testing.assert_array_equal(df["altitude"].to_numpy(), paper_result["altitude"])
     csv = pd.read_csv(saved[0] / "result.csv", index_col="t")
     assert list(csv.columns) == paper_result.names
-    np.testing.assert_allclose(csv["altitude"].to_numpy(), paper_result["altitude"],
-                               rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(
+        csv["altitude"].to_numpy(), paper_result["altitude"], rtol=1e-8, atol=1e-12
+    )
 
 
 def test_mat_file_loads_with_scipy(saved, paper_result):
@@ -475,7 +509,7 @@ def test_tracking_metrics_constant_error():
     assert m["ise"] == pytest.approx(e * e * T, rel=1e-12)
     assert m["itae"] == pytest.approx(abs(e) * T * T / 2, rel=1e-12)
     assert m["max_abs_error"] == pytest.approx(abs(e), rel=1e-15)
-    assert m["control_energy"] == pytest.approx(1.5 ** 2 * T, rel=1e-12)
+    assert m["control_energy"] == pytest.approx(1.5**2 * T, rel=1e-12)
     assert m["control_tv"] == 0.0
     shifted = tracking_metrics(t + 10.0, r + e, r, np.ones_like(t))
     assert shifted["itae"] == pytest.approx(m["itae"], rel=1e-9), "itae: time from window start"
@@ -508,8 +542,9 @@ def test_tracking_metrics_second_order_overshoot():
     r = np.ones_like(t)
     r[0] = 0.0
     m = tracking_metrics(t, y, r, np.zeros_like(t))
-    assert m["overshoot"] == pytest.approx(100 * math.exp(-z * math.pi / math.sqrt(1 - z * z)),
-                                           abs=0.1)
+    assert m["overshoot"] == pytest.approx(
+        100 * math.exp(-z * math.pi / math.sqrt(1 - z * z)), abs=0.1
+    )
     envelope = math.log(50.0 / math.sqrt(1 - z * z)) / (z * wn)
     assert envelope - math.pi / wd <= m["settling_time"] <= envelope
 
@@ -551,10 +586,12 @@ def test_readme_robustness_example_changes_only_the_vehicle():
 
     from quadsmc.scenario.model import describe_mismatch
 
-    scenario = quadsmc.load_scenario("paper", ["controller.acceleration_source=estimated",
-                                               "solver.t_final=25"])
-    results = quadsmc.simulate_batch([scenario.with_overrides([f"plant.mass={m}"])
-                                      for m in (0.55, 0.65, 0.75)])
+    scenario = quadsmc.load_scenario(
+        "paper", ["controller.acceleration_source=estimated", "solver.t_final=25"]
+    )
+    results = quadsmc.simulate_batch(
+        [scenario.with_overrides([f"plant.mass={m}"]) for m in (0.55, 0.65, 0.75)]
+    )
     assert [r.scenario.plant.mass for r in results] == [0.55, 0.65, 0.75]
     assert [r.scenario.model.mass for r in results] == [0.65, 0.65, 0.65]
     rmse = [quadsmc.channel_metrics(r, (20.0, 25.0))["altitude"]["rmse"] for r in results]
@@ -569,18 +606,32 @@ def test_readme_robustness_example_changes_only_the_vehicle():
     assert heavy.plant.mass == 0.8 and heavy.model.mass == 0.65
 
 
+@pytest.mark.slow
 def test_run_with_a_heavier_vehicle_says_so(tmp_path):
     """`quadsmc run paper --set plant.mass=0.8` changes only the true vehicle, and its report
     says so in numbers."""
     from conftest import run_cli
 
     out = tmp_path / "heavy"
-    rc, _, err = run_cli(["run", "paper", "--out", str(out), "--quick",
-                          "--set", "plant.mass=0.8", "--set", "solver.t_final=2"])
+    rc, _, err = run_cli(
+        [
+            "run",
+            "paper",
+            "--out",
+            str(out),
+            "--quick",
+            "--set",
+            "plant.mass=0.8",
+            "--set",
+            "solver.t_final=2",
+        ]
+    )
     assert rc == 0, err
     text = (out / "report.md").read_text()
-    assert "vehicle differs from the controller's design model: mass 0.8 kg (model 0.65 kg, " \
-           "+23.1 %)" in text
+    assert (
+        "vehicle differs from the controller's design model: mass 0.8 kg (model 0.65 kg, "
+        "+23.1 %)" in text
+    )
     back = quadsmc.Result.load(out)
     assert back.scenario.model.mass == 0.65 and back.scenario.plant.mass == 0.8
 

@@ -49,13 +49,43 @@ API_PAGES = ROOT / "docs" / "api"
 #: Accepted units (rule 2), matched as whole words: SI units and their compounds, rates,
 #: counts, and the words for numbers without a physical unit.
 UNITS = (
-    "s", "ms", "m", "rad", "deg", "N", "kg", "Hz", "m/s", "m/s^2", "rad/s", "rad/s^2", "1/s",
-    "1/s^2", "1/s^3", "N m", "N s^2", "N m s^2", "kg m^2", "N s/m", "%",
-    "dimensionless", "no unit", "unit of",
-    "samples", "runs", "trials", "steps", "px", "frames", "dpi",
+    "s",
+    "ms",
+    "m",
+    "rad",
+    "deg",
+    "N",
+    "kg",
+    "Hz",
+    "m/s",
+    "m/s^2",
+    "rad/s",
+    "rad/s^2",
+    "1/s",
+    "1/s^2",
+    "1/s^3",
+    "N m",
+    "N s^2",
+    "N m s^2",
+    "kg m^2",
+    "N s/m",
+    "%",
+    "dimensionless",
+    "no unit",
+    "unit of",
+    "samples",
+    "runs",
+    "trials",
+    "steps",
+    "px",
+    "frames",
+    "dpi",
 )
-_UNIT_RE = re.compile(r"(?<![\w/^'\u2019-])(?:" + "|".join(
-    re.escape(u) for u in sorted(UNITS, key=len, reverse=True)) + r")(?![\w/^'\u2019-])")
+_UNIT_RE = re.compile(
+    r"(?<![\w/^'\u2019-])(?:"
+    + "|".join(re.escape(u) for u in sorted(UNITS, key=len, reverse=True))
+    + r")(?![\w/^'\u2019-])"
+)
 _CODE_SPAN = re.compile(r"``.*?``", re.S)
 
 BAD_KEYWORD = "definitely_not_a_parameter"
@@ -72,8 +102,9 @@ def api_entries() -> list:
             out.append(path)
             members = re.search(r"^\s*members:\s*\[(.*?)\]", opts, re.M | re.S)
             if members:
-                out += [f"{path}.{name.strip()}" for name in members.group(1).split(",")
-                        if name.strip()]
+                out += [
+                    f"{path}.{name.strip()}" for name in members.group(1).split(",") if name.strip()
+                ]
     return list(dict.fromkeys(out))
 
 
@@ -99,8 +130,9 @@ def resolve(path: str):
 
 
 def public_callables() -> list:
-    return [(p, obj) for p in api_entries()
-            if callable(obj := resolve(p)) and not inspect.ismodule(obj)]
+    return [
+        (p, obj) for p in api_entries() if callable(obj := resolve(p)) and not inspect.ismodule(obj)
+    ]
 
 
 PUBLIC = public_callables()
@@ -111,9 +143,15 @@ def test_the_api_pages_list_the_public_api():
     """The parser finds the pages' entries (an empty or truncated list would pass every
     other test here vacuously)."""
     entries = api_entries()
-    for expected in ("quadsmc.simulate", "quadsmc.load_scenario", "quadsmc.Result.save",
-                     "quadsmc.Scenario.replace_controller", "quadsmc.studies.montecarlo.run_study",
-                     "quadsmc.ASOTBSMC", "quadsmc.reports.interactive.channel_figure"):
+    for expected in (
+        "quadsmc.simulate",
+        "quadsmc.load_scenario",
+        "quadsmc.Result.save",
+        "quadsmc.Scenario.replace_controller",
+        "quadsmc.studies.montecarlo.run_study",
+        "quadsmc.ASOTBSMC",
+        "quadsmc.reports.interactive.channel_figure",
+    ):
         assert expected in entries
         assert expected in IDS
     assert len(PUBLIC) >= 55, len(PUBLIC)
@@ -129,8 +167,11 @@ def sections(doc: str) -> dict:
     i = 0
     while i < len(lines):
         nxt = lines[i + 1] if i + 1 < len(lines) else ""
-        if lines[i].strip() and re.fullmatch(r"-{3,}", nxt.strip()) \
-                and not lines[i].startswith(" "):
+        if (
+            lines[i].strip()
+            and re.fullmatch(r"-{3,}", nxt.strip())
+            and not lines[i].startswith(" ")
+        ):
             title = lines[i].strip()
             out[title] = []
             i += 2
@@ -176,8 +217,7 @@ def documented(obj) -> dict:
 
 
 def parameters(obj) -> list:
-    return [p for p in inspect.signature(obj).parameters.values()
-            if p.name not in ("self", "cls")]
+    return [p for p in inspect.signature(obj).parameters.values() if p.name not in ("self", "cls")]
 
 
 def needs_unit(p: inspect.Parameter) -> bool:
@@ -212,8 +252,7 @@ def test_parameters_are_documented(path, obj):
 def test_numeric_parameters_have_units(path, obj):
     """Rule 2: int and float parameters give their unit (see `UNITS`)."""
     docs = documented(obj)
-    bad = [p.name for p in parameters(obj)
-           if needs_unit(p) and not has_unit(docs.get(p.name, ""))]
+    bad = [p.name for p in parameters(obj) if needs_unit(p) and not has_unit(docs.get(p.name, ""))]
     assert not bad, f"{path}: numeric parameters without a unit: {bad}"
 
 
@@ -222,8 +261,9 @@ def test_has_a_runnable_example(path, obj):
     """Rule 3: an Examples section with a ``>>>`` line (run by --doctest-modules)."""
     examples = sections(docstring_of(obj)).get("Examples")
     assert examples is not None, f"{path}: no Examples section"
-    assert any(line.lstrip().startswith(">>>") for line in examples), \
+    assert any(line.lstrip().startswith(">>>") for line in examples), (
         f"{path}: its Examples section has no >>> line"
+    )
 
 
 def _scenario():
@@ -291,4 +331,3 @@ def test_replace_controller_names_the_allowed_fields():
     assert isinstance(exc.value, quadsmc.ConfigError)
     assert "alpha" in str(exc.value) and "eta" in str(exc.value)
     assert s.replace_controller(gamma=0.7).controller.gamma == (0.7,) * 4
-

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
-    "golden", Path(__file__).resolve().parents[2] / "tools" / "golden.py")
+    "golden", Path(__file__).resolve().parents[2] / "tools" / "golden.py"
+)
 golden = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(golden)
 

@@ -18,24 +18,40 @@ import numpy as np
 import pytest
 
 import quadsmc
-from quadsmc import ConfigError
-from quadsmc.sim import engine
-from quadsmc.sim import lanes
-
 from conftest import paper
+from quadsmc import ConfigError
+from quadsmc.sim import engine, lanes
 
 RTOL = 1e-9
-STATES = ("roll", "pitch", "yaw", "altitude", "x", "y", "roll_rate", "pitch_rate",
-          "yaw_rate", "altitude_rate", "x_rate", "y_rate")
+STATES = (
+    "roll",
+    "pitch",
+    "yaw",
+    "altitude",
+    "x",
+    "y",
+    "roll_rate",
+    "pitch_rate",
+    "yaw_rate",
+    "altitude_rate",
+    "x_rate",
+    "y_rate",
+)
 
 
 def _batch(n, *overrides, seed=3):
     """n randomised paper runs: mass +-20 %, d_z amplitude in [10, 30] m/s^2."""
     rng = np.random.default_rng(seed)
     base = paper(*overrides)
-    return [base.with_overrides([f"plant.mass={0.65 * (1 + 0.2 * (2 * rng.random() - 1))!r}",
-                                 f"disturbance.3.amplitude={10 + 20 * rng.random()!r}"])
-            for _ in range(n)]
+    return [
+        base.with_overrides(
+            [
+                f"plant.mass={0.65 * (1 + 0.2 * (2 * rng.random() - 1))!r}",
+                f"disturbance.3.amplitude={10 + 20 * rng.random()!r}",
+            ]
+        )
+        for _ in range(n)
+    ]
 
 
 def _with_kernel(scens, kernel):
@@ -79,16 +95,20 @@ def _derivatives(scens, t, states):
     for blk in range(W.shape[0]):
         w = W[blk].reshape(lanes.N_ROWS, lanes.L)
         for b in range(lanes.L):
-            w[lanes.R_Y:lanes.R_Y + lanes.NY, b] = states[min(blk * lanes.L + b, n - 1)]
-        w[lanes.R_K:lanes.R_K + lanes.NY] = 0.0
+            w[lanes.R_Y : lanes.R_Y + lanes.NY, b] = states[min(blk * lanes.L + b, n - 1)]
+        w[lanes.R_K : lanes.R_K + lanes.NY] = 0.0
         tmp = np.zeros(24)
         lanes._time_inputs(W[blk], t, rtab, dtab, blk * lanes.L, n, shared, False, tmp)
         fn.stage(W[blk], 1e-3, 0.0, 0, 1 if key[5] else 0, tuple(tmp[:16]))
         for b in range(lanes.L):
             if blk * lanes.L + b < n:
-                lane[blk * lanes.L + b] = w[lanes.R_K:lanes.R_K + lanes.NY, b]
-    scalar = np.array([kernel.rhs_single(t, states[r], p.cid, p.pp, p.cp, p.rtab, p.dtab)
-                       for r, p in enumerate(packs)])
+                lane[blk * lanes.L + b] = w[lanes.R_K : lanes.R_K + lanes.NY, b]
+    scalar = np.array(
+        [
+            kernel.rhs_single(t, states[r], p.cid, p.pp, p.cp, p.rtab, p.dtab)
+            for r, p in enumerate(packs)
+        ]
+    )
     return lane, scalar
 
 
@@ -102,11 +122,15 @@ def _assert_same_derivatives(scens, seed=0):
     for t in (0.5, 8.0, 25.0, 31.0):
         states = y0 + rng.normal(0.0, 0.3, (len(scens), ny)) * np.maximum(np.abs(y0), 1.0)
         lane, scalar = _derivatives(scens, t, states)
-        active = lanes.NY if lanes.batch_key([engine.pack(scens[0])], False)[0] == 2 \
-            else lanes.S_RED0
+        active = (
+            lanes.NY if lanes.batch_key([engine.pack(scens[0])], False)[0] == 2 else lanes.S_RED0
+        )
         err = np.abs(lane[:, :active] - scalar[:, :active])
-        assert np.all(err <= 1e-12 * np.maximum(np.abs(scalar[:, :active]), 1.0)), \
-            (t, err.max(), np.unravel_index(err.argmax(), err.shape))
+        assert np.all(err <= 1e-12 * np.maximum(np.abs(scalar[:, :active]), 1.0)), (
+            t,
+            err.max(),
+            np.unravel_index(err.argmax(), err.shape),
+        )
 
 
 def test_lane_derivative_matches_scalar():
@@ -166,9 +190,9 @@ def test_divergence_reported_identically():
     time and step count, NaN rows after it; its block neighbours are unaffected."""
     scens = _batch(10, "solver.t_final=3")
     scens[2] = scens[2].with_overrides(["disturbance.0.amplitude=3000"])
-    scens[9] = scens[9].with_overrides(["solver.divergence_limit=1e6",
-                                        "disturbance.3.amplitude=1e7",
-                                        "disturbance.3.t_start=1"])
+    scens[9] = scens[9].with_overrides(
+        ["solver.divergence_limit=1e6", "disturbance.3.amplitude=1e7", "disturbance.3.t_start=1"]
+    )
     a, ia = _run(scens, "lanes")
     b, ib = _run(scens, "scalar")
     assert ib[2, 0] != 0 and ib[9, 0] != 0, ib
@@ -199,11 +223,14 @@ def test_recorded_inputs_agree_with_partial_and_failed_intervals():
             assert np.max(np.abs(x[name] - y[name])) <= RTOL * scale, name
 
 
-@pytest.mark.parametrize("overrides", [
-    ("controller.rotor_rate_model=exact",),
-    ("controller.second_layer=false",),
-    ("dynamics.model=rigid_body",),
-])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ("controller.rotor_rate_model=exact",),
+        ("controller.second_layer=false",),
+        ("dynamics.model=rigid_body",),
+    ],
+)
 def test_ineligible_option_sets_fall_back_to_scalar(overrides):
     scens = _with_kernel(_batch(9, "solver.t_final=0.05", *overrides), "lanes")
     packs = [engine.pack(s) for s in scens]
@@ -235,8 +262,9 @@ def test_kernel_option_validated():
     assert "solver.kernel" in msg and all(k in msg for k in ("'auto'", "'scalar'", "'lanes'"))
     assert paper().solver.kernel == "auto"
     with pytest.raises(ValueError, match="solver.kernel"):
-        quadsmc.simulate_batch([paper("solver.t_final=0.01"),
-                                paper("solver.t_final=0.01", "solver.kernel=scalar")])
+        quadsmc.simulate_batch(
+            [paper("solver.t_final=0.01"), paper("solver.t_final=0.01", "solver.kernel=scalar")]
+        )
 
 
 def test_terminal_exponent_in_fifths_is_a_compile_time_option():
@@ -245,8 +273,10 @@ def test_terminal_exponent_in_fifths_is_a_compile_time_option():
     run of the batch, the log/exp power (0)."""
     packs = [engine.pack(s) for s in _batch(3, "solver.t_final=0.05")]
     assert lanes.batch_key(packs, False)[9] == 3
-    other = [engine.pack(s) for s in _batch(2, "solver.t_final=0.05",
-                                            "controller.gamma=[0.6,0.6,0.7,0.6]")]
+    other = [
+        engine.pack(s)
+        for s in _batch(2, "solver.t_final=0.05", "controller.gamma=[0.6,0.6,0.7,0.6]")
+    ]
     assert lanes.batch_key(other, False)[9] == 0
     assert lanes.batch_key(packs + other[:1], False)[9] == 0
     assert lanes.batch_key([engine.pack(paper("controller.gamma=0.8"))], False)[9] == 4
@@ -264,17 +294,25 @@ def test_log_exp_terminal_power_matches_scalar():
     _assert_close(a, b)
 
 
-@pytest.mark.skipif(os.environ.get("QUADSMC_TEST_ALL_LANES") != "1",
-                    reason="compiles one lane kernel per option set (~15-30 s each); "
-                           "QUADSMC_TEST_ALL_LANES=1 runs it")
-@pytest.mark.parametrize("overrides", [
-    ("controller.acceleration_source=nominal",),
-    ("controller.acceleration_source=estimated",),
-    ("solver.sign_evaluation=held",),
-    ("controller.singularity_remedy=threshold", "controller.norm_regularisation=floor",
-     "controller.adaptation_law=plestan"),
-    ("controller.gamma=0.8",),
-])
+@pytest.mark.skipif(
+    os.environ.get("QUADSMC_TEST_ALL_LANES") != "1",
+    reason="compiles one lane kernel per option set (~15-30 s each); "
+    "QUADSMC_TEST_ALL_LANES=1 runs it",
+)
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ("controller.acceleration_source=nominal",),
+        ("controller.acceleration_source=estimated",),
+        ("solver.sign_evaluation=held",),
+        (
+            "controller.singularity_remedy=threshold",
+            "controller.norm_regularisation=floor",
+            "controller.adaptation_law=plestan",
+        ),
+        ("controller.gamma=0.8",),
+    ],
+)
 def test_other_option_sets_match_scalar(overrides):
     """The derivatives agree at random states; trajectories over 1 s only: with the
     differentiator's sgn() (estimated) or the plestan law, a sign taken on the other side

@@ -4,19 +4,24 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import run_cli
 
 import quadsmc
-from quadsmc.studies.montecarlo import (Study, load_study, parse_vary, regenerate, run_study,
-                                samples)
+from conftest import run_cli
+from quadsmc.studies.montecarlo import Study, load_study, parse_vary, regenerate, run_study, samples
 
 SHORT = ["solver.t_final=6", "report.metrics_window=[0.0, 6.0]"]
 
 
 def _study(runs=10, chunk=4, controllers=("asotbsmc",)):
     s = quadsmc.load_scenario("paper", SHORT)
-    return Study(s, (parse_vary("plant.mass=±20%"), parse_vary("initial.roll=-0.1..0.1")),
-                 runs, controllers, seed=7, chunk=chunk)
+    return Study(
+        s,
+        (parse_vary("plant.mass=±20%"), parse_vary("initial.roll=-0.1..0.1")),
+        runs,
+        controllers,
+        seed=7,
+        chunk=chunk,
+    )
 
 
 def _assert_same_store(a, b):
@@ -29,8 +34,7 @@ def _assert_same_store(a, b):
             x, y = a[c].to_numpy(), b[c].to_numpy()
             assert np.array_equal(np.isnan(x), np.isnan(y)), c
             same = x.view(np.uint64) == y.view(np.uint64)
-            assert same.all(), (c, int((~same).sum()),
-                                float(np.nanmax(np.abs(x - y) / np.abs(x))))
+            assert same.all(), (c, int((~same).sum()), float(np.nanmax(np.abs(x - y) / np.abs(x))))
         else:
             assert list(a[c]) == list(b[c]), c
 
@@ -89,10 +93,26 @@ def test_a_stored_run_is_regenerated_from_the_seed(tmp_path):
 
 
 def test_cli_study_with_two_controllers_and_report(tmp_path):
-    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "6", "--chunk", "3",
-                          "--vary", "disturbance.3.amplitude=10..30", "--controllers",
-                          "asotbsmc,pid", "--out", str(tmp_path), "--set", "solver.t_final=25",
-                          "--window", "20:25"])
+    rc, _, err = run_cli(
+        [
+            "montecarlo",
+            "paper",
+            "--runs",
+            "6",
+            "--chunk",
+            "3",
+            "--vary",
+            "disturbance.3.amplitude=10..30",
+            "--controllers",
+            "asotbsmc,pid",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "solver.t_final=25",
+            "--window",
+            "20:25",
+        ]
+    )
     assert rc == 0, err
     df = load_study(tmp_path)
     assert len(df) == 12 and set(df["controller"]) == {"asotbsmc", "pid"}
@@ -107,16 +127,20 @@ def test_cli_study_with_two_controllers_and_report(tmp_path):
     assert "re-simulated from the study seed" in text
 
 
-@pytest.mark.parametrize("vary, expected", [
-    ("plant.mass", "FIELD=SPEC"),
-    ("plant.mass=abc", "none of A..B"),
-    ("plant.mass=3..1", "A < B"),
-    ("plant.mas=±10%", "unknown field"),
-    ("plant.mass=N(0.6,0)", "SIGMA must be > 0"),
-])
+@pytest.mark.parametrize(
+    "vary, expected",
+    [
+        ("plant.mass", "FIELD=SPEC"),
+        ("plant.mass=abc", "none of A..B"),
+        ("plant.mass=3..1", "A < B"),
+        ("plant.mas=±10%", "unknown field"),
+        ("plant.mass=N(0.6,0)", "SIGMA must be > 0"),
+    ],
+)
 def test_bad_vary_specs_are_rejected_before_any_run(tmp_path, vary, expected):
-    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "4", "--vary", vary, "--out",
-                          str(tmp_path / "x")])
+    rc, _, err = run_cli(
+        ["montecarlo", "paper", "--runs", "4", "--vary", vary, "--out", str(tmp_path / "x")]
+    )
     assert rc == 2 and expected in err
     assert not (tmp_path / "x").exists()
 
@@ -137,12 +161,25 @@ def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     import sys
     import time
 
-    args = ["montecarlo", "paper", "--runs", "24", "--chunk", "2", "--vary",
-            "plant.mass=±10%", "--set", "solver.t_final=8"]
+    args = [
+        "montecarlo",
+        "paper",
+        "--runs",
+        "24",
+        "--chunk",
+        "2",
+        "--vary",
+        "plant.mass=±10%",
+        "--set",
+        "solver.t_final=8",
+    ]
     code = "import sys; from quadsmc.cli import main; sys.exit(main(sys.argv[1:]))"
     out = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", code, *args, "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code, *args, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     chunks = out / "runs" / "asotbsmc"
     deadline = time.time() + 120
     while time.time() < deadline and not (chunks.is_dir() and any(chunks.glob("*.parquet"))):
@@ -166,9 +203,12 @@ def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
     distributed = pytest.importorskip("distributed")
     single = tmp_path / "single"
     run_study(_study(runs=8, chunk=2), single, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         run_study(_study(runs=8, chunk=2), tmp_path / "dask", progress=False, client=client)
     a, b = _sorted_store(single), _sorted_store(tmp_path / "dask")
     assert list(b["run"]) == list(range(8))
@@ -177,8 +217,18 @@ def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
 
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     pytest.importorskip("distributed")
-    rc, _, err = run_cli(["montecarlo", "paper", "--runs", "2", "--out", str(tmp_path / "x"),
-                          "--scheduler", "tcp://127.0.0.1:9"])
+    rc, _, err = run_cli(
+        [
+            "montecarlo",
+            "paper",
+            "--runs",
+            "2",
+            "--out",
+            str(tmp_path / "x"),
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+        ]
+    )
     assert rc == 2 and "unreachable" in err
 
 
@@ -190,23 +240,31 @@ def test_chunks_run_in_threads_store_what_one_thread_stores(tmp_path, monkeypatc
     import numba
 
     from quadsmc.studies import mc_fast as mcfast
-
     from quadsmc.studies import montecarlo
 
     def fast(controllers=("asotbsmc",)):
         s = quadsmc.load_scenario("paper", SHORT)
-        return Study(s, (parse_vary("plant.mass=±20%"),
-                         parse_vary("disturbance.3.amplitude=10..30")), 14, controllers,
-                     seed=7, chunk=4)
+        return Study(
+            s,
+            (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30")),
+            14,
+            controllers,
+            seed=7,
+            chunk=4,
+        )
 
     assert mcfast.plan_for(fast(), "asotbsmc") is not None
     assert montecarlo._chunk_threads(fast()) == numba.get_num_threads()
     assert montecarlo._chunk_threads(fast(("asotbsmc", "pid"))) == 1
     calls = []
     real = mcfast.chunk_columns
-    monkeypatch.setattr(mcfast, "chunk_columns",
-                        lambda *a, **kw: calls.append((a[2][0], a[4] if len(a) > 4 else
-                                                       kw.get("serial"))) or real(*a, **kw))
+    monkeypatch.setattr(
+        mcfast,
+        "chunk_columns",
+        lambda *a, **kw: (
+            calls.append((a[2][0], a[4] if len(a) > 4 else kw.get("serial"))) or real(*a, **kw)
+        ),
+    )
     monkeypatch.setattr(montecarlo, "_chunk_threads", lambda study: 2)
     run_study(fast(), tmp_path / "threads", progress=False)
     assert sorted(calls) == [(0, True), (4, True), (8, True), (12, True)]  # serial twins
@@ -248,8 +306,7 @@ def test_an_interrupted_threaded_study_writes_its_running_chunks(tmp_path, monke
     assert sorted(load_study(tmp_path / "s")["run"]) == list(range(40))
 
 
-def test_stores_are_bit_identical_across_chunk_sizes_threads_and_resumes(tmp_path,
-                                                                          monkeypatch):
+def test_stores_are_bit_identical_across_chunk_sizes_threads_and_resumes(tmp_path, monkeypatch):
     """One fast-path study (150 runs, a roll disturbance that makes some of them diverge)
     stored with chunks of 128 on all cores, of 32 in threads, of 37 (runs in other lanes
     and blocks, partial blocks) on all cores and in threads, and resumed after losing
@@ -258,13 +315,17 @@ def test_stores_are_bit_identical_across_chunk_sizes_threads_and_resumes(tmp_pat
     from quadsmc.studies import mc_fast as mcfast
     from quadsmc.studies import montecarlo
 
-    s = quadsmc.load_scenario("paper", ["solver.t_final=3",
-                                        "report.metrics_window=[0.0, 3.0]"])
+    s = quadsmc.load_scenario("paper", ["solver.t_final=3", "report.metrics_window=[0.0, 3.0]"])
 
     def study(chunk):
-        return Study(s, (parse_vary("plant.mass=±20%"),
-                         parse_vary("disturbance.0.amplitude=100..600")), 150,
-                     ("asotbsmc",), seed=11, chunk=chunk)
+        return Study(
+            s,
+            (parse_vary("plant.mass=±20%"), parse_vary("disturbance.0.amplitude=100..600")),
+            150,
+            ("asotbsmc",),
+            seed=11,
+            chunk=chunk,
+        )
 
     assert mcfast.plan_for(study(32), "asotbsmc") is not None
 
@@ -280,8 +341,7 @@ def test_stores_are_bit_identical_across_chunk_sizes_threads_and_resumes(tmp_pat
     ok = ref["status"] == "ok"
     assert ref.loc[ok, "altitude.hf_power"].notna().all()
     assert ref.loc[~ok, "altitude.hf_power"].isna().all()
-    for name, chunk, threads in (("32-threads", 32, 2), ("37", 37, 1),
-                                 ("37-threads", 37, 2)):
+    for name, chunk, threads in (("32-threads", 32, 2), ("37", 37, 1), ("37-threads", 37, 2)):
         _assert_same_store(ref, store(name, chunk, threads))
     # killed between chunks: three chunk files lost, a temporary file left
     cut = tmp_path / "32-threads" / "runs" / "asotbsmc"
@@ -298,8 +358,7 @@ def test_general_path_stores_are_bit_identical_across_chunk_sizes(tmp_path):
     stores the same bits."""
     from quadsmc.studies import mc_fast as mcfast
 
-    s = quadsmc.load_scenario("paper", ["solver.t_final=2",
-                                        "report.metrics_window=[0.0, 2.0]"])
+    s = quadsmc.load_scenario("paper", ["solver.t_final=2", "report.metrics_window=[0.0, 2.0]"])
 
     def study(chunk):
         return Study(s, (parse_vary("plant.mass=±20%"),), 10, ("pid",), seed=5, chunk=chunk)
@@ -320,13 +379,19 @@ def test_general_path_lane_runs_agree_across_chunk_sizes_to_rounding(tmp_path):
     from quadsmc.metrics import compiled as fastmetrics
     from quadsmc.studies import mc_fast as mcfast
 
-    s = quadsmc.load_scenario("paper", ["solver.t_final=2", "report.metrics_window=[0.0, 2.0]",
-                                        "disturbance.3.t_end=1.8"])
+    s = quadsmc.load_scenario(
+        "paper", ["solver.t_final=2", "report.metrics_window=[0.0, 2.0]", "disturbance.3.t_end=1.8"]
+    )
 
     def study(chunk):
-        return Study(s, (parse_vary("plant.mass=±20%"),
-                         parse_vary("disturbance.3.t_start=0.5..1.5")), 16, ("asotbsmc",),
-                     seed=3, chunk=chunk)
+        return Study(
+            s,
+            (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.t_start=0.5..1.5")),
+            16,
+            ("asotbsmc",),
+            seed=3,
+            chunk=chunk,
+        )
 
     assert mcfast.plan_for(study(4), "asotbsmc") is None
     run_study(study(4), tmp_path / "4", progress=False)
@@ -341,5 +406,6 @@ def test_general_path_lane_runs_agree_across_chunk_sizes_to_rounding(tmp_path):
         assert np.array_equal(np.isnan(x), np.isnan(y)), c
         f = np.isfinite(x)
         if f.any():
-            np.testing.assert_allclose(y[f], x[f], rtol=1e-9,
-                                       atol=1e-12 * np.abs(x[f]).max(), err_msg=c)
+            np.testing.assert_allclose(
+                y[f], x[f], rtol=1e-9, atol=1e-12 * np.abs(x[f]).max(), err_msg=c
+            )

@@ -15,11 +15,10 @@ import numpy as np
 import pytest
 
 import quadsmc
-from quadsmc.studies.claims import CONVERGED_RTOL, evaluate_claims, reference_runs
-from quadsmc.scenario.errata import all_printed, printed_forms
-from quadsmc.reports.figures import PAPER_FIGURES
-
 from conftest import paper, run_cli, window
+from quadsmc.reports.figures import PAPER_FIGURES
+from quadsmc.scenario.errata import all_printed, printed_forms
+from quadsmc.studies.claims import CONVERGED_RTOL, evaluate_claims, reference_runs
 
 SOURCES = ("measured", "nominal", "estimated")
 
@@ -45,7 +44,8 @@ def test_altitude_robust_to_dz(paper_result, reference):
     assert paper_result.scenario.controller.acceleration_source == "measured"
     m = quadsmc.channel_metrics(paper_result, (20.0, 30.0))["altitude"]["rmse"]
     conv = reference.converged(
-        lambda r: quadsmc.channel_metrics(r, (20.0, 30.0))["altitude"]["rmse"])
+        lambda r: quadsmc.channel_metrics(r, (20.0, 30.0))["altitude"]["rmse"]
+    )
     assert abs(m - conv) <= CONVERGED_RTOL * conv
     assert 0.005 < conv < 0.008
     assert np.max(np.abs(paper_result["dist_altitude"])) > 19.0, "d_z did not act"
@@ -104,8 +104,9 @@ def test_all_claims_hold_with_measured_acceleration(paper_result, reference):
     claims = evaluate_claims(paper_result, reference)
     assert {c.figure for c in claims} == {f"Fig. {i}" for i in range(1, 9)}
     assert len(claims) == 9
-    failing = [f"{c.label}: {c.statement} ({c.value:g} vs {c.threshold})"
-               for c in claims if not c.holds]
+    failing = [
+        f"{c.label}: {c.statement} ({c.value:g} vs {c.threshold})" for c in claims if not c.holds
+    ]
     assert not failing, failing
     for c in claims:
         assert np.isfinite(c.value) and np.isfinite(c.expected) and c.reference
@@ -113,13 +114,15 @@ def test_all_claims_hold_with_measured_acceleration(paper_result, reference):
 
 #: The printed forms that change the paper run's behaviour, and the claims each breaks
 #: (docs/errata.md, "What the printed forms do").
-BREAKS = {"E4 eq20_input_gains": {"Fig. 5", "Fig. 7"},
-          "E6 eq25_zeta": {"Fig. 1", "Fig. 5", "Fig. 6"},
-          "E9 eq40_f": {"Fig. 1"},
-          "E9 eq40_mu_ddot_sign": {"Fig. 1", "Fig. 2b", "Fig. 5", "Fig. 6", "Fig. 7"},
-          "E12 eq43_unregularised": {"Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 7", "Fig. 8"},
-          "E13 eq61_singularity": {"Fig. 1"},
-          "all printed forms": {"Fig. 1", "Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 6", "Fig. 7"}}
+BREAKS = {
+    "E4 eq20_input_gains": {"Fig. 5", "Fig. 7"},
+    "E6 eq25_zeta": {"Fig. 1", "Fig. 5", "Fig. 6"},
+    "E9 eq40_f": {"Fig. 1"},
+    "E9 eq40_mu_ddot_sign": {"Fig. 1", "Fig. 2b", "Fig. 5", "Fig. 6", "Fig. 7"},
+    "E12 eq43_unregularised": {"Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 7", "Fig. 8"},
+    "E13 eq61_singularity": {"Fig. 1"},
+    "all printed forms": {"Fig. 1", "Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 6", "Fig. 7"},
+}
 
 
 @pytest.mark.parametrize("form", [name for name, _ in printed_forms()] + ["all printed forms"])
@@ -145,6 +148,7 @@ def full_run(tmp_path_factory):
     return rc, err, out
 
 
+@pytest.mark.slow
 def test_full_run_succeeds(full_run):
     """Issue "Done when": the full run of Section 5 exits 0 and logs each stage on stderr
     (no error line)."""
@@ -156,6 +160,7 @@ def test_full_run_succeeds(full_run):
 RESULT_FILES = ("result.npz", "result.csv", "result.mat", "scenario.toml", "provenance.json")
 
 
+@pytest.mark.slow
 def test_full_run_writes_every_file(full_run):
     """Result data, metrics.json, report.md, the 8 paper figures, and one subfolder per
     other acceleration source with its own result and figures; no temporary file left."""
@@ -177,6 +182,7 @@ def test_full_run_writes_every_file(full_run):
     assert not list(out.rglob("*.part"))
 
 
+@pytest.mark.slow
 def test_full_run_metrics_json_provenance(full_run):
     """Issue "Done when": metrics.json carries the provenance (package version, git commit,
     scenario name, seed) and the metrics per window, consistent with the saved result."""
@@ -195,6 +201,7 @@ def test_full_run_metrics_json_provenance(full_run):
     assert data["windows"]["while d_z acts"] == [20.0, 30.0]
 
 
+@pytest.mark.slow
 def test_full_run_report_tables(full_run):
     """Issue "Done when": report.md states the claims table (one row per claim of
     claims.evaluate_claims, with its measured value, expected value and tolerance, where
@@ -203,8 +210,9 @@ def test_full_run_report_tables(full_run):
     _, _, out = full_run
     text = (out / "report.md").read_text()
     claims = evaluate_claims(quadsmc.Result.load(out))
-    assert ("| figure | claim | measured | value | expected | expected from | shown by this "
-            "run |") in text
+    assert (
+        "| figure | claim | measured | value | expected | expected from | shown by this run |"
+    ) in text
     m = re.search(r"(\d+) of (\d+) claims are shown by this run", text)
     assert m and int(m.group(2)) == len(claims) == 9
     assert int(m.group(1)) == sum(c.holds for c in claims) == 9
@@ -212,16 +220,24 @@ def test_full_run_report_tables(full_run):
         assert f"| {c.label} | {c.statement} |" in text
         assert c.threshold in text
     section = text.split("## Acceleration source", 1)[1].split("\n## ", 1)[0]
-    rows = [line for line in section.splitlines() if line.startswith("| ")
-            and not line.startswith("| source") and not line.startswith("|---")]
+    rows = [
+        line
+        for line in section.splitlines()
+        if line.startswith("| ") and not line.startswith("| source") and not line.startswith("|---")
+    ]
     assert [row.split("|")[1].strip() for row in rows] == list(SOURCES)
     for row in rows:
         assert row.split("|")[2].strip() == "ok"
-    for heading in ("## Step-size study", "## Cross-check against scipy", "## Figures",
-                    "## Assumptions"):
+    for heading in (
+        "## Step-size study",
+        "## Cross-check against scipy",
+        "## Figures",
+        "## Assumptions",
+    ):
         assert heading in text
 
 
+@pytest.mark.slow
 def test_full_run_reports_its_realistic_counterpart(full_run):
     """The paper report compares the run with its realistic counterpart (paper-realistic)
     in numbers: a table of the measures on both vehicles, the time each rotor spends at its

@@ -10,10 +10,10 @@ import pytest
 from optuna.trial import TrialState
 
 import quadsmc
-from quadsmc.studies import tuning
-from quadsmc.core.schema import check
 from quadsmc.controllers import ASOTBSMC, PID
+from quadsmc.core.schema import check
 from quadsmc.scenario.model import ConfigError
+from quadsmc.studies import tuning
 from quadsmc.studies.tuning import load_gains, search_space, tune
 
 #: The tuning scenario cut to 5 s (every channel's command has started by 2.5 s).
@@ -51,8 +51,9 @@ def test_pid_search_space_has_12_dimensions_around_the_defaults_within_bounds():
         field, channel = name.split(".")
         assert (d.field, quadsmc.vehicle.paper_model.CHANNELS[d.index]) == (field, channel)
         default = getattr(pid, field)[d.index]
-        assert d.log and d.low == pytest.approx(default / 10) and d.high == pytest.approx(
-            default * 10)
+        assert (
+            d.log and d.low == pytest.approx(default / 10) and d.high == pytest.approx(default * 10)
+        )
         for v in (d.low, d.high):
             check(name, v, PID.specs[field])  # raises if outside the spec's range
 
@@ -76,8 +77,9 @@ def test_derived_space_clips_to_open_bounds_and_skips_zero_defaults_inert_and_op
 
 
 def test_declared_tuning_space_is_used_and_checked(monkeypatch):
-    monkeypatch.setattr(PID, "tuning_space", {"proportional": (1.0, 100.0, "linear")},
-                        raising=False)
+    monkeypatch.setattr(
+        PID, "tuning_space", {"proportional": (1.0, 100.0, "linear")}, raising=False
+    )
     space = search_space("pid")
     assert list(space) == [f"proportional.{c}" for c in quadsmc.vehicle.paper_model.CHANNELS]
     assert all((d.low, d.high, d.log) == (1.0, 100.0, False) for d in space.values())
@@ -88,8 +90,7 @@ def test_declared_tuning_space_is_used_and_checked(monkeypatch):
 
 def test_search_space_restriction_and_errors_name_the_valid_options():
     assert {d.field for d in search_space("pid", ["integral"]).values()} == {"integral"}
-    with pytest.raises(ConfigError, match="tunable fields are proportional, integral, "
-                                          "derivative"):
+    with pytest.raises(ConfigError, match="tunable fields are proportional, integral, derivative"):
         search_space("pid", ["kp"])
     with pytest.raises(ConfigError, match="tunable fields are"):
         search_space("pid", ["reference_feedforward"])  # a bool option
@@ -115,8 +116,10 @@ def test_prepare_scenario_keeps_a_matching_controller_table_else_defaults():
     assert tuning.prepare_scenario("paper", "pid").controller == PID()
     s = tuning.prepare_scenario("paper", "pid", ["controller.integral=8"])
     assert s.controller.integral == (8.0,) * 4
-    assert tuning.prepare_scenario("paper", "asotbsmc").controller == \
-        quadsmc.load_scenario("paper").controller
+    assert (
+        tuning.prepare_scenario("paper", "asotbsmc").controller
+        == quadsmc.load_scenario("paper").controller
+    )
     with pytest.raises(ConfigError, match="registered controllers"):
         tuning.prepare_scenario("paper", "nope")
 
@@ -170,8 +173,7 @@ def test_a_trial_asked_but_never_told_is_failed_and_requeued(short, tmp_path):
     first = tune("pid", short, 4, storage=storage, batch=4, progress=False)
     study = optuna.load_study(study_name=first.study_name, storage=storage)
     orphan = study.ask()  # a process killed between ask and tell leaves this RUNNING
-    params = {k: orphan.suggest_float(k, d.low, d.high, log=d.log)
-              for k, d in first.space.items()}
+    params = {k: orphan.suggest_float(k, d.low, d.high, log=d.log) for k, d in first.space.items()}
     resumed = tune("pid", short, 6, storage=storage, batch=4, progress=False)
     assert (resumed.n_complete, resumed.n_new, resumed.n_failed) == (6, 2, 1)
     trials = optuna.load_study(study_name=first.study_name, storage=storage).trials
@@ -182,8 +184,7 @@ def test_a_trial_asked_but_never_told_is_failed_and_requeued(short, tmp_path):
     assert not [t for t in trials if t.state == TrialState.RUNNING]
 
 
-def test_keyboard_interrupt_mid_batch_leaves_a_resumable_study(short, tmp_path,
-                                                               monkeypatch):
+def test_keyboard_interrupt_mid_batch_leaves_a_resumable_study(short, tmp_path, monkeypatch):
     storage = _sqlite(tmp_path)
     real = tuning._run_batch
     calls = []
@@ -211,8 +212,7 @@ def test_keyboard_interrupt_mid_batch_leaves_a_resumable_study(short, tmp_path,
 
 def test_diverged_trials_get_a_finite_penalty_and_are_recorded(short, monkeypatch):
     # RK4 at dt = 1e-3 is unstable for derivative gains of 1e4 and more.
-    monkeypatch.setattr(PID, "tuning_space", {"derivative": (1e4, 1e5, "log")},
-                        raising=False)
+    monkeypatch.setattr(PID, "tuning_space", {"derivative": (1e4, 1e5, "log")}, raising=False)
     r = tune("pid", short, 3, batch=3, progress=False)
     baseline, *wild = r.study.trials
     assert baseline.user_attrs["status"] == "ok"
@@ -236,18 +236,23 @@ def test_gains_file_round_trips_and_applies_to_any_scenario(fresh, tmp_path):
     assert meta["git_commit"] and meta["quadsmc_version"] == quadsmc.__version__
 
 
-@pytest.mark.parametrize("text, message", [
-    (None, "does not exist"),
-    ("[controller\nkind = 'pid'", "not valid TOML"),
-    ("[tuning]\nseed = 0\n", "no \\[controller\\] table .*asotbsmc, backstepping.*pid"),
-    ("[controller]\nproportional = 1.0\n", "has no kind: expected one of .*asotbsmc.*pid"),
-    ("[controller]\nkind = 'lqr'\n", "'asotbsmc', 'pid'"),
-    ("[controller]\nkind = 'pid'\nkp = [1, 1, 1, 1]\n",
-     "unknown field controller.kp: allowed fields of \\[controller\\] are derivative, "
-     "gravity_feedforward, integral, proportional"),
-    ("[controller]\nkind = 'pid'\nproportional = [1, 1, -1, 1]\n", "outside the allowed"),
-    ("[controller]\nkind = 'pid'\n[extra]\n", "allowed tables are"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (None, "does not exist"),
+        ("[controller\nkind = 'pid'", "not valid TOML"),
+        ("[tuning]\nseed = 0\n", "no \\[controller\\] table .*asotbsmc, backstepping.*pid"),
+        ("[controller]\nproportional = 1.0\n", "has no kind: expected one of .*asotbsmc.*pid"),
+        ("[controller]\nkind = 'lqr'\n", "'asotbsmc', 'pid'"),
+        (
+            "[controller]\nkind = 'pid'\nkp = [1, 1, 1, 1]\n",
+            "unknown field controller.kp: allowed fields of \\[controller\\] are derivative, "
+            "gravity_feedforward, integral, proportional",
+        ),
+        ("[controller]\nkind = 'pid'\nproportional = [1, 1, -1, 1]\n", "outside the allowed"),
+        ("[controller]\nkind = 'pid'\n[extra]\n", "allowed tables are"),
+    ],
+)
 def test_load_gains_rejects_bad_files_naming_the_valid_options(tmp_path, text, message):
     path = tmp_path / "gains.toml"
     if text is not None:
@@ -265,8 +270,21 @@ def _parser():
 
 def test_cli_tune_writes_gains_and_resumes(tmp_path, capsys):
     out = tmp_path / "g.toml"
-    argv = ["tune", "pid", "--budget", "4", "--batch", "2", "--out", str(out),
-            "--set", "solver.t_final=2", "--no-progress", "--fields", "proportional,derivative"]
+    argv = [
+        "tune",
+        "pid",
+        "--budget",
+        "4",
+        "--batch",
+        "2",
+        "--out",
+        str(out),
+        "--set",
+        "solver.t_final=2",
+        "--no-progress",
+        "--fields",
+        "proportional,derivative",
+    ]
     assert tuning.run_cli(_parser().parse_args(argv)) == 0
     assert out.is_file() and (tmp_path / "g.db").is_file()
     assert set(load_gains(out)) == {"kind", "proportional", "derivative"}
@@ -284,6 +302,16 @@ def test_cli_tune_help_documents_the_options(capsys):
     with pytest.raises(SystemExit):
         _parser().parse_args(["tune", "--help"])
     text = capsys.readouterr().out
-    for opt in ("--scenario", "--budget", "--out", "--storage", "--study-name", "--seed",
-                "--batch", "--fields", "--set", "ITAE"):
+    for opt in (
+        "--scenario",
+        "--budget",
+        "--out",
+        "--storage",
+        "--study-name",
+        "--seed",
+        "--batch",
+        "--fields",
+        "--set",
+        "ITAE",
+    ):
         assert opt in text

@@ -14,13 +14,12 @@ import numpy as np
 import pytest
 
 import quadsmc
+from conftest import NO_DISTURBANCE, NO_REFERENCE
 from quadsmc.sim import engine
+from quadsmc.vehicle.assembly import E_IDEAL, E_SENSORS
 from quadsmc.vehicle.paper_model import plant_rhs
 from quadsmc.vehicle.rigid_body import euler_accelerations, euler_view, rigid_body_rhs
 from quadsmc.vehicle.sensors import accelerometer, specific_force, vertical_acceleration
-from quadsmc.vehicle.assembly import E_IDEAL, E_SENSORS
-
-from conftest import NO_DISTURBANCE, NO_REFERENCE
 
 G = quadsmc.PAPER_2015.gravity
 #: The accelerometer on, read by the proposed controller.
@@ -37,9 +36,13 @@ REALISTIC_LIPSCHITZ = "controller.differentiator_lipschitz=[1000, 1000, 1000, 50
 def _rotation(q):
     """Body-to-world rotation of the unit quaternion (w, x, y, z)."""
     w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def _true_specific_force(r):
@@ -60,8 +63,9 @@ def _reading(r):
 def _third_row(r):
     """World-z row of R at the run's roll and pitch: (-s th, s phi c th, c phi c th)."""
     phi, theta = r["roll"], r["pitch"]
-    return np.column_stack([-np.sin(theta), np.sin(phi) * np.cos(theta),
-                            np.cos(phi) * np.cos(theta)])
+    return np.column_stack(
+        [-np.sin(theta), np.sin(phi) * np.cos(theta), np.cos(phi) * np.cos(theta)]
+    )
 
 
 def _run(*overrides, base="paper"):
@@ -84,10 +88,14 @@ def test_at_rest_it_reads_plus_g_along_the_up_axis_whatever_the_attitude():
         v[0:3] = phi, theta, psi
         specific_force(v, dv, G, f, 0)
         # gravity's reaction is +g e_z in the world: in the body frame, R^T (0, 0, g)
-        np.testing.assert_allclose(f, G * np.array([-math.sin(theta),
-                                                    math.sin(phi) * math.cos(theta),
-                                                    math.cos(phi) * math.cos(theta)]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            f,
+            G
+            * np.array(
+                [-math.sin(theta), math.sin(phi) * math.cos(theta), math.cos(phi) * math.cos(theta)]
+            ),
+            atol=1e-12,
+        )
         trig = np.array([math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)])
         assert vertical_acceleration(f[0], f[1], f[2], trig, G) == pytest.approx(0, abs=1e-12)
 
@@ -109,8 +117,7 @@ def test_in_free_fall_it_reads_zero(model):
         euler_view(xs, 0, v)
         euler_accelerations(xs, 0, dx, v, dv)
     else:
-        trig = np.array([math.sin(x12[0]), math.cos(x12[0]), math.sin(x12[1]),
-                         math.cos(x12[1])])
+        trig = np.array([math.sin(x12[0]), math.cos(x12[0]), math.sin(x12[1]), math.cos(x12[1])])
         plant_rhs(x12, np.zeros(4), dist, p, trig, dv)
         v[:] = x12
     assert dv[9] == pytest.approx(-G)
@@ -119,19 +126,27 @@ def test_in_free_fall_it_reads_zero(model):
     np.testing.assert_allclose(f, 0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("model", ["rigid_body", "paper"])
+@pytest.mark.parametrize("model", [pytest.param("rigid_body", marks=pytest.mark.slow), "paper"])
 def test_in_hover_it_reads_plus_g_along_body_z(model):
     """Level hover: the reading is the rotors' thrust per unit mass along body z (to
     rounding), which holds the vehicle up: g, to the 1e-3 m/s^2 of the switching's
     chattering about the equilibrium."""
-    r = _run(f"dynamics.model={model}", "sensors.accelerometer=true", "solver.t_final=2",
-             "initial.roll=0", "initial.pitch=0", "initial.yaw=0", *NO_DISTURBANCE,
-             *NO_REFERENCE)
+    r = _run(
+        f"dynamics.model={model}",
+        "sensors.accelerometer=true",
+        "solver.t_final=2",
+        "initial.roll=0",
+        "initial.pitch=0",
+        "initial.yaw=0",
+        *NO_DISTURBANCE,
+        *NO_REFERENCE,
+    )
     reading = _reading(r)
     # the reading is taken at the instant; the recorded thrusts are averages over each
     # saved interval (the input the plant integrated), so compare at the instant
-    inst = quadsmc.sim.engine.evaluate(r.scenario, r.t, np.column_stack(
-        [r[n] for n in quadsmc.sim.engine.pack(r.scenario).labels]))
+    inst = quadsmc.sim.engine.evaluate(
+        r.scenario, r.t, np.column_stack([r[n] for n in quadsmc.sim.engine.pack(r.scenario).labels])
+    )
     thrust = sum(inst[f"thrust_{j}"] for j in range(1, 5))
     np.testing.assert_allclose(reading[:, :2], 0.0, atol=1e-9)
     np.testing.assert_allclose(reading[:, 2], thrust / quadsmc.PAPER_2015.mass, rtol=1e-12)
@@ -139,8 +154,14 @@ def test_in_hover_it_reads_plus_g_along_body_z(model):
 
 
 def test_noise_is_held_over_its_sample_period():
-    s = quadsmc.load_scenario("paper", ["sensors.accelerometer=true", "sensors.rate=100",
-                                        "sensors.accelerometer_noise=[0.1, 0.1, 0.1]"])
+    s = quadsmc.load_scenario(
+        "paper",
+        [
+            "sensors.accelerometer=true",
+            "sensors.rate=100",
+            "sensors.accelerometer_noise=[0.1, 0.1, 0.1]",
+        ],
+    )
     pp = engine.pack(s).pp
 
     def reading(t):
@@ -187,8 +208,12 @@ def test_a_bias_shows_up_as_its_offset():
     third row . b to the z'' the controller reconstructs (exactly: the attitude is
     measured without error)."""
     bias = np.array([0.05, -0.03, 0.2])
-    biased = [*MANOEUVRE, "solver.t_final=8", "sensors.accelerometer=true",
-              f"sensors.accelerometer_bias=[{bias[0]}, {bias[1]}, {bias[2]}]"]
+    biased = [
+        *MANOEUVRE,
+        "solver.t_final=8",
+        "sensors.accelerometer=true",
+        f"sensors.accelerometer_bias=[{bias[0]}, {bias[1]}, {bias[2]}]",
+    ]
     r = _run(*biased)
     err = _reading(r)[1:-1] - _true_specific_force(r)
     np.testing.assert_allclose(err, np.broadcast_to(bias, err.shape), atol=1e-3)
@@ -198,8 +223,12 @@ def test_a_bias_shows_up_as_its_offset():
 
 
 NOISE = np.array([0.1, 0.2, 0.4])
-NOISY = (*MANOEUVRE, "solver.t_final=10", "sensors.accelerometer=true",
-         f"sensors.accelerometer_noise=[{NOISE[0]}, {NOISE[1]}, {NOISE[2]}]")
+NOISY = (
+    *MANOEUVRE,
+    "solver.t_final=10",
+    "sensors.accelerometer=true",
+    f"sensors.accelerometer_noise=[{NOISE[0]}, {NOISE[1]}, {NOISE[2]}]",
+)
 
 
 @pytest.fixture(scope="module")
@@ -221,7 +250,7 @@ def test_noise_has_the_stated_standard_deviation(noisy):
     assert np.all(np.abs(err.mean(axis=0)) < 4 * NOISE / math.sqrt(err.shape[0]))
     r = noisy[0]
     recon = r["accel_used_altitude"] - r["accel_altitude"]
-    expected = math.sqrt(np.mean(_third_row(r) ** 2 @ NOISE ** 2))
+    expected = math.sqrt(np.mean(_third_row(r) ** 2 @ NOISE**2))
     assert recon.std() == pytest.approx(expected, rel=0.05)
     assert abs(recon.mean()) < 4 * expected / math.sqrt(recon.size)
 
@@ -258,8 +287,7 @@ def test_paper_realistic_flies_on_the_accelerometer():
     below 5e-3 rad on 10-20 s; and the altitude is tracked better than with the
     differentiator's estimate of it (``estimated``, same bound)."""
     common = [REALISTIC_LIPSCHITZ]
-    r = _run(*ACCEL, "sensors.accelerometer_noise=[0.1, 0.1, 0.1]", *common,
-             base="paper-realistic")
+    r = _run(*ACCEL, "sensors.accelerometer_noise=[0.1, 0.1, 0.1]", *common, base="paper-realistic")
     est = _run("controller.acceleration_source=estimated", *common, base="paper-realistic")
     assert _altitude_rmse(r, 10, 20) < 5e-3
     assert _altitude_rmse(r, 37, 40) < 5e-2
@@ -268,33 +296,54 @@ def test_paper_realistic_flies_on_the_accelerometer():
 
 
 # ------------------------------------------------------------------ validation
-@pytest.mark.parametrize("overrides, expected", [
-    (["sensors.accelerometer=true", "sensors.accelerometer_noise=[0.1, -0.1, 0.1]"],
-     r"sensors.accelerometer_noise\[1\] = -0.1 is outside the allowed range: .*\[0, inf\)"),
-    (["sensors.accelerometer=true", "sensors.accelerometer_bias=[0.1, 0.1]"],
-     r"sensors.accelerometer_bias = .* must be a list of 3 numbers \(x, y, z\)"),
-    (["sensors.accelerometer=1"], "sensors.accelerometer = 1 has the wrong type"),
-    (["controller.acceleration_source=accelerometer"],
-     "controller.acceleration_source = 'accelerometer' reads the accelerometer model, which "
-     "is off: set sensors.accelerometer = true"),
-    (["sensors.accelerometer_noise=[0.1, 0.1, 0.1]"],
-     r"sensors.accelerometer_noise = \[0.1, 0.1, 0.1\] describes the accelerometer, which "
-     "is off"),
-    (["sensors.accelerometer_bias=[0, 0, 0.2]"], "sensors.accelerometer_bias = .* is off"),
-    (['report.acceleration_sources=["measured", "accelerometer"]'],
-     r"report.acceleration_sources\[1\] = 'accelerometer' reads the accelerometer model"),
-    (["controller.acceleration_source=gyro"],
-     "controller.acceleration_source = 'gyro' is not allowed: expected one of 'measured', "
-     "'nominal', 'estimated', 'accelerometer'"),
-])
+@pytest.mark.parametrize(
+    "overrides, expected",
+    [
+        (
+            ["sensors.accelerometer=true", "sensors.accelerometer_noise=[0.1, -0.1, 0.1]"],
+            r"sensors.accelerometer_noise\[1\] = -0.1 is outside the allowed range: .*\[0, inf\)",
+        ),
+        (
+            ["sensors.accelerometer=true", "sensors.accelerometer_bias=[0.1, 0.1]"],
+            r"sensors.accelerometer_bias = .* must be a list of 3 numbers \(x, y, z\)",
+        ),
+        (["sensors.accelerometer=1"], "sensors.accelerometer = 1 has the wrong type"),
+        (
+            ["controller.acceleration_source=accelerometer"],
+            "controller.acceleration_source = 'accelerometer' reads the accelerometer model, which "
+            "is off: set sensors.accelerometer = true",
+        ),
+        (
+            ["sensors.accelerometer_noise=[0.1, 0.1, 0.1]"],
+            r"sensors.accelerometer_noise = \[0.1, 0.1, 0.1\] describes the accelerometer, which "
+            "is off",
+        ),
+        (["sensors.accelerometer_bias=[0, 0, 0.2]"], "sensors.accelerometer_bias = .* is off"),
+        (
+            ['report.acceleration_sources=["measured", "accelerometer"]'],
+            r"report.acceleration_sources\[1\] = 'accelerometer' reads the accelerometer model",
+        ),
+        (
+            ["controller.acceleration_source=gyro"],
+            "controller.acceleration_source = 'gyro' is not allowed: expected one of 'measured', "
+            "'nominal', 'estimated', 'accelerometer'",
+        ),
+    ],
+)
 def test_bad_accelerometer_settings_are_rejected(overrides, expected):
     with pytest.raises(quadsmc.ConfigError, match=expected):
         quadsmc.load_scenario("paper", overrides)
 
 
 def test_the_settings_round_trip_through_toml(tmp_path):
-    s = quadsmc.load_scenario("paper", [*ACCEL, "sensors.accelerometer_noise=[0.1, 0.2, 0.3]",
-                                        "sensors.accelerometer_bias=[0, 0, 0.05]"])
+    s = quadsmc.load_scenario(
+        "paper",
+        [
+            *ACCEL,
+            "sensors.accelerometer_noise=[0.1, 0.2, 0.3]",
+            "sensors.accelerometer_bias=[0, 0, 0.05]",
+        ],
+    )
     path = tmp_path / "s.toml"
     path.write_text(s.to_toml())
     back = quadsmc.load_scenario(str(path))
@@ -311,6 +360,9 @@ def test_every_compiled_module_keys_the_kernel_cache():
 
     here = Path(_jit.__file__).parent
     covered = {p for pattern in _jit.COMPILED_SOURCES for p in here.glob(pattern)}
-    compiled = {p for p in here.rglob("*.py")
-                if "_jit import" in p.read_text() or "numba.njit" in p.read_text()}
+    compiled = {
+        p
+        for p in here.rglob("*.py")
+        if "_jit import" in p.read_text() or "numba.njit" in p.read_text()
+    }
     assert compiled <= covered, sorted(str(p.relative_to(here)) for p in compiled - covered)

@@ -106,8 +106,8 @@ from rotorpy.vehicles.hummingbird_params import quad_params as HUMMINGBIRD  # no
 from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from quadsmc.vehicle.params import PlantParams  # noqa: E402
 from quadsmc.vehicle.paper_model import mixer  # noqa: E402
+from quadsmc.vehicle.params import PlantParams  # noqa: E402
 from quadsmc.vehicle.rigid_body import rigid_body_rhs  # noqa: E402
 
 HORIZON = 2.0  # s
@@ -129,10 +129,14 @@ QUADSMC_SPINS = np.array([1.0, -1.0, 1.0, -1.0])
 #: and thrust, per-vehicle amplitudes a_j (`CASES`). RotorPy's r_i is quadsmc's rotor i in
 #: the mapping used for both vehicles.
 MEAN = 0.003
-PATTERNS = np.array([[-1.0, 0.0, 1.0, 0.0],  # roll: f3 - f1
-                     [0.0, 1.0, 0.0, -1.0],  # pitch: f2 - f4
-                     [1.0, -1.0, 1.0, -1.0],  # yaw: the reaction moments
-                     [1.0, 1.0, 1.0, 1.0]])  # thrust
+PATTERNS = np.array(
+    [
+        [-1.0, 0.0, 1.0, 0.0],  # roll: f3 - f1
+        [0.0, 1.0, 0.0, -1.0],  # pitch: f2 - f4
+        [1.0, -1.0, 1.0, -1.0],  # yaw: the reaction moments
+        [1.0, 1.0, 1.0, 1.0],
+    ]
+)  # thrust
 FREQS = np.array([0.7, 1.1, 0.9, 1.3])  # Hz
 PHASES = np.array([0.0, 1.0, 2.0, 3.0])  # rad
 OFFSETS = np.array([0.0, 0.0, 0.5, 0.0])
@@ -193,9 +197,17 @@ def _plant_params(qp):
     radii = np.hypot(hubs[:, 0], hubs[:, 1])
     np.testing.assert_allclose(radii, radii[0], rtol=1e-15)
     assert np.all(hubs[:, 2] == 0.0)
-    return PlantParams(mass=qp["mass"], arm_length=float(radii.mean()), gravity=GRAVITY,
-                       inertia_x=qp["Ixx"], inertia_y=qp["Iyy"], inertia_z=qp["Izz"],
-                       rotor_inertia=0.0, thrust_factor=qp["k_eta"], drag_factor=qp["k_m"])
+    return PlantParams(
+        mass=qp["mass"],
+        arm_length=float(radii.mean()),
+        gravity=GRAVITY,
+        inertia_x=qp["Ixx"],
+        inertia_y=qp["Iyy"],
+        inertia_z=qp["Izz"],
+        rotor_inertia=0.0,
+        thrust_factor=qp["k_eta"],
+        drag_factor=qp["k_m"],
+    )
 
 
 def _hover_speed(qp):
@@ -286,10 +298,12 @@ def _differences(rp, qs, alpha):
     r_rp = Rotation.from_quat(rp[:, 6:10]).as_matrix()
     r_qs = Rotation.from_quat(qs[:, [7, 8, 9, 6]]).as_matrix() @ _rz(alpha).T
     w_qs = qs[:, 10:13] @ _rz(alpha).T  # w_B = Rz(alpha) w_Q, row-wise
-    return {"position": np.abs(rp[:, 0:3] - qs[:, 0:3]).max(),
-            "velocity": np.abs(rp[:, 3:6] - qs[:, 3:6]).max(),
-            "attitude": np.abs(r_rp - r_qs).max(),
-            "rates": np.abs(rp[:, 10:13] - w_qs).max()}
+    return {
+        "position": np.abs(rp[:, 0:3] - qs[:, 0:3]).max(),
+        "velocity": np.abs(rp[:, 3:6] - qs[:, 3:6]).max(),
+        "attitude": np.abs(r_rp - r_qs).max(),
+        "rates": np.abs(rp[:, 10:13] - w_qs).max(),
+    }
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -308,8 +322,7 @@ def test_rotor_mapping_gives_rotorpys_wrench(name):
     hubs_b = np.array([np.asarray(r, float) for r in qp["rotor_pos"].values()])
     hubs_q = hubs_b[perm] @ _rz(alpha)  # Rz(alpha)^T r, row-wise
     np.testing.assert_allclose(hubs_q, pp.arm_length * QUADSMC_HUBS, atol=1e-15)
-    np.testing.assert_array_equal(np.asarray(qp["rotor_directions"], float)[perm],
-                                  QUADSMC_SPINS)
+    np.testing.assert_array_equal(np.asarray(qp["rotor_directions"], float)[perm], QUADSMC_SPINS)
 
     rng = np.random.default_rng(7)
     inertia = np.array([pp.inertia_x, pp.inertia_y, pp.inertia_z])
@@ -368,8 +381,11 @@ def test_rigid_body_agrees_with_rotorpy(name):
     turned = (rot * rot[0].inv()).magnitude().max()
     moved = np.linalg.norm(rp[:, 0:3] - rp[0, 0:3], axis=1).max()
     rate_ranges = np.ptp(rp[:, 10:13], axis=0)
-    print(name, f"moved {moved:.2f} m, turned {turned:.2f} rad, rates ranged over "
-                f"{np.round(rate_ranges, 2)} rad/s")
+    print(
+        name,
+        f"moved {moved:.2f} m, turned {turned:.2f} rad, rates ranged over "
+        f"{np.round(rate_ranges, 2)} rad/s",
+    )
     assert moved > 2.0
     assert turned > 0.5
     assert rate_ranges.min() > 0.2  # yaw too: the reaction moments act

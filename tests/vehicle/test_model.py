@@ -10,9 +10,9 @@ import pytest
 
 import quadsmc
 from quadsmc import PAPER_2015
-from quadsmc.vehicle import paper_model as plant
 from quadsmc.inputs.disturbances import DisturbanceTerm, evaluate_disturbance
 from quadsmc.inputs.references import ReferenceTerm, evaluate_reference
+from quadsmc.vehicle import paper_model as plant
 
 RNG_SEED = 20150601
 
@@ -23,8 +23,14 @@ def rhs(x, u, dist, params):
     trig = np.empty(4)
     plant.attitude_trig(x, trig)
     dx = np.empty(12)
-    plant.plant_rhs(x, np.ascontiguousarray(u, dtype=np.float64),
-                    np.ascontiguousarray(dist, dtype=np.float64), params.pack(), trig, dx)
+    plant.plant_rhs(
+        x,
+        np.ascontiguousarray(u, dtype=np.float64),
+        np.ascontiguousarray(dist, dtype=np.float64),
+        params.pack(),
+        trig,
+        dx,
+    )
     return dx
 
 
@@ -64,14 +70,17 @@ def test_mixer_inverse_round_trip():
     U = _random_inputs(rng, 200)
     F = rng.uniform(-1.0, 4.0, (200, 4))
     for u, f in zip(U, F):
-        np.testing.assert_allclose(mix(unmix(u, PAPER_2015), PAPER_2015), u, rtol=1e-12,
-                                   atol=1e-14)
-        np.testing.assert_allclose(unmix(mix(f, PAPER_2015), PAPER_2015), f, rtol=1e-12,
-                                   atol=1e-13)
-    np.testing.assert_allclose(plant.generalised_input(plant.rotor_thrusts(U, PAPER_2015),
-                                                       PAPER_2015), U, rtol=1e-12, atol=1e-14)
-    np.testing.assert_allclose(plant.rotor_thrusts(U, PAPER_2015),
-                               np.array([unmix(u, PAPER_2015) for u in U]), rtol=1e-12)
+        np.testing.assert_allclose(mix(unmix(u, PAPER_2015), PAPER_2015), u, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(unmix(mix(f, PAPER_2015), PAPER_2015), f, rtol=1e-12, atol=1e-13)
+    np.testing.assert_allclose(
+        plant.generalised_input(plant.rotor_thrusts(U, PAPER_2015), PAPER_2015),
+        U,
+        rtol=1e-12,
+        atol=1e-14,
+    )
+    np.testing.assert_allclose(
+        plant.rotor_thrusts(U, PAPER_2015), np.array([unmix(u, PAPER_2015) for u in U]), rtol=1e-12
+    )
 
 
 def test_mixer_matrix_of_eq10():
@@ -81,10 +90,14 @@ def test_mixer_matrix_of_eq10():
     p = PAPER_2015
     l, c = p.arm_length, p.drag_factor / p.thrust_factor
     assert c == pytest.approx(p.moment_factor, rel=1e-15)
-    expected = np.array([[-l, 0.0, l, 0.0],      # tau_phi
-                         [0.0, l, 0.0, -l],      # tau_theta
-                         [c, -c, c, -c],         # tau_psi
-                         [1.0, 1.0, 1.0, 1.0]])  # T
+    expected = np.array(
+        [
+            [-l, 0.0, l, 0.0],  # tau_phi
+            [0.0, l, 0.0, -l],  # tau_theta
+            [c, -c, c, -c],  # tau_psi
+            [1.0, 1.0, 1.0, 1.0],
+        ]
+    )  # T
     got = np.column_stack([mix(np.eye(4)[j], p) for j in range(4)])
     np.testing.assert_allclose(got, expected, rtol=1e-15, atol=0.0)
     np.testing.assert_allclose(plant.generalised_input(np.eye(4), p), expected.T, rtol=1e-15)
@@ -94,8 +107,9 @@ def test_mixer_follows_the_parameters():
     """The arm length and the drag/thrust ratio of eq. (10) are the plant's, not
     constants: doubling l doubles the roll and pitch rows, doubling the drag factor
     doubles the yaw row."""
-    p2 = replace(PAPER_2015, arm_length=2 * PAPER_2015.arm_length,
-                 drag_factor=2 * PAPER_2015.drag_factor)
+    p2 = replace(
+        PAPER_2015, arm_length=2 * PAPER_2015.arm_length, drag_factor=2 * PAPER_2015.drag_factor
+    )
     f = np.array([1.0, 2.0, 3.5, 0.5])
     a, b = mix(f, PAPER_2015), mix(f, p2)
     np.testing.assert_allclose(b[:3], 2 * a[:3], rtol=1e-14)
@@ -123,8 +137,7 @@ def test_gyroscopic_terms_do_no_work():
     for x, u in zip(X, U):
         d = rhs(x, u, np.zeros(6), PAPER_2015) - rhs(x, u, np.zeros(6), p0)
         power = PAPER_2015.inertia_x * d[6] * x[6] + PAPER_2015.inertia_y * d[7] * x[7]
-        scale = (PAPER_2015.inertia_x * abs(d[6] * x[6])
-                 + PAPER_2015.inertia_y * abs(d[7] * x[7]))
+        scale = PAPER_2015.inertia_x * abs(d[6] * x[6]) + PAPER_2015.inertia_y * abs(d[7] * x[7])
         assert abs(power) <= 1e-12 * scale + 1e-300
         np.testing.assert_array_equal(d[8:12], 0.0)
         np.testing.assert_array_equal(d[0:6], 0.0)
@@ -156,8 +169,7 @@ def test_hover_is_an_equilibrium():
     for yaw in (0.0, 0.7, -2.5):
         x = np.zeros(12)
         x[2], x[3], x[4], x[5] = yaw, 3.0, -1.0, 2.0
-        dx = rhs(x, np.array([0.0, 0.0, 0.0, PAPER_2015.hover_thrust]), np.zeros(6),
-                 PAPER_2015)
+        dx = rhs(x, np.array([0.0, 0.0, 0.0, PAPER_2015.hover_thrust]), np.zeros(6), PAPER_2015)
         np.testing.assert_allclose(dx, 0.0, atol=1e-12)
 
 
@@ -175,10 +187,12 @@ def test_thrust_direction_and_input_gains():
         T = u[3]
         dx = rhs(x, u, np.zeros(6), p)
         assert dx[10] == pytest.approx(-math.sin(theta) * T / p.mass, rel=1e-12, abs=1e-12)
-        assert dx[11] == pytest.approx(math.cos(theta) * math.sin(phi) * T / p.mass,
-                                       rel=1e-12, abs=1e-12)
-        assert dx[9] == pytest.approx(-p.gravity + math.cos(theta) * math.cos(phi) * T / p.mass,
-                                      rel=1e-12, abs=1e-12)
+        assert dx[11] == pytest.approx(
+            math.cos(theta) * math.sin(phi) * T / p.mass, rel=1e-12, abs=1e-12
+        )
+        assert dx[9] == pytest.approx(
+            -p.gravity + math.cos(theta) * math.cos(phi) * T / p.mass, rel=1e-12, abs=1e-12
+        )
         # At rest the Euler coupling and the gyroscopic terms vanish: tau / I remains.
         assert dx[6] == pytest.approx(u[0] / p.inertia_x, rel=1e-12)
         assert dx[7] == pytest.approx(u[1] / p.inertia_y, rel=1e-12)
@@ -203,7 +217,7 @@ def test_rigid_body_gyroscopic_torque_is_the_papers_at_level_attitude():
 
     p = replace(PAPER_2015, inertia_x=0.007, inertia_y=0.009, rotor_inertia=2e-3)
     x = np.zeros(12)
-    x[6:9] = 0.7, -0.4, 0.3                       # body rates at level attitude
+    x[6:9] = 0.7, -0.4, 0.3  # body rates at level attitude
     f = np.array([1.5, 1.7, 1.6, 1.4])
     omega = 35.0
     xs = rigid_state_from_euler(x)
@@ -211,8 +225,7 @@ def test_rigid_body_gyroscopic_torque_is_the_papers_at_level_attitude():
     rigid_body_rhs(xs, 0, *f, omega, np.zeros(6), p.pack(), 0.0, 0.0, 0.0, dx)
     u = plant.generalised_input(f, p)
     f0, f1, f2, *_ = plant.drift_and_gain(x, omega, 1.0, 1.0, p.pack(), 0)
-    expect = np.array([f0 + u[0] / p.inertia_x, f1 + u[1] / p.inertia_y,
-                       f2 + u[2] / p.inertia_z])
+    expect = np.array([f0 + u[0] / p.inertia_x, f1 + u[1] / p.inertia_y, f2 + u[2] / p.inertia_z])
     np.testing.assert_allclose(dx[10:13], expect, rtol=1e-12)
     gyro = p.rotor_inertia * omega * np.array([-x[7] / p.inertia_x, x[6] / p.inertia_y])
     assert np.max(np.abs(gyro)) > 1.0  # the gyroscopic terms matter in this check
@@ -227,8 +240,11 @@ def test_euler_coupling_terms():
     x[6:9] = 0.9, -1.4, 2.2
     dx = rhs(x, np.zeros(4), np.zeros(6), p)
     ix, iy, iz = p.inertia_x, p.inertia_y, p.inertia_z
-    expected = (x[7] * x[8] * (iy - iz) / ix, x[6] * x[8] * (iz - ix) / iy,
-                x[6] * x[7] * (ix - iy) / iz)
+    expected = (
+        x[7] * x[8] * (iy - iz) / ix,
+        x[6] * x[8] * (iz - ix) / iy,
+        x[6] * x[7] * (ix - iy) / iz,
+    )
     np.testing.assert_allclose(dx[6:9], expected, rtol=1e-12)
     assert abs(ix * x[6] * dx[6] + iy * x[7] * dx[7] + iz * x[8] * dx[8]) < 1e-14
 
@@ -250,13 +266,16 @@ def test_rate_sine_uncertainty():
     """Eq. (62): Delta f_i = amplitude * sin(x_2i), the sine of the channel's own rate, at
     all times (default interval (-inf, inf)), on roll, pitch and yaw."""
     rng = np.random.default_rng(RNG_SEED + 4)
-    terms = [DisturbanceTerm(c, "rate_sine", a) for c, a in
-             (("roll", 1.0), ("pitch", 0.5), ("yaw", -2.0))]
+    terms = [
+        DisturbanceTerm(c, "rate_sine", a)
+        for c, a in (("roll", 1.0), ("pitch", 0.5), ("yaw", -2.0))
+    ]
     for t in (-50.0, 0.0, 13.7, 1e4):
         x = _random_states(rng, 1)[0]
         out = evaluate_disturbance(terms, t, x)
-        np.testing.assert_allclose(out[:3], [math.sin(x[6]), 0.5 * math.sin(x[7]),
-                                             -2.0 * math.sin(x[8])], rtol=1e-12)
+        np.testing.assert_allclose(
+            out[:3], [math.sin(x[6]), 0.5 * math.sin(x[7]), -2.0 * math.sin(x[8])], rtol=1e-12
+        )
         np.testing.assert_array_equal(out[3:], 0.0)
 
 
@@ -274,8 +293,7 @@ def test_sinusoid_acts_on_the_half_open_interval():
         np.testing.assert_array_equal(np.delete(out, 3), 0.0)
     jump_on = evaluate_disturbance(d, 20.0)[3] - evaluate_disturbance(d, 20.0 - 1e-12)[3]
     assert jump_on == pytest.approx(20 * math.sin(20.0), rel=1e-6)
-    phased = [DisturbanceTerm("x", "sinusoid", 2.0, 0.0, 10.0, angular_frequency=3.0,
-                              phase=0.4)]
+    phased = [DisturbanceTerm("x", "sinusoid", 2.0, 0.0, 10.0, angular_frequency=3.0, phase=0.4)]
     assert evaluate_disturbance(phased, 1.1)[4] == pytest.approx(2.0 * math.sin(3.3 + 0.4))
 
 
@@ -289,8 +307,9 @@ def test_windows_are_half_open_everywhere():
     t = np.arange(0, 41) * 1.0
     m = window_mask(t, (20.0, 30.0))
     assert t[m][0] == 20.0 and t[m][-1] == 29.0 and m.sum() == 10
-    s = quadsmc.load_scenario("paper", ["solver.t_final=31", "solver.dt=1e-3",
-                                        "solver.save_every=2"])
+    s = quadsmc.load_scenario(
+        "paper", ["solver.t_final=31", "solver.dt=1e-3", "solver.save_every=2"]
+    )
     r = quadsmc.simulate(s)
     on = r["dist_altitude"] != 0.0
     assert np.array_equal(on, window_mask(r.t, (20.0, 30.0)))
@@ -302,8 +321,8 @@ def test_windows_are_half_open_everywhere():
     assert rr["ref_roll"][k] == 0.0 and rr["ref_roll"][k - 1] != 0.0
     e = (rr["roll"] - rr["ref_roll"])[window_mask(rr.t, (10.0, 30.0))]
     assert quadsmc.channel_metrics(rr, (10.0, 30.0))["roll"]["rmse"] == pytest.approx(
-        float(np.sqrt(np.trapezoid(e ** 2, rr.t[window_mask(rr.t, (10.0, 30.0))]) / 19.998)),
-        rel=1e-9)
+        float(np.sqrt(np.trapezoid(e**2, rr.t[window_mask(rr.t, (10.0, 30.0))]) / 19.998)), rel=1e-9
+    )
 
 
 def test_step_and_pulse_disturbances():
@@ -317,8 +336,17 @@ def test_step_and_pulse_disturbances():
     assert evaluate_disturbance([step], 2.5)[5] == 3.0
     assert evaluate_disturbance([step], 4.0)[5] == 0.0
     pulse = DisturbanceTerm("pitch", "pulse", -1.5, 2.0, 20.0, period=2.0, width=0.5)
-    for t, on in ((2.1, True), (2.49, True), (2.6, False), (3.9, False), (4.2, True),
-                  (6.45, True), (6.55, False), (19.0, False), (25.0, False)):
+    for t, on in (
+        (2.1, True),
+        (2.49, True),
+        (2.6, False),
+        (3.9, False),
+        (4.2, True),
+        (6.45, True),
+        (6.55, False),
+        (19.0, False),
+        (25.0, False),
+    ):
         assert evaluate_disturbance([pulse], t)[1] == (-1.5 if on else 0.0), t
     both = evaluate_disturbance([step, DisturbanceTerm("y", "step", -1.0)], 2.0)
     assert both[5] == pytest.approx(2.0)
@@ -343,15 +371,16 @@ def test_smooth_step_is_c3():
         np.testing.assert_array_equal(_ref(term, [5.0, t0, t0 + D, 30.0], "altitude", k), 0.0)
         for delta in (1e-3, 1e-4):
             for edge in (t0 + delta, t0 + D - delta):
-                bound = 1e3 * A * delta ** (4 - k) / D ** 4
+                bound = 1e3 * A * delta ** (4 - k) / D**4
                 assert abs(_ref(term, edge, "altitude", k)[0]) <= bound, (k, edge)
     assert _ref(term, t0 + D / 2, "altitude", 1)[0] == pytest.approx(35 / 16 * A / D, rel=1e-12)
     assert _ref(term, t0 + D / 2, "altitude", 0)[0] == pytest.approx(A / 2, rel=1e-12)
 
 
 def _jump(terms, t, channel, order, delta=1e-9):
-    return abs(_ref(terms, t + delta, channel, order)[0] - _ref(terms, t - delta, channel,
-                                                               order)[0])
+    return abs(
+        _ref(terms, t + delta, channel, order)[0] - _ref(terms, t - delta, channel, order)[0]
+    )
 
 
 def test_sinusoid_fade_keeps_derivatives_continuous():
@@ -375,16 +404,19 @@ def test_sinusoid_fade_keeps_derivatives_continuous():
     t = 15.3
     assert _ref(faded, t, "roll", 0)[0] == pytest.approx(0.2 * math.sin(math.pi / 2 * (t - 7.0)))
     assert _ref(faded, t, "roll", 3)[0] == pytest.approx(
-        -0.2 * (math.pi / 2) ** 3 * math.cos(math.pi / 2 * (t - 7.0)))
+        -0.2 * (math.pi / 2) ** 3 * math.cos(math.pi / 2 * (t - 7.0))
+    )
 
 
 def test_references_sum_per_channel():
     """A channel's reference r of eq. (26) is the sum of its primitives (references module):
     the paper's climb and return give 10 m on [12, 30] s and 0 m after 35 s; a constant
     adds everywhere."""
-    terms = [ReferenceTerm("altitude", "smooth_step", 10.0, 7.0, duration=5.0),
-             ReferenceTerm("altitude", "smooth_step", -10.0, 30.0, duration=5.0),
-             ReferenceTerm("altitude", "constant", 0.5)]
+    terms = [
+        ReferenceTerm("altitude", "smooth_step", 10.0, 7.0, duration=5.0),
+        ReferenceTerm("altitude", "smooth_step", -10.0, 30.0, duration=5.0),
+        ReferenceTerm("altitude", "constant", 0.5),
+    ]
     np.testing.assert_allclose(_ref(terms, [13.0, 29.9], "altitude", 0), 10.5, rtol=1e-14)
     np.testing.assert_allclose(_ref(terms, [0.0, 36.0], "altitude", 0), 0.5, rtol=1e-14)
     np.testing.assert_array_equal(_ref(terms, [13.0], "roll", 0), 0.0)

@@ -11,10 +11,14 @@ import pytest
 import quadsmc
 from quadsmc.sim import engine
 from quadsmc.vehicle.actuators import allocate
-from quadsmc.vehicle.paper_model import STATE_NAMES
-from quadsmc.vehicle.rigid_body import (euler_accelerations, euler_view, rigid_body_rhs,
-                                rigid_state_from_euler)
 from quadsmc.vehicle.assembly import E_IDEAL
+from quadsmc.vehicle.paper_model import STATE_NAMES
+from quadsmc.vehicle.rigid_body import (
+    euler_accelerations,
+    euler_view,
+    rigid_body_rhs,
+    rigid_state_from_euler,
+)
 
 CALM = [f"disturbance.{i}.amplitude=0" for i in range(4)]
 
@@ -42,14 +46,19 @@ def _free_body(p, omega_rotor=0.0):
         dx = np.zeros(13)
         rigid_body_rhs(x, 0, 0.0, 0.0, 0.0, 0.0, omega_rotor, dist, p, 0.0, 0.0, 0.0, dx)
         return dx
+
     return f
 
 
 def _rotation(q):
     w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def test_free_rigid_body_conserves_energy_and_angular_momentum():
@@ -63,7 +72,7 @@ def test_free_rigid_body_conserves_energy_and_angular_momentum():
     xs = _rk4(_free_body(p), x0, 1e-3, 10_000)
     inertia = np.array([plant.inertia_x, plant.inertia_y, plant.inertia_z])
     w = xs[:, 10:13]
-    energy = 0.5 * np.sum(inertia * w ** 2, axis=1)
+    energy = 0.5 * np.sum(inertia * w**2, axis=1)
     h = np.array([_rotation(q) @ (inertia * wi) for q, wi in zip(xs[:, 6:10], w)])
     np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
     np.testing.assert_allclose(h, np.broadcast_to(h[0], h.shape), atol=1e-9 * np.linalg.norm(h[0]))
@@ -128,12 +137,17 @@ def test_euler_round_trip():
 def small_angle_pair():
     """The paper scenario's manoeuvre scaled down (0.02 rad start, 0.02 rad roll command,
     1 m climb, no disturbance), 20 s, on both plants."""
-    ov = CALM + ["initial.roll=0.02", "initial.pitch=0.02", "initial.yaw=0.02",
-                 "reference.2.amplitude=0.02", "reference.0.amplitude=1",
-                 "reference.1.amplitude=-1", "solver.t_final=20"]
+    ov = CALM + [
+        "initial.roll=0.02",
+        "initial.pitch=0.02",
+        "initial.yaw=0.02",
+        "reference.2.amplitude=0.02",
+        "reference.0.amplitude=1",
+        "reference.1.amplitude=-1",
+        "solver.t_final=20",
+    ]
     s = quadsmc.load_scenario("paper", [*KHZ, *ov])
-    return (quadsmc.simulate(s),
-            quadsmc.simulate(s.with_overrides(["dynamics.model=rigid_body"])))
+    return (quadsmc.simulate(s), quadsmc.simulate(s.with_overrides(["dynamics.model=rigid_body"])))
 
 
 def test_rigid_body_agrees_with_the_paper_model_at_small_angles(small_angle_pair):
@@ -189,8 +203,14 @@ def _alloc(u, limited=1.0, f_min=0.0, f_max=3.0, alloc=0):
 
 def _torques(f):
     p = quadsmc.PAPER_2015
-    return np.array([p.arm_length * (f[2] - f[0]), p.arm_length * (f[1] - f[3]),
-                     p.moment_factor * (f[0] - f[1] + f[2] - f[3]), f.sum()])
+    return np.array(
+        [
+            p.arm_length * (f[2] - f[0]),
+            p.arm_length * (f[1] - f[3]),
+            p.moment_factor * (f[0] - f[1] + f[2] - f[3]),
+            f.sum(),
+        ]
+    )
 
 
 def test_attitude_first_allocation_keeps_torques_and_gives_up_thrust():
@@ -216,10 +236,16 @@ def test_attitude_first_allocation_keeps_torques_and_gives_up_thrust():
 
 @pytest.fixture(scope="module")
 def limited_run():
-    s = quadsmc.load_scenario("paper", [*KHZ, "actuators.max_rotor_speed=600",
-                                        "actuators.min_rotor_speed=100",
-                                        "actuators.motor_time_constant=0.03",
-                                        "disturbance.3.amplitude=0"])
+    s = quadsmc.load_scenario(
+        "paper",
+        [
+            *KHZ,
+            "actuators.max_rotor_speed=600",
+            "actuators.min_rotor_speed=100",
+            "actuators.motor_time_constant=0.03",
+            "disturbance.3.amplitude=0",
+        ],
+    )
     return quadsmc.simulate(s)
 
 
@@ -232,14 +258,15 @@ def test_rotor_limits_and_motor_lag(limited_run):
     k = quadsmc.PAPER_2015.thrust_factor
     for j in range(1, 5):
         f = r[f"thrust_{j}"]
-        assert f.min() >= k * 100.0 ** 2 - 1e-9 and f.max() <= k * 600.0 ** 2 + 1e-9
+        assert f.min() >= k * 100.0**2 - 1e-9 and f.max() <= k * 600.0**2 + 1e-9
         w = r[f"motor_speed_{j}"]
         np.testing.assert_allclose(r[f"rotor_speed_{j}"], w)
         # a first-order lag cannot move faster than the whole speed range per tau
         rate = np.abs(np.diff(w)) / np.diff(r.t)
         assert rate.max() <= (600.0 - 100.0) / 0.03 + 1e-6
-    assert r["motor_speed_1"][0] == pytest.approx(math.sqrt(r.scenario.plant.hover_thrust
-                                                            / (4 * k)))
+    assert r["motor_speed_1"][0] == pytest.approx(
+        math.sqrt(r.scenario.plant.hover_thrust / (4 * k))
+    )
     m = quadsmc.channel_metrics(r, (0.0, 40.0))
     assert m["altitude"]["rmse"] < 0.05 and m["roll"]["rmse"] < 0.05
 
@@ -270,17 +297,19 @@ def test_paper_up_disturbance_with_non_negative_thrust_winds_up_the_integrated_c
     assert min(r[f"thrust_{j}"].min() for j in range(1, 5)) >= 0.0
 
 
-@pytest.mark.parametrize("override, expected", [
-    ("actuators.max_rotor_speed=200", "hover thrust"),
-    ("actuators.min_rotor_speed=700", "must be below actuators.max_rotor_speed"),
-    ("actuators.allocation=greedy", "actuators.allocation"),
-    ("dynamics.model=quaternion", "dynamics.model"),
-    ("dynamics.linear_drag=[0.1, 0.1]", "three numbers"),
-    ("actuators.motor_time_constant=-1", "actuators.motor_time_constant"),
-])
+@pytest.mark.parametrize(
+    "override, expected",
+    [
+        ("actuators.max_rotor_speed=200", "hover thrust"),
+        ("actuators.min_rotor_speed=700", "must be below actuators.max_rotor_speed"),
+        ("actuators.allocation=greedy", "actuators.allocation"),
+        ("dynamics.model=quaternion", "dynamics.model"),
+        ("dynamics.linear_drag=[0.1, 0.1]", "three numbers"),
+        ("actuators.motor_time_constant=-1", "actuators.motor_time_constant"),
+    ],
+)
 def test_impossible_actuators_are_rejected(override, expected):
-    ov = [override] if "min_rotor" not in override else [override,
-                                                          "actuators.max_rotor_speed=600"]
+    ov = [override] if "min_rotor" not in override else [override, "actuators.max_rotor_speed=600"]
     with pytest.raises(quadsmc.ConfigError, match=expected):
         quadsmc.load_scenario("paper", [*KHZ, *ov])
 
@@ -294,7 +323,7 @@ def test_gaussian_is_standard_and_independent():
     c = np.array([gaussian(8, k, 0) for k in range(40_000)])
     for x in (a, b, c):
         assert abs(x.mean()) < 0.02 and abs(x.std() - 1.0) < 0.02
-        assert abs(np.mean(x ** 4) - 3.0) < 0.15  # Gaussian kurtosis, not uniform
+        assert abs(np.mean(x**4) - 3.0) < 0.15  # Gaussian kurtosis, not uniform
     assert abs(np.corrcoef(a, b)[0, 1]) < 0.02 and abs(np.corrcoef(a, c)[0, 1]) < 0.02
     assert abs(np.corrcoef(a[1:], a[:-1])[0, 1]) < 0.02
     assert gaussian(7, 123, 0) == gaussian(7, 123, 0)
@@ -303,8 +332,9 @@ def test_gaussian_is_standard_and_independent():
 def test_noise_is_held_over_its_sample_period():
     from quadsmc.vehicle.sensors import corrupt_view
 
-    s = quadsmc.load_scenario("paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]",
-                                        "sensors.rate=100"])
+    s = quadsmc.load_scenario(
+        "paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]", "sensors.rate=100"]
+    )
     pp = engine.pack(s).pp
     from quadsmc.vehicle.assembly import E_SENSORS
 
@@ -320,9 +350,18 @@ def test_noise_is_held_over_its_sample_period():
 def biased_and_noisy():
     base = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=20"])
     bias = quadsmc.simulate(base.with_overrides(["sensors.position_bias=[0.01, 0, 0, 0.1]"]))
-    noisy = [quadsmc.simulate(base.with_overrides(
-        [f"seed={k}", "sensors.position_noise=[1e-3, 1e-3, 1e-3, 1e-2]",
-         "sensors.rate_noise=[1e-2, 1e-2, 1e-2, 1e-2]"])) for k in (0, 0, 1)]
+    noisy = [
+        quadsmc.simulate(
+            base.with_overrides(
+                [
+                    f"seed={k}",
+                    "sensors.position_noise=[1e-3, 1e-3, 1e-3, 1e-2]",
+                    "sensors.rate_noise=[1e-2, 1e-2, 1e-2, 1e-2]",
+                ]
+            )
+        )
+        for k in (0, 0, 1)
+    ]
     return base, bias, noisy
 
 
@@ -333,8 +372,7 @@ def test_a_sensor_bias_moves_the_true_state_by_minus_the_bias(biased_and_noisy):
     _, r, _ = biased_and_noisy
     late = r.t > 15.0
     assert np.mean(r["roll"][late] - r["ref_roll"][late]) == pytest.approx(-0.01, rel=0.1)
-    assert np.mean(r["altitude"][late] - r["ref_altitude"][late]) == pytest.approx(-0.1,
-                                                                                    rel=0.1)
+    assert np.mean(r["altitude"][late] - r["ref_altitude"][late]) == pytest.approx(-0.1, rel=0.1)
 
 
 def test_noise_is_seeded_and_changes_the_run(biased_and_noisy):
@@ -353,8 +391,9 @@ def test_sensor_rate_above_plant_rate_is_rejected():
 
 # ------------------------------------------------------------------ sampled control
 def _sampled(*ov, kind=None, t_final=6.0):
-    s = quadsmc.load_scenario("paper", [*KHZ, f"solver.t_final={t_final}", "solver.save_every=1",
-                                        *ov])
+    s = quadsmc.load_scenario(
+        "paper", [*KHZ, f"solver.t_final={t_final}", "solver.save_every=1", *ov]
+    )
     if kind:
         s = s.with_controller({"kind": kind})
     r = quadsmc.simulate(s)
@@ -406,21 +445,26 @@ def test_fast_sampling_approaches_the_continuous_controller():
     cont = quadsmc.simulate(base)
     fast = quadsmc.simulate(base.with_overrides(["control.rate=1000"]))
     slow = quadsmc.simulate(base.with_overrides(["control.rate=100"]))
-    m = {k: quadsmc.channel_metrics(r, (10.0, 30.0)) for k, r in
-         (("c", cont), ("f", fast), ("s", slow))}
+    m = {
+        k: quadsmc.channel_metrics(r, (10.0, 30.0))
+        for k, r in (("c", cont), ("f", fast), ("s", slow))
+    }
     assert m["f"]["roll"]["rmse"] == pytest.approx(m["c"]["roll"]["rmse"], rel=0.1)
     assert m["f"]["altitude"]["rmse"] < 2 * m["c"]["altitude"]["rmse"]
     assert m["s"]["altitude"]["control_tv"] > 3 * m["f"]["altitude"]["control_tv"]
 
 
-@pytest.mark.parametrize("ov, expected", [
-    (["control.rate=300"], "must divide the plant's step rate"),
-    (["control.rate=2000"], "must divide the plant's step rate"),
-    (["control.rate=500", "control.delay=0.0015"], "multiple of solver.dt"),
-    (["control.rate=500", "control.delay=0.003"], "at most one sample period"),
-    (["control.delay=0.001"], "needs a sampled controller"),
-    (["control.rate=500", "sensors.rate=250"], "at least control.rate"),
-])
+@pytest.mark.parametrize(
+    "ov, expected",
+    [
+        (["control.rate=300"], "must divide the plant's step rate"),
+        (["control.rate=2000"], "must divide the plant's step rate"),
+        (["control.rate=500", "control.delay=0.0015"], "multiple of solver.dt"),
+        (["control.rate=500", "control.delay=0.003"], "at most one sample period"),
+        (["control.delay=0.001"], "needs a sampled controller"),
+        (["control.rate=500", "sensors.rate=250"], "at least control.rate"),
+    ],
+)
 def test_bad_sampling_is_rejected(ov, expected):
     with pytest.raises(quadsmc.ConfigError, match=expected):
         quadsmc.load_scenario("paper", [*KHZ, *ov])
@@ -442,12 +486,13 @@ def test_dryden_turbulence_has_the_stated_intensity():
 
     for axis in range(3):
         amp, _ = dryden_components(1.5, 50.0, 5.0, axis)
-        assert np.sum(amp ** 2) / 2 == pytest.approx(1.5 ** 2, rel=0.03)
+        assert np.sum(amp**2) / 2 == pytest.approx(1.5**2, rel=0.03)
     w = _wind_series(Wind(turbulence_intensity=(1.5, 1.0, 0.5)))
     np.testing.assert_allclose(w.std(axis=0), (1.5, 1.0, 0.5), rtol=0.15)
     assert np.abs(w.mean(axis=0)).max() < 0.5
-    other = _wind_series(Wind(turbulence_intensity=(1.5, 1.0, 0.5)), seed=1,
-                         t=np.linspace(0, 10, 11))
+    other = _wind_series(
+        Wind(turbulence_intensity=(1.5, 1.0, 0.5)), seed=1, t=np.linspace(0, 10, 11)
+    )
     assert np.max(np.abs(other - w[:11])) > 1e-3  # the seed draws the phases
 
 
@@ -455,8 +500,7 @@ def test_one_cosine_gust_shape():
     from quadsmc.vehicle.wind import Wind
 
     t = np.array([0.0, 4.999, 5.0, 5.5, 6.0, 6.5, 7.0, 7.001])
-    w = _wind_series(Wind(gust_amplitude=(0.0, 4.0, -2.0), gust_start=5.0, gust_length=2.0),
-                     t=t)
+    w = _wind_series(Wind(gust_amplitude=(0.0, 4.0, -2.0), gust_start=5.0, gust_length=2.0), t=t)
     np.testing.assert_allclose(w[:, 1], [0, 0, 0, 2, 4, 2, 0, 0], atol=1e-12)
     np.testing.assert_allclose(w[:, 2], -0.5 * w[:, 1], atol=1e-12)
 
@@ -465,8 +509,12 @@ def test_constant_wind_acts_through_drag():
     """A 3 m/s wind along x on a vehicle with drag D = 0.25 N s/m: the disturbance on x is
     D w / m, and with nothing holding position the vehicle drifts at the wind's speed
     (time constant m / D = 2.6 s)."""
-    s = quadsmc.load_scenario("paper", KHZ + CALM + ["dynamics.linear_drag=[0.25, 0.25, 0.25]",
-                                               "wind.mean=[3, 0, 0]", "solver.t_final=20"])
+    s = quadsmc.load_scenario(
+        "paper",
+        KHZ
+        + CALM
+        + ["dynamics.linear_drag=[0.25, 0.25, 0.25]", "wind.mean=[3, 0, 0]", "solver.t_final=20"],
+    )
     r = quadsmc.simulate(s)
     assert r.ok
     np.testing.assert_allclose(r["dist_x"], 0.25 * 3.0 / s.plant.mass)
@@ -556,8 +604,7 @@ def test_command_filter_gives_consistent_derivatives(figure_eight):
 
 
 def test_tilt_commands_are_limited():
-    s = quadsmc.load_scenario("figure-eight", ["reference.1.amplitude=20",
-                                               "position.max_tilt=0.2"])
+    s = quadsmc.load_scenario("figure-eight", ["reference.1.amplitude=20", "position.max_tilt=0.2"])
     r = quadsmc.simulate(s)
     assert r.ok, r.message
     assert np.max(np.abs(r["ref_pitch"])) <= 0.2 + 1e-9
@@ -569,14 +616,25 @@ def test_position_loop_takes_over_roll_and_pitch_references():
         quadsmc.load_scenario("paper", [*KHZ, "position.enabled=true"])
 
 
+@pytest.mark.slow
 def test_run_of_a_sampled_noisy_scenario_writes_its_report(tmp_path):
     """`quadsmc run` on a sampled, noisy scenario: the step study leaves out the steps its
     rates cannot carry, the scipy cross-check is skipped (scipy cannot take the discrete
     updates), and the report states the horizontal tracking."""
     from conftest import run_cli
 
-    rc, _, err = run_cli(["run", "figure-eight", "--out", str(tmp_path), "--set",
-                          "solver.t_final=12", "--set", "report.metrics_window=[5.0, 12.0]"])
+    rc, _, err = run_cli(
+        [
+            "run",
+            "figure-eight",
+            "--out",
+            str(tmp_path),
+            "--set",
+            "solver.t_final=12",
+            "--set",
+            "report.metrics_window=[5.0, 12.0]",
+        ]
+    )
     assert rc == 0, err
     text = (tmp_path / "report.md").read_text()
     assert "Horizontal position (x, y against their references): RMSE" in text
@@ -586,18 +644,22 @@ def test_run_of_a_sampled_noisy_scenario_writes_its_report(tmp_path):
 
 
 # ------------------------------------------------------------------ animation
+@pytest.mark.slow
 def test_animate_writes_a_playable_file_and_a_frame(tmp_path):
     """`quadsmc animate` on a saved run: a GIF (or MP4 with ffmpeg) with the requested
     number of frames that are not all alike, and a single non-blank PNG frame."""
-    from conftest import run_cli
     from PIL import Image
 
+    from conftest import run_cli
+
     run = tmp_path / "run"
-    rc, _, err = run_cli(["run", "figure-eight", "--out", str(run), "--quick", "--set",
-                          "solver.t_final=8"])
+    rc, _, err = run_cli(
+        ["run", "figure-eight", "--out", str(run), "--quick", "--set", "solver.t_final=8"]
+    )
     assert rc == 0, err
-    rc, _, err = run_cli(["animate", str(run), "--out", str(tmp_path / "a.gif"),
-                          "--max-frames", "12"])
+    rc, _, err = run_cli(
+        ["animate", str(run), "--out", str(tmp_path / "a.gif"), "--max-frames", "12"]
+    )
     assert rc == 0, err
     with Image.open(tmp_path / "a.gif") as im:
         assert im.n_frames >= 10
@@ -606,8 +668,7 @@ def test_animate_writes_a_playable_file_and_a_frame(tmp_path):
         im.seek(im.n_frames - 1)
         last = np.asarray(im.convert("L"), dtype=float)
     assert np.abs(first - last).mean() > 0.01  # the vehicle moves between frames
-    rc, _, err = run_cli(["animate", str(run), "--frame", "6", "--out",
-                          str(tmp_path / "f.png")])
+    rc, _, err = run_cli(["animate", str(run), "--frame", "6", "--out", str(tmp_path / "f.png")])
     assert rc == 0, err
     with Image.open(tmp_path / "f.png") as im:
         px = np.asarray(im.convert("L"), dtype=float)
@@ -630,10 +691,25 @@ def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
     for t in (0.005, 0.0055, 0.006):
         gw = np.zeros(N_GENERAL)
         gw[G_TSTEP] = 0.005
-        kernel.closed_loop_rhs(t, p.y0.copy(), p.cid, p.pp, p.cp, p.rtab, p.dtab, 0,
-                               np.zeros(24), np.zeros(4), np.zeros(4), np.zeros(6),
-                               np.zeros(16), np.zeros(8), np.zeros(kernel.MAX_DIAG), gw,
-                               np.zeros(p.y0.size))
+        kernel.closed_loop_rhs(
+            t,
+            p.y0.copy(),
+            p.cid,
+            p.pp,
+            p.cp,
+            p.rtab,
+            p.dtab,
+            0,
+            np.zeros(24),
+            np.zeros(4),
+            np.zeros(4),
+            np.zeros(6),
+            np.zeros(16),
+            np.zeros(8),
+            np.zeros(kernel.MAX_DIAG),
+            gw,
+            np.zeros(p.y0.size),
+        )
         seen.append(gw[G_CV])
     assert seen[0] == seen[1] == seen[2] != p.y0[0]
 
@@ -645,8 +721,15 @@ def test_wind_torque_sign_and_air_relative_velocity():
     the air. On the rigid body the wind pushes the vehicle along +y too."""
     from quadsmc.vehicle.assembly import add_wind
 
-    s = quadsmc.load_scenario("paper", [*KHZ, "dynamics.linear_drag=[0.2, 0.3, 0.4]",
-                                        "wind.mean=[0, 4, 0]", "wind.pressure_height=0.05"])
+    s = quadsmc.load_scenario(
+        "paper",
+        [
+            *KHZ,
+            "dynamics.linear_drag=[0.2, 0.3, 0.4]",
+            "wind.mean=[0, 4, 0]",
+            "wind.pressure_height=0.05",
+        ],
+    )
     pp = engine.pack(s).pp
     p = s.plant
     for vy, roll in ((0.0, 0.05 * 0.3 * 4.0 / p.inertia_x), (4.0, 0.0)):
@@ -657,8 +740,9 @@ def test_wind_torque_sign_and_air_relative_velocity():
         assert dist[5] == pytest.approx(0.3 * 4.0 / p.mass)
         assert dist[0] == pytest.approx(roll, abs=1e-12)
         assert dist[1] == 0.0
-    rb = quadsmc.simulate(s.with_overrides(["dynamics.model=rigid_body", "solver.t_final=3"]
-                                           + CALM))
+    rb = quadsmc.simulate(
+        s.with_overrides(["dynamics.model=rigid_body", "solver.t_final=3"] + CALM)
+    )
     assert rb.ok and rb["y_rate"][-1] > 1.0
 
 
@@ -668,19 +752,32 @@ def test_dryden_intensity_holds_across_scales_and_airspeeds():
     for scale, speed in ((1.0, 20.0), (50.0, 5.0), (200.0, 1.0), (530.0, 0.5)):
         for axis in range(3):
             amp, _ = dryden_components(2.0, scale, speed, axis)
-            assert np.sum(amp ** 2) / 2 == pytest.approx(4.0, rel=0.03), (scale, speed, axis)
+            assert np.sum(amp**2) / 2 == pytest.approx(4.0, rel=0.03), (scale, speed, axis)
 
 
 def _yaw_step_scenario(model):
-    raw = dict(quadsmc.load_scenario("figure-eight", [f"dynamics.model={model}",
-                                                      "solver.t_final=25"]).source)
+    raw = dict(
+        quadsmc.load_scenario(
+            "figure-eight", [f"dynamics.model={model}", "solver.t_final=25"]
+        ).source
+    )
     raw["reference"] = [
-        {"channel": "altitude", "kind": "smooth_step", "amplitude": 5.0, "t_start": 1.0,
-         "duration": 3.0},
-        {"channel": "x", "kind": "smooth_step", "amplitude": 2.0, "t_start": 5.0,
-         "duration": 3.0},
-        {"channel": "yaw", "kind": "smooth_step", "amplitude": 1.2, "t_start": 1.0,
-         "duration": 2.0}]
+        {
+            "channel": "altitude",
+            "kind": "smooth_step",
+            "amplitude": 5.0,
+            "t_start": 1.0,
+            "duration": 3.0,
+        },
+        {"channel": "x", "kind": "smooth_step", "amplitude": 2.0, "t_start": 5.0, "duration": 3.0},
+        {
+            "channel": "yaw",
+            "kind": "smooth_step",
+            "amplitude": 1.2,
+            "t_start": 1.0,
+            "duration": 2.0,
+        },
+    ]
     return quadsmc.Scenario.from_dict(raw)
 
 
@@ -696,21 +793,31 @@ def test_position_step_with_yaw_on_both_plants(model):
     assert np.max(np.abs(r["y"])) < 0.5
 
 
-@pytest.mark.parametrize("ov, expected", [
-    (["actuators.min_rotor_speed=100"], "needs a finite actuators.max_rotor_speed"),
-    (["controller.thrust_min=10", "controller.thrust_max=1"], "must bracket"),
-    (["controller.thrust_max=5"], "must bracket"),
-    (["sensors.horizontal_noise=0.1"], "only affects the position loop"),
-])
+@pytest.mark.parametrize(
+    "ov, expected",
+    [
+        (["actuators.min_rotor_speed=100"], "needs a finite actuators.max_rotor_speed"),
+        (["controller.thrust_min=10", "controller.thrust_max=1"], "must bracket"),
+        (["controller.thrust_max=5"], "must bracket"),
+        (["sensors.horizontal_noise=0.1"], "only affects the position loop"),
+    ],
+)
 def test_inconsistent_realistic_options_are_rejected(ov, expected):
     with pytest.raises(quadsmc.ConfigError, match=expected):
         quadsmc.load_scenario("paper", [*KHZ, *ov])
 
 
 def test_quantised_command_stays_within_the_rotor_limit():
-    s = quadsmc.load_scenario("paper", [*KHZ, "actuators.max_rotor_speed=452",
-                                        "actuators.speed_quantum=7", "solver.t_final=8",
-                                        "disturbance.3.amplitude=0"])
+    s = quadsmc.load_scenario(
+        "paper",
+        [
+            *KHZ,
+            "actuators.max_rotor_speed=452",
+            "actuators.speed_quantum=7",
+            "solver.t_final=8",
+            "disturbance.3.amplitude=0",
+        ],
+    )
     r = quadsmc.simulate(s)
     assert r.ok
     for j in range(1, 5):
@@ -719,8 +826,9 @@ def test_quantised_command_stays_within_the_rotor_limit():
 
 def test_x_references_need_the_position_loop():
     raw = dict(quadsmc.load_scenario("paper", KHZ).source)
-    raw["reference"] = list(raw["reference"]) + [{"channel": "x", "kind": "constant",
-                                                  "amplitude": 1.0}]
+    raw["reference"] = list(raw["reference"]) + [
+        {"channel": "x", "kind": "constant", "amplitude": 1.0}
+    ]
     with pytest.raises(quadsmc.ConfigError, match="needs the position loop"):
         quadsmc.Scenario.from_dict(raw)
 
@@ -741,14 +849,29 @@ def test_min_jerk_segment_and_its_derivatives():
     keep = ~ends
     keep[:5] = keep[-5:] = False
     for k in range(3):
-        np.testing.assert_allclose(np.gradient(r[:, k], h)[keep], r[keep, k + 1],
-                                   atol=1e-3 * np.max(np.abs(r[:, k + 1])) + 1e-6)
+        np.testing.assert_allclose(
+            np.gradient(r[:, k], h)[keep],
+            r[keep, k + 1],
+            atol=1e-3 * np.max(np.abs(r[:, k + 1])) + 1e-6,
+        )
     raw = dict(quadsmc.load_scenario("figure-eight", ["solver.t_final=20"]).source)
-    raw["reference"] = [raw["reference"][0],
-                        {"channel": "x", "kind": "min_jerk_step", "amplitude": 1.5,
-                         "t_start": 5.0, "duration": 4.0},
-                        {"channel": "y", "kind": "min_jerk_step", "amplitude": 1.0,
-                         "t_start": 10.0, "duration": 4.0}]
+    raw["reference"] = [
+        raw["reference"][0],
+        {
+            "channel": "x",
+            "kind": "min_jerk_step",
+            "amplitude": 1.5,
+            "t_start": 5.0,
+            "duration": 4.0,
+        },
+        {
+            "channel": "y",
+            "kind": "min_jerk_step",
+            "amplitude": 1.0,
+            "t_start": 10.0,
+            "duration": 4.0,
+        },
+    ]
     run = quadsmc.simulate(quadsmc.Scenario.from_dict(raw))
     assert run.ok and abs(run["x"][-1] - 1.5) < 0.05 and abs(run["y"][-1] - 1.0) < 0.05
 
@@ -758,15 +881,19 @@ def test_a_tumbling_rigid_body_is_a_diverged_run():
     vehicle when d_z switches off with the rotors saturated: roll passes the attitude limit,
     which the rigid body does not stop at by itself, so the result must say so."""
     limit = 1.2
-    r = quadsmc.simulate(quadsmc.load_scenario(
-        "paper-realistic", ["controller.acceleration_source=estimated",
-                            f"solver.attitude_limit={limit}"]))
+    r = quadsmc.simulate(
+        quadsmc.load_scenario(
+            "paper-realistic",
+            ["controller.acceleration_source=estimated", f"solver.attitude_limit={limit}"],
+        )
+    )
     assert r.status == "diverged"
     assert "exceeded solver.attitude_limit 1.2 rad" in r.message and "tumbled" in r.message
     assert np.all(np.abs(r["roll"]) <= limit) and np.all(np.abs(r["pitch"]) <= limit)
     t_fail = float(r.message.split("t = ")[1].split(" s")[0])
     assert 30.0 < t_fail < 40.0 and r.t[-1] < t_fail
     # the same vehicle with the plant's true acceleration keeps its attitude: not flagged
-    ok = quadsmc.simulate(quadsmc.load_scenario("paper-realistic",
-                                                [f"solver.attitude_limit={limit}"]))
+    ok = quadsmc.simulate(
+        quadsmc.load_scenario("paper-realistic", [f"solver.attitude_limit={limit}"])
+    )
     assert ok.status == "ok" and np.max(np.abs(ok["roll"])) < limit

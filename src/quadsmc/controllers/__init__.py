@@ -1,5 +1,7 @@
 """Controllers behind one interface (`quadsmc.controllers.base.Controller`)."""
 
+from typing import Any
+
 from quadsmc.controllers.adaptive_smc import AdaptiveSlidingMode
 from quadsmc.controllers.asotbsmc import ASOTBSMC
 from quadsmc.controllers.backstepping import Backstepping, IntegralBackstepping
@@ -9,10 +11,29 @@ from quadsmc.controllers.smc import BoundaryLayerSlidingMode, SlidingMode
 from quadsmc.controllers.supertwisting import SuperTwisting
 
 #: Registry: scenario ``controller.kind`` -> controller class.
-CONTROLLERS = {c.name: c for c in (ASOTBSMC, PID, Backstepping, IntegralBackstepping,
-                                   SlidingMode, BoundaryLayerSlidingMode, SuperTwisting,
-                                   AdaptiveSlidingMode)}
+CONTROLLERS: dict[str, Any] = {
+    c.name: c
+    for c in (
+        ASOTBSMC,
+        PID,
+        Backstepping,
+        IntegralBackstepping,
+        SlidingMode,
+        BoundaryLayerSlidingMode,
+        SuperTwisting,
+        AdaptiveSlidingMode,
+    )
+}
 
-__all__ = ["ASOTBSMC", "AdaptiveSlidingMode", "Backstepping", "BoundaryLayerSlidingMode",
-           "CONTROLLERS", "Controller", "IntegralBackstepping", "PID", "SlidingMode",
-           "SuperTwisting"]
+__all__ = [
+    "ASOTBSMC",
+    "AdaptiveSlidingMode",
+    "Backstepping",
+    "BoundaryLayerSlidingMode",
+    "CONTROLLERS",
+    "Controller",
+    "IntegralBackstepping",
+    "PID",
+    "SlidingMode",
+    "SuperTwisting",
+]

@@ -16,8 +16,8 @@ Whole arrays and offsets are passed rather than slices, because every slice cost
 reference count in the hot loop (measured: about half the step time).
 """
 
-from quadsmc.core.jit import jit
 from quadsmc.controllers import adaptive_smc, asotbsmc, backstepping, pid, smc, supertwisting
+from quadsmc.core.jit import jit
 
 _MODULES = (asotbsmc, pid, backstepping, smc, supertwisting, adaptive_smc)
 

@@ -20,11 +20,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadsmc.controllers.base import (
+    NONNEGATIVE,
+    POSITIVE,
+    SLIDING_DIAG_FIELDS,
+    ChannelGainController,
+    four_floats,
+    held_sign,
+    inputs_for_accelerations,
+    linear_surface,
+    store_channel,
+)
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
 from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
-from quadsmc.controllers.base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, four_floats, held_sign,
-                   inputs_for_accelerations, linear_surface, store_channel)
 
 C_SLOPE, C_RATE, C_EPS, C_MU = 0, 4, 8, 12
 C_MODEL = 16
@@ -95,10 +104,17 @@ class AdaptiveSlidingMode(ChannelGainController):
     specs = SPECS
     # eps is kept above the sliding variable's discretisation chattering (~K dt): below it
     # |s| never enters the threshold and K grows without end.
-    tuning_space = {"slope": (0.2, 20.0, "log"), "adaptation_rate": (1.0, 500.0, "log"),
-                    "adaptation_threshold": (0.05, 0.5, "log")}
-    packed_offsets = {"slope": C_SLOPE, "adaptation_rate": C_RATE,
-                      "adaptation_threshold": C_EPS, "gain_floor": C_MU}
+    tuning_space = {
+        "slope": (0.2, 20.0, "log"),
+        "adaptation_rate": (1.0, 500.0, "log"),
+        "adaptation_threshold": (0.05, 0.5, "log"),
+    }
+    packed_offsets = {
+        "slope": C_SLOPE,
+        "adaptation_rate": C_RATE,
+        "adaptation_threshold": C_EPS,
+        "gain_floor": C_MU,
+    }
     model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
@@ -115,10 +131,17 @@ def _command(y, ref, cp, i, hold, sbuf):
 
 @jit
 def output(t, y, ref, trig, cp, u, hold, sbuf):
-    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0, hold, sbuf)[3],
-                             _command(y, ref, cp, 1, hold, sbuf)[3],
-                             _command(y, ref, cp, 2, hold, sbuf)[3],
-                             _command(y, ref, cp, 3, hold, sbuf)[3], u)
+    inputs_for_accelerations(
+        y,
+        trig,
+        cp,
+        C_MODEL,
+        _command(y, ref, cp, 0, hold, sbuf)[3],
+        _command(y, ref, cp, 1, hold, sbuf)[3],
+        _command(y, ref, cp, 2, hold, sbuf)[3],
+        _command(y, ref, cp, 3, hold, sbuf)[3],
+        u,
+    )
 
 
 @jit

@@ -31,17 +31,39 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from quadsmc.controllers.base import (
+    NONNEGATIVE,
+    POSITIVE,
+    channel_blocks,
+    four_floats,
+    held_sign,
+    inputs_for_accelerations,
+    sgn,
+)
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import ConfigError, Spec
-from quadsmc.vehicle.paper_model import (N_PLANT_PARAM, N_STATE, P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
-                     P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, drift_and_gain,
-                     residual_of, thrusts_of)
+from quadsmc.vehicle.paper_model import (
+    N_PLANT_PARAM,
+    N_STATE,
+    P_G,
+    P_GYRO_X,
+    P_GYRO_Y,
+    P_INV_ARM,
+    P_INV_C,
+    P_INV_K,
+    P_INV_MASS,
+    P_RATIO_X,
+    P_RATIO_Y,
+    P_RATIO_Z,
+    drift_and_gain,
+    residual_of,
+    thrusts_of,
+)
 from quadsmc.vehicle.sensors import N_ACCEL, vertical_acceleration
-from quadsmc.controllers.base import (NONNEGATIVE, POSITIVE, channel_blocks, four_floats, held_sign,
-                   inputs_for_accelerations, sgn)
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
@@ -66,13 +88,41 @@ N_CSTATE = 25
 
 # ---- diagnostics layout (per channel blocks of 4) --------------------------------------
 D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D_UDOT = (
-    0, 4, 8, 12, 16, 20, 24, 28, 32, 36, 40, 44)
+    0,
+    4,
+    8,
+    12,
+    16,
+    20,
+    24,
+    28,
+    32,
+    36,
+    40,
+    44,
+)
 D_F, D_G, D_FDOT, D_GDOT = 48, 52, 56, 60
 D_B, D_NORM2 = 64, 65
 N_DIAG = 66
 #: Names of the per-channel diagnostics blocks, in layout order (D_E, D_EDOT, ...).
-DIAG_FIELDS = ("e", "edot", "z1", "z2", "s", "sdot", "sigma", "mu", "mudot", "muddot",
-               "accel_used", "udot", "f", "g", "fdot", "gdot")
+DIAG_FIELDS = (
+    "e",
+    "edot",
+    "z1",
+    "z2",
+    "s",
+    "sdot",
+    "sigma",
+    "mu",
+    "mudot",
+    "muddot",
+    "accel_used",
+    "udot",
+    "f",
+    "g",
+    "fdot",
+    "gdot",
+)
 CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
 
 ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2, "accelerometer": 3}
@@ -83,10 +133,13 @@ ROTOR_RATE_MODELS = {"neglect": 0, "exact": 1}
 INITIAL_CONTROLS = ("hover", "zero", "sliding")
 #: Printed forms of the control law (`ASOTBSMC.as_printed`): name -> (erratum of
 #: docs/errata.md, packed flag).
-PRINTED_LAW_FORMS = {"eq25_zeta": ("E6", C_PR_ZETA), "eq40_f": ("E9", C_PR_F),
-                     "eq40_mu_ddot_sign": ("E9", C_PR_MUDDOT),
-                     "eq43_unregularised": ("E12", C_PR_UNREG),
-                     "eq43_outside_integral": ("E10", C_PR_OUTSIDE)}
+PRINTED_LAW_FORMS = {
+    "eq25_zeta": ("E6", C_PR_ZETA),
+    "eq40_f": ("E9", C_PR_F),
+    "eq40_mu_ddot_sign": ("E9", C_PR_MUDDOT),
+    "eq43_unregularised": ("E12", C_PR_UNREG),
+    "eq43_outside_integral": ("E10", C_PR_OUTSIDE),
+}
 
 #: Rotor thrust below which d(omega)/df is evaluated at this floor (N) in the exact
 #: Omega-dot model, because the signed rotor speed has an infinite slope at zero thrust.
@@ -290,29 +343,44 @@ class ASOTBSMC:
     name = "asotbsmc"
     title = "adaptive second-order terminal backstepping sliding mode (the paper)"
     kernel_id = 0
-    state_labels = None  # set below the class (needs the module constants)
+    # set below the class (they need the module's constants)
+    state_labels: ClassVar[tuple] = ()
+    specs: ClassVar[dict] = {}
 
     def __post_init__(self):
         if self.as_printed and not self.second_layer:
-            raise ConfigError(f"controller.as_printed = {list(self.as_printed)!r} needs "
-                              "controller.second_layer = true: the printed equations are "
-                              "those of the second-layer law (eqs. 25-43)")
+            raise ConfigError(
+                f"controller.as_printed = {list(self.as_printed)!r} needs "
+                "controller.second_layer = true: the printed equations are "
+                "those of the second-layer law (eqs. 25-43)"
+            )
 
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def check_design_model(self, model) -> None:
+        """The thrust bounds (``thrust_min``, ``thrust_max``) must bracket the design
+        model's hover thrust."""
+        if not (self.thrust_min < model.hover_thrust < self.thrust_max):
+            raise ConfigError(
+                f"controller.thrust_min = {self.thrust_min:g} N and "
+                f"controller.thrust_max = {self.thrust_max:g} N must "
+                f"bracket the design model's hover thrust m g = "
+                f"{model.hover_thrust:.4g} N"
+            )
+
     def initial_state(self, x0, ref0, model_params) -> np.ndarray:
         """Controller state at t0 for plant state ``x0`` and reference ``ref0`` (16,)."""
         z = np.zeros(N_CSTATE)
-        z[Z_K:Z_K + 4] = four_floats(self.initial_gain)
-        z[Z_RED0:Z_RED0 + 4] = x0[6:10]
+        z[Z_K : Z_K + 4] = four_floats(self.initial_gain)
+        z[Z_RED0 : Z_RED0 + 4] = x0[6:10]
         p = model_params
         if self.initial_control == "hover":
             z[Z_U + 3] = p.mass * p.gravity / (math.cos(x0[0]) * math.cos(x0[1]))
         elif self.initial_control == "sliding":
-            z[Z_U:Z_U + 4] = _sliding_control(self, x0, ref0, model_params)
+            z[Z_U : Z_U + 4] = _sliding_control(self, x0, ref0, model_params)
         # The differentiator starts from the design model's acceleration at t0.
-        z[Z_RED1:Z_RED1 + 4] = _nominal_acceleration(x0, z[Z_U:Z_U + 4], model_params)
+        z[Z_RED1 : Z_RED1 + 4] = _nominal_acceleration(x0, z[Z_U : Z_U + 4], model_params)
         return z
 
     def diagnostics(self, diags, signals) -> dict:
@@ -328,8 +396,9 @@ class ASOTBSMC:
 
         ktil = stack("k_hat", signals) - np.asarray(self.lyapunov_bound)
         out["V1"] = 0.5 * np.sum(stack("zeta", signals) ** 2 + stack("e", out) ** 2, axis=1)
-        out["V3"] = 0.5 * np.sum(stack("sigma", out) ** 2
-                                 + ktil ** 2 / np.asarray(self.lyapunov_gamma), axis=1)
+        out["V3"] = 0.5 * np.sum(
+            stack("sigma", out) ** 2 + ktil**2 / np.asarray(self.lyapunov_gamma), axis=1
+        )
         out["V2"] = out["V1"] + out["V3"]
         for c in CHANNEL_NAMES:
             # The variable the switching acts on (what metrics call the sliding variable).
@@ -341,10 +410,17 @@ class ASOTBSMC:
     def pack(self, model_params) -> np.ndarray:
         """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
         cp = np.zeros(N_CPARAM)
-        for off, name in ((C_ALPHA, "alpha"), (C_ETA, "eta"), (C_BETA, "beta"),
-                          (C_GAMMA, "gamma"), (C_B1, "b1"), (C_B2, "b2"),
-                          (C_V, "adaptation_rate"), (C_LIP, "differentiator_lipschitz")):
-            cp[off:off + 4] = four_floats(getattr(self, name))
+        for off, name in (
+            (C_ALPHA, "alpha"),
+            (C_ETA, "eta"),
+            (C_BETA, "beta"),
+            (C_GAMMA, "gamma"),
+            (C_B1, "b1"),
+            (C_B2, "b2"),
+            (C_V, "adaptation_rate"),
+            (C_LIP, "differentiator_lipschitz"),
+        ):
+            cp[off : off + 4] = four_floats(getattr(self, name))
         cp[C_ACC] = ACC_SOURCES[self.acceleration_source]
         cp[C_NREG] = NORM_REGULARISATIONS[self.norm_regularisation]
         cp[C_NEPS] = self.norm_epsilon
@@ -363,7 +439,7 @@ class ASOTBSMC:
         cp[C_TMIN] = self.thrust_min
         cp[C_TMAX] = self.thrust_max
         if not self.terminal:
-            cp[C_GAMMA:C_GAMMA + 4] = 1.0
+            cp[C_GAMMA : C_GAMMA + 4] = 1.0
         for form in self.as_printed:
             cp[PRINTED_LAW_FORMS[form][1]] = 1.0
         cp[C_MODEL:] = model_params.pack()
@@ -405,8 +481,12 @@ def _first_order_acceleration(y, ref, cp, i, bsum, inv_norm, hold, sbuf):
     """Ablation without the second layer: the channel acceleration that gives
     s' = -k_hat sgn(s) - b s / ||s||^2 (eq. 43's structure one derivative lower)."""
     e, edot, mu, mudot, z1, s = _first_layer(y, ref, cp, i)
-    return (mudot - cp[C_ETA + i] * z1 - y[ZO + Z_K + i] * held_sign(s, hold, sbuf, i)
-            - cp[C_USE_UN] * bsum * s * inv_norm)
+    return (
+        mudot
+        - cp[C_ETA + i] * z1
+        - y[ZO + Z_K + i] * held_sign(s, hold, sbuf, i)
+        - cp[C_USE_UN] * bsum * s * inv_norm
+    )
 
 
 @jit
@@ -430,11 +510,16 @@ def output(t, y, ref, trig, cp, u, hold, sbuf):
     if cp[C_SECOND_LAYER] == 0.0:
         bsum, norm2, inv = _first_order_norms(y, ref, cp)
         inputs_for_accelerations(
-            y, trig, cp, C_MODEL,
+            y,
+            trig,
+            cp,
+            C_MODEL,
             _first_order_acceleration(y, ref, cp, 0, bsum, inv, hold, sbuf),
             _first_order_acceleration(y, ref, cp, 1, bsum, inv, hold, sbuf),
             _first_order_acceleration(y, ref, cp, 2, bsum, inv, hold, sbuf),
-            _first_order_acceleration(y, ref, cp, 3, bsum, inv, hold, sbuf), u)
+            _first_order_acceleration(y, ref, cp, 3, bsum, inv, hold, sbuf),
+            u,
+        )
         return
     for i in range(4):
         u[i] = y[ZO + Z_U + i]
@@ -590,7 +675,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
             phi = r1c * s + r2c * s * abs_s
             dphi = r1c + 2.0 * r2c * abs_s
         elif abs_s > 0.0:
-            pw = abs_s ** gam
+            pw = abs_s**gam
             phi = math.copysign(pw, s)
             if sing == 1 and abs_s < eps_s:
                 dphi = gam * eps_s ** (gam - 1.0)
@@ -690,8 +775,12 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         w_t = 0.25 * (-d1 + d2 - d3 + d4)
         q0 = jp_ix * dth / gn0
         q1 = -jp_iy * dphi_ / gn1
-        wu0 = (w_phi * dy[ZO + Z_U] + w_th * dy[ZO + Z_U + 1] + w_psi * dy[ZO + Z_U + 2]
-               + w_t * dy[ZO + Z_U + 3])
+        wu0 = (
+            w_phi * dy[ZO + Z_U]
+            + w_th * dy[ZO + Z_U + 1]
+            + w_psi * dy[ZO + Z_U + 2]
+            + w_t * dy[ZO + Z_U + 3]
+        )
         den = 1.0 - (w_phi * q0 + w_th * q1)
         if abs(den) > 1e-9:
             omega_dot = wu0 / den
@@ -736,8 +825,12 @@ def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
         fbuf, gbuf = fg[:4], fg[4:]
         for i in range(4):
             r0, r1, r2 = ref0[4 * i], ref0[4 * i + 1], ref0[4 * i + 2]
-            alpha, eta, beta, gam = (cp[C_ALPHA + i], cp[C_ETA + i], cp[C_BETA + i],
-                                     cp[C_GAMMA + i])
+            alpha, eta, beta, gam = (
+                cp[C_ALPHA + i],
+                cp[C_ETA + i],
+                cp[C_BETA + i],
+                cp[C_GAMMA + i],
+            )
             e = x0[i] - r0
             edot = x0[6 + i] - r1
             mu = r1 - alpha * e  # zeta(0) = 0
@@ -767,9 +860,11 @@ def _nominal_acceleration(x0, u, model_params) -> np.ndarray:
     return np.array([fg[i] + fg[4 + i] * u[i] for i in range(4)])
 
 
-STATE_LABELS = tuple(f"{name}_{c}" for name in ("zeta", "int_z1", "u", "k_hat", "red_rate",
-                                                 "red_acc") for c in CHANNEL_NAMES) + (
-    "int_norm_term_altitude",)
+STATE_LABELS = tuple(
+    f"{name}_{c}"
+    for name in ("zeta", "int_z1", "u", "k_hat", "red_rate", "red_acc")
+    for c in CHANNEL_NAMES
+) + ("int_norm_term_altitude",)
 
 ASOTBSMC.state_labels = STATE_LABELS
 ASOTBSMC.specs = SPECS

@@ -20,11 +20,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quadsmc.controllers.base import (
+    NONNEGATIVE,
+    POSITIVE,
+    ChannelGainController,
+    inputs_for_accelerations,
+    store_channel,
+)
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
 from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
-from quadsmc.controllers.base import (NONNEGATIVE, POSITIVE, ChannelGainController, inputs_for_accelerations,
-                   store_channel)
 
 C_C1, C_C2, C_LAMBDA = 0, 4, 8
 C_MODEL = 12
@@ -138,9 +143,17 @@ def _command(y, ref, cp, i):
 
 @jit
 def output(t, y, ref, trig, cp, u, hold, sbuf):
-    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0)[3],
-                             _command(y, ref, cp, 1)[3], _command(y, ref, cp, 2)[3],
-                             _command(y, ref, cp, 3)[3], u)
+    inputs_for_accelerations(
+        y,
+        trig,
+        cp,
+        C_MODEL,
+        _command(y, ref, cp, 0)[3],
+        _command(y, ref, cp, 1)[3],
+        _command(y, ref, cp, 2)[3],
+        _command(y, ref, cp, 3)[3],
+        u,
+    )
 
 
 @jit

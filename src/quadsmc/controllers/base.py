@@ -4,7 +4,7 @@ and the compiled pieces the model-based baselines share."""
 from __future__ import annotations
 
 from dataclasses import asdict
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -16,8 +16,8 @@ from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, drift_and_gain
 SLIDING_DIAG_FIELDS = ("e", "edot", "sliding", "accel_command")
 
 #: Bounds shared by gain specifications: strictly positive, non-negative.
-POSITIVE = dict(low=0.0, low_open=True)
-NONNEGATIVE = dict(low=0.0)
+POSITIVE: dict[str, Any] = dict(low=0.0, low_open=True)
+NONNEGATIVE: dict[str, Any] = dict(low=0.0)
 
 
 def four_floats(v) -> tuple:
@@ -28,8 +28,11 @@ def four_floats(v) -> tuple:
 def channel_blocks(diags, fields) -> dict:
     """Name a diagnostics block laid out as consecutive per-channel groups of four:
     ``{f"{field}_{channel}": diags[:, 4 * k + i]}`` for the k-th field and i-th channel."""
-    return {f"{fname}_{c}": diags[:, 4 * k + i]
-            for k, fname in enumerate(fields) for i, c in enumerate(CHANNELS)}
+    return {
+        f"{fname}_{c}": diags[:, 4 * k + i]
+        for k, fname in enumerate(fields)
+        for i, c in enumerate(CHANNELS)
+    }
 
 
 class Controller(Protocol):
@@ -67,6 +70,11 @@ class Controller(Protocol):
     def to_dict(self) -> dict:
         """Parameters as given, for provenance and TOML output."""
 
+    def check_design_model(self, model) -> None:
+        """Raise `quadsmc.ConfigError` where a field cannot work with the design model
+        ``model`` (a `quadsmc.PlantParams`), naming the field, its value and what is
+        allowed."""
+
 
 class ChannelGainController:
     """Mixin for the baselines whose parameters are per-channel gains only.
@@ -84,13 +92,16 @@ class ChannelGainController:
     n_state: int = 0
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return asdict(self)  # the subclasses are dataclasses
+
+    def check_design_model(self, model) -> None:
+        """Per-channel gains work with any design model."""
 
     def pack(self, model_params) -> np.ndarray:
         cp = np.zeros(self.model_offset + N_PLANT_PARAM)
         for name, off in self.packed_offsets.items():
-            cp[off:off + 4] = four_floats(getattr(self, name))
-        cp[self.model_offset:] = model_params.pack()
+            cp[off : off + 4] = four_floats(getattr(self, name))
+        cp[self.model_offset :] = model_params.pack()
         return cp
 
     def initial_state(self, x0, ref0, model_params) -> np.ndarray:

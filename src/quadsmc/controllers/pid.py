@@ -24,10 +24,19 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from quadsmc.controllers.base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
-from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_MASS
-from quadsmc.controllers.base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
+from quadsmc.vehicle.paper_model import (
+    CHANNELS,
+    N_PLANT_PARAM,
+    N_STATE,
+    P_G,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_IZ,
+    P_MASS,
+)
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_KP, C_KI, C_KD = 0, 4, 8
@@ -108,12 +117,15 @@ class PID:
     def to_dict(self) -> dict:
         return asdict(self)
 
+    def check_design_model(self, model) -> None:
+        """Gains per channel work with any design model."""
+
     def pack(self, model_params) -> np.ndarray:
         """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
         cp = np.zeros(N_CPARAM)
-        cp[C_KP:C_KP + 4] = four_floats(self.proportional)
-        cp[C_KI:C_KI + 4] = four_floats(self.integral)
-        cp[C_KD:C_KD + 4] = four_floats(self.derivative)
+        cp[C_KP : C_KP + 4] = four_floats(self.proportional)
+        cp[C_KI : C_KI + 4] = four_floats(self.integral)
+        cp[C_KD : C_KD + 4] = four_floats(self.derivative)
         cp[C_FF_REF] = float(self.reference_feedforward)
         cp[C_FF_GRAVITY] = float(self.gravity_feedforward)
         cp[C_TILT] = float(self.tilt_compensation)
@@ -133,8 +145,12 @@ class PID:
 def _command(y, ref, cp, i):
     e = y[i] - ref[4 * i]
     edot = y[6 + i] - ref[4 * i + 1]
-    a = (-cp[C_KP + i] * e - cp[C_KI + i] * y[ZO + i] - cp[C_KD + i] * edot
-         + cp[C_FF_REF] * ref[4 * i + 2])
+    a = (
+        -cp[C_KP + i] * e
+        - cp[C_KI + i] * y[ZO + i]
+        - cp[C_KD + i] * edot
+        + cp[C_FF_REF] * ref[4 * i + 2]
+    )
     return e, edot, a
 
 

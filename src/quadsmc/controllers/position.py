@@ -4,7 +4,8 @@ roll and pitch commands for the inner (attitude and altitude) controller.
 Per horizontal axis, a PD law with reference feed-forward gives the acceleration the
 vehicle needs, a = r'' - kd (v - r') - kp (p - r); the thrust direction, linearised about
 hover with the yaw psi as the rigid body's Z-Y-X rotation has it (on the paper's model,
-whose eq. 16 has no psi, with psi = 0) (x'' = -(c psi theta + s psi phi) g, y'' = -(s psi theta - c psi phi) g),
+whose eq. 16 has no psi, with psi = 0) (x'' = -(c psi theta + s psi phi) g, y'' = -(s psi theta -
+c psi phi) g),
 gives the attitude that produces it::
 
     theta_d = -(c psi a_x + s psi a_y) / g,     phi_d = -(s psi a_x - c psi a_y) / g
@@ -32,8 +33,9 @@ from dataclasses import asdict, dataclass
 from quadsmc.core.jit import jit
 
 N_POSITION_STATE = 8
-POSITION_STATE_NAMES = tuple(f"cmd_{c}{s}" for c in ("roll", "pitch")
-                             for s in ("", "_d1", "_d2", "_d3"))
+POSITION_STATE_NAMES = tuple(
+    f"cmd_{c}{s}" for c in ("roll", "pitch") for s in ("", "_d1", "_d2", "_d3")
+)
 
 
 @dataclass(frozen=True)
@@ -71,9 +73,13 @@ class Position:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     def pack(self) -> list:
-        return [1.0 if self.enabled else 0.0, *map(float, self.proportional),
-                *map(float, self.derivative), float(self.filter_bandwidth),
-                float(self.max_tilt)]
+        return [
+            1.0 if self.enabled else 0.0,
+            *map(float, self.proportional),
+            *map(float, self.derivative),
+            float(self.filter_bandwidth),
+            float(self.max_tilt),
+        ]
 
 
 N_POSITION_PARAM = 7
@@ -87,8 +93,12 @@ def _filter(y, o, command, w, d, k):
     d[k] = y[o + 1]
     d[k + 1] = y[o + 2]
     d[k + 2] = y[o + 3]
-    d[k + 3] = (w2 * w2 * (command - y[o]) - 4.0 * w2 * w * y[o + 1] - 6.0 * w2 * y[o + 2]
-                - 4.0 * w * y[o + 3])
+    d[k + 3] = (
+        w2 * w2 * (command - y[o])
+        - 4.0 * w2 * w * y[o + 1]
+        - 6.0 * w2 * y[o + 2]
+        - 4.0 * w * y[o + 3]
+    )
 
 
 @jit
@@ -112,5 +122,10 @@ def position_loop(v, ref, y, o, pp, q, g, yaw_aware, dpos):
     _filter(y, o + 4, theta_d, pp[q + 5], dpos, 4)
 
 
-__all__ = ["N_POSITION_PARAM", "N_POSITION_STATE", "POSITION_STATE_NAMES", "Position",
-           "position_loop"]
+__all__ = [
+    "N_POSITION_PARAM",
+    "N_POSITION_STATE",
+    "POSITION_STATE_NAMES",
+    "Position",
+    "position_loop",
+]

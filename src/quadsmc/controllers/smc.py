@@ -19,11 +19,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from quadsmc.controllers.base import (
+    NONNEGATIVE,
+    POSITIVE,
+    SLIDING_DIAG_FIELDS,
+    ChannelGainController,
+    held_sign,
+    inputs_for_accelerations,
+    linear_surface,
+    saturation,
+    store_channel,
+)
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
 from quadsmc.vehicle.paper_model import N_PLANT_PARAM
-from quadsmc.controllers.base import (SLIDING_DIAG_FIELDS, NONNEGATIVE, POSITIVE, ChannelGainController, held_sign,
-                   inputs_for_accelerations, linear_surface, saturation, store_channel)
 
 C_SLOPE, C_K, C_Q, C_PHI = 0, 4, 8, 12
 C_MODEL = 16
@@ -87,10 +96,17 @@ class SlidingMode(ChannelGainController):
     kernel_id = 3
     state_labels = ()
     specs = SPECS
-    tuning_space = {"slope": (0.2, 20.0, "log"), "switching_gain": (0.1, 60.0, "log"),
-                    "reaching_gain": (0.05, 20.0, "log")}
-    packed_offsets = {"slope": C_SLOPE, "switching_gain": C_K, "reaching_gain": C_Q,
-                      "boundary_layer": C_PHI}
+    tuning_space = {
+        "slope": (0.2, 20.0, "log"),
+        "switching_gain": (0.1, 60.0, "log"),
+        "reaching_gain": (0.05, 20.0, "log"),
+    }
+    packed_offsets = {
+        "slope": C_SLOPE,
+        "switching_gain": C_K,
+        "reaching_gain": C_Q,
+        "boundary_layer": C_PHI,
+    }
     model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
@@ -141,10 +157,17 @@ def _command(y, ref, cp, i, hold, sbuf):
 
 @jit
 def output(t, y, ref, trig, cp, u, hold, sbuf):
-    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0, hold, sbuf)[3],
-                             _command(y, ref, cp, 1, hold, sbuf)[3],
-                             _command(y, ref, cp, 2, hold, sbuf)[3],
-                             _command(y, ref, cp, 3, hold, sbuf)[3], u)
+    inputs_for_accelerations(
+        y,
+        trig,
+        cp,
+        C_MODEL,
+        _command(y, ref, cp, 0, hold, sbuf)[3],
+        _command(y, ref, cp, 1, hold, sbuf)[3],
+        _command(y, ref, cp, 2, hold, sbuf)[3],
+        _command(y, ref, cp, 3, hold, sbuf)[3],
+        u,
+    )
 
 
 @jit

@@ -14,7 +14,8 @@ the derivative of the matched perturbation is bounded by L and the gains are lar
 The defaults use k1 = 1.5 sqrt(L), k2 = 1.1 L, the tuning Levant (1998, "Robust exact
 differentiation") gives for his differentiator; it is not the conservative sufficient
 condition of Levant (1993) (for k2 = 1.1 L that asks for k1 >= 9.2 sqrt(L)), but it
-converges on every scenario here (tests/controllers/test_baselines.py), and the tuned gains replace it.
+converges on every scenario here (tests/controllers/test_baselines.py), and the tuned gains
+replace it.
 """
 
 from __future__ import annotations
@@ -22,11 +23,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from quadsmc.controllers.base import (
+    POSITIVE,
+    SLIDING_DIAG_FIELDS,
+    ChannelGainController,
+    held_sign,
+    inputs_for_accelerations,
+    linear_surface,
+    store_channel,
+)
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
 from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
-from quadsmc.controllers.base import (SLIDING_DIAG_FIELDS, POSITIVE, ChannelGainController, held_sign, inputs_for_accelerations,
-                   linear_surface, store_channel)
 
 C_SLOPE, C_K1, C_K2 = 0, 4, 8
 C_MODEL = 12
@@ -88,8 +96,11 @@ class SuperTwisting(ChannelGainController):
     kernel_id = 4
     state_labels = tuple(f"w_{c}" for c in CHANNELS)
     specs = SPECS
-    tuning_space = {"slope": (0.2, 20.0, "log"), "sqrt_gain": (0.1, 50.0, "log"),
-                    "integral_gain": (0.1, 200.0, "log")}
+    tuning_space = {
+        "slope": (0.2, 20.0, "log"),
+        "sqrt_gain": (0.1, 50.0, "log"),
+        "integral_gain": (0.1, 200.0, "log"),
+    }
     packed_offsets = {"slope": C_SLOPE, "sqrt_gain": C_K1, "integral_gain": C_K2}
     model_offset = C_MODEL
     diag_fields = DIAG_FIELDS
@@ -104,9 +115,17 @@ def _command(y, ref, cp, i):
 
 @jit
 def output(t, y, ref, trig, cp, u, hold, sbuf):
-    inputs_for_accelerations(y, trig, cp, C_MODEL, _command(y, ref, cp, 0)[3],
-                             _command(y, ref, cp, 1)[3], _command(y, ref, cp, 2)[3],
-                             _command(y, ref, cp, 3)[3], u)
+    inputs_for_accelerations(
+        y,
+        trig,
+        cp,
+        C_MODEL,
+        _command(y, ref, cp, 0)[3],
+        _command(y, ref, cp, 1)[3],
+        _command(y, ref, cp, 2)[3],
+        _command(y, ref, cp, 3)[3],
+        u,
+    )
 
 
 @jit

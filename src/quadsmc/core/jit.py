@@ -46,7 +46,7 @@ if "NUMBA_CACHE_DIR" not in os.environ:
 import numba  # noqa: E402  (after the cache directory is chosen)
 
 # numba may have been imported before us, having read its configuration already.
-numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]
+numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # type: ignore[attr-defined]
 
 #: Floating-point freedoms granted to LLVM. Not 'reassoc': it would undo the Cody-Waite
 #: range reductions of _vmath; not 'nnan'/'ninf': divergence is detected by NaN/inf checks.

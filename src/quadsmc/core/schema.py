@@ -45,8 +45,10 @@ def check_keywords(where: str, given, allowed) -> None:
     listing the allowed names; ``where`` names the call (``Scenario.replace_controller``)."""
     unknown = [k for k in given if k not in allowed]
     if unknown:
-        raise UnknownKeywordError(f"{where}() got an unexpected keyword argument "
-                                  f"{unknown[0]!r}: allowed are {', '.join(allowed)}")
+        raise UnknownKeywordError(
+            f"{where}() got an unexpected keyword argument "
+            f"{unknown[0]!r}: allowed are {', '.join(allowed)}"
+        )
 
 
 @dataclass(frozen=True)
@@ -70,8 +72,11 @@ class Spec:
 
     def describe(self) -> str:
         if self.kind == "strs":
-            return ("a list of distinct names from " + ", ".join(repr(c) for c in self.choices)
-                    + " (or [])")
+            return (
+                "a list of distinct names from "
+                + ", ".join(repr(c) for c in self.choices)
+                + " (or [])"
+            )
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "bool":
@@ -80,9 +85,13 @@ class Spec:
         hi = "inf" if self.high is None else f"{self.high:g}"
         left = "(" if (self.low_open or self.low is None) else "["
         right = ")" if (self.high_open or self.high is None) else "]"
-        what = {"vec4": "four numbers, each in ", "vec3": "three numbers (x, y, z), each in ",
-                "vec2": "two numbers (x, y), each in ", "floats": "a list of numbers, each in ",
-                "int": "an integer in "}.get(self.kind, "a number in ")
+        what = {
+            "vec4": "four numbers, each in ",
+            "vec3": "three numbers (x, y, z), each in ",
+            "vec2": "two numbers (x, y), each in ",
+            "floats": "a list of numbers, each in ",
+            "int": "an integer in ",
+        }.get(self.kind, "a number in ")
         return f"{what}{left}{lo}, {hi}{right}"
 
 
@@ -106,8 +115,7 @@ def check(field: str, value, spec: Spec):
         return _number(field, value, spec)
     if spec.kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{field} = {value!r} has the wrong type: expected "
-                              f"{spec.describe()}")
+            raise ConfigError(f"{field} = {value!r} has the wrong type: expected {spec.describe()}")
         return int(_number(field, value, spec))
     if spec.kind == "bool":
         if not isinstance(value, bool):
@@ -115,8 +123,7 @@ def check(field: str, value, spec: Spec):
         return value
     if spec.kind == "str":
         if not isinstance(value, str):
-            raise ConfigError(f"{field} = {value!r} has the wrong type: expected "
-                              f"{spec.describe()}")
+            raise ConfigError(f"{field} = {value!r} has the wrong type: expected {spec.describe()}")
         if spec.choices and value not in spec.choices:
             raise ConfigError(f"{field} = {value!r} is not allowed: expected {spec.describe()}")
         return value
@@ -124,33 +131,37 @@ def check(field: str, value, spec: Spec):
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             value = [value] * 4  # one number applies to all four channels
         if not isinstance(value, (list, tuple)) or len(value) != 4:
-            raise ConfigError(f"{field} = {value!r} must be a list of four numbers (roll, "
-                              f"pitch, yaw, altitude): {spec.describe()}")
+            raise ConfigError(
+                f"{field} = {value!r} must be a list of four numbers (roll, "
+                f"pitch, yaw, altitude): {spec.describe()}"
+            )
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
     if spec.kind in ("vec2", "vec3"):
         n = 2 if spec.kind == "vec2" else 3
         if not isinstance(value, (list, tuple)) or len(value) != n:
-            raise ConfigError(f"{field} = {value!r} must be a list of {n} numbers "
-                              f"({'x, y' if n == 2 else 'x, y, z'}): {spec.describe()}")
+            raise ConfigError(
+                f"{field} = {value!r} must be a list of {n} numbers "
+                f"({'x, y' if n == 2 else 'x, y, z'}): {spec.describe()}"
+            )
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
     if spec.kind == "strs":
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{field} = {value!r} must be a list: expected "
-                              f"{spec.describe()}")
+            raise ConfigError(f"{field} = {value!r} must be a list: expected {spec.describe()}")
         for i, v in enumerate(value):
             if not isinstance(v, str) or v not in spec.choices:
-                raise ConfigError(f"{field}[{i}] = {v!r} is not allowed: expected "
-                                  f"{spec.describe()}")
+                raise ConfigError(
+                    f"{field}[{i}] = {v!r} is not allowed: expected {spec.describe()}"
+                )
         if len(set(value)) != len(value):
-            raise ConfigError(f"{field} = {list(value)!r} names an entry twice: expected "
-                              f"{spec.describe()}")
+            raise ConfigError(
+                f"{field} = {list(value)!r} names an entry twice: expected {spec.describe()}"
+            )
         return tuple(value)
     if spec.kind == "floats":
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{field} = {value!r} must be a list of numbers: "
-                              f"{spec.describe()}")
+            raise ConfigError(f"{field} = {value!r} must be a list of numbers: {spec.describe()}")
         one = replace(spec, kind="float")
         return tuple(_number(f"{field}[{i}]", v, one) for i, v in enumerate(value))
     raise AssertionError(spec.kind)
@@ -162,6 +173,8 @@ def check_section(section: str, raw: dict, specs: dict) -> dict:
         raise ConfigError(f"{section} must be a table of fields, got {raw!r}")
     unknown = sorted(set(raw) - set(specs))
     if unknown:
-        raise ConfigError(f"unknown field {section}.{unknown[0]}: allowed fields of "
-                          f"[{section}] are {', '.join(sorted(specs))}")
+        raise ConfigError(
+            f"unknown field {section}.{unknown[0]}: allowed fields of "
+            f"[{section}] are {', '.join(sorted(specs))}"
+        )
     return {k: check(f"{section}.{k}", v, specs[k]) for k, v in raw.items()}

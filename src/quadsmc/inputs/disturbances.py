@@ -94,14 +94,21 @@ class DisturbanceTerm:
     period: float = 1.0
     width: float = 0.5
 
-    KINDS = {"rate_sine": K_RATE_SINE, "sinusoid": K_SINUSOID, "step": K_STEP,
-             "pulse": K_PULSE}
+    KINDS = {"rate_sine": K_RATE_SINE, "sinusoid": K_SINUSOID, "step": K_STEP, "pulse": K_PULSE}
 
     def to_row(self) -> np.ndarray:
         return np.array(
-            [DIST_CHANNELS.index(self.channel), self.KINDS[self.kind], self.t_start,
-             self.t_end, self.amplitude, self.angular_frequency, self.phase, self.period,
-             self.width],
+            [
+                DIST_CHANNELS.index(self.channel),
+                self.KINDS[self.kind],
+                self.t_start,
+                self.t_end,
+                self.amplitude,
+                self.angular_frequency,
+                self.phase,
+                self.period,
+                self.width,
+            ],
             dtype=np.float64,
         )
 

@@ -62,10 +62,12 @@ def smoothstep(tau):
     t2 = tau * tau
     t3 = t2 * tau
     t4 = t3 * tau
-    return (t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3),
-            t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3),
-            t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3),
-            tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3))
+    return (
+        t4 * (35.0 - 84.0 * tau + 70.0 * t2 - 20.0 * t3),
+        t3 * (140.0 - 420.0 * tau + 420.0 * t2 - 140.0 * t3),
+        t2 * (420.0 - 1680.0 * tau + 2100.0 * t2 - 840.0 * t3),
+        tau * (840.0 - 5040.0 * tau + 8400.0 * t2 - 4200.0 * t3),
+    )
 
 
 @jit
@@ -75,8 +77,12 @@ def min_jerk(tau):
     if tau <= 0.0 or tau >= 1.0:
         return (0.0 if tau <= 0.0 else 1.0), 0.0, 0.0, 0.0
     t2 = tau * tau
-    return (t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2), 30.0 * t2 * (1.0 - tau) ** 2,
-            60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2), 60.0 * (1.0 - 6.0 * tau + 6.0 * t2))
+    return (
+        t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2),
+        30.0 * t2 * (1.0 - tau) ** 2,
+        60.0 * tau * (1.0 - 3.0 * tau + 2.0 * t2),
+        60.0 * (1.0 - 6.0 * tau + 6.0 * t2),
+    )
 
 
 @jit
@@ -235,15 +241,16 @@ def waypoint_polynomials(times, waypoints, order) -> np.ndarray:
     >>> (waypoint_polynomials([0.0, 2.0], [0.0, 1.0], 3).round(9) + 0.0).tolist()
     [[0.0, 0.0, 0.0, 10.0, -15.0, 6.0]]
     """
-    return np.array(_solve_waypoints(tuple(map(float, times)), tuple(map(float, waypoints)),
-                                     int(order)))
+    return np.array(
+        _solve_waypoints(tuple(map(float, times)), tuple(map(float, waypoints)), int(order))
+    )
 
 
 @lru_cache(maxsize=256)
 def _solve_waypoints(times: tuple, waypoints: tuple, r: int) -> np.ndarray:
     # Cached: every pack of a scenario (each run of a study, each evaluate) solves again.
     n = len(times) - 1
-    m = 2 * r                              # coefficients per segment
+    m = 2 * r  # coefficients per segment
     dur = np.diff(np.asarray(times))
     # Time in units of the mean duration: the derivative unknowns are then of comparable
     # size, and rescaling time only rescales the cost, not its minimiser.
@@ -267,20 +274,18 @@ def _solve_waypoints(times: tuple, waypoints: tuple, r: int) -> np.ndarray:
         # s-derivatives are time derivatives times tau^q; the segment's cost in time is the
         # s-integral divided by tau^(2 r - 1).
         scale = np.tile(tau[i] ** np.arange(r), 2)
-        idx = np.r_[i * r:(i + 1) * r, (i + 1) * r:(i + 2) * r]
-        big[np.ix_(idx, idx)] += scale[:, None] * per_end * scale[None, :] \
-            * tau[i] ** (1 - 2 * r)
+        idx = np.r_[i * r : (i + 1) * r, (i + 1) * r : (i + 2) * r]
+        big[np.ix_(idx, idx)] += scale[:, None] * per_end * scale[None, :] * tau[i] ** (1 - 2 * r)
     d = np.zeros(r * (n + 1))
-    d[::r] = waypoints                     # positions; end derivatives stay 0 (rest)
+    d[::r] = waypoints  # positions; end derivatives stay 0 (rest)
     free = np.array([j * r + q for j in range(1, n) for q in range(1, r)], dtype=int)
     if free.size:
         fixed = np.setdiff1d(np.arange(d.size), free)
-        d[free] = np.linalg.solve(big[np.ix_(free, free)],
-                                  -big[np.ix_(free, fixed)] @ d[fixed])
+        d[free] = np.linalg.solve(big[np.ix_(free, free)], -big[np.ix_(free, fixed)] @ d[fixed])
     coeffs = np.empty((n, m))
     for i in range(n):
         scale = np.tile(tau[i] ** np.arange(r), 2)
-        coeffs[i] = to_coeffs @ (scale * d[i * r:(i + 2) * r])
+        coeffs[i] = to_coeffs @ (scale * d[i * r : (i + 2) * r])
     coeffs.setflags(write=False)
     return coeffs
 
@@ -292,22 +297,29 @@ def check_waypoints(term, where: str = "reference") -> None:
     (``reference.3``)."""
     times, values = term.times, term.waypoints
     if len(times) != len(values):
-        raise ConfigError(f"{where}.times has {len(times)} entries and {where}.waypoints "
-                          f"{len(values)}: give one time per waypoint")
+        raise ConfigError(
+            f"{where}.times has {len(times)} entries and {where}.waypoints "
+            f"{len(values)}: give one time per waypoint"
+        )
     if not 2 <= len(times) <= MAX_WAYPOINTS:
-        raise ConfigError(f"{where}.waypoints has {len(values)} entries: a {term.kind} needs "
-                          f"between 2 and {MAX_WAYPOINTS} waypoints (split a longer path "
-                          "into several terms over time)")
+        raise ConfigError(
+            f"{where}.waypoints has {len(values)} entries: a {term.kind} needs "
+            f"between 2 and {MAX_WAYPOINTS} waypoints (split a longer path "
+            "into several terms over time)"
+        )
     for name, seq in (("times", times), ("waypoints", values)):
         for i, v in enumerate(seq):
             if not math.isfinite(v):
-                raise ConfigError(f"{where}.{name}[{i}] = {v!r} is outside the allowed "
-                                  "range: a finite number")
+                raise ConfigError(
+                    f"{where}.{name}[{i}] = {v!r} is outside the allowed range: a finite number"
+                )
     for i in range(1, len(times)):
         if not times[i] > times[i - 1]:
-            raise ConfigError(f"{where}.times[{i}] = {times[i]!r} must exceed {where}.times"
-                              f"[{i - 1}] = {times[i - 1]!r}: waypoint times must be "
-                              "strictly increasing")
+            raise ConfigError(
+                f"{where}.times[{i}] = {times[i]!r} must exceed {where}.times"
+                f"[{i - 1}] = {times[i - 1]!r}: waypoint times must be "
+                "strictly increasing"
+            )
 
 
 # ---------------------------------------------------------------- terms and packing
@@ -362,9 +374,15 @@ class ReferenceTerm:
     waypoints: tuple = ()
     times: tuple = ()
 
-    KINDS = {"constant": K_CONSTANT, "smooth_step": K_SMOOTH_STEP, "min_jerk_step": K_MIN_JERK,
-             "sinusoid": K_SINUSOID,
-             "step": K_STEP, "min_snap_waypoints": K_POLY, "min_jerk_waypoints": K_POLY}
+    KINDS = {
+        "constant": K_CONSTANT,
+        "smooth_step": K_SMOOTH_STEP,
+        "min_jerk_step": K_MIN_JERK,
+        "sinusoid": K_SINUSOID,
+        "step": K_STEP,
+        "min_snap_waypoints": K_POLY,
+        "min_jerk_waypoints": K_POLY,
+    }
 
     def __post_init__(self):
         # Tuples keep the frozen term hashable whatever sequence it was given.
@@ -379,19 +397,33 @@ class ReferenceTerm:
         """The term's fields as a scenario gives them: the waypoint kinds' two lists, or
         every other kind's scalars (an infinite ``t_end`` left out)."""
         if self.is_waypoints:
-            return {"channel": self.channel, "kind": self.kind,
-                    "waypoints": list(self.waypoints), "times": list(self.times)}
-        return {k: v for k, v in asdict(self).items()
-                if k not in ("waypoints", "times")
-                and not (isinstance(v, float) and math.isinf(v))}
+            return {
+                "channel": self.channel,
+                "kind": self.kind,
+                "waypoints": list(self.waypoints),
+                "times": list(self.times),
+            }
+        return {
+            k: v
+            for k, v in asdict(self).items()
+            if k not in ("waypoints", "times") and not (isinstance(v, float) and math.isinf(v))
+        }
 
     def to_row(self) -> np.ndarray:
         """The single table row of a kind other than the waypoint kinds."""
         if self.is_waypoints:
             raise ValueError(f"a {self.kind} term packs into several rows: use to_rows")
         return np.array(
-            [REF_CHANNELS.index(self.channel), self.KINDS[self.kind], self.t_start, self.t_end,
-             self.amplitude, self.angular_frequency, self.phase, self.duration],
+            [
+                REF_CHANNELS.index(self.channel),
+                self.KINDS[self.kind],
+                self.t_start,
+                self.t_end,
+                self.amplitude,
+                self.angular_frequency,
+                self.phase,
+                self.duration,
+            ],
             dtype=np.float64,
         )
 
@@ -403,13 +435,12 @@ class ReferenceTerm:
         coeffs = waypoint_polynomials(self.times, self.waypoints, WAYPOINT_ORDER[self.kind])
         n = coeffs.shape[0]
         padded = np.zeros((n, 8))
-        padded[:, :coeffs.shape[1]] = coeffs
+        padded[:, : coeffs.shape[1]] = coeffs
         ch = REF_CHANNELS.index(self.channel)
         rows = np.zeros((2 * n, N_REF_COLS))
         for i in range(n):
             rows[2 * i] = [ch, K_POLY, self.times[i], self.times[i + 1], *padded[i, :4]]
-            rows[2 * i + 1] = [ch, K_POLY_TAIL, float(i == 0), float(i == n - 1),
-                               *padded[i, 4:]]
+            rows[2 * i + 1] = [ch, K_POLY_TAIL, float(i == 0), float(i == n - 1), *padded[i, 4:]]
         return rows
 
 
@@ -436,8 +467,9 @@ def evaluate_reference(terms_or_table, t) -> np.ndarray:
     >>> evaluate_reference([wp], [-1.0, 2.0, 5.0])[:, 4, 0].round(6).tolist()
     [0.0, 2.0, 1.0]
     """
-    table = (terms_or_table if isinstance(terms_or_table, np.ndarray)
-             else pack_reference(terms_or_table))
+    table = (
+        terms_or_table if isinstance(terms_or_table, np.ndarray) else pack_reference(terms_or_table)
+    )
     t = np.atleast_1d(np.asarray(t, dtype=np.float64))
     out = np.empty((t.size, N_REF))
     for n in range(t.size):

@@ -7,7 +7,8 @@ the twelve states, states its internal states, outputs the generalised input; th
 is its time function. A controller that reads the plant's true accelerations (the proposed
 one's ``measured`` source, assumption A1) evaluates them with the scenario's plant model
 and its own output, exactly as the engine hands them over; routing them as plant outputs
-instead would make python-control see an algebraic loop (they depend on the input). `closed_loop` connects them with
+instead would make python-control see an algebraic loop (they depend on the input). `closed_loop`
+connects them with
 ``control.interconnect``. Both evaluate the same compiled functions as the engine, so
 ``control.input_output_response`` reproduces ``quadsmc.simulate`` and ``control.linearize``
 linearises the very model quadsmc integrates.
@@ -31,13 +32,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from quadsmc.core.jit import alloc_jit
 from quadsmc.controllers._dispatch import MAX_DIAG, controller_derivative, controller_output
+from quadsmc.core.jit import alloc_jit
 from quadsmc.inputs.disturbances import disturbance
+from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim.engine import pack
 from quadsmc.vehicle.paper_model import INPUT_NAMES, N_STATE, STATE_NAMES, attitude_trig, plant_rhs
-from quadsmc.inputs.references import N_REF, reference
-
 
 
 @alloc_jit
@@ -86,8 +86,9 @@ def controller_rates(cid, t, x, z, ref, cp, acc):
     attitude_trig(y, trig)
     for j in range(4):
         dy[6 + j] = acc[j]
-    controller_derivative(cid, t, y, ref, trig, cp, dy, np.zeros(16), 0, np.zeros(8),
-                          np.zeros(MAX_DIAG))
+    controller_derivative(
+        cid, t, y, ref, trig, cp, dy, np.zeros(16), 0, np.zeros(8), np.zeros(MAX_DIAG)
+    )
     return dy[N_STATE:]
 
 
@@ -107,9 +108,11 @@ def _check(scenario):
 
     p = pack(scenario)
     if p.pp[E_IDEAL] != 1.0:
-        raise ValueError(f"scenario {scenario.name!r}: only the ideal paper plant is exported "
-                         "to python-control (no rigid body, actuators, sensors, sampled "
-                         "control, drag, wind or position loop)")
+        raise ValueError(
+            f"scenario {scenario.name!r}: only the ideal paper plant is exported "
+            "to python-control (no rigid body, actuators, sensors, sampled "
+            "control, drag, wind or position loop)"
+        )
     return p
 
 
@@ -159,11 +162,18 @@ def plant_system(scenario, name="plant"):
     pp, dtab = p.pp, p.dtab
 
     def upd(t, x, u, params):
-        return plant_derivative(float(t), np.ascontiguousarray(x, float),
-                                np.ascontiguousarray(u, float), pp, dtab)
+        return plant_derivative(
+            float(t), np.ascontiguousarray(x, float), np.ascontiguousarray(u, float), pp, dtab
+        )
 
-    return control.nlsys(upd, None, inputs=list(INPUT_NAMES), states=list(STATE_NAMES),
-                         outputs=list(STATE_NAMES), name=name)
+    return control.nlsys(
+        upd,
+        None,
+        inputs=list(INPUT_NAMES),
+        states=list(STATE_NAMES),
+        outputs=list(STATE_NAMES),
+        name=name,
+    )
 
 
 def controller_system(scenario, name="controller"):
@@ -207,13 +217,25 @@ def controller_system(scenario, name="controller"):
     labels = list(scenario.controller.state_labels)
 
     def ev(t, z, x):
-        return controller_evaluate(cid, float(t), np.ascontiguousarray(x, float),
-                                   np.ascontiguousarray(z, float), cp, rtab, pp, dtab)
+        return controller_evaluate(
+            cid,
+            float(t),
+            np.ascontiguousarray(x, float),
+            np.ascontiguousarray(z, float),
+            cp,
+            rtab,
+            pp,
+            dtab,
+        )
 
-    return control.nlsys(lambda t, z, x, params: ev(t, z, x)[1],
-                         lambda t, z, x, params: ev(t, z, x)[0],
-                         inputs=list(STATE_NAMES), states=labels or 0,
-                         outputs=list(INPUT_NAMES), name=name)
+    return control.nlsys(
+        lambda t, z, x, params: ev(t, z, x)[1],
+        lambda t, z, x, params: ev(t, z, x)[0],
+        inputs=list(STATE_NAMES),
+        states=labels or 0,
+        outputs=list(INPUT_NAMES),
+        name=name,
+    )
 
 
 def closed_loop(scenario):
@@ -253,10 +275,16 @@ def closed_loop(scenario):
 
     plant = plant_system(scenario)
     ctrl = controller_system(scenario)
-    sys = control.interconnect([plant, ctrl], inplist=[], outlist=list(STATE_NAMES),
-                               name="closed_loop")
+    sys = control.interconnect(
+        [plant, ctrl], inplist=[], outlist=list(STATE_NAMES), name="closed_loop"
+    )
     return sys, pack(scenario).y0
 
 
-__all__ = ["closed_loop", "controller_input", "controller_rates", "controller_system",
-           "plant_system"]
+__all__ = [
+    "closed_loop",
+    "controller_input",
+    "controller_rates",
+    "controller_system",
+    "plant_system",
+]

@@ -43,15 +43,29 @@ from dataclasses import replace
 
 import numpy as np
 
-from quadsmc.core.schema import ConfigError, check_section
 from quadsmc.controllers import CONTROLLERS
+from quadsmc.controllers.position import (
+    N_POSITION_STATE,
+    POSITION_STATE_NAMES,
+    Position,
+    position_loop,
+)
+from quadsmc.core.schema import ConfigError, check_section
 from quadsmc.inputs.disturbances import pack_disturbances
 from quadsmc.interop.python_control import controller_input, controller_rates, plant_derivative
-from quadsmc.controllers.position import N_POSITION_STATE, POSITION_STATE_NAMES, Position, position_loop
-from quadsmc.interop.rotorpy_frames import (REF_OFFSET, ROTORPY_GRAVITY, attitude_quaternion,
-                             check_quad_params, euler_state, hover_state, motor_speeds,
-                             plant_params_from_rotorpy, reference_vector, wrap_angle,
-                             wrench_matrix)
+from quadsmc.interop.rotorpy_frames import (
+    REF_OFFSET,
+    ROTORPY_GRAVITY,
+    attitude_quaternion,
+    check_quad_params,
+    euler_state,
+    hover_state,
+    motor_speeds,
+    plant_params_from_rotorpy,
+    reference_vector,
+    wrap_angle,
+    wrench_matrix,
+)
 from quadsmc.scenario.model import POSITION_SPECS
 
 #: How the controller's channel accelerations (roll'', pitch'', yaw'', z'') are obtained:
@@ -72,16 +86,23 @@ ACCELERATION_SOURCES = ("model", "difference")
 #: 20 rad/s command filter: quadsmc's defaults (1 rad/s, 8 rad/s) suit its 20 s
 #: figure-eight, but at the 1.26 rad/s of RotorPy's default circle the 8 rad/s fourth-order
 #: filter alone delays the tilt command by 4 atan(1.26/8) = 0.62 rad (at 20 rad/s, 0.25 rad).
-TUNINGS = {
+TUNINGS: dict[str, dict] = {
     "paper": {"controller": {}, "position": {}},
-    "rotorpy": {"controller": {"asotbsmc": {"eta": (20.0, 20.0, 2.0, 20.0)}},
-                "position": {"proportional": (4.0, 4.0), "derivative": (4.0, 4.0),
-                             "filter_bandwidth": 20.0}},
+    "rotorpy": {
+        "controller": {"asotbsmc": {"eta": (20.0, 20.0, 2.0, 20.0)}},
+        "position": {
+            "proportional": (4.0, 4.0),
+            "derivative": (4.0, 4.0),
+            "filter_bandwidth": 20.0,
+        },
+    },
 }
 
 #: Vehicles of RotorPy that can be named instead of passing their quad_params.
-ROTORPY_VEHICLES = {"hummingbird": "rotorpy.vehicles.hummingbird_params",
-                    "crazyflie": "rotorpy.vehicles.crazyflie_params"}
+ROTORPY_VEHICLES = {
+    "hummingbird": "rotorpy.vehicles.hummingbird_params",
+    "crazyflie": "rotorpy.vehicles.crazyflie_params",
+}
 
 
 def require_rotorpy():
@@ -100,8 +121,10 @@ def require_rotorpy():
     try:
         import rotorpy
     except ImportError as exc:
-        raise ImportError("quadsmc.interop.rotorpy_adapter needs RotorPy for this: pip install rotorpy "
-                          "(or pip install 'quadsmc[rotorpy]')") from exc
+        raise ImportError(
+            "quadsmc.interop.rotorpy_adapter needs RotorPy for this: pip install rotorpy "
+            "(or pip install 'quadsmc[rotorpy]')"
+        ) from exc
     return rotorpy
 
 
@@ -120,8 +143,10 @@ def rotorpy_quad_params(name: str) -> dict:
         `quadsmc.interop.rotorpy_frames.REQUIRED_PARAMS`).
     """
     if name not in ROTORPY_VEHICLES:
-        raise ValueError(f"unknown RotorPy vehicle {name!r}: known are "
-                         f"{', '.join(ROTORPY_VEHICLES)} (or pass a quad_params dict)")
+        raise ValueError(
+            f"unknown RotorPy vehicle {name!r}: known are "
+            f"{', '.join(ROTORPY_VEHICLES)} (or pass a quad_params dict)"
+        )
     require_rotorpy()
     import importlib
 
@@ -150,16 +175,20 @@ def make_controller(controller="asotbsmc", gains=None, tuning="paper"):
     _check_tuning(tuning)
     if isinstance(controller, str):
         if controller not in CONTROLLERS:
-            raise ConfigError(f"unknown controller {controller!r}: registered controllers "
-                              f"are {', '.join(CONTROLLERS)}")
+            raise ConfigError(
+                f"unknown controller {controller!r}: registered controllers "
+                f"are {', '.join(CONTROLLERS)}"
+            )
         preset = TUNINGS[tuning]["controller"].get(controller, {})
         controller = CONTROLLERS[controller](**preset)
     elif not hasattr(controller, "kernel_id"):
-        raise TypeError(f"controller must be a registered name or a quadsmc controller, got "
-                        f"{controller!r}")
+        raise TypeError(
+            f"controller must be a registered name or a quadsmc controller, got {controller!r}"
+        )
     if gains:
-        controller = replace(controller, **check_section("controller", dict(gains),
-                                                         controller.specs))
+        controller = replace(
+            controller, **check_section("controller", dict(gains), controller.specs)
+        )
     return controller
 
 
@@ -260,22 +289,41 @@ class RotorPyController:
     True
     """
 
-    def __init__(self, quad_params="hummingbird", controller="asotbsmc", gains=None,
-                 position=None, tuning="rotorpy", acceleration="difference",
-                 anti_windup=True, gravity=ROTORPY_GRAVITY):
+    _t: float | None
+    _x: np.ndarray
+    _z: np.ndarray
+    _dz: np.ndarray
+    _p: np.ndarray
+    _dp: np.ndarray
+
+    def __init__(
+        self,
+        quad_params="hummingbird",
+        controller="asotbsmc",
+        gains=None,
+        position=None,
+        tuning="rotorpy",
+        acceleration="difference",
+        anti_windup=True,
+        gravity=ROTORPY_GRAVITY,
+    ):
         if isinstance(quad_params, str):
             quad_params = rotorpy_quad_params(quad_params)
         check_quad_params(quad_params)
         if acceleration not in ACCELERATION_SOURCES:
-            raise ConfigError(f"acceleration = {acceleration!r}: allowed are "
-                              f"{', '.join(ACCELERATION_SOURCES)}")
+            raise ConfigError(
+                f"acceleration = {acceleration!r}: allowed are {', '.join(ACCELERATION_SOURCES)}"
+            )
         self.quad_params = quad_params
         self.model = plant_params_from_rotorpy(quad_params, gravity)
         ctrl = make_controller(controller, gains, tuning)
         if anti_windup and hasattr(ctrl, "thrust_min"):
             k4 = 4.0 * self.model.thrust_factor
-            ctrl = replace(ctrl, thrust_min=k4 * float(quad_params["rotor_speed_min"]) ** 2,
-                           thrust_max=k4 * float(quad_params["rotor_speed_max"]) ** 2)
+            ctrl = replace(
+                ctrl,
+                thrust_min=k4 * float(quad_params["rotor_speed_min"]) ** 2,
+                thrust_max=k4 * float(quad_params["rotor_speed_max"]) ** 2,
+            )
         self.controller = ctrl
         self.position = make_position(position, tuning)
         self.acceleration = acceleration
@@ -346,10 +394,15 @@ class RotorPyController:
         self._dp = dp
         self._t, self._x = t, x
         thrusts, speeds = motor_speeds(u, self.quad_params, self._allocation)
-        return {"cmd_motor_speeds": speeds, "cmd_motor_thrusts": thrusts,
-                "cmd_thrust": float(u[3]), "cmd_moment": u[0:3].copy(),
-                "cmd_q": attitude_quaternion(ref[REF_OFFSET["roll"]], ref[REF_OFFSET["pitch"]],
-                                             ref[yaw])}
+        return {
+            "cmd_motor_speeds": speeds,
+            "cmd_motor_thrusts": thrusts,
+            "cmd_thrust": float(u[3]),
+            "cmd_moment": u[0:3].copy(),
+            "cmd_q": attitude_quaternion(
+                ref[REF_OFFSET["roll"]], ref[REF_OFFSET["pitch"]], ref[yaw]
+            ),
+        }
 
     def _start(self, t, x, ref):
         # The filters start at rest at level flight, as the engine starts them.
@@ -358,9 +411,21 @@ class RotorPyController:
         self._acc = None
 
 
-def fly(trajectory, initial_state=None, t_final=5.0, quad_params="hummingbird", sim_rate=100,
-        *, controller="asotbsmc", gains=None, position=None, tuning="rotorpy",
-        acceleration="difference", anti_windup=True, gravity=ROTORPY_GRAVITY) -> dict:
+def fly(
+    trajectory,
+    initial_state=None,
+    t_final=5.0,
+    quad_params="hummingbird",
+    sim_rate=100,
+    *,
+    controller="asotbsmc",
+    gains=None,
+    position=None,
+    tuning="rotorpy",
+    acceleration="difference",
+    anti_windup=True,
+    gravity=ROTORPY_GRAVITY,
+) -> dict:
     """Fly a RotorPy trajectory with a `RotorPyController` in RotorPy's Environment.
 
     Parameters
@@ -402,13 +467,32 @@ def fly(trajectory, initial_state=None, t_final=5.0, quad_params="hummingbird", 
         quad_params = rotorpy_quad_params(quad_params)
     if initial_state is None:
         initial_state = hover_state(quad_params, position=trajectory.update(0.0)["x"])
-    env = Environment(Multirotor(quad_params, initial_state),
-                      RotorPyController(quad_params, controller=controller, gains=gains,
-                                        position=position, tuning=tuning,
-                                        acceleration=acceleration, anti_windup=anti_windup,
-                                        gravity=gravity), trajectory, sim_rate=sim_rate)
+    env = Environment(
+        Multirotor(quad_params, initial_state),
+        RotorPyController(
+            quad_params,
+            controller=controller,
+            gains=gains,
+            position=position,
+            tuning=tuning,
+            acceleration=acceleration,
+            anti_windup=anti_windup,
+            gravity=gravity,
+        ),
+        trajectory,
+        sim_rate=sim_rate,
+    )
     return env.run(t_final=t_final, terminate=False)
 
 
-__all__ = ["ACCELERATION_SOURCES", "ROTORPY_VEHICLES", "RotorPyController", "TUNINGS", "fly",
-           "make_controller", "make_position", "require_rotorpy", "rotorpy_quad_params"]
+__all__ = [
+    "ACCELERATION_SOURCES",
+    "ROTORPY_VEHICLES",
+    "RotorPyController",
+    "TUNINGS",
+    "fly",
+    "make_controller",
+    "make_position",
+    "require_rotorpy",
+    "rotorpy_quad_params",
+]

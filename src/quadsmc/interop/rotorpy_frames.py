@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from quadsmc.vehicle.params import PlantParams
 from quadsmc.inputs.references import N_REF, REF_CHANNELS
+from quadsmc.vehicle.params import PlantParams
 from quadsmc.vehicle.rigid_body import euler_view, rigid_state_from_euler
 
 #: RotorPy's gravity: its Multirotor hard-codes g = 9.81 m/s^2.
@@ -53,9 +53,10 @@ def _param(quad_params, key):
     try:
         return quad_params[key]
     except (KeyError, TypeError):
-        raise ValueError(f"quad_params is missing {key!r} ({REQUIRED_PARAMS[key]}); RotorPy's "
-                         "rotorpy.vehicles.hummingbird_params.quad_params shows every entry"
-                         ) from None
+        raise ValueError(
+            f"quad_params is missing {key!r} ({REQUIRED_PARAMS[key]}); RotorPy's "
+            "rotorpy.vehicles.hummingbird_params.quad_params shows every entry"
+        ) from None
 
 
 def check_quad_params(quad_params) -> None:
@@ -69,12 +70,15 @@ def check_quad_params(quad_params) -> None:
     for key in REQUIRED_PARAMS:
         _param(quad_params, key)
     if int(quad_params["num_rotors"]) != 4 or len(quad_params["rotor_pos"]) != 4:
-        raise ValueError(f"quad_params['num_rotors'] = {quad_params['num_rotors']!r}: "
-                         "quadsmc's controllers fly a quadrotor (four rotors)")
+        raise ValueError(
+            f"quad_params['num_rotors'] = {quad_params['num_rotors']!r}: "
+            "quadsmc's controllers fly a quadrotor (four rotors)"
+        )
     for key in ("mass", "Ixx", "Iyy", "Izz", "k_eta", "k_m"):
         if not float(quad_params[key]) > 0.0:
-            raise ValueError(f"quad_params[{key!r}] = {quad_params[key]!r} must be > 0 "
-                             f"({REQUIRED_PARAMS[key]})")
+            raise ValueError(
+                f"quad_params[{key!r}] = {quad_params[key]!r} must be > 0 ({REQUIRED_PARAMS[key]})"
+            )
 
 
 def plant_params_from_rotorpy(quad_params, gravity: float = ROTORPY_GRAVITY) -> PlantParams:
@@ -115,13 +119,17 @@ def plant_params_from_rotorpy(quad_params, gravity: float = ROTORPY_GRAVITY) -> 
     """
     check_quad_params(quad_params)
     hubs = np.array([np.asarray(r, float) for r in quad_params["rotor_pos"].values()])
-    return PlantParams(mass=float(quad_params["mass"]),
-                       arm_length=float(np.mean(np.hypot(hubs[:, 0], hubs[:, 1]))),
-                       gravity=float(gravity),
-                       inertia_x=float(quad_params["Ixx"]), inertia_y=float(quad_params["Iyy"]),
-                       inertia_z=float(quad_params["Izz"]), rotor_inertia=0.0,
-                       thrust_factor=float(quad_params["k_eta"]),
-                       drag_factor=float(quad_params["k_m"]))
+    return PlantParams(
+        mass=float(quad_params["mass"]),
+        arm_length=float(np.mean(np.hypot(hubs[:, 0], hubs[:, 1]))),
+        gravity=float(gravity),
+        inertia_x=float(quad_params["Ixx"]),
+        inertia_y=float(quad_params["Iyy"]),
+        inertia_z=float(quad_params["Izz"]),
+        rotor_inertia=0.0,
+        thrust_factor=float(quad_params["k_eta"]),
+        drag_factor=float(quad_params["k_m"]),
+    )
 
 
 def wrench_matrix(quad_params) -> np.ndarray:
@@ -145,8 +153,14 @@ def wrench_matrix(quad_params) -> np.ndarray:
     check_quad_params(quad_params)
     hubs = np.array([np.asarray(r, float) for r in quad_params["rotor_pos"].values()])
     ratio = float(quad_params["k_m"]) / float(quad_params["k_eta"])
-    return np.vstack([np.ones(4), hubs[:, 1], -hubs[:, 0],
-                      ratio * np.asarray(quad_params["rotor_directions"], float)])
+    return np.vstack(
+        [
+            np.ones(4),
+            hubs[:, 1],
+            -hubs[:, 0],
+            ratio * np.asarray(quad_params["rotor_directions"], float),
+        ]
+    )
 
 
 def motor_speeds(u, quad_params, allocation=None) -> tuple:
@@ -192,12 +206,19 @@ def rigid_state(state) -> np.ndarray:
         Position, velocity, scalar-first quaternion, body rates.
     """
     q = np.asarray(state["q"], float)
-    return np.concatenate([np.asarray(state["x"], float), np.asarray(state["v"], float),
-                           [q[3], q[0], q[1], q[2]], np.asarray(state["w"], float)])
+    return np.concatenate(
+        [
+            np.asarray(state["x"], float),
+            np.asarray(state["v"], float),
+            [q[3], q[0], q[1], q[2]],
+            np.asarray(state["w"], float),
+        ]
+    )
 
 
 def euler_state(state) -> np.ndarray:
-    """The controllers' 12-entry view (`quadsmc.vehicle.paper_model.STATE_NAMES`) of a RotorPy state.
+    """The controllers' 12-entry view (`quadsmc.vehicle.paper_model.STATE_NAMES`) of a RotorPy
+    state.
 
     Parameters
     ----------
@@ -239,13 +260,24 @@ def rotorpy_state(x12, rotor_speeds) -> dict:
         ``x``, ``v``, ``q`` ([i, j, k, w]), ``w``, ``wind`` (zero), ``rotor_speeds``.
     """
     xs = rigid_state_from_euler(x12)
-    return {"x": xs[0:3], "v": xs[3:6], "q": np.array([xs[7], xs[8], xs[9], xs[6]]),
-            "w": xs[10:13], "wind": np.zeros(3),
-            "rotor_speeds": np.broadcast_to(np.asarray(rotor_speeds, float), (4,)).copy()}
+    return {
+        "x": xs[0:3],
+        "v": xs[3:6],
+        "q": np.array([xs[7], xs[8], xs[9], xs[6]]),
+        "w": xs[10:13],
+        "wind": np.zeros(3),
+        "rotor_speeds": np.broadcast_to(np.asarray(rotor_speeds, float), (4,)).copy(),
+    }
 
 
-def hover_state(quad_params, position=(0.0, 0.0, 0.0), roll=0.0, pitch=0.0, yaw=0.0,
-                gravity: float = ROTORPY_GRAVITY) -> dict:
+def hover_state(
+    quad_params,
+    position=(0.0, 0.0, 0.0),
+    roll=0.0,
+    pitch=0.0,
+    yaw=0.0,
+    gravity: float = ROTORPY_GRAVITY,
+) -> dict:
     """A RotorPy initial state at rest, every rotor at the speed that holds hover.
 
     Parameters
@@ -294,8 +326,10 @@ def reference_vector(flat_output) -> np.ndarray:
     """
     missing = [k for k in REQUIRED_FLAT if k not in flat_output]
     if missing:
-        raise ValueError(f"flat_output is missing {missing[0]!r}: a RotorPy trajectory's "
-                         f"update(t) gives {', '.join(REQUIRED_FLAT)}")
+        raise ValueError(
+            f"flat_output is missing {missing[0]!r}: a RotorPy trajectory's "
+            f"update(t) gives {', '.join(REQUIRED_FLAT)}"
+        )
     ref = np.zeros(N_REF)
     derivs = [np.asarray(flat_output[k], float) for k in ("x", "x_dot", "x_ddot", "x_dddot")]
     for k, d in enumerate(derivs):
@@ -332,6 +366,19 @@ def wrap_angle(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-__all__ = ["REF_OFFSET", "REQUIRED_PARAMS", "ROTORPY_GRAVITY", "attitude_quaternion",
-           "check_quad_params", "euler_state", "hover_state", "motor_speeds", "plant_params_from_rotorpy",
-           "reference_vector", "rigid_state", "rotorpy_state", "wrap_angle", "wrench_matrix"]
+__all__ = [
+    "REF_OFFSET",
+    "REQUIRED_PARAMS",
+    "ROTORPY_GRAVITY",
+    "attitude_quaternion",
+    "check_quad_params",
+    "euler_state",
+    "hover_state",
+    "motor_speeds",
+    "plant_params_from_rotorpy",
+    "reference_vector",
+    "rigid_state",
+    "rotorpy_state",
+    "wrap_angle",
+    "wrench_matrix",
+]

@@ -31,17 +31,30 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from quadsmc.sim import lanes
 from quadsmc.core.jit import function_copy
-from quadsmc.metrics.formulas import (_ROUNDING, HF_CUTOFF_HZ, METRICS, REACHING_FLOOR, REACHING_REL_BAND,
-                      SETTLING_FLOOR, SIGN_REL_TOL, VEHICLE_METRICS, WELCH_SEGMENT_S,
-                      _all_instants, _uniform_step, transient_instants, window_mask)
-from quadsmc.vehicle.paper_model import CHANNELS
 from quadsmc.inputs.references import N_REF, pack_reference, reference
+from quadsmc.metrics.formulas import (
+    _ROUNDING,
+    HF_CUTOFF_HZ,
+    METRICS,
+    REACHING_FLOOR,
+    REACHING_REL_BAND,
+    SETTLING_FLOOR,
+    SIGN_REL_TOL,
+    VEHICLE_METRICS,
+    WELCH_SEGMENT_S,
+    _all_instants,
+    _uniform_step,
+    transient_instants,
+    window_mask,
+)
+from quadsmc.sim import lanes
+from quadsmc.vehicle.paper_model import CHANNELS
 
 #: Column names of `batch_metrics`' rows, in `quadsmc.metrics.flat_metrics`' order.
 NAMES = tuple(f"{c}.{k}" for c in CHANNELS for k in METRICS) + tuple(
-    f"vehicle.{k}" for k in VEHICLE_METRICS)
+    f"vehicle.{k}" for k in VEHICLE_METRICS
+)
 _NM = len(METRICS)
 _NRL = lanes.N_REC * lanes.L  # values per sample of a block's record
 L = lanes.L
@@ -50,25 +63,25 @@ L = lanes.L
 class Plan(NamedTuple):
     """`plan`'s answer: what every run of a batch shares (indices, s, Hz, tables)."""
 
-    i0: int              # first sample of the window
-    i1: int              # one past its last
-    j1: int              # one past the reaching segments' last sample
-    span: float          # window length, s
-    step: float          # sampling period, s
-    fs: float            # sampling frequency, Hz
-    nper: int            # samples per Welch segment
-    hop: int             # samples between segment starts
-    cos_t: np.ndarray    # cos(2 pi k n / nper): row n = 0 .. nper // 2, column k a bin
-    sin_t: np.ndarray    # -sin(...)     above the cutoff
-    weight: np.ndarray   # one-sided weight of each bin (2, or 1 at Nyquist)
-    win: np.ndarray      # periodic Hann window
-    wsum2: float         # sum of its squares
-    df: float            # bin width, Hz
-    refs: np.ndarray     # reference at the samples (n_save, 16)
-    tk: np.ndarray       # transient instants, s
-    starts: np.ndarray   # first sample of each reaching segment
-    ends: np.ndarray     # one past its last
-    facts: np.ndarray    # per channel: reference range, max |r|, r first, r last, monotone
+    i0: int  # first sample of the window
+    i1: int  # one past its last
+    j1: int  # one past the reaching segments' last sample
+    span: float  # window length, s
+    step: float  # sampling period, s
+    fs: float  # sampling frequency, Hz
+    nper: int  # samples per Welch segment
+    hop: int  # samples between segment starts
+    cos_t: np.ndarray  # cos(2 pi k n / nper): row n = 0 .. nper // 2, column k a bin
+    sin_t: np.ndarray  # -sin(...)     above the cutoff
+    weight: np.ndarray  # one-sided weight of each bin (2, or 1 at Nyquist)
+    win: np.ndarray  # periodic Hann window
+    wsum2: float  # sum of its squares
+    df: float  # bin width, Hz
+    refs: np.ndarray  # reference at the samples (n_save, 16)
+    tk: np.ndarray  # transient instants, s
+    starts: np.ndarray  # first sample of each reaching segment
+    ends: np.ndarray  # one past its last
+    facts: np.ndarray  # per channel: reference range, max |r|, r first, r last, monotone
 
 
 def plan(scenario, t, window):
@@ -90,7 +103,7 @@ def plan(scenario, t, window):
     ks = np.arange(k_lo, nper // 2 + 1)
     n = np.arange(nper)
     # (n, k): the bins of one sample contiguous (the DFT's inner loop runs over the bins)
-    ang = 2.0 * np.pi * ((n[:nper // 2 + 1, None] * ks[None, :]) % nper) / nper
+    ang = 2.0 * np.pi * ((n[: nper // 2 + 1, None] * ks[None, :]) % nper) / nper
     weight = np.where((ks >= 1) & (ks < (nper + 1) // 2), 2.0, 1.0)
     win = 0.5 - 0.5 * np.cos(2.0 * np.pi * n / nper)
     rtab = pack_reference(scenario.reference)
@@ -113,13 +126,34 @@ def plan(scenario, t, window):
         rabs = float(np.abs(r).max())
         tiny = 1e-9 * (1.0 + rabs)
         monotone = bool(np.all(steps >= -tiny) or np.all(steps <= tiny))
-        facts[ch] = (float(r.max() - r.min()), rabs, float(r[0]), float(r[-1]),
-                     1.0 if monotone else 0.0)
-    return Plan(i0, i1, j1, float(tw[-1] - tw[0]), step, fs, nper, nper - nper // 2,
-            np.ascontiguousarray(np.cos(ang)), np.ascontiguousarray(-np.sin(ang)), weight,
-            win, float(np.sum(win * win)),
-            float(f[1] - f[0]) if f.size > 1 else math.nan, refs[:, :16].copy(),
-            tk.astype(np.float64), starts.astype(np.int64), ends.astype(np.int64), facts)
+        facts[ch] = (
+            float(r.max() - r.min()),
+            rabs,
+            float(r[0]),
+            float(r[-1]),
+            1.0 if monotone else 0.0,
+        )
+    return Plan(
+        i0,
+        i1,
+        j1,
+        float(tw[-1] - tw[0]),
+        step,
+        fs,
+        nper,
+        nper - nper // 2,
+        np.ascontiguousarray(np.cos(ang)),
+        np.ascontiguousarray(-np.sin(ang)),
+        weight,
+        win,
+        float(np.sum(win * win)),
+        float(f[1] - f[0]) if f.size > 1 else math.nan,
+        refs[:, :16].copy(),
+        tk.astype(np.float64),
+        starts.astype(np.int64),
+        ends.astype(np.int64),
+        facts,
+    )
 
 
 @numba.njit(cache=True)
@@ -134,17 +168,87 @@ def batch_metrics(W, rec, info, n_runs, t, p, serial=False):
     finish are NaN. ``p``: `plan`. ``serial``: on the calling thread only, the GIL
     released (for callers that run several batches at once in threads)."""
     out = np.full((n_runs, len(NAMES)), np.nan)
-    (i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2, df, refs,
-     tk, starts, ends, facts) = p
+    (
+        i0,
+        i1,
+        j1,
+        span,
+        step,
+        fs,
+        nper,
+        hop,
+        cos_t,
+        sin_t,
+        weight,
+        win,
+        wsum2,
+        df,
+        refs,
+        tk,
+        starts,
+        ends,
+        facts,
+    ) = p
     floors = np.array([SETTLING_FLOOR[c] for c in CHANNELS])
     (_batch_serial if serial else _batch)(
-        W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
-        weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out)
+        W,
+        rec,
+        info,
+        n_runs,
+        t,
+        i0,
+        i1,
+        j1,
+        span,
+        step,
+        fs,
+        nper,
+        hop,
+        cos_t,
+        sin_t,
+        weight,
+        win,
+        wsum2,
+        df,
+        refs,
+        tk,
+        starts,
+        ends,
+        facts,
+        floors,
+        out,
+    )
     return out
 
 
-def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t, sin_t,
-           weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, out):
+def _batch(
+    W,
+    rec,
+    info,
+    n_runs,
+    t,
+    i0,
+    i1,
+    j1,
+    span,
+    step,
+    fs,
+    nper,
+    hop,
+    cos_t,
+    sin_t,
+    weight,
+    win,
+    wsum2,
+    df,
+    refs,
+    tk,
+    starts,
+    ends,
+    facts,
+    floors,
+    out,
+):
     nblk = rec.shape[0]
     for blk in numba.prange(nblk):
         # the Welch DFT's scratch: segment, its folded sums and differences, re and im of
@@ -154,12 +258,38 @@ def _batch(W, rec, info, n_runs, t, i0, i1, j1, span, step, fs, nper, hop, cos_t
             r = blk * L + b
             if r >= n_runs or info[r, 0] != 0.0:
                 continue  # padding, or a run that did not finish (its row stays NaN)
-            _run(W[blk], rec[blk], b, t, i0, i1, span, step, fs, nper, hop, cos_t, sin_t,
-                 weight, win, wsum2, df, refs, tk, starts, ends, facts, floors, work, out[r])
+            _run(
+                W[blk],
+                rec[blk],
+                b,
+                t,
+                i0,
+                i1,
+                span,
+                step,
+                fs,
+                nper,
+                hop,
+                cos_t,
+                sin_t,
+                weight,
+                win,
+                wsum2,
+                df,
+                refs,
+                tk,
+                starts,
+                ends,
+                facts,
+                floors,
+                work,
+                out[r],
+            )
 
 
 _batch_serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
-    function_copy(_batch, "_batch_serial"))
+    function_copy(_batch, "_batch_serial")
+)
 _batch = numba.njit(cache=True, parallel=True, error_model="numpy")(_batch)
 
 
@@ -238,8 +368,33 @@ def _hf_power(u, i0, i1, nper, hop, cos_t, sin_t, weight, win, work):
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _run(w, rb, b, t, i0, i1, span, step, fs, nper, hop, cos_t, sin_t, weight, win, wsum2,
-         df, refs, tk, starts, ends, facts, floors, work, row):
+def _run(
+    w,
+    rb,
+    b,
+    t,
+    i0,
+    i1,
+    span,
+    step,
+    fs,
+    nper,
+    hop,
+    cos_t,
+    sin_t,
+    weight,
+    win,
+    wsum2,
+    df,
+    refs,
+    tk,
+    starts,
+    ends,
+    facts,
+    floors,
+    work,
+    row,
+):
     """The metrics of lane b, one pass over the window per channel for everything but the
     sign changes (whose tolerance needs the window's largest rate first) and one per
     reaching segment."""
@@ -251,18 +406,29 @@ def _run(w, rb, b, t, i0, i1, span, step, fs, nper, hop, cos_t, sin_t, weight, w
         u_ = rb[(lanes.REC_U + ch) * L + b]
         s_ = rb[(lanes.REC_SIGMA + ch) * L + b]
         base = ch * _NM
-        rrange, rabs, r_first, r_last, monotone = (facts[ch, 0], facts[ch, 1], facts[ch, 2],
-                                                   facts[ch, 3], facts[ch, 4] != 0.0)
+        rrange, rabs, r_first, r_last, monotone = (
+            facts[ch, 0],
+            facts[ch, 1],
+            facts[ch, 2],
+            facts[ch, 3],
+            facts[ch, 4] != 0.0,
+        )
         dr = r_last - r_first
         e0 = y_[i0] - refs[i0, 4 * ch]
         ae0 = abs(e0)
         band = max(0.02 * max(rrange, ae0), floors[ch])
         # which overshoot tracking_metrics takes: of the reference's change, of the initial
         # error, or none
-        case = 0 if not monotone else (1 if abs(dr) > 1e-6 * (1.0 + rabs) else
-                                       (2 if ae0 > band else 0))
-        sg = (1.0 if dr > 0 else -1.0) if case == 1 else (
-            1.0 if e0 > 0 else (-1.0 if e0 < 0 else 0.0))
+        case = (
+            0
+            if not monotone
+            else (1 if abs(dr) > 1e-6 * (1.0 + rabs) else (2 if ae0 > band else 0))
+        )
+        sg = (
+            (1.0 if dr > 0 else -1.0)
+            if case == 1
+            else (1.0 if e0 > 0 else (-1.0 if e0 < 0 else 0.0))
+        )
         peak = -math.inf
         ise = iae = itae = energy = tv = max_ae = 0.0
         umax = -math.inf

@@ -22,11 +22,25 @@ import numpy as np
 from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES
 
 #: Tracking metrics of `tracking_metrics`, per channel.
-TRACKING_METRICS = ("rmse", "iae", "ise", "itae", "max_abs_error", "settling_time",
-                    "overshoot", "control_energy", "control_tv", "control_rate_tv")
+TRACKING_METRICS = (
+    "rmse",
+    "iae",
+    "ise",
+    "itae",
+    "max_abs_error",
+    "settling_time",
+    "overshoot",
+    "control_energy",
+    "control_tv",
+    "control_rate_tv",
+)
 #: Comparison metrics per channel, added by `channel_metrics`.
-CHANNEL_COMPARISON_METRICS = ("hf_power", "hf_power_fraction", "udot_sign_changes_per_s",
-                              "reaching_time")
+CHANNEL_COMPARISON_METRICS = (
+    "hf_power",
+    "hf_power_fraction",
+    "udot_sign_changes_per_s",
+    "reaching_time",
+)
 #: Comparison metrics of the whole vehicle, from `vehicle_metrics`.
 VEHICLE_METRICS = ("peak_rotor_thrust", "min_rotor_thrust")
 #: Every comparison metric (per channel, then of the vehicle).
@@ -92,8 +106,10 @@ def window_mask(t, window):
         raise ValueError(f"window = {window!r}: T0 must be smaller than T1")
     m = (t >= t0 - WINDOW_EDGE_S) & (t < t1 - WINDOW_EDGE_S)
     if m.sum() < 2:
-        raise ValueError(f"window = {window!r} holds fewer than two samples of the run "
-                         f"(t from {t[0]:g} to {t[-1]:g} s)")
+        raise ValueError(
+            f"window = {window!r} holds fewer than two samples of the run "
+            f"(t from {t[0]:g} to {t[-1]:g} s)"
+        )
     return m
 
 
@@ -123,7 +139,8 @@ def tracking_metrics(t, y, r, u, udot=None, settling_fraction=0.02, settling_flo
         ``settling_time`` (s after the window's start; NaN if never settled),
         ``overshoot`` (% of the reference change, or of the initial error when the
         reference is constant; NaN when neither exceeds the settling band or when the
-        reference is not monotone in the window, e.g. a sinusoid), ``control_energy`` (integral of u^2),
+        reference is not monotone in the window, e.g. a sinusoid), ``control_energy`` (integral of
+        u^2),
         ``control_tv`` and ``control_rate_tv`` (total variations of u and du/dt).
 
     Examples
@@ -168,8 +185,9 @@ def tracking_metrics(t, y, r, u, udot=None, settling_fraction=0.02, settling_flo
         out["overshoot"] = float("nan")
     out["control_energy"] = _trapz(u * u, t)
     out["control_tv"] = float(np.sum(np.abs(np.diff(u))))
-    out["control_rate_tv"] = (float(np.sum(np.abs(np.diff(udot)))) if udot is not None
-                              else float("nan"))
+    out["control_rate_tv"] = (
+        float(np.sum(np.abs(np.diff(udot)))) if udot is not None else float("nan")
+    )
     return out
 
 
@@ -232,7 +250,7 @@ def welch_psd(u, fs, nperseg):
     spec = np.abs(np.fft.rfft(segs * win, axis=1)) ** 2 / (fs * float(np.sum(win * win)))
     psd = spec.mean(axis=0)
     # one-sided: every bin but DC (and Nyquist, for an even segment) counts twice
-    psd[1:(nperseg + 1) // 2] *= 2.0
+    psd[1 : (nperseg + 1) // 2] *= 2.0
     return np.fft.rfftfreq(nperseg, 1.0 / fs), psd
 
 
@@ -344,8 +362,9 @@ def sign_changes_per_s(t, udot, rel_tol=SIGN_REL_TOL, abs_tol=0.0) -> float:
     return float(np.count_nonzero(signs[1:] != signs[:-1])) / span
 
 
-def reaching_times(t, sliding, transients, band=None, *, rel_band=REACHING_REL_BAND,
-                   band_floor=REACHING_FLOOR) -> np.ndarray:
+def reaching_times(
+    t, sliding, transients, band=None, *, rel_band=REACHING_REL_BAND, band_floor=REACHING_FLOOR
+) -> np.ndarray:
     """Time after each transient until |sliding| enters the band for good.
 
     The transients, sorted, cut the samples into segments: the segment of ``t_k`` holds the
@@ -395,7 +414,7 @@ def reaching_times(t, sliding, transients, band=None, *, rel_band=REACHING_REL_B
     ends = np.append(starts[1:], t.size)
     out = np.full(tk.size, np.nan)
     for k in range(tk.size):
-        seg = mag[starts[k]:ends[k]]
+        seg = mag[starts[k] : ends[k]]
         if seg.size == 0:
             continue
         half = band if band is not None else max(rel_band * float(seg.max()), band_floor)
@@ -549,8 +568,10 @@ def position_metrics(result, window=None):
     t = result.t
     m = window_mask(t, window or (float(t[0]), float(t[-1])))
     d = np.hypot(result["x"] - result["ref_x"], result["y"] - result["ref_y"])[m]
-    return {"rmse": math.sqrt(_trapz(d * d, t[m]) / (t[m][-1] - t[m][0])),
-            "max_abs_error": float(d.max())}
+    return {
+        "rmse": math.sqrt(_trapz(d * d, t[m]) / (t[m][-1] - t[m][0])),
+        "max_abs_error": float(d.max()),
+    }
 
 
 def channel_metrics(result, window=None) -> dict:
@@ -614,8 +635,9 @@ def channel_metrics(result, window=None) -> dict:
         # sample of a switching signal and is not used here).
         step = _uniform_step(tw)
         rate = np.diff(u) / step
-        out[c] = tracking_metrics(tw, result[c][m], result[f"ref_{c}"][m], u, rate,
-                                  settling_floor=SETTLING_FLOOR[c])
+        out[c] = tracking_metrics(
+            tw, result[c][m], result[f"ref_{c}"][m], u, rate, settling_floor=SETTLING_FLOOR[c]
+        )
         hf = hf_power(tw, u)
         out[c]["hf_power"] = hf.power
         out[c]["hf_power_fraction"] = hf.fraction
@@ -655,8 +677,7 @@ def flat_metrics(result, window=None) -> dict:
     >>> len(row), list(row)[:2], list(row)[-1]
     (58, ['roll.rmse', 'roll.iae'], 'vehicle.min_rotor_thrust')
     """
-    row = {f"{c}.{k}": v for c, m in channel_metrics(result, window).items()
-           for k, v in m.items()}
+    row = {f"{c}.{k}": v for c, m in channel_metrics(result, window).items() for k, v in m.items()}
     row.update({f"vehicle.{k}": v for k, v in vehicle_metrics(result, window).items()})
     return row
 

@@ -27,11 +27,21 @@ ROTOR_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
 
 def _rotation(phi, theta, psi):
     """Body-to-world Z-Y-X rotation, expressed in the paper's axes (x, y mirrored)."""
-    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                              math.cos(psi), math.sin(psi))
-    r = np.array([[cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-                  [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-                  [-st, ct * sf, ct * cf]])
+    cf, sf, ct, st, cp, sp = (
+        math.cos(phi),
+        math.sin(phi),
+        math.cos(theta),
+        math.sin(theta),
+        math.cos(psi),
+        math.sin(psi),
+    )
+    r = np.array(
+        [
+            [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
+            [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
     mirror = np.diag([-1.0, -1.0, 1.0])
     return mirror @ r
 
@@ -48,8 +58,11 @@ class _Scene:
         self.t = result.t
         self.p = np.column_stack([result["x"], result["y"], result["altitude"]])
         has_ref = "ref_x" in result.signals
-        self.ref = (np.column_stack([result["ref_x"], result["ref_y"], result["ref_altitude"]])
-                    if has_ref else None)
+        self.ref = (
+            np.column_stack([result["ref_x"], result["ref_y"], result["ref_altitude"]])
+            if has_ref
+            else None
+        )
         lo = self.p.min(axis=0)
         hi = self.p.max(axis=0)
         if self.ref is not None:
@@ -72,11 +85,12 @@ class _Scene:
         ax.set_zlabel("altitude z (m)", fontsize=_FONT)
         if self.ref is not None:
             ax.plot(*self.ref.T, color="#000000", ls="--", lw=0.9, label="reference path")
-        self.trail, = ax.plot([], [], [], color="#d62728", lw=1.2, label="path")
+        (self.trail,) = ax.plot([], [], [], color="#d62728", lw=1.2, label="path")
         self.arms = [ax.plot([], [], [], color="#333333", lw=2.0)[0] for _ in range(2)]
         self.rotors = [ax.plot([], [], [], color=c, lw=1.5)[0] for c in ROTOR_COLORS]
-        self.axes = [ax.plot([], [], [], color=c, lw=1.0)[0]
-                     for c in ("#e41a1c", "#4daf4a", "#377eb8")]
+        self.axes = [
+            ax.plot([], [], [], color=c, lw=1.0)[0] for c in ("#e41a1c", "#4daf4a", "#377eb8")
+        ]
         self.title = ax.set_title("", fontsize=_FONT + 1)
         ax.legend(loc="upper left", fontsize=_FONT - 1)
         self.with_trail = trail
@@ -99,7 +113,7 @@ class _Scene:
             seg = np.array([c, c + 1.3 * self.arm * col])
             line.set_data_3d(seg[:, 0], seg[:, 1], seg[:, 2])
         if self.with_trail:
-            self.trail.set_data_3d(self.p[:k + 1, 0], self.p[:k + 1, 1], self.p[:k + 1, 2])
+            self.trail.set_data_3d(self.p[: k + 1, 0], self.p[: k + 1, 1], self.p[: k + 1, 2])
         self.title.set_text(f"{r.scenario.name}: t = {self.t[k]:5.2f} s")
         return [*self.arms, *self.rotors, *self.axes, self.trail, self.title]
 
@@ -212,10 +226,14 @@ def animate(result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=
         raise ValueError("the result holds fewer than two samples: nothing to animate")
     scene = _Scene(result, scale)
     idx = frame_indices(result.t, fps, speed, max_frames)
-    anim = animation.FuncAnimation(scene.fig, lambda i: scene.draw(idx[i]), frames=len(idx),
-                                   blit=False)
-    writer = (animation.FFMpegWriter(fps=fps, bitrate=1800) if fmt == "mp4"
-              else animation.PillowWriter(fps=fps))
+    anim = animation.FuncAnimation(
+        scene.fig, lambda i: scene.draw(idx[i]), frames=len(idx), blit=False
+    )
+    writer = (
+        animation.FFMpegWriter(fps=fps, bitrate=1800)
+        if fmt == "mp4"
+        else animation.PillowWriter(fps=fps)
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".{fmt}", dir=path.parent)
     os.close(fd)

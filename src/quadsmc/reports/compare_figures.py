@@ -14,18 +14,28 @@ import math
 import numpy as np
 from matplotlib.figure import Figure
 
+from quadsmc.reports.figures import (
+    _FONT,
+    _LEGEND,
+    _POS_UNIT,
+    _SYMBOL,
+    _TIME_LABEL,
+    _footer,
+    _new_figure,
+    _plot,
+)
 from quadsmc.studies.comparison import ABLATIONS, BASELINES, PROPOSED, as_float, rows_for
-from quadsmc.reports.figures import (_FONT, _LEGEND, _POS_UNIT, _SYMBOL, _TIME_LABEL, _footer, _new_figure,
-                      _plot)
 from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES
 
-_BASELINE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#e377c2", "#9467bd",
-                    "#8c564b")
-_ABLATION_STYLES = (("#7f7f7f", "--"), ("#bcbd22", "--"), ("#17becf", "-."),
-                    ("#a0a0a0", ":"))
+_BASELINE_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#e377c2", "#9467bd", "#8c564b")
+_ABLATION_STYLES = (("#7f7f7f", "--"), ("#bcbd22", "--"), ("#17becf", "-."), ("#a0a0a0", ":"))
 _INPUT_UNIT = {"roll": "N m", "pitch": "N m", "yaw": "N m", "altitude": "N"}
-_INPUT_SYMBOL = {"roll": r"\tau_\phi", "pitch": r"\tau_\theta", "yaw": r"\tau_\psi",
-                 "altitude": "T"}
+_INPUT_SYMBOL = {
+    "roll": r"\tau_\phi",
+    "pitch": r"\tau_\theta",
+    "yaw": r"\tau_\psi",
+    "altitude": "T",
+}
 
 
 def style(name: str) -> dict:
@@ -53,8 +63,16 @@ def fig_overlay(comp, channel, value=None) -> Figure:
         t = res.t
         st = style(name)
         if not ref_drawn:
-            _plot(axes[0], t, res[f"ref_{channel}"], color="#000000", ls=(0, (4, 3)), lw=1.0,
-                  label="reference", zorder=6)
+            _plot(
+                axes[0],
+                t,
+                res[f"ref_{channel}"],
+                color="#000000",
+                ls=(0, (4, 3)),
+                lw=1.0,
+                label="reference",
+                zorder=6,
+            )
             ref_drawn = True
         _plot(axes[0], t, res[channel], label=name, **st)
         _plot(axes[1], t, res[channel] - res[f"ref_{channel}"], **st)
@@ -104,25 +122,33 @@ def fig_control_zoom(comp, value=None, window=None) -> Figure:
         for name in comp.names:
             res = comp.result(name, value)
             m = (res.t >= lo) & (res.t <= hi)
-            _plot(ax, res.t[m], res[INPUT_NAMES[CHANNELS.index(channel)]][m], label=name,
-                  **style(name))
+            _plot(
+                ax,
+                res.t[m],
+                res[INPUT_NAMES[CHANNELS.index(channel)]][m],
+                label=name,
+                **style(name),
+            )
         ax.set_ylabel(f"${_INPUT_SYMBOL[channel]}$ ({_INPUT_UNIT[channel]})", fontsize=_FONT)
         ax.set_xlim(lo, hi)
     axes[-1].set_xlabel(_TIME_LABEL, fontsize=_FONT)
-    axes[0].set_title(f"Comparison — control signals, zoom on {lo:g}-{hi:g} s (chattering)",
-                      fontsize=_FONT + 2)
+    axes[0].set_title(
+        f"Comparison — control signals, zoom on {lo:g}-{hi:g} s (chattering)", fontsize=_FONT + 2
+    )
     fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right upper", **_LEGEND)
     _footer_for(fig, comp, _value_text(comp, value))
     return fig
 
 
 #: Bar-chart panels: (column, label, log scale).
-BAR_METRICS = (("altitude.rmse", "altitude RMSE (m)", True),
-               ("roll.rmse", "roll RMSE (rad)", True),
-               ("altitude.control_tv", "thrust total variation (N)", True),
-               ("roll.control_tv", "roll torque total variation (N m)", True),
-               ("altitude.hf_power", "thrust power above cut-off (N$^2$)", True),
-               ("vehicle.peak_rotor_thrust", "peak rotor thrust (N)", False))
+BAR_METRICS = (
+    ("altitude.rmse", "altitude RMSE (m)", True),
+    ("roll.rmse", "roll RMSE (rad)", True),
+    ("altitude.control_tv", "thrust total variation (N)", True),
+    ("roll.control_tv", "roll torque total variation (N m)", True),
+    ("altitude.hf_power", "thrust power above cut-off (N$^2$)", True),
+    ("vehicle.peak_rotor_thrust", "peak rotor thrust (N)", False),
+)
 
 
 def fig_metric_bars(comp, value=None) -> Figure:
@@ -143,14 +169,20 @@ def fig_metric_bars(comp, value=None) -> Figure:
         if log and ok.any():
             ax.set_xscale("log")
         ax.set_xlabel(label, fontsize=_FONT)
-        for yi, v, k in zip(y, vals, ok):
+        for yi, _v, k in zip(y, vals, ok):
             if not k:
-                ax.text(0.01, yi, "n/a", transform=ax.get_yaxis_transform(), va="center",
-                        fontsize=_FONT - 2, color="#b2182b")
-    for ax in axes[len(panels):]:
+                ax.text(
+                    0.01,
+                    yi,
+                    "n/a",
+                    transform=ax.get_yaxis_transform(),
+                    va="center",
+                    fontsize=_FONT - 2,
+                    color="#b2182b",
+                )
+    for ax in axes[len(panels) :]:
         ax.set_visible(False)
-    axes[0].set_title("Comparison — main metrics (lower is better)", fontsize=_FONT + 2,
-                      loc="left")
+    axes[0].set_title("Comparison — main metrics (lower is better)", fontsize=_FONT + 2, loc="left")
     _footer_for(fig, comp, _value_text(comp, value))
     return fig
 
@@ -162,8 +194,14 @@ def fig_sweep(comp, columns=("altitude.rmse", "roll.rmse", "altitude.control_tv"
     fig, axes = _new_figure(len(columns), 1, figsize=(7.5, 2.4 * len(columns) + 0.8))
     for ax, col in zip(axes, columns):
         for name in comp.names:
-            ys = [as_float(next(r for r in comp.rows if r["controller"] == name
-                                and r["sweep_value"] == v).get(col)) for v in values]
+            ys = [
+                as_float(
+                    next(
+                        r for r in comp.rows if r["controller"] == name and r["sweep_value"] == v
+                    ).get(col)
+                )
+                for v in values
+            ]
             ax.plot(x, ys, marker="o", ms=3, label=name, **style(name))
         ax.set_yscale("log")
         ax.set_ylabel(col, fontsize=_FONT)

@@ -11,15 +11,29 @@ import json
 import math
 from pathlib import Path
 
-from quadsmc.reports.compare_figures import fig_control_zoom, fig_metric_bars, fig_overlay, fig_sweep
-from quadsmc.studies.comparison import (ABLATIONS, EQUAL_RATIO, MAIN_METRICS, PROPOSED, as_float,
-                         metric_columns, ranking, rows_for, verdict)
-from quadsmc.reports.figures import save_figure
-from quadsmc.metrics.formulas import HF_CUTOFF_HZ, jsonable
-from quadsmc.vehicle.paper_model import CHANNELS
 from quadsmc.core.provenance import provenance
-from quadsmc.sim.result import atomic_write_text
+from quadsmc.metrics.formulas import HF_CUTOFF_HZ, jsonable
+from quadsmc.reports.compare_figures import (
+    fig_control_zoom,
+    fig_metric_bars,
+    fig_overlay,
+    fig_sweep,
+)
+from quadsmc.reports.figures import save_figure
 from quadsmc.scenario.model import describe_mismatch
+from quadsmc.sim.result import atomic_write_text
+from quadsmc.studies.comparison import (
+    ABLATIONS,
+    EQUAL_RATIO,
+    MAIN_METRICS,
+    PROPOSED,
+    as_float,
+    metric_columns,
+    ranking,
+    rows_for,
+    verdict,
+)
+from quadsmc.vehicle.paper_model import CHANNELS
 
 _METRIC_WORDS = {
     "rmse": ("RMSE", "{pos}"),
@@ -37,14 +51,22 @@ _INP = {"roll": "N m", "pitch": "N m", "yaw": "N m", "altitude": "N"}
 #: of every channel (MAIN_METRICS), then the peak rotor thrust. Reaching times are left
 #: out: each controller's sliding variable is a different quantity.
 VERDICT_COLUMNS = tuple(
-    (f"{c}.{m}", f"{c} {_METRIC_WORDS[m][0]}",
-     _METRIC_WORDS[m][1].format(pos=_POS[c], inp=_INP[c]))
-    for c in CHANNELS for m in MAIN_METRICS) + (
-    ("vehicle.peak_rotor_thrust", "peak rotor thrust", "N"),)
+    (f"{c}.{m}", f"{c} {_METRIC_WORDS[m][0]}", _METRIC_WORDS[m][1].format(pos=_POS[c], inp=_INP[c]))
+    for c in CHANNELS
+    for m in MAIN_METRICS
+) + (("vehicle.peak_rotor_thrust", "peak rotor thrust", "N"),)
 
 #: Markdown table columns per channel.
-TABLE_METRICS = ("rmse", "max_abs_error", "itae", "control_energy", "control_tv",
-                 "hf_power", "udot_sign_changes_per_s", "reaching_time")
+TABLE_METRICS = (
+    "rmse",
+    "max_abs_error",
+    "itae",
+    "control_energy",
+    "control_tv",
+    "hf_power",
+    "udot_sign_changes_per_s",
+    "reaching_time",
+)
 
 
 def _fmt(v) -> str:
@@ -59,10 +81,13 @@ def _fmt(v) -> str:
 def provenance_line(comp, command="") -> str:
     """Who made a comparison file: version, commit, scenario, seed, command."""
     prov = provenance(comp.scenario)
-    return (f"made by quadsmc {prov['version']} at commit {prov['git_commit']} on "
-            f"{prov['created_utc']} from scenario {comp.scenario.name!r} (seed "
-            f"{comp.scenario.seed})" + (f" with `{command}`" if command else "")
-            + "; every run's parameters are in metrics.json")
+    return (
+        f"made by quadsmc {prov['version']} at commit {prov['git_commit']} on "
+        f"{prov['created_utc']} from scenario {comp.scenario.name!r} (seed "
+        f"{comp.scenario.seed})"
+        + (f" with `{command}`" if command else "")
+        + "; every run's parameters are in metrics.json"
+    )
 
 
 def csv_text(rows, header="") -> str:
@@ -75,8 +100,14 @@ def csv_text(rows, header="") -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for r in rows:
-        w.writerow(["" if r.get(c) is None else (repr(float(r[c])) if isinstance(r.get(c), float)
-                                                 else r[c]) for c in cols])
+        w.writerow(
+            [
+                ""
+                if r.get(c) is None
+                else (repr(float(r[c])) if isinstance(r.get(c), float) else r[c])
+                for c in cols
+            ]
+        )
     return buf.getvalue()
 
 
@@ -89,19 +120,28 @@ def markdown_tables(comp, value=None) -> str:
         out.append("| controller | " + " | ".join(cols) + " |")
         out.append("|---" * (len(cols) + 1) + "|")
         for r in rows:
-            cells = ([_fmt(r.get(f"{c}.{m}")) for m in cols] if r["status"] == "ok"
-                     else [f"diverged: {r['message']}"] + [""] * (len(cols) - 1))
+            cells = (
+                [_fmt(r.get(f"{c}.{m}")) for m in cols]
+                if r["status"] == "ok"
+                else [f"diverged: {r['message']}"] + [""] * (len(cols) - 1)
+            )
             out.append(f"| {r['controller']} | " + " | ".join(cells) + " |")
         out.append("")
-    vcols = [k for k in ("peak_rotor_thrust", "min_rotor_thrust")
-             if any(f"vehicle.{k}" in r for r in rows)]
+    vcols = [
+        k
+        for k in ("peak_rotor_thrust", "min_rotor_thrust")
+        if any(f"vehicle.{k}" in r for r in rows)
+    ]
     if vcols:
         out.append("**rotors**\n")
         out.append("| controller | " + " | ".join(f"{k} (N)" for k in vcols) + " |")
         out.append("|---" * (len(vcols) + 1) + "|")
         for r in rows:
-            out.append(f"| {r['controller']} | "
-                       + " | ".join(_fmt(r.get(f"vehicle.{k}")) for k in vcols) + " |")
+            out.append(
+                f"| {r['controller']} | "
+                + " | ".join(_fmt(r.get(f"vehicle.{k}")) for k in vcols)
+                + " |"
+            )
         out.append("")
     return "\n".join(out)
 
@@ -110,13 +150,13 @@ def verdicts(comp, value=None) -> dict:
     """Baseline name -> {"better"|"equal"|"worse"|"n/a": [(words, ours, theirs, unit)]}."""
     rows = {r["controller"]: r for r in rows_for(comp.rows, value)}
     ours = rows.get(PROPOSED)
-    out = {}
+    out: dict = {}
     if ours is None:
         return out
     for name, r in rows.items():
         if name == PROPOSED:
             continue
-        groups = {"better": [], "equal": [], "worse": [], "n/a": []}
+        groups: dict = {"better": [], "equal": [], "worse": [], "n/a": []}
         for col, words, unit in VERDICT_COLUMNS:
             a, b = as_float(ours.get(col)), as_float(r.get(col))
             groups[verdict(a, b)].append((words, a, b, unit))
@@ -140,23 +180,37 @@ def _verdict_text(name, groups, diverged) -> str:
 
 def report_text(comp, command, figures) -> str:
     sc = comp.scenario
-    lines = [f"# Comparison on scenario `{sc.name}`", "",
-             f"{sc.description}", "",
-             f"_{provenance_line(comp, command)}._", "",
-             f"Metrics window: [{comp.window[0]:g}, {comp.window[1]:g}) s;"
-             f" every controller on the same compiled RK4 engine (dt = {sc.solver.dt:g} s,"
-             f" sgn evaluated {sc.solver.sign_evaluation}), the same plant, reference,"
-             f" disturbances and initial state; {describe_mismatch(sc)}"
-             + (f" (the swept field {comp.sweep[0]} changes it per column)"
-                if comp.sweep and comp.sweep[0].startswith(("plant.", "model.")) else "")
-             + ".", ""]
-    lines += ["## Controllers", "",
-              "`asotbsmc` runs as the paper assumes (A1): it reads the plant's true channel "
-              "accelerations, which contain the disturbance. No baseline gets that "
-              "information; `asotbsmc_estimated` is the proposed controller with its "
-              "acceleration from the robust exact differentiator of the measured rates, "
-              "i.e. from the same states the baselines use. Compare the baselines with both.",
-              "", "| controller | what | gains |", "|---|---|---|"]
+    lines = [
+        f"# Comparison on scenario `{sc.name}`",
+        "",
+        f"{sc.description}",
+        "",
+        f"_{provenance_line(comp, command)}._",
+        "",
+        f"Metrics window: [{comp.window[0]:g}, {comp.window[1]:g}) s;"
+        f" every controller on the same compiled RK4 engine (dt = {sc.solver.dt:g} s,"
+        f" sgn evaluated {sc.solver.sign_evaluation}), the same plant, reference,"
+        f" disturbances and initial state; {describe_mismatch(sc)}"
+        + (
+            f" (the swept field {comp.sweep[0]} changes it per column)"
+            if comp.sweep and comp.sweep[0].startswith(("plant.", "model."))
+            else ""
+        )
+        + ".",
+        "",
+    ]
+    lines += [
+        "## Controllers",
+        "",
+        "`asotbsmc` runs as the paper assumes (A1): it reads the plant's true channel "
+        "accelerations, which contain the disturbance. No baseline gets that "
+        "information; `asotbsmc_estimated` is the proposed controller with its "
+        "acceleration from the robust exact differentiator of the measured rates, "
+        "i.e. from the same states the baselines use. Compare the baselines with both.",
+        "",
+        "| controller | what | gains |",
+        "|---|---|---|",
+    ]
     for name in comp.names:
         ctrl = comp.result(name, _first(comp)).scenario.controller
         what = ABLATIONS[name][1] if name in ABLATIONS else ctrl.title
@@ -167,36 +221,47 @@ def report_text(comp, command, figures) -> str:
         head = "" if v is None else f" — {comp.sweep[0]} = {v}"
         lines += [f"## Metrics{head}", "", markdown_tables(comp, v)]
         lines += _ranking_lines(comp, v)
-        lines += [f"### Where the proposed controller is better, equal, worse{head}", "",
-                  f"Lower is better for every number; *equal* means within a factor "
-                  f"{EQUAL_RATIO:g}. Numbers: proposed vs the other controller.", ""]
+        lines += [
+            f"### Where the proposed controller is better, equal, worse{head}",
+            "",
+            f"Lower is better for every number; *equal* means within a factor "
+            f"{EQUAL_RATIO:g}. Numbers: proposed vs the other controller.",
+            "",
+        ]
         rows = {r["controller"]: r for r in rows_for(comp.rows, v)}
         if PROPOSED not in rows:
-            lines += ["The proposed controller is not in this comparison, so there are no "
-                      "verdicts.", ""]
+            lines += [
+                "The proposed controller is not in this comparison, so there are no verdicts.",
+                "",
+            ]
             continue
         if rows[PROPOSED]["status"] != "ok":
-            lines += [f"The proposed controller diverged ({rows[PROPOSED]['message']}), so "
-                      "there are no verdicts.", ""]
+            lines += [
+                f"The proposed controller diverged ({rows[PROPOSED]['message']}), so "
+                "there are no verdicts.",
+                "",
+            ]
             continue
         lines += _summary_lines(comp, v)
         for name, groups in verdicts(comp, v).items():
             r = rows[name]
-            lines.append(_verdict_text(name, groups, r["message"] if r["status"] != "ok"
-                                       else ""))
+            lines.append(_verdict_text(name, groups, r["message"] if r["status"] != "ok" else ""))
         lines.append("")
     lines += ["## Figures", ""] + [f"![{cap}]({path})" for path, cap in figures] + [""]
-    lines += ["## Notes", "",
-              "- Every RK4 step is saved for the comparison, so total variations, the power "
-              f"above {HF_CUTOFF_HZ:g} Hz and the sign changes of du/dt (a forward difference "
-              "of the saved input, the same estimator for every controller) see the "
-              "switching at the step rate.",
-              "- Reaching times (tables only) use each controller's own sliding variable "
-              "(sigma for the proposed one, s for first-order ones; none for PID and "
-              "backstepping): they are different quantities, so no verdict uses them.",
-              "- First-order sliding-mode controllers switch in u itself; the proposed one "
-              "switches in du/dt, so its u is continuous.",
-              ""]
+    lines += [
+        "## Notes",
+        "",
+        "- Every RK4 step is saved for the comparison, so total variations, the power "
+        f"above {HF_CUTOFF_HZ:g} Hz and the sign changes of du/dt (a forward difference "
+        "of the saved input, the same estimator for every controller) see the "
+        "switching at the step rate.",
+        "- Reaching times (tables only) use each controller's own sliding variable "
+        "(sigma for the proposed one, s for first-order ones; none for PID and "
+        "backstepping): they are different quantities, so no verdict uses them.",
+        "- First-order sliding-mode controllers switch in u itself; the proposed one "
+        "switches in du/dt, so its u is continuous.",
+        "",
+    ]
     return "\n".join(lines)
 
 
@@ -208,8 +273,9 @@ def _summary_lines(comp, value) -> list:
     lines = ["| against | better | equal | worse | proposed is worse on |", "|---|---|---|---|---|"]
     for name, g in ver.items():
         worse = ", ".join(w for w, *_ in g["worse"]) or "-"
-        lines.append(f"| {name} | {len(g['better'])} | {len(g['equal'])} | {len(g['worse'])} "
-                     f"| {worse} |")
+        lines.append(
+            f"| {name} | {len(g['better'])} | {len(g['equal'])} | {len(g['worse'])} | {worse} |"
+        )
     return lines + [""]
 
 
@@ -225,8 +291,9 @@ def _ranking_lines(comp, value) -> list:
             continue
         order = ranking(rows, col)
         vals = {r["controller"]: r.get(col) for r in rows}
-        lines.append(f"- {words} ({unit}): " + ", ".join(
-            f"{n} ({_fmt(vals.get(n))})" for n in order))
+        lines.append(
+            f"- {words} ({unit}): " + ", ".join(f"{n} ({_fmt(vals.get(n))})" for n in order)
+        )
     lines.append("")
     return lines
 
@@ -246,13 +313,27 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
     put("table.md", f"_{line}._\n\n" + markdown_tables(comp, _first(comp)))
     runs = []
     for (name, v), res in comp.results.items():
-        runs.append({"controller": name, "sweep_value": v, "status": res.status,
-                     "message": res.message, "gains_source": comp.sources[name],
-                     "scenario": res.scenario.to_dict(),
-                     "wall_time_s": res.provenance.get("wall_time_s")})
-    meta = {"command": command, "scenario": comp.scenario.name, "seed": comp.scenario.seed,
-            "window": list(comp.window), "sweep": list(comp.sweep) if comp.sweep else None,
-            "provenance": provenance(comp.scenario), "rows": comp.rows, "runs": runs}
+        runs.append(
+            {
+                "controller": name,
+                "sweep_value": v,
+                "status": res.status,
+                "message": res.message,
+                "gains_source": comp.sources[name],
+                "scenario": res.scenario.to_dict(),
+                "wall_time_s": res.provenance.get("wall_time_s"),
+            }
+        )
+    meta = {
+        "command": command,
+        "scenario": comp.scenario.name,
+        "seed": comp.scenario.seed,
+        "window": list(comp.window),
+        "sweep": list(comp.sweep) if comp.sweep else None,
+        "provenance": provenance(comp.scenario),
+        "rows": comp.rows,
+        "runs": runs,
+    }
     put("metrics.json", json.dumps(jsonable(meta), indent=1, default=str))
     figs = []
     prov = provenance(comp.scenario) | {"command": command}
@@ -279,7 +360,13 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
     from quadsmc.reports.html import write_html_report
     from quadsmc.reports.interactive import comparison_figures
 
-    written.append(write_html_report(out / "report.html", text, comparison_figures(comp),
-                                     title=f"quadsmc compare {comp.scenario.name}",
-                                     provenance=prov))
+    written.append(
+        write_html_report(
+            out / "report.html",
+            text,
+            comparison_figures(comp),
+            title=f"quadsmc compare {comp.scenario.name}",
+            provenance=prov,
+        )
+    )
     return written

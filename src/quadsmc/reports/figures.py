@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -36,18 +37,27 @@ from quadsmc.vehicle.paper_model import CHANNELS
 
 # ------------------------------------------------------------------ style
 #: One colour per controlled channel (roll, pitch, yaw, altitude), used everywhere.
-CHANNEL_COLORS = {"roll": "#1f77b4", "pitch": "#ff7f0e", "yaw": "#2ca02c",
-                  "altitude": "#d62728"}
+CHANNEL_COLORS = {"roll": "#1f77b4", "pitch": "#ff7f0e", "yaw": "#2ca02c", "altitude": "#d62728"}
 #: One colour per rotor.
 ROTOR_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
 #: One colour per acceleration source (eq. (34), erratum E8); other keys cycle.
 SOURCE_COLORS = {"measured": "#1f77b4", "nominal": "#d62728", "estimated": "#2ca02c"}
-_CYCLE = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-          "#bcbd22", "#17becf", "#ff7f0e")
-REF_COLOR = "#000000"       # references: black, dashed
-DESIRED_COLOR = "#555555"   # virtual control mu: grey, dash-dot
+_CYCLE = (
+    "#1f77b4",
+    "#d62728",
+    "#2ca02c",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+    "#ff7f0e",
+)
+REF_COLOR = "#000000"  # references: black, dashed
+DESIRED_COLOR = "#555555"  # virtual control mu: grey, dash-dot
 ERROR_COLOR = "#444444"
-DIST_COLOR = "#f4a582"      # disturbance interval shading / disturbance signal
+DIST_COLOR = "#f4a582"  # disturbance interval shading / disturbance signal
 DIST_LINE_COLOR = "#6a51a3"  # the disturbance signal itself (twin axes): purple
 HOVER_COLOR = "#7f7f7f"
 DIVERGED_COLOR = "#b2182b"
@@ -62,11 +72,9 @@ _SYMBOL = {"roll": r"\phi", "pitch": r"\theta", "yaw": r"\psi", "altitude": "z"}
 _INDEX = {c: i + 1 for i, c in enumerate(CHANNELS)}
 _POS_UNIT = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
 _RATE_UNIT = {"roll": "rad/s", "pitch": "rad/s", "yaw": "rad/s", "altitude": "m/s"}
-_ACC_UNIT = {"roll": "rad/s$^2$", "pitch": "rad/s$^2$", "yaw": "rad/s$^2$",
-             "altitude": "m/s$^2$"}
+_ACC_UNIT = {"roll": "rad/s$^2$", "pitch": "rad/s$^2$", "yaw": "rad/s$^2$", "altitude": "m/s$^2$"}
 # k_hat multiplies sgn(sigma) inside g u' (eqs. 40-42), whose terms are jerks.
-_JERK_UNIT = {"roll": "rad/s$^3$", "pitch": "rad/s$^3$", "yaw": "rad/s$^3$",
-              "altitude": "m/s$^3$"}
+_JERK_UNIT = {"roll": "rad/s$^3$", "pitch": "rad/s$^3$", "yaw": "rad/s$^3$", "altitude": "m/s$^3$"}
 
 
 # ------------------------------------------------------------------ small helpers
@@ -135,19 +143,25 @@ def _status(result) -> str:
 
 def _footer(fig, result=None, *, scenario=None, source=None, extra=None):
     """Small provenance line at the bottom-left of ``fig``."""
-    parts = [f"scenario: {scenario if scenario is not None else _scenario_name(result)}",
-             f"quadsmc {_version(result)}",
-             f"commit {_commit(result)}"]
-    src = source if source is not None else (acceleration_source(result)
-                                             if result is not None else None)
+    parts = [
+        f"scenario: {scenario if scenario is not None else _scenario_name(result)}",
+        f"quadsmc {_version(result)}",
+        f"commit {_commit(result)}",
+    ]
+    src = (
+        source
+        if source is not None
+        else (acceleration_source(result) if result is not None else None)
+    )
     if src is not None:
         parts.append(f"acceleration source: {src}")
     if result is not None:
         parts.append(f"status: {_status(result)}")
     if extra:
         parts.append(str(extra))
-    fig.text(0.005, 0.006, "  ·  ".join(parts), fontsize=6.5, color="#555555",
-             ha="left", va="bottom")
+    fig.text(
+        0.005, 0.006, "  ·  ".join(parts), fontsize=6.5, color="#555555", ha="left", va="bottom"
+    )
 
 
 def _has(result, name) -> bool:
@@ -207,14 +221,24 @@ def _plot(ax, t, y, *, positive=False, **kw) -> bool:
 
 
 def _note(ax, text, *, color="#555555", loc="center"):
-    pos = {"center": (0.5, 0.5, "center", "center"),
-           "upper left": (0.015, 0.97, "left", "top"),
-           "lower right": (0.985, 0.03, "right", "bottom"),
-           "upper right": (0.985, 0.97, "right", "top"),
-           "lower left": (0.015, 0.03, "left", "bottom")}[loc]
-    ax.text(pos[0], pos[1], text, transform=ax.transAxes, ha=pos[2], va=pos[3],
-            fontsize=_FONT - 1, color=color,
-            bbox=dict(boxstyle="round,pad=0.3", fc="white", ec="#bbbbbb", alpha=0.9))
+    pos = {
+        "center": (0.5, 0.5, "center", "center"),
+        "upper left": (0.015, 0.97, "left", "top"),
+        "lower right": (0.985, 0.03, "right", "bottom"),
+        "upper right": (0.985, 0.97, "right", "top"),
+        "lower left": (0.015, 0.03, "left", "bottom"),
+    }[loc]
+    ax.text(
+        pos[0],
+        pos[1],
+        text,
+        transform=ax.transAxes,
+        ha=pos[2],
+        va=pos[3],
+        fontsize=_FONT - 1,
+        color=color,
+        bbox=dict(boxstyle="round,pad=0.3", fc="white", ec="#bbbbbb", alpha=0.9),
+    )
 
 
 def _enough(result) -> bool:
@@ -230,8 +254,7 @@ def _time_limits(result):
     solver = getattr(getattr(result, "scenario", None), "solver", None)
     t0 = getattr(solver, "t_start", None)
     t1 = getattr(solver, "t_final", None)
-    if t0 is not None and t1 is not None and math.isfinite(t0) and math.isfinite(t1) \
-            and t1 > t0:
+    if t0 is not None and t1 is not None and math.isfinite(t0) and math.isfinite(t1) and t1 > t0:
         lo, hi = min(lo, float(t0)), max(hi, float(t1))
     if hi <= lo:
         hi = lo + 1.0
@@ -271,8 +294,17 @@ def _shade(axes, intervals, label=r"disturbance $d_z$ active"):
     return Patch(facecolor=DIST_COLOR, alpha=0.45, label=label)
 
 
-def _finish(fig, axes, result, *, title, legend_axes=None, shade_handle=None,
-            legend_loc="upper right", xlim=True):
+def _finish(
+    fig,
+    axes,
+    result,
+    *,
+    title,
+    legend_axes=None,
+    shade_handle=None,
+    legend_loc="upper right",
+    xlim=True,
+):
     """Title, time limits, divergence mark, legends and footer."""
     axes[0].set_title(title, fontsize=_FONT + 2)
     axes[-1].set_xlabel(_TIME_LABEL, fontsize=_FONT)
@@ -288,7 +320,7 @@ def _finish(fig, axes, result, *, title, legend_axes=None, shade_handle=None,
                 ax.axvline(tf[-1], color=DIVERGED_COLOR, ls=":", lw=1.2)
         msg = getattr(result, "message", "") or _status(result)
         _note(axes[0], f"run {msg}", color=DIVERGED_COLOR, loc="lower left")
-    for ax in (legend_axes if legend_axes is not None else axes):
+    for ax in legend_axes if legend_axes is not None else axes:
         handles, labels = ax.get_legend_handles_labels()
         if shade_handle is not None and ax is (legend_axes or axes)[0]:
             handles.append(shade_handle)
@@ -335,22 +367,31 @@ def fig_altitude(result, *, show_error=True, shade=True) -> Figure:
     else:
         fig, axes = _new_figure(1, 1)
     ax = axes[0]
-    drew = _plot(ax, t, _sig(result, "altitude"), color=CHANNEL_COLORS["altitude"],
-                 label="altitude $z$")
+    drew = _plot(
+        ax, t, _sig(result, "altitude"), color=CHANNEL_COLORS["altitude"], label="altitude $z$"
+    )
     drew |= _plot(ax, t, _sig(result, "ref_altitude"), label="reference $z_d$", **_REF_STYLE)
     if not drew:
         _missing(ax, ["altitude", "ref_altitude"])
     ax.set_ylabel("altitude $z$ (m)", fontsize=_FONT)
     if show_error:
         ax_e = axes[1]
-        if not _plot(ax_e, t, _error(result, "altitude"), color=ERROR_COLOR, lw=1.1,
-                     label="$e_4 = z - z_d$"):
+        if not _plot(
+            ax_e, t, _error(result, "altitude"), color=ERROR_COLOR, lw=1.1, label="$e_4 = z - z_d$"
+        ):
             _missing(ax_e, ["e_altitude"])
         ax_e.axhline(0.0, color="k", lw=0.6)
         ax_e.set_ylabel("error $e_4$ (m)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, legend_axes=axes[:1],
-                   shade_handle=handle, legend_loc="upper right")
+    return _finish(
+        fig,
+        axes,
+        result,
+        title=title,
+        legend_axes=axes[:1],
+        shade_handle=handle,
+        legend_loc="upper right",
+    )
 
 
 def fig_k_hat_altitude(result, *, shade=True) -> Figure:
@@ -363,15 +404,28 @@ def fig_k_hat_altitude(result, *, shade=True) -> Figure:
     t = _time(result)
     fig, axes = _new_figure()
     ax = axes[0]
-    if not _plot(ax, t, _sig(result, "k_hat_altitude"), color=CHANNEL_COLORS["altitude"],
-                 label=r"$\hat{k}_4$"):
+    if not _plot(
+        ax,
+        t,
+        _sig(result, "k_hat_altitude"),
+        color=CHANNEL_COLORS["altitude"],
+        label=r"$\hat{k}_4$",
+    ):
         _missing(ax, ["k_hat_altitude"])
     ax.set_ylabel(ylabel, fontsize=_FONT, color=CHANNEL_COLORS["altitude"])
     ax2 = ax.twinx()
     ax2.tick_params(labelsize=_FONT)
     d = _sig(result, "dist_altitude")
-    _plot(ax2, t, d, color=DIST_LINE_COLOR, lw=0.9, alpha=0.8, ls="-",
-          label=r"disturbance $d_z$ (right axis)")
+    _plot(
+        ax2,
+        t,
+        d,
+        color=DIST_LINE_COLOR,
+        lw=0.9,
+        alpha=0.8,
+        ls="-",
+        label=r"disturbance $d_z$ (right axis)",
+    )
     ax2.set_ylabel(r"disturbance $d_z$ (m/s$^2$)", fontsize=_FONT, color=DIST_LINE_COLOR)
     handle = _shade([ax], disturbance_intervals(result)) if shade else None
     _finish(fig, [ax], result, title=title, legend_axes=[], xlim=True)
@@ -396,8 +450,7 @@ def fig_attitude_torques(result, *, shade=True) -> Figure:
     for ax, c in zip(axes, ("roll", "pitch", "yaw")):
         name = f"{c}_torque"
         sym = {"roll": r"\tau_\phi", "pitch": r"\tau_\theta", "yaw": r"\tau_\psi"}[c]
-        if not _plot(ax, t, _sig(result, name), color=CHANNEL_COLORS[c],
-                     label=f"${sym}$ ({c})"):
+        if not _plot(ax, t, _sig(result, name), color=CHANNEL_COLORS[c], label=f"${sym}$ ({c})"):
             _missing(ax, [name])
         ax.set_ylabel(f"${sym}$ (N m)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
@@ -415,34 +468,34 @@ def fig_thrust(result, *, shade=True) -> Figure:
     u = _sig(result, "thrust")
     if not _plot(ax, t, u, color=CHANNEL_COLORS["altitude"], label="total thrust $u$"):
         _missing(ax, ["thrust"])
-    plant = getattr(getattr(result, "scenario", None), "plant", None)
+    plant: Any = getattr(getattr(result, "scenario", None), "plant", None)
     try:
         mg = float(plant.mass) * float(plant.gravity)
     except (AttributeError, TypeError, ValueError):
         mg = None
     if mg is not None and math.isfinite(mg):
-        ax.axhline(mg, color=HOVER_COLOR, ls="--", lw=1.1,
-                   label=f"hover thrust $mg$ = {mg:.2f} N")
+        ax.axhline(mg, color=HOVER_COLOR, ls="--", lw=1.1, label=f"hover thrust $mg$ = {mg:.2f} N")
     ax.axhline(0.0, color="k", lw=0.6)
     if u is not None:
         fu = u[np.isfinite(u)]
         if fu.size:
             frac = float(np.mean(fu < 0))
             if frac > 0:
-                _note(ax, f"$u < 0$ (impossible for fixed-pitch rotors) "
-                          f"for {100 * frac:.1f} % of the time; min {fu.min():.2f} N",
-                      loc="lower right")
+                _note(
+                    ax,
+                    f"$u < 0$ (impossible for fixed-pitch rotors) "
+                    f"for {100 * frac:.1f} % of the time; min {fu.min():.2f} N",
+                    loc="lower right",
+                )
     ax.set_ylabel("thrust $u$ (N)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, shade_handle=handle,
-                   legend_loc="upper left")
+    return _finish(fig, axes, result, title=title, shade_handle=handle, legend_loc="upper left")
 
 
 def _angle_panel(ax, result, t, c):
     sym = _SYMBOL[c]
     drew = _plot(ax, t, _sig(result, c), color=CHANNEL_COLORS[c], label=f"{c} ${sym}$")
-    drew |= _plot(ax, t, _sig(result, f"ref_{c}"), label=f"reference ${sym}_d$",
-                  **_REF_STYLE)
+    drew |= _plot(ax, t, _sig(result, f"ref_{c}"), label=f"reference ${sym}_d$", **_REF_STYLE)
     if not drew:
         _missing(ax, [c, f"ref_{c}"])
     ax.set_ylabel(f"{c} ${sym}$ ({_POS_UNIT[c]})", fontsize=_FONT)
@@ -474,14 +527,19 @@ def fig_roll(result, *, show_error=True, shade=False) -> Figure:
     _angle_panel(axes[0], result, t, "roll")
     if show_error:
         ax_e = axes[1]
-        if not _plot(ax_e, t, _error(result, "roll"), color=ERROR_COLOR, lw=1.1,
-                     label=r"$e_1 = \phi - \phi_d$"):
+        if not _plot(
+            ax_e,
+            t,
+            _error(result, "roll"),
+            color=ERROR_COLOR,
+            lw=1.1,
+            label=r"$e_1 = \phi - \phi_d$",
+        ):
             _missing(ax_e, ["e_roll"])
         ax_e.axhline(0.0, color="k", lw=0.6)
         ax_e.set_ylabel(r"error $e_1$ (rad)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, legend_axes=axes[:1],
-                   shade_handle=handle)
+    return _finish(fig, axes, result, title=title, legend_axes=axes[:1], shade_handle=handle)
 
 
 def fig_k_hat_attitude(result, *, shade=False) -> Figure:
@@ -493,13 +551,17 @@ def fig_k_hat_attitude(result, *, shade=False) -> Figure:
     fig, axes = _new_figure(3, 1, figsize=(7.0, 6.0))
     for ax, c in zip(axes, ("roll", "pitch", "yaw")):
         i = _INDEX[c]
-        if not _plot(ax, t, _sig(result, f"k_hat_{c}"), color=CHANNEL_COLORS[c],
-                     label=rf"$\hat{{k}}_{i}$ ({c})"):
+        if not _plot(
+            ax,
+            t,
+            _sig(result, f"k_hat_{c}"),
+            color=CHANNEL_COLORS[c],
+            label=rf"$\hat{{k}}_{i}$ ({c})",
+        ):
             _missing(ax, [f"k_hat_{c}"])
         ax.set_ylabel(rf"$\hat{{k}}_{i}$ ({_JERK_UNIT[c]})", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, shade_handle=handle,
-                   legend_loc="lower right")
+    return _finish(fig, axes, result, title=title, shade_handle=handle, legend_loc="lower right")
 
 
 def fig_angular_rates(result, *, channels=("pitch", "yaw"), shade=False) -> Figure:
@@ -513,13 +575,31 @@ def fig_angular_rates(result, *, channels=("pitch", "yaw"), shade=False) -> Figu
     fig, axes = _new_figure(len(channels), 1, figsize=(7.0, 2.5 * len(channels) + 0.6))
     for ax, c in zip(axes, channels):
         sym = _SYMBOL[c]
-        drew = _plot(ax, t, _sig(result, f"{c}_rate"), color=CHANNEL_COLORS[c],
-                     label=rf"$\dot{{{sym}}}$ (measured)")
-        drew |= _plot(ax, t, _sig(result, f"mu_{c}"), color=DESIRED_COLOR, ls="-.", lw=1.2,
-                      label=rf"desired $\mu_{_INDEX[c]}$ (eq. 28)")
-        drew |= _plot(ax, t, _sig(result, f"ref_{c}_d1"),
-                      label=rf"reference rate $\dot{{{sym}}}_d$",
-                      color=REF_COLOR, ls="--", lw=0.9)
+        drew = _plot(
+            ax,
+            t,
+            _sig(result, f"{c}_rate"),
+            color=CHANNEL_COLORS[c],
+            label=rf"$\dot{{{sym}}}$ (measured)",
+        )
+        drew |= _plot(
+            ax,
+            t,
+            _sig(result, f"mu_{c}"),
+            color=DESIRED_COLOR,
+            ls="-.",
+            lw=1.2,
+            label=rf"desired $\mu_{_INDEX[c]}$ (eq. 28)",
+        )
+        drew |= _plot(
+            ax,
+            t,
+            _sig(result, f"ref_{c}_d1"),
+            label=rf"reference rate $\dot{{{sym}}}_d$",
+            color=REF_COLOR,
+            ls="--",
+            lw=0.9,
+        )
         if not drew:
             _missing(ax, [f"{c}_rate", f"mu_{c}"])
         ax.set_ylabel(rf"$\dot{{{sym}}}$ ({_RATE_UNIT[c]})", fontsize=_FONT)
@@ -528,8 +608,19 @@ def fig_angular_rates(result, *, channels=("pitch", "yaw"), shade=False) -> Figu
 
 
 # ------------------------------------------------------------------ extra figures
-def _per_channel(result, field, title, unit_of, symbol, *, yscale="linear",
-                 linthresh=None, shade=True, zero_line=True, figsize=(7.0, 7.5)):
+def _per_channel(
+    result,
+    field,
+    title,
+    unit_of,
+    symbol,
+    *,
+    yscale="linear",
+    linthresh=None,
+    shade=True,
+    zero_line=True,
+    figsize=(7.0, 7.5),
+):
     if not _enough(result):
         return _no_data_figure(result, title, f"{symbol}")
     t = _time(result)
@@ -540,8 +631,7 @@ def _per_channel(result, field, title, unit_of, symbol, *, yscale="linear",
         if yscale == "symlog" and y is not None:
             thr = linthresh if linthresh is not None else _auto_linthresh(y)
             ax.set_yscale("symlog", linthresh=thr)
-        if not _plot(ax, t, y, color=CHANNEL_COLORS[c], lw=1.1,
-                     label=f"${symbol}_{i}$ ({c})"):
+        if not _plot(ax, t, y, color=CHANNEL_COLORS[c], lw=1.1, label=f"${symbol}_{i}$ ({c})"):
             _missing(ax, [f"{field}_{c}"])
         if zero_line:
             ax.axhline(0.0, color="k", lw=0.6)
@@ -563,22 +653,29 @@ def _auto_linthresh(y) -> float:
 
 def fig_sliding_surfaces(result, *, shade=True) -> Figure:
     """First-layer sliding surfaces s_i = z1 + eta * integral(z1) (eq. 32), per channel."""
-    return _per_channel(result, "s", "Sliding surfaces $s_i$ (eq. 32)", _RATE_UNIT, "s",
-                        shade=shade)
+    return _per_channel(
+        result, "s", "Sliding surfaces $s_i$ (eq. 32)", _RATE_UNIT, "s", shade=shade
+    )
 
 
 def fig_second_layer(result, *, linthresh=None, shade=True) -> Figure:
     """Second-layer terminal surfaces sigma_i = s' + beta |s|^gamma sgn(s) (eq. 35), per
     channel, on a symmetric-log y scale (``linthresh`` automatic unless given)."""
-    return _per_channel(result, "sigma", r"Second-layer terminal surfaces $\sigma_i$ (eq. 35)",
-                        _ACC_UNIT, r"\sigma", yscale="symlog", linthresh=linthresh,
-                        shade=shade)
+    return _per_channel(
+        result,
+        "sigma",
+        r"Second-layer terminal surfaces $\sigma_i$ (eq. 35)",
+        _ACC_UNIT,
+        r"\sigma",
+        yscale="symlog",
+        linthresh=linthresh,
+        shade=shade,
+    )
 
 
 def fig_tracking_errors(result, *, shade=True) -> Figure:
     """Tracking errors e_i = y_i - y_id (eq. 26), per channel."""
-    return _per_channel(result, "e", "Tracking errors $e_i$ (eq. 26)", _POS_UNIT, "e",
-                        shade=shade)
+    return _per_channel(result, "e", "Tracking errors $e_i$ (eq. 26)", _POS_UNIT, "e", shade=shade)
 
 
 def fig_lyapunov(result, *, shade=True) -> Figure:
@@ -592,12 +689,34 @@ def fig_lyapunov(result, *, shade=True) -> Figure:
     fig, axes = _new_figure()
     ax = axes[0]
     ax.set_yscale("log")
-    drew = _plot(ax, t, _sig(result, "V2"), positive=True, color="#000000", lw=1.6,
-                 label="$V_2 = V_1 + V_3$ (eq. 47)")
-    drew |= _plot(ax, t, _sig(result, "V1"), positive=True, color="#1f77b4", lw=1.1,
-                  label=r"$V_1 = \frac{1}{2}\sum(\zeta_i^2 + e_i^2)$")
-    drew |= _plot(ax, t, _sig(result, "V3"), positive=True, color="#d62728", lw=1.1, ls="--",
-                  label=r"$V_3 = \frac{1}{2}\sum(\sigma_i^2 + \tilde{k}_i^2/\Gamma_i)$")
+    drew = _plot(
+        ax,
+        t,
+        _sig(result, "V2"),
+        positive=True,
+        color="#000000",
+        lw=1.6,
+        label="$V_2 = V_1 + V_3$ (eq. 47)",
+    )
+    drew |= _plot(
+        ax,
+        t,
+        _sig(result, "V1"),
+        positive=True,
+        color="#1f77b4",
+        lw=1.1,
+        label=r"$V_1 = \frac{1}{2}\sum(\zeta_i^2 + e_i^2)$",
+    )
+    drew |= _plot(
+        ax,
+        t,
+        _sig(result, "V3"),
+        positive=True,
+        color="#d62728",
+        lw=1.1,
+        ls="--",
+        label=r"$V_3 = \frac{1}{2}\sum(\sigma_i^2 + \tilde{k}_i^2/\Gamma_i)$",
+    )
     if not drew:
         _missing(ax, ["V1", "V2", "V3"])
     ax.grid(True, which="minor", alpha=0.15, lw=0.4)
@@ -606,14 +725,17 @@ def fig_lyapunov(result, *, shade=True) -> Figure:
     bound = getattr(ctrl, "lyapunov_bound", None)
     if bound is not None:
         gam = getattr(ctrl, "lyapunov_gamma", None)
-        txt = (r"$\tilde{k}_i = \hat{k}_i - k_i^*$, $k^*$ = "
-               + "(" + ", ".join(f"{b:g}" for b in bound) + ")")
+        txt = (
+            r"$\tilde{k}_i = \hat{k}_i - k_i^*$, $k^*$ = "
+            + "("
+            + ", ".join(f"{b:g}" for b in bound)
+            + ")"
+        )
         if gam is not None:
             txt += r", $\Gamma$ = (" + ", ".join(f"{g:g}" for g in gam) + ")"
         _note(ax, txt, loc="lower left")
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, shade_handle=handle,
-                   legend_loc="center right")
+    return _finish(fig, axes, result, title=title, shade_handle=handle, legend_loc="center right")
 
 
 def negative_thrust_fraction(result) -> float:
@@ -652,18 +774,26 @@ def fig_rotor_thrusts(result, *, shade=True) -> Figure:
     frac = negative_thrust_fraction(result)
     if math.isfinite(frac):
         color = DIVERGED_COLOR if frac > 0 else "#333333"
-        _note(ax, f"some rotor thrust < 0 (physically impossible) during "
-                  f"{100 * frac:.1f} % of the time", color=color, loc="lower right")
+        _note(
+            ax,
+            f"some rotor thrust < 0 (physically impossible) during {100 * frac:.1f} % of the time",
+            color=color,
+            loc="lower right",
+        )
     ax.set_ylabel("rotor thrust $f_i$ (N)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, shade_handle=handle,
-                   legend_loc="upper left")
+    return _finish(fig, axes, result, title=title, shade_handle=handle, legend_loc="upper left")
 
 
 # ------------------------------------------------------------------ multi-result figures
-def fig_source_comparison(results, *, channels=("altitude", "roll"), absolute=True,
-                          shade=True,
-                          title="Acceleration source comparison: tracking errors") -> Figure:
+def fig_source_comparison(
+    results,
+    *,
+    channels=("altitude", "roll"),
+    absolute=True,
+    shade=True,
+    title="Acceleration source comparison: tracking errors",
+) -> Figure:
     """Tracking errors of several runs that differ in the acceleration source of eq. (34)
     (erratum E8), or in anything else: ``results`` maps a name (measured, nominal,
     estimated, ...) to a Result. With ``absolute`` (default) |e| is drawn on a log scale,
@@ -691,14 +821,22 @@ def fig_source_comparison(results, *, channels=("altitude", "roll"), absolute=Tr
                 e = np.abs(e)
             # Later lines thinner and on top, so coinciding curves all stay visible.
             lw = max(2.2 - 0.6 * k, 0.8)
-            if _plot(ax, _time(res), e, positive=absolute, color=color, lw=lw,
-                     alpha=0.9, zorder=2 + k, label=label):
+            if _plot(
+                ax,
+                _time(res),
+                e,
+                positive=absolute,
+                color=color,
+                lw=lw,
+                alpha=0.9,
+                zorder=2 + k,
+                label=label,
+            ):
                 any_data = True
             else:
                 ax.plot([], [], color=color, label=label + " — no data")
         unit = _POS_UNIT.get(c, "")
-        ax.set_ylabel((f"$|e_{i}|$" if absolute else f"$e_{i}$") + f" {c} ({unit})",
-                      fontsize=_FONT)
+        ax.set_ylabel((f"$|e_{i}|$" if absolute else f"$e_{i}$") + f" {c} ({unit})", fontsize=_FONT)
         if not absolute:
             ax.axhline(0.0, color="k", lw=0.6)
     if not results or not any_data:
@@ -721,21 +859,34 @@ def fig_source_comparison(results, *, channels=("altitude", "roll"), absolute=Tr
         labels.append(handle.get_label())
     if handles:
         axes[0].legend(handles, labels, loc="upper right", **_LEGEND)
-    _footer(fig, first, scenario=_scenario_name(first) if first is not None else "?",
-            source=", ".join(map(str, results)) or "none")
+    _footer(
+        fig,
+        first,
+        scenario=_scenario_name(first) if first is not None else "?",
+        source=", ".join(map(str, results)) or "none",
+    )
     return fig
 
 
 def fig_errata(results) -> Figure:
     """Tracking errors of the corrected controller and of each printed form of the paper
     (`quadsmc.reports.errata`): ``results`` maps a form's name to its Result."""
-    return fig_source_comparison(results, channels=("altitude", "roll", "pitch"),
-                                 title="The paper as printed: tracking errors")
+    return fig_source_comparison(
+        results,
+        channels=("altitude", "roll", "pitch"),
+        title="The paper as printed: tracking errors",
+    )
 
 
-def fig_step_study(dts, errors, *, orders=(1, 4), scenario=None,
-                   ylabel="difference to the finest step (norm)",
-                   title="Step-size study: convergence") -> Figure:
+def fig_step_study(
+    dts,
+    errors,
+    *,
+    orders=(1, 4),
+    scenario=None,
+    ylabel="difference to the finest step (norm)",
+    title="Step-size study: convergence",
+) -> Figure:
     """Log-log convergence curve of a step-size study: step size ``dts`` (s) against a
     difference norm, one line per quantity of ``errors`` (name -> sequence as long as
     ``dts``). The legend gives each line's fitted slope (observed order); dotted guide
@@ -772,8 +923,14 @@ def fig_step_study(dts, errors, *, orders=(1, 4), scenario=None,
             styles = (":", "-.", (0, (5, 2)), (0, (1, 3)))
             for q, p in enumerate(orders):
                 guide = y[-1] * (x / x[-1]) ** p
-                ax.plot(x, guide, color="#888888", ls=styles[q % len(styles)], lw=1.0,
-                        label=rf"slope {p} guide ($\propto \Delta t^{{{p}}}$)")
+                ax.plot(
+                    x,
+                    guide,
+                    color="#888888",
+                    ls=styles[q % len(styles)],
+                    lw=1.0,
+                    label=rf"slope {p} guide ($\propto \Delta t^{{{p}}}$)",
+                )
     ax.grid(True, which="minor", alpha=0.15, lw=0.4)
     ax.set_xlabel(r"step size $\Delta t$ (s)", fontsize=_FONT)
     ax.set_ylabel(ylabel, fontsize=_FONT)
@@ -787,62 +944,146 @@ def fig_step_study(dts, errors, *, orders=(1, 4), scenario=None,
         name, source = _scenario_name(scenario), acceleration_source(scenario)
     else:  # a Scenario
         name = str(getattr(scenario, "name", "?"))
-        source = str(getattr(getattr(scenario, "controller", None), "acceleration_source",
-                             "n/a"))
-    _footer(fig, scenario if hasattr(scenario, "scenario") else None, scenario=name,
-            source=source)
+        source = str(getattr(getattr(scenario, "controller", None), "acceleration_source", "n/a"))
+    _footer(fig, scenario if hasattr(scenario, "scenario") else None, scenario=name, source=source)
     return fig
 
 
 # ------------------------------------------------------------------ registry and saving
-PAPER_FIGURES = OrderedDict([
-    ("fig1", (fig_altitude, "fig01_altitude",
-              "Fig. 1: Time responses of quadrotor height trajectory tracking "
-              "(disturbance interval shaded; lower panel: tracking error).")),
-    ("fig2", (fig_k_hat_altitude, "fig02_k_hat_altitude",
-              "Fig. 2: Time response of k_4 estimation (k_hat_4 of eq. 42, with d_z of "
-              "eq. 63 on the right axis).")),
-    ("fig3", (fig_attitude_torques, "fig03_attitude_inputs",
-              "Fig. 3: The control inputs for attitude control (roll, pitch, yaw torques).")),
-    ("fig4", (fig_thrust, "fig04_thrust",
-              "Fig. 4: Control signal for height control (total thrust; dashed: m g).")),
-    ("fig5", (fig_pitch_yaw, "fig05_pitch_yaw",
-              "Fig. 5: Time response of the Pitch and Yaw angle (with references).")),
-    ("fig6", (fig_roll, "fig06_roll",
-              "Fig. 6: Time response of the Roll angle (with reference; lower panel: "
-              "tracking error).")),
-    ("fig7", (fig_k_hat_attitude, "fig07_k_hat_attitude",
-              "Fig. 7: The estimated parameters k_hat_1, k_hat_2 and k_hat_3 (eq. 42).")),
-    ("fig8", (fig_angular_rates, "fig08_angular_rates",
-              "Fig. 8: Time response of the angular velocities for Yaw and Pitch angles "
-              "(desired value: virtual control mu of eq. 28; dashed: reference rate).")),
-    ("sliding_surfaces", (fig_sliding_surfaces, "extra_sliding_surfaces",
-                          "Extra: first-layer sliding surfaces s_i (eq. 32) per channel.")),
-    ("second_layer", (fig_second_layer, "extra_second_layer",
-                      "Extra: second-layer terminal sliding surfaces sigma_i (eq. 35), "
-                      "symmetric-log scale.")),
-    ("lyapunov", (fig_lyapunov, "extra_lyapunov",
-                  "Extra: Lyapunov function V2 = V1 + V3 (eq. 47), log scale.")),
-    ("tracking_errors", (fig_tracking_errors, "extra_tracking_errors",
-                         "Extra: tracking errors e_i (eq. 26) per channel.")),
-    ("rotor_thrusts", (fig_rotor_thrusts, "extra_rotor_thrusts",
-                       "Extra: per-rotor thrusts f_1..f_4 with the fraction of time any is "
-                       "negative (erratum E17).")),
-])
+PAPER_FIGURES = OrderedDict(
+    [
+        (
+            "fig1",
+            (
+                fig_altitude,
+                "fig01_altitude",
+                "Fig. 1: Time responses of quadrotor height trajectory tracking "
+                "(disturbance interval shaded; lower panel: tracking error).",
+            ),
+        ),
+        (
+            "fig2",
+            (
+                fig_k_hat_altitude,
+                "fig02_k_hat_altitude",
+                "Fig. 2: Time response of k_4 estimation (k_hat_4 of eq. 42, with d_z of "
+                "eq. 63 on the right axis).",
+            ),
+        ),
+        (
+            "fig3",
+            (
+                fig_attitude_torques,
+                "fig03_attitude_inputs",
+                "Fig. 3: The control inputs for attitude control (roll, pitch, yaw torques).",
+            ),
+        ),
+        (
+            "fig4",
+            (
+                fig_thrust,
+                "fig04_thrust",
+                "Fig. 4: Control signal for height control (total thrust; dashed: m g).",
+            ),
+        ),
+        (
+            "fig5",
+            (
+                fig_pitch_yaw,
+                "fig05_pitch_yaw",
+                "Fig. 5: Time response of the Pitch and Yaw angle (with references).",
+            ),
+        ),
+        (
+            "fig6",
+            (
+                fig_roll,
+                "fig06_roll",
+                "Fig. 6: Time response of the Roll angle (with reference; lower panel: "
+                "tracking error).",
+            ),
+        ),
+        (
+            "fig7",
+            (
+                fig_k_hat_attitude,
+                "fig07_k_hat_attitude",
+                "Fig. 7: The estimated parameters k_hat_1, k_hat_2 and k_hat_3 (eq. 42).",
+            ),
+        ),
+        (
+            "fig8",
+            (
+                fig_angular_rates,
+                "fig08_angular_rates",
+                "Fig. 8: Time response of the angular velocities for Yaw and Pitch angles "
+                "(desired value: virtual control mu of eq. 28; dashed: reference rate).",
+            ),
+        ),
+        (
+            "sliding_surfaces",
+            (
+                fig_sliding_surfaces,
+                "extra_sliding_surfaces",
+                "Extra: first-layer sliding surfaces s_i (eq. 32) per channel.",
+            ),
+        ),
+        (
+            "second_layer",
+            (
+                fig_second_layer,
+                "extra_second_layer",
+                "Extra: second-layer terminal sliding surfaces sigma_i (eq. 35), "
+                "symmetric-log scale.",
+            ),
+        ),
+        (
+            "lyapunov",
+            (
+                fig_lyapunov,
+                "extra_lyapunov",
+                "Extra: Lyapunov function V2 = V1 + V3 (eq. 47), log scale.",
+            ),
+        ),
+        (
+            "tracking_errors",
+            (
+                fig_tracking_errors,
+                "extra_tracking_errors",
+                "Extra: tracking errors e_i (eq. 26) per channel.",
+            ),
+        ),
+        (
+            "rotor_thrusts",
+            (
+                fig_rotor_thrusts,
+                "extra_rotor_thrusts",
+                "Extra: per-rotor thrusts f_1..f_4 with the fraction of time any is "
+                "negative (erratum E17).",
+            ),
+        ),
+    ]
+)
 """key -> (function(result) -> Figure, filename stem, caption): the paper's eight figures
 (``fig1`` ... ``fig8``) then the single-result extras, in presentation order."""
 
 #: Figures that show a controller's internals: key -> a signal they need. A controller
 #: without it (a baseline has no k_hat, no sigma, no V2) gets no such figure.
-REQUIRED_SIGNALS = {"fig2": "k_hat_altitude", "fig7": "k_hat_roll", "fig8": "mu_pitch",
-                    "sliding_surfaces": "s_roll", "second_layer": "sigma_roll",
-                    "lyapunov": "V2"}
+REQUIRED_SIGNALS = {
+    "fig2": "k_hat_altitude",
+    "fig7": "k_hat_roll",
+    "fig8": "mu_pitch",
+    "sliding_surfaces": "s_roll",
+    "second_layer": "sigma_roll",
+    "lyapunov": "V2",
+}
 
 
 def available_figures(result) -> list:
     """Keys of `PAPER_FIGURES` whose signals ``result`` has, in presentation order."""
-    return [k for k in PAPER_FIGURES
-            if k not in REQUIRED_SIGNALS or _has(result, REQUIRED_SIGNALS[k])]
+    return [
+        k for k in PAPER_FIGURES if k not in REQUIRED_SIGNALS or _has(result, REQUIRED_SIGNALS[k])
+    ]
 
 
 _FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
@@ -859,8 +1100,10 @@ def save_figure(fig, path, *, dpi=150, provenance=None) -> Path:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in _FORMATS:
-        raise ValueError(f"save_figure: unsupported file type {path.suffix!r} for {path}; "
-                         f"use one of {', '.join(_FORMATS)}")
+        raise ValueError(
+            f"save_figure: unsupported file type {path.suffix!r} for {path}; "
+            f"use one of {', '.join(_FORMATS)}"
+        )
     fmt = _FORMATS[suffix]
     kw = {"format": fmt, "dpi": dpi, "facecolor": "white"}
     if fmt == "svg":
@@ -870,16 +1113,17 @@ def save_figure(fig, path, *, dpi=150, provenance=None) -> Path:
     elif provenance:
         import json
 
-        kw["metadata"] = {"Software": f"quadsmc {provenance.get('version', '')}".strip(),
-                          "Description": json.dumps(provenance, default=str, sort_keys=True)}
+        kw["metadata"] = {
+            "Software": f"quadsmc {provenance.get('version', '')}".strip(),
+            "Description": json.dumps(provenance, default=str, sort_keys=True),
+        }
     atomic_write(path, lambda tmp: fig.savefig(tmp, **kw))
     return path
 
 
 def _figure_provenance(result) -> dict:
     prov = dict(getattr(result, "provenance", {}) or {})
-    keep = ("scenario", "seed", "version", "git_commit", "created_utc", "method", "dt",
-            "status")
+    keep = ("scenario", "seed", "version", "git_commit", "created_utc", "method", "dt", "status")
     out = {k: prov[k] for k in keep if k in prov}
     scen = getattr(result, "scenario", None)
     if scen is not None and hasattr(scen, "to_dict"):
@@ -897,8 +1141,11 @@ def save_paper_figures(result, out_dir, *, formats=("png",), keys=None) -> list:
             continue
         fig = fn(result)
         for fmt in formats:
-            written.append(save_figure(fig, out / f"{stem}.{fmt.lstrip('.')}",
-                                       provenance=_figure_provenance(result)))
+            written.append(
+                save_figure(
+                    fig, out / f"{stem}.{fmt.lstrip('.')}", provenance=_figure_provenance(result)
+                )
+            )
     return written
 
 

@@ -62,8 +62,9 @@ def _embed_images(body: str, base_dir: Path | None) -> str:
     return _IMG.sub(repl, body)
 
 
-def page(markdown_text: str, figures=(), *, title: str, provenance: dict | None = None,
-         base_dir=None) -> str:
+def page(
+    markdown_text: str, figures=(), *, title: str, provenance: dict | None = None, base_dir=None
+) -> str:
     """The HTML text of a self-contained report page.
 
     Parameters
@@ -100,17 +101,23 @@ def page(markdown_text: str, figures=(), *, title: str, provenance: dict | None 
     body = _LINK.sub(r"\1\2report.html\3", body)
     plots = []
     for i, (caption, fig) in enumerate(figures):
-        div = pio.to_html(fig, full_html=False, include_plotlyjs=False, div_id=f"plot-{i}",
-                          config={"displaylogo": False, "responsive": True})
+        div = pio.to_html(
+            fig,
+            full_html=False,
+            include_plotlyjs=False,
+            div_id=f"plot-{i}",
+            config={"displaylogo": False, "responsive": True},
+        )
         plots.append(f'<h3>{html.escape(caption)}</h3>\n<div class="plot">{div}</div>')
     prov = json.dumps(provenance or {}, indent=1, default=str)
     prov_json = prov.replace("</", "<\\/")  # a "</script>" inside a value must not end the tag
     interactive = ""
     if plots:
         interactive = (
-            "<h2>Interactive plots</h2>\n<p class=\"hint\">Drag to zoom, double-click to "
+            '<h2>Interactive plots</h2>\n<p class="hint">Drag to zoom, double-click to '
             "reset, hover for values; click a legend entry to hide or show that trace; the "
-            "buttons above a plot show one channel or all.</p>\n" + "\n".join(plots))
+            "buttons above a plot show one channel or all.</p>\n" + "\n".join(plots)
+        )
     return f"""<!DOCTYPE html>
 <html lang="en">
 <head>
@@ -131,8 +138,9 @@ def page(markdown_text: str, figures=(), *, title: str, provenance: dict | None 
 """
 
 
-def write_html_report(path, markdown_text: str, figures=(), *, title: str,
-                      provenance: dict | None = None):
+def write_html_report(
+    path, markdown_text: str, figures=(), *, title: str, provenance: dict | None = None
+):
     """Write `page` to ``path`` atomically; images resolve from ``path``'s folder.
 
     Parameters
@@ -172,6 +180,7 @@ def write_html_report(path, markdown_text: str, figures=(), *, title: str,
     from quadsmc.sim.result import atomic_write_text
 
     path = Path(path)
-    atomic_write_text(path, page(markdown_text, figures, title=title, provenance=provenance,
-                                 base_dir=path.parent))
+    atomic_write_text(
+        path, page(markdown_text, figures, title=title, provenance=provenance, base_dir=path.parent)
+    )
     return path

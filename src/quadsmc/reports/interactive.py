@@ -19,23 +19,32 @@ import numpy as np
 
 from quadsmc.vehicle.paper_model import CHANNELS
 
-__all__ = ["MAX_POINTS", "channel_figure", "comparison_figures", "result_figures",
-           "study_figures", "tracking_figure"]
+__all__ = [
+    "MAX_POINTS",
+    "channel_figure",
+    "comparison_figures",
+    "result_figures",
+    "study_figures",
+    "tracking_figure",
+]
 
 #: Most samples a trace keeps in the page.
 MAX_POINTS = 4000
 
 UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m", "x": "m", "y": "m"}
-INPUT_OF = {"roll": ("roll_torque", "N m"), "pitch": ("pitch_torque", "N m"),
-            "yaw": ("yaw_torque", "N m"), "altitude": ("thrust", "N")}
+INPUT_OF = {
+    "roll": ("roll_torque", "N m"),
+    "pitch": ("pitch_torque", "N m"),
+    "yaw": ("yaw_torque", "N m"),
+    "altitude": ("thrust", "N"),
+}
 _DASH = {"line": {"dash": "dash"}}
 
 
 def _thin(t, y):
     stride = max(1, int(np.ceil(t.size / MAX_POINTS)))
     # float32 halves the embedded data; hover values keep 7 significant digits.
-    return (np.asarray(t[::stride], dtype=np.float32),
-            np.asarray(y[::stride], dtype=np.float32))
+    return (np.asarray(t[::stride], dtype=np.float32), np.asarray(y[::stride], dtype=np.float32))
 
 
 def _axis(kind, row):
@@ -81,35 +90,69 @@ def channel_figure(title, panels, units, *, xlabel="time (s)", height_per_row=17
     from plotly.subplots import make_subplots
 
     rows = [r for r, traces in panels.items() if traces]
-    fig = make_subplots(rows=max(1, len(rows)), cols=1, shared_xaxes=True,
-                        vertical_spacing=0.03)
+    fig = make_subplots(rows=max(1, len(rows)), cols=1, shared_xaxes=True, vertical_spacing=0.03)
     seen, trace_rows, colors = set(), [], {}
-    palette = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
-               "#7f7f7f", "#bcbd22", "#17becf", "#393b79", "#637939")
+    palette = (
+        "#1f77b4",
+        "#d62728",
+        "#2ca02c",
+        "#ff7f0e",
+        "#9467bd",
+        "#8c564b",
+        "#e377c2",
+        "#7f7f7f",
+        "#bcbd22",
+        "#17becf",
+        "#393b79",
+        "#637939",
+    )
     for i, r in enumerate(rows, start=1):
         for name, x, y, props in panels[r]:
             x, y = _thin(np.asarray(x), np.asarray(y))
             color = colors.setdefault(name, palette[len(colors) % len(palette)])
             line = {"color": color, "width": 1.3} | props.get("line", {})
             extra = {"mode": "lines"} | {k: v for k, v in props.items() if k != "line"}
-            fig.add_trace(go.Scatter(x=x, y=y, name=name, legendgroup=name,
-                                     showlegend=name not in seen, line=line, **extra),
-                          row=i, col=1)
+            fig.add_trace(
+                go.Scatter(
+                    x=x,
+                    y=y,
+                    name=name,
+                    legendgroup=name,
+                    showlegend=name not in seen,
+                    line=line,
+                    **extra,
+                ),
+                row=i,
+                col=1,
+            )
             seen.add(name)
             trace_rows.append(i)
-        fig.update_yaxes(title_text=f"{r} ({units.get(r, '')})".replace(" ()", ""),
-                         row=i, col=1)
+        fig.update_yaxes(title_text=f"{r} ({units.get(r, '')})".replace(" ()", ""), row=i, col=1)
     n = len(rows)
     fig.update_xaxes(title_text=xlabel, row=n, col=1)
-    fig.update_layout(title=title, height=120 + height_per_row * max(1, n),
-                      hovermode="x unified", template="plotly_white",
-                      margin={"l": 70, "r": 20, "t": 90, "b": 50},
-                      legend={"orientation": "h", "y": 1.0, "yanchor": "bottom", "x": 0})
+    fig.update_layout(
+        title=title,
+        height=120 + height_per_row * max(1, n),
+        hovermode="x unified",
+        template="plotly_white",
+        margin={"l": 70, "r": 20, "t": 90, "b": 50},
+        legend={"orientation": "h", "y": 1.0, "yanchor": "bottom", "x": 0},
+    )
     if n > 1:
-        fig.update_layout(updatemenus=[{
-            "type": "buttons", "direction": "right", "x": 1.0, "xanchor": "right",
-            "y": 1.0, "yanchor": "bottom", "pad": {"b": 28},
-            "buttons": _channel_buttons(fig, rows, trace_rows)}])
+        fig.update_layout(
+            updatemenus=[
+                {
+                    "type": "buttons",
+                    "direction": "right",
+                    "x": 1.0,
+                    "xanchor": "right",
+                    "y": 1.0,
+                    "yanchor": "bottom",
+                    "pad": {"b": 28},
+                    "buttons": _channel_buttons(fig, rows, trace_rows),
+                }
+            ]
+        )
     return fig
 
 
@@ -118,19 +161,35 @@ def _channel_buttons(fig, rows, trace_rows):
     domains = {k: list(fig.layout[_axis("y", k)].domain) for k in range(1, n + 1)}
     everything = {}
     for k in range(1, n + 1):
-        everything |= {f"{_axis('y', k)}.domain": domains[k], f"{_axis('y', k)}.visible": True,
-                       f"{_axis('x', k)}.visible": True,
-                       f"{_axis('x', k)}.showticklabels": k == n}
-    buttons = [{"label": "all", "method": "update",
-                "args": [{"visible": [True] * len(trace_rows)}, everything]}]
+        everything |= {
+            f"{_axis('y', k)}.domain": domains[k],
+            f"{_axis('y', k)}.visible": True,
+            f"{_axis('x', k)}.visible": True,
+            f"{_axis('x', k)}.showticklabels": k == n,
+        }
+    buttons = [
+        {
+            "label": "all",
+            "method": "update",
+            "args": [{"visible": [True] * len(trace_rows)}, everything],
+        }
+    ]
     for i, r in enumerate(rows, start=1):
         lay = {}
         for k in range(1, n + 1):
-            lay |= {f"{_axis('y', k)}.domain": [0.0, 1.0] if k == i else domains[k],
-                    f"{_axis('y', k)}.visible": k == i, f"{_axis('x', k)}.visible": k == i,
-                    f"{_axis('x', k)}.showticklabels": k == i}
-        buttons.append({"label": r, "method": "update",
-                        "args": [{"visible": [tr == i for tr in trace_rows]}, lay]})
+            lay |= {
+                f"{_axis('y', k)}.domain": [0.0, 1.0] if k == i else domains[k],
+                f"{_axis('y', k)}.visible": k == i,
+                f"{_axis('x', k)}.visible": k == i,
+                f"{_axis('x', k)}.showticklabels": k == i,
+            }
+        buttons.append(
+            {
+                "label": r,
+                "method": "update",
+                "args": [{"visible": [tr == i for tr in trace_rows]}, lay],
+            }
+        )
     return buttons
 
 
@@ -175,31 +234,49 @@ def result_figures(result, label=""):
             out.append((pre + caption, channel_figure(pre + caption, panels, units)))
 
     add("tracking", _tracking_panels(result), UNITS)
-    add("tracking error (actual - reference)",
+    add(
+        "tracking error (actual - reference)",
         {c: [("error", t, sig[c] - sig[f"ref_{c}"], {})] for c in chans if f"ref_{c}" in sig},
-        UNITS)
-    add("generalised inputs",
+        UNITS,
+    )
+    add(
+        "generalised inputs",
         {c: [("input", t, sig[INPUT_OF[c][0]], {})] for c in CHANNELS if INPUT_OF[c][0] in sig},
-        {c: INPUT_OF[c][1] for c in CHANNELS})
-    sliding = {c: [(n, t, sig[f"{n}_{c}"], {}) for n in ("s", "sigma") if f"{n}_{c}" in sig]
-               or ([("sliding", t, sig[f"sliding_{c}"], {})] if f"sliding_{c}" in sig else [])
-               for c in CHANNELS}
+        {c: INPUT_OF[c][1] for c in CHANNELS},
+    )
+    sliding = {
+        c: [(n, t, sig[f"{n}_{c}"], {}) for n in ("s", "sigma") if f"{n}_{c}" in sig]
+        or ([("sliding", t, sig[f"sliding_{c}"], {})] if f"sliding_{c}" in sig else [])
+        for c in CHANNELS
+    }
     add("sliding variables s and sigma", sliding, {})
-    add("adaptive gains k_hat",
-        {c: [("k_hat", t, sig[f"k_hat_{c}"], {})] for c in CHANNELS if f"k_hat_{c}" in sig}, {})
-    add("Lyapunov function and rotor thrusts",
-        {"V2": [("V2", t, sig["V2"], {})] if "V2" in sig else [],
-         "rotor thrust": [(f"rotor {i}", t, sig[f"thrust_{i}"], {}) for i in range(1, 5)
-                          if f"thrust_{i}" in sig]},
-        {"rotor thrust": "N"})
+    add(
+        "adaptive gains k_hat",
+        {c: [("k_hat", t, sig[f"k_hat_{c}"], {})] for c in CHANNELS if f"k_hat_{c}" in sig},
+        {},
+    )
+    add(
+        "Lyapunov function and rotor thrusts",
+        {
+            "V2": [("V2", t, sig["V2"], {})] if "V2" in sig else [],
+            "rotor thrust": [
+                (f"rotor {i}", t, sig[f"thrust_{i}"], {})
+                for i in range(1, 5)
+                if f"thrust_{i}" in sig
+            ],
+        },
+        {"rotor thrust": "N"},
+    )
     return out
 
 
 def _tracking_panels(result):
     t, sig = result.t, result.signals
-    return {c: [("actual", t, sig[c], {})]
-            + ([("reference", t, sig[f"ref_{c}"], _DASH)] if f"ref_{c}" in sig else [])
-            for c in _channels(result)}
+    return {
+        c: [("actual", t, sig[c], {})]
+        + ([("reference", t, sig[f"ref_{c}"], _DASH)] if f"ref_{c}" in sig else [])
+        for c in _channels(result)
+    }
 
 
 def tracking_figure(result, label=""):
@@ -258,18 +335,33 @@ def comparison_figures(comp):
     track = {c: [(n, r.t, r[c], {}) for n, r in runs if c in r.signals] for c in chans}
     for c in chans:
         if f"ref_{c}" in first.signals:
-            track[c].append(("reference", first.t, first[f"ref_{c}"],
-                             {"line": {"dash": "dash", "color": "#000000"}}))
-    err = {c: [(n, r.t, r[c] - r[f"ref_{c}"], {}) for n, r in runs if f"ref_{c}" in r.signals]
-           for c in chans}
-    inp = {c: [(n, r.t, r[INPUT_OF[c][0]], {}) for n, r in runs if INPUT_OF[c][0] in r.signals]
-           for c in CHANNELS}
+            track[c].append(
+                (
+                    "reference",
+                    first.t,
+                    first[f"ref_{c}"],
+                    {"line": {"dash": "dash", "color": "#000000"}},
+                )
+            )
+    err = {
+        c: [(n, r.t, r[c] - r[f"ref_{c}"], {}) for n, r in runs if f"ref_{c}" in r.signals]
+        for c in chans
+    }
+    inp = {
+        c: [(n, r.t, r[INPUT_OF[c][0]], {}) for n, r in runs if INPUT_OF[c][0] in r.signals]
+        for c in CHANNELS
+    }
     name = comp.scenario.name
-    return [(f"{name}: tracking", channel_figure(f"{name}: tracking", track, UNITS)),
-            (f"{name}: tracking error", channel_figure(f"{name}: tracking error", err, UNITS)),
-            (f"{name}: generalised inputs",
-             channel_figure(f"{name}: generalised inputs", inp,
-                            {c: INPUT_OF[c][1] for c in CHANNELS}))]
+    return [
+        (f"{name}: tracking", channel_figure(f"{name}: tracking", track, UNITS)),
+        (f"{name}: tracking error", channel_figure(f"{name}: tracking error", err, UNITS)),
+        (
+            f"{name}: generalised inputs",
+            channel_figure(
+                f"{name}: generalised inputs", inp, {c: INPUT_OF[c][1] for c in CHANNELS}
+            ),
+        ),
+    ]
 
 
 def _sweep_figures(comp, metric="rmse"):
@@ -282,9 +374,14 @@ def _sweep_figures(comp, metric="rmse"):
         for n in comp.names:
             rows = [r for r in comp.rows if r.get("controller") == n and key in r]
             if rows:
-                traces.append((n, np.array([float(r["sweep_value"]) for r in rows]),
-                               np.array([float(r[key]) for r in rows]),
-                               {"mode": "lines+markers"}))
+                traces.append(
+                    (
+                        n,
+                        np.array([float(r["sweep_value"]) for r in rows]),
+                        np.array([float(r[key]) for r in rows]),
+                        {"mode": "lines+markers"},
+                    )
+                )
         panels[c] = traces
     title = f"{comp.scenario.name}: {metric} against {field}"
     out.append((title, channel_figure(title, panels, UNITS, xlabel=field)))
@@ -331,26 +428,49 @@ def study_figures(df, metrics, fields):
         return []
     hist = make_subplots(rows=len(metrics), cols=1)
     for i, m in enumerate(metrics, start=1):
-        for j, (c, g) in enumerate(ok.groupby("controller", sort=False)):
-            hist.add_trace(go.Histogram(x=g[m], name=c, legendgroup=c, showlegend=i == 1,
-                                        opacity=0.6, nbinsx=30), row=i, col=1)
+        for _j, (c, g) in enumerate(ok.groupby("controller", sort=False)):
+            hist.add_trace(
+                go.Histogram(
+                    x=g[m], name=c, legendgroup=c, showlegend=i == 1, opacity=0.6, nbinsx=30
+                ),
+                row=i,
+                col=1,
+            )
         hist.update_xaxes(title_text=m, row=i, col=1)
         hist.update_yaxes(title_text="runs", row=i, col=1)
-    hist.update_layout(barmode="overlay", height=140 + 220 * len(metrics),
-                       template="plotly_white", title="metric distributions")
+    hist.update_layout(
+        barmode="overlay",
+        height=140 + 220 * len(metrics),
+        template="plotly_white",
+        title="metric distributions",
+    )
     out = [("metric distributions", hist)]
     for f in fields:
         sc = make_subplots(rows=len(metrics), cols=1, shared_xaxes=True)
         for i, m in enumerate(metrics, start=1):
             for c, g in ok.groupby("controller", sort=False):
-                sc.add_trace(go.Scatter(
-                    x=g[f], y=g[m], mode="markers", name=c, legendgroup=c,
-                    showlegend=i == 1, customdata=g["run"], marker={"size": 7},
-                    hovertemplate=f"run %{{customdata}}<br>{f[5:]} = %{{x:.4g}}<br>"
-                                  f"{m} = %{{y:.4g}}<extra>{c}</extra>"), row=i, col=1)
+                sc.add_trace(
+                    go.Scatter(
+                        x=g[f],
+                        y=g[m],
+                        mode="markers",
+                        name=c,
+                        legendgroup=c,
+                        showlegend=i == 1,
+                        customdata=g["run"],
+                        marker={"size": 7},
+                        hovertemplate=f"run %{{customdata}}<br>{f[5:]} = %{{x:.4g}}<br>"
+                        f"{m} = %{{y:.4g}}<extra>{c}</extra>",
+                    ),
+                    row=i,
+                    col=1,
+                )
             sc.update_yaxes(title_text=m, row=i, col=1)
         sc.update_xaxes(title_text=f[5:], row=len(metrics), col=1)
-        sc.update_layout(height=140 + 220 * len(metrics), template="plotly_white",
-                         title=f"metrics against {f[5:]}")
+        sc.update_layout(
+            height=140 + 220 * len(metrics),
+            template="plotly_white",
+            title=f"metrics against {f[5:]}",
+        )
         out.append((f"metrics against {f[5:]}", sc))
     return out

@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from quadsmc.sim.engine import simulate, simulate_batch
-from quadsmc.metrics.formulas import WINDOW_EDGE_S, channel_metrics, jsonable, position_metrics
 from quadsmc.core.schema import ConfigError
-from quadsmc.studies.claims import calm_start, disturbance_interval, is_design, reference_runs
+from quadsmc.metrics.formulas import WINDOW_EDGE_S, channel_metrics, jsonable, position_metrics
 from quadsmc.reports.run_report import build_report
+from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import atomic_write_text
+from quadsmc.studies.claims import calm_start, disturbance_interval, is_design, reference_runs
 
 STEP_FACTORS = (2.0, 1.0, 0.5, 0.25)
 
@@ -44,8 +44,11 @@ def clip_windows(windows, t) -> dict:
     out = {}
     for name, (t0, t1) in windows.items():
         lo, hi = max(t0, float(t[0])) if t.size else t0, min(t1, float(t[-1])) if t.size else t0
-        if t.size >= 2 and hi > lo and np.count_nonzero(
-                (t >= lo - WINDOW_EDGE_S) & (t < hi - WINDOW_EDGE_S)) >= 2:
+        if (
+            t.size >= 2
+            and hi > lo
+            and np.count_nonzero((t >= lo - WINDOW_EDGE_S) & (t < hi - WINDOW_EDGE_S)) >= 2
+        ):
             out[name] = (lo, hi)
     return out
 
@@ -61,8 +64,9 @@ def write_metrics(result, out_dir, windows) -> dict:
         "provenance": result.provenance,
         "scenario": result.scenario.to_dict(),
     }
-    atomic_write_text(Path(out_dir) / "metrics.json",
-                      json.dumps(jsonable(data), indent=2, default=str) + "\n")
+    atomic_write_text(
+        Path(out_dir) / "metrics.json", json.dumps(jsonable(data), indent=2, default=str) + "\n"
+    )
     return data
 
 
@@ -79,10 +83,17 @@ def _write_run(result, out_dir, windows, figures=True):
         for key, path in zip(keys, paths):
             captions.append((PAPER_FIGURES[key][2], str(path.relative_to(out))))
     # Written last: its presence marks the folder complete for a resumed rerun.
-    atomic_write_text(out / "complete.json", json.dumps(
-        {"scenario_toml": result.scenario.to_toml(),
-         "git_commit": result.provenance.get("git_commit"),
-         "version": result.provenance.get("version")}) + "\n")
+    atomic_write_text(
+        out / "complete.json",
+        json.dumps(
+            {
+                "scenario_toml": result.scenario.to_toml(),
+                "git_commit": result.provenance.get("git_commit"),
+                "version": result.provenance.get("version"),
+            }
+        )
+        + "\n",
+    )
     return metrics, captions
 
 
@@ -97,9 +108,12 @@ def _finished(out_dir, scenario):
         done = json.loads(marker.read_text())
     except (OSError, ValueError):
         return None
-    if (done.get("scenario_toml") != scenario.to_toml() or "dirty" in git_commit()
-            or done.get("git_commit") != git_commit()
-            or done.get("version") != package_version()):
+    if (
+        done.get("scenario_toml") != scenario.to_toml()
+        or "dirty" in git_commit()
+        or done.get("git_commit") != git_commit()
+        or done.get("version") != package_version()
+    ):
         return None
     try:
         return Result.load(out_dir)
@@ -120,8 +134,13 @@ def _write_reports(out, text, results):
     for r in results[1:]:
         if r.t.size:
             figs.append(tracking_figure(r, label=f"acceleration {acceleration_source(r)}"))
-    write_html_report(out / "report.html", text, figs,
-                      title=f"quadsmc run {main.scenario.name}", provenance=main.provenance)
+    write_html_report(
+        out / "report.html",
+        text,
+        figs,
+        title=f"quadsmc run {main.scenario.name}",
+        provenance=main.provenance,
+    )
 
 
 #: The project's target for its headline numbers: within this fraction of their values as
@@ -147,8 +166,9 @@ def headline_measures(scenario) -> dict:
     if "roll manoeuvre" in win:
         w = win["roll manoeuvre"]
         out[f"roll RMSE [{w[0]:g}, {w[1]:g}) s (rad)"] = rmse("roll", w)
-    out[f"pitch/yaw RMSE [{calm[0]:g}, {calm[1]:g}) s (rad)"] = (
-        lambda r: max(channel_metrics(r, calm)[c]["rmse"] for c in ("pitch", "yaw")))
+    out[f"pitch/yaw RMSE [{calm[0]:g}, {calm[1]:g}) s (rad)"] = lambda r: max(
+        channel_metrics(r, calm)[c]["rmse"] for c in ("pitch", "yaw")
+    )
     if scenario.controller.name == "asotbsmc":
         out["k_hat_4 at the end"] = lambda r: float(r["k_hat_altitude"][-1])
     return out
@@ -181,7 +201,7 @@ def richardson(values):
     p = math.log2(d1 / d2)
     if not ORDER_RANGE[0] <= p <= ORDER_RANGE[1]:
         return float("nan"), m3
-    return p, m3 - d2 / (2.0 ** p - 1.0)
+    return p, m3 - d2 / (2.0**p - 1.0)
 
 
 def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
@@ -215,10 +235,15 @@ def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
         else:
             p, m = float("nan"), values[steps[0]][k] if steps else float("nan")
         order[k], converged[k] = p, m
-        error[k] = ((values[default][k] - m) / m if default is not None and m != 0
-                    else float("nan"))
-    return {"runs": runs, "values": values, "order": order, "converged": converged,
-            "default_error": error, "target": CONVERGENCE_TARGET}
+        error[k] = (values[default][k] - m) / m if default is not None and m != 0 else float("nan")
+    return {
+        "runs": runs,
+        "values": values,
+        "order": order,
+        "converged": converged,
+        "default_error": error,
+        "target": CONVERGENCE_TARGET,
+    }
 
 
 def cross_check(scenario, rk4_result, seconds=1.0, method="RK45") -> dict:
@@ -227,17 +252,35 @@ def cross_check(scenario, rk4_result, seconds=1.0, method="RK45") -> dict:
     s = scenario.with_overrides([f"solver.t_final={t_final!r}"])
     ref = simulate(s, method=method)
     n = ref.t.size
-    diffs = {k: float(np.max(np.abs(ref[k] - rk4_result[k][:n])))
-             for k in ("altitude", "roll", "pitch", "yaw", "thrust", "k_hat_roll")
-             if k in ref.signals}
-    return {"method": method, "rtol": s.solver.rtol, "atol": s.solver.atol,
-            "max_step": s.solver.max_step or s.solver.dt, "t_final": t_final,
-            "nfev": ref.provenance.get("nfev"), "wall_s": ref.provenance["wall_time_s"],
-            "rk4_wall_s": rk4_result.provenance["wall_time_s"], "differences": diffs}
+    diffs = {
+        k: float(np.max(np.abs(ref[k] - rk4_result[k][:n])))
+        for k in ("altitude", "roll", "pitch", "yaw", "thrust", "k_hat_roll")
+        if k in ref.signals
+    }
+    return {
+        "method": method,
+        "rtol": s.solver.rtol,
+        "atol": s.solver.atol,
+        "max_step": s.solver.max_step or s.solver.dt,
+        "t_final": t_final,
+        "nfev": ref.provenance.get("nfev"),
+        "wall_s": ref.provenance["wall_time_s"],
+        "rk4_wall_s": rk4_result.provenance["wall_time_s"],
+        "differences": diffs,
+    }
 
 
-def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=True,
-                   steps=True, scipy_seconds=1.0, log=print) -> list:
+def run_and_report(
+    scenario,
+    out_dir,
+    *,
+    scenario_text="",
+    command="",
+    variants=True,
+    steps=True,
+    scipy_seconds=1.0,
+    log=print,
+) -> list:
     """Run, write everything into ``out_dir``; returns the list of results (main first)."""
     from quadsmc.reports.figures import fig_source_comparison, fig_step_study, save_figure
 
@@ -246,8 +289,10 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
     windows = metric_windows(scenario)
     t0 = time.perf_counter()
     main = simulate(scenario)
-    log(f"{scenario.name}: {main.status} {main.message}".rstrip() +
-        f" ({main.provenance['wall_time_s'] * 1e3:.1f} ms)")
+    log(
+        f"{scenario.name}: {main.status} {main.message}".rstrip()
+        + f" ({main.provenance['wall_time_s'] * 1e3:.1f} ms)"
+    )
     metrics, captions = _write_run(main, out, windows)
     results = [main]
 
@@ -269,13 +314,20 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
                 _write_run(r, out / folder, windows)
             extra[src] = (r, folder)
             results.append(r)
-            log(f"  acceleration {src}: {r.status} {r.message}".rstrip()
-                + (" (kept from a previous run)" if done[src] is not None else ""))
+            log(
+                f"  acceleration {src}: {r.status} {r.message}".rstrip()
+                + (" (kept from a previous run)" if done[src] is not None else "")
+            )
         fig = fig_source_comparison({main_source: main} | {k: v[0] for k, v in extra.items()})
-        save_figure(fig, out / "figures" / "extra_source_comparison.png",
-                    provenance=main.provenance)
-        captions.append(("Extra: tracking errors under each acceleration source (erratum E8).",
-                         "figures/extra_source_comparison.png"))
+        save_figure(
+            fig, out / "figures" / "extra_source_comparison.png", provenance=main.provenance
+        )
+        captions.append(
+            (
+                "Extra: tracking errors under each acceleration source (erratum E8).",
+                "figures/extra_source_comparison.png",
+            )
+        )
 
     realistic = None
     counterpart = scenario.report.get("realistic") if variants else None
@@ -286,11 +338,18 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
         real_text = "\n".join(scenario_texts(counterpart))
         real = simulate(real_scen)
         r_metrics, r_captions = _write_run(real, out / "realistic", metric_windows(real_scen))
-        _write_reports(out / "realistic", build_report(
-            real, metrics=r_metrics["metrics"],
-            windows={k: tuple(v) for k, v in r_metrics["windows"].items()},
-            figures=r_captions, scenario_text=real_text,
-            command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick"), [real])
+        _write_reports(
+            out / "realistic",
+            build_report(
+                real,
+                metrics=r_metrics["metrics"],
+                windows={k: tuple(v) for k, v in r_metrics["windows"].items()},
+                figures=r_captions,
+                scenario_text=real_text,
+                command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick",
+            ),
+            [real],
+        )
         realistic = (real, "realistic", real_text)
         results.append(real)
         log(f"  realistic counterpart {counterpart!r}: {real.status} {real.message}".rstrip())
@@ -299,37 +358,59 @@ def run_and_report(scenario, out_dir, *, scenario_text="", command="", variants=
     reference = None
     if steps and main.ok:
         study = step_study(scenario, runs={scenario.solver.dt: main})
-        half = next((r for h, r in study["runs"].items()
-                     if math.isclose(h, scenario.solver.dt / 2)), None)
+        half = next(
+            (r for h, r in study["runs"].items() if math.isclose(h, scenario.solver.dt / 2)), None
+        )
         if is_design(scenario) and half is not None and half.ok:
             # the claims' reference: the run and its half-step rerun are already there
             reference = reference_runs(scenario, coarse=main, fine=half)
         names = list(study["converged"])
         dts = sorted(h for h in study["values"])
-        errs = {k: [abs(study["values"][h][k] - study["converged"][k]) for h in dts]
-                for k in names}
-        save_figure(fig_step_study(dts, errs, scenario=scenario,
-                                   ylabel="|value - converged value|"),
-                    out / "figures" / "extra_step_study.png", provenance=main.provenance)
-        captions.append(("Extra: step-size study (each headline number's distance to its "
-                         "Richardson estimate as dt -> 0).", "figures/extra_step_study.png"))
-        worst = max(names, key=lambda k: abs(study["default_error"][k])
-                    if np.isfinite(study["default_error"][k]) else -1.0)
-        log(f"  step study: {len(dts)} steps; at the default step the largest error against "
-            f"the converged value is {100 * study['default_error'][worst]:+.2g} % ({worst})")
+        errs = {k: [abs(study["values"][h][k] - study["converged"][k]) for h in dts] for k in names}
+        save_figure(
+            fig_step_study(dts, errs, scenario=scenario, ylabel="|value - converged value|"),
+            out / "figures" / "extra_step_study.png",
+            provenance=main.provenance,
+        )
+        captions.append(
+            (
+                "Extra: step-size study (each headline number's distance to its "
+                "Richardson estimate as dt -> 0).",
+                "figures/extra_step_study.png",
+            )
+        )
+        worst = max(
+            names,
+            key=lambda k: (
+                abs(study["default_error"][k]) if np.isfinite(study["default_error"][k]) else -1.0
+            ),
+        )
+        log(
+            f"  step study: {len(dts)} steps; at the default step the largest error against "
+            f"the converged value is {100 * study['default_error'][worst]:+.2g} % ({worst})"
+        )
 
     check = None
     if scipy_seconds and main.ok and scenario.control.rate <= 0:
         check = cross_check(scenario, main, scipy_seconds)
-        log(f"  scipy {check['method']} cross-check over {check['t_final']:g} s: "
-            f"{check['wall_s']:.1f} s")
+        log(
+            f"  scipy {check['method']} cross-check over {check['t_final']:g} s: "
+            f"{check['wall_s']:.1f} s"
+        )
 
-    text = build_report(main, metrics=metrics["metrics"],
-                        windows={k: tuple(v) for k, v in metrics["windows"].items()},
-                        figures=captions,
-                        variants=extra, step_study=study, cross_check=check,
-                        scenario_text=scenario_text, command=command, realistic=realistic,
-                        reference=reference)
+    text = build_report(
+        main,
+        metrics=metrics["metrics"],
+        windows={k: tuple(v) for k, v in metrics["windows"].items()},
+        figures=captions,
+        variants=extra,
+        step_study=study,
+        cross_check=check,
+        scenario_text=scenario_text,
+        command=command,
+        realistic=realistic,
+        reference=reference,
+    )
     _write_reports(out, text, [main] + [r for r, _ in extra.values()])
     log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")
     return results

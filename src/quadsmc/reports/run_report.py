@@ -7,9 +7,9 @@ import re
 
 import numpy as np
 
-from quadsmc.studies.claims import adaptation_feed, disturbance_interval, evaluate_claims
 from quadsmc.metrics.formulas import channel_metrics, position_metrics, window_mask
 from quadsmc.scenario.model import describe_mismatch
+from quadsmc.studies.claims import adaptation_feed, disturbance_interval, evaluate_claims
 
 UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
 
@@ -105,7 +105,7 @@ def _ratio_words(a, b, what) -> str:
 SATURATION_BAND = 0.05
 
 
-def saturation(result, window) -> dict:
+def saturation(result, window) -> dict | None:
     """Per rotor, the percentage of the samples of ``window`` at which its recorded thrust
     (averaged over the saved interval) is within `SATURATION_BAND` of its range from the
     idle limit k w_min^2 or from the full limit k w_max^2 of ``[actuators]``:
@@ -115,12 +115,14 @@ def saturation(result, window) -> dict:
     if not act.limited:
         return None
     k = s.plant.thrust_factor
-    lo, hi = k * act.min_rotor_speed ** 2, k * act.max_rotor_speed ** 2
+    lo, hi = k * act.min_rotor_speed**2, k * act.max_rotor_speed**2
     m = window_mask(result.t, window)
     thr = np.column_stack([result[f"thrust_{j}"][m] for j in range(1, 5)])
     band = SATURATION_BAND * (hi - lo)
-    return {"idle": (100.0 * np.mean(thr <= lo + band, axis=0)).tolist(),
-            "full": (100.0 * np.mean(thr >= hi - band, axis=0)).tolist()}
+    return {
+        "idle": (100.0 * np.mean(thr <= lo + band, axis=0)).tolist(),
+        "full": (100.0 * np.mean(thr >= hi - band, axis=0)).tolist(),
+    }
 
 
 def _span(values) -> str:
@@ -134,16 +136,22 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
     ``text`` and ``main_text`` are the two scenarios' TOML, so only the counterpart's added
     assumptions are listed."""
     rs = real.scenario
-    lines = [f"## The realistic counterpart: `{rs.name}`", "",
-             f"{rs.description}. Its full report, figures and data are in "
-             f"[`{folder}/`]({folder}/report.md). What it adds to the paper's model:", ""]
-    lines += [f"- {a}" for a in assumptions_from_text(without_section(text, "reference"))
-              if a not in assumptions_from_text(main_text)]
+    lines = [
+        f"## The realistic counterpart: `{rs.name}`",
+        "",
+        f"{rs.description}. Its full report, figures and data are in "
+        f"[`{folder}/`]({folder}/report.md). What it adds to the paper's model:",
+        "",
+    ]
+    lines += [
+        f"- {a}"
+        for a in assumptions_from_text(without_section(text, "reference"))
+        if a not in assumptions_from_text(main_text)
+    ]
     lines.append("")
     if not real.ok:
         return lines + [f"It **diverged**: {real.message}.", ""]
-    t0, t1 = main.scenario.solver.t_start, min(main.scenario.solver.t_final,
-                                               rs.solver.t_final)
+    t0, t1 = main.scenario.solver.t_start, min(main.scenario.solver.t_final, rs.solver.t_final)
     d0, d1 = disturbance_interval(main.scenario) or (t1, t1)
     windows = {"before d_z": (t0, d0), "while d_z acts": (d0, d1), "after d_z": (d1, t1)}
     windows = {k: w for k, w in windows.items() if w[1] - w[0] > 1e-9}
@@ -162,19 +170,35 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
         row["smallest rotor thrust (N)"] = float(thr.min())
         row["largest rotor thrust (N)"] = float(thr.max())
         return row
+
     a, b = measure(main), measure(real)
-    lines += [md_table(["measure", "paper's model", "realistic"],
-                       [[k, _fmt(a[k]), _fmt(b[k])] for k in a]), ""]
+    lines += [
+        md_table(
+            ["measure", "paper's model", "realistic"], [[k, _fmt(a[k]), _fmt(b[k])] for k in a]
+        ),
+        "",
+    ]
     sat = {name: saturation(real, w) for name, w in windows.items()}
     if any(v is not None for v in sat.values()):
-        lines += [f"Time each rotor's thrust spends at its limits (within "
-                  f"{100 * SATURATION_BAND:g} % of its range from idle k w_min^2 or full "
-                  "k w_max^2), % of the window:", ""]
-        lines += [md_table(["window"] + [f"rotor {j} idle" for j in range(1, 5)]
-                           + [f"rotor {j} full" for j in range(1, 5)],
-                           [[name] + [f"{x:.1f}" for x in v["idle"]]
-                            + [f"{x:.1f}" for x in v["full"]]
-                            for name, v in sat.items() if v is not None]), ""]
+        lines += [
+            f"Time each rotor's thrust spends at its limits (within "
+            f"{100 * SATURATION_BAND:g} % of its range from idle k w_min^2 or full "
+            "k w_max^2), % of the window:",
+            "",
+        ]
+        lines += [
+            md_table(
+                ["window"]
+                + [f"rotor {j} idle" for j in range(1, 5)]
+                + [f"rotor {j} full" for j in range(1, 5)],
+                [
+                    [name] + [f"{x:.1f}" for x in v["idle"]] + [f"{x:.1f}" for x in v["full"]]
+                    for name, v in sat.items()
+                    if v is not None
+                ],
+            ),
+            "",
+        ]
     words = []
     for name, w in windows.items():
         key = f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"
@@ -184,45 +208,86 @@ def realistic_section(main, real, folder, text, main_text="") -> list:
             if max(v["idle"]) == 0 and max(v["full"]) == 0:
                 words.append(f"{name}, no rotor comes near a limit")
             else:
-                words.append(f"{name}, the rotors are near idle for {_span(v['idle'])} and "
-                             f"near full for {_span(v['full'])} of the time")
+                words.append(
+                    f"{name}, the rotors are near idle for {_span(v['idle'])} and "
+                    f"near full for {_span(v['full'])} of the time"
+                )
         if "k_hat_altitude" in real.signals:
             grow = b[f"growth of k_hat_4 {name}"]
             feed = adaptation_feed(real, "altitude", w)
             if grow > feed:
                 times = f"{grow / feed:.3g} times" if feed > 0 else "more than"
-                words.append(f"{name}, k_hat_4 grows by {_fmt(grow)}, {times} what sliding "
-                             "feeds eq. (42) (sigma_4 is off its sliding band: the gain "
-                             "winds up)")
+                words.append(
+                    f"{name}, k_hat_4 grows by {_fmt(grow)}, {times} what sliding "
+                    "feeds eq. (42) (sigma_4 is off its sliding band: the gain "
+                    "winds up)"
+                )
             else:
-                words.append(f"{name}, k_hat_4 grows by {_fmt(grow)}, within what sliding "
-                             f"feeds eq. (42) ({_fmt(feed)})")
+                words.append(
+                    f"{name}, k_hat_4 grows by {_fmt(grow)}, within what sliding "
+                    f"feeds eq. (42) ({_fmt(feed)})"
+                )
         key = f"roll RMSE {name} (rad)"
         words.append(_ratio_words(a[key], b[key], f"{name}, the roll RMSE is"))
     lines += ["In numbers: " + "; ".join(words) + ".", ""]
     return lines
 
 
-def metrics_table(metrics: dict, names=("rmse", "iae", "itae", "max_abs_error",
-                                        "settling_time", "overshoot", "control_energy",
-                                        "control_tv", "control_rate_tv")) -> str:
-    return md_table(["channel"] + list(names),
-                    [[f"{c} ({UNITS.get(c, '')})"] + [_fmt(metrics[c][n]) for n in names]
-                     for c in metrics])
+def metrics_table(
+    metrics: dict,
+    names=(
+        "rmse",
+        "iae",
+        "itae",
+        "max_abs_error",
+        "settling_time",
+        "overshoot",
+        "control_energy",
+        "control_tv",
+        "control_rate_tv",
+    ),
+) -> str:
+    return md_table(
+        ["channel"] + list(names),
+        [[f"{c} ({UNITS.get(c, '')})"] + [_fmt(metrics[c][n]) for n in names] for c in metrics],
+    )
 
 
 def claims_section(result, reference=None) -> tuple[str, list]:
     """The claims table of ``result`` (`quadsmc.studies.claims.evaluate_claims`) and the claims."""
     claims = evaluate_claims(result, reference)
-    rows = [[c.label, c.statement, c.measure, _fmt(c.value), c.threshold, c.reference,
-             "**yes**" if c.holds else "**no**"] for c in claims]
-    return md_table(["figure", "claim", "measured", "value", "expected", "expected from",
-                     "shown by this run"], rows), claims
+    rows = [
+        [
+            c.label,
+            c.statement,
+            c.measure,
+            _fmt(c.value),
+            c.threshold,
+            c.reference,
+            "**yes**" if c.holds else "**no**",
+        ]
+        for c in claims
+    ]
+    return md_table(
+        ["figure", "claim", "measured", "value", "expected", "expected from", "shown by this run"],
+        rows,
+    ), claims
 
 
-def build_report(result, *, metrics, windows, figures, variants=None, step_study=None,
-                 cross_check=None, scenario_text="", command="", realistic=None,
-                 reference=None) -> str:
+def build_report(
+    result,
+    *,
+    metrics,
+    windows,
+    figures,
+    variants=None,
+    step_study=None,
+    cross_check=None,
+    scenario_text="",
+    command="",
+    realistic=None,
+    reference=None,
+) -> str:
     """Markdown text of the report for ``result`` and its companions; ``reference``: the
     corrected design's runs for its claims (`quadsmc.studies.claims.reference_runs`)."""
 
@@ -245,25 +310,38 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
     ]
     if command:
         lines.append(f"- regenerate with: `{command}`")
-    lines += ["- full configuration: `scenario.toml`; data: `result.npz`, `result.csv`, "
-              "`result.mat`; metrics: `metrics.json`", ""]
+    lines += [
+        "- full configuration: `scenario.toml`; data: `result.npz`, `result.csv`, "
+        "`result.mat`; metrics: `metrics.json`",
+        "",
+    ]
 
     assumptions = assumptions_from_text(scenario_text)
     if assumptions:
-        lines += ["## Assumptions (quantities the paper leaves unstated)", "",
-                  "Each is a named field of `scenario.toml`; docs/errata.md lists the "
-                  "paper's errata and gaps (E1-E17) and how each is resolved.", ""]
+        lines += [
+            "## Assumptions (quantities the paper leaves unstated)",
+            "",
+            "Each is a named field of `scenario.toml`; docs/errata.md lists the "
+            "paper's errata and gaps (E1-E17) and how each is resolved.",
+            "",
+        ]
         lines += [f"- {a}" for a in assumptions]
         lines.append("")
 
     if result.ok:
         table, claims = claims_section(result, reference)
         held = sum(c.holds for c in claims)
-        lines += ["## The paper's claims (the captions of Figs. 1-8)", "",
-                  f"{held} of {len(claims)} claims are shown by this run. Each is measured "
-                  "against the corrected design converged (the same scenario at dt and dt/2, "
-                  "extrapolated to dt -> 0) or against the sliding band of the theory "
-                  "(docs/derivation.md section 7).", "", table, ""]
+        lines += [
+            "## The paper's claims (the captions of Figs. 1-8)",
+            "",
+            f"{held} of {len(claims)} claims are shown by this run. Each is measured "
+            "against the corrected design converged (the same scenario at dt and dt/2, "
+            "extrapolated to dt -> 0) or against the sliding band of the theory "
+            "(docs/derivation.md section 7).",
+            "",
+            table,
+            "",
+        ]
     else:
         lines += ["## The paper's claims", "", f"Not evaluated: the run {result.message}.", ""]
 
@@ -272,30 +350,43 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
         lines += [f"### {label}: {t0:g}-{t1:g} s", "", metrics_table(metrics[label]), ""]
         pos = position_metrics(result, (t0, t1)) if result.t.size > 1 else None
         if pos:
-            lines += [f"Horizontal position (x, y against their references): RMSE "
-                      f"{_fmt(pos['rmse'])} m, largest distance {_fmt(pos['max_abs_error'])} m.",
-                      ""]
-    lines += ["Errors in rad or m; `control_energy` is the integral of u^2 (torques in N m, "
-              "thrust in N, so the altitude channel includes the hover thrust); `control_tv` "
-              "and `control_rate_tv` are total variations of u and du/dt over the saved "
-              f"samples ({1 / (s.solver.dt * s.solver.save_every):g} Hz).", ""]
+            lines += [
+                f"Horizontal position (x, y against their references): RMSE "
+                f"{_fmt(pos['rmse'])} m, largest distance {_fmt(pos['max_abs_error'])} m.",
+                "",
+            ]
+    lines += [
+        "Errors in rad or m; `control_energy` is the integral of u^2 (torques in N m, "
+        "thrust in N, so the altitude channel includes the hover thrust); `control_tv` "
+        "and `control_rate_tv` are total variations of u and du/dt over the saved "
+        f"samples ({1 / (s.solver.dt * s.solver.save_every):g} Hz).",
+        "",
+    ]
 
     if variants:
         lines += _variants_section(result, variants, reference)
     if realistic:
-        lines += realistic_section(result, *realistic, main_text=scenario_text)
+        real, folder, text = realistic
+        lines += realistic_section(result, real, folder, text, main_text=scenario_text)
     if step_study:
         lines += _step_section(step_study, s.solver.dt)
     if cross_check:
-        lines += ["## Cross-check against scipy", "",
-                  f"The same compiled right-hand side integrated by scipy's "
-                  f"{cross_check['method']} (rtol {cross_check['rtol']:g}, atol "
-                  f"{cross_check['atol']:g}, max step {cross_check['max_step']:g} s) over "
-                  f"0-{cross_check['t_final']:g} s: {cross_check['nfev']} evaluations in "
-                  f"{cross_check['wall_s']:.1f} s (the RK4 path: "
-                  f"{cross_check['rk4_wall_s'] * 1e3:.1f} ms).", "",
-                  md_table(["signal", "max abs difference RK4 vs scipy"],
-                           [[k, _fmt(v)] for k, v in cross_check["differences"].items()]), ""]
+        lines += [
+            "## Cross-check against scipy",
+            "",
+            f"The same compiled right-hand side integrated by scipy's "
+            f"{cross_check['method']} (rtol {cross_check['rtol']:g}, atol "
+            f"{cross_check['atol']:g}, max step {cross_check['max_step']:g} s) over "
+            f"0-{cross_check['t_final']:g} s: {cross_check['nfev']} evaluations in "
+            f"{cross_check['wall_s']:.1f} s (the RK4 path: "
+            f"{cross_check['rk4_wall_s'] * 1e3:.1f} ms).",
+            "",
+            md_table(
+                ["signal", "max abs difference RK4 vs scipy"],
+                [[k, _fmt(v)] for k, v in cross_check["differences"].items()],
+            ),
+            "",
+        ]
     if figures:
         lines += ["## Figures", ""]
         for caption, path in figures:
@@ -304,16 +395,20 @@ def build_report(result, *, metrics, windows, figures, variants=None, step_study
 
 
 def _variants_section(main, variants, reference=None) -> list:
-    lines = ["## Acceleration source (erratum E8)", "",
-             "The controller needs the channel accelerations (eq. 34). `measured` hands it the "
-             "plant's true acceleration (assumption A1 read literally, the default here); "
-             "`nominal` uses the design model f + g u without the unknown Delta f + d; "
-             "`estimated` uses a robust exact differentiator of the measured rates; "
-             "`accelerometer` (with `[sensors] accelerometer = true`) reconstructs the "
-             "altitude acceleration from the accelerometer's specific force and the "
-             "measured attitude, and differentiates the rates for the angles. Every source's "
-             "claims are measured against the paper's design, which reads A1 as a measured "
-             "acceleration: the claims a source breaks are those it does not reproduce.", ""]
+    lines = [
+        "## Acceleration source (erratum E8)",
+        "",
+        "The controller needs the channel accelerations (eq. 34). `measured` hands it the "
+        "plant's true acceleration (assumption A1 read literally, the default here); "
+        "`nominal` uses the design model f + g u without the unknown Delta f + d; "
+        "`estimated` uses a robust exact differentiator of the measured rates; "
+        "`accelerometer` (with `[sensors] accelerometer = true`) reconstructs the "
+        "altitude acceleration from the accelerometer's specific force and the "
+        "measured attitude, and differentiates the rates for the angles. Every source's "
+        "claims are measured against the paper's design, which reads A1 as a measured "
+        "acceleration: the claims a source breaks are those it does not reproduce.",
+        "",
+    ]
     rows = [(main.scenario.controller.acceleration_source, main, ".")]
     rows += [(name, r, folder) for name, (r, folder) in variants.items()]
     body = []
@@ -328,11 +423,25 @@ def _variants_section(main, variants, reference=None) -> list:
             alt = roll = float("nan")
             held = broken = "n/a"
         kmax = float(r["k_hat_altitude"].max()) if r["k_hat_altitude"].size else float("nan")
-        body.append([name, r.status, _fmt(alt), _fmt(roll), _fmt(kmax), held, broken,
-                     f"`{folder}`"])
-    lines += [md_table(["source", "status", "altitude RMSE while d_z acts (m)",
-                        "roll RMSE (rad)", "max k_hat_4", "claims shown", "claims broken",
-                        "folder"], body), ""]
+        body.append(
+            [name, r.status, _fmt(alt), _fmt(roll), _fmt(kmax), held, broken, f"`{folder}`"]
+        )
+    lines += [
+        md_table(
+            [
+                "source",
+                "status",
+                "altitude RMSE while d_z acts (m)",
+                "roll RMSE (rad)",
+                "max k_hat_4",
+                "claims shown",
+                "claims broken",
+                "folder",
+            ],
+            body,
+        ),
+        "",
+    ]
     return lines
 
 
@@ -341,38 +450,48 @@ def _step_section(study, dt_default) -> list:
     step, its observed order of convergence, its Richardson estimate as dt -> 0 and the
     default step's error against it; the sentences come from those numbers."""
     names = list(study["converged"])
-    lines = ["## Step-size study", "",
-             "The scenario rerun with RK4 at several steps. Each headline number's observed "
-             "order p comes from its three finest steps (p = log2 of the ratio of successive "
-             "differences); its converged value is the Richardson estimate m(h) + (m(h) - "
-             "m(2h)) / (2^p - 1) at the finest step h.", ""]
+    lines = [
+        "## Step-size study",
+        "",
+        "The scenario rerun with RK4 at several steps. Each headline number's observed "
+        "order p comes from its three finest steps (p = log2 of the ratio of successive "
+        "differences); its converged value is the Richardson estimate m(h) + (m(h) - "
+        "m(2h)) / (2^p - 1) at the finest step h.",
+        "",
+    ]
     body = []
     for dt, row in sorted(study["values"].items(), reverse=True):
         mark = " (default)" if math.isclose(float(dt), dt_default) else ""
         body.append([f"{float(dt):g}{mark}"] + [_fmt(row[k]) for k in names])
     body.append(["observed order p"] + [_fmt(study["order"][k]) for k in names])
     body.append(["converged (dt -> 0)"] + [_fmt(study["converged"][k]) for k in names])
-    body.append(["default step's error (%)"] + [_fmt(100.0 * study["default_error"][k])
-                                                for k in names])
+    body.append(
+        ["default step's error (%)"] + [_fmt(100.0 * study["default_error"][k]) for k in names]
+    )
     lines += [md_table(["dt (s)"] + names, body), ""]
     errs = study["default_error"]
     target = study["target"]
     worst = max(names, key=lambda k: abs(errs[k]) if np.isfinite(errs[k]) else -1.0)
     off = [k for k in names if np.isfinite(errs[k]) and abs(errs[k]) > target]
     if not off:
-        lines.append(f"At the default dt = {dt_default:g} s every headline number is within "
-                     f"{100 * target:g} % of its converged value (largest: "
-                     f"{100 * abs(errs[worst]):.2g} %, {worst}).")
+        lines.append(
+            f"At the default dt = {dt_default:g} s every headline number is within "
+            f"{100 * target:g} % of its converged value (largest: "
+            f"{100 * abs(errs[worst]):.2g} %, {worst})."
+        )
     else:
-        lines.append(f"At the default dt = {dt_default:g} s {len(off)} of {len(names)} "
-                     f"headline numbers are more than {100 * target:g} % from their "
-                     "converged values: " + "; ".join(
-                         f"{k} {100 * errs[k]:+.2g} %" for k in off) + ".")
+        lines.append(
+            f"At the default dt = {dt_default:g} s {len(off)} of {len(names)} "
+            f"headline numbers are more than {100 * target:g} % from their "
+            "converged values: " + "; ".join(f"{k} {100 * errs[k]:+.2g} %" for k in off) + "."
+        )
     orders = [study["order"][k] for k in names if np.isfinite(study["order"][k])]
     if orders:
-        lines.append(f"The observed orders range from {min(orders):.2g} to {max(orders):.2g} "
-                     "(RK4 is of order 4 on smooth right-hand sides; sgn() makes this one "
-                     "discontinuous).")
+        lines.append(
+            f"The observed orders range from {min(orders):.2g} to {max(orders):.2g} "
+            "(RK4 is of order 4 on smooth right-hand sides; sgn() makes this one "
+            "discontinuous)."
+        )
     return lines + [""]
 
 

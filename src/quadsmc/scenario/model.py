@@ -24,17 +24,18 @@ from pathlib import Path
 
 import tomli_w
 
-from quadsmc.core.schema import ConfigError, Spec, check, check_keywords, check_section
 from quadsmc.controllers import CONTROLLERS
-from quadsmc.inputs.disturbances import DIST_CHANNELS, DisturbanceTerm
-from quadsmc.vehicle.params import PLANT_PRESETS, PLANT_RANGES, PRINTED_MODEL_FORMS, PlantParams
-from quadsmc.vehicle.paper_model import STATE_NAMES
-from quadsmc.vehicle.actuators import ALLOCATIONS, Actuators
-from quadsmc.vehicle.sensors import Sensors
+from quadsmc.controllers.base import Controller
 from quadsmc.controllers.position import Position
-from quadsmc.vehicle.wind import Wind
+from quadsmc.core.schema import ConfigError, Spec, check, check_keywords, check_section
+from quadsmc.inputs.disturbances import DIST_CHANNELS, DisturbanceTerm
 from quadsmc.inputs.references import REF_CHANNELS, WAYPOINT_ORDER, ReferenceTerm, check_waypoints
+from quadsmc.vehicle.actuators import ALLOCATIONS, Actuators
 from quadsmc.vehicle.assembly import MODELS, Control, Dynamics
+from quadsmc.vehicle.paper_model import STATE_NAMES
+from quadsmc.vehicle.params import PLANT_PRESETS, PLANT_RANGES, PRINTED_MODEL_FORMS, PlantParams
+from quadsmc.vehicle.sensors import Sensors
+from quadsmc.vehicle.wind import Wind
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -136,10 +137,14 @@ SOLVER_SPECS = {
     "attitude_limit": Spec("float", low=0.0, high=math.pi / 2, low_open=True),
 }
 
-PLANT_SPECS = {"preset": Spec("str", choices=tuple(PLANT_PRESETS))} | {
-    k: Spec("float", low=lo, high=None if math.isinf(hi) else hi, low_open=not inc)
-    for k, (lo, hi, inc) in PLANT_RANGES.items()
-} | {"as_printed": Spec("strs", choices=("eq18_gyro_signs",))}
+PLANT_SPECS = (
+    {"preset": Spec("str", choices=tuple(PLANT_PRESETS))}
+    | {
+        k: Spec("float", low=lo, high=None if math.isinf(hi) else hi, low_open=not inc)
+        for k, (lo, hi, inc) in PLANT_RANGES.items()
+    }
+    | {"as_printed": Spec("strs", choices=("eq18_gyro_signs",))}
+)
 #: The design model's fields: the plant's, and every printed form of the model (eq. 20's
 #: gains are a belief only).
 MODEL_SPECS = PLANT_SPECS | {"as_printed": Spec("strs", choices=tuple(PRINTED_MODEL_FORMS))}
@@ -170,9 +175,25 @@ _DIST_SPECS = {
     "period": Spec("float", low=0.0, low_open=True),
     "width": Spec("float", low=0.0),
 }
-_TOP = ("name", "description", "seed", "plant", "model", "dynamics", "actuators", "sensors",
-        "control", "wind", "position", "controller", "initial", "reference", "disturbance",
-        "solver", "report")
+_TOP = (
+    "name",
+    "description",
+    "seed",
+    "plant",
+    "model",
+    "dynamics",
+    "actuators",
+    "sensors",
+    "control",
+    "wind",
+    "position",
+    "controller",
+    "initial",
+    "reference",
+    "disturbance",
+    "solver",
+    "report",
+)
 
 POSITION_SPECS = {
     "enabled": Spec("bool"),
@@ -250,7 +271,8 @@ class Scenario:
         The controller: an instance of a class of `quadsmc.CONTROLLERS` (gains and
         options).
     initial : tuple of 12 float
-        Initial state in the order of ``quadsmc.vehicle.paper_model.STATE_NAMES`` (roll, pitch, yaw in
+        Initial state in the order of ``quadsmc.vehicle.paper_model.STATE_NAMES`` (roll, pitch,
+        yaw in
         rad, x, y, altitude in m, then their rates in rad/s and m/s).
     reference : tuple of ReferenceTerm
         Reference terms, summed per channel.
@@ -283,7 +305,7 @@ class Scenario:
     seed: int
     plant: PlantParams
     model: PlantParams
-    controller: object
+    controller: Controller
     initial: tuple
     reference: tuple
     disturbances: tuple
@@ -299,7 +321,7 @@ class Scenario:
 
     # ---------------------------------------------------------------- construction
     @classmethod
-    def from_dict(cls, raw: dict) -> "Scenario":
+    def from_dict(cls, raw: dict) -> Scenario:
         """Validate a raw configuration (as parsed from TOML) and build the scenario.
 
         Parameters
@@ -333,8 +355,9 @@ class Scenario:
         raw = copy.deepcopy(raw)
         unknown = sorted(set(raw) - set(_TOP))
         if unknown:
-            raise ConfigError(f"unknown field {unknown[0]!r}: allowed top-level fields are "
-                              f"{', '.join(_TOP)}")
+            raise ConfigError(
+                f"unknown field {unknown[0]!r}: allowed top-level fields are {', '.join(_TOP)}"
+            )
         name = check("name", raw.get("name", "unnamed"), Spec("str"))
         description = check("description", raw.get("description", ""), Spec("str"))
         seed = check("seed", raw.get("seed", 0), Spec("int", low=0))
@@ -345,95 +368,129 @@ class Scenario:
         craw = dict(raw.get("controller", {}))
         if not isinstance(craw, dict):
             raise ConfigError("controller must be a table of fields")
-        kind = check("controller.kind", craw.pop("kind", "asotbsmc"),
-                     Spec("str", choices=tuple(CONTROLLERS)))
+        kind = check(
+            "controller.kind", craw.pop("kind", "asotbsmc"), Spec("str", choices=tuple(CONTROLLERS))
+        )
         ccls = CONTROLLERS[kind]
         try:
             controller = ccls(**check_section("controller", craw, ccls.specs))
         except ConfigError as exc:
             if not str(exc).startswith("unknown field controller."):
                 raise
-            raise ConfigError(f"{exc} (controller.kind = {kind!r}; to run another controller "
-                              "on a scenario, use 'quadsmc run SCENARIO --controller NAME' or "
-                              "Scenario.with_controller)") from None
+            raise ConfigError(
+                f"{exc} (controller.kind = {kind!r}; to run another controller "
+                "on a scenario, use 'quadsmc run SCENARIO --controller NAME' or "
+                "Scenario.with_controller)"
+            ) from None
 
         init = check_section("initial", raw.get("initial", {}), INITIAL_SPECS)
         initial = tuple(init.get(k, 0.0) for k in STATE_NAMES)
 
-        reference = tuple(_reference_term(f"reference.{i}", t)
-                          for i, t in enumerate(_list("reference", raw.get("reference", []))))
+        reference = tuple(
+            _reference_term(f"reference.{i}", t)
+            for i, t in enumerate(_list("reference", raw.get("reference", [])))
+        )
         disturbances = tuple(
             DisturbanceTerm(**_term(f"disturbance.{i}", t, _DIST_SPECS))
-            for i, t in enumerate(_list("disturbance", raw.get("disturbance", []))))
+            for i, t in enumerate(_list("disturbance", raw.get("disturbance", [])))
+        )
 
         solver = SolverSettings(**check_section("solver", raw.get("solver", {}), SOLVER_SPECS))
         if solver.t_final <= solver.t_start:
-            raise ConfigError(f"solver.t_final = {solver.t_final!r} must exceed solver.t_start"
-                              f" = {solver.t_start!r}")
+            raise ConfigError(
+                f"solver.t_final = {solver.t_final!r} must exceed solver.t_start"
+                f" = {solver.t_start!r}"
+            )
         if solver.n_steps < solver.save_every:
-            raise ConfigError(f"solver.save_every = {solver.save_every} exceeds the number of "
-                              f"steps ({solver.n_steps})")
+            raise ConfigError(
+                f"solver.save_every = {solver.save_every} exceeds the number of "
+                f"steps ({solver.n_steps})"
+            )
         for i, r in enumerate(reference):
             if r.kind in ("smooth_step", "min_jerk_step") and r.duration <= 0:
-                raise ConfigError(f"reference.{i}.duration = {r.duration!r} must be > 0 for a "
-                                  f"{r.kind}")
+                raise ConfigError(
+                    f"reference.{i}.duration = {r.duration!r} must be > 0 for a {r.kind}"
+                )
             if r.kind == "sinusoid" and 2 * r.duration > r.t_end - r.t_start:
-                raise ConfigError(f"reference.{i}.duration = {r.duration!r}: the fade-in and "
-                                  "fade-out must fit in [t_start, t_end]")
+                raise ConfigError(
+                    f"reference.{i}.duration = {r.duration!r}: the fade-in and "
+                    "fade-out must fit in [t_start, t_end]"
+                )
         for state, value in zip(STATE_NAMES, initial):
             which = "attitude_limit" if state in ("roll", "pitch") else "divergence_limit"
             limit = getattr(solver, which)
             if abs(value) > limit:
-                raise ConfigError(f"initial.{state} = {value!r} is outside the allowed range: "
-                                  f"|initial.{state}| <= solver.{which} = {limit:g}")
+                raise ConfigError(
+                    f"initial.{state} = {value!r} is outside the allowed range: "
+                    f"|initial.{state}| <= solver.{which} = {limit:g}"
+                )
         report = _report(raw.get("report", {}))
-        dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}),
-                                            DYNAMICS_SPECS))
+        dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}), DYNAMICS_SPECS))
         _check_printed_model(plant, model, dynamics)
         actuators = _actuators(raw.get("actuators", {}), plant)
         sensors = Sensors(**check_section("sensors", raw.get("sensors", {}), SENSOR_SPECS))
         if sensors.rate > 1.0 / solver.dt + 1e-9:
-            raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz is above the plant's step "
-                              f"rate 1/solver.dt = {1.0 / solver.dt:g} Hz: a sensor cannot be "
-                              "read more often than the plant is integrated")
+            raise ConfigError(
+                f"sensors.rate = {sensors.rate:g} Hz is above the plant's step "
+                f"rate 1/solver.dt = {1.0 / solver.dt:g} Hz: a sensor cannot be "
+                "read more often than the plant is integrated"
+            )
         _check_accelerometer(sensors, controller, report)
         control = _control(raw.get("control", {}), solver, sensors)
         wind = Wind(**check_section("wind", raw.get("wind", {}), WIND_SPECS))
         if not wind.calm and not any(dynamics.linear_drag):
-            raise ConfigError("[wind] acts through drag, but dynamics.linear_drag is [0, 0, 0]:"
-                              " give the vehicle's drag (N s/m per axis, e.g. [0.25, 0.25, "
-                              "0.25])")
-        position = Position(**check_section("position", raw.get("position", {}),
-                                            POSITION_SPECS))
+            raise ConfigError(
+                "[wind] acts through drag, but dynamics.linear_drag is [0, 0, 0]:"
+                " give the vehicle's drag (N s/m per axis, e.g. [0.25, 0.25, "
+                "0.25])"
+            )
+        position = Position(**check_section("position", raw.get("position", {}), POSITION_SPECS))
         if not position.enabled:
             horizontal = [i for i, r in enumerate(reference) if r.channel in ("x", "y")]
             if horizontal:
-                raise ConfigError(f"reference.{horizontal[0]}.channel = "
-                                  f"{reference[horizontal[0]].channel!r} needs the position "
-                                  "loop: set position.enabled = true (nothing else follows x "
-                                  "and y references)")
+                raise ConfigError(
+                    f"reference.{horizontal[0]}.channel = "
+                    f"{reference[horizontal[0]].channel!r} needs the position "
+                    "loop: set position.enabled = true (nothing else follows x "
+                    "and y references)"
+                )
             if sensors.horizontal_noise > 0:
-                raise ConfigError("sensors.horizontal_noise only affects the position loop: "
-                                  "set position.enabled = true or leave it 0")
-        if hasattr(controller, "thrust_min") and not (
-                controller.thrust_min < model.hover_thrust < controller.thrust_max):
-            raise ConfigError(f"controller.thrust_min = {controller.thrust_min:g} N and "
-                              f"controller.thrust_max = {controller.thrust_max:g} N must "
-                              f"bracket the design model's hover thrust m g = "
-                              f"{model.hover_thrust:.4g} N")
+                raise ConfigError(
+                    "sensors.horizontal_noise only affects the position loop: "
+                    "set position.enabled = true or leave it 0"
+                )
+        controller.check_design_model(model)  # each controller its own fields
         if position.enabled:
             taken = [i for i, r in enumerate(reference) if r.channel in ("roll", "pitch")]
             if taken:
-                raise ConfigError(f"reference.{taken[0]}.channel = "
-                                  f"{reference[taken[0]].channel!r}: with position.enabled the "
-                                  "roll and pitch references come from the position loop; "
-                                  "command x and y instead")
-        return cls(name, description, seed, plant, model, controller, initial, reference,
-                   disturbances, solver, report, source=raw, dynamics=dynamics,
-                   actuators=actuators, sensors=sensors, control=control, wind=wind,
-                   position=position)
+                raise ConfigError(
+                    f"reference.{taken[0]}.channel = "
+                    f"{reference[taken[0]].channel!r}: with position.enabled the "
+                    "roll and pitch references come from the position loop; "
+                    "command x and y instead"
+                )
+        return cls(
+            name,
+            description,
+            seed,
+            plant,
+            model,
+            controller,
+            initial,
+            reference,
+            disturbances,
+            solver,
+            report,
+            source=raw,
+            dynamics=dynamics,
+            actuators=actuators,
+            sensors=sensors,
+            control=control,
+            wind=wind,
+            position=position,
+        )
 
-    def with_overrides(self, overrides) -> "Scenario":
+    def with_overrides(self, overrides) -> Scenario:
         """Same scenario with ``FIELD=VALUE`` overrides applied (validated again).
 
         Parameters
@@ -459,7 +516,7 @@ class Scenario:
         """
         return Scenario.from_dict(apply_overrides(self.source, overrides))
 
-    def replace_controller(self, **changes) -> "Scenario":
+    def replace_controller(self, **changes) -> Scenario:
         """Same scenario with controller fields changed (validated again).
 
         Parameters
@@ -493,13 +550,14 @@ class Scenario:
         ...     print(exc)                           # doctest: +ELLIPSIS
         Scenario.replace_controller() got an unexpected keyword argument 'gama': allowed ...
         """
-        check_keywords("Scenario.replace_controller", changes,
-                       ("kind",) + tuple(type(self.controller).specs))
+        check_keywords(
+            "Scenario.replace_controller", changes, ("kind",) + tuple(type(self.controller).specs)
+        )
         raw = copy.deepcopy(self.source)
         raw.setdefault("controller", {}).update(changes)
         return Scenario.from_dict(raw)
 
-    def with_controller(self, table: dict) -> "Scenario":
+    def with_controller(self, table: dict) -> Scenario:
         """Same scenario with its whole ``[controller]`` table replaced by ``table``
         (``kind`` plus any gains; omitted fields take the controller's defaults), validated
         again. Used to run one scenario under several controllers.
@@ -548,8 +606,8 @@ class Scenario:
         True
         """
         ctrl = {"kind": self.controller.name} | {
-            k: list(v) if isinstance(v, tuple) else v
-            for k, v in self.controller.to_dict().items()}
+            k: list(v) if isinstance(v, tuple) else v for k, v in self.controller.to_dict().items()
+        }
         out = {
             "name": self.name,
             "description": self.description,
@@ -562,8 +620,10 @@ class Scenario:
             "disturbance": [_clean(asdict(d)) for d in self.disturbances],
             "solver": asdict(self.solver),
             "report": self.report,
-            "dynamics": {k: list(v) if isinstance(v, tuple) else v
-                         for k, v in self.dynamics.to_dict().items()},
+            "dynamics": {
+                k: list(v) if isinstance(v, tuple) else v
+                for k, v in self.dynamics.to_dict().items()
+            },
             "actuators": self.actuators.to_dict(),
             "sensors": self.sensors.to_dict(),
             "control": self.control.to_dict(),
@@ -592,9 +652,18 @@ class Scenario:
 
 
 #: Units of the fields of `PlantParams`, for the mismatch between vehicle and model.
-PLANT_UNITS = {"mass": "kg", "arm_length": "m", "gravity": "m/s^2", "inertia_x": "kg m^2",
-               "inertia_y": "kg m^2", "inertia_z": "kg m^2", "rotor_inertia": "kg m^2",
-               "thrust_factor": "N s^2", "drag_factor": "N m s^2", "as_printed": ""}
+PLANT_UNITS = {
+    "mass": "kg",
+    "arm_length": "m",
+    "gravity": "m/s^2",
+    "inertia_x": "kg m^2",
+    "inertia_y": "kg m^2",
+    "inertia_z": "kg m^2",
+    "rotor_inertia": "kg m^2",
+    "thrust_factor": "N s^2",
+    "drag_factor": "N m s^2",
+    "as_printed": "",
+}
 
 
 def model_mismatch(scenario) -> list:
@@ -611,8 +680,7 @@ def model_mismatch(scenario) -> list:
     []
     """
     model, plant = scenario.model.to_dict(), scenario.plant.to_dict()
-    return [(k, model[k], plant[k], PLANT_UNITS.get(k, "")) for k in model
-            if model[k] != plant[k]]
+    return [(k, model[k], plant[k], PLANT_UNITS.get(k, "")) for k in model if model[k] != plant[k]]
 
 
 def describe_mismatch(scenario) -> str:
@@ -671,17 +739,23 @@ def _reference_term(name: str, raw) -> ReferenceTerm:
     if kind in WAYPOINT_ORDER:
         for req in ("waypoints", "times"):
             if req not in vals:
-                raise ConfigError(f"{name}.{req} is missing: a {kind} needs waypoints "
-                                  "(rad or m) and times (s), lists of 2 or more numbers")
+                raise ConfigError(
+                    f"{name}.{req} is missing: a {kind} needs waypoints "
+                    "(rad or m) and times (s), lists of 2 or more numbers"
+                )
         unused = sorted(set(vals) - set(_WAYPOINT_FIELDS))
         if unused:
-            raise ConfigError(f"{name}.{unused[0]} is not a field of a {kind}: it takes "
-                              "channel, kind, waypoints and times only")
+            raise ConfigError(
+                f"{name}.{unused[0]} is not a field of a {kind}: it takes "
+                "channel, kind, waypoints and times only"
+            )
     else:
         given = [f for f in ("waypoints", "times") if f in vals]
         if given:
-            raise ConfigError(f"{name}.{given[0]} is only used by the waypoint kinds "
-                              f"({', '.join(WAYPOINT_ORDER)}), not by kind = {kind!r}")
+            raise ConfigError(
+                f"{name}.{given[0]} is only used by the waypoint kinds "
+                f"({', '.join(WAYPOINT_ORDER)}), not by kind = {kind!r}"
+            )
     term = ReferenceTerm(**vals)
     if term.is_waypoints:
         check_waypoints(term, name)
@@ -698,22 +772,30 @@ def _control(raw: dict, solver, sensors) -> Control:
     plant_rate = 1.0 / solver.dt
     if ctl.rate == 0:
         if ctl.delay > 0:
-            raise ConfigError(f"control.delay = {ctl.delay:g} s needs a sampled controller: "
-                              "set control.rate")
+            raise ConfigError(
+                f"control.delay = {ctl.delay:g} s needs a sampled controller: set control.rate"
+            )
         return ctl
     if ctl.rate > plant_rate + 1e-9 or not _divides(ctl.rate, solver.dt):
-        raise ConfigError(f"control.rate = {ctl.rate:g} Hz must divide the plant's step rate "
-                          f"1/solver.dt = {plant_rate:g} Hz evenly (e.g. "
-                          f"{plant_rate / 2:g}, {plant_rate / 4:g}, {plant_rate / 10:g} Hz)")
+        raise ConfigError(
+            f"control.rate = {ctl.rate:g} Hz must divide the plant's step rate "
+            f"1/solver.dt = {plant_rate:g} Hz evenly (e.g. "
+            f"{plant_rate / 2:g}, {plant_rate / 4:g}, {plant_rate / 10:g} Hz)"
+        )
     period = 1.0 / ctl.rate
     steps = ctl.delay / solver.dt
     if ctl.delay > period + 1e-12 or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
-        raise ConfigError(f"control.delay = {ctl.delay:g} s must be a multiple of solver.dt = "
-                          f"{solver.dt:g} s and at most one sample period ({period:g} s)")
-    if sensors.rate > 0 and (sensors.rate < ctl.rate - 1e-9
-                             or not _divides(sensors.rate, solver.dt)):
-        raise ConfigError(f"sensors.rate = {sensors.rate:g} Hz must be at least control.rate "
-                          f"= {ctl.rate:g} Hz and divide 1/solver.dt = {plant_rate:g} Hz")
+        raise ConfigError(
+            f"control.delay = {ctl.delay:g} s must be a multiple of solver.dt = "
+            f"{solver.dt:g} s and at most one sample period ({period:g} s)"
+        )
+    if sensors.rate > 0 and (
+        sensors.rate < ctl.rate - 1e-9 or not _divides(sensors.rate, solver.dt)
+    ):
+        raise ConfigError(
+            f"sensors.rate = {sensors.rate:g} Hz must be at least control.rate "
+            f"= {ctl.rate:g} Hz and divide 1/solver.dt = {plant_rate:g} Hz"
+        )
     return ctl
 
 
@@ -724,37 +806,49 @@ def _check_accelerometer(sensors, controller, report) -> None:
         for name in ("accelerometer_noise", "accelerometer_bias"):
             value = getattr(sensors, name)
             if any(value):
-                raise ConfigError(f"sensors.{name} = {list(value)!r} describes the "
-                                  "accelerometer, which is off: set sensors.accelerometer = "
-                                  "true or leave it [0, 0, 0]")
+                raise ConfigError(
+                    f"sensors.{name} = {list(value)!r} describes the "
+                    "accelerometer, which is off: set sensors.accelerometer = "
+                    "true or leave it [0, 0, 0]"
+                )
         if getattr(controller, "acceleration_source", None) == "accelerometer":
-            raise ConfigError("controller.acceleration_source = 'accelerometer' reads the "
-                              "accelerometer model, which is off: set sensors.accelerometer "
-                              "= true (its noise and bias: sensors.accelerometer_noise, "
-                              "sensors.accelerometer_bias, m/s^2 per body axis) or choose "
-                              "another source")
+            raise ConfigError(
+                "controller.acceleration_source = 'accelerometer' reads the "
+                "accelerometer model, which is off: set sensors.accelerometer "
+                "= true (its noise and bias: sensors.accelerometer_noise, "
+                "sensors.accelerometer_bias, m/s^2 per body axis) or choose "
+                "another source"
+            )
         for i, src in enumerate(report.get("acceleration_sources", [])):
             if src == "accelerometer":
-                raise ConfigError(f"report.acceleration_sources[{i}] = 'accelerometer' "
-                                  "reads the accelerometer model, which is off: set "
-                                  "sensors.accelerometer = true or remove it")
+                raise ConfigError(
+                    f"report.acceleration_sources[{i}] = 'accelerometer' "
+                    "reads the accelerometer model, which is off: set "
+                    "sensors.accelerometer = true or remove it"
+                )
 
 
 def _actuators(raw: dict, plant: PlantParams) -> Actuators:
     act = Actuators(**check_section("actuators", raw, ACTUATOR_SPECS))
     if act.min_rotor_speed > 0 and not act.limited:
-        raise ConfigError(f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s needs a "
-                          "finite actuators.max_rotor_speed (unlimited rotors may even spin "
-                          "backwards, as in the paper)")
+        raise ConfigError(
+            f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s needs a "
+            "finite actuators.max_rotor_speed (unlimited rotors may even spin "
+            "backwards, as in the paper)"
+        )
     if act.min_rotor_speed >= act.max_rotor_speed:
-        raise ConfigError(f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s must be "
-                          f"below actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s")
+        raise ConfigError(
+            f"actuators.min_rotor_speed = {act.min_rotor_speed:g} rad/s must be "
+            f"below actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s"
+        )
     if act.limited and 4 * act.max_thrust(plant) <= plant.hover_thrust:
         need = math.sqrt(plant.hover_thrust / (4 * plant.thrust_factor))
-        raise ConfigError(f"actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s gives at "
-                          f"most {4 * act.max_thrust(plant):.4g} N of thrust, not more than the "
-                          f"hover thrust m g = {plant.hover_thrust:.4g} N: it must exceed "
-                          f"{need:.4g} rad/s")
+        raise ConfigError(
+            f"actuators.max_rotor_speed = {act.max_rotor_speed:g} rad/s gives at "
+            f"most {4 * act.max_thrust(plant):.4g} N of thrust, not more than the "
+            f"hover thrust m g = {plant.hover_thrust:.4g} N: it must exceed "
+            f"{need:.4g} rad/s"
+        )
     return act
 
 
@@ -763,9 +857,11 @@ def _check_printed_model(plant, model, dynamics) -> None:
     eq. (18) is the paper's model's (eq. 20's gains, a belief only, are not among the
     vehicle's choices at all)."""
     if "eq18_gyro_signs" in plant.as_printed and dynamics.model != "paper":
-        raise ConfigError(f"plant.as_printed = ['eq18_gyro_signs'] needs dynamics.model = "
-                          f"'paper' (got {dynamics.model!r}): the rigid body computes its "
-                          "gyroscopic torque from the rotors' angular momentum")
+        raise ConfigError(
+            f"plant.as_printed = ['eq18_gyro_signs'] needs dynamics.model = "
+            f"'paper' (got {dynamics.model!r}): the rigid body computes its "
+            "gyroscopic torque from the rotors' angular momentum"
+        )
 
 
 def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
@@ -781,8 +877,10 @@ def _report(raw: dict) -> dict:
     allowed = {"acceleration_sources", "metrics_window", "realistic"}
     unknown = sorted(set(raw) - allowed)
     if unknown:
-        raise ConfigError(f"unknown field report.{unknown[0]}: allowed fields of [report] are "
-                          f"{', '.join(sorted(allowed))}")
+        raise ConfigError(
+            f"unknown field report.{unknown[0]}: allowed fields of [report] are "
+            f"{', '.join(sorted(allowed))}"
+        )
     from quadsmc.controllers.asotbsmc import ACC_SOURCES
 
     out = dict(raw)
@@ -834,15 +932,18 @@ def read_scenario_file(name_or_path: str, _chain=()) -> dict:
     if base is None:
         return raw
     if not isinstance(base, str):
-        raise ConfigError(f"extends = {base!r} in {name_or_path!r} must be a scenario name or "
-                          "a .toml path")
+        raise ConfigError(
+            f"extends = {base!r} in {name_or_path!r} must be a scenario name or a .toml path"
+        )
     here = Path(name_or_path)
     if base.endswith(".toml") and not Path(base).is_absolute() and here.suffix == ".toml":
         base = str(here.parent / base)
     chain = _chain + (name_or_path,)
     if base in chain or len(chain) > 8:
-        raise ConfigError(f"extends: scenario {name_or_path!r} extends itself through "
-                          f"{' -> '.join(chain + (base,))}")
+        raise ConfigError(
+            f"extends: scenario {name_or_path!r} extends itself through "
+            f"{' -> '.join(chain + (base,))}"
+        )
     start = read_scenario_file(base, chain)
     if "plant" in raw:
         # a file that changes the base's vehicle changes the true vehicle only
@@ -895,8 +996,11 @@ def _text_of(name_or_path: str) -> str:
 def _merge(base: dict, top: dict) -> dict:
     out = copy.deepcopy(base)
     for k, v in top.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+        out[k] = (
+            _merge(out[k], v)
+            if isinstance(v, dict) and isinstance(out.get(k), dict)
             else copy.deepcopy(v)
+        )
     return out
 
 
@@ -909,8 +1013,10 @@ def _read_one(name_or_path: str) -> dict:
     else:
         res = resources.files("quadsmc.scenario.builtin") / f"{name_or_path}.toml"
         if not res.is_file():
-            raise ConfigError(f"unknown scenario {name_or_path!r}: built-in scenarios are "
-                              f"{', '.join(builtin_scenarios())}, or give a .toml file path")
+            raise ConfigError(
+                f"unknown scenario {name_or_path!r}: built-in scenarios are "
+                f"{', '.join(builtin_scenarios())}, or give a .toml file path"
+            )
         text = res.read_text()
     try:
         return tomllib.loads(text)
@@ -973,11 +1079,14 @@ def apply_overrides(raw: dict, overrides) -> dict:
     ``[model]`` (whose design model is its plant) first gets its plant written out as the
     design model (`pin_design_model`); ``model.*`` changes the controller's belief."""
     if isinstance(overrides, str):
-        raise ConfigError(f"overrides = {overrides!r} must be a list of FIELD=VALUE strings, "
-                          "not one string")
+        raise ConfigError(
+            f"overrides = {overrides!r} must be a list of FIELD=VALUE strings, not one string"
+        )
     overrides = list(overrides or ())
-    if any(isinstance(o, str) and o.split("=", 1)[0].strip().split(".")[0] == "plant"
-           for o in overrides):
+    if any(
+        isinstance(o, str) and o.split("=", 1)[0].strip().split(".")[0] == "plant"
+        for o in overrides
+    ):
         raw = pin_design_model(raw)
     raw = copy.deepcopy(raw)
     for item in overrides:
@@ -991,26 +1100,29 @@ def apply_overrides(raw: dict, overrides) -> dict:
             raise ConfigError(f"--set {item!r}: empty field name")
         node = raw
         for depth, key in enumerate(keys[:-1]):
-            here = ".".join(keys[:depth + 1])
+            here = ".".join(keys[: depth + 1])
             if isinstance(node, list):
                 node = _index(node, key, here)
             else:
                 if key not in _TOP and depth == 0:
-                    raise ConfigError(f"unknown field {key!r} in --set {item!r}: allowed "
-                                      f"top-level fields are {', '.join(_TOP)}")
+                    raise ConfigError(
+                        f"unknown field {key!r} in --set {item!r}: allowed "
+                        f"top-level fields are {', '.join(_TOP)}"
+                    )
                 node = node.setdefault(key, {})
         last = keys[-1]
         value = _parse_value(text.strip())
         if isinstance(node, list):
             idx = int(_index_number(last, path))
             if idx >= len(node):
-                raise ConfigError(f"--set {item!r}: index {idx} out of range (have "
-                                  f"{len(node)})")
+                raise ConfigError(f"--set {item!r}: index {idx} out of range (have {len(node)})")
             node[idx] = value
         else:
             if len(keys) == 1 and last not in _TOP:
-                raise ConfigError(f"unknown field {last!r} in --set {item!r}: allowed "
-                                  f"top-level fields are {', '.join(_TOP)}")
+                raise ConfigError(
+                    f"unknown field {last!r} in --set {item!r}: allowed "
+                    f"top-level fields are {', '.join(_TOP)}"
+                )
             node[last] = value
     return raw
 
@@ -1024,6 +1136,7 @@ def _index_number(key: str, path: str) -> int:
 def _index(node: list, key: str, path: str):
     idx = _index_number(key, path)
     if idx >= len(node):
-        raise ConfigError(f"--set {path}: index {idx} out of range (the list has "
-                          f"{len(node)} entries)")
+        raise ConfigError(
+            f"--set {path}: index {idx} out of range (the list has {len(node)} entries)"
+        )
     return node[idx]

@@ -14,14 +14,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadsmc.sim import scalar as kernel
-
-from quadsmc.sim import lanes
-from quadsmc.inputs.disturbances import pack_disturbances
 from quadsmc.controllers.position import N_POSITION_STATE, POSITION_STATE_NAMES
-from quadsmc.vehicle.assembly import initial_plant_state, pack_vehicle, plant_labels
+from quadsmc.inputs.disturbances import pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
+from quadsmc.sim import lanes
+from quadsmc.sim import scalar as kernel
 from quadsmc.sim.result import Result
+from quadsmc.vehicle.assembly import initial_plant_state, pack_vehicle, plant_labels
 
 __all__ = ["simulate", "simulate_batch", "evaluate", "pack", "Packed"]
 
@@ -55,12 +54,30 @@ def pack(scenario) -> Packed:
     if dyn.model == "paper":
         limits[0:2] = scenario.solver.attitude_limit
     sv = scenario.solver
-    pp = pack_vehicle(scenario.plant, dyn, act, scenario.sensors, scenario.seed, sv.t_start,
-                      sv.dt, scenario.control, scenario.wind, pos)
-    return Packed(y0, ctrl.kernel_id, pp,
-                  ctrl.pack(scenario.model), rtab, pack_disturbances(scenario.disturbances),
-                  limits, plant_labels(dyn, act, scenario.control) + tuple(ctrl.state_labels)
-                  + (POSITION_STATE_NAMES if pos.enabled else ()))
+    pp = pack_vehicle(
+        scenario.plant,
+        dyn,
+        act,
+        scenario.sensors,
+        scenario.seed,
+        sv.t_start,
+        sv.dt,
+        scenario.control,
+        scenario.wind,
+        pos,
+    )
+    return Packed(
+        y0,
+        ctrl.kernel_id,
+        pp,
+        ctrl.pack(scenario.model),
+        rtab,
+        pack_disturbances(scenario.disturbances),
+        limits,
+        plant_labels(dyn, act, scenario.control)
+        + tuple(ctrl.state_labels)
+        + (POSITION_STATE_NAMES if pos.enabled else ()),
+    )
 
 
 def evaluate(scenario, t, y) -> dict:
@@ -88,7 +105,7 @@ def _stack_tables(tables, inert_row):
     out = np.empty((len(tables), n, tables[0].shape[1]))
     for r, t in enumerate(tables):
         out[r, : t.shape[0]] = t
-        out[r, t.shape[0]:] = inert_row
+        out[r, t.shape[0] :] = inert_row
     return out
 
 
@@ -96,17 +113,20 @@ def _common_solver(scenarios):
     first = scenarios[0]
     for s in scenarios[1:]:
         if s.controller.kernel_id != first.controller.kernel_id:
-            raise ValueError("simulate_batch: every scenario must use the same controller kind "
-                             f"({first.controller.name!r} vs {s.controller.name!r})")
-        for f in ("dt", "t_start", "t_final", "save_every", "sign_evaluation", "method",
-                  "kernel"):
+            raise ValueError(
+                "simulate_batch: every scenario must use the same controller kind "
+                f"({first.controller.name!r} vs {s.controller.name!r})"
+            )
+        for f in ("dt", "t_start", "t_final", "save_every", "sign_evaluation", "method", "kernel"):
             if getattr(s.solver, f) != getattr(first.solver, f):
-                raise ValueError(f"simulate_batch: every scenario must share solver.{f} "
-                                 f"({getattr(first.solver, f)!r} vs {getattr(s.solver, f)!r})")
+                raise ValueError(
+                    f"simulate_batch: every scenario must share solver.{f} "
+                    f"({getattr(first.solver, f)!r} vs {getattr(s.solver, f)!r})"
+                )
     return first.solver
 
 
-_COMPILE = {}
+_COMPILE: dict = {}
 
 #: Smallest batch that ``solver.kernel = "auto"`` gives to the lane kernel (one block of
 #: `quadsmc.sim.lanes.LANES` runs on one core is already faster than the scalar kernel on two).
@@ -132,10 +152,23 @@ def _warm_up(packs, held, cid):
         return _COMPILE[key]
     p = packs[0]
     t0 = time.perf_counter()
-    kernel.integrate_batch(p.y0[None], cid, p.pp[None], p.cp[None], p.rtab[None],
-                           p.dtab[None], 0.0, 1e-6, 1, 1, held, p.limits,
-                           np.zeros((1, 2, p.y0.size)), np.zeros((1, 2, kernel.N_MEANS)),
-                           np.zeros((1, 4)))
+    kernel.integrate_batch(
+        p.y0[None],
+        cid,
+        p.pp[None],
+        p.cp[None],
+        p.rtab[None],
+        p.dtab[None],
+        0.0,
+        1e-6,
+        1,
+        1,
+        held,
+        p.limits,
+        np.zeros((1, 2, p.y0.size)),
+        np.zeros((1, 2, kernel.N_MEANS)),
+        np.zeros((1, 4)),
+    )
     _COMPILE[key] = time.perf_counter() - t0
     return _COMPILE[key]
 
@@ -146,9 +179,22 @@ def _warm_up_lanes(packs, key):
     t0 = time.perf_counter()
     fn = lanes.kernel_for(key)
     p = packs[:1]
-    fn(lanes.pack_blocks(p), p[0].rtab[None], p[0].dtab[None], True, 1, 0.0, 1e-6, 1, 1,
-       np.zeros((1, 2, p[0].y0.size)), np.zeros((1, 2, kernel.N_MEANS)), np.zeros((1, 4)),
-       lanes.no_record(), lanes.no_table())
+    fn(
+        lanes.pack_blocks(p),
+        p[0].rtab[None],
+        p[0].dtab[None],
+        True,
+        1,
+        0.0,
+        1e-6,
+        1,
+        1,
+        np.zeros((1, 2, p[0].y0.size)),
+        np.zeros((1, 2, kernel.N_MEANS)),
+        np.zeros((1, 4)),
+        lanes.no_record(),
+        lanes.no_table(),
+    )
     _COMPILE[key] = time.perf_counter() - t0
     return _COMPILE[key]
 
@@ -186,18 +232,45 @@ def run_kernel(packs, solver, save_every=None, choice=None, means=None):
         W = lanes.pack_blocks(packs)
         dshared = _shared_tables(dtab, free_cols=(4,))  # amplitudes may differ
         t0 = time.perf_counter()
-        lanes.kernel_for(key)(W, rtab, dtab, dshared, len(packs),
-                              float(solver.t_start), float(solver.dt), n_steps, save_every,
-                              saved, means, info, lanes.no_record(), lanes.no_table())
+        lanes.kernel_for(key)(
+            W,
+            rtab,
+            dtab,
+            dshared,
+            len(packs),
+            float(solver.t_start),
+            float(solver.dt),
+            n_steps,
+            save_every,
+            saved,
+            means,
+            info,
+            lanes.no_record(),
+            lanes.no_table(),
+        )
         return saved, info, time.perf_counter() - t0
     y0 = np.stack([p.y0 for p in packs])
     pp = np.stack([p.pp for p in packs])
     cp = np.stack([p.cp for p in packs])
     _warm_up(packs, held, packs[0].cid)
     t0 = time.perf_counter()
-    kernel.integrate_batch(y0, packs[0].cid, pp, cp, rtab, dtab, float(solver.t_start),
-                           float(solver.dt), n_steps, save_every, held, packs[0].limits,
-                           saved, means, info)
+    kernel.integrate_batch(
+        y0,
+        packs[0].cid,
+        pp,
+        cp,
+        rtab,
+        dtab,
+        float(solver.t_start),
+        float(solver.dt),
+        n_steps,
+        save_every,
+        held,
+        packs[0].limits,
+        saved,
+        means,
+        info,
+    )
     return saved, info, time.perf_counter() - t0
 
 
@@ -276,8 +349,9 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
         return []
     solver = _common_solver(scenarios)
     if solver.method != "rk4":
-        raise ValueError("simulate_batch runs the compiled RK4 kernel; solver.method is "
-                         f"{solver.method!r}")
+        raise ValueError(
+            f"simulate_batch runs the compiled RK4 kernel; solver.method is {solver.method!r}"
+        )
     packs = [pack(s) for s in scenarios]
     every = save_every or solver.save_every
     which, key = choose_kernel(packs, solver)
@@ -287,25 +361,35 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     per_run = wall / len(scenarios)
     if key is None:
         key = (packs[0].cid, solver.sign_evaluation == "held")
-    extra = {"batch_size": len(scenarios), "batch_wall_time_s": wall, "kernel": which,
-             "compile_or_load_s": _COMPILE[key]}
-    return [Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra,
-                            means=means[r])
-            for r, (s, p) in enumerate(zip(scenarios, packs))]
+    extra = {
+        "batch_size": len(scenarios),
+        "batch_wall_time_s": wall,
+        "kernel": which,
+        "compile_or_load_s": _COMPILE[key],
+    }
+    return [
+        Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra, means=means[r])
+        for r, (s, p) in enumerate(zip(scenarios, packs))
+    ]
 
 
 def _simulate_scipy(scenario, method: str) -> Result:
     from scipy.integrate import solve_ivp
 
     if scenario.control.rate > 0:
-        raise ValueError(f"solver.method = {method!r}: a sampled controller (control.rate = "
-                         f"{scenario.control.rate:g} Hz) has discrete updates that only the "
-                         "compiled rk4 engine performs; use solver.method = rk4")
+        raise ValueError(
+            f"solver.method = {method!r}: a sampled controller (control.rate = "
+            f"{scenario.control.rate:g} Hz) has discrete updates that only the "
+            "compiled rk4 engine performs; use solver.method = rk4"
+        )
 
     if method == "LSODA":
-        warnings.warn("LSODA switches to its stiff method on the discontinuous sgn() "
-                      "right-hand side and can take hours; prefer RK45 or DOP853",
-                      RuntimeWarning, stacklevel=3)
+        warnings.warn(
+            "LSODA switches to its stiff method on the discontinuous sgn() "
+            "right-hand side and can take hours; prefer RK45 or DOP853",
+            RuntimeWarning,
+            stacklevel=3,
+        )
     p = pack(scenario)
     sv = scenario.solver
     n_save = sv.n_steps // sv.save_every + 1
@@ -320,10 +404,19 @@ def _simulate_scipy(scenario, method: str) -> Result:
     def escape(t, y):
         return float(np.min(p.limits - np.abs(y))) if np.all(np.isfinite(y)) else -1.0
 
-    escape.terminal = True
+    escape.terminal = True  # type: ignore[attr-defined]
     t0 = time.perf_counter()
-    sol = solve_ivp(fun, (sv.t_start, sv.t_final), p.y0, method=method, t_eval=t_eval,
-                    rtol=sv.rtol, atol=sv.atol, max_step=sv.max_step or sv.dt, events=escape)
+    sol = solve_ivp(
+        fun,
+        (sv.t_start, sv.t_final),
+        p.y0,
+        method=method,
+        t_eval=t_eval,
+        rtol=sv.rtol,
+        atol=sv.atol,
+        max_step=sv.max_step or sv.dt,
+        events=escape,
+    )
     wall = time.perf_counter() - t0
     saved = np.full((t_eval.size, p.y0.size), np.nan)
     saved[: sol.y.shape[1]] = sol.y.T
@@ -334,5 +427,13 @@ def _simulate_scipy(scenario, method: str) -> Result:
         info[:3] = (kernel.STATUS_LIMIT, bad, sol.t_events[0][0])
     elif sol.status < 0:
         info[:3] = (kernel.STATUS_NONFINITE, 0, sol.t[-1])
-    return Result.from_run(scenario, p, t_eval, saved, info, wall, method,
-                           extra={"nfev": int(sol.nfev), "solver_message": sol.message})
+    return Result.from_run(
+        scenario,
+        p,
+        t_eval,
+        saved,
+        info,
+        wall,
+        method,
+        extra={"nfev": int(sol.nfev), "solver_message": sol.message},
+    )

@@ -44,21 +44,35 @@ import numba
 import numpy as np
 from numba.extending import intrinsic
 
-from quadsmc.core.jit import FASTMATH, function_copy, jit
-from quadsmc.core.vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
 from quadsmc.controllers import asotbsmc as A
 from quadsmc.controllers.base import sgn
+from quadsmc.core.jit import FASTMATH, function_copy, jit
+from quadsmc.core.vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
 from quadsmc.inputs.disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID
-from quadsmc.vehicle.paper_model import (P_G, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C, P_INV_IX, P_INV_IY,
-                    P_INV_IZ, P_INV_K, P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z)
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.vehicle.assembly import E_IDEAL
+from quadsmc.vehicle.paper_model import (
+    P_G,
+    P_GYRO_X,
+    P_GYRO_Y,
+    P_INV_ARM,
+    P_INV_C,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_IZ,
+    P_INV_K,
+    P_INV_MASS,
+    P_RATIO_X,
+    P_RATIO_Y,
+    P_RATIO_Z,
+)
 
 #: numba-level inlining for log and the fifth root, which LLVM leaves calls in the lane
 #: loop (a call stops its vectorisation); everything else is small enough for LLVM's own
 #: inliner.
-_inline = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False,
-                     inline="always")
+_inline = numba.njit(
+    cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False, inline="always"
+)
 _ilog = _inline(vlog.py_func)
 _irfifth = _inline(vrfifth.py_func)
 
@@ -94,6 +108,7 @@ def _exp_mid(y):
 def _function_attribute(attr, doc):
     """An intrinsic that adds the LLVM function attribute ``attr`` to the function that
     calls it (numba offers no per-function switch for either use below)."""
+
     def add(typingctx):
         def codegen(context, builder, sig, args):
             try:  # llvmlite checks names against a list without string attributes
@@ -114,14 +129,16 @@ _wide_vectors = _function_attribute(
     """Ask LLVM for 512-bit vectors in the function that calls this (where the CPU has
     them). LLVM's x86 default is 256 bits even on AVX-512 CPUs, and numba's process-wide
     switch (``NUMBA_CPU_FEATURES``) would change every compiled function and the cache key.
-    Without AVX-512 the attribute changes nothing.""")
+    Without AVX-512 the attribute changes nothing.""",
+)
 _inline_into_callers = _function_attribute(
     "alwaysinline",
     """Have LLVM inline the function that calls this into its callers (the stage into the
     block's step loop). Too large for LLVM's own threshold, a stage stayed a call, whose
     prologue re-broadcast some 60 polynomial and layout constants to the stack at every
     call (four per step and block); inlined, they are set once per block. Measured 12-15 %
-    off a step (docs/performance.md, fifth round).""")
+    off a step (docs/performance.md, fifth round).""",
+)
 
 
 #: Runs per block: the lane loop's trip count, a compile-time constant (four 4-wide AVX2
@@ -131,32 +148,60 @@ L = LANES
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 # ---- rows of the block array W (each row holds LANES values) -------------------------
-NY = 12 + A.N_CSTATE          # closed-loop state
-R_Y = 0                       # state
-R_K = R_Y + NY                # the previous stage's derivative
-R_A = R_K + NY                # k1 + 2 k2 + 2 k3 (+ k4)
-R_SB = R_A + NY               # held signs (sigma 0..3, differentiator 4..7)
-R_REF = R_SB + 8              # reference of roll, pitch, yaw, altitude, 4 orders each
-R_DT = R_REF + 16             # time-only disturbance per channel (6)
-R_RS = R_DT + 6               # summed rate_sine amplitude per channel (6)
-R_P = R_RS + 6                # plant parameters (13, order of _PLANT)
-_PLANT = (P_INV_C, P_INV_ARM, P_INV_K, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, P_GYRO_X, P_GYRO_Y,
-          P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_INV_MASS)
-(Q_INV_C, Q_INV_ARM, Q_INV_K, Q_RX, Q_RY, Q_RZ, Q_GX, Q_GY, Q_G, Q_IIX, Q_IIY, Q_IIZ,
- Q_IM) = range(13)
-R_M = R_P + 13                # the controller's design model (13, same order)
-R_C = R_M + 13                # controller parameters:
+NY = 12 + A.N_CSTATE  # closed-loop state
+R_Y = 0  # state
+R_K = R_Y + NY  # the previous stage's derivative
+R_A = R_K + NY  # k1 + 2 k2 + 2 k3 (+ k4)
+R_SB = R_A + NY  # held signs (sigma 0..3, differentiator 4..7)
+R_REF = R_SB + 8  # reference of roll, pitch, yaw, altitude, 4 orders each
+R_DT = R_REF + 16  # time-only disturbance per channel (6)
+R_RS = R_DT + 6  # summed rate_sine amplitude per channel (6)
+R_P = R_RS + 6  # plant parameters (13, order of _PLANT)
+_PLANT = (
+    P_INV_C,
+    P_INV_ARM,
+    P_INV_K,
+    P_RATIO_X,
+    P_RATIO_Y,
+    P_RATIO_Z,
+    P_GYRO_X,
+    P_GYRO_Y,
+    P_G,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_IZ,
+    P_INV_MASS,
+)
+(Q_INV_C, Q_INV_ARM, Q_INV_K, Q_RX, Q_RY, Q_RZ, Q_GX, Q_GY, Q_G, Q_IIX, Q_IIY, Q_IIZ, Q_IM) = range(
+    13
+)
+R_M = R_P + 13  # the controller's design model (13, same order)
+R_C = R_M + 13  # controller parameters:
 C4 = ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "thr")
-(G_ALPHA, G_ETA, G_BETA, G_GAMMA, G_B1, G_B2, G_V, G_LIP, G_R1C, G_R2C,
- G_THR) = (4 * k for k in range(len(C4)))
-(G_NEPS, G_SEPS, G_ATHR, G_AFLOOR, G_ALEAK, G_LAM0, G_LAM1, G_USE_UN, G_TMIN, G_TMAX,
- G_IX, G_IY, G_IZ) = (4 * len(C4) + k for k in range(13))
+(G_ALPHA, G_ETA, G_BETA, G_GAMMA, G_B1, G_B2, G_V, G_LIP, G_R1C, G_R2C, G_THR) = (
+    4 * k for k in range(len(C4))
+)
+(
+    G_NEPS,
+    G_SEPS,
+    G_ATHR,
+    G_AFLOOR,
+    G_ALEAK,
+    G_LAM0,
+    G_LAM1,
+    G_USE_UN,
+    G_TMIN,
+    G_TMAX,
+    G_IX,
+    G_IY,
+    G_IZ,
+) = (4 * len(C4) + k for k in range(13))
 N_C = 4 * len(C4) + 13
-R_LIM = R_C + N_C             # divergence limit of each state (NY)
-R_LIVE = R_LIM + NY           # 1 while the lane's run is alive and reported, else 0
-R_SIG = R_LIVE + 1            # the stage's sigma per channel (4), for the record
-R_UB = R_SIG + 4              # the step's RK4-weighted sum of the stage inputs (4)
-R_UM = R_UB + 4               # the saved interval's sum of the steps' R_UB (4)
+R_LIM = R_C + N_C  # divergence limit of each state (NY)
+R_LIVE = R_LIM + NY  # 1 while the lane's run is alive and reported, else 0
+R_SIG = R_LIVE + 1  # the stage's sigma per channel (4), for the record
+R_UB = R_SIG + 4  # the step's RK4-weighted sum of the stage inputs (4)
+R_UM = R_UB + 4  # the saved interval's sum of the steps' R_UB (4)
 N_ROWS = R_UM + 4
 N_W = N_ROWS * L
 
@@ -178,7 +223,7 @@ def option_key(pack, held):
         return None
     if cp.size != A.N_CPARAM or cp[A.C_SECOND_LAYER] != 1.0 or cp[A.C_ORATE] != 0.0:
         return None
-    if np.any(cp[A.C_PR_ZETA:A.C_PR_OUTSIDE + 1] != 0.0):
+    if np.any(cp[A.C_PR_ZETA : A.C_PR_OUTSIDE + 1] != 0.0):
         return None  # the printed forms of the law (docs/errata.md) run on the scalar kernel
     src = int(cp[A.C_ACC])
     if src not in LANE_SOURCES:
@@ -194,9 +239,17 @@ def option_key(pack, held):
     # The design model's residual rotor speed equals the plant's when both have the same
     # mixer and rotors and the thrust is unbounded (then the plant gets u itself).
     same = same_residual(pp[None], cp[None])
-    return (src, int(cp[A.C_SING]), int(cp[A.C_NREG]), int(cp[A.C_ALAW]),
-            int(cp[A.C_USE_ADAPT] != 0.0), bool(held), int(mask), bool(same),
-            terminal_fifths(cp[None]))
+    return (
+        src,
+        int(cp[A.C_SING]),
+        int(cp[A.C_NREG]),
+        int(cp[A.C_ALAW]),
+        int(cp[A.C_USE_ADAPT] != 0.0),
+        bool(held),
+        int(mask),
+        bool(same),
+        terminal_fifths(cp[None]),
+    )
 
 
 def terminal_fifths(cp):
@@ -204,7 +257,7 @@ def terminal_fifths(cp):
     exponent gamma = p / 5 on all four channels with p = 3 or 4 (the paper's 0.6, or 0.8),
     else 0: the stage then takes |s|^gamma from a fifth root (`_fifths`) rather than from
     log and exp."""
-    g = cp[:, A.C_GAMMA:A.C_GAMMA + 4]
+    g = cp[:, A.C_GAMMA : A.C_GAMMA + 4]
     for p in (3, 4):
         if np.all(g == p / 5.0):
             return p
@@ -215,10 +268,11 @@ def same_residual(pp, cp):
     """Whether the design model's residual rotor speed equals the plant's for every run of
     stacked plant (runs, ...) and controller (runs, N_CPARAM) parameters: the same mixer
     and rotors, and an unbounded thrust (then the plant gets u itself)."""
-    return bool(all(np.all(cp[:, A.C_MODEL + k] == pp[:, k])
-                    for k in (P_INV_C, P_INV_ARM, P_INV_K))
-                and np.all(cp[:, A.C_TMIN] == -math.inf)
-                and np.all(cp[:, A.C_TMAX] == math.inf))
+    return bool(
+        all(np.all(cp[:, A.C_MODEL + k] == pp[:, k]) for k in (P_INV_C, P_INV_ARM, P_INV_K))
+        and np.all(cp[:, A.C_TMIN] == -math.inf)
+        and np.all(cp[:, A.C_TMAX] == math.inf)
+    )
 
 
 def batch_key(packs, held):
@@ -237,8 +291,9 @@ def batch_key(packs, held):
     mask = 0
     for k in keys:
         mask |= k[6]
-    rshared = all(p.rtab.shape == packs[0].rtab.shape and np.array_equal(p.rtab, packs[0].rtab)
-                  for p in packs)
+    rshared = all(
+        p.rtab.shape == packs[0].rtab.shape and np.array_equal(p.rtab, packs[0].rtab) for p in packs
+    )
     fifths = first[8] if all(k[8] == first[8] for k in keys) else 0
     return first[:6] + (mask, all(k[7] for k in keys), rshared, fifths)
 
@@ -253,8 +308,12 @@ def chunk_key(key, pp, cp):
 def pack_blocks(packs):
     """Block arrays W (blocks, N_W) for packed runs; the last block is padded with copies
     of the last run (never reported)."""
-    return block_arrays(np.stack([p.y0 for p in packs]), np.stack([p.pp for p in packs]),
-                        np.stack([p.cp for p in packs]), packs[0].limits)
+    return block_arrays(
+        np.stack([p.y0 for p in packs]),
+        np.stack([p.pp for p in packs]),
+        np.stack([p.cp for p in packs]),
+        packs[0].limits,
+    )
 
 
 def block_arrays(y0, pp, cp, limits):
@@ -265,14 +324,21 @@ def block_arrays(y0, pp, cp, limits):
     pad = np.minimum(np.arange(nblk * L), n - 1)
     y0, pp, cp = y0[pad], pp[pad], cp[pad]
     W = np.zeros((nblk * L, N_ROWS))  # (run, row), transposed to (block, row, lane) below
-    W[:, R_Y:R_Y + NY] = y0
-    W[:, R_P:R_P + 13] = pp[:, list(_PLANT)]
-    W[:, R_M:R_M + 13] = cp[:, [A.C_MODEL + k for k in _PLANT]]
-    c = W[:, R_C:R_C + N_C]
-    for g, off in ((G_ALPHA, A.C_ALPHA), (G_ETA, A.C_ETA), (G_BETA, A.C_BETA),
-                   (G_GAMMA, A.C_GAMMA), (G_B1, A.C_B1), (G_B2, A.C_B2), (G_V, A.C_V),
-                   (G_LIP, A.C_LIP)):
-        c[:, g:g + 4] = cp[:, off:off + 4]
+    W[:, R_Y : R_Y + NY] = y0
+    W[:, R_P : R_P + 13] = pp[:, list(_PLANT)]
+    W[:, R_M : R_M + 13] = cp[:, [A.C_MODEL + k for k in _PLANT]]
+    c = W[:, R_C : R_C + N_C]
+    for g, off in (
+        (G_ALPHA, A.C_ALPHA),
+        (G_ETA, A.C_ETA),
+        (G_BETA, A.C_BETA),
+        (G_GAMMA, A.C_GAMMA),
+        (G_B1, A.C_B1),
+        (G_B2, A.C_B2),
+        (G_V, A.C_V),
+        (G_LIP, A.C_LIP),
+    ):
+        c[:, g : g + 4] = cp[:, off : off + 4]
     eps = cp[:, A.C_SEPS]
     for i in range(4):
         gam = cp[:, A.C_GAMMA + i]
@@ -280,18 +346,25 @@ def block_arrays(y0, pp, cp, limits):
         c[:, G_R1C + i] = (2.0 - gam) * eps ** (gam - 1.0)
         c[:, G_R2C + i] = (gam - 1.0) * eps ** (gam - 2.0)
         c[:, G_THR + i] = gam * eps ** (gam - 1.0)
-    for g, off in ((G_NEPS, A.C_NEPS), (G_SEPS, A.C_SEPS), (G_ATHR, A.C_ATHR),
-                   (G_AFLOOR, A.C_AFLOOR), (G_ALEAK, A.C_ALEAK), (G_LAM0, A.C_RED0),
-                   (G_LAM1, A.C_RED1), (G_USE_UN, A.C_USE_UN), (G_TMIN, A.C_TMIN),
-                   (G_TMAX, A.C_TMAX)):
+    for g, off in (
+        (G_NEPS, A.C_NEPS),
+        (G_SEPS, A.C_SEPS),
+        (G_ATHR, A.C_ATHR),
+        (G_AFLOOR, A.C_AFLOOR),
+        (G_ALEAK, A.C_ALEAK),
+        (G_LAM0, A.C_RED0),
+        (G_LAM1, A.C_RED1),
+        (G_USE_UN, A.C_USE_UN),
+        (G_TMIN, A.C_TMIN),
+        (G_TMAX, A.C_TMAX),
+    ):
         c[:, g] = cp[:, off]
     c[:, G_IX] = 1.0 / cp[:, A.C_MODEL + P_INV_IX]
     c[:, G_IY] = 1.0 / cp[:, A.C_MODEL + P_INV_IY]
     c[:, G_IZ] = 1.0 / cp[:, A.C_MODEL + P_INV_IZ]
-    W[:, R_LIM:R_LIM + NY] = limits  # the scalar kernel's limits of the batch
+    W[:, R_LIM : R_LIM + NY] = limits  # the scalar kernel's limits of the batch
     W[:n, R_LIVE] = 1.0
-    return np.ascontiguousarray(W.reshape(nblk, L, N_ROWS).transpose(0, 2, 1)).reshape(
-        nblk, N_W)
+    return np.ascontiguousarray(W.reshape(nblk, L, N_ROWS).transpose(0, 2, 1)).reshape(nblk, N_W)
 
 
 # ---- scalar per-lane pieces (time only) -----------------------------------------------
@@ -365,8 +438,12 @@ def _residual(u0, u1, u2, u3, inv_c, inv_arm, inv_k):
     f2 = 0.5 * (bb + u1 * inv_arm)
     f3 = 0.5 * (a + u0 * inv_arm)
     f4 = 0.5 * (bb - u1 * inv_arm)
-    return (_signed_speed(f2, inv_k) + _signed_speed(f4, inv_k)
-            - _signed_speed(f1, inv_k) - _signed_speed(f3, inv_k))
+    return (
+        _signed_speed(f2, inv_k)
+        + _signed_speed(f4, inv_k)
+        - _signed_speed(f1, inv_k)
+        - _signed_speed(f3, inv_k)
+    )
 
 
 @jit
@@ -465,7 +542,7 @@ def kernel_for(key):
     return fn
 
 
-_KERNELS = {}
+_KERNELS: dict = {}
 _KERNELS_LOCK = threading.Lock()
 
 
@@ -545,8 +622,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 d5 = d5 + W[(R_RS + 5) * L + b] * vsin(y11)
 
             # the plant, eqs. (16)-(20)
-            om = _residual(u0, u1, u2, uo3, W[p + Q_INV_C * L], W[p + Q_INV_ARM * L],
-                           W[p + Q_INV_K * L])
+            om = _residual(
+                u0, u1, u2, uo3, W[p + Q_INV_C * L], W[p + Q_INV_ARM * L], W[p + Q_INV_K * L]
+            )
             f0 = y7 * y8 * W[p + Q_RX * L] - W[p + Q_GX * L] * y7 * om
             f1 = y6 * y8 * W[p + Q_RY * L] + W[p + Q_GY * L] * y6 * om
             f2 = y6 * y7 * W[p + Q_RZ * L]
@@ -564,8 +642,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             if SAME_OMEGA:
                 omm = om  # the same mixer and rotors, the same (unbounded) thrust
             else:
-                omm = _residual(u0, u1, u2, u3, W[m + Q_INV_C * L], W[m + Q_INV_ARM * L],
-                                W[m + Q_INV_K * L])
+                omm = _residual(
+                    u0, u1, u2, u3, W[m + Q_INV_C * L], W[m + Q_INV_ARM * L], W[m + Q_INV_K * L]
+                )
             gn0 = W[m + Q_IIX * L]
             gn1 = W[m + Q_IIY * L]
             gn2 = W[m + Q_IIZ * L]
@@ -612,14 +691,18 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 dr12 = -lam0 * lp2 * sg2
                 dr13 = -lam0 * lp3 * sg3
 
-            e0, z10, z20, md0, sf0, sd0 = _surface(W, b, 0, y0, y6, zt0, in0, c0, RSHARED,
-                                                   (q0, q1, q2, q3))
-            e1, z11, z21, md1, sf1, sd1 = _surface(W, b, 1, y1, y7, zt1, in1, c1, RSHARED,
-                                                   (q4, q5, q6, q7))
-            e2, z12, z22, md2, sf2, sd2 = _surface(W, b, 2, y2, y8, zt2, in2, c2, RSHARED,
-                                                   (q8, q9, q10, q11))
-            e3, z13, z23, md3, sf3, sd3 = _surface(W, b, 3, y3, y9, zt3, in3, c3, RSHARED,
-                                                   (q12, q13, q14, q15))
+            e0, z10, z20, md0, sf0, sd0 = _surface(
+                W, b, 0, y0, y6, zt0, in0, c0, RSHARED, (q0, q1, q2, q3)
+            )
+            e1, z11, z21, md1, sf1, sd1 = _surface(
+                W, b, 1, y1, y7, zt1, in1, c1, RSHARED, (q4, q5, q6, q7)
+            )
+            e2, z12, z22, md2, sf2, sd2 = _surface(
+                W, b, 2, y2, y8, zt2, in2, c2, RSHARED, (q8, q9, q10, q11)
+            )
+            e3, z13, z23, md3, sf3, sd3 = _surface(
+                W, b, 3, y3, y9, zt3, in3, c3, RSHARED, (q12, q13, q14, q15)
+            )
             as0 = abs(sf0)
             as1 = abs(sf1)
             as2 = abs(sf2)
@@ -677,8 +760,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             dz3 = e3
             di3 = z13
             # anti-windup of the thrust (inactive with infinite bounds)
-            if (u3 >= W[c + G_TMAX * L] and du3 > 0.0) or (u3 <= W[c + G_TMIN * L]
-                                                           and du3 < 0.0):
+            if (u3 >= W[c + G_TMAX * L] and du3 > 0.0) or (u3 <= W[c + G_TMIN * L] and du3 < 0.0):
                 du3 = 0.0
                 dz3 = 0.0
                 di3 = 0.0
@@ -735,8 +817,29 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
 
     KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
 
-    def block(W, rtab, dtab, dshared, r0, n_runs, t0, dt, n0, n1, n_steps, save_every,
-              saved, means, info, tmp, tab, damp, dofs, rec, buf):
+    def block(
+        W,
+        rtab,
+        dtab,
+        dshared,
+        r0,
+        n_runs,
+        t0,
+        dt,
+        n0,
+        n1,
+        n_steps,
+        save_every,
+        saved,
+        means,
+        info,
+        tmp,
+        tab,
+        damp,
+        dofs,
+        rec,
+        buf,
+    ):
         """RK4 steps n0 .. n1 - 1 (of ``n_steps``) for the runs r0 .. r0 + LANES - 1 of
         block array W. ``tab``: the time inputs of these steps (`_time_table`), or an
         empty array to evaluate them here (runs that differ in more than amplitudes).
@@ -776,8 +879,17 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                     if st != 2:
                         _table_inputs(W, tab, n - n0, k, damp, dofs, r0)
                 elif st != 2:
-                    _time_inputs(W, t + (0.0 if k == 0 else (half if k == 1 else dt)), rtab,
-                                 dtab, r0, n_runs, RSHARED, dshared, tmp)
+                    _time_inputs(
+                        W,
+                        t + (0.0 if k == 0 else (half if k == 1 else dt)),
+                        rtab,
+                        dtab,
+                        r0,
+                        n_runs,
+                        RSHARED,
+                        dshared,
+                        tmp,
+                    )
                 c_in = 0.0 if st == 0 else (half if st < 3 else dt)
                 q = _ref16(tab[n - n0, k]) if table else _ref16(tmp)
                 _stage_(W, dt, c_in, st, h1 if st == 0 else h2, q)
@@ -786,8 +898,17 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             done = n % save_every  # steps of this saved interval before this one
             if _update(W, NA, dt / 6.0) > 0:
                 # lanes that fail now get the average of the interval's earlier steps
-                n_live = _diverged(W, r0, n, t + dt, info, n_live, n // save_every,
-                                   1.0 / (6.0 * done) if done > 0 else 0.0, means)
+                n_live = _diverged(
+                    W,
+                    r0,
+                    n,
+                    t + dt,
+                    info,
+                    n_live,
+                    n // save_every,
+                    1.0 / (6.0 * done) if done > 0 else 0.0,
+                    means,
+                )
                 if n_live == 0:
                     if recording and done > 0:
                         _record_input(W, rec, n // save_every, 1.0 / (6.0 * done), buf)
@@ -824,8 +945,9 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 if W[R_LIVE * L + b] != 0.0:
                     info[r0 + b, 3] = n_steps
 
-    def integrate(W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, means,
-                  info, rec, ttab):
+    def integrate(
+        W, rtab, dtab, dshared, n_runs, t0, dt, n_steps, save_every, saved, means, info, rec, ttab
+    ):
         """Classical RK4 over ``n_steps`` of ``dt`` for every block of W, blocks spread
         over the cores (in the ``serial`` twin, all on the calling thread); saves every
         ``save_every``-th state, in ``means`` each saved interval's average input, and
@@ -866,23 +988,45 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 _time_table(tab, rtab[0], dtab[0], t0, dt, n0, n1, tmp[0])
             tb = tab[n0:n1] if full else tab
             for blk in numba.prange(nblk):
-                _block_(W[blk], rtab, dtab, dshared, blk * L, n_runs, t0, dt, n0, n1,
-                        n_steps, save_every, saved, means, info, tmp[blk], tb, damp, dofs,
-                        rec[blk] if rec.shape[0] == nblk else rec[0],
-                        buf[blk] if rec.shape[0] == nblk else buf[0])
+                _block_(
+                    W[blk],
+                    rtab,
+                    dtab,
+                    dshared,
+                    blk * L,
+                    n_runs,
+                    t0,
+                    dt,
+                    n0,
+                    n1,
+                    n_steps,
+                    save_every,
+                    saved,
+                    means,
+                    info,
+                    tmp[blk],
+                    tb,
+                    damp,
+                    dofs,
+                    rec[blk] if rec.shape[0] == nblk else rec[0],
+                    buf[blk] if rec.shape[0] == nblk else buf[0],
+                )
 
     # The callees are globals of these two functions, not closure variables: numba keys its
     # cache on a function's closure variables, and a dispatcher pickles differently in
     # every process (the cache would never hit). KEY, a closure variable, keys it instead.
     block = numba.njit(cache=True, error_model="numpy", _nrt=False)(
-        function_copy(block, _stage_=stage))
+        function_copy(block, _stage_=stage)
+    )
     parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(
-        function_copy(integrate, _block_=block))
+        function_copy(integrate, _block_=block)
+    )
     # the same driver on the calling thread only, the GIL released: several such calls run
     # at once in threads (quadsmc.studies.montecarlo runs its chunks so), which numba's threading
     # layers do not all allow for parallel regions
     parallel.serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
-        function_copy(integrate, integrate.__qualname__ + "_serial", _block_=block))
+        function_copy(integrate, integrate.__qualname__ + "_serial", _block_=block)
+    )
     parallel.stage = stage
     parallel.block = block
     return parallel
@@ -984,8 +1128,24 @@ def _update(W, na, dt6):
 @jit
 def _ref16(tmp):
     """The 16 reference values of roll, pitch, yaw and altitude in ``tmp`` as a tuple."""
-    return (tmp[0], tmp[1], tmp[2], tmp[3], tmp[4], tmp[5], tmp[6], tmp[7], tmp[8], tmp[9],
-            tmp[10], tmp[11], tmp[12], tmp[13], tmp[14], tmp[15])
+    return (
+        tmp[0],
+        tmp[1],
+        tmp[2],
+        tmp[3],
+        tmp[4],
+        tmp[5],
+        tmp[6],
+        tmp[7],
+        tmp[8],
+        tmp[9],
+        tmp[10],
+        tmp[11],
+        tmp[12],
+        tmp[13],
+        tmp[14],
+        tmp[15],
+    )
 
 
 @jit
@@ -1091,8 +1251,9 @@ def _record(W, row, buf):
         out[REC_U * L + j] = W[(R_Y + S_U) * L + j]
         out[REC_SIGMA * L + j] = W[R_SIG * L + j]
     for b in range(L):
-        out[(REC_U + 3) * L + b] = min(max(W[(R_Y + S_U + 3) * L + b], W[c + G_TMIN * L + b]),
-                                       W[c + G_TMAX * L + b])
+        out[(REC_U + 3) * L + b] = min(
+            max(W[(R_Y + S_U + 3) * L + b], W[c + G_TMIN * L + b]), W[c + G_TMAX * L + b]
+        )
 
 
 @jit

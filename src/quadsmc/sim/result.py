@@ -19,6 +19,11 @@ it, and scipy's results (adaptive steps) record the inputs at the instant.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from quadsmc.scenario.model import Scenario
+
 import json
 import os
 import tempfile
@@ -27,11 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from quadsmc.sim import scalar as kernel
-from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
-from quadsmc.inputs.references import N_REF, REF_CHANNELS
 from quadsmc.core.provenance import provenance
+from quadsmc.inputs.references import N_REF, REF_CHANNELS
+from quadsmc.sim import scalar as kernel
 from quadsmc.vehicle.assembly import E_IDEAL
+from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
 
 DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
 
@@ -94,7 +99,7 @@ class Result:
     signals: dict
     status: str
     message: str
-    scenario: object
+    scenario: Scenario
     provenance: dict = field(default_factory=dict)
 
     # -------------------------------------------------------------- construction
@@ -111,8 +116,7 @@ class Result:
         t = t[:n_ok]
         ys = np.ascontiguousarray(saved[:n_ok])
         # scipy's adaptive steps give no averages: its inputs are those at the instant
-        signals = derive_signals(scenario, packed, t, ys,
-                                 None if means is None else means[:n_ok])
+        signals = derive_signals(scenario, packed, t, ys, None if means is None else means[:n_ok])
         if status == "ok" and scenario.dynamics.model != "paper":
             t, signals, status, message = _tumbled(t, signals, scenario.solver.attitude_limit)
         prov = provenance(scenario) | {
@@ -140,8 +144,7 @@ class Result:
         try:
             return self.signals[name]
         except KeyError:
-            raise KeyError(f"no signal {name!r}; signals are: {', '.join(self.signals)}") \
-                from None
+            raise KeyError(f"no signal {name!r}; signals are: {', '.join(self.signals)}") from None
 
     @property
     def ok(self) -> bool:
@@ -234,9 +237,17 @@ class Result:
 
             def _mat(p):
                 with open(p, "wb") as fh:
-                    savemat(fh, {"t": self.t, **self.signals,
-                                 "status": self.status, "message": self.message,
-                                 "provenance": meta}, do_compression=True)
+                    savemat(
+                        fh,
+                        {
+                            "t": self.t,
+                            **self.signals,
+                            "status": self.status,
+                            "message": self.message,
+                            "provenance": meta,
+                        },
+                        do_compression=True,
+                    )
 
             atomic_write(out / "result.mat", _mat)
             written.append(out / "result.mat")
@@ -245,7 +256,7 @@ class Result:
         return written + [out / "scenario.toml", out / "provenance.json"]
 
     @classmethod
-    def load(cls, out_dir) -> "Result":
+    def load(cls, out_dir) -> Result:
         """Read a result written by `save` (its NPZ and scenario).
 
         Parameters
@@ -283,8 +294,7 @@ class Result:
             meta = json.loads(str(data["__provenance__"]))
             signals = {k: data[k] for k in data.files if not k.startswith("__") and k != "t"}
         scenario = Scenario.from_dict(read_scenario_file(str(out / "scenario.toml")))
-        return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario,
-                   meta)
+        return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario, meta)
 
 
 def _tumbled(t, signals, limit):
@@ -294,14 +304,19 @@ def _tumbled(t, signals, limit):
     has lost control, as on the paper's model. Checked at the saved samples: the time is the
     first saved one outside the limit. Returns (t, signals, status, message), truncated to
     the samples before it."""
-    hits = [(int(out[0]), name) for name in ("roll", "pitch")
-            if (out := np.flatnonzero(np.abs(signals[name]) > limit)).size]
+    hits = [
+        (int(out[0]), name)
+        for name in ("roll", "pitch")
+        if (out := np.flatnonzero(np.abs(signals[name]) > limit)).size
+    ]
     if not hits:
         return t, signals, "ok", ""
     first, name = min(hits)
-    message = (f"diverged: |{name}| exceeded solver.attitude_limit {limit:g} rad at "
-               f"t = {t[first]:.4f} s (rigid body, first saved sample outside: the vehicle "
-               "tumbled)")
+    message = (
+        f"diverged: |{name}| exceeded solver.attitude_limit {limit:g} rad at "
+        f"t = {t[first]:.4f} s (rigid body, first saved sample outside: the vehicle "
+        "tumbled)"
+    )
     return t[:first], {k: v[:first] for k, v in signals.items()}, "diverged", message
 
 
@@ -312,8 +327,9 @@ def _save_csv(path, result):
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
-    table = pa.table({"t": result.t, **{k: np.asarray(v, dtype=np.float64)
-                                        for k, v in result.signals.items()}})
+    table = pa.table(
+        {"t": result.t, **{k: np.asarray(v, dtype=np.float64) for k, v in result.signals.items()}}
+    )
     pcsv.write_csv(table, path, pcsv.WriteOptions(quoting_style="none"))
 
 
@@ -331,8 +347,9 @@ def failure_message(info, labels, limits):
     name = labels[int(bad)] if bad >= 0 else "state"
     if int(status_code) == kernel.STATUS_NONFINITE:
         return "diverged", f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
-    return "diverged", (f"diverged: |{name}| exceeded its limit {limits[int(bad)]:g} at "
-                        f"t = {t_fail:.4f} s")
+    return "diverged", (
+        f"diverged: |{name}| exceeded its limit {limits[int(bad)]:g} at t = {t_fail:.4f} s"
+    )
 
 
 def derive_signals(scenario, packed, t, ys, means=None) -> dict:
@@ -354,16 +371,34 @@ def derive_signals(scenario, packed, t, ys, means=None) -> dict:
     views = np.zeros((n, 12))
     dviews = np.zeros((n, 12))
     accels = np.zeros((n, 3))
-    means = (np.array(means[:n], dtype=np.float64, order="C") if means is not None
-             else np.full((n, kernel.N_MEANS), np.nan))
+    means = (
+        np.array(means[:n], dtype=np.float64, order="C")
+        if means is not None
+        else np.full((n, kernel.N_MEANS), np.nan)
+    )
     if n:
-        kernel.observe(t, ys, packed.cid, packed.pp, packed.cp, packed.rtab, packed.dtab, dys,
-                       refs, dists, diags, views, dviews, accels, means)
+        kernel.observe(
+            t,
+            ys,
+            packed.cid,
+            packed.pp,
+            packed.cp,
+            packed.rtab,
+            packed.dtab,
+            dys,
+            refs,
+            dists,
+            diags,
+            views,
+            dviews,
+            accels,
+            means,
+        )
         if packed.pp[E_IDEAL] == 1.0:
             kernel.rotor_signals(means, packed.pp)
-    us = means[:, kernel.M_INPUT:kernel.M_INPUT + 4]
-    thrusts = means[:, kernel.M_THRUST:kernel.M_THRUST + 4]
-    speeds = means[:, kernel.M_SPEED:kernel.M_SPEED + 4]
+    us = means[:, kernel.M_INPUT : kernel.M_INPUT + 4]
+    thrusts = means[:, kernel.M_THRUST : kernel.M_THRUST + 4]
+    speeds = means[:, kernel.M_SPEED : kernel.M_SPEED + 4]
     sig = {}
     # The paper-form state first (the rigid body's Euler-form view), then the plant's own
     # states where they differ, then the controller's.

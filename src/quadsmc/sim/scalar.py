@@ -12,17 +12,48 @@ import math
 import numba
 import numpy as np
 
-from quadsmc.core.jit import alloc_jit, jit
-from quadsmc.controllers._dispatch import MAX_CSTATE, MAX_DIAG, controller_derivative, controller_output
-from quadsmc.inputs.disturbances import disturbance
-from quadsmc.vehicle.paper_model import P_INV_K, attitude_trig, plant_rhs, signed_rotor_speed, thrusts_of
-from quadsmc.inputs.references import N_REF, reference
+from quadsmc.controllers._dispatch import (
+    MAX_CSTATE,
+    MAX_DIAG,
+    controller_derivative,
+    controller_output,
+)
 from quadsmc.controllers.position import N_POSITION_STATE, position_loop
-from quadsmc.vehicle.sensors import N_ACCEL, S_ACCEL_ON, accelerometer, corrupt_accelerations, corrupt_view
-from quadsmc.vehicle.paper_model import P_G
-from quadsmc.vehicle.assembly import (E_CTRL_EVERY, E_DELAY, E_HELD, E_IDEAL, E_KIND, E_NOISY, E_NPLANT,
-                      E_POSITION,
-                      E_SEED, E_SENSORS, E_T0, E_WINDY, add_wind, vehicle_rhs, view)
+from quadsmc.core.jit import alloc_jit, jit
+from quadsmc.inputs.disturbances import disturbance
+from quadsmc.inputs.references import N_REF, reference
+from quadsmc.vehicle.assembly import (
+    E_CTRL_EVERY,
+    E_DELAY,
+    E_HELD,
+    E_IDEAL,
+    E_KIND,
+    E_NOISY,
+    E_NPLANT,
+    E_POSITION,
+    E_SEED,
+    E_SENSORS,
+    E_T0,
+    E_WINDY,
+    add_wind,
+    vehicle_rhs,
+    view,
+)
+from quadsmc.vehicle.paper_model import (
+    P_G,
+    P_INV_K,
+    attitude_trig,
+    plant_rhs,
+    signed_rotor_speed,
+    thrusts_of,
+)
+from quadsmc.vehicle.sensors import (
+    N_ACCEL,
+    S_ACCEL_ON,
+    accelerometer,
+    corrupt_accelerations,
+    corrupt_view,
+)
 
 N_X = 12
 STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
@@ -42,15 +73,16 @@ G_TV = G_W + 4
 G_TDV = G_TV + 12
 G_CTRIG = G_TDV + 12
 G_PENDING = G_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
-G_DUE = G_PENDING + 4    # and the step at which it is applied (-1: none waiting)
-G_DPOS = G_DUE + 1       # position loop: its filters' derivatives
+G_DUE = G_PENDING + 4  # and the step at which it is applied (-1: none waiting)
+G_DPOS = G_DUE + 1  # position loop: its filters' derivatives
 G_TSTEP = G_DPOS + N_POSITION_STATE  # start time of the current step (the noise sample)
 N_GENERAL = G_TSTEP + 1
 
 
 @jit
-def closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw, sbuf, diag,
-                    gw, dy):
+def closed_loop_rhs(
+    t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy
+):
     """dy/dt of the closed loop. Leaves the reference, attitude trig, commanded input,
     disturbance and controller diagnostics in the work arrays ``ref`` (16), ``trig`` (4),
     ``u`` (4), ``dist`` (6), ``diag``; ``cw`` (16) and ``sbuf`` (8) are the controller's
@@ -78,13 +110,13 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations and
     whose last N_ACCEL entries the accelerometer's reading (when modelled); disturbances
     and the plant see the true view ``tv``."""
-    cv = gw[G_CV:G_CV + N_VIEW]
-    cdv = gw[G_CDV:G_ACCEL + N_ACCEL]
-    f = gw[G_F:G_F + 4]
-    w = gw[G_W:G_W + 4]
-    tv = gw[G_TV:G_TV + 12]
-    tdv = gw[G_TDV:G_TDV + 12]
-    ctrig = gw[G_CTRIG:G_CTRIG + 4]
+    cv = gw[G_CV : G_CV + N_VIEW]
+    cdv = gw[G_CDV : G_ACCEL + N_ACCEL]
+    f = gw[G_F : G_F + 4]
+    w = gw[G_W : G_W + 4]
+    tv = gw[G_TV : G_TV + 12]
+    tdv = gw[G_TDV : G_TDV + 12]
+    ctrig = gw[G_CTRIG : G_CTRIG + 4]
     n_plant = int(pp[E_NPLANT])
     positioned = pp[E_POSITION] != 0.0
     n_pos = N_POSITION_STATE if positioned else 0
@@ -112,8 +144,9 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     if positioned:
         # the outer loop's filter states sit after the controller's
         po = n_plant + n_ctrl
-        position_loop(cv, ref, y, po, pp, E_POSITION, pp[P_G], pp[E_KIND] != 0.0,
-                      gw[G_DPOS:G_DPOS + 8])
+        position_loop(
+            cv, ref, y, po, pp, E_POSITION, pp[P_G], pp[E_KIND] != 0.0, gw[G_DPOS : G_DPOS + 8]
+        )
         for j in range(N_POSITION_STATE):
             dy[po + j] = 0.0 if sampled else gw[G_DPOS + j]
     controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
@@ -121,7 +154,7 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         # The plant gets the held input (a state); the output u is what the controller
         # would command now, used only at a sample (see _integrate_sampled).
         held = int(pp[E_HELD])
-        vehicle_rhs(y, y[held:held + 4], dist, pp, trig, f, w, tv, tdv, dy)
+        vehicle_rhs(y, y[held : held + 4], dist, pp, trig, f, w, tv, tdv, dy)
         for j in range(4):
             dy[held + j] = 0.0
     else:
@@ -131,8 +164,7 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     if noisy:
         corrupt_accelerations(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cdv)
     if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
-        accelerometer(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, tv, tdv, pp[P_G], gw,
-                      G_ACCEL)
+        accelerometer(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, tv, tdv, pp[P_G], gw, G_ACCEL)
     controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
@@ -184,15 +216,17 @@ def _write_means(means, row, acc, first, scale, n):
 
 
 @jit
-def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
-                  saved, means, info, work):
+def integrate_one(
+    y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits, saved, means, info, work
+):
     """Classical RK4 over ``n_steps`` of ``dt``; saves every ``save_every``-th state.
 
     ``means`` (rows as ``saved``, the first `N_KERNEL_MEANS` columns of `N_MEANS`) gets,
     at each saved row k, the average of the input the plant integrated over the saved
     interval that starts there, [t_k, t_(k+1)): each step's four stage inputs weighted
     (1, 2, 2, 1)/6 as RK4 weights them, averaged over the interval's steps (and on the
-    realistic vehicle the rotor thrusts produced, likewise). A sample of the input at t_k alone would alias
+    realistic vehicle the rotor thrusts produced, likewise). A sample of the input at t_k alone
+    would alias
     an input that switches from one step to the next. Rows without a complete interval
     (the last one; the one in which a run fails, which gets the steps before the failure)
     are averaged over the steps they have; a row with none is left as it is.
@@ -202,26 +236,26 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     """
     ny = y0.shape[0]
     y = work[0:ny]
-    ytmp = work[ny:2 * ny]
-    k1 = work[2 * ny:3 * ny]
-    k2 = work[3 * ny:4 * ny]
-    k3 = work[4 * ny:5 * ny]
-    k4 = work[5 * ny:6 * ny]
+    ytmp = work[ny : 2 * ny]
+    k1 = work[2 * ny : 3 * ny]
+    k2 = work[3 * ny : 4 * ny]
+    k3 = work[4 * ny : 5 * ny]
+    k4 = work[5 * ny : 6 * ny]
     o = 6 * ny
-    ref = work[o:o + N_REF]
+    ref = work[o : o + N_REF]
     o += N_REF
-    trig = work[o:o + 4]
-    u = work[o + 4:o + 8]
-    dist = work[o + 8:o + 14]
-    cw = work[o + 14:o + 30]
-    sbuf = work[o + 30:o + 38]
-    diag = work[o + 38:o + 38 + MAX_DIAG]
+    trig = work[o : o + 4]
+    u = work[o + 4 : o + 8]
+    dist = work[o + 8 : o + 14]
+    cw = work[o + 14 : o + 30]
+    sbuf = work[o + 30 : o + 38]
+    diag = work[o + 38 : o + 38 + MAX_DIAG]
     o += 38 + MAX_DIAG
-    gw = work[o:o + N_GENERAL]
+    gw = work[o : o + N_GENERAL]
     o += N_GENERAL
-    acc = work[o:o + N_KERNEL_MEANS]
-    sacc = work[o + N_KERNEL_MEANS:o + 2 * N_KERNEL_MEANS]
-    first = work[o + 2 * N_KERNEL_MEANS:o + 3 * N_KERNEL_MEANS]
+    acc = work[o : o + N_KERNEL_MEANS]
+    sacc = work[o + N_KERNEL_MEANS : o + 2 * N_KERNEL_MEANS]
+    first = work[o + 2 * N_KERNEL_MEANS : o + 3 * N_KERNEL_MEANS]
     for j in range(8):
         sbuf[j] = 0.0  # a held sign is always written before it is read; zero it anyway
     for j in range(N_KERNEL_MEANS):
@@ -240,8 +274,28 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     # A sample's discrete update happens at its instant, before that instant is saved, so
     # the saved record shows the input held from then on.
     if every > 0:
-        _sample(0, t0, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag, gw,
-                k1, every, delay, dt)
+        _sample(
+            0,
+            t0,
+            y,
+            cid,
+            pp,
+            cp,
+            rtab,
+            dtab,
+            ref,
+            trig,
+            u,
+            dist,
+            cw,
+            sbuf,
+            diag,
+            gw,
+            k1,
+            every,
+            delay,
+            dt,
+        )
     for j in range(ny):
         saved[0, j] = y[j]
     info[0] = STATUS_OK
@@ -255,29 +309,53 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
     for n in range(n_steps):
         t = t0 + n * dt
         gw[G_TSTEP] = t
-        closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf,
-                        diag, gw, k1)
+        closed_loop_rhs(
+            t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf, diag, gw, k1
+        )
         _accumulate(sacc, first, 1.0, general, sampled, held_at, y, u, gw, count == 0)
         for j in range(ny):
             ytmp[j] = y[j] + half * k1[j]
-        closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
-                        diag, gw, k2)
+        closed_loop_rhs(
+            t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf, diag, gw, k2
+        )
         _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + half * k2[j]
-        closed_loop_rhs(t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
-                        diag, gw, k3)
+        closed_loop_rhs(
+            t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf, diag, gw, k3
+        )
         _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + dt * k3[j]
-        closed_loop_rhs(t + dt, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf,
-                        diag, gw, k4)
+        closed_loop_rhs(
+            t + dt, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf, diag, gw, k4
+        )
         _accumulate(sacc, first, 1.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         if every > 0:
-            _sample(n + 1, t + dt, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf,
-                    diag, gw, k1, every, delay, dt)
+            _sample(
+                n + 1,
+                t + dt,
+                y,
+                cid,
+                pp,
+                cp,
+                rtab,
+                dtab,
+                ref,
+                trig,
+                u,
+                dist,
+                cw,
+                sbuf,
+                diag,
+                gw,
+                k1,
+                every,
+                delay,
+                dt,
+            )
         bad = _check(y, limits)
         if bad >= 0:
             info[0] = STATUS_NONFINITE if not np.isfinite(y[bad]) else STATUS_LIMIT
@@ -303,8 +381,28 @@ def integrate_one(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held
 
 
 @jit
-def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag, gw, scratch,
-            every, delay, dt):
+def _sample(
+    n,
+    t,
+    y,
+    cid,
+    pp,
+    cp,
+    rtab,
+    dtab,
+    ref,
+    trig,
+    u,
+    dist,
+    cw,
+    sbuf,
+    diag,
+    gw,
+    scratch,
+    every,
+    delay,
+    dt,
+):
     """Sampled control at step n (see `quadsmc.vehicle.Control`): apply an input
     whose delay has elapsed; at a sample, read the sensors, evaluate the control law, take
     one forward-Euler step of the controller's states over the sample period, and hold the
@@ -319,8 +417,9 @@ def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag
     if n % every != 0:
         return
     gw[G_TSTEP] = t
-    closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw,
-                    scratch)
+    closed_loop_rhs(
+        t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw, scratch
+    )
     period = every * dt
     n_pos = N_POSITION_STATE if pp[E_POSITION] != 0.0 else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
@@ -338,13 +437,30 @@ def _sample(n, t, y, cid, pp, cp, rtab, dtab, ref, trig, u, dist, cw, sbuf, diag
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def integrate_batch(y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits,
-                    saved, means, info):
+def integrate_batch(
+    y0, cid, pp, cp, rtab, dtab, t0, dt, n_steps, save_every, held, limits, saved, means, info
+):
     """`integrate_one` for every run of the batch, runs spread over the cores."""
     work = np.zeros((y0.shape[0], 6 * y0.shape[1] + N_SCRATCH))
     for r in numba.prange(y0.shape[0]):
-        integrate_one(y0[r], cid, pp[r], cp[r], rtab[r], dtab[r], t0, dt, n_steps,
-                      save_every, held, limits, saved[r], means[r], info[r], work[r])
+        integrate_one(
+            y0[r],
+            cid,
+            pp[r],
+            cp[r],
+            rtab[r],
+            dtab[r],
+            t0,
+            dt,
+            n_steps,
+            save_every,
+            held,
+            limits,
+            saved[r],
+            means[r],
+            info[r],
+            work[r],
+        )
 
 
 #: Columns of the input-side record (`integrate_one`'s ``means``, completed by `observe`):
@@ -373,8 +489,14 @@ def rotor_signals(means, pp):
     stage thrusts too, the mixer being linear) and its rotor speeds those that produce
     them (signed, as `quadsmc.vehicle.paper_model.signed_rotor_speed`)."""
     for n in range(means.shape[0]):
-        f1, f2, f3, f4 = thrusts_of(means[n, M_INPUT], means[n, M_INPUT + 1],
-                                    means[n, M_INPUT + 2], means[n, M_INPUT + 3], pp, 0)
+        f1, f2, f3, f4 = thrusts_of(
+            means[n, M_INPUT],
+            means[n, M_INPUT + 1],
+            means[n, M_INPUT + 2],
+            means[n, M_INPUT + 3],
+            pp,
+            0,
+        )
         means[n, M_THRUST] = f1
         means[n, M_THRUST + 1] = f2
         means[n, M_THRUST + 2] = f3
@@ -384,8 +506,7 @@ def rotor_signals(means, pp):
 
 
 @alloc_jit
-def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dviews,
-            accels, means):
+def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dviews, accels, means):
     """Re-evaluate the closed loop at saved points (t_n, y_n): derivative, reference,
     disturbance and controller diagnostics at that instant (sgn evaluated there, as the
     first RK4 stage of the step from y_n evaluates it, held or not), the plant's 12-entry
@@ -409,8 +530,25 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
         if not np.isfinite(ys[n, 0]):
             continue
         gw[G_TSTEP] = ts[n]
-        closed_loop_rhs(ts[n], ys[n], cid, pp, cp, rtab, dtab, 0, refs[n], trig, u, dists[n],
-                        cw, sbuf, diags[n], gw, dys[n])
+        closed_loop_rhs(
+            ts[n],
+            ys[n],
+            cid,
+            pp,
+            cp,
+            rtab,
+            dtab,
+            0,
+            refs[n],
+            trig,
+            u,
+            dists[n],
+            cw,
+            sbuf,
+            diags[n],
+            gw,
+            dys[n],
+        )
         if general:
             for j in range(12):
                 views[n, j] = gw[G_TV + j]
@@ -435,6 +573,23 @@ def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     dy = np.empty(y.shape[0])
     gw = np.zeros(N_GENERAL)
     gw[G_TSTEP] = t
-    closed_loop_rhs(t, y, cid, pp, cp, rtab, dtab, 0, np.zeros(N_REF), np.zeros(4), np.zeros(4),
-                    np.zeros(6), np.zeros(16), np.zeros(8), np.zeros(MAX_DIAG), gw, dy)
+    closed_loop_rhs(
+        t,
+        y,
+        cid,
+        pp,
+        cp,
+        rtab,
+        dtab,
+        0,
+        np.zeros(N_REF),
+        np.zeros(4),
+        np.zeros(4),
+        np.zeros(6),
+        np.zeros(16),
+        np.zeros(8),
+        np.zeros(MAX_DIAG),
+        gw,
+        dy,
+    )
     return dy

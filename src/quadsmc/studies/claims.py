@@ -38,8 +38,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from quadsmc.sim.engine import simulate
 from quadsmc.metrics.formulas import HF_CUTOFF_HZ, hf_power, window_mask
+from quadsmc.sim.engine import simulate
+from quadsmc.sim.result import Result
 
 #: Relative tolerance of the tracking claims against the converged corrected design: the
 #: project's target for its headline numbers (the default step is chosen to meet it).
@@ -114,8 +115,17 @@ def _claim(figure, statement, measure, value, expected, tolerance, relation, ref
         holds = value <= expected + tolerance
     else:
         holds = value > expected
-    return Claim(figure, statement, measure, value, expected, float(tolerance), relation,
-                 reference, bool(holds and math.isfinite(value)))
+    return Claim(
+        figure,
+        statement,
+        measure,
+        value,
+        expected,
+        float(tolerance),
+        relation,
+        reference,
+        bool(holds and math.isfinite(value)),
+    )
 
 
 # ------------------------------------------------------------------------ the reference
@@ -126,9 +136,9 @@ class Reference:
     (``switching``: ``second_layer = false``, at the run's step); `converged` extrapolates a
     measure of the first two."""
 
-    coarse: object
-    fine: object
-    switching: object = None
+    coarse: Result
+    fine: Result
+    switching: Result | None = None
 
     def converged(self, measure) -> float:
         """``measure(result)`` extrapolated to dt -> 0 from the two runs (first order:
@@ -139,9 +149,14 @@ class Reference:
 #: What the paper's design fixes, whatever a scenario chooses (`design_scenario`): the
 #: acceleration of assumption A1 measured, the full law (no ablation), and the project's
 #: remedy where eq. (61)'s printed one is chosen (erratum E13).
-DESIGN_FIELDS = {"acceleration_source": "measured", "use_adaptation": True,
-                 "second_layer": True, "use_norm_term": True, "terminal": True,
-                 "as_printed": ()}
+DESIGN_FIELDS = {
+    "acceleration_source": "measured",
+    "use_adaptation": True,
+    "second_layer": True,
+    "use_norm_term": True,
+    "terminal": True,
+    "as_printed": (),
+}
 
 
 def design_scenario(scenario):
@@ -169,8 +184,9 @@ def design_scenario(scenario):
     if ctrl.singularity_remedy == "paper":
         changes["singularity_remedy"] = "band"
     if changes:
-        scenario = scenario.replace_controller(**{k: list(v) if isinstance(v, tuple) else v
-                                                  for k, v in changes.items()})
+        scenario = scenario.replace_controller(
+            **{k: list(v) if isinstance(v, tuple) else v for k, v in changes.items()}
+        )
     if scenario.plant.as_printed or scenario.model.as_printed:
         scenario = scenario.with_overrides(["plant.as_printed=[]", "model.as_printed=[]"])
     return scenario
@@ -179,9 +195,13 @@ def design_scenario(scenario):
 def is_design(scenario) -> bool:
     """Whether ``scenario`` runs the paper's corrected design itself (`design_scenario`)."""
     ctrl = scenario.controller
-    return (ctrl.name == "asotbsmc" and ctrl.singularity_remedy != "paper"
-            and all(getattr(ctrl, k) == v for k, v in DESIGN_FIELDS.items())
-            and not scenario.plant.as_printed and not scenario.model.as_printed)
+    return (
+        ctrl.name == "asotbsmc"
+        and ctrl.singularity_remedy != "paper"
+        and all(getattr(ctrl, k) == v for k, v in DESIGN_FIELDS.items())
+        and not scenario.plant.as_printed
+        and not scenario.model.as_printed
+    )
 
 
 def reference_runs(scenario, coarse=None, fine=None) -> Reference:
@@ -195,8 +215,11 @@ def reference_runs(scenario, coarse=None, fine=None) -> Reference:
         coarse = simulate(design)
     if fine is None:
         sv = design.solver
-        fine = simulate(design.with_overrides([f"solver.dt={sv.dt / 2!r}",
-                                               f"solver.save_every={2 * sv.save_every}"]))
+        fine = simulate(
+            design.with_overrides(
+                [f"solver.dt={sv.dt / 2!r}", f"solver.save_every={2 * sv.save_every}"]
+            )
+        )
     switching = simulate(design.replace_controller(second_layer=False))
     return Reference(coarse, fine, switching)
 
@@ -254,7 +277,7 @@ def _disturbance_rate(result, channel, window) -> float:
         for edge in (term.t_start, term.t_end):
             if math.isfinite(edge):
                 k = int(np.searchsorted(t, edge))
-                ok[max(k - _JUMP_SAMPLES, 0):k + _JUMP_SAMPLES] = False
+                ok[max(k - _JUMP_SAMPLES, 0) : k + _JUMP_SAMPLES] = False
     if not ok.any():
         return 0.0
     return float(np.max(np.abs(np.diff(d) / np.diff(t))[ok]))
@@ -267,9 +290,12 @@ def adaptation_feed(result, channel, window) -> float:
     i = ("roll", "pitch", "yaw", "altitude").index(channel)
     ctrl = result.scenario.controller
     k = result[f"k_hat_{channel}"][window_mask(result.t, window)]
-    return (ctrl.adaptation_rate[i] * controller_step(result.scenario)
-            * (float(k.max()) + _disturbance_rate(result, channel, window))
-            * (window[1] - window[0]))
+    return (
+        ctrl.adaptation_rate[i]
+        * controller_step(result.scenario)
+        * (float(k.max()) + _disturbance_rate(result, channel, window))
+        * (window[1] - window[0])
+    )
 
 
 def controller_step(scenario) -> float:
@@ -292,8 +318,9 @@ def rate_error_ratio(result, channel, window) -> float:
     and z1' = -eta z1 + s' (eq. 33) keeps |z1| within 2 B / eta."""
     i = ("roll", "pitch", "yaw", "altitude").index(channel)
     m = window_mask(result.t, window)
-    band = controller_step(result.scenario) * (float(result[f"k_hat_{channel}"][m].max())
-                                               + _disturbance_rate(result, channel, window))
+    band = controller_step(result.scenario) * (
+        float(result[f"k_hat_{channel}"][m].max()) + _disturbance_rate(result, channel, window)
+    )
     bound = 2.0 * band / result.scenario.controller.eta[i]
     return _rms(result, f"z1_{channel}", window) / bound if bound > 0 else float("inf")
 
@@ -315,9 +342,14 @@ def disturbance_interval(scenario, channel="altitude"):
     >>> disturbance_interval(quadsmc.load_scenario("no_disturbance")) is None
     True
     """
-    spans = [(d.t_start, d.t_end) for d in scenario.disturbances
-             if d.channel == channel and d.amplitude != 0
-             and np.isfinite(d.t_start) and np.isfinite(d.t_end)]
+    spans = [
+        (d.t_start, d.t_end)
+        for d in scenario.disturbances
+        if d.channel == channel
+        and d.amplitude != 0
+        and np.isfinite(d.t_start)
+        and np.isfinite(d.t_end)
+    ]
     if not spans:
         return None
     return min(s for s, _ in spans), max(e for _, e in spans)
@@ -364,77 +396,140 @@ def evaluate_claims(result, reference: Reference | None = None) -> list:
     roll_ref = [r for r in s.reference if r.channel == "roll" and r.kind == "sinusoid"]
     calm = (calm_start(s), t_end)
     tracking = "==" if proposed else "<="
-    conv = ("the corrected design converged (dt and dt/2, first order)" if proposed else
-            "the proposed (corrected) design converged, as an upper bound")
+    conv = (
+        "the corrected design converged (dt and dt/2, first order)"
+        if proposed
+        else "the proposed (corrected) design converged, as an upper bound"
+    )
 
     def converged_claim(figure, statement, measure, fn):
         expected = reference.converged(fn)
-        claims.append(_claim(figure, statement, measure, fn(result), expected,
-                             CONVERGED_RTOL * abs(expected), tracking, conv))
+        claims.append(
+            _claim(
+                figure,
+                statement,
+                measure,
+                fn(result),
+                expected,
+                CONVERGED_RTOL * abs(expected),
+                tracking,
+                conv,
+            )
+        )
 
     if dist and dist[1] <= t_end:
-        converged_claim("Fig. 1", "altitude tracking is robust to the disturbance d_z",
-                        f"altitude RMSE over [{dist[0]:g}, {dist[1]:g}) s, m",
-                        lambda r: _rmse(r, "altitude", "ref_altitude", dist))
+        converged_claim(
+            "Fig. 1",
+            "altitude tracking is robust to the disturbance d_z",
+            f"altitude RMSE over [{dist[0]:g}, {dist[1]:g}) s, m",
+            lambda r: _rmse(r, "altitude", "ref_altitude", dist),
+        )
         if adaptive:
             feed = adaptation_feed(result, "altitude", dist)
-            claims.append(_claim(
-                "Fig. 2", "k_hat_4 grows while the disturbance acts, by more than sliding "
-                "alone feeds eq. (42)", f"growth of k_hat_4 over [{dist[0]:g}, {dist[1]:g}) s",
-                _growth(result, "altitude", dist), feed, 0.0, ">",
-                "the sliding band's feed v_4 h (k_hat_4 + D_4) T"))
+            claims.append(
+                _claim(
+                    "Fig. 2",
+                    "k_hat_4 grows while the disturbance acts, by more than sliding "
+                    "alone feeds eq. (42)",
+                    f"growth of k_hat_4 over [{dist[0]:g}, {dist[1]:g}) s",
+                    _growth(result, "altitude", dist),
+                    feed,
+                    0.0,
+                    ">",
+                    "the sliding band's feed v_4 h (k_hat_4 + D_4) T",
+                )
+            )
             before = (calm[0], dist[0])
             if before[1] > before[0]:
                 feed = adaptation_feed(result, "altitude", before)
-                claims.append(_claim(
-                    "Fig. 2", "k_hat_4 grows when the disturbance appears, and not before "
-                    "(sigma_4 stays in its sliding band)",
-                    f"growth of k_hat_4 over [{before[0]:g}, {before[1]:g}) s",
-                    _growth(result, "altitude", before), feed, 0.0, "<=",
-                    "the sliding band's feed v_4 h (k_hat_4 + D_4) T"))
+                claims.append(
+                    _claim(
+                        "Fig. 2",
+                        "k_hat_4 grows when the disturbance appears, and not before "
+                        "(sigma_4 stays in its sliding band)",
+                        f"growth of k_hat_4 over [{before[0]:g}, {before[1]:g}) s",
+                        _growth(result, "altitude", before),
+                        feed,
+                        0.0,
+                        "<=",
+                        "the sliding band's feed v_4 h (k_hat_4 + D_4) T",
+                    )
+                )
     # chattering where the switching works hardest: while d_z acts, past its onset's jump
     busy = (dist[0] + 0.5, dist[1]) if dist and dist[1] <= t_end else calm
-    for fig, channels in (("Fig. 3", ("roll_torque", "pitch_torque", "yaw_torque")),
-                          ("Fig. 4", ("thrust",))):
-        claims.append(_claim(
-            fig, "the control input is free of chattering",
-            f"largest power above {HF_CUTOFF_HZ:g} Hz of {', '.join(channels)} over "
-            f"[{busy[0]:g}, {busy[1]:g}) s relative to the same design switching in u",
-            chattering_against(result, reference.switching, channels, busy),
-            CHATTER_FRACTION, 0.0, "<=",
-            "the same design switching in u (second_layer = false), at this step"))
-    converged_claim("Fig. 5", "pitch and yaw converge and track their references",
-                    f"largest RMSE of pitch, yaw over [{calm[0]:g}, {calm[1]:g}) s, rad",
-                    lambda r: max(_rmse(r, c, f"ref_{c}", calm) for c in ("pitch", "yaw")))
+    for fig, channels in (
+        ("Fig. 3", ("roll_torque", "pitch_torque", "yaw_torque")),
+        ("Fig. 4", ("thrust",)),
+    ):
+        claims.append(
+            _claim(
+                fig,
+                "the control input is free of chattering",
+                f"largest power above {HF_CUTOFF_HZ:g} Hz of {', '.join(channels)} over "
+                f"[{busy[0]:g}, {busy[1]:g}) s relative to the same design switching in u",
+                chattering_against(result, reference.switching, channels, busy),
+                CHATTER_FRACTION,
+                0.0,
+                "<=",
+                "the same design switching in u (second_layer = false), at this step",
+            )
+        )
+    converged_claim(
+        "Fig. 5",
+        "pitch and yaw converge and track their references",
+        f"largest RMSE of pitch, yaw over [{calm[0]:g}, {calm[1]:g}) s, rad",
+        lambda r: max(_rmse(r, c, f"ref_{c}", calm) for c in ("pitch", "yaw")),
+    )
     if roll_ref:
         w = (roll_ref[0].t_start + 3.0, min(roll_ref[0].t_end, t_end))
         if w[1] > w[0]:
-            converged_claim("Fig. 6", "roll tracks its sinusoidal reference",
-                            f"roll RMSE over [{w[0]:g}, {w[1]:g}) s, rad",
-                            lambda r: _rmse(r, "roll", "ref_roll", w))
+            converged_claim(
+                "Fig. 6",
+                "roll tracks its sinusoidal reference",
+                f"roll RMSE over [{w[0]:g}, {w[1]:g}) s, rad",
+                lambda r: _rmse(r, "roll", "ref_roll", w),
+            )
     if adaptive:
-        ratios = [_ratio(_growth(result, c, calm), adaptation_feed(result, c, calm))
-                  for c in ("roll", "pitch", "yaw")]
-        claims.append(_claim(
-            "Fig. 7", "k_hat_1..3 settle: once sliding, they grow only by what the band "
-            "feeds eq. (42)", f"largest growth of k_hat_1..3 over [{calm[0]:g}, {calm[1]:g}) s"
-            " relative to its band's feed", max(ratios), 1.0, 0.0, "<=",
-            "the sliding band's feed v_i h (k_hat_i + D_i) T"))
+        ratios = [
+            _ratio(_growth(result, c, calm), adaptation_feed(result, c, calm))
+            for c in ("roll", "pitch", "yaw")
+        ]
+        claims.append(
+            _claim(
+                "Fig. 7",
+                "k_hat_1..3 settle: once sliding, they grow only by what the band feeds eq. (42)",
+                f"largest growth of k_hat_1..3 over [{calm[0]:g}, {calm[1]:g}) s"
+                " relative to its band's feed",
+                max(ratios),
+                1.0,
+                0.0,
+                "<=",
+                "the sliding band's feed v_i h (k_hat_i + D_i) T",
+            )
+        )
     if backstepping and proposed:
         quiet = (calm[0], dist[0]) if dist and dist[0] > calm[0] else calm
-        claims.append(_claim(
-            "Fig. 8", "pitch and yaw rates track their desired values mu (eq. 28) as the "
-            "sliding band allows", f"largest RMS of rate - mu for pitch, yaw over "
-            f"[{quiet[0]:g}, {quiet[1]:g}) s relative to 2 h (k_hat + D) / eta",
-            max(rate_error_ratio(result, c, quiet) for c in ("pitch", "yaw")), 1.0, 0.0,
-            "<=", "the first layer driven by the sliding band: z1' = -eta z1 + s'"))
+        claims.append(
+            _claim(
+                "Fig. 8",
+                "pitch and yaw rates track their desired values mu (eq. 28) as the "
+                "sliding band allows",
+                f"largest RMS of rate - mu for pitch, yaw over "
+                f"[{quiet[0]:g}, {quiet[1]:g}) s relative to 2 h (k_hat + D) / eta",
+                max(rate_error_ratio(result, c, quiet) for c in ("pitch", "yaw")),
+                1.0,
+                0.0,
+                "<=",
+                "the first layer driven by the sliding band: z1' = -eta z1 + s'",
+            )
+        )
     return _labelled(claims)
 
 
 def _labelled(claims) -> list:
     """The claims with their `Claim.label`: the figure, lettered where it has several."""
     figures = [c.figure for c in claims]
-    seen = {}
+    seen: dict = {}
     out = []
     for c in claims:
         if figures.count(c.figure) > 1:

@@ -17,16 +17,21 @@ Runs of the same controller kernel go through one `quadsmc.simulate_batch` call.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from quadsmc.scenario.model import Scenario
+
 import math
 from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
 
-from quadsmc.core.schema import ConfigError
 from quadsmc.controllers import CONTROLLERS
-from quadsmc.sim.engine import simulate_batch
+from quadsmc.core.schema import ConfigError
 from quadsmc.metrics.formulas import flat_metrics
+from quadsmc.sim.engine import simulate_batch
 from quadsmc.vehicle.paper_model import CHANNELS
 
 PROPOSED = "asotbsmc"
@@ -35,23 +40,41 @@ PROPOSED = "asotbsmc"
 #: what it is). ``asotbsmc`` itself reads the plant's true acceleration (the paper's
 #: assumption A1, which includes the disturbance); ``asotbsmc_estimated`` differentiates
 #: the measured rates instead and so uses only what the baselines use.
-ABLATIONS = {
-    "asotbsmc_estimated": ({"acceleration_source": "estimated"},
-                           "acceleration from the robust exact differentiator (states only)"),
+ABLATIONS: dict[str, tuple[dict, str]] = {
+    "asotbsmc_estimated": (
+        {"acceleration_source": "estimated"},
+        "acceleration from the robust exact differentiator (states only)",
+    ),
     "asotbsmc_fixed_gain": ({"use_adaptation": False}, "without adaptation: k_hat = k_hat(0)"),
-    "asotbsmc_first_order": ({"second_layer": False},
-                             "without the second (terminal) layer: switching in u on s"),
+    "asotbsmc_first_order": (
+        {"second_layer": False},
+        "without the second (terminal) layer: switching in u on s",
+    ),
     "asotbsmc_no_un": ({"use_norm_term": False}, "without the u_n term of eq. (43)"),
     "asotbsmc_linear": ({"terminal": False}, "gamma = 1: non-terminal second layer"),
 }
 
 #: Baselines, in the order of the issue (each a registered controller kind).
-BASELINES = ("pid", "backstepping", "integral_backstepping", "smc", "smc_boundary_layer",
-             "super_twisting", "adaptive_smc")
+BASELINES = (
+    "pid",
+    "backstepping",
+    "integral_backstepping",
+    "smc",
+    "smc_boundary_layer",
+    "super_twisting",
+    "adaptive_smc",
+)
 
 #: Metrics of the comparison tables and verdicts, per channel; lower is better for each.
-MAIN_METRICS = ("rmse", "itae", "max_abs_error", "control_energy", "control_tv",
-                "hf_power", "udot_sign_changes_per_s")
+MAIN_METRICS = (
+    "rmse",
+    "itae",
+    "max_abs_error",
+    "control_energy",
+    "control_tv",
+    "hf_power",
+    "udot_sign_changes_per_s",
+)
 
 #: Two values count as equal when their ratio is within this factor (report wording).
 EQUAL_RATIO = 1.1
@@ -83,12 +106,12 @@ def parse_controllers(text) -> tuple:
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     valid = controller_names()
     if not names:
-        raise ConfigError(f"--controllers {text!r} names no controller: valid controllers are "
-                          f"{', '.join(valid)}")
+        raise ConfigError(
+            f"--controllers {text!r} names no controller: valid controllers are {', '.join(valid)}"
+        )
     for n in names:
         if n not in valid:
-            raise ConfigError(f"unknown controller {n!r}: valid controllers are "
-                              f"{', '.join(valid)}")
+            raise ConfigError(f"unknown controller {n!r}: valid controllers are {', '.join(valid)}")
     if len(set(names)) != len(names):
         raise ConfigError(f"--controllers {text!r} names a controller twice")
     return names
@@ -120,8 +143,9 @@ def controller_table(name: str, scenario, gains=None) -> tuple:
             table = dict(table) | ABLATIONS[name][0]
         return table, source
     if name not in CONTROLLERS:
-        raise ConfigError(f"unknown controller {name!r}: valid controllers are "
-                          f"{', '.join(controller_names())}")
+        raise ConfigError(
+            f"unknown controller {name!r}: valid controllers are {', '.join(controller_names())}"
+        )
     if name in gains:
         return dict(gains[name]), "gains file"
     path = shipped_gains(name)
@@ -143,9 +167,11 @@ def parse_sweep(text):
     if not fld.strip() or not vals:
         raise ConfigError(f"--sweep {text!r} must have the form FIELD=V1,V2,...")
     if fld.strip().split(".")[0] == "controller":
-        raise ConfigError(f"--sweep {fld.strip()}: a comparison replaces the controller, so a "
-                          "controller field cannot be swept; sweep a plant, model, initial, "
-                          "reference, disturbance or solver field (or give --gains files)")
+        raise ConfigError(
+            f"--sweep {fld.strip()}: a comparison replaces the controller, so a "
+            "controller field cannot be swept; sweep a plant, model, initial, "
+            "reference, disturbance or solver field (or give --gains files)"
+        )
     return fld.strip(), vals
 
 
@@ -186,7 +212,7 @@ class Comparison:
     ('ok', 'pid')
     """
 
-    scenario: object
+    scenario: Scenario
     names: tuple
     sweep: tuple | None
     window: tuple
@@ -251,8 +277,9 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
     # changes) depend on the sampling, and a decimated record would understate them.
     scenario = scenario.with_overrides(["solver.save_every=1"])
     values = tuple(sweep[1]) if sweep else (None,)
-    variants = {v: (scenario if v is None else scenario.with_overrides([f"{sweep[0]}={v}"]))
-                for v in values}
+    variants = {
+        v: (scenario if v is None else scenario.with_overrides([f"{sweep[0]}={v}"])) for v in values
+    }
     jobs = []
     comp = Comparison(scenario, names, (sweep[0], values) if sweep else None, None)
     for name in names:
@@ -265,17 +292,24 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
         w = scenario.report.get("metrics_window") or (sv.t_start, sv.t_final)
         window = (max(w[0], sv.t_start), min(w[1], sv.t_final))
     comp.window = tuple(window)
-    if not (comp.window[0] < comp.window[1] and comp.window[0] >= sv.t_start - 1e-12
-            and comp.window[1] <= sv.t_final + 1e-12):
-        raise ConfigError(f"window {comp.window[0]:g}:{comp.window[1]:g} must lie within the "
-                          f"run, {sv.t_start:g}:{sv.t_final:g} s, with T0 < T1")
+    if not (
+        comp.window[0] < comp.window[1]
+        and comp.window[0] >= sv.t_start - 1e-12
+        and comp.window[1] <= sv.t_final + 1e-12
+    ):
+        raise ConfigError(
+            f"window {comp.window[0]:g}:{comp.window[1]:g} must lie within the "
+            f"run, {sv.t_start:g}:{sv.t_final:g} s, with T0 < T1"
+        )
     groups = {}
     for job in jobs:
         groups.setdefault(job[2].controller.kernel_id, []).append(job)
     for group in groups.values():
         if log:
-            log(f"simulating {', '.join(sorted({j[0] for j in group}))} "
-                f"({len(group)} run{'s' if len(group) > 1 else ''}, one batch)")
+            log(
+                f"simulating {', '.join(sorted({j[0] for j in group}))} "
+                f"({len(group)} run{'s' if len(group) > 1 else ''}, one batch)"
+            )
         for (name, v, _), res in zip(group, simulate_batch([j[2] for j in group])):
             comp.results[(name, v)] = res
     for name, v, _ in jobs:
@@ -284,8 +318,13 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
 
 
 def _row(name, value, result, window, sources) -> dict:
-    row = {"controller": name, "sweep_value": value, "status": result.status,
-           "message": result.message, "gains": sources[name]}
+    row = {
+        "controller": name,
+        "sweep_value": value,
+        "status": result.status,
+        "message": result.message,
+        "gains": sources[name],
+    }
     if result.ok:
         row.update(flat_metrics(result, window))
     return row
@@ -303,9 +342,11 @@ def metric_columns(rows) -> list:
 
 def ranking(rows, column) -> list:
     """Controllers sorted by ``column`` (lower is better; diverged or NaN last)."""
+
     def key(r):
         v = r.get(column)
         return (0, v) if isinstance(v, float) and math.isfinite(v) else (1, 0.0)
+
     return [r["controller"] for r in sorted(rows, key=key)]
 
 
@@ -327,6 +368,17 @@ def as_float(v) -> float:
     return float(v) if isinstance(v, (int, float, np.floating)) and v is not None else math.nan
 
 
-__all__ = ["ABLATIONS", "BASELINES", "Comparison", "MAIN_METRICS", "compare",
-           "controller_names", "controller_table", "parse_controllers", "parse_sweep",
-           "ranking", "verdict", "CHANNELS"]
+__all__ = [
+    "ABLATIONS",
+    "BASELINES",
+    "Comparison",
+    "MAIN_METRICS",
+    "compare",
+    "controller_names",
+    "controller_table",
+    "parse_controllers",
+    "parse_sweep",
+    "ranking",
+    "verdict",
+    "CHANNELS",
+]

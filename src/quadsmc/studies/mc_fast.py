@@ -17,7 +17,8 @@ of ``engine.pack(study.run_scenario(...))``, if the lane kernel can run them (AS
 the ideal plant, `quadsmc.sim.lanes.option_key`) and if every run keeps the scenario's
 reference and the times of its disturbances (so one metrics plan serves all); otherwise
 `plan_for` returns None and the chunk takes the general path. Both paths give the same
-rows up to rounding (1e-9 relative asserted, tests/metrics/test_fastmetrics.py); a study always takes the
+rows up to rounding (1e-9 relative asserted, tests/metrics/test_fastmetrics.py); a study always
+takes the
 same path.
 
 A run's row depends on the run alone, bit for bit, not on the chunk, its size, the lane or
@@ -37,15 +38,12 @@ import weakref
 
 import numpy as np
 
-from quadsmc.sim import engine
-
-from quadsmc.metrics import compiled as fastmetrics
-
-from quadsmc.sim import lanes
 from quadsmc.core.schema import ConfigError
+from quadsmc.metrics import compiled as fastmetrics
+from quadsmc.sim import engine, lanes
 from quadsmc.sim.result import failure_message
 
-_PLANS = {}
+_PLANS: dict = {}
 _LOCK = threading.Lock()
 #: Fields a setter may serve: what the packed arrays of a run hold and the fast path reads
 #: per run (a solver or report field, say, moves a packed number too but changes what the
@@ -59,14 +57,14 @@ _AMPLITUDE = 4  # column of a disturbance table row (disturbances.pack_disturban
 class FastPlan:
     """How to pack chunk runs of one controller of a study, and the shared metrics set-up."""
 
-    base: object       # the nominal run's Packed
-    setters: tuple     # per varied field: ("plant", name) or ("entry", array, flat index)
+    base: object  # the nominal run's Packed
+    setters: tuple  # per varied field: ("plant", name) or ("entry", array, flat index)
     option_key: tuple  # lanes.option_key of the nominal run
     labels: tuple
-    t: np.ndarray      # sample times, s
-    metrics: object    # fastmetrics.Plan
-    n_plant: int       # leading entries of pp that are the plant's
-    ttab: np.ndarray   # lanes.time_table of the horizon (the runs differ in amplitudes only)
+    t: np.ndarray  # sample times, s
+    metrics: object  # fastmetrics.Plan
+    n_plant: int  # leading entries of pp that are the plant's
+    ttab: np.ndarray  # lanes.time_table of the horizon (the runs differ in amplitudes only)
     scratch: threading.local = dataclasses.field(default_factory=threading.local)
 
     def record(self, n_blocks):
@@ -119,19 +117,30 @@ def _make_plan(study, controller):
         mplan = fastmetrics.plan(nominal, t, window)
     except ValueError:
         return None
-    fp = FastPlan(base, tuple(setters), okey, base.labels, t, mplan,
-                  nominal.plant.pack().size,
-                  lanes.time_table(base.rtab, base.dtab, float(solver.t_start),
-                                   float(solver.dt), solver.n_steps))
+    fp = FastPlan(
+        base,
+        tuple(setters),
+        okey,
+        base.labels,
+        t,
+        mplan,
+        nominal.plant.pack().size,
+        lanes.time_table(
+            base.rtab, base.dtab, float(solver.t_start), float(solver.dt), solver.n_steps
+        ),
+    )
     for i in range(min(3, study.runs)):  # the setters must rebuild engine.pack exactly
         vals = _values(study, [i])
         arrays = _arrays(study, fp, vals)
         run = study.run_scenario(controller, i)[0]
         ref = engine.pack(run)
-        if not (run.solver == nominal.solver and run.report == nominal.report
-                and all(np.array_equal(arrays[a][0], getattr(ref, a)) for a in _ARRAYS)
-                and np.array_equal(ref.rtab, base.rtab)
-                and np.array_equal(ref.limits, base.limits)):
+        if not (
+            run.solver == nominal.solver
+            and run.report == nominal.report
+            and all(np.array_equal(arrays[a][0], getattr(ref, a)) for a in _ARRAYS)
+            and np.array_equal(ref.rtab, base.rtab)
+            and np.array_equal(ref.limits, base.limits)
+        ):
             return None
     return fp
 
@@ -152,8 +161,9 @@ def _setter(study, controller, base, vary):
             return None  # a probe the field's range refuses: let the general path decide
         if not np.array_equal(p.rtab, base.rtab):
             return None
-        moved = [(a, np.flatnonzero(getattr(p, a).ravel() != getattr(base, a).ravel()))
-                 for a in _ARRAYS]
+        moved = [
+            (a, np.flatnonzero(getattr(p, a).ravel() != getattr(base, a).ravel())) for a in _ARRAYS
+        ]
         moved = [(a, idx) for a, idx in moved if idx.size]
         if len(moved) != 1 or moved[0][1].size != 1:
             return None
@@ -188,7 +198,7 @@ def _arrays(study, fp, vals):
                 d[s[1]] = x
     if plant is not None:
         p0 = study.base.plant
-        out["pp"][:, :fp.n_plant] = [dataclasses.replace(p0, **d).pack() for d in plant]
+        out["pp"][:, : fp.n_plant] = [dataclasses.replace(p0, **d).pack() for d in plant]
     return out
 
 
@@ -213,18 +223,22 @@ def chunk_columns(study, controller, idx, fp, serial=False):
     # alone and log and exp beside a run with another gamma).
     groups = {}
     for r in range(n):
-        key = lanes.chunk_key(fp.option_key, arr["pp"][r:r + 1], arr["cp"][r:r + 1])
+        key = lanes.chunk_key(fp.option_key, arr["pp"][r : r + 1], arr["cp"][r : r + 1])
         groups.setdefault(key, []).append(r)
     info = np.zeros((n, 4))
     metrics = np.empty((n, len(fastmetrics.NAMES)))
     for key, rows in groups.items():
         sel = np.array(rows) if len(groups) > 1 else slice(None)
-        info[sel], metrics[sel] = _simulate(study, fp, key, {a: v[sel] for a, v in arr.items()},
-                                            serial)
-    status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits)
-                            for r in range(n)))
-    cols = {"controller": [controller] * n, "run": list(idx), "status": list(status),
-            "message": list(message)}
+        info[sel], metrics[sel] = _simulate(
+            study, fp, key, {a: v[sel] for a, v in arr.items()}, serial
+        )
+    status, message = zip(*(failure_message(info[r], fp.labels, fp.base.limits) for r in range(n)))
+    cols = {
+        "controller": [controller] * n,
+        "run": list(idx),
+        "status": list(status),
+        "message": list(message),
+    }
     for v in study.varies:
         cols[f"vary.{v.field}"] = [row[v.field] for row in vals]
     import pyarrow as pa
@@ -249,7 +263,20 @@ def _simulate(study, fp, key, arr, serial):
     dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
     rec = fp.record(W.shape[0])
     info = np.zeros((n, 4))
-    fn(W, rtab, dtab, dshared, n, float(solver.t_start), float(solver.dt), solver.n_steps,
-       study.save_every, np.zeros((n, 1, lanes.NY)), lanes.no_means(), info, rec,
-       fp.ttab if dshared else lanes.no_table())
+    fn(
+        W,
+        rtab,
+        dtab,
+        dshared,
+        n,
+        float(solver.t_start),
+        float(solver.dt),
+        solver.n_steps,
+        study.save_every,
+        np.zeros((n, 1, lanes.NY)),
+        lanes.no_means(),
+        info,
+        rec,
+        fp.ttab if dshared else lanes.no_table(),
+    )
     return info, fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)

@@ -35,6 +35,11 @@ over 3 s; its resumes and Dask runs (the same chunks) are still bit for bit.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from quadsmc.scenario.model import Scenario
+
 import contextlib
 import hashlib
 import json
@@ -139,8 +144,7 @@ def parse_vary(text: str) -> Vary:
     Vary(field='initial.roll', kind='normal', a=0.1, b=0.02)
     """
     if "=" not in text:
-        raise ConfigError(f"--vary {text!r} must be FIELD=SPEC with SPEC A..B, ±P% or "
-                          "N(MU,SIGMA)")
+        raise ConfigError(f"--vary {text!r} must be FIELD=SPEC with SPEC A..B, ±P% or N(MU,SIGMA)")
     fld, spec = (p.strip() for p in text.split("=", 1))
     m = re.fullmatch(rf"({_NUM})\s*\.\.\s*({_NUM})", spec)
     if m:
@@ -160,8 +164,10 @@ def parse_vary(text: str) -> Vary:
         if not sigma > 0:
             raise ConfigError(f"--vary {text!r}: SIGMA must be > 0")
         return Vary(fld, "normal", mu, sigma)
-    raise ConfigError(f"--vary {text!r}: SPEC {spec!r} is none of A..B (uniform), ±P% "
-                      "(within P % of the scenario's value) or N(MU,SIGMA) (normal)")
+    raise ConfigError(
+        f"--vary {text!r}: SPEC {spec!r} is none of A..B (uniform), ±P% "
+        "(within P % of the scenario's value) or N(MU,SIGMA) (normal)"
+    )
 
 
 def _nominal(scenario, fld: str) -> float:
@@ -259,12 +265,12 @@ class Study:
     >>> tmp.cleanup()
     """
 
-    scenario: object
+    scenario: Scenario
     varies: tuple
     runs: int
     controllers: tuple
     seed: int
-    chunk: int | None = None
+    chunk: int = None  # type: ignore[assignment]  # None: resolved in __post_init__
     window: tuple | None = None
     save_every: int | None = None
 
@@ -285,11 +291,11 @@ class Study:
 
         raw = pin_design_model(self.scenario.source)
 
-        self.base = Scenario.from_dict(raw).with_overrides(
-            [f"solver.save_every={self.save_every}"])
+        self.base = Scenario.from_dict(raw).with_overrides([f"solver.save_every={self.save_every}"])
         # every field validates with a drawn value, for every controller, before any run
-        drawn = {v.field: v.draw(np.random.default_rng(0), self.nominals[v.field])
-                 for v in self.varies}
+        drawn = {
+            v.field: v.draw(np.random.default_rng(0), self.nominals[v.field]) for v in self.varies
+        }
         for c in self.controllers:
             for f, value in drawn.items():
                 try:
@@ -300,10 +306,17 @@ class Study:
             self.chunk = FAST_CHUNK if _all_fast(self) else GENERAL_CHUNK
 
     def config(self) -> dict:
-        return {"scenario": self.scenario.to_dict(), "vary": [v.__dict__ for v in self.varies],
-                "runs": self.runs, "controllers": list(self.controllers), "seed": self.seed,
-                "chunk": self.chunk, "window": list(self.window) if self.window else None,
-                "save_every": self.save_every, "failure": FAILURE}
+        return {
+            "scenario": self.scenario.to_dict(),
+            "vary": [v.__dict__ for v in self.varies],
+            "runs": self.runs,
+            "controllers": list(self.controllers),
+            "seed": self.seed,
+            "chunk": self.chunk,
+            "window": list(self.window) if self.window else None,
+            "save_every": self.save_every,
+            "failure": FAILURE,
+        }
 
     def scenario_with(self, controller: str, values: dict):
         """The scenario of ``controller`` with ``values`` (field -> value) set: the
@@ -336,7 +349,7 @@ def _write_parquet(path: Path, rows):
     try:
         if not isinstance(rows, dict):  # rows of dicts: columns in order of first appearance
             names = list(dict.fromkeys(k for r in rows for k in r))  # (a failed run has no
-            rows = {k: [r.get(k) for r in rows] for k in names}       # metric keys)
+            rows = {k: [r.get(k) for r in rows] for k in names}  # metric keys)
         table = pa.Table.from_pydict(rows)
         pq.write_table(table, tmp)
         os.replace(tmp, path)
@@ -353,9 +366,9 @@ def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
     and metrics on the calling thread only, the GIL released, so that several chunks run
     at once in threads (`run_study`); a chunk that falls back to the general path then
     waits for the general-path batches of the other threads (a parallel region each)."""
+    from quadsmc.metrics.formulas import flat_metrics
     from quadsmc.sim.engine import simulate_batch
     from quadsmc.studies.mc_fast import chunk_columns, plan_for
-    from quadsmc.metrics.formulas import flat_metrics
 
     idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
     fast = plan_for(study, controller)
@@ -368,8 +381,13 @@ def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
         results = simulate_batch([s for s, _ in pairs])
     rows = []
     for i, (s, vals), r in zip(idx, pairs, results):
-        row = {"controller": controller, "run": i, "status": r.status, "message": r.message,
-               **{f"vary.{name}": v for name, v in vals.items()}}
+        row = {
+            "controller": controller,
+            "run": i,
+            "status": r.status,
+            "message": r.message,
+            **{f"vary.{name}": v for name, v in vals.items()},
+        }
         if r.ok:
             w = study.window or s.report.get("metrics_window")
             if w:
@@ -500,22 +518,34 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
     if meta.exists():
         old = json.loads(meta.read_text())
         if old.get("fingerprint") != fp:
-            raise ConfigError(f"{out} holds a study with another configuration; use another "
-                              "--out or the same settings to resume it")
+            raise ConfigError(
+                f"{out} holds a study with another configuration; use another "
+                "--out or the same settings to resume it"
+            )
     else:
         from quadsmc.core.provenance import provenance
 
-        atomic_write_text(meta, json.dumps({"fingerprint": fp, "config": cfg,
-                                            "provenance": provenance(study.scenario)},
-                                           indent=1, default=str))
+        atomic_write_text(
+            meta,
+            json.dumps(
+                {"fingerprint": fp, "config": cfg, "provenance": provenance(study.scenario)},
+                indent=1,
+                default=str,
+            ),
+        )
     n_chunks = math.ceil(study.runs / study.chunk)
-    todo = [(c, k) for c in study.controllers for k in range(n_chunks)
-            if not (out / "runs" / c / f"chunk-{k:05d}.parquet").exists()]
+    todo = [
+        (c, k)
+        for c in study.controllers
+        for k in range(n_chunks)
+        if not (out / "runs" / c / f"chunk-{k:05d}.parquet").exists()
+    ]
     bar = None
     if progress and todo and sys.stderr.isatty():
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo) * study.chunk, unit="run", file=sys.stderr)
+
     def done(c, k, rows):
         _write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
         n = len(rows["run"]) if isinstance(rows, dict) else len(rows)
@@ -538,8 +568,7 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
         from distributed import as_completed
 
         remote = client.scatter(study, broadcast=True)
-        futures = {client.submit(chunk_rows, remote, c, k, pure=False): (c, k)
-                   for c, k in todo}
+        futures = {client.submit(chunk_rows, remote, c, k, pure=False): (c, k) for c, k in todo}
         for fut in as_completed(futures):
             c, k = futures[fut]
             done(c, k, fut.result())
@@ -633,172 +662,39 @@ def regenerate(out, controller: str, index: int):
     from quadsmc.scenario.model import Scenario
 
     cfg = json.loads((Path(out) / "study.json").read_text())["config"]
-    study = Study(Scenario.from_dict(cfg["scenario"]),
-                  tuple(Vary(**v) for v in cfg["vary"]), cfg["runs"],
-                  tuple(cfg["controllers"]), cfg["seed"], cfg["chunk"],
-                  tuple(cfg["window"]) if cfg["window"] else None, cfg["save_every"])
+    study = Study(
+        Scenario.from_dict(cfg["scenario"]),
+        tuple(Vary(**v) for v in cfg["vary"]),
+        cfg["runs"],
+        tuple(cfg["controllers"]),
+        cfg["seed"],
+        cfg["chunk"],
+        tuple(cfg["window"]) if cfg["window"] else None,
+        cfg["save_every"],
+    )
     return study.run_scenario(controller, index)[0]
 
 
-def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -> str:
-    """``report.md`` of a study: success rate, metric quantiles, rank correlations of each
-    metric with each varied field, the worst runs; and ``figures/histograms.png``.
-
-    The worst run of each controller (by the first metric) is re-simulated and plotted
-    (``figures/worst_runs.png``), and ``report.html`` is written beside ``report.md``.
-
-    Parameters
-    ----------
-    out : str or Path
-        The study's folder (`run_study`); the report is written into it.
-    metrics : sequence of str
-        Columns of `load_study` to summarise (``"<channel>.<metric>"``); the first ranks
-        the worst runs.
-
-    Returns
-    -------
-    str
-        The text of ``report.md``.
-
-    Examples
-    --------
-    >>> import tempfile, quadsmc
-    >>> from quadsmc.studies.montecarlo import Study, parse_vary, run_study
-    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
-    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
-    ...               seed=1, chunk=4)
-    >>> tmp = tempfile.TemporaryDirectory()
-    >>> out = tmp.name
-    >>> run_study(study, out, progress=False)
-    {'chunks_run': 1, 'chunks_total': 1}
-    >>> from quadsmc.studies.montecarlo import report
-    >>> text = report(out, metrics=("altitude.rmse",))
-    >>> text.splitlines()[0]
-    '# Monte Carlo study of `paper`'
-    >>> "| pid | 4 | 100.0 % |" in text
-    True
-    >>> import pathlib
-    >>> sorted(p.name for p in pathlib.Path(out).glob("*.*"))
-    ['report.html', 'report.md', 'study.json']
-    >>> tmp.cleanup()
-    """
-    from scipy.stats import spearmanr
-
-    from quadsmc.reports.figures import save_figure
-    from quadsmc.sim.result import atomic_write_text
-
-    out = Path(out)
-    df = load_study(out)
-    meta = json.loads((out / "study.json").read_text())
-    cfg = meta["config"]
-    fields = [c for c in df.columns if c.startswith("vary.")]
-    from quadsmc.scenario.model import Scenario, describe_mismatch
-
-    plant_fields = [v["field"] for v in cfg["vary"] if v["field"].startswith("plant.")]
-    nominal = describe_mismatch(Scenario.from_dict(cfg["scenario"]))
-    lines = [f"# Monte Carlo study of `{cfg['scenario']['name']}`", "",
-             f"{cfg['runs']} runs per controller, seed {cfg['seed']}; varied: "
-             + ", ".join(f"`{v['field']}` ({v['kind']} {v['a']:g}, {v['b']:g})"
-                         for v in cfg["vary"]) + f". Failure: {FAILURE}. Nominally {nominal}"
-             + ("; each run's vehicle differs from it by its sampled "
-                + ", ".join(f"`{f}`" for f in plant_fields)
-                + " (the design model stays nominal)" if plant_fields else "") + ".", "",
-             "| controller | runs | success rate | " + " | ".join(
-                 f"{m} median (5-95 %)" for m in metrics) + " |",
-             "|---|---|---|" + "---|" * len(metrics)]
-    for c, g in df.groupby("controller", sort=False):
-        ok = g[g["status"] == "ok"]
-        cells = []
-        for m in metrics:
-            v = ok[m].dropna() if m in ok else []
-            cells.append("n/a" if len(v) == 0 else
-                         f"{np.median(v):.3g} ({np.quantile(v, 0.05):.3g}-"
-                         f"{np.quantile(v, 0.95):.3g})")
-        lines.append(f"| {c} | {len(g)} | {100 * len(ok) / len(g):.1f} % | "
-                     + " | ".join(cells) + " |")
-    lines += ["", "## Sensitivity (Spearman rank correlation of metric with varied field)", "",
-              "| controller | metric | " + " | ".join(f[5:] for f in fields) + " |",
-              "|---|---|" + "---|" * len(fields)]
-    for c, g in df.groupby("controller", sort=False):
-        ok = g[g["status"] == "ok"]
-        for m in metrics:
-            if m not in ok or len(ok) < 3:
-                continue
-            rho = [spearmanr(ok[f], ok[m]).statistic for f in fields]
-            lines.append(f"| {c} | {m} | " + " | ".join(f"{r:+.2f}" for r in rho) + " |")
-    lines += ["", "## Worst runs (regenerate with `quadsmc.studies.montecarlo.regenerate(DIR, "
-              "controller, run)`)", ""]
-    for c, g in df.groupby("controller", sort=False):
-        ok = g[g["status"] == "ok"]
-        if metrics[0] in ok and len(ok):
-            worst = ok.sort_values(metrics[0], ascending=False).head(3)
-            for _, r in worst.iterrows():
-                vals = ", ".join(f"{f[5:]} = {r[f]:.4g}" for f in fields)
-                lines.append(f"- {c} run {int(r['run'])}: {metrics[0]} = "
-                             f"{r[metrics[0]]:.3g} ({vals})")
-        for _, r in g[g["status"] != "ok"].head(3).iterrows():
-            lines.append(f"- {c} run {int(r['run'])} failed: {r['message']}")
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.0, 2.6 * len(metrics)), layout="constrained")
-    axes = fig.subplots(len(metrics), 1, squeeze=False)[:, 0]
-    for ax, m in zip(axes, metrics):
-        for c, g in df.groupby("controller", sort=False):
-            v = g.loc[g["status"] == "ok", m].dropna() if m in g else []
-            if len(v):
-                ax.hist(v, bins=30, alpha=0.6, label=c)
-        ax.set_xlabel(m)
-        ax.set_ylabel("runs")
-        ax.legend(fontsize=7)
-    axes[0].set_title(f"Monte Carlo: {cfg['scenario']['name']}, {cfg['runs']} runs")
-    save_figure(fig, out / "figures" / "histograms.png")
-    lines += ["", "![histograms](figures/histograms.png)", ""]
-    worst = _worst_runs_figure(out, df, metrics[0])
-    if worst:
-        lines += ["The worst run of each controller (by " + metrics[0] + "), re-simulated "
-                  "from the study seed:", "", f"![worst runs]({worst})", ""]
-    text = "\n".join(lines) + "\n"
-    atomic_write_text(out / "report.md", text)
-    from quadsmc.reports.html import write_html_report
-    from quadsmc.reports.interactive import study_figures
-
-    write_html_report(out / "report.html", text, study_figures(df, metrics, fields),
-                      title=f"quadsmc Monte Carlo {cfg['scenario']['name']}",
-                      provenance=meta.get("provenance"))
-    return text
+__all__ = [
+    "SAVE_INTERVAL_S",
+    "FAILURE",
+    "FAST_CHUNK",
+    "GENERAL_CHUNK",
+    "Study",
+    "Vary",
+    "load_study",
+    "parse_vary",
+    "regenerate",
+    "run_study",
+    "samples",
+]
 
 
-def _worst_runs_figure(out, df, metric):
-    """Re-simulate each controller's worst run (trajectories are not stored) and plot its
-    altitude and roll tracking errors; returns the figure's relative path or None."""
-    from matplotlib.figure import Figure
+def __getattr__(name: str):
+    # `report` moved to quadsmc.reports.montecarlo (reports sit above studies); the 0.x
+    # name keeps working, found when asked for (no import of the layer above at load)
+    if name in ("report", "_worst_runs_figure"):
+        import importlib
 
-    from quadsmc.sim.engine import simulate
-    from quadsmc.reports.figures import save_figure
-
-    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
-    axes = fig.subplots(2, 1, sharex=True)
-    drawn = False
-    for c, g in df.groupby("controller", sort=False):
-        ok = g[g["status"] == "ok"]
-        if metric not in ok or not len(ok):
-            continue
-        i = int(ok.sort_values(metric, ascending=False).iloc[0]["run"])
-        r = simulate(regenerate(out, c, i))
-        for ax, ch in zip(axes, ("altitude", "roll")):
-            ax.plot(r.t, r[ch] - r[f"ref_{ch}"], lw=1.0, label=f"{c} run {i}")
-        drawn = True
-    if not drawn:
-        return None
-    axes[0].set_ylabel("altitude error (m)")
-    axes[1].set_ylabel("roll error (rad)")
-    axes[1].set_xlabel("time t (s)")
-    axes[0].legend(fontsize=7)
-    axes[0].set_title(f"Worst runs by {metric}")
-    save_figure(fig, Path(out) / "figures" / "worst_runs.png")
-    return "figures/worst_runs.png"
-
-
-__all__ = ["SAVE_INTERVAL_S", "FAILURE", "FAST_CHUNK", "GENERAL_CHUNK", "Study", "Vary", "load_study",
-           "parse_vary", "regenerate", "report",
-           "run_study", "samples"]
+        return getattr(importlib.import_module("quadsmc.reports.montecarlo"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

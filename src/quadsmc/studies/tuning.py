@@ -72,9 +72,19 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["DIVERGED_COST", "Dimension", "TuneResult", "add_parser", "cost_definition",
-           "default_storage", "load_gains", "prepare_scenario", "run_cli", "search_space",
-           "tune"]
+__all__ = [
+    "DIVERGED_COST",
+    "Dimension",
+    "TuneResult",
+    "add_parser",
+    "cost_definition",
+    "default_storage",
+    "load_gains",
+    "prepare_scenario",
+    "run_cli",
+    "search_space",
+    "tune",
+]
 
 #: Default weight of the control-energy term: a tie-breaker. Ten times smaller than the
 #: tracking term, so gains are bought for tracking, but a solution that spends twice the
@@ -112,8 +122,10 @@ def _controller_class(name: str):
     from quadsmc.controllers import CONTROLLERS
 
     if name not in CONTROLLERS:
-        raise ConfigError(f"unknown controller {name!r}: registered controllers are "
-                          f"{', '.join(sorted(CONTROLLERS))}")
+        raise ConfigError(
+            f"unknown controller {name!r}: registered controllers are "
+            f"{', '.join(sorted(CONTROLLERS))}"
+        )
     return CONTROLLERS[name]
 
 
@@ -121,7 +133,7 @@ def _is_gain(spec: Spec) -> bool:
     return spec.kind == "vec4" and spec.low is not None and spec.low >= 0
 
 
-def _inside(spec: Spec, lo: float, hi: float) -> tuple:
+def _inside(spec: Spec, lo: float, hi: float) -> tuple | None:
     """[lo, hi] clipped to the spec's bounds, open bounds kept out by OPEN_MARGIN."""
     if spec.low is not None:
         lo = max(lo, spec.low)
@@ -148,9 +160,10 @@ def _reaches_simulation(ccls, fname: str, probe: tuple) -> bool:
     x0, ref0 = np.zeros(12), np.zeros(24)
     try:
         a, b = ccls(), replace(ccls(), **{fname: probe})
-        return not (np.array_equal(a.pack(model), b.pack(model))
-                    and np.array_equal(a.initial_state(x0, ref0, model),
-                                       b.initial_state(x0, ref0, model)))
+        return not (
+            np.array_equal(a.pack(model), b.pack(model))
+            and np.array_equal(a.initial_state(x0, ref0, model), b.initial_state(x0, ref0, model))
+        )
     except Exception:  # a controller that cannot be probed keeps all its gains
         return True
 
@@ -164,17 +177,23 @@ def _class_space(ccls) -> dict:
         for fname, item in declared.items():
             spec = ccls.specs.get(fname)
             if spec is None or spec.kind != "vec4":
-                raise ConfigError(f"{ccls.name}.tuning_space names {fname!r}, which is not a "
-                                  "four-number field of the controller")
+                raise ConfigError(
+                    f"{ccls.name}.tuning_space names {fname!r}, which is not a "
+                    "four-number field of the controller"
+                )
             try:
                 lo, hi, scale = item
                 lo, hi = float(lo), float(hi)
             except (TypeError, ValueError):
-                raise ConfigError(f"{ccls.name}.tuning_space[{fname!r}] = {item!r} must be "
-                                  "(low, high, 'log' | 'linear')") from None
+                raise ConfigError(
+                    f"{ccls.name}.tuning_space[{fname!r}] = {item!r} must be "
+                    "(low, high, 'log' | 'linear')"
+                ) from None
             if scale not in _SCALES or not lo < hi or (scale == "log" and lo <= 0):
-                raise ConfigError(f"{ccls.name}.tuning_space[{fname!r}] = {item!r}: need "
-                                  "low < high, scale 'log' or 'linear', and low > 0 for log")
+                raise ConfigError(
+                    f"{ccls.name}.tuning_space[{fname!r}] = {item!r}: need "
+                    "low < high, scale 'log' or 'linear', and low > 0 for log"
+                )
             for v in (lo, hi):
                 check(f"{ccls.name}.tuning_space[{fname!r}]", v, spec)
             out[fname] = ([(lo, hi)] * 4, scale == "log")
@@ -182,13 +201,15 @@ def _class_space(ccls) -> dict:
     for fname, spec in ccls.specs.items():
         if not _is_gain(spec):
             continue
-        entries = [_inside(spec, d / 10.0, d * 10.0) if d > 0 else None
-                   for d in (float(x) for x in defaults[fname])]
+        entries = [
+            _inside(spec, d / 10.0, d * 10.0) if d > 0 else None
+            for d in (float(x) for x in defaults[fname])
+        ]
         if all(e is None for e in entries):
             continue
         probe = tuple(e[1] if e else d for e, d in zip(entries, defaults[fname]))
         if _reaches_simulation(ccls, fname, probe):
-            out[fname] = (entries, True)
+            out[fname] = (entries, True)  # type: ignore[assignment]  # None: channel not tuned
     return out
 
 
@@ -229,8 +250,11 @@ def search_space(controller_name: str, fields=None) -> dict:
         fields = list(dict.fromkeys(fields))
         bad = [f for f in fields if f not in space]
         if bad or not fields:
-            what = (f"{bad[0]!r} is not a tunable field of {controller_name}" if bad
-                    else "no field given")
+            what = (
+                f"{bad[0]!r} is not a tunable field of {controller_name}"
+                if bad
+                else "no field given"
+            )
             raise ConfigError(f"{what}: tunable fields are {', '.join(space) or '(none)'}")
         space = {f: space[f] for f in space if f in fields}
     out = {}
@@ -244,13 +268,16 @@ def search_space(controller_name: str, fields=None) -> dict:
 
 
 # ============================================================================ cost
-def cost_definition(energy_weight: float = ENERGY_WEIGHT,
-                    chattering_weight: float = CHATTERING_WEIGHT) -> str:
+def cost_definition(
+    energy_weight: float = ENERGY_WEIGHT, chattering_weight: float = CHATTERING_WEIGHT
+) -> str:
     """The cost as one line of text (written into the gains file)."""
-    return (f"J = 1/4 sum over roll, pitch, yaw, altitude of [ITAE/ITAE0 + {energy_weight:g} "
-            f"energy/energy0 + {chattering_weight:g} TV(u)/TV0(u)], 0 = baseline gains on "
-            f"the same scenario (baseline J = {1 + energy_weight + chattering_weight:g}); "
-            f"diverged: {DIVERGED_COST:g} * (2 - fraction of the horizon survived)")
+    return (
+        f"J = 1/4 sum over roll, pitch, yaw, altitude of [ITAE/ITAE0 + {energy_weight:g} "
+        f"energy/energy0 + {chattering_weight:g} TV(u)/TV0(u)], 0 = baseline gains on "
+        f"the same scenario (baseline J = {1 + energy_weight + chattering_weight:g}); "
+        f"diverged: {DIVERGED_COST:g} * (2 - fraction of the horizon survived)"
+    )
 
 
 class _Cost:
@@ -259,19 +286,30 @@ class _Cost:
     def __init__(self, baseline, energy_weight: float, chattering_weight: float):
         from quadsmc.metrics.formulas import channel_metrics
 
-        self.weights = {"tracking": 1.0, "energy": float(energy_weight),
-                        "chattering": float(chattering_weight)}
+        self.weights = {
+            "tracking": 1.0,
+            "energy": float(energy_weight),
+            "chattering": float(chattering_weight),
+        }
         if not baseline.ok:
-            raise ConfigError(f"the baseline gains of {baseline.scenario.controller.name} "
-                              f"diverge on scenario {baseline.scenario.name!r} "
-                              f"({baseline.message}): the cost cannot be normalised; use "
-                              "another scenario or start from gains that hold")
+            raise ConfigError(
+                f"the baseline gains of {baseline.scenario.controller.name} "
+                f"diverge on scenario {baseline.scenario.name!r} "
+                f"({baseline.message}): the cost cannot be normalised; use "
+                "another scenario or start from gains that hold"
+            )
         m = channel_metrics(baseline)
         # A channel whose baseline metric is zero (e.g. an idle yaw on a short horizon)
         # cannot normalise that term; it is left out of the term's mean, so the baseline
         # still scores exactly 1 + w_e + w_c.
-        self.norm = {c: {metric: float(m[c][metric]) for _, metric in _TERMS
-                         if float(m[c][metric]) > NORM_FLOOR} for c in CHANNELS}
+        self.norm = {
+            c: {
+                metric: float(m[c][metric])
+                for _, metric in _TERMS
+                if float(m[c][metric]) > NORM_FLOOR
+            }
+            for c in CHANNELS
+        }
 
     def __call__(self, result) -> tuple:
         """(cost, user attributes) of one result."""
@@ -282,8 +320,11 @@ class _Cost:
             terms = {}
             for term, metric in _TERMS:
                 used = [c for c in CHANNELS if metric in self.norm[c]]
-                terms[term] = (sum(float(m[c][metric]) / self.norm[c][metric] for c in used)
-                               / len(used) if used else 0.0)
+                terms[term] = (
+                    sum(float(m[c][metric]) / self.norm[c][metric] for c in used) / len(used)
+                    if used
+                    else 0.0
+                )
             cost = sum(self.weights[k] * v for k, v in terms.items())
             if math.isfinite(cost):
                 return min(cost, DIVERGED_COST), {"status": "ok", **terms}
@@ -319,8 +360,9 @@ def prepare_scenario(scenario, controller_name: str, overrides=()):
         # Rebuilt from the resolved controller, not from ``source``: a scenario made with
         # dataclasses.replace(s, controller=...) has a source that no longer matches it.
         same = scenario.controller.name == controller_name
-        scenario = scenario.with_controller(_table_of(scenario.controller) if same
-                                            else {"kind": controller_name})
+        scenario = scenario.with_controller(
+            _table_of(scenario.controller) if same else {"kind": controller_name}
+        )
         return scenario.with_overrides(overrides) if overrides else scenario
     raw = read_scenario_file(str(scenario))
     ctrl = raw.get("controller", {})
@@ -336,8 +378,9 @@ def _listify(v):
 def _table_of(controller) -> dict:
     """``kind`` plus the fields that differ from the class's defaults, TOML-ready."""
     defaults = type(controller)().to_dict()
-    return {"kind": controller.name} | {k: _listify(v) for k, v in controller.to_dict().items()
-                                        if v != defaults[k]}
+    return {"kind": controller.name} | {
+        k: _listify(v) for k, v in controller.to_dict().items() if v != defaults[k]
+    }
 
 
 def _trial_table(base_controller, space: dict, params: dict) -> dict:
@@ -453,12 +496,14 @@ class TuneResult:
             "git_commit": git_commit(),
             "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         }
-        head = (f"# Gains of {self.controller} tuned on scenario {self.scenario!r}: cost "
-                f"{self.best_cost:.6g} (baseline {self.baseline_cost:.6g}) after "
-                f"{self.n_complete} trials.\n"
-                "# Use: scenario.with_controller(quadsmc.studies.tuning.load_gains(PATH)), or paste "
-                "[controller] into a scenario file.\n"
-                "# Channel order of every 4-list: roll, pitch, yaw, altitude.\n")
+        head = (
+            f"# Gains of {self.controller} tuned on scenario {self.scenario!r}: cost "
+            f"{self.best_cost:.6g} (baseline {self.baseline_cost:.6g}) after "
+            f"{self.n_complete} trials.\n"
+            "# Use: scenario.with_controller(quadsmc.studies.tuning.load_gains(PATH)), or paste "
+            "[controller] into a scenario file.\n"
+            "# Channel order of every 4-list: roll, pitch, yaw, altitude.\n"
+        )
         return head + _toml_table("controller", self.table) + "\n" + _toml_table("tuning", meta)
 
     def write(self, path) -> Path:
@@ -493,10 +538,15 @@ def default_storage(out) -> str:
 def _fingerprint(controller, scenario, space, energy_weight, chattering_weight, seed) -> dict:
     """What must match for a stored study to be continued (JSON-normalised)."""
     digest = hashlib.sha256(scenario.to_toml().encode()).hexdigest()
-    fp = {"controller": controller, "scenario": scenario.name, "scenario_sha256": digest,
-          "space": {k: [d.low, d.high, d.log] for k, d in space.items()},
-          "energy_weight": float(energy_weight), "chattering_weight": float(chattering_weight),
-          "seed": int(seed)}
+    fp = {
+        "controller": controller,
+        "scenario": scenario.name,
+        "scenario_sha256": digest,
+        "space": {k: [d.low, d.high, d.log] for k, d in space.items()},
+        "energy_weight": float(energy_weight),
+        "chattering_weight": float(chattering_weight),
+        "seed": int(seed),
+    }
     return json.loads(json.dumps(fp))
 
 
@@ -504,18 +554,23 @@ def _check_study(study, fp: dict) -> None:
     stored = study.user_attrs.get(_ATTR)
     if stored is None:
         if study.trials:
-            raise ConfigError(f"study {study.study_name!r} in this storage was not made by "
-                              "quadsmc tune; use another --study-name or --storage")
+            raise ConfigError(
+                f"study {study.study_name!r} in this storage was not made by "
+                "quadsmc tune; use another --study-name or --storage"
+            )
         study.set_user_attr(_ATTR, fp)
         return
     for key in fp:
         if stored.get(key) != fp[key]:
-            what = {"scenario_sha256": "scenario configuration", "space": "search "
-                    "space"}.get(key, key)
-            raise ConfigError(f"study {study.study_name!r} in this storage was made with a "
-                              f"different {what} ({stored.get(key)!r} vs {fp[key]!r} now); "
-                              "continue it with the same settings, or use another "
-                              "--study-name or --storage")
+            what = {"scenario_sha256": "scenario configuration", "space": "search space"}.get(
+                key, key
+            )
+            raise ConfigError(
+                f"study {study.study_name!r} in this storage was made with a "
+                f"different {what} ({stored.get(key)!r} vs {fp[key]!r} now); "
+                "continue it with the same settings, or use another "
+                "--study-name or --storage"
+            )
 
 
 def _requeue_stale(study) -> int:
@@ -527,8 +582,9 @@ def _requeue_stale(study) -> int:
     for ft in stale:
         study.tell(ft.number, state=TrialState.FAIL)
     for ft in stale:
-        study.enqueue_trial(dict(ft.params), user_attrs=dict(ft.user_attrs) | {
-            "requeued_from": ft.number})
+        study.enqueue_trial(
+            dict(ft.params), user_attrs=dict(ft.user_attrs) | {"requeued_from": ft.number}
+        )
     return len(stale)
 
 
@@ -544,10 +600,19 @@ def _quiet_optuna():
         optuna.logging.set_verbosity(old)
 
 
-def tune(controller_name: str, scenario, budget: int, storage: str | None = None,
-         study_name: str | None = None, seed: int = 0, batch: int = 8, fields=None,
-         progress: bool = True, energy_weight: float = ENERGY_WEIGHT,
-         chattering_weight: float = CHATTERING_WEIGHT) -> TuneResult:
+def tune(
+    controller_name: str,
+    scenario,
+    budget: int,
+    storage: str | None = None,
+    study_name: str | None = None,
+    seed: int = 0,
+    batch: int = 8,
+    fields=None,
+    progress: bool = True,
+    energy_weight: float = ENERGY_WEIGHT,
+    chattering_weight: float = CHATTERING_WEIGHT,
+) -> TuneResult:
     """Tune a controller's gains on a scenario.
 
     Parameters
@@ -636,21 +701,34 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
 
     with _quiet_optuna():
         sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
-        study = optuna.create_study(storage=storage, study_name=study_name, sampler=sampler,
-                                    direction="minimize", load_if_exists=True)
+        study = optuna.create_study(
+            storage=storage,
+            study_name=study_name,
+            sampler=sampler,
+            direction="minimize",
+            load_if_exists=True,
+        )
         _check_study(study, fp)
         _requeue_stale(study)
         if not study.trials:
-            study.enqueue_trial({k: float(getattr(base, d.field)[d.index])
-                                 for k, d in space.items()}, user_attrs={"baseline": True})
+            study.enqueue_trial(
+                {k: float(getattr(base, d.field)[d.index]) for k, d in space.items()},
+                user_attrs={"baseline": True},
+            )
 
         def complete():
             return study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
 
         n_done = len(complete())
         n_new = 0
-        bar = tqdm(total=budget, initial=min(n_done, budget), disable=None if progress
-                   else True, desc=f"tune {controller_name}", unit="trial", file=sys.stderr)
+        bar = tqdm(
+            total=budget,
+            initial=min(n_done, budget),
+            disable=None if progress else True,
+            desc=f"tune {controller_name}",
+            unit="trial",
+            file=sys.stderr,
+        )
         try:
             if n_done:
                 bar.set_postfix(best=f"{study.best_value:.4g}")
@@ -664,10 +742,13 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
                             # The baseline (trial 0) may lie outside a declared
                             # tuning_space; it is evaluated as given, on purpose.
                             warnings.filterwarnings("ignore", "Fixed parameter")
-                            params = {k: tr.suggest_float(k, d.low, d.high, log=d.log)
-                                      for k, d in space.items()}
-                        scenarios.append(scenario.with_controller(
-                            _trial_table(base, space, params)))
+                            params = {
+                                k: tr.suggest_float(k, d.low, d.high, log=d.log)
+                                for k, d in space.items()
+                            }
+                        scenarios.append(
+                            scenario.with_controller(_trial_table(base, space, params))
+                        )
                     results = _run_batch(scenarios)
                     scored = [cost(r) for r in results]
                 except BaseException:
@@ -688,17 +769,28 @@ def tune(controller_name: str, scenario, budget: int, storage: str | None = None
     best = study.best_trial
     baseline = [t for t in done if t.user_attrs.get("baseline")]
     return TuneResult(
-        controller=controller_name, scenario=scenario.name,
-        table=_trial_table(base, space, best.params), best_params=dict(best.params),
-        best_cost=float(best.value),
+        controller=controller_name,
+        scenario=scenario.name,
+        table=_trial_table(base, space, best.params),
+        best_params=dict(best.params),
+        best_cost=float(best.value),  # type: ignore[arg-type]  # a complete trial has one
         baseline_cost=float(baseline[0].value) if baseline else float("nan"),
-        best_trial=best.number, n_complete=len(done), n_new=n_new,
+        best_trial=best.number,
+        n_complete=len(done),
+        n_new=n_new,
         n_diverged=sum(t.user_attrs.get("status") == "diverged" for t in done),
         n_failed=len(study.get_trials(deepcopy=False, states=(TrialState.FAIL,))),
-        budget=budget, seed=seed, energy_weight=energy_weight,
-        chattering_weight=chattering_weight, study_name=study_name, storage=storage,
-        space=space, normalisers=cost.norm,
-        cost=cost_definition(energy_weight, chattering_weight), study=study)
+        budget=budget,
+        seed=seed,
+        energy_weight=energy_weight,
+        chattering_weight=chattering_weight,
+        study_name=study_name,
+        storage=storage,
+        space=space,
+        normalisers=cost.norm,
+        cost=cost_definition(energy_weight, chattering_weight),
+        study=study,
+    )
 
 
 # ============================================================================ gains files
@@ -748,15 +840,21 @@ def load_gains(path) -> dict:
         raise ConfigError(f"gains file {str(path)!r} is not valid TOML: {exc}") from None
     unknown = sorted(set(raw) - {"controller", "tuning"})
     if unknown:
-        raise ConfigError(f"gains file {str(path)!r}: unknown table {unknown[0]!r}: allowed "
-                          "tables are [controller] and [tuning]")
+        raise ConfigError(
+            f"gains file {str(path)!r}: unknown table {unknown[0]!r}: allowed "
+            "tables are [controller] and [tuning]"
+        )
     table = raw.get("controller")
     if not isinstance(table, dict):
-        raise ConfigError(f"gains file {str(path)!r} has no [controller] table (with kind = "
-                          f"one of {', '.join(sorted(CONTROLLERS))})")
+        raise ConfigError(
+            f"gains file {str(path)!r} has no [controller] table (with kind = "
+            f"one of {', '.join(sorted(CONTROLLERS))})"
+        )
     if "kind" not in table:
-        raise ConfigError(f"gains file {str(path)!r}: [controller] has no kind: expected one "
-                          f"of {', '.join(sorted(CONTROLLERS))}")
+        raise ConfigError(
+            f"gains file {str(path)!r}: [controller] has no kind: expected one "
+            f"of {', '.join(sorted(CONTROLLERS))}"
+        )
     try:
         kind = check("controller.kind", table["kind"], Spec("str", choices=tuple(CONTROLLERS)))
         rest = {k: v for k, v in table.items() if k != "kind"}
@@ -772,56 +870,105 @@ def add_parser(subparsers):
     import argparse
 
     p = subparsers.add_parser(
-        "tune", help="tune a controller's gains (Optuna TPE); write a gains file",
+        "tune",
+        help="tune a controller's gains (Optuna TPE); write a gains file",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         description="Search CONTROLLER's gains on a tuning scenario with Optuna's TPE "
-                    "sampler and write the best as a gains file (TOML with a [controller] "
-                    "table and [tuning] metadata).\n\n"
-                    "cost = 1/4 sum over roll, pitch, yaw, altitude of ITAE/ITAE0 + w_e "
-                    "energy/energy0 + w_c TV(u)/TV0(u),\nwhere 0 means the baseline gains "
-                    "(the scenario's own controller table when it is of kind CONTROLLER, "
-                    "else CONTROLLER's defaults) on the same scenario, so the baseline "
-                    "scores 1 + w_e + w_c; a diverged run costs 1e6-2e6. The baseline is "
-                    "trial 0.\n\n"
-                    "The study is kept in SQLite beside the gains file: rerunning the same "
-                    "command resumes it (--budget is the total; interrupted trials are "
-                    "evaluated again).",
+        "sampler and write the best as a gains file (TOML with a [controller] "
+        "table and [tuning] metadata).\n\n"
+        "cost = 1/4 sum over roll, pitch, yaw, altitude of ITAE/ITAE0 + w_e "
+        "energy/energy0 + w_c TV(u)/TV0(u),\nwhere 0 means the baseline gains "
+        "(the scenario's own controller table when it is of kind CONTROLLER, "
+        "else CONTROLLER's defaults) on the same scenario, so the baseline "
+        "scores 1 + w_e + w_c; a diverged run costs 1e6-2e6. The baseline is "
+        "trial 0.\n\n"
+        "The study is kept in SQLite beside the gains file: rerunning the same "
+        "command resumes it (--budget is the total; interrupted trials are "
+        "evaluated again).",
         epilog="example: quadsmc tune pid --scenario tuning --budget 200 --out pid.toml\n"
-               "then in Python: scenario.with_controller(quadsmc.studies.tuning.load_gains("
-               "'pid.toml'))")
-    p.add_argument("controller", metavar="CONTROLLER",
-                   help="registered controller name (e.g. pid, asotbsmc; an unknown name "
-                        "lists them)")
-    p.add_argument("--scenario", default="tuning", metavar="S",
-                   help="tuning scenario: built-in name or TOML path (default: tuning, "
-                        "which differs from the paper scenario the gains are evaluated on)")
-    p.add_argument("--budget", type=int, required=True, metavar="N",
-                   help="total number of complete trials of the study (a resumed study "
-                        "runs only the missing ones)")
-    p.add_argument("--out", metavar="FILE.toml",
-                   help="gains file to write (default: tuned-CONTROLLER-SCENARIO.toml)")
-    p.add_argument("--storage", metavar="URL",
-                   help="Optuna storage URL (default: sqlite:///FILE.db beside --out, "
-                        "FILE being --out without .toml)")
-    p.add_argument("--study-name", metavar="NAME",
-                   help="study name in the storage (default: CONTROLLER-SCENARIO-seedK)")
-    p.add_argument("--seed", type=int, default=0, metavar="K",
-                   help="TPE sampler seed (default 0); a fresh study with the same seed, "
-                        "budget and batch finds the same gains")
-    p.add_argument("--batch", type=int, default=8, metavar="B",
-                   help="trials simulated per compiled batch call (default 8)")
-    p.add_argument("--fields", metavar="a,b",
-                   help="tune only these controller fields, comma-separated (default: "
-                        "every tunable gain; an unknown name lists them)")
-    p.add_argument("--energy-weight", type=float, default=ENERGY_WEIGHT, metavar="W",
-                   help=f"w_e, weight of the control-energy term (default {ENERGY_WEIGHT})")
-    p.add_argument("--chattering-weight", type=float, default=CHATTERING_WEIGHT,
-                   metavar="W", help="w_c, weight of the control total-variation term "
-                                     f"(default {CHATTERING_WEIGHT})")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override a field of the tuning scenario, e.g. --set "
-                        "solver.t_final=10, or the baseline: --set controller."
-                        "integral=[8,8,8,8] (repeatable)")
+        "then in Python: scenario.with_controller(quadsmc.studies.tuning.load_gains("
+        "'pid.toml'))",
+    )
+    p.add_argument(
+        "controller",
+        metavar="CONTROLLER",
+        help="registered controller name (e.g. pid, asotbsmc; an unknown name lists them)",
+    )
+    p.add_argument(
+        "--scenario",
+        default="tuning",
+        metavar="S",
+        help="tuning scenario: built-in name or TOML path (default: tuning, "
+        "which differs from the paper scenario the gains are evaluated on)",
+    )
+    p.add_argument(
+        "--budget",
+        type=int,
+        required=True,
+        metavar="N",
+        help="total number of complete trials of the study (a resumed study "
+        "runs only the missing ones)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE.toml",
+        help="gains file to write (default: tuned-CONTROLLER-SCENARIO.toml)",
+    )
+    p.add_argument(
+        "--storage",
+        metavar="URL",
+        help="Optuna storage URL (default: sqlite:///FILE.db beside --out, "
+        "FILE being --out without .toml)",
+    )
+    p.add_argument(
+        "--study-name",
+        metavar="NAME",
+        help="study name in the storage (default: CONTROLLER-SCENARIO-seedK)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="K",
+        help="TPE sampler seed (default 0); a fresh study with the same seed, "
+        "budget and batch finds the same gains",
+    )
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=8,
+        metavar="B",
+        help="trials simulated per compiled batch call (default 8)",
+    )
+    p.add_argument(
+        "--fields",
+        metavar="a,b",
+        help="tune only these controller fields, comma-separated (default: "
+        "every tunable gain; an unknown name lists them)",
+    )
+    p.add_argument(
+        "--energy-weight",
+        type=float,
+        default=ENERGY_WEIGHT,
+        metavar="W",
+        help=f"w_e, weight of the control-energy term (default {ENERGY_WEIGHT})",
+    )
+    p.add_argument(
+        "--chattering-weight",
+        type=float,
+        default=CHATTERING_WEIGHT,
+        metavar="W",
+        help=f"w_c, weight of the control total-variation term (default {CHATTERING_WEIGHT})",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a field of the tuning scenario, e.g. --set "
+        "solver.t_final=10, or the baseline: --set controller."
+        "integral=[8,8,8,8] (repeatable)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -838,13 +985,24 @@ def run_cli(args) -> int:
     if out.is_dir():
         raise ConfigError(f"--out {str(out)!r} is a directory; give a FILE.toml")
     storage = args.storage or default_storage(out)
-    result = tune(args.controller, scenario, args.budget, storage=storage,
-                  study_name=args.study_name, seed=args.seed, batch=args.batch,
-                  fields=fields, progress=not args.no_progress,
-                  energy_weight=args.energy_weight, chattering_weight=args.chattering_weight)
+    result = tune(
+        args.controller,
+        scenario,
+        args.budget,
+        storage=storage,
+        study_name=args.study_name,
+        seed=args.seed,
+        batch=args.batch,
+        fields=fields,
+        progress=not args.no_progress,
+        energy_weight=args.energy_weight,
+        chattering_weight=args.chattering_weight,
+    )
     result.write(out)
-    print(f"{args.controller} on {scenario.name!r}: best cost {result.best_cost:.6g} (baseline "
-          f"{result.baseline_cost:.6g}), trial {result.best_trial}; {result.n_complete} "
-          f"complete trials ({result.n_new} new, {result.n_diverged} diverged)")
+    print(
+        f"{args.controller} on {scenario.name!r}: best cost {result.best_cost:.6g} (baseline "
+        f"{result.baseline_cost:.6g}), trial {result.best_trial}; {result.n_complete} "
+        f"complete trials ({result.n_new} new, {result.n_diverged} diverged)"
+    )
     print(f"wrote {out} (study {result.study_name!r} in {storage})")
     return 0

@@ -68,16 +68,21 @@ class Actuators:
 
     def max_thrust(self, plant) -> float:
         """Largest thrust of one rotor, N."""
-        return plant.thrust_factor * self.max_rotor_speed ** 2
+        return plant.thrust_factor * self.max_rotor_speed**2
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     def pack(self) -> list:
         """(limited, w_min, w_max, tau_m, quantum, allocation) for the kernel."""
-        return [1.0 if self.limited else 0.0, self.min_rotor_speed,
-                self.max_rotor_speed if self.limited else 0.0, self.motor_time_constant,
-                self.speed_quantum, float(ALLOCATIONS[self.allocation])]
+        return [
+            1.0 if self.limited else 0.0,
+            self.min_rotor_speed,
+            self.max_rotor_speed if self.limited else 0.0,
+            self.motor_time_constant,
+            self.speed_quantum,
+            float(ALLOCATIONS[self.allocation]),
+        ]
 
 
 @jit

@@ -18,17 +18,43 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from quadsmc.controllers.position import N_POSITION_PARAM, Position
 from quadsmc.core.jit import jit
 from quadsmc.vehicle.actuators import allocate, commanded_speed, rotor_thrust
-from quadsmc.vehicle.paper_model import (N_PLANT_PARAM, P_INV_IX, P_INV_IY, P_INV_K, P_INV_MASS, STATE_NAMES,
-                    attitude_trig, plant_rhs_with_residual)
-from quadsmc.vehicle.rigid_body import N_RB, RB_STATE_NAMES, euler_accelerations, euler_view, rigid_body_rhs
+from quadsmc.vehicle.paper_model import (
+    N_PLANT_PARAM,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_K,
+    P_INV_MASS,
+    STATE_NAMES,
+    attitude_trig,
+    plant_rhs_with_residual,
+)
+from quadsmc.vehicle.rigid_body import (
+    N_RB,
+    RB_STATE_NAMES,
+    euler_accelerations,
+    euler_view,
+    rigid_body_rhs,
+)
 from quadsmc.vehicle.sensors import N_SENSOR_PARAM, Sensors
-from quadsmc.controllers.position import N_POSITION_PARAM, Position
 from quadsmc.vehicle.wind import N_WIND_PARAM, Wind, wind_velocity
 
-(E_KIND, E_IDEAL, E_DRAG_X, E_DRAG_Y, E_DRAG_Z, E_LIMITED, E_WMIN, E_WMAX, E_TAU, E_QUANT,
- E_ALLOC, E_NPLANT) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
+(
+    E_KIND,
+    E_IDEAL,
+    E_DRAG_X,
+    E_DRAG_Y,
+    E_DRAG_Z,
+    E_LIMITED,
+    E_WMIN,
+    E_WMAX,
+    E_TAU,
+    E_QUANT,
+    E_ALLOC,
+    E_NPLANT,
+) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
 #: Sensor parameters (`quadsmc.vehicle.sensors`), then the noise seed, the start time and
 #: whether any sensor is not ideal.
 E_SENSORS = N_PLANT_PARAM + 12
@@ -113,26 +139,55 @@ def n_model_states(dynamics) -> int:
 
 def plant_labels(dynamics, actuators, control=Control()) -> tuple:
     base = RB_STATE_NAMES if dynamics.model == "rigid_body" else STATE_NAMES
-    return (base + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
-            + (HELD_NAMES if control.rate > 0 else ()))
+    return (
+        base
+        + (MOTOR_NAMES if actuators.motor_time_constant > 0 else ())
+        + (HELD_NAMES if control.rate > 0 else ())
+    )
 
 
-def pack_vehicle(plant, dynamics, actuators, sensors=Sensors(), seed=0, t0=0.0,
-                 dt=1e-3, control=Control(), wind=Wind(), position=Position()) -> np.ndarray:
+def pack_vehicle(
+    plant,
+    dynamics,
+    actuators,
+    sensors=Sensors(),
+    seed=0,
+    t0=0.0,
+    dt=1e-3,
+    control=Control(),
+    wind=Wind(),
+    position=Position(),
+) -> np.ndarray:
     """Packed parameters of plant + dynamics + actuators + sensors + control + wind for the
     kernel (``dt``: the RK4 step, the default noise sample period)."""
-    ideal = (dynamics.model == "paper" and actuators.ideal and sensors.ideal
-             and control.rate <= 0 and not any(dynamics.linear_drag) and wind.calm
-             and not position.enabled)
+    ideal = (
+        dynamics.model == "paper"
+        and actuators.ideal
+        and sensors.ideal
+        and control.rate <= 0
+        and not any(dynamics.linear_drag)
+        and wind.calm
+        and not position.enabled
+    )
     held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
     n = held + (4 if control.rate > 0 else 0)
     every, delay = control.steps(dt)
-    ext = [float(MODELS[dynamics.model]), 1.0 if ideal else 0.0,
-           *(float(d) for d in dynamics.linear_drag), *actuators.pack(), float(n),
-           *sensors.pack(dt), float(seed), float(t0), 0.0 if sensors.ideal else 1.0,
-           float(every), float(delay), float(held), 0.0 if wind.calm else 1.0]
-    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed),
-                           np.array(position.pack())])
+    ext = [
+        float(MODELS[dynamics.model]),
+        1.0 if ideal else 0.0,
+        *(float(d) for d in dynamics.linear_drag),
+        *actuators.pack(),
+        float(n),
+        *sensors.pack(dt),
+        float(seed),
+        float(t0),
+        0.0 if sensors.ideal else 1.0,
+        float(every),
+        float(delay),
+        float(held),
+        0.0 if wind.calm else 1.0,
+    ]
+    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed), np.array(position.pack())])
 
 
 def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
@@ -157,8 +212,18 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
     """Plant derivative ``dy[0:n_plant]`` for the commanded input ``u``; leaves the rotor
     thrusts and speeds actually produced in ``f`` and ``w`` and the derivative of the view
     ``cv[0:12]`` (already filled by `view`) in ``cdv[0:12]``."""
-    allocate(u[0], u[1], u[2], u[3], pp, pp[E_LIMITED], pp[E_WMIN] ** 2 / pp[P_INV_K],
-             pp[E_WMAX] ** 2 / pp[P_INV_K], pp[E_ALLOC], f)
+    allocate(
+        u[0],
+        u[1],
+        u[2],
+        u[3],
+        pp,
+        pp[E_LIMITED],
+        pp[E_WMIN] ** 2 / pp[P_INV_K],
+        pp[E_WMAX] ** 2 / pp[P_INV_K],
+        pp[E_ALLOC],
+        f,
+    )
     nm = 12 if pp[E_KIND] == 0.0 else N_RB
     tau = pp[E_TAU]
     for j in range(4):
@@ -181,8 +246,21 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
         for j in range(12):
             cdv[j] = dy[j]
     else:
-        rigid_body_rhs(y, 0, f[0], f[1], f[2], f[3], omega, dist, pp, pp[E_DRAG_X],
-                       pp[E_DRAG_Y], pp[E_DRAG_Z], dy)
+        rigid_body_rhs(
+            y,
+            0,
+            f[0],
+            f[1],
+            f[2],
+            f[3],
+            omega,
+            dist,
+            pp,
+            pp[E_DRAG_X],
+            pp[E_DRAG_Y],
+            pp[E_DRAG_Z],
+            dy,
+        )
         euler_accelerations(y, 0, dy, cv, cdv)
 
 
@@ -219,5 +297,13 @@ def view(y, pp, cv, trig):
     trig[3] = ctheta
 
 
-__all__ = ["Dynamics", "MODELS", "N_VEHICLE_PARAM", "initial_plant_state", "pack_vehicle",
-           "plant_labels", "vehicle_rhs", "view"]
+__all__ = [
+    "Dynamics",
+    "MODELS",
+    "N_VEHICLE_PARAM",
+    "initial_plant_state",
+    "pack_vehicle",
+    "plant_labels",
+    "vehicle_rhs",
+    "view",
+]

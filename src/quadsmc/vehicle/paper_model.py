@@ -26,8 +26,18 @@ import numpy as np
 from quadsmc.core.jit import jit
 
 STATE_NAMES = (
-    "roll", "pitch", "yaw", "altitude", "x", "y",
-    "roll_rate", "pitch_rate", "yaw_rate", "altitude_rate", "x_rate", "y_rate",
+    "roll",
+    "pitch",
+    "yaw",
+    "altitude",
+    "x",
+    "y",
+    "roll_rate",
+    "pitch_rate",
+    "yaw_rate",
+    "altitude_rate",
+    "x_rate",
+    "y_rate",
 )
 INPUT_NAMES = ("roll_torque", "pitch_torque", "yaw_torque", "thrust")
 CHANNELS = ("roll", "pitch", "yaw", "altitude")
@@ -36,9 +46,29 @@ N_INPUT = 4
 
 # Packed-parameter indices (params.PLANT_LAYOUT); the last twelve are derived in
 # PlantParams.pack so the hot loop multiplies instead of dividing.
-(P_MASS, P_ARM, P_G, P_IX, P_IY, P_IZ, P_JP, P_K, P_C, P_INV_IX, P_INV_IY, P_INV_IZ,
- P_INV_MASS, P_RATIO_X, P_RATIO_Y, P_RATIO_Z, P_GYRO_X, P_GYRO_Y, P_INV_ARM, P_INV_C,
- P_INV_K) = range(21)
+(
+    P_MASS,
+    P_ARM,
+    P_G,
+    P_IX,
+    P_IY,
+    P_IZ,
+    P_JP,
+    P_K,
+    P_C,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_IZ,
+    P_INV_MASS,
+    P_RATIO_X,
+    P_RATIO_Y,
+    P_RATIO_Z,
+    P_GYRO_X,
+    P_GYRO_Y,
+    P_INV_ARM,
+    P_INV_C,
+    P_INV_K,
+) = range(21)
 N_PLANT_PARAM = 21
 
 
@@ -77,15 +107,23 @@ def thrusts_of(u0, u1, u2, u3, p, po):
     a = 0.5 * (u3 + u2 * p[po + P_INV_C])  # f1 + f3
     b = 0.5 * (u3 - u2 * p[po + P_INV_C])  # f2 + f4
     inv_arm = p[po + P_INV_ARM]
-    return (0.5 * (a - u0 * inv_arm), 0.5 * (b + u1 * inv_arm), 0.5 * (a + u0 * inv_arm),
-            0.5 * (b - u1 * inv_arm))
+    return (
+        0.5 * (a - u0 * inv_arm),
+        0.5 * (b + u1 * inv_arm),
+        0.5 * (a + u0 * inv_arm),
+        0.5 * (b - u1 * inv_arm),
+    )
 
 
 @jit
 def residual_of(f1, f2, f3, f4, inv_k):
     """Omega = w2 + w4 - w1 - w3 (rad/s) of eq. (18) from the rotor thrusts."""
-    return (signed_rotor_speed(f2, inv_k) + signed_rotor_speed(f4, inv_k)
-            - signed_rotor_speed(f1, inv_k) - signed_rotor_speed(f3, inv_k))
+    return (
+        signed_rotor_speed(f2, inv_k)
+        + signed_rotor_speed(f4, inv_k)
+        - signed_rotor_speed(f1, inv_k)
+        - signed_rotor_speed(f3, inv_k)
+    )
 
 
 @jit
@@ -106,14 +144,16 @@ def drift_and_gain(x, omega, cphi, ctheta, p, po):
     dphi = x[6]
     dtheta = x[7]
     dpsi = x[8]
-    return (dtheta * dpsi * p[po + P_RATIO_X] - p[po + P_GYRO_X] * dtheta * omega,
-            dphi * dpsi * p[po + P_RATIO_Y] + p[po + P_GYRO_Y] * dphi * omega,
-            dphi * dtheta * p[po + P_RATIO_Z],
-            -p[po + P_G],
-            p[po + P_INV_IX],
-            p[po + P_INV_IY],
-            p[po + P_INV_IZ],
-            ctheta * cphi * p[po + P_INV_MASS])
+    return (
+        dtheta * dpsi * p[po + P_RATIO_X] - p[po + P_GYRO_X] * dtheta * omega,
+        dphi * dpsi * p[po + P_RATIO_Y] + p[po + P_GYRO_Y] * dphi * omega,
+        dphi * dtheta * p[po + P_RATIO_Z],
+        -p[po + P_G],
+        p[po + P_INV_IX],
+        p[po + P_INV_IY],
+        p[po + P_INV_IZ],
+        ctheta * cphi * p[po + P_INV_MASS],
+    )
 
 
 @jit
@@ -135,8 +175,18 @@ def plant_rhs_with_residual(x, f, omega, dist, p, trig, dx):
     residual rotor speed ``omega`` given (the rotors' actual speeds, e.g. lagging)."""
     arm = p[P_ARM]
     c = p[P_C]
-    _model_rhs(x, arm * (f[2] - f[0]), arm * (f[1] - f[3]), c * (f[0] - f[1] + f[2] - f[3]),
-               f[0] + f[1] + f[2] + f[3], omega, dist, p, trig, dx)
+    _model_rhs(
+        x,
+        arm * (f[2] - f[0]),
+        arm * (f[1] - f[3]),
+        c * (f[0] - f[1] + f[2] - f[3]),
+        f[0] + f[1] + f[2] + f[3],
+        omega,
+        dist,
+        p,
+        trig,
+        dx,
+    )
 
 
 @jit

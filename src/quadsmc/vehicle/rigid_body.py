@@ -35,11 +35,35 @@ import math
 import numpy as np
 
 from quadsmc.core.jit import jit
-from quadsmc.vehicle.paper_model import (P_ARM, P_C, P_G, P_INV_IX, P_INV_IY, P_INV_IZ, P_INV_MASS, P_IX, P_IY,
-                    P_IZ, P_JP)
+from quadsmc.vehicle.paper_model import (
+    P_ARM,
+    P_C,
+    P_G,
+    P_INV_IX,
+    P_INV_IY,
+    P_INV_IZ,
+    P_INV_MASS,
+    P_IX,
+    P_IY,
+    P_IZ,
+    P_JP,
+)
 
-RB_STATE_NAMES = ("world_x", "world_y", "world_z", "world_vx", "world_vy", "world_vz",
-                  "quat_w", "quat_x", "quat_y", "quat_z", "body_p", "body_q", "body_r")
+RB_STATE_NAMES = (
+    "world_x",
+    "world_y",
+    "world_z",
+    "world_vx",
+    "world_vy",
+    "world_vz",
+    "quat_w",
+    "quat_x",
+    "quat_y",
+    "quat_z",
+    "body_p",
+    "body_q",
+    "body_r",
+)
 N_RB = 13
 
 
@@ -159,8 +183,12 @@ def rigid_state_from_euler(x12) -> np.ndarray:
     cr, sr = math.cos(phi / 2), math.sin(phi / 2)
     cp, sp = math.cos(theta / 2), math.sin(theta / 2)
     cy, sy = math.cos(psi / 2), math.sin(psi / 2)
-    q = (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-         cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
+    q = (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
     # body rates from Euler rates: w = W^-1 eta'
     sphi, cphi, stheta, ctheta = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
     wp = dphi - stheta * dpsi
@@ -169,5 +197,11 @@ def rigid_state_from_euler(x12) -> np.ndarray:
     return np.array([-x, -y, z, -dxp, -dyp, dz, *q, wp, wq, wr])
 
 
-__all__ = ["N_RB", "RB_STATE_NAMES", "euler_accelerations", "euler_view", "rigid_body_rhs",
-           "rigid_state_from_euler"]
+__all__ = [
+    "N_RB",
+    "RB_STATE_NAMES",
+    "euler_accelerations",
+    "euler_view",
+    "rigid_body_rhs",
+    "rigid_state_from_euler",
+]

@@ -88,10 +88,21 @@ class Sensors:
     @property
     def ideal(self) -> bool:
         """True for the paper's sensors: nothing to add and no accelerometer to model."""
-        return not any(any(getattr(self, f)) for f in (
-            "position_noise", "position_bias", "rate_noise", "rate_bias",
-            "acceleration_noise", "acceleration_bias")) and self.horizontal_noise == 0 \
+        return (
+            not any(
+                any(getattr(self, f))
+                for f in (
+                    "position_noise",
+                    "position_bias",
+                    "rate_noise",
+                    "rate_bias",
+                    "acceleration_noise",
+                    "acceleration_bias",
+                )
+            )
+            and self.horizontal_noise == 0
             and not self.accelerometer
+        )
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -100,13 +111,21 @@ class Sensors:
         """N_SENSOR_PARAM floats at the offsets S_*: the six 4-lists, the horizontal noise,
         the draw rate (Hz), then the accelerometer's flag, noise and bias."""
         out = []
-        for f in ("position_noise", "position_bias", "rate_noise", "rate_bias",
-                  "acceleration_noise", "acceleration_bias"):
+        for f in (
+            "position_noise",
+            "position_bias",
+            "rate_noise",
+            "rate_bias",
+            "acceleration_noise",
+            "acceleration_bias",
+        ):
             out += [float(v) for v in getattr(self, f)]
         out += [float(self.horizontal_noise), float(self.rate) if self.rate > 0 else 1.0 / dt]
-        return out + [1.0 if self.accelerometer else 0.0,
-                      *(float(v) for v in self.accelerometer_noise),
-                      *(float(v) for v in self.accelerometer_bias)]
+        return out + [
+            1.0 if self.accelerometer else 0.0,
+            *(float(v) for v in self.accelerometer_noise),
+            *(float(v) for v in self.accelerometer_bias),
+        ]
 
 
 N_SENSOR_PARAM = 33
@@ -135,8 +154,9 @@ def _mix(z):
 @jit
 def gaussian(seed, sample, signal):
     """A standard normal number, a pure function of (seed, sample index, signal index)."""
-    h = _mix(np.uint64(seed) * _GOLDEN + np.uint64(sample) * _M1 + np.uint64(signal) * _M2
-             + _GOLDEN)
+    h = _mix(
+        np.uint64(seed) * _GOLDEN + np.uint64(sample) * _M1 + np.uint64(signal) * _M2 + _GOLDEN
+    )
     u1 = (float(_mix(h) >> np.uint64(11)) + 0.5) * _TWO53
     u2 = (float(_mix(h + _GOLDEN) >> np.uint64(11)) + 0.5) * _TWO53
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
@@ -195,8 +215,9 @@ def accelerometer(t, t0, sp, o, seed, v, dv, g, out, oo):
     specific_force(v, dv, g, out, oo)
     k = int(math.floor((t - t0) * sp[o + S_FS] + 1e-9))
     for i in range(N_ACCEL):
-        out[oo + i] += (sp[o + S_ACCEL_BIAS + i]
-                        + sp[o + S_ACCEL_STD + i] * gaussian(seed, k, _ACCEL_SIGNAL + i))
+        out[oo + i] += sp[o + S_ACCEL_BIAS + i] + sp[o + S_ACCEL_STD + i] * gaussian(
+            seed, k, _ACCEL_SIGNAL + i
+        )
 
 
 @jit
@@ -207,5 +228,14 @@ def vertical_acceleration(fx, fy, fz, trig, g):
     return -trig[2] * fx + trig[0] * trig[3] * fy + trig[1] * trig[3] * fz - g
 
 
-__all__ = ["N_ACCEL", "N_SENSOR_PARAM", "Sensors", "accelerometer", "corrupt_accelerations",
-           "corrupt_view", "gaussian", "specific_force", "vertical_acceleration"]
+__all__ = [
+    "N_ACCEL",
+    "N_SENSOR_PARAM",
+    "Sensors",
+    "accelerometer",
+    "corrupt_accelerations",
+    "corrupt_view",
+    "gaussian",
+    "specific_force",
+    "vertical_acceleration",
+]

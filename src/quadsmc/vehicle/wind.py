@@ -77,8 +77,7 @@ class Wind:
 
     @property
     def calm(self) -> bool:
-        return not (any(self.mean) or any(self.gust_amplitude)
-                    or any(self.turbulence_intensity))
+        return not (any(self.mean) or any(self.gust_amplitude) or any(self.turbulence_intensity))
 
     def to_dict(self) -> dict:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
@@ -92,14 +91,17 @@ class Wind:
         out[8] = self.pressure_height
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x57494E44]))
         for axis in range(3):
-            amp, freq = dryden_components(self.turbulence_intensity[axis],
-                                          self.turbulence_scale[axis],
-                                          self.turbulence_airspeed, axis)
+            amp, freq = dryden_components(
+                self.turbulence_intensity[axis],
+                self.turbulence_scale[axis],
+                self.turbulence_airspeed,
+                axis,
+            )
             phase = rng.uniform(0.0, 2.0 * math.pi, TURBULENCE_COMPONENTS)
             o = N_WIND_HEAD + 3 * TURBULENCE_COMPONENTS * axis
-            out[o:o + 3 * TURBULENCE_COMPONENTS:3] = amp
-            out[o + 1:o + 3 * TURBULENCE_COMPONENTS:3] = freq
-            out[o + 2:o + 3 * TURBULENCE_COMPONENTS:3] = phase
+            out[o : o + 3 * TURBULENCE_COMPONENTS : 3] = amp
+            out[o + 1 : o + 3 * TURBULENCE_COMPONENTS : 3] = freq
+            out[o + 2 : o + 3 * TURBULENCE_COMPONENTS : 3] = phase
         return out
 
 
@@ -109,8 +111,8 @@ def dryden_psd(omega, sigma, scale, airspeed, axis):
     tau = scale / airspeed
     x = (tau * omega) ** 2
     if axis == 0:
-        return sigma ** 2 * 2.0 * tau / math.pi / (1.0 + x)
-    return sigma ** 2 * tau / math.pi * (1.0 + 3.0 * x) / (1.0 + x) ** 2
+        return sigma**2 * 2.0 * tau / math.pi / (1.0 + x)
+    return sigma**2 * tau / math.pi * (1.0 + 3.0 * x) / (1.0 + x) ** 2
 
 
 def dryden_components(sigma, scale, airspeed, axis):
@@ -146,5 +148,12 @@ def wind_velocity(t, pw, o, axis):
     return w
 
 
-__all__ = ["N_WIND_PARAM", "TURBULENCE_BAND", "TURBULENCE_COMPONENTS", "Wind",
-           "dryden_components", "dryden_psd", "wind_velocity"]
+__all__ = [
+    "N_WIND_PARAM",
+    "TURBULENCE_BAND",
+    "TURBULENCE_COMPONENTS",
+    "Wind",
+    "dryden_components",
+    "dryden_psd",
+    "wind_velocity",
+]

@@ -1,0 +1,207 @@
+"""The Monte Carlo study's report: the distribution of each metric, the runs that failed,
+what drives the spread, and the worst runs rerun at full rate (`report`).
+
+Reads a store written by `quadsmc.studies.montecarlo.run_study`.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from quadsmc.studies.montecarlo import FAILURE, load_study, regenerate
+
+
+def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -> str:
+    """``report.md`` of a study: success rate, metric quantiles, rank correlations of each
+    metric with each varied field, the worst runs; and ``figures/histograms.png``.
+
+    The worst run of each controller (by the first metric) is re-simulated and plotted
+    (``figures/worst_runs.png``), and ``report.html`` is written beside ``report.md``.
+
+    Parameters
+    ----------
+    out : str or Path
+        The study's folder (`run_study`); the report is written into it.
+    metrics : sequence of str
+        Columns of `load_study` to summarise (``"<channel>.<metric>"``); the first ranks
+        the worst runs.
+
+    Returns
+    -------
+    str
+        The text of ``report.md``.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.studies.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> from quadsmc.reports.montecarlo import report
+    >>> text = report(out, metrics=("altitude.rmse",))
+    >>> text.splitlines()[0]
+    '# Monte Carlo study of `paper`'
+    >>> "| pid | 4 | 100.0 % |" in text
+    True
+    >>> import pathlib
+    >>> sorted(p.name for p in pathlib.Path(out).glob("*.*"))
+    ['report.html', 'report.md', 'study.json']
+    >>> tmp.cleanup()
+    """
+    from scipy.stats import spearmanr
+
+    from quadsmc.reports.figures import save_figure
+    from quadsmc.sim.result import atomic_write_text
+
+    out = Path(out)
+    df = load_study(out)
+    meta = json.loads((out / "study.json").read_text())
+    cfg = meta["config"]
+    fields = [c for c in df.columns if c.startswith("vary.")]
+    from quadsmc.scenario.model import Scenario, describe_mismatch
+
+    plant_fields = [v["field"] for v in cfg["vary"] if v["field"].startswith("plant.")]
+    nominal = describe_mismatch(Scenario.from_dict(cfg["scenario"]))
+    lines = [
+        f"# Monte Carlo study of `{cfg['scenario']['name']}`",
+        "",
+        f"{cfg['runs']} runs per controller, seed {cfg['seed']}; varied: "
+        + ", ".join(f"`{v['field']}` ({v['kind']} {v['a']:g}, {v['b']:g})" for v in cfg["vary"])
+        + f". Failure: {FAILURE}. Nominally {nominal}"
+        + (
+            "; each run's vehicle differs from it by its sampled "
+            + ", ".join(f"`{f}`" for f in plant_fields)
+            + " (the design model stays nominal)"
+            if plant_fields
+            else ""
+        )
+        + ".",
+        "",
+        "| controller | runs | success rate | "
+        + " | ".join(f"{m} median (5-95 %)" for m in metrics)
+        + " |",
+        "|---|---|---|" + "---|" * len(metrics),
+    ]
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        cells = []
+        for m in metrics:
+            v = ok[m].dropna() if m in ok else []
+            cells.append(
+                "n/a"
+                if len(v) == 0
+                else f"{np.median(v):.3g} ({np.quantile(v, 0.05):.3g}-{np.quantile(v, 0.95):.3g})"
+            )
+        lines.append(
+            f"| {c} | {len(g)} | {100 * len(ok) / len(g):.1f} % | " + " | ".join(cells) + " |"
+        )
+    lines += [
+        "",
+        "## Sensitivity (Spearman rank correlation of metric with varied field)",
+        "",
+        "| controller | metric | " + " | ".join(f[5:] for f in fields) + " |",
+        "|---|---|" + "---|" * len(fields),
+    ]
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        for m in metrics:
+            if m not in ok or len(ok) < 3:
+                continue
+            rho = [spearmanr(ok[f], ok[m]).statistic for f in fields]
+            lines.append(f"| {c} | {m} | " + " | ".join(f"{r:+.2f}" for r in rho) + " |")
+    lines += [
+        "",
+        "## Worst runs (regenerate with `quadsmc.studies.montecarlo.regenerate(DIR, "
+        "controller, run)`)",
+        "",
+    ]
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        if metrics[0] in ok and len(ok):
+            worst = ok.sort_values(metrics[0], ascending=False).head(3)
+            for _, r in worst.iterrows():
+                vals = ", ".join(f"{f[5:]} = {r[f]:.4g}" for f in fields)
+                lines.append(
+                    f"- {c} run {int(r['run'])}: {metrics[0]} = {r[metrics[0]]:.3g} ({vals})"
+                )
+        for _, r in g[g["status"] != "ok"].head(3).iterrows():
+            lines.append(f"- {c} run {int(r['run'])} failed: {r['message']}")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 2.6 * len(metrics)), layout="constrained")
+    axes = fig.subplots(len(metrics), 1, squeeze=False)[:, 0]
+    for ax, m in zip(axes, metrics):
+        for c, g in df.groupby("controller", sort=False):
+            v = g.loc[g["status"] == "ok", m].dropna() if m in g else []
+            if len(v):
+                ax.hist(v, bins=30, alpha=0.6, label=c)
+        ax.set_xlabel(m)
+        ax.set_ylabel("runs")
+        ax.legend(fontsize=7)
+    axes[0].set_title(f"Monte Carlo: {cfg['scenario']['name']}, {cfg['runs']} runs")
+    save_figure(fig, out / "figures" / "histograms.png")
+    lines += ["", "![histograms](figures/histograms.png)", ""]
+    worst = _worst_runs_figure(out, df, metrics[0])
+    if worst:
+        lines += [
+            "The worst run of each controller (by " + metrics[0] + "), re-simulated "
+            "from the study seed:",
+            "",
+            f"![worst runs]({worst})",
+            "",
+        ]
+    text = "\n".join(lines) + "\n"
+    atomic_write_text(out / "report.md", text)
+    from quadsmc.reports.html import write_html_report
+    from quadsmc.reports.interactive import study_figures
+
+    write_html_report(
+        out / "report.html",
+        text,
+        study_figures(df, metrics, fields),
+        title=f"quadsmc Monte Carlo {cfg['scenario']['name']}",
+        provenance=meta.get("provenance"),
+    )
+    return text
+
+
+def _worst_runs_figure(out, df, metric):
+    """Re-simulate each controller's worst run (trajectories are not stored) and plot its
+    altitude and roll tracking errors; returns the figure's relative path or None."""
+    from matplotlib.figure import Figure
+
+    from quadsmc.reports.figures import save_figure
+    from quadsmc.sim.engine import simulate
+
+    fig = Figure(figsize=(7.0, 5.0), layout="constrained")
+    axes = fig.subplots(2, 1, sharex=True)
+    drawn = False
+    for c, g in df.groupby("controller", sort=False):
+        ok = g[g["status"] == "ok"]
+        if metric not in ok or not len(ok):
+            continue
+        i = int(ok.sort_values(metric, ascending=False).iloc[0]["run"])
+        r = simulate(regenerate(out, c, i))
+        for ax, ch in zip(axes, ("altitude", "roll")):
+            ax.plot(r.t, r[ch] - r[f"ref_{ch}"], lw=1.0, label=f"{c} run {i}")
+        drawn = True
+    if not drawn:
+        return None
+    axes[0].set_ylabel("altitude error (m)")
+    axes[1].set_ylabel("roll error (rad)")
+    axes[1].set_xlabel("time t (s)")
+    axes[0].legend(fontsize=7)
+    axes[0].set_title(f"Worst runs by {metric}")
+    save_figure(fig, Path(out) / "figures" / "worst_runs.png")
+    return "figures/worst_runs.png"
+
+
+__all__ = ["report"]
