@@ -63,6 +63,7 @@ nav:
       - Derivation (eqs. 1-63): derivation.md
       - The paper's errata (E1-E17): errata.md
   - Guides:
+      - Architecture: architecture.md
       - Comparing controllers: comparison.md
       - Realistic flight: realistic.md
       - RotorPy adapter: rotorpy.md

@@ -168,6 +168,27 @@ def _good(v) -> bool:
     return v.startswith("caught") or v == "equivalent"
 
 
+def _commit() -> str:
+    """The checked-out commit (with ``+changes`` when the tree differs from it)."""
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "src", "tests", "tools"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+changes" if dirty else "")
+
+
 def write_doc(mutants, results, key) -> None:
     caught = sum(1 for m in mutants if _good(results.get(m["id"], {}).get("verdict", "")))
     lines = [
@@ -180,7 +201,8 @@ def write_doc(mutants, results, key) -> None:
         "recompiles the numba kernels: about an hour for the list on 2 cores).",
         "",
         f"Last result: **{caught} of {len(mutants)}** mutants caught or equivalent "
-        f"(source key `{key}`, {time.strftime('%Y-%m-%d', time.gmtime())}).",
+        f"(commit `{_commit()}`, source key `{key}`, "
+        f"{time.strftime('%Y-%m-%d', time.gmtime())}).",
         "",
         "| id | area | what is wrong | caught by | result | s |",
         "|---|---|---|---|---|---|",

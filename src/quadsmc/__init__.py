@@ -31,6 +31,7 @@ from quadsmc.scenario.model import (
 )
 from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import Result
+from quadsmc.sim.status import Status
 from quadsmc.vehicle.params import PAPER_2015, PlantParams
 
 __version__ = _pv()
@@ -58,6 +59,7 @@ __all__ = [
     "PlantParams",
     "Result",
     "Scenario",
+    "Status",
     "SlidingMode",
     "SuperTwisting",
     "SolverSettings",

@@ -2,6 +2,7 @@
 
 from typing import Any
 
+from quadsmc.controllers import registry
 from quadsmc.controllers.adaptive_smc import AdaptiveSlidingMode
 from quadsmc.controllers.asotbsmc import ASOTBSMC
 from quadsmc.controllers.backstepping import Backstepping, IntegralBackstepping
@@ -10,20 +11,8 @@ from quadsmc.controllers.pid import PID
 from quadsmc.controllers.smc import BoundaryLayerSlidingMode, SlidingMode
 from quadsmc.controllers.supertwisting import SuperTwisting
 
-#: Registry: scenario ``controller.kind`` -> controller class.
-CONTROLLERS: dict[str, Any] = {
-    c.name: c
-    for c in (
-        ASOTBSMC,
-        PID,
-        Backstepping,
-        IntegralBackstepping,
-        SlidingMode,
-        BoundaryLayerSlidingMode,
-        SuperTwisting,
-        AdaptiveSlidingMode,
-    )
-}
+#: Scenario ``controller.kind`` -> controller class, from the registry's laws.
+CONTROLLERS: dict[str, Any] = registry.CONTROLLERS
 
 __all__ = [
     "ASOTBSMC",

@@ -1,7 +1,6 @@
-"""Compiled dispatch from a controller's ``kernel_id`` to its output and derivative.
-
-A new controller adds one branch to each function here (and its class to the registry);
-the engine never changes. Signatures are shared by every controller:
+"""Compiled dispatch from a controller's ``kernel_id`` to its law's output and derivative,
+generated from the registry (`quadsmc.controllers.registry.LAWS`): a new law adds a line
+there, never a branch here. Signatures are shared by every law:
 
 * ``output(t, y, ref, trig, cp, u, hold, sbuf)``: plant input u from the closed-loop state
   y and the reference (no feed-through of the acceleration, so the closed loop has no
@@ -14,45 +13,47 @@ the engine never changes. Signatures are shared by every controller:
 
 Whole arrays and offsets are passed rather than slices, because every slice costs a
 reference count in the hot loop (measured: about half the step time).
+
+The two dispatchers are an if-chain on the id, written out as source and compiled like the
+rest of the kernel, so each law is inlined as a hand-written chain would be. They are not
+cached themselves (their source lives in no file); the kernels that call them are, in a
+cache directory keyed by every controller module's source (`quadsmc.core.jit`), the
+registry included.
 """
 
-from quadsmc.controllers import adaptive_smc, asotbsmc, backstepping, pid, smc, supertwisting
-from quadsmc.core.jit import jit
+from __future__ import annotations
 
-_MODULES = (asotbsmc, pid, backstepping, smc, supertwisting, adaptive_smc)
+import numba
+
+from quadsmc.controllers.registry import law_modules
+from quadsmc.core.jit import FASTMATH
+
+_MODULES = law_modules()
 
 #: Largest controller state and diagnostics block over all controllers.
 MAX_CSTATE = max(m.N_CSTATE for m in _MODULES)
 MAX_DIAG = max(m.N_DIAG for m in _MODULES)
 
-
-@jit
-def controller_output(cid, t, y, ref, trig, cp, u, hold, sbuf):
-    if cid == 0:
-        asotbsmc.output(t, y, ref, trig, cp, u, hold, sbuf)
-    elif cid == 1:
-        pid.output(t, y, ref, trig, cp, u, hold, sbuf)
-    elif cid == 2:
-        backstepping.output(t, y, ref, trig, cp, u, hold, sbuf)
-    elif cid == 3:
-        smc.output(t, y, ref, trig, cp, u, hold, sbuf)
-    elif cid == 4:
-        supertwisting.output(t, y, ref, trig, cp, u, hold, sbuf)
-    elif cid == 5:
-        adaptive_smc.output(t, y, ref, trig, cp, u, hold, sbuf)
+_OUTPUT_ARGS = "t, y, ref, trig, cp, u, hold, sbuf"
+_DERIVATIVE_ARGS = "t, y, ref, trig, cp, dy, cw, hold, sbuf, diag"
 
 
-@jit
-def controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
-    if cid == 0:
-        asotbsmc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
-    elif cid == 1:
-        pid.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
-    elif cid == 2:
-        backstepping.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
-    elif cid == 3:
-        smc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
-    elif cid == 4:
-        supertwisting.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
-    elif cid == 5:
-        adaptive_smc.derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+def dispatch_source(name: str, function: str, args: str, n_laws: int) -> str:
+    """The source of dispatcher ``name``: ``if cid == i: law_i.function(args)`` for each
+    law (its functions bound as ``_law{i}``)."""
+    lines = [f"def {name}(cid, {args}):"]
+    for i in range(n_laws):
+        lines += [f"    {'if' if i == 0 else 'elif'} cid == {i}:", f"        _law{i}({args})"]
+    return "\n".join(lines) + "\n"
+
+
+def _dispatcher(name: str, function: str, args: str):
+    ns = {f"_law{i}": getattr(m, function) for i, m in enumerate(_MODULES)}
+    src = dispatch_source(name, function, args, len(_MODULES))
+    exec(compile(src, f"<quadsmc.controllers._dispatch.{name}>", "exec"), ns)
+    # the kernel's options (quadsmc.core.jit.jit) without the cache: the source has no file
+    return numba.njit(error_model="numpy", fastmath=FASTMATH, _nrt=False)(ns[name])
+
+
+controller_output = _dispatcher("controller_output", "output", _OUTPUT_ARGS)
+controller_derivative = _dispatcher("controller_derivative", "derivative", _DERIVATIVE_ARGS)

@@ -99,7 +99,6 @@ class AdaptiveSlidingMode(ChannelGainController):
 
     name = "adaptive_smc"
     title = "adaptive sliding mode, Plestan et al. (2010) gain law"
-    kernel_id = 5
     state_labels = tuple(f"k_adaptive_{c}" for c in CHANNELS)
     specs = SPECS
     # eps is kept above the sliding variable's discretisation chattering (~K dt): below it
@@ -156,3 +155,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         else:
             dy[ZO + i] = cp[C_MU + i]
         store_channel(diag, i, e, edot, s, a)
+
+
+#: The classes of this law (`quadsmc.controllers.registry`).
+CONTROLLER_CLASSES = (AdaptiveSlidingMode,)

@@ -342,7 +342,7 @@ class ASOTBSMC:
 
     name = "asotbsmc"
     title = "adaptive second-order terminal backstepping sliding mode (the paper)"
-    kernel_id = 0
+    kernel_id: ClassVar[int] = -1  # set by quadsmc.controllers.registry
     # set below the class (they need the module's constants)
     state_labels: ClassVar[tuple] = ()
     specs: ClassVar[dict] = {}
@@ -868,3 +868,6 @@ STATE_LABELS = tuple(
 
 ASOTBSMC.state_labels = STATE_LABELS
 ASOTBSMC.specs = SPECS
+
+#: The classes of this law (`quadsmc.controllers.registry`).
+CONTROLLER_CLASSES = (ASOTBSMC,)

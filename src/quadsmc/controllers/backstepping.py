@@ -80,7 +80,6 @@ class Backstepping(ChannelGainController):
 
     name = "backstepping"
     title = "backstepping (Bouabdallah & Siegwart 2005)"
-    kernel_id = 2
     state_labels = tuple(f"chi_{c}" for c in CHANNELS)
     specs = SPECS
     #: Tuning ranges (low, high, scale) per channel entry, for ``quadsmc tune``.
@@ -162,3 +161,10 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         e, edot, z2, a = _command(y, ref, cp, i)
         dy[ZO + i] = e
         store_channel(diag, i, e, edot, z2, a)
+
+
+#: The classes of this law (`quadsmc.controllers.registry`).
+CONTROLLER_CLASSES = (
+    Backstepping,
+    IntegralBackstepping,
+)

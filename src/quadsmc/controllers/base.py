@@ -86,6 +86,7 @@ class ChannelGainController:
     groups of four.
     """
 
+    kernel_id: int = -1  # set by quadsmc.controllers.registry
     packed_offsets: dict = {}
     model_offset: int = 0
     diag_fields: tuple = ()

@@ -21,6 +21,7 @@ rates are measured states of the model.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -109,8 +110,8 @@ class PID:
     tilt_compensation: bool = True
 
     name = "pid"
+    kernel_id: ClassVar[int] = -1  # set by quadsmc.controllers.registry
     title = "PID per channel, gravity feed-forward and tilt compensation"
-    kernel_id = 1
     state_labels = tuple(f"zeta_{c}" for c in CHANNELS)
     specs = SPECS
 
@@ -176,3 +177,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         diag[D_E + i] = e
         diag[D_EDOT + i] = edot
         diag[D_ACMD + i] = a
+
+
+#: The classes of this law (`quadsmc.controllers.registry`).
+CONTROLLER_CLASSES = (PID,)

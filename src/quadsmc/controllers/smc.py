@@ -93,7 +93,6 @@ class SlidingMode(ChannelGainController):
 
     name = "smc"
     title = "first-order sliding mode with sgn (Bouabdallah & Siegwart 2005)"
-    kernel_id = 3
     state_labels = ()
     specs = SPECS
     tuning_space = {
@@ -176,3 +175,10 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     for i in range(4):
         e, edot, s, a = _command(y, ref, cp, i, 2, sbuf)
         store_channel(diag, i, e, edot, s, a)
+
+
+#: The classes of this law (`quadsmc.controllers.registry`).
+CONTROLLER_CLASSES = (
+    SlidingMode,
+    BoundaryLayerSlidingMode,
+)

@@ -93,7 +93,6 @@ class SuperTwisting(ChannelGainController):
 
     name = "super_twisting"
     title = "super-twisting (Derafa, Benallegue & Fridman 2012)"
-    kernel_id = 4
     state_labels = tuple(f"w_{c}" for c in CHANNELS)
     specs = SPECS
     tuning_space = {
@@ -134,3 +133,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
         e, edot, s, a = _command(y, ref, cp, i)
         dy[ZO + i] = -cp[C_K2 + i] * held_sign(s, hold, sbuf, i)
         store_channel(diag, i, e, edot, s, a)
+
+
+#: The classes of this law (`quadsmc.controllers.registry`).
+CONTROLLER_CLASSES = (SuperTwisting,)

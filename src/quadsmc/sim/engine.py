@@ -20,6 +20,7 @@ from quadsmc.inputs.references import evaluate_reference, pack_reference
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
 from quadsmc.sim.result import Result
+from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import initial_plant_state, pack_vehicle, plant_labels
 
 __all__ = ["simulate", "simulate_batch", "evaluate", "pack", "Packed"]
@@ -420,13 +421,13 @@ def _simulate_scipy(scenario, method: str) -> Result:
     wall = time.perf_counter() - t0
     saved = np.full((t_eval.size, p.y0.size), np.nan)
     saved[: sol.y.shape[1]] = sol.y.T
-    info = np.array([kernel.STATUS_OK, -1.0, np.nan, float(sol.nfev)])
+    info = np.array([STATUS_OK, -1.0, np.nan, float(sol.nfev)])
     if sol.status == 1 and sol.t_events[0].size:
         yev = sol.y_events[0][0]
         bad = int(np.argmax(~(np.abs(yev) < p.limits)))
-        info[:3] = (kernel.STATUS_LIMIT, bad, sol.t_events[0][0])
+        info[:3] = (STATUS_LIMIT, bad, sol.t_events[0][0])
     elif sol.status < 0:
-        info[:3] = (kernel.STATUS_NONFINITE, 0, sol.t[-1])
+        info[:3] = (STATUS_NONFINITE, 0, sol.t[-1])
     return Result.from_run(
         scenario,
         p,

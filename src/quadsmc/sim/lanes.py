@@ -50,6 +50,7 @@ from quadsmc.core.jit import FASTMATH, function_copy, jit
 from quadsmc.core.vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
 from quadsmc.inputs.disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID
 from quadsmc.inputs.references import N_REF, reference
+from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import E_IDEAL
 from quadsmc.vehicle.paper_model import (
     P_G,
@@ -145,7 +146,6 @@ _inline_into_callers = _function_attribute(
 #: vectors; 16 rather than 8 halves the per-block scalar work per run, measured 5 % faster).
 LANES = 16
 L = LANES
-STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 # ---- rows of the block array W (each row holds LANES values) -------------------------
 NY = 12 + A.N_CSTATE  # closed-loop state

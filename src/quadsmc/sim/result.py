@@ -35,6 +35,7 @@ import numpy as np
 from quadsmc.core.provenance import provenance
 from quadsmc.inputs.references import N_REF, REF_CHANNELS
 from quadsmc.sim import scalar as kernel
+from quadsmc.sim.status import STATUS_NONFINITE, STATUS_OK, Status, status_of
 from quadsmc.vehicle.assembly import E_IDEAL
 from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
 
@@ -75,7 +76,7 @@ class Result:
     signals : dict of str -> ndarray
         Every named signal at the saved times (see `names`).
     status : str
-        ``ok`` or ``diverged``.
+        The value of a `quadsmc.sim.status.Status`: ``ok`` or ``diverged``.
     message : str
         What diverged and when, or ``''``.
     scenario : Scenario
@@ -317,7 +318,7 @@ def _tumbled(t, signals, limit):
         f"t = {t[first]:.4f} s (rigid body, first saved sample outside: the vehicle "
         "tumbled)"
     )
-    return t[:first], {k: v[:first] for k, v in signals.items()}, "diverged", message
+    return t[:first], {k: v[:first] for k, v in signals.items()}, Status.DIVERGED.value, message
 
 
 def _save_csv(path, result):
@@ -342,12 +343,13 @@ def failure_message(info, labels, limits):
     """(status, message) of a run from the kernel's ``info`` row (status code, failing
     state, time, steps), its state ``labels`` and divergence ``limits``."""
     status_code, bad, t_fail, _ = info
-    if int(status_code) == kernel.STATUS_OK:
-        return "ok", ""
+    status = status_of(status_code).value
+    if int(status_code) == STATUS_OK:
+        return status, ""
     name = labels[int(bad)] if bad >= 0 else "state"
-    if int(status_code) == kernel.STATUS_NONFINITE:
-        return "diverged", f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
-    return "diverged", (
+    if int(status_code) == STATUS_NONFINITE:
+        return status, f"diverged: {name} became non-finite at t = {t_fail:.4f} s"
+    return status, (
         f"diverged: |{name}| exceeded its limit {limits[int(bad)]:g} at t = {t_fail:.4f} s"
     )
 

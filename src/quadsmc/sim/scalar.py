@@ -22,6 +22,7 @@ from quadsmc.controllers.position import N_POSITION_STATE, position_loop
 from quadsmc.core.jit import alloc_jit, jit
 from quadsmc.inputs.disturbances import disturbance
 from quadsmc.inputs.references import N_REF, reference
+from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import (
     E_CTRL_EVERY,
     E_DELAY,
@@ -56,7 +57,6 @@ from quadsmc.vehicle.sensors import (
 )
 
 N_X = 12
-STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 
 #: Length of the controller's view: the 12-entry plant view, then the controller states.

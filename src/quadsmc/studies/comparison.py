@@ -54,16 +54,8 @@ ABLATIONS: dict[str, tuple[dict, str]] = {
     "asotbsmc_linear": ({"terminal": False}, "gamma = 1: non-terminal second layer"),
 }
 
-#: Baselines, in the order of the issue (each a registered controller kind).
-BASELINES = (
-    "pid",
-    "backstepping",
-    "integral_backstepping",
-    "smc",
-    "smc_boundary_layer",
-    "super_twisting",
-    "adaptive_smc",
-)
+#: Every registered controller but the proposed one, in the registry's order.
+BASELINES = tuple(k for k in CONTROLLERS if k != PROPOSED)
 
 #: Metrics of the comparison tables and verdicts, per channel; lower is better for each.
 MAIN_METRICS = (
