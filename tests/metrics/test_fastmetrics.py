@@ -178,11 +178,11 @@ def test_recorded_outputs_and_inputs_equal_saved_states_bit_for_bit(record_batch
             got = _rec_row(rec, r, lanes.REC_U, ch)
             assert np.array_equal(got[k[:-1]], means[r, k[:-1], ch]), (r, ch)
             if r != REC_DIVERGED:
-                assert got[-1] == saved[r, -1, lanes.S_U + ch], (r, ch)
+                assert got[-1] == saved[r, -1, lanes.LS_U + ch], (r, ch)
             else:
                 assert np.all(np.isnan(means[r, k.size :, ch]))
             # an average over the interval, not the state at its start
-            assert not np.array_equal(got[k[:-1]], saved[r, k[:-1], lanes.S_U + ch])
+            assert not np.array_equal(got[k[:-1]], saved[r, k[:-1], lanes.LS_U + ch])
     # the outputs move (the comparison is not of constants)
     assert np.ptp(_rec_row(rec, 0, lanes.REC_Y, 0)) > 0.05
 

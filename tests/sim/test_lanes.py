@@ -123,7 +123,7 @@ def _assert_same_derivatives(scens, seed=0):
         states = y0 + rng.normal(0.0, 0.3, (len(scens), ny)) * np.maximum(np.abs(y0), 1.0)
         lane, scalar = _derivatives(scens, t, states)
         active = (
-            lanes.NY if lanes.batch_key([engine.pack(scens[0])], False)[0] == 2 else lanes.S_RED0
+            lanes.NY if lanes.batch_key([engine.pack(scens[0])], False)[0] == 2 else lanes.LS_RED0
         )
         err = np.abs(lane[:, :active] - scalar[:, :active])
         assert np.all(err <= 1e-12 * np.maximum(np.abs(scalar[:, :active]), 1.0)), (

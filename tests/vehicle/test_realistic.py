@@ -683,14 +683,14 @@ def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
     t_n + dt of one step all measure with step n's sample (the step start is what the
     kernel keys the noise on), not the last stage with step n+1's."""
     from quadsmc.sim import scalar as kernel
-    from quadsmc.sim.scalar import G_CV, G_TSTEP, N_GENERAL
+    from quadsmc.sim.scalar import N_GENERAL, WK_CV, WK_TSTEP
 
     s = quadsmc.load_scenario("paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]"])
     p = engine.pack(s)
     seen = []
     for t in (0.005, 0.0055, 0.006):
         gw = np.zeros(N_GENERAL)
-        gw[G_TSTEP] = 0.005
+        gw[WK_TSTEP] = 0.005
         kernel.closed_loop_rhs(
             t,
             p.y0.copy(),
@@ -710,7 +710,7 @@ def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
             gw,
             np.zeros(p.y0.size),
         )
-        seen.append(gw[G_CV])
+        seen.append(gw[WK_CV])
     assert seen[0] == seen[1] == seen[2] != p.y0[0]
 
 

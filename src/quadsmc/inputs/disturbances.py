@@ -22,7 +22,7 @@ from quadsmc.core.jit import jit
 
 DIST_CHANNELS = ("roll", "pitch", "yaw", "altitude", "x", "y")
 N_DIST_COLS = 9
-K_RATE_SINE, K_SINUSOID, K_STEP, K_PULSE = 0, 1, 2, 3
+DIST_RATE_SINE, DIST_SINUSOID, DIST_STEP, DIST_PULSE = 0, 1, 2, 3
 
 
 @jit
@@ -38,14 +38,14 @@ def disturbance(t, x, table, out):
         ch = int(table[row, 0])
         kind = int(table[row, 1])
         amp = table[row, 4]
-        if kind == K_RATE_SINE:
+        if kind == DIST_RATE_SINE:
             # Eq. (62): Delta f_i = sin(x_{2i}), the sine of the channel's own rate.
             out[ch] += amp * math.sin(x[6 + ch])
-        elif kind == K_SINUSOID:
+        elif kind == DIST_SINUSOID:
             out[ch] += amp * math.sin(table[row, 5] * t + table[row, 6])
-        elif kind == K_STEP:
+        elif kind == DIST_STEP:
             out[ch] += amp
-        elif kind == K_PULSE:
+        elif kind == DIST_PULSE:
             period = table[row, 7]
             if (t - t0) % period < table[row, 8]:
                 out[ch] += amp
@@ -94,7 +94,12 @@ class DisturbanceTerm:
     period: float = 1.0
     width: float = 0.5
 
-    KINDS = {"rate_sine": K_RATE_SINE, "sinusoid": K_SINUSOID, "step": K_STEP, "pulse": K_PULSE}
+    KINDS = {
+        "rate_sine": DIST_RATE_SINE,
+        "sinusoid": DIST_SINUSOID,
+        "step": DIST_STEP,
+        "pulse": DIST_PULSE,
+    }
 
     def to_row(self) -> np.ndarray:
         return np.array(

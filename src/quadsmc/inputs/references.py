@@ -12,8 +12,8 @@ Python when the table is packed (`waypoint_polynomials`) and stored as two rows 
 polynomial segment, in the same eight columns, so the table of every other kind is
 unchanged::
 
-    [channel, K_POLY,      t_i,         t_(i+1),    a0, a1, a2, a3]
-    [channel, K_POLY_TAIL, hold_before, hold_after, a4, a5, a6, a7]
+    [channel, REF_POLY,      t_i,         t_(i+1),    a0, a1, a2, a3]
+    [channel, REF_POLY_TAIL, hold_before, hold_after, a4, a5, a6, a7]
 
 with p(s) = sum_k a_k s^k in the segment's normalised time s = (t - t_i) / (t_(i+1) - t_i);
 ``hold_before`` (first segment) and ``hold_after`` (last segment) are 1 where the trajectory
@@ -39,9 +39,9 @@ REF_CHANNELS = ("roll", "pitch", "yaw", "altitude", "x", "y")
 #: Length of the reference vector: four derivatives (0..3) per channel.
 N_REF = 4 * len(REF_CHANNELS)
 N_REF_COLS = 8
-K_CONSTANT, K_SMOOTH_STEP, K_SINUSOID, K_STEP, K_MIN_JERK = 0, 1, 2, 3, 4
+REF_CONSTANT, REF_SMOOTH_STEP, REF_SINUSOID, REF_STEP, REF_MIN_JERK = 0, 1, 2, 3, 4
 #: Head and tail rows of one polynomial segment of a waypoint trajectory (module docstring).
-K_POLY, K_POLY_TAIL = 5, 6
+REF_POLY, REF_POLY_TAIL = 5, 6
 #: Derivative order r whose integral of squares each waypoint kind minimises; its segments
 #: have degree 2 r - 1 (7: minimum snap, 5: minimum jerk).
 WAYPOINT_ORDER = {"min_snap_waypoints": 4, "min_jerk_waypoints": 3}
@@ -97,14 +97,14 @@ def reference(t, table, ref):
         t1 = table[row, 3]
         amp = table[row, 4]
         base = 4 * ch
-        if kind == K_CONSTANT:
+        if kind == REF_CONSTANT:
             ref[base] += amp
-        elif kind == K_STEP:
+        elif kind == REF_STEP:
             if t >= t0:
                 ref[base] += amp
-        elif kind == K_SMOOTH_STEP or kind == K_MIN_JERK:
+        elif kind == REF_SMOOTH_STEP or kind == REF_MIN_JERK:
             dur = table[row, 7]
-            if kind == K_SMOOTH_STEP:
+            if kind == REF_SMOOTH_STEP:
                 h0, h1, h2, h3 = smoothstep((t - t0) / dur)
             else:
                 h0, h1, h2, h3 = min_jerk((t - t0) / dur)
@@ -112,7 +112,7 @@ def reference(t, table, ref):
             ref[base + 1] += amp * h1 / dur
             ref[base + 2] += amp * h2 / (dur * dur)
             ref[base + 3] += amp * h3 / (dur * dur * dur)
-        elif kind == K_SINUSOID:
+        elif kind == REF_SINUSOID:
             if t < t0 or t >= t1:
                 continue
             om = table[row, 5]
@@ -142,7 +142,7 @@ def reference(t, table, ref):
             ref[base + 1] += amp * (w1 * s0 + w0 * s1)
             ref[base + 2] += amp * (w2 * s0 + 2.0 * w1 * s1 + w0 * s2)
             ref[base + 3] += amp * (w3 * s0 + 3.0 * w2 * s1 + 3.0 * w1 * s2 + w0 * s3)
-        elif kind == K_POLY:
+        elif kind == REF_POLY:
             tail = row + 1
             held = False
             # Compare times, not s, so that rounding in s never leaves an instant between
@@ -375,13 +375,13 @@ class ReferenceTerm:
     times: tuple = ()
 
     KINDS = {
-        "constant": K_CONSTANT,
-        "smooth_step": K_SMOOTH_STEP,
-        "min_jerk_step": K_MIN_JERK,
-        "sinusoid": K_SINUSOID,
-        "step": K_STEP,
-        "min_snap_waypoints": K_POLY,
-        "min_jerk_waypoints": K_POLY,
+        "constant": REF_CONSTANT,
+        "smooth_step": REF_SMOOTH_STEP,
+        "min_jerk_step": REF_MIN_JERK,
+        "sinusoid": REF_SINUSOID,
+        "step": REF_STEP,
+        "min_snap_waypoints": REF_POLY,
+        "min_jerk_waypoints": REF_POLY,
     }
 
     def __post_init__(self):
@@ -439,8 +439,8 @@ class ReferenceTerm:
         ch = REF_CHANNELS.index(self.channel)
         rows = np.zeros((2 * n, N_REF_COLS))
         for i in range(n):
-            rows[2 * i] = [ch, K_POLY, self.times[i], self.times[i + 1], *padded[i, :4]]
-            rows[2 * i + 1] = [ch, K_POLY_TAIL, float(i == 0), float(i == n - 1), *padded[i, 4:]]
+            rows[2 * i] = [ch, REF_POLY, self.times[i], self.times[i + 1], *padded[i, :4]]
+            rows[2 * i + 1] = [ch, REF_POLY_TAIL, float(i == 0), float(i == n - 1), *padded[i, 4:]]
         return rows
 
 

@@ -48,7 +48,7 @@ from quadsmc.controllers import asotbsmc as A
 from quadsmc.controllers.base import sgn
 from quadsmc.core.jit import FASTMATH, function_copy, jit
 from quadsmc.core.vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
-from quadsmc.inputs.disturbances import K_PULSE, K_RATE_SINE, K_SINUSOID
+from quadsmc.inputs.disturbances import DIST_PULSE, DIST_RATE_SINE, DIST_SINUSOID
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import E_IDEAL
@@ -178,23 +178,23 @@ _PLANT = (
 R_M = R_P + 13  # the controller's design model (13, same order)
 R_C = R_M + 13  # controller parameters:
 C4 = ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "thr")
-(G_ALPHA, G_ETA, G_BETA, G_GAMMA, G_B1, G_B2, G_V, G_LIP, G_R1C, G_R2C, G_THR) = (
+(LP_ALPHA, LP_ETA, LP_BETA, LP_GAMMA, LP_B1, LP_B2, LP_V, LP_LIP, LP_R1C, LP_R2C, LP_THR) = (
     4 * k for k in range(len(C4))
 )
 (
-    G_NEPS,
-    G_SEPS,
-    G_ATHR,
-    G_AFLOOR,
-    G_ALEAK,
-    G_LAM0,
-    G_LAM1,
-    G_USE_UN,
-    G_TMIN,
-    G_TMAX,
-    G_IX,
-    G_IY,
-    G_IZ,
+    LP_NEPS,
+    LP_SEPS,
+    LP_ATHR,
+    LP_AFLOOR,
+    LP_ALEAK,
+    LP_LAM0,
+    LP_LAM1,
+    LP_USE_UN,
+    LP_TMIN,
+    LP_TMAX,
+    LP_IX,
+    LP_IY,
+    LP_IZ,
 ) = (4 * len(C4) + k for k in range(13))
 N_C = 4 * len(C4) + 13
 R_LIM = R_C + N_C  # divergence limit of each state (NY)
@@ -206,8 +206,8 @@ N_ROWS = R_UM + 4
 N_W = N_ROWS * L
 
 ZO = 12
-S_ZETA, S_INT, S_U, S_K = ZO + A.Z_ZETA, ZO + A.Z_INT, ZO + A.Z_U, ZO + A.Z_K
-S_RED0, S_RED1 = ZO + A.Z_RED0, ZO + A.Z_RED1
+LS_ZETA, LS_INT, LS_U, LS_K = ZO + A.Z_ZETA, ZO + A.Z_INT, ZO + A.Z_U, ZO + A.Z_K
+LS_RED0, LS_RED1 = ZO + A.Z_RED0, ZO + A.Z_RED1
 
 #: Acceleration sources this kernel has (the accelerometer's needs the general path).
 LANE_SOURCES = (0, 1, 2)
@@ -229,12 +229,12 @@ def option_key(pack, held):
     if src not in LANE_SOURCES:
         return None
     kinds = pack.dtab[:, 1].astype(int)
-    if np.any((kinds < 0) | (kinds > K_PULSE)):
+    if np.any((kinds < 0) | (kinds > DIST_PULSE)):
         return None
     chans = pack.dtab[:, 0].astype(int)
     mask = 0
     for ch, kind in zip(chans, kinds):
-        if kind == K_RATE_SINE:
+        if kind == DIST_RATE_SINE:
             mask |= 1 << ch
     # The design model's residual rotor speed equals the plant's when both have the same
     # mixer and rotors and the thrust is unbounded (then the plant gets u itself).
@@ -329,39 +329,39 @@ def block_arrays(y0, pp, cp, limits):
     W[:, R_M : R_M + 13] = cp[:, [A.C_MODEL + k for k in _PLANT]]
     c = W[:, R_C : R_C + N_C]
     for g, off in (
-        (G_ALPHA, A.C_ALPHA),
-        (G_ETA, A.C_ETA),
-        (G_BETA, A.C_BETA),
-        (G_GAMMA, A.C_GAMMA),
-        (G_B1, A.C_B1),
-        (G_B2, A.C_B2),
-        (G_V, A.C_V),
-        (G_LIP, A.C_LIP),
+        (LP_ALPHA, A.C_ALPHA),
+        (LP_ETA, A.C_ETA),
+        (LP_BETA, A.C_BETA),
+        (LP_GAMMA, A.C_GAMMA),
+        (LP_B1, A.C_B1),
+        (LP_B2, A.C_B2),
+        (LP_V, A.C_V),
+        (LP_LIP, A.C_LIP),
     ):
         c[:, g : g + 4] = cp[:, off : off + 4]
     eps = cp[:, A.C_SEPS]
     for i in range(4):
         gam = cp[:, A.C_GAMMA + i]
         # the scalar kernel's own expressions (libm pow), evaluated once per run
-        c[:, G_R1C + i] = (2.0 - gam) * eps ** (gam - 1.0)
-        c[:, G_R2C + i] = (gam - 1.0) * eps ** (gam - 2.0)
-        c[:, G_THR + i] = gam * eps ** (gam - 1.0)
+        c[:, LP_R1C + i] = (2.0 - gam) * eps ** (gam - 1.0)
+        c[:, LP_R2C + i] = (gam - 1.0) * eps ** (gam - 2.0)
+        c[:, LP_THR + i] = gam * eps ** (gam - 1.0)
     for g, off in (
-        (G_NEPS, A.C_NEPS),
-        (G_SEPS, A.C_SEPS),
-        (G_ATHR, A.C_ATHR),
-        (G_AFLOOR, A.C_AFLOOR),
-        (G_ALEAK, A.C_ALEAK),
-        (G_LAM0, A.C_RED0),
-        (G_LAM1, A.C_RED1),
-        (G_USE_UN, A.C_USE_UN),
-        (G_TMIN, A.C_TMIN),
-        (G_TMAX, A.C_TMAX),
+        (LP_NEPS, A.C_NEPS),
+        (LP_SEPS, A.C_SEPS),
+        (LP_ATHR, A.C_ATHR),
+        (LP_AFLOOR, A.C_AFLOOR),
+        (LP_ALEAK, A.C_ALEAK),
+        (LP_LAM0, A.C_RED0),
+        (LP_LAM1, A.C_RED1),
+        (LP_USE_UN, A.C_USE_UN),
+        (LP_TMIN, A.C_TMIN),
+        (LP_TMAX, A.C_TMAX),
     ):
         c[:, g] = cp[:, off]
-    c[:, G_IX] = 1.0 / cp[:, A.C_MODEL + P_INV_IX]
-    c[:, G_IY] = 1.0 / cp[:, A.C_MODEL + P_INV_IY]
-    c[:, G_IZ] = 1.0 / cp[:, A.C_MODEL + P_INV_IZ]
+    c[:, LP_IX] = 1.0 / cp[:, A.C_MODEL + P_INV_IX]
+    c[:, LP_IY] = 1.0 / cp[:, A.C_MODEL + P_INV_IY]
+    c[:, LP_IZ] = 1.0 / cp[:, A.C_MODEL + P_INV_IZ]
     W[:, R_LIM : R_LIM + NY] = limits  # the scalar kernel's limits of the batch
     W[:n, R_LIVE] = 1.0
     return np.ascontiguousarray(W.reshape(nblk, L, N_ROWS).transpose(0, 2, 1)).reshape(nblk, N_W)
@@ -392,7 +392,7 @@ def _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp):
             f = _time_factor(tab[row], t)
             if f != 0.0:  # (x 1.0 is exact: the scalar kernel's sums, term by term)
                 ch = int(tab[row, 0])
-                o = ((R_RS if int(tab[row, 1]) == K_RATE_SINE else R_DT) + ch) * L
+                o = ((R_RS if int(tab[row, 1]) == DIST_RATE_SINE else R_DT) + ch) * L
                 for b in range(L):
                     W[o + b] += dtab[min(r0 + b, last), row, 4] * f
         return
@@ -402,7 +402,7 @@ def _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp):
             f = _time_factor(tab[row], t)
             if f != 0.0:
                 ch = int(tab[row, 0])
-                o = ((R_RS if int(tab[row, 1]) == K_RATE_SINE else R_DT) + ch) * L
+                o = ((R_RS if int(tab[row, 1]) == DIST_RATE_SINE else R_DT) + ch) * L
                 W[o + b] += tab[row, 4] * f
 
 
@@ -415,9 +415,9 @@ def _time_factor(term, t):
     if t < t0 or t >= term[3]:
         return 0.0
     kind = int(term[1])
-    if kind == K_SINUSOID:
+    if kind == DIST_SINUSOID:
         return math.sin(term[5] * t + term[6])
-    if kind == K_PULSE and not (t - t0) % term[7] < term[8]:
+    if kind == DIST_PULSE and not (t - t0) % term[7] < term[8]:
         return 0.0
     return 1.0
 
@@ -458,8 +458,8 @@ def _surface(W, b, i, y_i, dy_i, zeta, integ, acc, rshared, ref):
     else:
         rr = (R_REF + 4 * i) * L + b
         r0, r1, r2, r3 = W[rr], W[rr + L], W[rr + 2 * L], W[rr + 3 * L]
-    alpha = W[c + (G_ALPHA + i) * L]
-    eta = W[c + (G_ETA + i) * L]
+    alpha = W[c + (LP_ALPHA + i) * L]
+    eta = W[c + (LP_ETA + i) * L]
     e = y_i - r0
     edot = dy_i - r1
     eddot = acc - r2
@@ -476,25 +476,25 @@ def _second(W, b, i, s, sdot, z2, muddot, pw, pm1, sing):
     """Channel i's second layer sigma and the bracket of eq. (40) without -f' - g'u and
     the switching terms, given pw = |s|^gamma and pm1 = |s|^(gamma - 1)."""
     c = R_C * L + b
-    eta = W[c + (G_ETA + i) * L]
-    beta = W[c + (G_BETA + i) * L]
-    gam = W[c + (G_GAMMA + i) * L]
-    eps_s = W[c + G_SEPS * L]
+    eta = W[c + (LP_ETA + i) * L]
+    beta = W[c + (LP_BETA + i) * L]
+    gam = W[c + (LP_GAMMA + i) * L]
+    eps_s = W[c + LP_SEPS * L]
     abs_s = abs(s)
     if sing == 0 and abs_s < eps_s:
-        r1c = W[c + (G_R1C + i) * L]
-        r2c = W[c + (G_R2C + i) * L]
+        r1c = W[c + (LP_R1C + i) * L]
+        r2c = W[c + (LP_R2C + i) * L]
         phi = r1c * s + r2c * s * abs_s
         dphi = r1c + 2.0 * r2c * abs_s
     elif abs_s > 0.0:
         phi = math.copysign(pw, s)
         if sing == 1 and abs_s < eps_s:
-            dphi = W[c + (G_THR + i) * L]
+            dphi = W[c + (LP_THR + i) * L]
         else:
             dphi = gam * pm1
     else:
         phi = 0.0
-        dphi = W[c + (G_THR + i) * L] if sing == 1 else 0.0
+        dphi = W[c + (LP_THR + i) * L] if sing == 1 else 0.0
     sigma = sdot + beta * phi
     if sing == 2 and abs_s == 0.0 and sdot != 0.0 and sigma != 0.0:
         dphi = gam * vpow(abs(sigma), gam - 1.0)
@@ -505,17 +505,17 @@ def _second(W, b, i, s, sdot, z2, muddot, pw, pm1, sing):
 def _adapt(W, b, i, khat, asig, law, adapt):
     """k_hat' (asotbsmc._adaptation)."""
     c = R_C * L + b
-    v = W[c + (G_V + i) * L]
+    v = W[c + (LP_V + i) * L]
     if adapt == 0:
         return 0.0
     if law == 0:
         return v * asig
     if law == 1:
-        dk = v * asig * sgn(asig - W[c + G_ATHR * L])
-        return 0.0 if khat <= W[c + G_AFLOOR * L] and dk < 0.0 else dk
+        dk = v * asig * sgn(asig - W[c + LP_ATHR * L])
+        return 0.0 if khat <= W[c + LP_AFLOOR * L] and dk < 0.0 else dk
     if law == 2:
-        return v * asig if asig > W[c + G_ATHR * L] else 0.0
-    return v * asig - W[c + G_ALEAK * L] * (khat - W[c + G_AFLOOR * L])
+        return v * asig if asig > W[c + LP_ATHR * L] else 0.0
+    return v * asig - W[c + LP_ALEAK * L] * (khat - W[c + LP_AFLOOR * L])
 
 
 @jit
@@ -547,7 +547,7 @@ _KERNELS_LOCK = threading.Lock()
 
 
 def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS):
-    NA = NY if SRC == 2 else S_RED0  # states that move (the differentiator's only if used)
+    NA = NY if SRC == 2 else LS_RED0  # states that move (the differentiator's only if used)
     RS0 = (MASK & 1) != 0
     RS1 = (MASK & 2) != 0
     RS2 = (MASK & 4) != 0
@@ -576,22 +576,22 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             y9 = W[(R_Y + 9) * L + b] + c_in * W[(R_K + 9) * L + b]
             y10 = W[(R_Y + 10) * L + b] + c_in * W[(R_K + 10) * L + b]
             y11 = W[(R_Y + 11) * L + b] + c_in * W[(R_K + 11) * L + b]
-            zt0 = W[(R_Y + S_ZETA) * L + b] + c_in * W[(R_K + S_ZETA) * L + b]
-            zt1 = W[(R_Y + S_ZETA + 1) * L + b] + c_in * W[(R_K + S_ZETA + 1) * L + b]
-            zt2 = W[(R_Y + S_ZETA + 2) * L + b] + c_in * W[(R_K + S_ZETA + 2) * L + b]
-            zt3 = W[(R_Y + S_ZETA + 3) * L + b] + c_in * W[(R_K + S_ZETA + 3) * L + b]
-            in0 = W[(R_Y + S_INT) * L + b] + c_in * W[(R_K + S_INT) * L + b]
-            in1 = W[(R_Y + S_INT + 1) * L + b] + c_in * W[(R_K + S_INT + 1) * L + b]
-            in2 = W[(R_Y + S_INT + 2) * L + b] + c_in * W[(R_K + S_INT + 2) * L + b]
-            in3 = W[(R_Y + S_INT + 3) * L + b] + c_in * W[(R_K + S_INT + 3) * L + b]
-            u0 = W[(R_Y + S_U) * L + b] + c_in * W[(R_K + S_U) * L + b]
-            u1 = W[(R_Y + S_U + 1) * L + b] + c_in * W[(R_K + S_U + 1) * L + b]
-            u2 = W[(R_Y + S_U + 2) * L + b] + c_in * W[(R_K + S_U + 2) * L + b]
-            u3 = W[(R_Y + S_U + 3) * L + b] + c_in * W[(R_K + S_U + 3) * L + b]
-            kh0 = W[(R_Y + S_K) * L + b] + c_in * W[(R_K + S_K) * L + b]
-            kh1 = W[(R_Y + S_K + 1) * L + b] + c_in * W[(R_K + S_K + 1) * L + b]
-            kh2 = W[(R_Y + S_K + 2) * L + b] + c_in * W[(R_K + S_K + 2) * L + b]
-            kh3 = W[(R_Y + S_K + 3) * L + b] + c_in * W[(R_K + S_K + 3) * L + b]
+            zt0 = W[(R_Y + LS_ZETA) * L + b] + c_in * W[(R_K + LS_ZETA) * L + b]
+            zt1 = W[(R_Y + LS_ZETA + 1) * L + b] + c_in * W[(R_K + LS_ZETA + 1) * L + b]
+            zt2 = W[(R_Y + LS_ZETA + 2) * L + b] + c_in * W[(R_K + LS_ZETA + 2) * L + b]
+            zt3 = W[(R_Y + LS_ZETA + 3) * L + b] + c_in * W[(R_K + LS_ZETA + 3) * L + b]
+            in0 = W[(R_Y + LS_INT) * L + b] + c_in * W[(R_K + LS_INT) * L + b]
+            in1 = W[(R_Y + LS_INT + 1) * L + b] + c_in * W[(R_K + LS_INT + 1) * L + b]
+            in2 = W[(R_Y + LS_INT + 2) * L + b] + c_in * W[(R_K + LS_INT + 2) * L + b]
+            in3 = W[(R_Y + LS_INT + 3) * L + b] + c_in * W[(R_K + LS_INT + 3) * L + b]
+            u0 = W[(R_Y + LS_U) * L + b] + c_in * W[(R_K + LS_U) * L + b]
+            u1 = W[(R_Y + LS_U + 1) * L + b] + c_in * W[(R_K + LS_U + 1) * L + b]
+            u2 = W[(R_Y + LS_U + 2) * L + b] + c_in * W[(R_K + LS_U + 2) * L + b]
+            u3 = W[(R_Y + LS_U + 3) * L + b] + c_in * W[(R_K + LS_U + 3) * L + b]
+            kh0 = W[(R_Y + LS_K) * L + b] + c_in * W[(R_K + LS_K) * L + b]
+            kh1 = W[(R_Y + LS_K + 1) * L + b] + c_in * W[(R_K + LS_K + 1) * L + b]
+            kh2 = W[(R_Y + LS_K + 2) * L + b] + c_in * W[(R_K + LS_K + 2) * L + b]
+            kh3 = W[(R_Y + LS_K + 3) * L + b] + c_in * W[(R_K + LS_K + 3) * L + b]
             p = R_P * L + b
             m = R_M * L + b
             c = R_C * L + b
@@ -599,7 +599,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             stheta, ctheta = vsincos(y1)
 
             # controller output: the integrated control, thrust held within its bounds
-            uo3 = min(max(u3, W[c + G_TMIN * L]), W[c + G_TMAX * L])
+            uo3 = min(max(u3, W[c + LP_TMIN * L]), W[c + LP_TMAX * L])
 
             # disturbances: the time-only part plus the rate_sine terms (eq. 62)
             d0 = W[(R_DT + 0) * L + b]
@@ -660,16 +660,16 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 c2 = y6 * y7 * W[m + Q_RZ * L] + gn2 * u2
                 c3 = -W[m + Q_G * L] + gn3 * u3
             else:
-                c0 = W[(R_Y + S_RED1) * L + b] + c_in * W[(R_K + S_RED1) * L + b]
-                c1 = W[(R_Y + S_RED1 + 1) * L + b] + c_in * W[(R_K + S_RED1 + 1) * L + b]
-                c2 = W[(R_Y + S_RED1 + 2) * L + b] + c_in * W[(R_K + S_RED1 + 2) * L + b]
-                c3 = W[(R_Y + S_RED1 + 3) * L + b] + c_in * W[(R_K + S_RED1 + 3) * L + b]
-                rd0 = W[(R_Y + S_RED0) * L + b] + c_in * W[(R_K + S_RED0) * L + b]
-                rd1 = W[(R_Y + S_RED0 + 1) * L + b] + c_in * W[(R_K + S_RED0 + 1) * L + b]
-                rd2 = W[(R_Y + S_RED0 + 2) * L + b] + c_in * W[(R_K + S_RED0 + 2) * L + b]
-                rd3 = W[(R_Y + S_RED0 + 3) * L + b] + c_in * W[(R_K + S_RED0 + 3) * L + b]
-                lam0 = W[c + G_LAM0 * L]
-                lam1 = W[c + G_LAM1 * L]
+                c0 = W[(R_Y + LS_RED1) * L + b] + c_in * W[(R_K + LS_RED1) * L + b]
+                c1 = W[(R_Y + LS_RED1 + 1) * L + b] + c_in * W[(R_K + LS_RED1 + 1) * L + b]
+                c2 = W[(R_Y + LS_RED1 + 2) * L + b] + c_in * W[(R_K + LS_RED1 + 2) * L + b]
+                c3 = W[(R_Y + LS_RED1 + 3) * L + b] + c_in * W[(R_K + LS_RED1 + 3) * L + b]
+                rd0 = W[(R_Y + LS_RED0) * L + b] + c_in * W[(R_K + LS_RED0) * L + b]
+                rd1 = W[(R_Y + LS_RED0 + 1) * L + b] + c_in * W[(R_K + LS_RED0 + 1) * L + b]
+                rd2 = W[(R_Y + LS_RED0 + 2) * L + b] + c_in * W[(R_K + LS_RED0 + 2) * L + b]
+                rd3 = W[(R_Y + LS_RED0 + 3) * L + b] + c_in * W[(R_K + LS_RED0 + 3) * L + b]
+                lam0 = W[c + LP_LAM0 * L]
+                lam1 = W[c + LP_LAM1 * L]
                 er0 = rd0 - y6
                 er1 = rd1 - y7
                 er2 = rd2 - y8
@@ -678,10 +678,10 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 sg1 = _sign(W, b, 5, er1, HELD, h)
                 sg2 = _sign(W, b, 6, er2, HELD, h)
                 sg3 = _sign(W, b, 7, er3, HELD, h)
-                lp0 = W[c + G_LIP * L]
-                lp1 = W[c + (G_LIP + 1) * L]
-                lp2 = W[c + (G_LIP + 2) * L]
-                lp3 = W[c + (G_LIP + 3) * L]
+                lp0 = W[c + LP_LIP * L]
+                lp1 = W[c + (LP_LIP + 1) * L]
+                lp2 = W[c + (LP_LIP + 2) * L]
+                lp3 = W[c + (LP_LIP + 3) * L]
                 dr00 = -lam1 * math.sqrt(abs(lp0 * abs(er0))) * sg0 + c0
                 dr01 = -lam1 * math.sqrt(abs(lp1 * abs(er1))) * sg1 + c1
                 dr02 = -lam1 * math.sqrt(abs(lp2 * abs(er2))) * sg2 + c2
@@ -713,26 +713,26 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 pw2, pm2 = _fifths(as2, FIFTHS)
                 pw3, pm3 = _fifths(as3, FIFTHS)
             else:
-                pw0, pm0 = _pows(as0, W[c + G_GAMMA * L])
-                pw1, pm1 = _pows(as1, W[c + (G_GAMMA + 1) * L])
-                pw2, pm2 = _pows(as2, W[c + (G_GAMMA + 2) * L])
-                pw3, pm3 = _pows(as3, W[c + (G_GAMMA + 3) * L])
+                pw0, pm0 = _pows(as0, W[c + LP_GAMMA * L])
+                pw1, pm1 = _pows(as1, W[c + (LP_GAMMA + 1) * L])
+                pw2, pm2 = _pows(as2, W[c + (LP_GAMMA + 2) * L])
+                pw3, pm3 = _pows(as3, W[c + (LP_GAMMA + 3) * L])
             sig0, br0 = _second(W, b, 0, sf0, sd0, z20, md0, pw0, pm0, SING)
             sig1, br1 = _second(W, b, 1, sf1, sd1, z21, md1, pw1, pm1, SING)
             sig2, br2 = _second(W, b, 2, sf2, sd2, z22, md2, pw2, pm2, SING)
             sig3, br3 = _second(W, b, 3, sf3, sd3, z23, md3, pw3, pm3, SING)
-            bsum = W[c + G_B1 * L] * abs(zt0) + W[c + G_B2 * L] * abs(e0)
-            bsum += W[c + (G_B1 + 1) * L] * abs(zt1) + W[c + (G_B2 + 1) * L] * abs(e1)
-            bsum += W[c + (G_B1 + 2) * L] * abs(zt2) + W[c + (G_B2 + 2) * L] * abs(e2)
-            bsum += W[c + (G_B1 + 3) * L] * abs(zt3) + W[c + (G_B2 + 3) * L] * abs(e3)
+            bsum = W[c + LP_B1 * L] * abs(zt0) + W[c + LP_B2 * L] * abs(e0)
+            bsum += W[c + (LP_B1 + 1) * L] * abs(zt1) + W[c + (LP_B2 + 1) * L] * abs(e1)
+            bsum += W[c + (LP_B1 + 2) * L] * abs(zt2) + W[c + (LP_B2 + 2) * L] * abs(e2)
+            bsum += W[c + (LP_B1 + 3) * L] * abs(zt3) + W[c + (LP_B2 + 3) * L] * abs(e3)
             norm2 = sig0 * sig0
             norm2 += sig1 * sig1
             norm2 += sig2 * sig2
             norm2 += sig3 * sig3
             if NREG == 0:
-                nden = norm2 + W[c + G_NEPS * L]
+                nden = norm2 + W[c + LP_NEPS * L]
             else:
-                nden = max(norm2, W[c + G_NEPS * L])
+                nden = max(norm2, W[c + LP_NEPS * L])
 
             # f' along the motion (Omega held) and -g_4' u_4
             fd0 = -((c1 * y8 + y7 * c2) * W[m + Q_RX * L] - W[m + Q_GX * L] * c1 * omm)
@@ -748,10 +748,10 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             # reciprocals (the design model's inertias) are per-lane data
             rg = 1.0 / (nden * gn3)
             inv_norm = rg * gn3
-            un = W[c + G_USE_UN * L] * bsum * inv_norm
-            du0 = (fd0 + br0 - kh0 * s0 - un * sig0) * W[c + G_IX * L]
-            du1 = (fd1 + br1 - kh1 * s1 - un * sig1) * W[c + G_IY * L]
-            du2 = (fd2 + br2 - kh2 * s2 - un * sig2) * W[c + G_IZ * L]
+            un = W[c + LP_USE_UN * L] * bsum * inv_norm
+            du0 = (fd0 + br0 - kh0 * s0 - un * sig0) * W[c + LP_IX * L]
+            du1 = (fd1 + br1 - kh1 * s1 - un * sig1) * W[c + LP_IY * L]
+            du2 = (fd2 + br2 - kh2 * s2 - un * sig2) * W[c + LP_IZ * L]
             du3 = (fd3 + br3 - kh3 * s3 - un * sig3) * (rg * nden)
             dk0 = _adapt(W, b, 0, kh0, abs(sig0), LAW, ADAPT)
             dk1 = _adapt(W, b, 1, kh1, abs(sig1), LAW, ADAPT)
@@ -760,7 +760,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             dz3 = e3
             di3 = z13
             # anti-windup of the thrust (inactive with infinite bounds)
-            if (u3 >= W[c + G_TMAX * L] and du3 > 0.0) or (u3 <= W[c + G_TMIN * L] and du3 < 0.0):
+            if (u3 >= W[c + LP_TMAX * L] and du3 > 0.0) or (u3 <= W[c + LP_TMIN * L] and du3 < 0.0):
                 du3 = 0.0
                 dz3 = 0.0
                 di3 = 0.0
@@ -789,31 +789,31 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             _put(W, b, 9, a3, st, dt6)
             _put(W, b, 10, a4, st, dt6)
             _put(W, b, 11, a5, st, dt6)
-            _put(W, b, S_ZETA, e0, st, dt6)
-            _put(W, b, S_ZETA + 1, e1, st, dt6)
-            _put(W, b, S_ZETA + 2, e2, st, dt6)
-            _put(W, b, S_ZETA + 3, dz3, st, dt6)
-            _put(W, b, S_INT, z10, st, dt6)
-            _put(W, b, S_INT + 1, z11, st, dt6)
-            _put(W, b, S_INT + 2, z12, st, dt6)
-            _put(W, b, S_INT + 3, di3, st, dt6)
-            _put(W, b, S_U, du0, st, dt6)
-            _put(W, b, S_U + 1, du1, st, dt6)
-            _put(W, b, S_U + 2, du2, st, dt6)
-            _put(W, b, S_U + 3, du3, st, dt6)
-            _put(W, b, S_K, dk0, st, dt6)
-            _put(W, b, S_K + 1, dk1, st, dt6)
-            _put(W, b, S_K + 2, dk2, st, dt6)
-            _put(W, b, S_K + 3, dk3, st, dt6)
+            _put(W, b, LS_ZETA, e0, st, dt6)
+            _put(W, b, LS_ZETA + 1, e1, st, dt6)
+            _put(W, b, LS_ZETA + 2, e2, st, dt6)
+            _put(W, b, LS_ZETA + 3, dz3, st, dt6)
+            _put(W, b, LS_INT, z10, st, dt6)
+            _put(W, b, LS_INT + 1, z11, st, dt6)
+            _put(W, b, LS_INT + 2, z12, st, dt6)
+            _put(W, b, LS_INT + 3, di3, st, dt6)
+            _put(W, b, LS_U, du0, st, dt6)
+            _put(W, b, LS_U + 1, du1, st, dt6)
+            _put(W, b, LS_U + 2, du2, st, dt6)
+            _put(W, b, LS_U + 3, du3, st, dt6)
+            _put(W, b, LS_K, dk0, st, dt6)
+            _put(W, b, LS_K + 1, dk1, st, dt6)
+            _put(W, b, LS_K + 2, dk2, st, dt6)
+            _put(W, b, LS_K + 3, dk3, st, dt6)
             if SRC == 2:
-                _put(W, b, S_RED0, dr00, st, dt6)
-                _put(W, b, S_RED0 + 1, dr01, st, dt6)
-                _put(W, b, S_RED0 + 2, dr02, st, dt6)
-                _put(W, b, S_RED0 + 3, dr03, st, dt6)
-                _put(W, b, S_RED1, dr10, st, dt6)
-                _put(W, b, S_RED1 + 1, dr11, st, dt6)
-                _put(W, b, S_RED1 + 2, dr12, st, dt6)
-                _put(W, b, S_RED1 + 3, dr13, st, dt6)
+                _put(W, b, LS_RED0, dr00, st, dt6)
+                _put(W, b, LS_RED0 + 1, dr01, st, dt6)
+                _put(W, b, LS_RED0 + 2, dr02, st, dt6)
+                _put(W, b, LS_RED0 + 3, dr03, st, dt6)
+                _put(W, b, LS_RED1, dr10, st, dt6)
+                _put(W, b, LS_RED1 + 1, dr11, st, dt6)
+                _put(W, b, LS_RED1 + 2, dr12, st, dt6)
+                _put(W, b, LS_RED1 + 3, dr13, st, dt6)
 
     KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
 
@@ -975,7 +975,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
         dofs = np.zeros(nd, dtype=np.int64)
         for row in range(nd):
             ch = int(dtab[0, row, 0])
-            dofs[row] = ((R_RS if int(dtab[0, row, 1]) == K_RATE_SINE else R_DT) + ch) * L
+            dofs[row] = ((R_RS if int(dtab[0, row, 1]) == DIST_RATE_SINE else R_DT) + ch) * L
         full = shared and ttab.shape[0] == n_steps
         tab = ttab if full else np.zeros((CHUNK if shared else 0, 3, 16 + nd))
         buf = np.zeros((nblk if rec.shape[0] == nblk else 1, REC_BUF, N_REC * L))
@@ -1248,11 +1248,11 @@ def _record(W, row, buf):
     c = R_C * L
     for j in range(4 * L):
         out[REC_Y * L + j] = W[R_Y * L + j]
-        out[REC_U * L + j] = W[(R_Y + S_U) * L + j]
+        out[REC_U * L + j] = W[(R_Y + LS_U) * L + j]
         out[REC_SIGMA * L + j] = W[R_SIG * L + j]
     for b in range(L):
         out[(REC_U + 3) * L + b] = min(
-            max(W[(R_Y + S_U + 3) * L + b], W[c + G_TMIN * L + b]), W[c + G_TMAX * L + b]
+            max(W[(R_Y + LS_U + 3) * L + b], W[c + LP_TMIN * L + b]), W[c + LP_TMAX * L + b]
         )
 
 

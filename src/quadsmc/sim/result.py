@@ -33,13 +33,12 @@ from pathlib import Path
 import numpy as np
 
 from quadsmc.core.provenance import provenance
+from quadsmc.inputs.disturbances import DIST_CHANNELS
 from quadsmc.inputs.references import N_REF, REF_CHANNELS
 from quadsmc.sim import scalar as kernel
 from quadsmc.sim.status import STATUS_NONFINITE, STATUS_OK, Status, status_of
 from quadsmc.vehicle.assembly import E_IDEAL
 from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
-
-DIST_NAMES = ("roll", "pitch", "yaw", "altitude", "x", "y")
 
 
 def atomic_write(path, write) -> None:
@@ -428,7 +427,7 @@ def derive_signals(scenario, packed, t, ys, means=None) -> dict:
         for i, c in enumerate(REF_CHANNELS[4:], start=4):
             for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
                 sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
-    for j, c in enumerate(DIST_NAMES):
+    for j, c in enumerate(DIST_CHANNELS):
         sig[f"dist_{c}"] = dists[:, j]
     # The controller names its own diagnostics (each controller has its own internals).
     sig.update(scenario.controller.diagnostics(diags, sig))

@@ -65,18 +65,18 @@ N_VIEW = 12 + MAX_CSTATE
 #: (measured) view and its derivative, the accelerometer's reading (right after the
 #: derivative, whose last N_ACCEL entries it is for the controller), rotor thrusts, rotor
 #: speeds, the true view and its derivative, the measured attitude's trig.
-G_CV, G_CDV = 0, N_VIEW
-G_ACCEL = G_CDV + N_VIEW
-G_F = G_ACCEL + N_ACCEL
-G_W = G_F + 4
-G_TV = G_W + 4
-G_TDV = G_TV + 12
-G_CTRIG = G_TDV + 12
-G_PENDING = G_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
-G_DUE = G_PENDING + 4  # and the step at which it is applied (-1: none waiting)
-G_DPOS = G_DUE + 1  # position loop: its filters' derivatives
-G_TSTEP = G_DPOS + N_POSITION_STATE  # start time of the current step (the noise sample)
-N_GENERAL = G_TSTEP + 1
+WK_CV, WK_CDV = 0, N_VIEW
+WK_ACCEL = WK_CDV + N_VIEW
+WK_F = WK_ACCEL + N_ACCEL
+WK_W = WK_F + 4
+WK_TV = WK_W + 4
+WK_TDV = WK_TV + 12
+WK_CTRIG = WK_TDV + 12
+WK_PENDING = WK_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
+WK_DUE = WK_PENDING + 4  # and the step at which it is applied (-1: none waiting)
+WK_DPOS = WK_DUE + 1  # position loop: its filters' derivatives
+WK_TSTEP = WK_DPOS + N_POSITION_STATE  # start time of the current step (the noise sample)
+N_GENERAL = WK_TSTEP + 1
 
 
 @jit
@@ -110,13 +110,13 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations and
     whose last N_ACCEL entries the accelerometer's reading (when modelled); disturbances
     and the plant see the true view ``tv``."""
-    cv = gw[G_CV : G_CV + N_VIEW]
-    cdv = gw[G_CDV : G_ACCEL + N_ACCEL]
-    f = gw[G_F : G_F + 4]
-    w = gw[G_W : G_W + 4]
-    tv = gw[G_TV : G_TV + 12]
-    tdv = gw[G_TDV : G_TDV + 12]
-    ctrig = gw[G_CTRIG : G_CTRIG + 4]
+    cv = gw[WK_CV : WK_CV + N_VIEW]
+    cdv = gw[WK_CDV : WK_ACCEL + N_ACCEL]
+    f = gw[WK_F : WK_F + 4]
+    w = gw[WK_W : WK_W + 4]
+    tv = gw[WK_TV : WK_TV + 12]
+    tdv = gw[WK_TDV : WK_TDV + 12]
+    ctrig = gw[WK_CTRIG : WK_CTRIG + 4]
     n_plant = int(pp[E_NPLANT])
     positioned = pp[E_POSITION] != 0.0
     n_pos = N_POSITION_STATE if positioned else 0
@@ -133,7 +133,7 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         ctrig[j] = trig[j]
     if noisy:
         # noise of the step's sample: every RK4 stage of a step sees the same one
-        corrupt_view(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cv)
+        corrupt_view(gw[WK_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cv)
         ctrig[0] = math.sin(cv[0])
         ctrig[1] = math.cos(cv[0])
         ctrig[2] = math.sin(cv[1])
@@ -145,10 +145,10 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         # the outer loop's filter states sit after the controller's
         po = n_plant + n_ctrl
         position_loop(
-            cv, ref, y, po, pp, E_POSITION, pp[P_G], pp[E_KIND] != 0.0, gw[G_DPOS : G_DPOS + 8]
+            cv, ref, y, po, pp, E_POSITION, pp[P_G], pp[E_KIND] != 0.0, gw[WK_DPOS : WK_DPOS + 8]
         )
         for j in range(N_POSITION_STATE):
-            dy[po + j] = 0.0 if sampled else gw[G_DPOS + j]
+            dy[po + j] = 0.0 if sampled else gw[WK_DPOS + j]
     controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
     if sampled:
         # The plant gets the held input (a state); the output u is what the controller
@@ -162,9 +162,9 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     for j in range(12):
         cdv[j] = tdv[j]
     if noisy:
-        corrupt_accelerations(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cdv)
+        corrupt_accelerations(gw[WK_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cdv)
     if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
-        accelerometer(gw[G_TSTEP], pp[E_T0], pp, E_SENSORS, seed, tv, tdv, pp[P_G], gw, G_ACCEL)
+        accelerometer(gw[WK_TSTEP], pp[E_T0], pp, E_SENSORS, seed, tv, tdv, pp[P_G], gw, WK_ACCEL)
     controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
@@ -202,7 +202,7 @@ def _accumulate(acc, first, w, general, sampled, held_at, y, u, gw, start):
         acc[j] += w * (v - first[j])
     if general:
         for j in range(4):
-            v = gw[G_F + j]
+            v = gw[WK_F + j]
             if start:
                 first[4 + j] = v
             acc[4 + j] += w * (v - first[4 + j])
@@ -262,7 +262,7 @@ def integrate_one(
         acc[j] = 0.0
         sacc[j] = 0.0
         first[j] = 0.0
-    gw[G_DUE] = -1.0
+    gw[WK_DUE] = -1.0
     every = int(pp[E_CTRL_EVERY])
     delay = int(pp[E_DELAY])
     general = pp[E_IDEAL] != 1.0
@@ -308,7 +308,7 @@ def integrate_one(
     count = 0  # steps summed in acc
     for n in range(n_steps):
         t = t0 + n * dt
-        gw[G_TSTEP] = t
+        gw[WK_TSTEP] = t
         closed_loop_rhs(
             t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf, diag, gw, k1
         )
@@ -410,13 +410,13 @@ def _sample(
     RK4 steps between samples leave them unchanged."""
     held = int(pp[E_HELD])
     n_plant = int(pp[E_NPLANT])
-    if gw[G_DUE] >= 0.0 and n >= gw[G_DUE]:
+    if gw[WK_DUE] >= 0.0 and n >= gw[WK_DUE]:
         for j in range(4):
-            y[held + j] = gw[G_PENDING + j]
-        gw[G_DUE] = -1.0
+            y[held + j] = gw[WK_PENDING + j]
+        gw[WK_DUE] = -1.0
     if n % every != 0:
         return
-    gw[G_TSTEP] = t
+    gw[WK_TSTEP] = t
     closed_loop_rhs(
         t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw, scratch
     )
@@ -424,16 +424,16 @@ def _sample(
     n_pos = N_POSITION_STATE if pp[E_POSITION] != 0.0 else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
     for j in range(n_ctrl):
-        y[n_plant + j] += period * gw[G_CDV + 12 + j]
+        y[n_plant + j] += period * gw[WK_CDV + 12 + j]
     for j in range(n_pos):
-        y[n_plant + n_ctrl + j] += period * gw[G_DPOS + j]
+        y[n_plant + n_ctrl + j] += period * gw[WK_DPOS + j]
     if delay == 0 or n == 0:
         for j in range(4):
             y[held + j] = u[j]
     else:
         for j in range(4):
-            gw[G_PENDING + j] = u[j]
-        gw[G_DUE] = float(n + delay)
+            gw[WK_PENDING + j] = u[j]
+        gw[WK_DUE] = float(n + delay)
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
@@ -478,8 +478,8 @@ def _stage_signals(general, sampled, held_at, y, u, gw, out):
     ran on ``y``), in the layout of `N_MEANS`."""
     for j in range(4):
         out[M_INPUT + j] = y[held_at + j] if sampled else u[j]
-        out[M_THRUST + j] = gw[G_F + j] if general else 0.0
-        out[M_SPEED + j] = gw[G_W + j] if general else 0.0
+        out[M_THRUST + j] = gw[WK_F + j] if general else 0.0
+        out[M_SPEED + j] = gw[WK_W + j] if general else 0.0
 
 
 @jit
@@ -529,7 +529,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
     for n in range(ts.shape[0]):
         if not np.isfinite(ys[n, 0]):
             continue
-        gw[G_TSTEP] = ts[n]
+        gw[WK_TSTEP] = ts[n]
         closed_loop_rhs(
             ts[n],
             ys[n],
@@ -551,11 +551,11 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
         )
         if general:
             for j in range(12):
-                views[n, j] = gw[G_TV + j]
-                dviews[n, j] = gw[G_TDV + j]
+                views[n, j] = gw[WK_TV + j]
+                dviews[n, j] = gw[WK_TDV + j]
             if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
                 for j in range(N_ACCEL):
-                    accels[n, j] = gw[G_ACCEL + j]
+                    accels[n, j] = gw[WK_ACCEL + j]
         else:
             for j in range(12):
                 views[n, j] = ys[n, j]
@@ -572,7 +572,7 @@ def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
     dy = np.empty(y.shape[0])
     gw = np.zeros(N_GENERAL)
-    gw[G_TSTEP] = t
+    gw[WK_TSTEP] = t
     closed_loop_rhs(
         t,
         y,
