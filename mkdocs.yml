@@ -62,6 +62,7 @@ nav:
   - Theory:
       - Derivation (eqs. 1-63): derivation.md
       - The paper's errata (E1-E17): errata.md
+      - The mutation harness: mutants.md
   - Guides:
       - Architecture: architecture.md
       - Comparing controllers: comparison.md

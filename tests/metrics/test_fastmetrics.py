@@ -412,19 +412,19 @@ def test_monte_carlo_fast_path_rows_with_diverged_runs(monkeypatch):
     cols = {k: (v.to_pylist() if hasattr(v, "to_pylist") else v) for k, v in cols.items()}
     monkeypatch.setattr(mcfast, "_make_plan", lambda study, controller: None)
     general = _study(varies, runs=24, chunk=24)
-    rows = montecarlo.chunk_rows(general, "asotbsmc", 0)
-    assert isinstance(rows, list) and len(rows) == 24
-    assert cols["status"] == [r["status"] for r in rows]
-    assert cols["message"] == [r["message"] for r in rows]
+    gen = montecarlo.chunk_rows(general, "asotbsmc", 0)
+    assert isinstance(gen, dict) and len(gen["run"]) == 24  # the same shape: columns
+    assert cols["status"] == gen["status"]
+    assert cols["message"] == gen["message"]
     n_bad = cols["status"].count("diverged")
     assert 3 <= n_bad <= 21, n_bad  # both kinds of row are compared
-    for i, r in enumerate(rows):
-        if r["status"] != "ok":
+    for i, status in enumerate(gen["status"]):
+        if status != "ok":
             assert all(cols[k][i] is None for k in fastmetrics.NAMES)
-            assert not any(k in r for k in fastmetrics.NAMES)
+            assert all(gen[k][i] is None for k in fastmetrics.NAMES)
             continue
         for k in fastmetrics.NAMES:
-            x, y = cols[k][i], r[k]
+            x, y = cols[k][i], gen[k][i]
             assert (math.isnan(x) and math.isnan(y)) or math.isclose(
                 x, y, rel_tol=RTOL, abs_tol=1e-12
             ), (i, k, x, y)
@@ -436,7 +436,7 @@ def test_general_path_keeps_metrics_when_a_chunk_starts_with_a_diverged_run(tmp_
     s = quadsmc.load_scenario("paper", ["solver.t_final=1"])
     varies = (parse_vary("disturbance.0.amplitude=0..3000"),)
     study = Study(s, varies, 8, ("pid",), seed=3, chunk=8)
-    status = [r["status"] for r in montecarlo.chunk_rows(study, "pid", 0)]
+    status = montecarlo.chunk_rows(study, "pid", 0)["status"]
     if (
         mcfast.plan_for(study, "pid") is not None or status[0] != "diverged" or ("ok" not in status)
     ):  # not the case in question

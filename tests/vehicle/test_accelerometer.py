@@ -358,11 +358,12 @@ def test_every_compiled_module_keys_the_kernel_cache():
 
     from quadsmc.core import jit as _jit
 
-    here = Path(_jit.__file__).parent
+    here = Path(_jit.__file__).parents[1]  # the package: the patterns are relative to it
     covered = {p for pattern in _jit.COMPILED_SOURCES for p in here.glob(pattern)}
     compiled = {
         p
         for p in here.rglob("*.py")
-        if "_jit import" in p.read_text() or "numba.njit" in p.read_text()
+        if "quadsmc.core.jit import" in p.read_text() or "numba.njit" in p.read_text()
     }
+    assert len(compiled) > 20  # the detection finds the compiled modules
     assert compiled <= covered, sorted(str(p.relative_to(here)) for p in compiled - covered)

@@ -337,8 +337,15 @@ def _fingerprint(cfg: dict) -> str:
     return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()
 
 
-def _write_parquet(path: Path, rows):
-    """``rows`` (a list of row dicts, or a dict of columns) to the Parquet file ``path``,
+def _columns(rows: list) -> dict:
+    """Row dicts as columns, in order of first appearance; None where a row lacks a key (a
+    run that failed has no metrics)."""
+    names = list(dict.fromkeys(k for r in rows for k in r))
+    return {k: [r.get(k) for r in rows] for k in names}
+
+
+def _write_parquet(path: Path, columns: dict):
+    """A chunk's ``columns`` (name -> values, one per run) to the Parquet file ``path``,
     atomically (a temporary file, then a rename)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -347,10 +354,7 @@ def _write_parquet(path: Path, rows):
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     os.close(fd)
     try:
-        if not isinstance(rows, dict):  # rows of dicts: columns in order of first appearance
-            names = list(dict.fromkeys(k for r in rows for k in r))  # (a failed run has no
-            rows = {k: [r.get(k) for r in rows] for k in names}  # metric keys)
-        table = pa.Table.from_pydict(rows)
+        table = pa.Table.from_pydict(columns)
         pq.write_table(table, tmp)
         os.replace(tmp, path)
     except BaseException:
@@ -360,12 +364,13 @@ def _write_parquet(path: Path, rows):
 
 
 def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
-    """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its rows (a
-    list of dicts, or columns: a dict of lists, from the fast path `quadsmc.studies.mc_fast`): the
-    unit of work, in this process or on a Dask worker. ``serial``: the fast path's kernel
-    and metrics on the calling thread only, the GIL released, so that several chunks run
-    at once in threads (`run_study`); a chunk that falls back to the general path then
-    waits for the general-path batches of the other threads (a parallel region each)."""
+    """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its columns
+    (name -> one value per run, the same shape on the fast path `quadsmc.studies.mc_fast`
+    and the general path): the unit of work, in this process or on a Dask worker.
+    ``serial``: the fast path's kernel and metrics on the calling thread only, the GIL
+    released, so that several chunks run at once in threads (`run_study`); a chunk that
+    falls back to the general path then waits for the general-path batches of the other
+    threads (a parallel region each)."""
     from quadsmc.metrics.formulas import flat_metrics
     from quadsmc.sim.engine import simulate_batch
     from quadsmc.studies.mc_fast import chunk_columns, plan_for
@@ -394,7 +399,7 @@ def chunk_rows(study: Study, controller: str, k: int, serial: bool = False):
                 w = (max(w[0], float(r.t[0])), min(w[1], float(r.t[-1])))
             row.update(flat_metrics(r, w))
         rows.append(row)
-    return rows
+    return _columns(rows)
 
 
 #: Held around the general path's compiled batches while chunks run in threads: numba's
@@ -548,7 +553,7 @@ def run_study(study: Study, out, progress=True, log=None, client=None) -> dict:
 
     def done(c, k, rows):
         _write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
-        n = len(rows["run"]) if isinstance(rows, dict) else len(rows)
+        n = len(rows["run"])
         if bar:
             bar.update(n)
         elif log:
