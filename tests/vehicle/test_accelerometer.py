@@ -16,7 +16,7 @@ import pytest
 import quadsmc
 from conftest import NO_DISTURBANCE, NO_REFERENCE
 from quadsmc.sim import engine
-from quadsmc.vehicle.assembly import E_IDEAL, E_SENSORS
+from quadsmc.vehicle.assembly import E
 from quadsmc.vehicle.paper_model import plant_rhs
 from quadsmc.vehicle.rigid_body import euler_accelerations, euler_view, rigid_body_rhs
 from quadsmc.vehicle.sensors import accelerometer, specific_force, vertical_acceleration
@@ -166,7 +166,7 @@ def test_noise_is_held_over_its_sample_period():
 
     def reading(t):
         f = np.zeros(3)
-        accelerometer(t, 0.0, pp, E_SENSORS, 0, np.zeros(12), np.zeros(12), G, f, 0)
+        accelerometer(t, 0.0, pp, E.sensors, 0, np.zeros(12), np.zeros(12), G, f, 0)
         return f[2]
 
     assert reading(0.0101) == reading(0.0199) != reading(0.0201)
@@ -268,7 +268,7 @@ def test_an_accelerometer_nobody_reads_changes_nothing():
     s = quadsmc.load_scenario("paper", ["solver.t_final=5", "sensors.accelerometer=true"])
     ref = quadsmc.load_scenario("paper", ["solver.t_final=5"])
     p = engine.pack(s)
-    assert p.pp[E_IDEAL] == 0.0
+    assert p.pp[E.ideal] == 0.0
     a, _, _ = engine.run_kernel([engine.pack(ref)], ref.solver)
     b, _, _ = engine.run_kernel([p], s.solver)
     np.testing.assert_allclose(b[0], a[0], rtol=1e-9, atol=1e-9)

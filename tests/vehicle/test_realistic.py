@@ -11,7 +11,7 @@ import pytest
 import quadsmc
 from quadsmc.sim import engine
 from quadsmc.vehicle.actuators import allocate
-from quadsmc.vehicle.assembly import E_IDEAL
+from quadsmc.vehicle.assembly import E
 from quadsmc.vehicle.paper_model import STATE_NAMES
 from quadsmc.vehicle.rigid_body import (
     euler_accelerations,
@@ -188,7 +188,7 @@ def test_the_general_path_reproduces_the_ideal_paper_plant():
     s = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=25"])
     fast = engine.pack(s)
     general = engine.pack(s)
-    general.pp[E_IDEAL] = 0.0
+    general.pp[E.ideal] = 0.0
     a, _, _ = engine.run_kernel([fast], s.solver)
     b, _, _ = engine.run_kernel([general], s.solver)
     np.testing.assert_allclose(b[0], a[0], rtol=1e-9, atol=1e-9)
@@ -336,11 +336,11 @@ def test_noise_is_held_over_its_sample_period():
         "paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]", "sensors.rate=100"]
     )
     pp = engine.pack(s).pp
-    from quadsmc.vehicle.assembly import E_SENSORS
+    from quadsmc.vehicle.assembly import E
 
     def meas(t):
         v = np.zeros(12)
-        corrupt_view(t, 0.0, pp, E_SENSORS, 0, v)
+        corrupt_view(t, 0.0, pp, E.sensors, 0, v)
         return v[0]
 
     assert meas(0.0101) == meas(0.0199) != meas(0.0201)

@@ -39,7 +39,13 @@ LAW_NAMES = ("output", "derivative", "N_CSTATE", "N_DIAG", "CONTROLLER_CLASSES")
 
 
 def law_modules() -> tuple[ModuleType, ...]:
-    """The modules of `LAWS`, imported, each checked to define `LAW_NAMES`."""
+    """The modules of `LAWS`, imported, each checked to define `LAW_NAMES`.
+
+    Examples
+    --------
+    >>> [m.__name__.rsplit(".", 1)[1] for m in law_modules()][:2]
+    ['asotbsmc', 'pid']
+    """
     mods = tuple(importlib.import_module(name) for name in LAWS)
     for m in mods:
         missing = [n for n in LAW_NAMES if not hasattr(m, n)]

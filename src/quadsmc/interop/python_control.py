@@ -104,10 +104,10 @@ def controller_evaluate(cid, t, x, z, cp, rtab, pp, dtab):
 
 
 def _check(scenario):
-    from quadsmc.vehicle.assembly import E_IDEAL
+    from quadsmc.vehicle.assembly import E
 
     p = pack(scenario)
-    if p.pp[E_IDEAL] != 1.0:
+    if p.pp[E.ideal] != 1.0:
         raise ValueError(
             f"scenario {scenario.name!r}: only the ideal paper plant is exported "
             "to python-control (no rigid body, actuators, sensors, sampled "

@@ -19,6 +19,7 @@ from quadsmc.inputs.disturbances import pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
+from quadsmc.sim.backends import BACKENDS, shared_tables
 from quadsmc.sim.result import Result
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import initial_plant_state, pack_vehicle, plant_labels
@@ -127,152 +128,51 @@ def _common_solver(scenarios):
     return first.solver
 
 
-_COMPILE: dict = {}
-
 #: Smallest batch that ``solver.kernel = "auto"`` gives to the lane kernel (one block of
 #: `quadsmc.sim.lanes.LANES` runs on one core is already faster than the scalar kernel on two).
 AUTO_LANES_MIN_RUNS = lanes.LANES
 
 
 def choose_kernel(packs, solver):
-    """``("lanes", option set)`` or ``("scalar", None)``: the kernel that
-    ``solver.kernel`` selects for these packed runs (see `SolverSettings`)."""
+    """``("lanes", option set)`` or ``("scalar", None)``: the backend
+    (`quadsmc.sim.backends`) that ``solver.kernel`` selects for these packed runs (see
+    `SolverSettings`)."""
     choice = solver.kernel
     if choice == "scalar" or (choice == "auto" and len(packs) < AUTO_LANES_MIN_RUNS):
         return "scalar", None
-    key = lanes.batch_key(packs, solver.sign_evaluation == "held")
+    key = BACKENDS["lanes"].option_key(packs, solver)
     return ("scalar", None) if key is None else ("lanes", key)
 
 
 def _warm_up(packs, held, cid):
-    """Compile (or load from numba's cache) the kernel once per process with a one-step
-    run, so a run's ``wall_time_s`` measures integration only; the time this took is
-    reported as ``compile_or_load_s`` in the provenance."""
-    key = (cid, held)
-    if key in _COMPILE:
-        return _COMPILE[key]
-    p = packs[0]
-    t0 = time.perf_counter()
-    kernel.integrate_batch(
-        p.y0[None],
-        cid,
-        p.pp[None],
-        p.cp[None],
-        p.rtab[None],
-        p.dtab[None],
-        0.0,
-        1e-6,
-        1,
-        1,
-        held,
-        p.limits,
-        np.zeros((1, 2, p.y0.size)),
-        np.zeros((1, 2, kernel.N_MEANS)),
-        np.zeros((1, 4)),
-    )
-    _COMPILE[key] = time.perf_counter() - t0
-    return _COMPILE[key]
+    """The scalar backend's warm-up (`quadsmc.sim.backends.ScalarBackend.warm_up`)."""
+    return BACKENDS["scalar"].warm_up(packs, None, (cid, held))
 
 
-def _warm_up_lanes(packs, key):
-    if key in _COMPILE:
-        return _COMPILE[key]
-    t0 = time.perf_counter()
-    fn = lanes.kernel_for(key)
-    p = packs[:1]
-    fn(
-        lanes.pack_blocks(p),
-        p[0].rtab[None],
-        p[0].dtab[None],
-        True,
-        1,
-        0.0,
-        1e-6,
-        1,
-        1,
-        np.zeros((1, 2, p[0].y0.size)),
-        np.zeros((1, 2, kernel.N_MEANS)),
-        np.zeros((1, 4)),
-        lanes.no_record(),
-        lanes.no_table(),
-    )
-    _COMPILE[key] = time.perf_counter() - t0
-    return _COMPILE[key]
-
-
-def _shared_tables(tabs, free_cols=()):
-    """Whether every run's table equals the first's (columns ``free_cols`` aside)."""
-    keep = np.ones(tabs.shape[2], dtype=bool)
-    keep[list(free_cols)] = False
-    first = tabs[0][:, keep]
-    return bool(all(np.array_equal(t[:, keep], first) for t in tabs[1:]))
+#: The former names of the backends' helpers (the benchmarks and tests use them).
+_shared_tables = shared_tables
 
 
 def run_kernel(packs, solver, save_every=None, choice=None, means=None):
-    """Integrate packed runs with the compiled RK4 kernel ``solver.kernel`` selects
-    (`choose_kernel`; ``choice``: its answer, when the caller has it already).
+    """Integrate packed runs with the backend ``solver.kernel`` selects (`choose_kernel`;
+    ``choice``: its answer, when the caller has it already).
 
     Returns (saved states (runs, n_save, ny), info (runs, 4), wall time in s). ``means``,
     when given (runs, n_save, `quadsmc.sim.scalar.N_MEANS`, NaN), gets the inputs the plant
     integrated over each saved interval (`quadsmc.sim.scalar.integrate_one`).
     """
     save_every = save_every or solver.save_every
-    n_steps = solver.n_steps
     rtab = _stack_tables([p.rtab for p in packs], pack_reference([])[0])
     dtab = _stack_tables([p.dtab for p in packs], pack_disturbances([])[0])
-    n_save = n_steps // save_every + 1
+    n_save = solver.n_steps // save_every + 1
     ny = packs[0].y0.size
     saved = np.full((len(packs), n_save, ny), np.nan)
     if means is None:
         means = np.full((len(packs), n_save, kernel.N_MEANS), np.nan)
     info = np.zeros((len(packs), 4))
-    held = solver.sign_evaluation == "held"
     which, key = choice or choose_kernel(packs, solver)
-    if which == "lanes":
-        _warm_up_lanes(packs, key)
-        W = lanes.pack_blocks(packs)
-        dshared = _shared_tables(dtab, free_cols=(4,))  # amplitudes may differ
-        t0 = time.perf_counter()
-        lanes.kernel_for(key)(
-            W,
-            rtab,
-            dtab,
-            dshared,
-            len(packs),
-            float(solver.t_start),
-            float(solver.dt),
-            n_steps,
-            save_every,
-            saved,
-            means,
-            info,
-            lanes.no_record(),
-            lanes.no_table(),
-        )
-        return saved, info, time.perf_counter() - t0
-    y0 = np.stack([p.y0 for p in packs])
-    pp = np.stack([p.pp for p in packs])
-    cp = np.stack([p.cp for p in packs])
-    _warm_up(packs, held, packs[0].cid)
-    t0 = time.perf_counter()
-    kernel.integrate_batch(
-        y0,
-        packs[0].cid,
-        pp,
-        cp,
-        rtab,
-        dtab,
-        float(solver.t_start),
-        float(solver.dt),
-        n_steps,
-        save_every,
-        held,
-        packs[0].limits,
-        saved,
-        means,
-        info,
-    )
-    return saved, info, time.perf_counter() - t0
+    wall = BACKENDS[which].run(packs, solver, key, rtab, dtab, save_every, saved, means, info)
+    return saved, info, wall
 
 
 def sample_times(solver, every, n_save):
@@ -360,13 +260,11 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     saved, info, wall = run_kernel(packs, solver, every, (which, key), means)
     t = sample_times(solver, every, saved.shape[1])
     per_run = wall / len(scenarios)
-    if key is None:
-        key = (packs[0].cid, solver.sign_evaluation == "held")
     extra = {
         "batch_size": len(scenarios),
         "batch_wall_time_s": wall,
         "kernel": which,
-        "compile_or_load_s": _COMPILE[key],
+        "compile_or_load_s": BACKENDS[which].warm_up(packs, solver, key),  # (cached)
     }
     return [
         Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra, means=means[r])

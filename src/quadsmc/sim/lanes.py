@@ -51,7 +51,7 @@ from quadsmc.core.vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
 from quadsmc.inputs.disturbances import DIST_PULSE, DIST_RATE_SINE, DIST_SINUSOID
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
-from quadsmc.vehicle.assembly import E_IDEAL
+from quadsmc.vehicle.assembly import E
 from quadsmc.vehicle.paper_model import (
     P_G,
     P_GYRO_X,
@@ -219,7 +219,7 @@ def option_key(pack, held):
     run it: ``(source, remedy, regularisation, law, adapt, held, rate_sine channel mask,
     same residual rotor speed in plant and model, terminal exponent in fifths)``."""
     pp, cp = pack.pp, pack.cp
-    if pack.cid != A.ASOTBSMC.kernel_id or pp[E_IDEAL] != 1.0 or pack.y0.size != NY:
+    if pack.cid != A.ASOTBSMC.kernel_id or pp[E.ideal] != 1.0 or pack.y0.size != NY:
         return None
     if cp.size != A.N_CPARAM or cp[A.C_SECOND_LAYER] != 1.0 or cp[A.C_ORATE] != 0.0:
         return None

@@ -37,7 +37,7 @@ from quadsmc.inputs.disturbances import DIST_CHANNELS
 from quadsmc.inputs.references import N_REF, REF_CHANNELS
 from quadsmc.sim import scalar as kernel
 from quadsmc.sim.status import STATUS_NONFINITE, STATUS_OK, Status, status_of
-from quadsmc.vehicle.assembly import E_IDEAL
+from quadsmc.vehicle.assembly import E
 from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
 
 
@@ -395,7 +395,7 @@ def derive_signals(scenario, packed, t, ys, means=None) -> dict:
             accels,
             means,
         )
-        if packed.pp[E_IDEAL] == 1.0:
+        if packed.pp[E.ideal] == 1.0:
             kernel.rotor_signals(means, packed.pp)
     us = means[:, kernel.M_INPUT : kernel.M_INPUT + 4]
     thrusts = means[:, kernel.M_THRUST : kernel.M_THRUST + 4]

@@ -23,23 +23,7 @@ from quadsmc.core.jit import alloc_jit, jit
 from quadsmc.inputs.disturbances import disturbance
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
-from quadsmc.vehicle.assembly import (
-    E_CTRL_EVERY,
-    E_DELAY,
-    E_HELD,
-    E_IDEAL,
-    E_KIND,
-    E_NOISY,
-    E_NPLANT,
-    E_POSITION,
-    E_SEED,
-    E_SENSORS,
-    E_T0,
-    E_WINDY,
-    add_wind,
-    vehicle_rhs,
-    view,
-)
+from quadsmc.vehicle.assembly import E, add_wind, vehicle_rhs, view
 from quadsmc.vehicle.paper_model import (
     P_G,
     P_INV_K,
@@ -92,7 +76,7 @@ def closed_loop_rhs(
     states start at y[12]); otherwise (rigid body, real rotors) the general path of
     `_general_rhs` builds the controller's view in ``gw``."""
     reference(t, rtab, ref)
-    if pp[E_IDEAL] != 1.0:
+    if pp[E.ideal] != 1.0:
         _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy)
         return
     attitude_trig(y, trig)
@@ -117,15 +101,15 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     tv = gw[WK_TV : WK_TV + 12]
     tdv = gw[WK_TDV : WK_TDV + 12]
     ctrig = gw[WK_CTRIG : WK_CTRIG + 4]
-    n_plant = int(pp[E_NPLANT])
-    positioned = pp[E_POSITION] != 0.0
+    n_plant = int(pp[E.nplant])
+    positioned = pp[E.position] != 0.0
     n_pos = N_POSITION_STATE if positioned else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
-    noisy = pp[E_NOISY] != 0.0
-    seed = int(pp[E_SEED])
+    noisy = pp[E.noisy] != 0.0
+    seed = int(pp[E.seed])
     view(y, pp, tv, trig)
     disturbance(t, tv, dtab, dist)
-    if pp[E_WINDY] != 0.0:
+    if pp[E.windy] != 0.0:
         add_wind(t, pp, tv, dist)
     for j in range(12):
         cv[j] = tv[j]
@@ -133,19 +117,19 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         ctrig[j] = trig[j]
     if noisy:
         # noise of the step's sample: every RK4 stage of a step sees the same one
-        corrupt_view(gw[WK_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cv)
+        corrupt_view(gw[WK_TSTEP], pp[E.t0], pp, E.sensors, seed, cv)
         ctrig[0] = math.sin(cv[0])
         ctrig[1] = math.cos(cv[0])
         ctrig[2] = math.sin(cv[1])
         ctrig[3] = math.cos(cv[1])
     for j in range(n_ctrl):
         cv[12 + j] = y[n_plant + j]
-    sampled = pp[E_CTRL_EVERY] > 0.0
+    sampled = pp[E.ctrl_every] > 0.0
     if positioned:
         # the outer loop's filter states sit after the controller's
         po = n_plant + n_ctrl
         position_loop(
-            cv, ref, y, po, pp, E_POSITION, pp[P_G], pp[E_KIND] != 0.0, gw[WK_DPOS : WK_DPOS + 8]
+            cv, ref, y, po, pp, E.position, pp[P_G], pp[E.kind] != 0.0, gw[WK_DPOS : WK_DPOS + 8]
         )
         for j in range(N_POSITION_STATE):
             dy[po + j] = 0.0 if sampled else gw[WK_DPOS + j]
@@ -153,7 +137,7 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     if sampled:
         # The plant gets the held input (a state); the output u is what the controller
         # would command now, used only at a sample (see _integrate_sampled).
-        held = int(pp[E_HELD])
+        held = int(pp[E.held])
         vehicle_rhs(y, y[held : held + 4], dist, pp, trig, f, w, tv, tdv, dy)
         for j in range(4):
             dy[held + j] = 0.0
@@ -162,9 +146,9 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     for j in range(12):
         cdv[j] = tdv[j]
     if noisy:
-        corrupt_accelerations(gw[WK_TSTEP], pp[E_T0], pp, E_SENSORS, seed, cdv)
-    if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
-        accelerometer(gw[WK_TSTEP], pp[E_T0], pp, E_SENSORS, seed, tv, tdv, pp[P_G], gw, WK_ACCEL)
+        corrupt_accelerations(gw[WK_TSTEP], pp[E.t0], pp, E.sensors, seed, cdv)
+    if pp[E.sensors + S_ACCEL_ON] != 0.0:
+        accelerometer(gw[WK_TSTEP], pp[E.t0], pp, E.sensors, seed, tv, tdv, pp[P_G], gw, WK_ACCEL)
     controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
@@ -263,12 +247,12 @@ def integrate_one(
         sacc[j] = 0.0
         first[j] = 0.0
     gw[WK_DUE] = -1.0
-    every = int(pp[E_CTRL_EVERY])
-    delay = int(pp[E_DELAY])
-    general = pp[E_IDEAL] != 1.0
+    every = int(pp[E.ctrl_every])
+    delay = int(pp[E.delay])
+    general = pp[E.ideal] != 1.0
     n_avg = N_KERNEL_MEANS if general else 4  # the ideal plant's thrusts: rotor_signals
     sampled = every > 0
-    held_at = int(pp[E_HELD])
+    held_at = int(pp[E.held])
     for j in range(ny):
         y[j] = y0[j]
     # A sample's discrete update happens at its instant, before that instant is saved, so
@@ -408,8 +392,8 @@ def _sample(
     one forward-Euler step of the controller's states over the sample period, and hold the
     new input (now, or after the delay). These are discrete updates of discrete states; the
     RK4 steps between samples leave them unchanged."""
-    held = int(pp[E_HELD])
-    n_plant = int(pp[E_NPLANT])
+    held = int(pp[E.held])
+    n_plant = int(pp[E.nplant])
     if gw[WK_DUE] >= 0.0 and n >= gw[WK_DUE]:
         for j in range(4):
             y[held + j] = gw[WK_PENDING + j]
@@ -421,7 +405,7 @@ def _sample(
         t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw, scratch
     )
     period = every * dt
-    n_pos = N_POSITION_STATE if pp[E_POSITION] != 0.0 else 0
+    n_pos = N_POSITION_STATE if pp[E.position] != 0.0 else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
     for j in range(n_ctrl):
         y[n_plant + j] += period * gw[WK_CDV + 12 + j]
@@ -523,9 +507,9 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
     sbuf = np.zeros(8)
     gw = np.zeros(N_GENERAL)
     sig = np.zeros(N_MEANS)
-    general = pp[E_IDEAL] != 1.0
-    sampled = pp[E_CTRL_EVERY] > 0.0
-    held_at = int(pp[E_HELD])
+    general = pp[E.ideal] != 1.0
+    sampled = pp[E.ctrl_every] > 0.0
+    held_at = int(pp[E.held])
     for n in range(ts.shape[0]):
         if not np.isfinite(ys[n, 0]):
             continue
@@ -553,7 +537,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
             for j in range(12):
                 views[n, j] = gw[WK_TV + j]
                 dviews[n, j] = gw[WK_TDV + j]
-            if pp[E_SENSORS + S_ACCEL_ON] != 0.0:
+            if pp[E.sensors + S_ACCEL_ON] != 0.0:
                 for j in range(N_ACCEL):
                     accels[n, j] = gw[WK_ACCEL + j]
         else:

@@ -24,7 +24,13 @@ STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 
 class Status(str, Enum):
-    """A run's status."""
+    """A run's status.
+
+    Parameters
+    ----------
+    value : str
+        ``"ok"`` or ``"diverged"``: ``Status("ok") is Status.OK``.
+    """
 
     OK = "ok"
     DIVERGED = "diverged"
@@ -41,5 +47,16 @@ _MEANINGS = {
 
 
 def status_of(code: int) -> Status:
-    """The `Status` of a kernel code."""
+    """The `Status` of a kernel code.
+
+    Parameters
+    ----------
+    code : int
+        A kernel's status code (``STATUS_*``, no unit).
+
+    Examples
+    --------
+    >>> status_of(STATUS_OK).value, status_of(STATUS_NONFINITE).value
+    ('ok', 'diverged')
+    """
     return Status.OK if int(code) == STATUS_OK else Status.DIVERGED

@@ -3,8 +3,9 @@
 ``[dynamics] model`` chooses the equations (``paper``: eqs. 16-20, the default; ``rigid_body``:
 `quadsmc.vehicle.rigid_body`), ``[actuators]`` the rotors (`quadsmc.vehicle.actuators`). The
 packed vehicle parameters are the plant's 21 (`quadsmc.vehicle.params.PLANT_LAYOUT`) followed
-by the entries ``E_*`` below. The plant's states come first in the closed-loop state:
-the model's (12 or 13), then one rotor speed per rotor when the motors lag.
+by the `VEHICLE` layout below (offsets ``E.<field>``). The plant's states come first in the
+closed-loop state: the model's (12 or 13), then one rotor speed per rotor when the motors
+lag.
 
 Every consumer of the plant (controllers, references, disturbances, metrics) sees the
 12-entry *view* of `quadsmc.vehicle.paper_model.STATE_NAMES`: the state itself for the paper's
@@ -20,6 +21,7 @@ import numpy as np
 
 from quadsmc.controllers.position import N_POSITION_PARAM, Position
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
 from quadsmc.vehicle.actuators import allocate, commanded_speed, rotor_thrust
 from quadsmc.vehicle.paper_model import (
     N_PLANT_PARAM,
@@ -41,37 +43,57 @@ from quadsmc.vehicle.rigid_body import (
 from quadsmc.vehicle.sensors import N_SENSOR_PARAM, Sensors
 from quadsmc.vehicle.wind import N_WIND_PARAM, Wind, wind_velocity
 
-(
-    E_KIND,
-    E_IDEAL,
-    E_DRAG_X,
-    E_DRAG_Y,
-    E_DRAG_Z,
-    E_LIMITED,
-    E_WMIN,
-    E_WMAX,
-    E_TAU,
-    E_QUANT,
-    E_ALLOC,
-    E_NPLANT,
-) = range(N_PLANT_PARAM, N_PLANT_PARAM + 12)
-#: Sensor parameters (`quadsmc.vehicle.sensors`), then the noise seed, the start time and
-#: whether any sensor is not ideal.
-E_SENSORS = N_PLANT_PARAM + 12
-E_SEED = E_SENSORS + N_SENSOR_PARAM
-E_T0 = E_SEED + 1
-E_NOISY = E_T0 + 1
-#: Sampled control: plant steps per control sample (0: continuous), delay in plant steps,
-#: and where the held input starts in the plant's states.
-E_CTRL_EVERY = E_NOISY + 1
-E_DELAY = E_CTRL_EVERY + 1
-E_HELD = E_DELAY + 1
-#: Wind (`quadsmc.vehicle.wind`): whether there is any, then its packed parameters.
-E_WINDY = E_HELD + 1
-E_WIND = E_WINDY + 1
-#: Position loop (`quadsmc.controllers.position`): enabled flag, then its parameters.
-E_POSITION = E_WIND + N_WIND_PARAM
-N_VEHICLE_PARAM = E_POSITION + N_POSITION_PARAM
+#: The packed vehicle vector after the plant's `N_PLANT_PARAM`, declared once: the model
+#: (`MODELS`), whether the plant is the ideal paper plant, the linear drag per axis, the
+#: rotors (`quadsmc.vehicle.actuators.Actuators.pack`: limited, w_min, w_max, tau_m,
+#: quantum, allocation), the plant's state count; the sensors
+#: (`quadsmc.vehicle.sensors`), the noise seed, the start time and whether any sensor is
+#: not ideal; sampled control (plant steps per control sample, 0: continuous; the delay in
+#: plant steps; where the held input starts in the plant's states); the wind (whether there
+#: is any, then `quadsmc.vehicle.wind`'s parameters); the position loop
+#: (`quadsmc.controllers.position`: enabled flag, then its parameters).
+VEHICLE = Layout(
+    "Vehicle",
+    (
+        ("kind", 1),
+        ("ideal", 1),
+        ("drag_x", 1),
+        ("drag_y", 1),
+        ("drag_z", 1),
+        ("limited", 1),
+        ("wmin", 1),
+        ("wmax", 1),
+        ("tau", 1),
+        ("quant", 1),
+        ("alloc", 1),
+        ("nplant", 1),
+        ("sensors", N_SENSOR_PARAM),
+        ("seed", 1),
+        ("t0", 1),
+        ("noisy", 1),
+        ("ctrl_every", 1),
+        ("delay", 1),
+        ("held", 1),
+        ("windy", 1),
+        ("wind", N_WIND_PARAM),
+        ("position", N_POSITION_PARAM),
+    ),
+    start=N_PLANT_PARAM,
+    module=__name__,
+)
+VehicleOffsets = VEHICLE.offsets_type
+#: Offsets of the vehicle's fields in the packed vector: ``pp[E.tau]`` (compiled code reads
+#: them as constants).
+E = VEHICLE.offsets
+N_VEHICLE_PARAM = VEHICLE.end
+
+
+def __getattr__(name: str):
+    # the 0.x names of the offsets (E_TAU for E.tau, ...)
+    if name.startswith("E_") and name[2:].lower() in E._fields:
+        return getattr(E, name[2:].lower())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 MODELS = {"paper": 0, "rigid_body": 1}
 MOTOR_NAMES = tuple(f"motor_speed_{j}" for j in range(1, 5))
@@ -172,22 +194,33 @@ def pack_vehicle(
     held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
     n = held + (4 if control.rate > 0 else 0)
     every, delay = control.steps(dt)
-    ext = [
-        float(MODELS[dynamics.model]),
-        1.0 if ideal else 0.0,
-        *(float(d) for d in dynamics.linear_drag),
-        *actuators.pack(),
-        float(n),
-        *sensors.pack(dt),
-        float(seed),
-        float(t0),
-        0.0 if sensors.ideal else 1.0,
-        float(every),
-        float(delay),
-        float(held),
-        0.0 if wind.calm else 1.0,
-    ]
-    return np.concatenate([plant.pack(), np.array(ext), wind.pack(seed), np.array(position.pack())])
+    limited, wmin, wmax, tau, quant, alloc = actuators.pack()
+    drag_x, drag_y, drag_z = (float(d) for d in dynamics.linear_drag)
+    rest = VEHICLE.pack(
+        kind=float(MODELS[dynamics.model]),
+        ideal=1.0 if ideal else 0.0,
+        drag_x=drag_x,
+        drag_y=drag_y,
+        drag_z=drag_z,
+        limited=limited,
+        wmin=wmin,
+        wmax=wmax,
+        tau=tau,
+        quant=quant,
+        alloc=alloc,
+        nplant=float(n),
+        sensors=sensors.pack(dt),
+        seed=float(seed),
+        t0=float(t0),
+        noisy=0.0 if sensors.ideal else 1.0,
+        ctrl_every=float(every),
+        delay=float(delay),
+        held=float(held),
+        windy=0.0 if wind.calm else 1.0,
+        wind=wind.pack(seed),
+        position=position.pack(),
+    )
+    return np.concatenate([plant.pack(), rest])
 
 
 def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
@@ -218,18 +251,18 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
         u[2],
         u[3],
         pp,
-        pp[E_LIMITED],
-        pp[E_WMIN] ** 2 / pp[P_INV_K],
-        pp[E_WMAX] ** 2 / pp[P_INV_K],
-        pp[E_ALLOC],
+        pp[E.limited],
+        pp[E.wmin] ** 2 / pp[P_INV_K],
+        pp[E.wmax] ** 2 / pp[P_INV_K],
+        pp[E.alloc],
         f,
     )
-    nm = 12 if pp[E_KIND] == 0.0 else N_RB
-    tau = pp[E_TAU]
+    nm = 12 if pp[E.kind] == 0.0 else N_RB
+    tau = pp[E.tau]
     for j in range(4):
-        wc = commanded_speed(f[j], pp[P_INV_K], pp[E_QUANT])
-        if pp[E_LIMITED] != 0.0:  # a rounded command stays within the rotor's range
-            wc = min(pp[E_WMAX], max(pp[E_WMIN], wc))
+        wc = commanded_speed(f[j], pp[P_INV_K], pp[E.quant])
+        if pp[E.limited] != 0.0:  # a rounded command stays within the rotor's range
+            wc = min(pp[E.wmax], max(pp[E.wmin], wc))
         if tau > 0.0:
             w[j] = y[nm + j]
             dy[nm + j] = (wc - w[j]) / tau
@@ -237,12 +270,12 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
             w[j] = wc
         f[j] = rotor_thrust(w[j], pp)
     omega = w[1] + w[3] - w[0] - w[2]
-    if pp[E_KIND] == 0.0:
+    if pp[E.kind] == 0.0:
         plant_rhs_with_residual(y, f, omega, dist, pp, trig, dy)
         # linear drag on the paper's x, y and altitude (the model of eq. 16 has none)
-        dy[9] -= pp[E_DRAG_Z] * pp[P_INV_MASS] * y[9]
-        dy[10] -= pp[E_DRAG_X] * pp[P_INV_MASS] * y[10]
-        dy[11] -= pp[E_DRAG_Y] * pp[P_INV_MASS] * y[11]
+        dy[9] -= pp[E.drag_z] * pp[P_INV_MASS] * y[9]
+        dy[10] -= pp[E.drag_x] * pp[P_INV_MASS] * y[10]
+        dy[11] -= pp[E.drag_y] * pp[P_INV_MASS] * y[11]
         for j in range(12):
             cdv[j] = dy[j]
     else:
@@ -256,9 +289,9 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
             omega,
             dist,
             pp,
-            pp[E_DRAG_X],
-            pp[E_DRAG_Y],
-            pp[E_DRAG_Z],
+            pp[E.drag_x],
+            pp[E.drag_y],
+            pp[E.drag_z],
             dy,
         )
         euler_accelerations(y, 0, dy, cv, cdv)
@@ -268,24 +301,24 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
 def add_wind(t, pp, v, dist):
     """The wind's accelerations through drag (see `quadsmc.vehicle.wind`) added to ``dist``;
     ``v`` is the true view (its x, y rates give the air-relative velocity of the torque)."""
-    wx = wind_velocity(t, pp, E_WIND, 0)
-    wy = wind_velocity(t, pp, E_WIND, 1)
-    wz = wind_velocity(t, pp, E_WIND, 2)
+    wx = wind_velocity(t, pp, E.wind, 0)
+    wy = wind_velocity(t, pp, E.wind, 1)
+    wz = wind_velocity(t, pp, E.wind, 2)
     inv_m = pp[P_INV_MASS]
-    h = pp[E_WIND + 8]
-    dist[4] += pp[E_DRAG_X] * wx * inv_m
-    dist[5] += pp[E_DRAG_Y] * wy * inv_m
-    dist[3] += pp[E_DRAG_Z] * wz * inv_m
+    h = pp[E.wind + 8]
+    dist[4] += pp[E.drag_x] * wx * inv_m
+    dist[5] += pp[E.drag_y] * wy * inv_m
+    dist[3] += pp[E.drag_z] * wz * inv_m
     # Torque h e_z x F of the drag on the air-relative velocity; body x and y point along
     # -x and -y of the paper's axes, hence the signs.
-    dist[0] += h * pp[E_DRAG_Y] * (wy - v[11]) * pp[P_INV_IX]
-    dist[1] += -h * pp[E_DRAG_X] * (wx - v[10]) * pp[P_INV_IY]
+    dist[0] += h * pp[E.drag_y] * (wy - v[11]) * pp[P_INV_IX]
+    dist[1] += -h * pp[E.drag_x] * (wx - v[10]) * pp[P_INV_IY]
 
 
 @jit
 def view(y, pp, cv, trig):
     """The 12-entry view of the plant state into ``cv[0:12]`` and its attitude trig."""
-    if pp[E_KIND] == 0.0:
+    if pp[E.kind] == 0.0:
         for j in range(12):
             cv[j] = y[j]
         attitude_trig(y, trig)
