@@ -24,13 +24,7 @@ STATUS_OK, STATUS_NONFINITE, STATUS_LIMIT = 0, 1, 2
 
 
 class Status(str, Enum):
-    """A run's status.
-
-    Parameters
-    ----------
-    value : str
-        ``"ok"`` or ``"diverged"``: ``Status("ok") is Status.OK``.
-    """
+    """A run's status: ``Status("ok") is Status.OK``; `meaning` says what it is."""
 
     OK = "ok"
     DIVERGED = "diverged"
