@@ -33,6 +33,7 @@ def test_python_control_reproduces_the_pid_closed_loop():
     assert max(d.values()) < 1e-8, d
 
 
+@pytest.mark.slow
 def test_python_control_reproduces_the_proposed_controller():
     """The proposed controller (sgn in its derivative; max step 1 ms as quadsmc's RK4),
     0.5 s from the paper's initial attitude: the same run to 1e-6."""

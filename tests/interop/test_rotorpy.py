@@ -198,6 +198,7 @@ def test_hover_from_an_offset_position_and_the_papers_initial_attitude():
     assert angles[:, 1:].max() <= 0.1 + 1e-3
 
 
+@pytest.mark.slow
 def test_follows_rotorpys_circular_trajectory():
     """RotorPy's ThreeDCircularTraj as it comes (1 m radius, 0.2 Hz in x, y and z), from
     rest at its start: position RMSE after the first 2 s below 0.06 m."""

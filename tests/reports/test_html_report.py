@@ -65,6 +65,7 @@ def reports(tmp_path_factory):
     return {k: base / k / "report.html" for k in ("run", "compare", "mc")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind, n_plots", [("run", 6), ("compare", 3), ("mc", 2)])
 def test_every_report_has_a_self_contained_html_twin(reports, kind, n_plots):
     html = reports[kind].read_text()
@@ -176,6 +177,7 @@ def _not_blank(png: bytes) -> tuple:
     return float(ink.mean()), float(colored.mean())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["run", "compare", "mc"])
 def test_report_html_renders_in_headless_chromium(browser, reports, kind):
     pg, problems = _open(browser, reports[kind])
@@ -198,6 +200,7 @@ def test_report_html_renders_in_headless_chromium(browser, reports, kind):
         pg.close()
 
 
+@pytest.mark.slow
 def test_report_html_zooms_hovers_and_toggles(browser, reports):
     pg, problems = _open(browser, reports["run"])
     try:

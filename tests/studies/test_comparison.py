@@ -91,6 +91,7 @@ def test_comparison_is_deterministic():
     )
 
 
+@pytest.mark.slow
 def test_sweep_runs_every_controller_at_every_value(tmp_path):
     rc, _, err = run_cli(
         [
@@ -292,6 +293,7 @@ def test_compare_files_are_identical_across_runs(tmp_path):
     assert tables[0] == tables[1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["roll_torque_step", "model_error_plus30", "model_error_minus30"])
 def test_every_controller_runs_on_the_evaluation_scenarios(name):
     """Each evaluation scenario (first 25 s) runs under every entry; the proposed controller

@@ -150,6 +150,7 @@ def test_negative_run_count_is_rejected(tmp_path):
     assert rc == 2 and "--runs = -3 must be >= 1" in err
 
 
+@pytest.mark.slow
 def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     """Kill a running `quadsmc montecarlo` with SIGKILL once its first chunk is on disk, rerun
     the same command: exactly N unique runs, the store equal to an uninterrupted study's
@@ -197,6 +198,7 @@ def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     _assert_same_store(a, b)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
     """The same study on a Dask LocalCluster with two worker processes and in this process:
     identical stores."""
@@ -215,6 +217,7 @@ def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
     _assert_same_store(a, b)
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     pytest.importorskip("distributed")
     rc, _, err = run_cli(
