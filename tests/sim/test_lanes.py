@@ -21,22 +21,10 @@ import quadsmc
 from conftest import paper
 from quadsmc import ConfigError
 from quadsmc.sim import engine, lanes
+from quadsmc.vehicle.paper_model import STATE_NAMES
 
 RTOL = 1e-9
-STATES = (
-    "roll",
-    "pitch",
-    "yaw",
-    "altitude",
-    "x",
-    "y",
-    "roll_rate",
-    "pitch_rate",
-    "yaw_rate",
-    "altitude_rate",
-    "x_rate",
-    "y_rate",
-)
+STATES = STATE_NAMES  # the paper plant's 12 states, in the kernels' order
 
 
 def _batch(n, *overrides, seed=3):
