@@ -130,7 +130,7 @@ def output(t, y, ref, trig, cp, u, hold, sbuf):
 
 
 @jit
-def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
     for i in range(4):
         e, edot, s, a = _accel(y, ref, cp, i)
         store_channel(diag, i, e, edot, s, a)

@@ -683,16 +683,16 @@ def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
     t_n + dt of one step all measure with step n's sample (the step start is what the
     kernel keys the noise on), not the last stage with step n+1's."""
     from quadsmc.sim import scalar as kernel
-    from quadsmc.sim.scalar import N_GENERAL, WK_CV, WK_TSTEP
+    from quadsmc.sim.scalar import N_GENERAL, W
 
     s = quadsmc.load_scenario("paper", [*KHZ, "sensors.position_noise=[0.1, 0.1, 0.1, 0.1]"])
     p = engine.pack(s)
     seen = []
     for t in (0.005, 0.0055, 0.006):
         gw = np.zeros(N_GENERAL)
-        gw[WK_TSTEP] = 0.005
         kernel.closed_loop_rhs(
             t,
+            0.005,  # the step's start: the sensors' sample instant
             p.y0.copy(),
             p.cid,
             p.pp,
@@ -704,13 +704,14 @@ def test_every_rk4_stage_of_a_step_sees_the_same_noise_sample():
             np.zeros(4),
             np.zeros(4),
             np.zeros(6),
+            np.zeros(3),
             np.zeros(16),
             np.zeros(8),
             np.zeros(kernel.MAX_DIAG),
             gw,
             np.zeros(p.y0.size),
         )
-        seen.append(gw[WK_CV])
+        seen.append(gw[W.controller_view])
     assert seen[0] == seen[1] == seen[2] != p.y0[0]
 
 

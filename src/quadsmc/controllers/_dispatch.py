@@ -6,10 +6,11 @@ there, never a branch here. Signatures are shared by every law:
   y and the reference (no feed-through of the acceleration, so the closed loop has no
   algebraic loop); a controller that switches in u takes sgn() through
   `quadsmc.controllers.base.held_sign`;
-* ``derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)``: writes the controller's
-  part of dy (its states start at y[12]); dy[6:10] already holds the plant's accelerations
-  and, on the general path with ``sensors.accelerometer``, dy's last
-  `quadsmc.vehicle.sensors.N_ACCEL` entries the accelerometer's specific force.
+* ``derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag)``: writes the
+  controller's part of dy (its states start at y[12]); dy[6:10] already holds the plant's
+  accelerations; ``accel`` (`quadsmc.vehicle.sensors.N_ACCEL`) is the accelerometer's
+  specific force where ``sensors.accelerometer`` models one (else not read);
+* ``hold`` is one of `quadsmc.controllers.base`'s ``HOLD_*`` modes for sgn().
 
 Whole arrays and offsets are passed rather than slices, because every slice costs a
 reference count in the hot loop (measured: about half the step time).
@@ -35,7 +36,7 @@ MAX_CSTATE = max(m.N_CSTATE for m in _MODULES)
 MAX_DIAG = max(m.N_DIAG for m in _MODULES)
 
 _OUTPUT_ARGS = "t, y, ref, trig, cp, u, hold, sbuf"
-_DERIVATIVE_ARGS = "t, y, ref, trig, cp, dy, cw, hold, sbuf, diag"
+_DERIVATIVE_ARGS = "t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag"
 
 
 def dispatch_source(name: str, function: str, args: str, n_laws: int) -> str:

@@ -36,6 +36,8 @@ from typing import ClassVar
 import numpy as np
 
 from quadsmc.controllers.base import (
+    HOLD_READ,
+    HOLD_STORE,
     NONNEGATIVE,
     POSITIVE,
     channel_blocks,
@@ -63,7 +65,7 @@ from quadsmc.vehicle.paper_model import (
     residual_of,
     thrusts_of,
 )
-from quadsmc.vehicle.sensors import N_ACCEL, vertical_acceleration
+from quadsmc.vehicle.sensors import vertical_acceleration
 
 # ---- packed-parameter layout ---------------------------------------------------------
 C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
@@ -557,16 +559,16 @@ def _first_order_derivative(y, ref, cp, dy, diag):
 
 
 @jit
-def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
     """Controller state derivative, written to ``dy[ZO:ZO+N_CSTATE]``; fills ``diag``.
 
     ``y``/``dy`` are the whole closed-loop state and its derivative: ``dy[6:10]`` already
     holds the plant's true channel accelerations at this instant (used when
-    acceleration_source is measured), and with the accelerometer modelled (general path
-    only) the last N_ACCEL entries of ``dy`` hold its reading. ``trig`` = (s phi, c phi,
-    s theta, c theta) of the measured attitude.
-    ``hold`` 0: evaluate sgn() here; 1: evaluate and store in ``sbuf``; 2: reuse ``sbuf``
-    (sgn held over an RK4 step). ``cw`` is a 16-entry work array.
+    acceleration_source is measured); ``accel`` is the accelerometer's reading (read only
+    when acceleration_source is accelerometer). ``trig`` = (s phi, c phi, s theta, c theta)
+    of the measured attitude. ``hold``: `HOLD_FRESH` evaluates sgn() here, `HOLD_STORE`
+    evaluates and stores it in ``sbuf``, `HOLD_READ` reuses ``sbuf`` (sgn held over an RK4
+    step). ``cw`` is a 16-entry work array.
     """
     if cp[C_SECOND_LAYER] == 0.0:
         _first_order_derivative(y, ref, cp, dy, diag)
@@ -601,8 +603,7 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     if src == 3:
         # the altitude's is measured, through the specific force; nothing measures an
         # angular acceleration, so those stay the differentiator's
-        o = dy.shape[0] - N_ACCEL
-        cw[3] = vertical_acceleration(dy[o], dy[o + 1], dy[o + 2], trig, cp[m + P_G])
+        cw[3] = vertical_acceleration(accel[0], accel[1], accel[2], trig, cp[m + P_G])
     cw[4] = gn0
     cw[5] = gn1
     cw[6] = gn2
@@ -619,11 +620,11 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
     for i in range(4):
         if src == 2 or (src == 3 and i < 3):
             err = y[ZO + Z_RED0 + i] - y[6 + i]
-            if hold == 2:
+            if hold == HOLD_READ:
                 sg = sbuf[4 + i]
             else:
                 sg = sgn(err)
-                if hold == 1:
+                if hold == HOLD_STORE:
                     sbuf[4 + i] = sg
             lip = cp[C_LIP + i]
             dy[ZO + Z_RED0 + i] = -lam1 * math.sqrt(lip * abs(err)) * sg + y[ZO + Z_RED1 + i]
@@ -739,11 +740,11 @@ def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
 
     for i in range(4):
         sigma = diag[D_SIGMA + i]
-        if hold == 2:
+        if hold == HOLD_READ:
             sg = sbuf[i]
         else:
             sg = sgn(sigma)
-            if hold == 1:
+            if hold == HOLD_STORE:
                 sbuf[i] = sg
         khat = y[ZO + Z_K + i]
         bracket = cw[8 + i] + cw[12 + i] - khat * sg - use_un * bsum * sigma * inv_norm

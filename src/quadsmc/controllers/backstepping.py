@@ -156,7 +156,7 @@ def output(t, y, ref, trig, cp, u, hold, sbuf):
 
 
 @jit
-def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
     for i in range(4):
         e, edot, z2, a = _command(y, ref, cp, i)
         dy[ZO + i] = e

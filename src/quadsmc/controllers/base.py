@@ -124,12 +124,18 @@ def sgn(v):
     return 0.0
 
 
+#: How a law evaluates sgn() (its ``hold`` argument): afresh at this evaluation; afresh
+#: and stored in ``sbuf`` (an RK4 step's first stage); or read back from ``sbuf`` (the
+#: step's later stages, so sgn is held over the step).
+HOLD_FRESH, HOLD_STORE, HOLD_READ = 0, 1, 2
+
+
 @jit
 def held_sign(v, hold, sbuf, k):
-    """sgn(v) as the integrator asks for it: ``hold`` 2 reuses ``sbuf[k]`` (the sign held
+    """sgn(v) as the integrator asks for it: `HOLD_READ` reuses ``sbuf[k]`` (the sign held
     over an RK4 step); otherwise it is evaluated and stored in ``sbuf[k]``, so a
     controller's ``derivative`` sees the sign its ``output`` used at the same stage."""
-    if hold == 2:
+    if hold == HOLD_READ:
         return sbuf[k]
     s = sgn(v)
     sbuf[k] = s

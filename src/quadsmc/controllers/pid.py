@@ -169,7 +169,7 @@ def output(t, y, ref, trig, cp, u, hold, sbuf):
 
 
 @jit
-def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
     """zeta' = e per channel; the diagnostics hold e, e' and the commanded acceleration."""
     for i in range(4):
         e, edot, a = _command(y, ref, cp, i)

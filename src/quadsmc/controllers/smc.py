@@ -170,7 +170,7 @@ def output(t, y, ref, trig, cp, u, hold, sbuf):
 
 
 @jit
-def derivative(t, y, ref, trig, cp, dy, cw, hold, sbuf, diag):
+def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
     """No states; the diagnostics reuse the signs ``output`` stored at this stage."""
     for i in range(4):
         e, edot, s, a = _command(y, ref, cp, i, 2, sbuf)

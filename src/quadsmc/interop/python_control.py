@@ -87,7 +87,7 @@ def controller_rates(cid, t, x, z, ref, cp, acc):
     for j in range(4):
         dy[6 + j] = acc[j]
     controller_derivative(
-        cid, t, y, ref, trig, cp, dy, np.zeros(16), 0, np.zeros(8), np.zeros(MAX_DIAG)
+        cid, t, y, ref, trig, cp, dy, np.zeros(3), np.zeros(16), 0, np.zeros(8), np.zeros(MAX_DIAG)
     )
     return dy[N_STATE:]
 

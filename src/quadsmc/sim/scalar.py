@@ -18,8 +18,10 @@ from quadsmc.controllers._dispatch import (
     controller_derivative,
     controller_output,
 )
+from quadsmc.controllers.base import HOLD_FRESH, HOLD_READ, HOLD_STORE
 from quadsmc.controllers.position import N_POSITION_STATE, position_loop
 from quadsmc.core.jit import alloc_jit, jit
+from quadsmc.core.layout import Layout
 from quadsmc.inputs.disturbances import disturbance
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
@@ -45,62 +47,90 @@ N_X = 12
 
 #: Length of the controller's view: the 12-entry plant view, then the controller states.
 N_VIEW = 12 + MAX_CSTATE
-#: Work space of the general (non-ideal) plant path, at these offsets: the controller's
-#: (measured) view and its derivative, the accelerometer's reading (right after the
-#: derivative, whose last N_ACCEL entries it is for the controller), rotor thrusts, rotor
-#: speeds, the true view and its derivative, the measured attitude's trig.
-WK_CV, WK_CDV = 0, N_VIEW
-WK_ACCEL = WK_CDV + N_VIEW
-WK_F = WK_ACCEL + N_ACCEL
-WK_W = WK_F + 4
-WK_TV = WK_W + 4
-WK_TDV = WK_TV + 12
-WK_CTRIG = WK_TDV + 12
-WK_PENDING = WK_CTRIG + 4  # sampled control: the input computed, waiting for its delay,
-WK_DUE = WK_PENDING + 4  # and the step at which it is applied (-1: none waiting)
-WK_DPOS = WK_DUE + 1  # position loop: its filters' derivatives
-WK_TSTEP = WK_DPOS + N_POSITION_STATE  # start time of the current step (the noise sample)
-N_GENERAL = WK_TSTEP + 1
+
+#: The values one right-hand-side evaluation of the general (non-ideal) plant path passes
+#: between its stages (sensors -> controller -> actuators -> dynamics) and leaves for the
+#: integrator and `observe` to read: the controller's (measured) view and its derivative
+#: (the controller's state derivative from entry 12 on), the rotor thrusts and speeds, the
+#: true view and its derivative, the measured attitude's trig, the position loop's filter
+#: derivatives. Nothing here carries over from one evaluation to the next.
+STAGE = Layout(
+    "StageWork",
+    (
+        ("controller_view", N_VIEW),
+        ("controller_view_dot", N_VIEW),
+        ("rotor_thrust", 4),
+        ("rotor_speed", 4),
+        ("true_view", 12),
+        ("true_view_dot", 12),
+        ("measured_trig", 4),
+        ("position_filter_dot", N_POSITION_STATE),
+    ),
+    module=__name__,
+)
+W = STAGE.offsets
+N_GENERAL = STAGE.size
+# the offsets' former names, for scripts written against 0.x
+WK_CV, WK_CDV, WK_F, WK_W, WK_TV, WK_TDV, WK_CTRIG, WK_DPOS = W
+
+#: The discrete state of sampled control with a delay (`_sample`), besides the held input
+#: (a state of y): the input computed at a sample and waiting for its delay, whether one is
+#: waiting (0 or 1), and the step at which it is applied.
+SAMPLED = Layout(
+    "SampledControl",
+    (("pending_input", 4), ("waiting", 1), ("due_step", 1)),
+    module=__name__,
+)
+SD = SAMPLED.offsets
+N_SAMPLED = SAMPLED.size
 
 
 @jit
 def closed_loop_rhs(
-    t, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy
+    t, ts, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, accel, cw, sbuf, diag, gw, dy
 ):
-    """dy/dt of the closed loop. Leaves the reference, attitude trig, commanded input,
-    disturbance and controller diagnostics in the work arrays ``ref`` (16), ``trig`` (4),
-    ``u`` (4), ``dist`` (6), ``diag``; ``cw`` (16) and ``sbuf`` (8) are the controller's
-    scratch and held signs. ``hold`` selects how sgn() is evaluated (see the controller).
+    """dy/dt of the closed loop at time t; ``ts`` is the instant of the sensors' sample
+    (the step's start: every RK4 stage of a step sees the same noise). Leaves the
+    reference, attitude trig, commanded input, disturbance, accelerometer reading and
+    controller diagnostics in the work arrays ``ref`` (16), ``trig`` (4), ``u`` (4),
+    ``dist`` (6), ``accel`` (N_ACCEL, written only where an accelerometer is modelled),
+    ``diag``, and the general path's stage values in ``gw`` (`STAGE`); ``cw`` (16) and
+    ``sbuf`` (8) are the controller's scratch and held signs. ``hold`` selects how sgn()
+    is evaluated (`quadsmc.controllers.base.HOLD_FRESH` and its siblings).
 
     With the paper's ideal plant the controller reads the closed-loop state itself (its
     states start at y[12]); otherwise (rigid body, real rotors) the general path of
     `_general_rhs` builds the controller's view in ``gw``."""
     reference(t, rtab, ref)
     if pp[E.ideal] != 1.0:
-        _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy)
+        _general_rhs(
+            t, ts, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, accel, cw, sbuf, diag, gw, dy
+        )
         return
     attitude_trig(y, trig)
     controller_output(cid, t, y, ref, trig, cp, u, hold, sbuf)
     disturbance(t, y, dtab, dist)
     plant_rhs(y, u, dist, pp, trig, dy)
     # The controller sees the plant's true channel accelerations dy[6:10] at this instant.
-    controller_derivative(cid, t, y, ref, trig, cp, dy, cw, hold, sbuf, diag)
+    controller_derivative(cid, t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag)
 
 
 @jit
-def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, diag, gw, dy):
+def _general_rhs(
+    t, ts, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, accel, cw, sbuf, diag, gw, dy
+):
     """The closed loop through the vehicle's sensors, actuators and dynamics. The controller
     sees ``cv`` = [12-entry measured view of the plant | its own states] and writes its
-    derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations and
-    whose last N_ACCEL entries the accelerometer's reading (when modelled); disturbances
-    and the plant see the true view ``tv``."""
-    cv = gw[WK_CV : WK_CV + N_VIEW]
-    cdv = gw[WK_CDV : WK_ACCEL + N_ACCEL]
-    f = gw[WK_F : WK_F + 4]
-    w = gw[WK_W : WK_W + 4]
-    tv = gw[WK_TV : WK_TV + 12]
-    tdv = gw[WK_TDV : WK_TDV + 12]
-    ctrig = gw[WK_CTRIG : WK_CTRIG + 4]
+    derivative into ``cdv``, whose entries 6..9 hold the measured channel accelerations,
+    and reads the accelerometer's ``accel`` (when modelled); disturbances and the plant see
+    the true view ``tv``. Sensors sample at ``ts``."""
+    cv = gw[W.controller_view : W.controller_view + N_VIEW]
+    cdv = gw[W.controller_view_dot : W.controller_view_dot + N_VIEW]
+    f = gw[W.rotor_thrust : W.rotor_thrust + 4]
+    w = gw[W.rotor_speed : W.rotor_speed + 4]
+    tv = gw[W.true_view : W.true_view + 12]
+    tdv = gw[W.true_view_dot : W.true_view_dot + 12]
+    ctrig = gw[W.measured_trig : W.measured_trig + 4]
     n_plant = int(pp[E.nplant])
     positioned = pp[E.position] != 0.0
     n_pos = N_POSITION_STATE if positioned else 0
@@ -117,7 +147,7 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
         ctrig[j] = trig[j]
     if noisy:
         # noise of the step's sample: every RK4 stage of a step sees the same one
-        corrupt_view(gw[WK_TSTEP], pp[E.t0], pp, E.sensors, seed, cv)
+        corrupt_view(ts, pp[E.t0], pp, E.sensors, seed, cv)
         ctrig[0] = math.sin(cv[0])
         ctrig[1] = math.cos(cv[0])
         ctrig[2] = math.sin(cv[1])
@@ -128,11 +158,10 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     if positioned:
         # the outer loop's filter states sit after the controller's
         po = n_plant + n_ctrl
-        position_loop(
-            cv, ref, y, po, pp, E.position, pp[P_G], pp[E.kind] != 0.0, gw[WK_DPOS : WK_DPOS + 8]
-        )
+        dpos = gw[W.position_filter_dot : W.position_filter_dot + N_POSITION_STATE]
+        position_loop(cv, ref, y, po, pp, E.position, pp[P_G], pp[E.kind] != 0.0, dpos)
         for j in range(N_POSITION_STATE):
-            dy[po + j] = 0.0 if sampled else gw[WK_DPOS + j]
+            dy[po + j] = 0.0 if sampled else dpos[j]
     controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
     if sampled:
         # The plant gets the held input (a state); the output u is what the controller
@@ -146,10 +175,10 @@ def _general_rhs(t, y, cid, pp, cp, dtab, hold, ref, trig, u, dist, cw, sbuf, di
     for j in range(12):
         cdv[j] = tdv[j]
     if noisy:
-        corrupt_accelerations(gw[WK_TSTEP], pp[E.t0], pp, E.sensors, seed, cdv)
+        corrupt_accelerations(ts, pp[E.t0], pp, E.sensors, seed, cdv)
     if pp[E.sensors + S_ACCEL_ON] != 0.0:
-        accelerometer(gw[WK_TSTEP], pp[E.t0], pp, E.sensors, seed, tv, tdv, pp[P_G], gw, WK_ACCEL)
-    controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, cw, hold, sbuf, diag)
+        accelerometer(ts, pp[E.t0], pp, E.sensors, seed, tv, tdv, pp[P_G], accel, 0)
+    controller_derivative(cid, t, cv, ref, ctrig, cp, cdv, accel, cw, hold, sbuf, diag)
     for j in range(n_ctrl):
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
 
@@ -166,9 +195,12 @@ def _check(y, limits):
 #: Entries the kernel averages over each saved interval (the input applied, then on the
 #: realistic vehicle the rotor thrusts it produced): the first 8 of `N_MEANS`.
 N_KERNEL_MEANS = 8
-#: Work space of one run besides its states: ref, trig, u, dist, cw, sbuf, diag, gw, and
-#: the interval's and the step's sums of the averaged signals and their first values.
-N_SCRATCH = N_REF + 4 + 4 + 6 + 16 + 8 + MAX_DIAG + N_GENERAL + 3 * N_KERNEL_MEANS
+#: Work space of one run besides its states: ref, trig, u, dist, accel, cw, sbuf, diag,
+#: gw (`STAGE`), the sampled control's discrete state (`SAMPLED`), and the interval's and
+#: the step's sums of the averaged signals and their first values.
+N_SCRATCH = (
+    N_REF + 4 + 4 + 6 + N_ACCEL + 16 + 8 + MAX_DIAG + N_GENERAL + N_SAMPLED + 3 * N_KERNEL_MEANS
+)
 
 
 @jit
@@ -186,7 +218,7 @@ def _accumulate(acc, first, w, general, sampled, held_at, y, u, gw, start):
         acc[j] += w * (v - first[j])
     if general:
         for j in range(4):
-            v = gw[WK_F + j]
+            v = gw[W.rotor_thrust + j]
             if start:
                 first[4 + j] = v
             acc[4 + j] += w * (v - first[4 + j])
@@ -231,12 +263,17 @@ def integrate_one(
     trig = work[o : o + 4]
     u = work[o + 4 : o + 8]
     dist = work[o + 8 : o + 14]
-    cw = work[o + 14 : o + 30]
-    sbuf = work[o + 30 : o + 38]
-    diag = work[o + 38 : o + 38 + MAX_DIAG]
-    o += 38 + MAX_DIAG
+    o += 14
+    accel = work[o : o + N_ACCEL]
+    o += N_ACCEL
+    cw = work[o : o + 16]
+    sbuf = work[o + 16 : o + 24]
+    diag = work[o + 24 : o + 24 + MAX_DIAG]
+    o += 24 + MAX_DIAG
     gw = work[o : o + N_GENERAL]
     o += N_GENERAL
+    sd = work[o : o + N_SAMPLED]
+    o += N_SAMPLED
     acc = work[o : o + N_KERNEL_MEANS]
     sacc = work[o + N_KERNEL_MEANS : o + 2 * N_KERNEL_MEANS]
     first = work[o + 2 * N_KERNEL_MEANS : o + 3 * N_KERNEL_MEANS]
@@ -246,7 +283,9 @@ def integrate_one(
         acc[j] = 0.0
         sacc[j] = 0.0
         first[j] = 0.0
-    gw[WK_DUE] = -1.0
+    for j in range(N_ACCEL):
+        accel[j] = 0.0
+    sd[SD.waiting] = 0.0
     every = int(pp[E.ctrl_every])
     delay = int(pp[E.delay])
     general = pp[E.ideal] != 1.0
@@ -271,10 +310,12 @@ def integrate_one(
             trig,
             u,
             dist,
+            accel,
             cw,
             sbuf,
             diag,
             gw,
+            sd,
             k1,
             every,
             delay,
@@ -286,33 +327,86 @@ def integrate_one(
     info[1] = -1.0
     info[2] = np.nan
     info[3] = 0.0
-    h1 = 1 if held else 0
-    h2 = 2 if held else 0
+    h1 = HOLD_STORE if held else HOLD_FRESH
+    h2 = HOLD_READ if held else HOLD_FRESH
     half = 0.5 * dt
     count = 0  # steps summed in acc
     for n in range(n_steps):
         t = t0 + n * dt
-        gw[WK_TSTEP] = t
         closed_loop_rhs(
-            t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, cw, sbuf, diag, gw, k1
+            t, t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, accel, cw, sbuf, diag, gw, k1
         )
         _accumulate(sacc, first, 1.0, general, sampled, held_at, y, u, gw, count == 0)
         for j in range(ny):
             ytmp[j] = y[j] + half * k1[j]
         closed_loop_rhs(
-            t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf, diag, gw, k2
+            t + half,
+            t,
+            ytmp,
+            cid,
+            pp,
+            cp,
+            rtab,
+            dtab,
+            h2,
+            ref,
+            trig,
+            u,
+            dist,
+            accel,
+            cw,
+            sbuf,
+            diag,
+            gw,
+            k2,
         )
         _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + half * k2[j]
         closed_loop_rhs(
-            t + half, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf, diag, gw, k3
+            t + half,
+            t,
+            ytmp,
+            cid,
+            pp,
+            cp,
+            rtab,
+            dtab,
+            h2,
+            ref,
+            trig,
+            u,
+            dist,
+            accel,
+            cw,
+            sbuf,
+            diag,
+            gw,
+            k3,
         )
         _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + dt * k3[j]
         closed_loop_rhs(
-            t + dt, ytmp, cid, pp, cp, rtab, dtab, h2, ref, trig, u, dist, cw, sbuf, diag, gw, k4
+            t + dt,
+            t,
+            ytmp,
+            cid,
+            pp,
+            cp,
+            rtab,
+            dtab,
+            h2,
+            ref,
+            trig,
+            u,
+            dist,
+            accel,
+            cw,
+            sbuf,
+            diag,
+            gw,
+            k4,
         )
         _accumulate(sacc, first, 1.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
@@ -331,10 +425,12 @@ def integrate_one(
                 trig,
                 u,
                 dist,
+                accel,
                 cw,
                 sbuf,
                 diag,
                 gw,
+                sd,
                 k1,
                 every,
                 delay,
@@ -378,10 +474,12 @@ def _sample(
     trig,
     u,
     dist,
+    accel,
     cw,
     sbuf,
     diag,
     gw,
+    sd,
     scratch,
     every,
     delay,
@@ -390,34 +488,53 @@ def _sample(
     """Sampled control at step n (see `quadsmc.vehicle.Control`): apply an input
     whose delay has elapsed; at a sample, read the sensors, evaluate the control law, take
     one forward-Euler step of the controller's states over the sample period, and hold the
-    new input (now, or after the delay). These are discrete updates of discrete states; the
-    RK4 steps between samples leave them unchanged."""
+    new input (now, or after the delay). These are discrete updates of discrete states (the
+    held input in y, the waiting one in ``sd``, `SAMPLED`); the RK4 steps between samples
+    leave them unchanged."""
     held = int(pp[E.held])
     n_plant = int(pp[E.nplant])
-    if gw[WK_DUE] >= 0.0 and n >= gw[WK_DUE]:
+    if sd[SD.waiting] != 0.0 and n >= sd[SD.due_step]:
         for j in range(4):
-            y[held + j] = gw[WK_PENDING + j]
-        gw[WK_DUE] = -1.0
+            y[held + j] = sd[SD.pending_input + j]
+        sd[SD.waiting] = 0.0
     if n % every != 0:
         return
-    gw[WK_TSTEP] = t
     closed_loop_rhs(
-        t, y, cid, pp, cp, rtab, dtab, 0, ref, trig, u, dist, cw, sbuf, diag, gw, scratch
+        t,
+        t,
+        y,
+        cid,
+        pp,
+        cp,
+        rtab,
+        dtab,
+        HOLD_FRESH,
+        ref,
+        trig,
+        u,
+        dist,
+        accel,
+        cw,
+        sbuf,
+        diag,
+        gw,
+        scratch,
     )
     period = every * dt
     n_pos = N_POSITION_STATE if pp[E.position] != 0.0 else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
     for j in range(n_ctrl):
-        y[n_plant + j] += period * gw[WK_CDV + 12 + j]
+        y[n_plant + j] += period * gw[W.controller_view_dot + 12 + j]
     for j in range(n_pos):
-        y[n_plant + n_ctrl + j] += period * gw[WK_DPOS + j]
+        y[n_plant + n_ctrl + j] += period * gw[W.position_filter_dot + j]
     if delay == 0 or n == 0:
         for j in range(4):
             y[held + j] = u[j]
     else:
         for j in range(4):
-            gw[WK_PENDING + j] = u[j]
-        gw[WK_DUE] = float(n + delay)
+            sd[SD.pending_input + j] = u[j]
+        sd[SD.waiting] = 1.0
+        sd[SD.due_step] = float(n + delay)
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
@@ -462,8 +579,8 @@ def _stage_signals(general, sampled, held_at, y, u, gw, out):
     ran on ``y``), in the layout of `N_MEANS`."""
     for j in range(4):
         out[M_INPUT + j] = y[held_at + j] if sampled else u[j]
-        out[M_THRUST + j] = gw[WK_F + j] if general else 0.0
-        out[M_SPEED + j] = gw[WK_W + j] if general else 0.0
+        out[M_THRUST + j] = gw[W.rotor_thrust + j] if general else 0.0
+        out[M_SPEED + j] = gw[W.rotor_speed + j] if general else 0.0
 
 
 @jit
@@ -506,6 +623,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
     cw = np.zeros(16)
     sbuf = np.zeros(8)
     gw = np.zeros(N_GENERAL)
+    accel = np.zeros(N_ACCEL)
     sig = np.zeros(N_MEANS)
     general = pp[E.ideal] != 1.0
     sampled = pp[E.ctrl_every] > 0.0
@@ -513,8 +631,8 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
     for n in range(ts.shape[0]):
         if not np.isfinite(ys[n, 0]):
             continue
-        gw[WK_TSTEP] = ts[n]
         closed_loop_rhs(
+            ts[n],
             ts[n],
             ys[n],
             cid,
@@ -527,6 +645,7 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
             trig,
             u,
             dists[n],
+            accel,
             cw,
             sbuf,
             diags[n],
@@ -535,11 +654,11 @@ def observe(ts, ys, cid, pp, cp, rtab, dtab, dys, refs, dists, diags, views, dvi
         )
         if general:
             for j in range(12):
-                views[n, j] = gw[WK_TV + j]
-                dviews[n, j] = gw[WK_TDV + j]
+                views[n, j] = gw[W.true_view + j]
+                dviews[n, j] = gw[W.true_view_dot + j]
             if pp[E.sensors + S_ACCEL_ON] != 0.0:
                 for j in range(N_ACCEL):
-                    accels[n, j] = gw[WK_ACCEL + j]
+                    accels[n, j] = accel[j]
         else:
             for j in range(12):
                 views[n, j] = ys[n, j]
@@ -556,8 +675,8 @@ def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""
     dy = np.empty(y.shape[0])
     gw = np.zeros(N_GENERAL)
-    gw[WK_TSTEP] = t
     closed_loop_rhs(
+        t,
         t,
         y,
         cid,
@@ -570,6 +689,7 @@ def rhs_single(t, y, cid, pp, cp, rtab, dtab):
         np.zeros(4),
         np.zeros(4),
         np.zeros(6),
+        np.zeros(N_ACCEL),
         np.zeros(16),
         np.zeros(8),
         np.zeros(MAX_DIAG),
