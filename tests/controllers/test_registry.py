@@ -68,6 +68,8 @@ from quadsmc.controllers.base import (
     POSITIVE,
     SLIDING_DIAG_FIELDS,
     ChannelGainController,
+    diag_layout,
+    gain_layout,
     inputs_for_accelerations,
     linear_surface,
     store_channel,
@@ -75,9 +77,12 @@ from quadsmc.controllers.base import (
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
 
-C_KD, C_KP, C_MODEL = 0, 4, 8
+# the packed parameters and the diagnostics, each declared once
+PARAMS = gain_layout("PDParams", ("damping", "stiffness"), __name__)
+C_KD, C_KP, C_MODEL = PARAMS.offsets
+DIAG = diag_layout("PDDiag", SLIDING_DIAG_FIELDS, __name__)
 N_CSTATE = 0
-N_DIAG = 16
+N_DIAG = DIAG.size
 
 
 @dataclass(frozen=True)
@@ -99,8 +104,7 @@ class ProportionalDerivative(ChannelGainController):
     title = "PD per channel (the registry's example)"
     state_labels = ()
     specs = {"damping": Spec("vec4", **POSITIVE), "stiffness": Spec("vec4", **POSITIVE)}
-    packed_offsets = {"damping": C_KD, "stiffness": C_KP}
-    model_offset = C_MODEL
+    params_layout = PARAMS
     diag_fields = SLIDING_DIAG_FIELDS
     n_state = N_CSTATE
 

@@ -25,7 +25,9 @@ from quadsmc.controllers.base import (
     POSITIVE,
     SLIDING_DIAG_FIELDS,
     ChannelGainController,
+    diag_layout,
     four_floats,
+    gain_layout,
     held_sign,
     inputs_for_accelerations,
     linear_surface,
@@ -33,15 +35,21 @@ from quadsmc.controllers.base import (
 )
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
-from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
+from quadsmc.vehicle.paper_model import CHANNELS, N_STATE
 
-C_SLOPE, C_RATE, C_EPS, C_MU = 0, 4, 8, 12
-C_MODEL = 16
-N_CPARAM = C_MODEL + N_PLANT_PARAM
+#: The packed parameters (`quadsmc.controllers.base.gain_layout`), declared once.
+PARAMS = gain_layout(
+    "AdaptiveSlidingModeParams",
+    ("slope", "adaptation_rate", "adaptation_threshold", "gain_floor"),
+    __name__,
+)
+C_SLOPE, C_RATE, C_EPS, C_MU, C_MODEL = PARAMS.offsets
+N_CPARAM = PARAMS.size
 ZO = N_STATE
 N_CSTATE = 4  # K, the adaptive switching gain, per channel
-N_DIAG = 16
 DIAG_FIELDS = SLIDING_DIAG_FIELDS
+DIAG = diag_layout("AdaptiveSlidingModeDiag", DIAG_FIELDS, __name__)
+N_DIAG = DIAG.size
 
 SPECS = {
     "slope": Spec("vec4", **POSITIVE),
@@ -108,13 +116,7 @@ class AdaptiveSlidingMode(ChannelGainController):
         "adaptation_rate": (1.0, 500.0, "log"),
         "adaptation_threshold": (0.05, 0.5, "log"),
     }
-    packed_offsets = {
-        "slope": C_SLOPE,
-        "adaptation_rate": C_RATE,
-        "adaptation_threshold": C_EPS,
-        "gain_floor": C_MU,
-    }
-    model_offset = C_MODEL
+    params_layout = PARAMS
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
 

@@ -47,6 +47,7 @@ from quadsmc.controllers.base import (
     sgn,
 )
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
 from quadsmc.core.schema import ConfigError, Spec
 from quadsmc.vehicle.paper_model import (
     N_PLANT_PARAM,
@@ -67,45 +68,68 @@ from quadsmc.vehicle.paper_model import (
 )
 from quadsmc.vehicle.sensors import vertical_acceleration
 
-# ---- packed-parameter layout ---------------------------------------------------------
-C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V = 0, 4, 8, 12, 16, 20, 24
-C_LIP = 28  # differentiator Lipschitz constants (4)
-C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS = 32, 33, 34, 35, 36
-C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK = 37, 38, 39, 40
-C_ORATE, C_RED0, C_RED1 = 41, 42, 43
-C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER = 44, 45, 46
-C_TMIN, C_TMAX = 47, 48
-# printed forms of the law (as_printed, docs/errata.md), 1.0 where taken as printed
-C_PR_ZETA, C_PR_F, C_PR_MUDDOT, C_PR_UNREG, C_PR_OUTSIDE = 49, 50, 51, 52, 53
-C_MODEL = 54  # packed plant parameters of the controller's design model
-N_CPARAM = C_MODEL + N_PLANT_PARAM
+# ---- packed-parameter layout, declared once -------------------------------------------
+# Per-channel fields (4 floats: roll, pitch, yaw, altitude), the discrete options as their
+# codes (the dicts below), flags as 0/1, the printed forms of the law (as_printed,
+# docs/errata.md: 1.0 where taken as printed), then the design model's plant parameters.
+PARAMS = Layout(
+    "ASOTBSMCParams",
+    (
+        *((f, 4) for f in ("alpha", "eta", "beta", "gamma", "b1", "b2", "adaptation_rate")),
+        ("differentiator_lipschitz", 4),
+        ("acceleration_source", 1),
+        ("norm_regularisation", 1),
+        ("norm_epsilon", 1),
+        ("singularity_remedy", 1),
+        ("singularity_epsilon", 1),
+        ("adaptation_law", 1),
+        ("adaptation_threshold", 1),
+        ("adaptation_floor", 1),
+        ("adaptation_leakage", 1),
+        ("rotor_rate_model", 1),
+        ("differentiator_lambda0", 1),
+        ("differentiator_lambda1", 1),
+        ("use_norm_term", 1),
+        ("use_adaptation", 1),
+        ("second_layer", 1),
+        ("thrust_min", 1),
+        ("thrust_max", 1),
+        ("printed_eq25_zeta", 1),
+        ("printed_eq40_f", 1),
+        ("printed_eq40_mu_ddot_sign", 1),
+        ("printed_eq43_unregularised", 1),
+        ("printed_eq43_outside_integral", 1),
+        ("model", N_PLANT_PARAM),
+    ),
+    module=__name__,
+)
+(
+    C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V, C_LIP,
+    C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS, C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK,
+    C_ORATE, C_RED0, C_RED1, C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER, C_TMIN, C_TMAX,
+    C_PR_ZETA, C_PR_F, C_PR_MUDDOT, C_PR_UNREG, C_PR_OUTSIDE,
+    C_MODEL,
+) = PARAMS.offsets  # fmt: skip
+N_CPARAM = PARAMS.size
 
 # ---- state layout (offsets from ZO, where the controller's states start in y) -------
 ZO = N_STATE
-Z_ZETA, Z_INT, Z_U, Z_K, Z_RED0, Z_RED1 = 0, 4, 8, 12, 16, 20
-# the integral of b sigma_4 / ||sigma||^2 that the printed eq. (43) divides by g_4 outside
-# the integral (erratum E10); frozen at 0 otherwise
-Z_UN = 24
-N_CSTATE = 25
-
-# ---- diagnostics layout (per channel blocks of 4) --------------------------------------
-D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D_UDOT = (
-    0,
-    4,
-    8,
-    12,
-    16,
-    20,
-    24,
-    28,
-    32,
-    36,
-    40,
-    44,
+#: zeta (eq. 25), the integral of z1, u (the integrated control), k_hat (eq. 42), the
+#: differentiator's rate and acceleration estimates, and the integral of
+#: b sigma_4 / ||sigma||^2 that the printed eq. (43) divides by g_4 outside the integral
+#: (erratum E10; frozen at 0 otherwise).
+STATE = Layout(
+    "ASOTBSMCState",
+    (
+        *((f, 4) for f in ("zeta", "int_z1", "u", "k_hat", "red_rate", "red_acc")),
+        ("int_norm_term_altitude", 1),
+    ),
+    module=__name__,
 )
-D_F, D_G, D_FDOT, D_GDOT = 48, 52, 56, 60
-D_B, D_NORM2 = 64, 65
-N_DIAG = 66
+Z_ZETA, Z_INT, Z_U, Z_K, Z_RED0, Z_RED1, Z_UN = STATE.offsets
+N_CSTATE = STATE.size
+
+# ---- diagnostics layout (per channel blocks of 4, then two scalars) ---------------------
 #: Names of the per-channel diagnostics blocks, in layout order (D_E, D_EDOT, ...).
 DIAG_FIELDS = (
     "e",
@@ -125,6 +149,16 @@ DIAG_FIELDS = (
     "fdot",
     "gdot",
 )
+DIAG = Layout(
+    "ASOTBSMCDiag",
+    (*((f, 4) for f in DIAG_FIELDS), ("b", 1), ("sigma_norm2", 1)),
+    module=__name__,
+)
+(
+    D_E, D_EDOT, D_Z1, D_Z2, D_S, D_SDOT, D_SIGMA, D_MU, D_MUDOT, D_MUDDOT, D_ACC, D_UDOT,
+    D_F, D_G, D_FDOT, D_GDOT, D_B, D_NORM2,
+) = DIAG.offsets  # fmt: skip
+N_DIAG = DIAG.size
 CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
 
 ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2, "accelerometer": 3}
@@ -411,40 +445,38 @@ class ASOTBSMC:
 
     def pack(self, model_params) -> np.ndarray:
         """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
-        cp = np.zeros(N_CPARAM)
-        for off, name in (
-            (C_ALPHA, "alpha"),
-            (C_ETA, "eta"),
-            (C_BETA, "beta"),
-            (C_GAMMA, "gamma"),
-            (C_B1, "b1"),
-            (C_B2, "b2"),
-            (C_V, "adaptation_rate"),
-            (C_LIP, "differentiator_lipschitz"),
-        ):
-            cp[off : off + 4] = four_floats(getattr(self, name))
-        cp[C_ACC] = ACC_SOURCES[self.acceleration_source]
-        cp[C_NREG] = NORM_REGULARISATIONS[self.norm_regularisation]
-        cp[C_NEPS] = self.norm_epsilon
-        cp[C_SING] = SINGULARITY_REMEDIES[self.singularity_remedy]
-        cp[C_SEPS] = self.singularity_epsilon
-        cp[C_ALAW] = ADAPTATION_LAWS[self.adaptation_law]
-        cp[C_ATHR] = self.adaptation_threshold
-        cp[C_AFLOOR] = self.adaptation_floor
-        cp[C_ALEAK] = self.adaptation_leakage
-        cp[C_ORATE] = ROTOR_RATE_MODELS[self.rotor_rate_model]
-        cp[C_RED0] = self.differentiator_lambda0
-        cp[C_RED1] = self.differentiator_lambda1
-        cp[C_USE_UN] = 1.0 if self.use_norm_term else 0.0
-        cp[C_USE_ADAPT] = 1.0 if self.use_adaptation else 0.0
-        cp[C_SECOND_LAYER] = 1.0 if self.second_layer else 0.0
-        cp[C_TMIN] = self.thrust_min
-        cp[C_TMAX] = self.thrust_max
-        if not self.terminal:
-            cp[C_GAMMA : C_GAMMA + 4] = 1.0
+        gammas = four_floats(self.gamma) if self.terminal else (1.0, 1.0, 1.0, 1.0)
+        cp = PARAMS.pack(
+            alpha=four_floats(self.alpha),
+            eta=four_floats(self.eta),
+            beta=four_floats(self.beta),
+            gamma=gammas,
+            b1=four_floats(self.b1),
+            b2=four_floats(self.b2),
+            adaptation_rate=four_floats(self.adaptation_rate),
+            differentiator_lipschitz=four_floats(self.differentiator_lipschitz),
+            acceleration_source=ACC_SOURCES[self.acceleration_source],
+            norm_regularisation=NORM_REGULARISATIONS[self.norm_regularisation],
+            norm_epsilon=self.norm_epsilon,
+            singularity_remedy=SINGULARITY_REMEDIES[self.singularity_remedy],
+            singularity_epsilon=self.singularity_epsilon,
+            adaptation_law=ADAPTATION_LAWS[self.adaptation_law],
+            adaptation_threshold=self.adaptation_threshold,
+            adaptation_floor=self.adaptation_floor,
+            adaptation_leakage=self.adaptation_leakage,
+            rotor_rate_model=ROTOR_RATE_MODELS[self.rotor_rate_model],
+            differentiator_lambda0=self.differentiator_lambda0,
+            differentiator_lambda1=self.differentiator_lambda1,
+            use_norm_term=1.0 if self.use_norm_term else 0.0,
+            use_adaptation=1.0 if self.use_adaptation else 0.0,
+            second_layer=1.0 if self.second_layer else 0.0,
+            thrust_min=self.thrust_min,
+            thrust_max=self.thrust_max,
+            **{f"printed_{form}": 0.0 for form in PRINTED_LAW_FORMS},
+            model=model_params.pack(),
+        )
         for form in self.as_printed:
             cp[PRINTED_LAW_FORMS[form][1]] = 1.0
-        cp[C_MODEL:] = model_params.pack()
         return cp
 
 
@@ -862,10 +894,10 @@ def _nominal_acceleration(x0, u, model_params) -> np.ndarray:
 
 
 STATE_LABELS = tuple(
-    f"{name}_{c}"
-    for name in ("zeta", "int_z1", "u", "k_hat", "red_rate", "red_acc")
-    for c in CHANNEL_NAMES
-) + ("int_norm_term_altitude",)
+    f"{name}_{c}" if width == 4 else name
+    for name, width in STATE.fields
+    for c in (CHANNEL_NAMES if width == 4 else ("",))
+)
 
 ASOTBSMC.state_labels = STATE_LABELS
 ASOTBSMC.specs = SPECS

@@ -24,21 +24,27 @@ from quadsmc.controllers.base import (
     NONNEGATIVE,
     POSITIVE,
     ChannelGainController,
+    diag_layout,
+    gain_layout,
     inputs_for_accelerations,
     store_channel,
 )
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
-from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
+from quadsmc.vehicle.paper_model import CHANNELS, N_STATE
 
-C_C1, C_C2, C_LAMBDA = 0, 4, 8
-C_MODEL = 12
-N_CPARAM = C_MODEL + N_PLANT_PARAM
+#: The packed parameters (`quadsmc.controllers.base.gain_layout`), declared once.
+PARAMS = gain_layout(
+    "BacksteppingParams", ("error_gain", "rate_error_gain", "integral_gain"), __name__
+)
+C_C1, C_C2, C_LAMBDA, C_MODEL = PARAMS.offsets
+N_CPARAM = PARAMS.size
 
 ZO = N_STATE
 N_CSTATE = 4  # chi = integral of e, per channel
-N_DIAG = 16
 DIAG_FIELDS = ("e", "edot", "rate_error", "accel_command")
+DIAG = diag_layout("BacksteppingDiag", DIAG_FIELDS, __name__)
+N_DIAG = DIAG.size
 
 SPECS = {
     "error_gain": Spec("vec4", **POSITIVE),
@@ -84,8 +90,7 @@ class Backstepping(ChannelGainController):
     specs = SPECS
     #: Tuning ranges (low, high, scale) per channel entry, for ``quadsmc tune``.
     tuning_space = {"error_gain": (0.2, 40.0, "log"), "rate_error_gain": (0.2, 40.0, "log")}
-    packed_offsets = {"error_gain": C_C1, "rate_error_gain": C_C2, "integral_gain": C_LAMBDA}
-    model_offset = C_MODEL
+    params_layout = PARAMS
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
     #: lambda = 0: plain backstepping (a class constant here, a field of the subclass).

@@ -9,6 +9,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
 from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, drift_and_gain
 
 #: Diagnostics of the first-order sliding-mode baselines (blocks of four, one per channel;
@@ -76,17 +77,33 @@ class Controller(Protocol):
         allowed."""
 
 
+def gain_layout(name: str, gains: tuple, module: str) -> Layout:
+    """The packed parameters of a law whose parameters are per-channel gains: each gain
+    field (4 floats, roll, pitch, yaw, altitude), in order, then the design model's
+    `quadsmc.vehicle.paper_model.N_PLANT_PARAM` floats (field ``model``). The module's
+    ``C_*`` offsets are unpacked from its ``offsets``, so the two cannot disagree."""
+    return Layout(name, (*((g, 4) for g in gains), ("model", N_PLANT_PARAM)), module=module)
+
+
+def diag_layout(name: str, fields: tuple, module: str) -> Layout:
+    """A diagnostics block of per-channel groups of four, one per name in ``fields``."""
+    return Layout(name, tuple((f, 4) for f in fields), module=module)
+
+
 class ChannelGainController:
     """Mixin for the baselines whose parameters are per-channel gains only.
 
-    A subclass (a frozen dataclass) maps each gain field to the offset its compiled code
-    reads it at, ``packed_offsets = {"slope": C_SLOPE, ...}`` (the module's own constants,
-    so the two cannot disagree), and says where the design model starts (``model_offset``).
-    ``n_state`` internal states start at zero; the diagnostics block is ``diag_fields``
-    groups of four.
+    A subclass (a frozen dataclass) names its packed parameters once, ``params_layout =
+    gain_layout(...)`` over its gain fields (the module's ``C_*`` offsets come from the
+    same layout). ``n_state`` internal states start at zero; the diagnostics block is
+    ``diag_fields`` groups of four.
+
+    A law written against 0.x may give ``packed_offsets = {"slope": C_SLOPE, ...}`` and
+    ``model_offset`` instead of a layout; they still pack.
     """
 
     kernel_id: int = -1  # set by quadsmc.controllers.registry
+    params_layout: Layout | None = None
     packed_offsets: dict = {}
     model_offset: int = 0
     diag_fields: tuple = ()
@@ -99,6 +116,10 @@ class ChannelGainController:
         """Per-channel gains work with any design model."""
 
     def pack(self, model_params) -> np.ndarray:
+        layout = self.params_layout
+        if layout is not None:
+            gains = {f: four_floats(getattr(self, f)) for f, _ in layout.fields[:-1]}
+            return layout.pack(**gains, model=model_params.pack())
         cp = np.zeros(self.model_offset + N_PLANT_PARAM)
         for name, off in self.packed_offsets.items():
             cp[off : off + 4] = four_floats(getattr(self, name))

@@ -25,8 +25,15 @@ from typing import ClassVar
 
 import numpy as np
 
-from quadsmc.controllers.base import NONNEGATIVE, POSITIVE, channel_blocks, four_floats
+from quadsmc.controllers.base import (
+    NONNEGATIVE,
+    POSITIVE,
+    channel_blocks,
+    diag_layout,
+    four_floats,
+)
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
 from quadsmc.core.schema import Spec
 from quadsmc.vehicle.paper_model import (
     CHANNELS,
@@ -39,18 +46,30 @@ from quadsmc.vehicle.paper_model import (
     P_MASS,
 )
 
-# ---- packed-parameter layout ---------------------------------------------------------
-C_KP, C_KI, C_KD = 0, 4, 8
-C_FF_REF, C_FF_GRAVITY, C_TILT = 12, 13, 14
-C_MODEL = 15
-N_CPARAM = C_MODEL + N_PLANT_PARAM
+# ---- packed-parameter layout, declared once --------------------------------------------
+PARAMS = Layout(
+    "PIDParams",
+    (
+        ("proportional", 4),
+        ("integral", 4),
+        ("derivative", 4),
+        ("reference_feedforward", 1),
+        ("gravity_feedforward", 1),
+        ("tilt_compensation", 1),
+        ("model", N_PLANT_PARAM),
+    ),
+    module=__name__,
+)
+C_KP, C_KI, C_KD, C_FF_REF, C_FF_GRAVITY, C_TILT, C_MODEL = PARAMS.offsets
+N_CPARAM = PARAMS.size
 
 # ---- state and diagnostics layouts ---------------------------------------------------------
 ZO = N_STATE
 N_CSTATE = 4  # zeta = integral of e, per channel
-D_E, D_EDOT, D_ACMD = 0, 4, 8
-N_DIAG = 12
 DIAG_FIELDS = ("e", "edot", "accel_command")
+DIAG = diag_layout("PIDDiag", DIAG_FIELDS, __name__)
+D_E, D_EDOT, D_ACMD = DIAG.offsets
+N_DIAG = DIAG.size
 
 SPECS = {
     "proportional": Spec("vec4", **POSITIVE),
@@ -123,15 +142,15 @@ class PID:
 
     def pack(self, model_params) -> np.ndarray:
         """Flat parameter vector for the kernel; ``model_params`` is the design-model plant."""
-        cp = np.zeros(N_CPARAM)
-        cp[C_KP : C_KP + 4] = four_floats(self.proportional)
-        cp[C_KI : C_KI + 4] = four_floats(self.integral)
-        cp[C_KD : C_KD + 4] = four_floats(self.derivative)
-        cp[C_FF_REF] = float(self.reference_feedforward)
-        cp[C_FF_GRAVITY] = float(self.gravity_feedforward)
-        cp[C_TILT] = float(self.tilt_compensation)
-        cp[C_MODEL:] = model_params.pack()
-        return cp
+        return PARAMS.pack(
+            proportional=four_floats(self.proportional),
+            integral=four_floats(self.integral),
+            derivative=four_floats(self.derivative),
+            reference_feedforward=float(self.reference_feedforward),
+            gravity_feedforward=float(self.gravity_feedforward),
+            tilt_compensation=float(self.tilt_compensation),
+            model=model_params.pack(),
+        )
 
     def initial_state(self, x0, ref0, model_params) -> np.ndarray:
         """The integrators start empty."""

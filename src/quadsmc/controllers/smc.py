@@ -24,6 +24,8 @@ from quadsmc.controllers.base import (
     POSITIVE,
     SLIDING_DIAG_FIELDS,
     ChannelGainController,
+    diag_layout,
+    gain_layout,
     held_sign,
     inputs_for_accelerations,
     linear_surface,
@@ -32,14 +34,17 @@ from quadsmc.controllers.base import (
 )
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
-from quadsmc.vehicle.paper_model import N_PLANT_PARAM
 
-C_SLOPE, C_K, C_Q, C_PHI = 0, 4, 8, 12
-C_MODEL = 16
-N_CPARAM = C_MODEL + N_PLANT_PARAM
+#: The packed parameters (`quadsmc.controllers.base.gain_layout`), declared once.
+PARAMS = gain_layout(
+    "SlidingModeParams", ("slope", "switching_gain", "reaching_gain", "boundary_layer"), __name__
+)
+C_SLOPE, C_K, C_Q, C_PHI, C_MODEL = PARAMS.offsets
+N_CPARAM = PARAMS.size
 N_CSTATE = 0
-N_DIAG = 16
 DIAG_FIELDS = SLIDING_DIAG_FIELDS
+DIAG = diag_layout("SlidingModeDiag", DIAG_FIELDS, __name__)
+N_DIAG = DIAG.size
 
 SPECS = {
     "slope": Spec("vec4", **POSITIVE),
@@ -100,13 +105,7 @@ class SlidingMode(ChannelGainController):
         "switching_gain": (0.1, 60.0, "log"),
         "reaching_gain": (0.05, 20.0, "log"),
     }
-    packed_offsets = {
-        "slope": C_SLOPE,
-        "switching_gain": C_K,
-        "reaching_gain": C_Q,
-        "boundary_layer": C_PHI,
-    }
-    model_offset = C_MODEL
+    params_layout = PARAMS
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
 

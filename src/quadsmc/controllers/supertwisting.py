@@ -27,6 +27,8 @@ from quadsmc.controllers.base import (
     POSITIVE,
     SLIDING_DIAG_FIELDS,
     ChannelGainController,
+    diag_layout,
+    gain_layout,
     held_sign,
     inputs_for_accelerations,
     linear_surface,
@@ -34,15 +36,17 @@ from quadsmc.controllers.base import (
 )
 from quadsmc.core.jit import jit
 from quadsmc.core.schema import Spec
-from quadsmc.vehicle.paper_model import CHANNELS, N_PLANT_PARAM, N_STATE
+from quadsmc.vehicle.paper_model import CHANNELS, N_STATE
 
-C_SLOPE, C_K1, C_K2 = 0, 4, 8
-C_MODEL = 12
-N_CPARAM = C_MODEL + N_PLANT_PARAM
+#: The packed parameters (`quadsmc.controllers.base.gain_layout`), declared once.
+PARAMS = gain_layout("SuperTwistingParams", ("slope", "sqrt_gain", "integral_gain"), __name__)
+C_SLOPE, C_K1, C_K2, C_MODEL = PARAMS.offsets
+N_CPARAM = PARAMS.size
 ZO = N_STATE
 N_CSTATE = 4  # w, the integral part, per channel
-N_DIAG = 16
 DIAG_FIELDS = SLIDING_DIAG_FIELDS
+DIAG = diag_layout("SuperTwistingDiag", DIAG_FIELDS, __name__)
+N_DIAG = DIAG.size
 
 SPECS = {
     "slope": Spec("vec4", **POSITIVE),
@@ -100,8 +104,7 @@ class SuperTwisting(ChannelGainController):
         "sqrt_gain": (0.1, 50.0, "log"),
         "integral_gain": (0.1, 200.0, "log"),
     }
-    packed_offsets = {"slope": C_SLOPE, "sqrt_gain": C_K1, "integral_gain": C_K2}
-    model_offset = C_MODEL
+    params_layout = PARAMS
     diag_fields = DIAG_FIELDS
     n_state = N_CSTATE
 

@@ -19,9 +19,33 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
 
 DIST_CHANNELS = ("roll", "pitch", "yaw", "altitude", "x", "y")
-N_DIST_COLS = 9
+#: One term's row of the table, declared once (`DisturbanceTerm.to_row`): channel and kind
+#: as codes, the window [t_start, t_end) in s, then the kind's parameters.
+DIST_ROW = Layout(
+    "DisturbanceRow",
+    tuple(
+        (f, 1)
+        for f in (
+            "channel",
+            "kind",
+            "t_start",
+            "t_end",
+            "amplitude",
+            "angular_frequency",
+            "phase",
+            "period",
+            "width",
+        )
+    ),
+    module=__name__,
+)
+DR = DIST_ROW.offsets
+N_DIST_COLS = DIST_ROW.size
+#: The column of the amplitude (runs whose tables differ only there share time factors).
+DIST_AMPLITUDE = DR.amplitude
 DIST_RATE_SINE, DIST_SINUSOID, DIST_STEP, DIST_PULSE = 0, 1, 2, 3
 
 
@@ -31,23 +55,23 @@ def disturbance(t, x, table, out):
     for i in range(6):
         out[i] = 0.0
     for row in range(table.shape[0]):
-        t0 = table[row, 2]
-        t1 = table[row, 3]
+        t0 = table[row, DR.t_start]
+        t1 = table[row, DR.t_end]
         if t < t0 or t >= t1:
             continue
-        ch = int(table[row, 0])
-        kind = int(table[row, 1])
-        amp = table[row, 4]
+        ch = int(table[row, DR.channel])
+        kind = int(table[row, DR.kind])
+        amp = table[row, DR.amplitude]
         if kind == DIST_RATE_SINE:
             # Eq. (62): Delta f_i = sin(x_{2i}), the sine of the channel's own rate.
             out[ch] += amp * math.sin(x[6 + ch])
         elif kind == DIST_SINUSOID:
-            out[ch] += amp * math.sin(table[row, 5] * t + table[row, 6])
+            out[ch] += amp * math.sin(table[row, DR.angular_frequency] * t + table[row, DR.phase])
         elif kind == DIST_STEP:
             out[ch] += amp
         elif kind == DIST_PULSE:
-            period = table[row, 7]
-            if (t - t0) % period < table[row, 8]:
+            period = table[row, DR.period]
+            if (t - t0) % period < table[row, DR.width]:
                 out[ch] += amp
 
 
@@ -102,19 +126,17 @@ class DisturbanceTerm:
     }
 
     def to_row(self) -> np.ndarray:
-        return np.array(
-            [
-                DIST_CHANNELS.index(self.channel),
-                self.KINDS[self.kind],
-                self.t_start,
-                self.t_end,
-                self.amplitude,
-                self.angular_frequency,
-                self.phase,
-                self.period,
-                self.width,
-            ],
-            dtype=np.float64,
+        """The term's row (`DIST_ROW`)."""
+        return DIST_ROW.pack(
+            channel=DIST_CHANNELS.index(self.channel),
+            kind=self.KINDS[self.kind],
+            t_start=self.t_start,
+            t_end=self.t_end,
+            amplitude=self.amplitude,
+            angular_frequency=self.angular_frequency,
+            phase=self.phase,
+            period=self.period,
+            width=self.width,
         )
 
     def to_dict(self) -> dict:

@@ -8,20 +8,18 @@ through `scipy.integrate.solve_ivp`, for cross-checks.
 
 from __future__ import annotations
 
-import time
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from quadsmc.controllers.position import N_POSITION_STATE, POSITION_STATE_NAMES
-from quadsmc.inputs.disturbances import pack_disturbances
+from quadsmc.inputs.disturbances import DIST_AMPLITUDE, pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
-from quadsmc.sim.backends import BACKENDS, shared_tables
+from quadsmc.sim.backends import BACKENDS, scipy_times, shared_tables
 from quadsmc.sim.result import Result
-from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import initial_plant_state, pack_vehicle, plant_labels
 
 __all__ = ["simulate", "simulate_batch", "evaluate", "pack", "Packed"]
@@ -175,6 +173,29 @@ def run_kernel(packs, solver, save_every=None, choice=None, means=None):
     return saved, info, wall
 
 
+def run_record(arrays, solver, key, save_every, record, serial=False):
+    """Integrate stacked packed runs of one lane option set ``key``
+    (`quadsmc.sim.lanes.chunk_key`) saving `quadsmc.sim.backends.Record` ``record``
+    instead of their trajectories: what the Monte Carlo fast path saves
+    (`quadsmc.sim.backends.SAVE_RECORD`).
+
+    ``arrays`` maps ``y0``, ``pp``, ``cp``, ``rtab``, ``dtab`` to the runs' stacked packed
+    arrays (a leading run axis) and ``limits`` to the batch's divergence limits; ``record``
+    is sized for ``lanes.n_blocks(runs)`` blocks. Returns (the block arrays after the run,
+    the info rows (runs, 4)); `quadsmc.metrics.compiled.batch_metrics` reads both.
+    """
+    n = arrays["y0"].shape[0]
+    W = lanes.block_arrays(arrays["y0"], arrays["pp"], arrays["cp"], arrays["limits"])
+    dtab = np.ascontiguousarray(arrays["dtab"])
+    dshared = shared_tables(dtab, free_cols=(DIST_AMPLITUDE,))
+    info = np.zeros((n, 4))
+    backend = BACKENDS["lanes"]
+    backend.record(
+        key, W, arrays["rtab"], dtab, dshared, n, solver, save_every, info, record, serial
+    )
+    return W, info
+
+
 def sample_times(solver, every, n_save):
     """Times of the saved samples, s: ``t_start + (k every) dt``, the time of step k every
     exactly as the kernels compute it (so a disturbance switching on a sample is seen at
@@ -273,15 +294,13 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
 
 
 def _simulate_scipy(scenario, method: str) -> Result:
-    from scipy.integrate import solve_ivp
-
+    """One run through the scipy backend (`quadsmc.sim.backends.ScipyBackend`)."""
     if scenario.control.rate > 0:
         raise ValueError(
             f"solver.method = {method!r}: a sampled controller (control.rate = "
             f"{scenario.control.rate:g} Hz) has discrete updates that only the "
             "compiled rk4 engine performs; use solver.method = rk4"
         )
-
     if method == "LSODA":
         warnings.warn(
             "LSODA switches to its stiff method on the discontinuous sgn() "
@@ -291,48 +310,21 @@ def _simulate_scipy(scenario, method: str) -> Result:
         )
     p = pack(scenario)
     sv = scenario.solver
-    n_save = sv.n_steps // sv.save_every + 1
-    t_eval = sv.t_start + np.arange(n_save) * sv.dt * sv.save_every
-    t_eval = t_eval[t_eval <= sv.t_final + 1e-12]
-    t_eval[-1] = min(t_eval[-1], sv.t_final)
-    args = (p.cid, p.pp, p.cp, p.rtab, p.dtab)
-
-    def fun(t, y):
-        return kernel.rhs_single(t, y, *args)
-
-    def escape(t, y):
-        return float(np.min(p.limits - np.abs(y))) if np.all(np.isfinite(y)) else -1.0
-
-    escape.terminal = True  # type: ignore[attr-defined]
-    t0 = time.perf_counter()
-    sol = solve_ivp(
-        fun,
-        (sv.t_start, sv.t_final),
-        p.y0,
-        method=method,
-        t_eval=t_eval,
-        rtol=sv.rtol,
-        atol=sv.atol,
-        max_step=sv.max_step or sv.dt,
-        events=escape,
+    t_eval = scipy_times(sv, sv.save_every)
+    saved = np.full((1, t_eval.size, p.y0.size), np.nan)
+    info = np.zeros((1, 4))
+    messages: list = []
+    backend = BACKENDS["scipy"]
+    wall = backend.run(  # type: ignore[call-arg]
+        [p], sv, method, None, None, sv.save_every, saved, None, info, messages=messages
     )
-    wall = time.perf_counter() - t0
-    saved = np.full((t_eval.size, p.y0.size), np.nan)
-    saved[: sol.y.shape[1]] = sol.y.T
-    info = np.array([STATUS_OK, -1.0, np.nan, float(sol.nfev)])
-    if sol.status == 1 and sol.t_events[0].size:
-        yev = sol.y_events[0][0]
-        bad = int(np.argmax(~(np.abs(yev) < p.limits)))
-        info[:3] = (STATUS_LIMIT, bad, sol.t_events[0][0])
-    elif sol.status < 0:
-        info[:3] = (STATUS_NONFINITE, 0, sol.t[-1])
     return Result.from_run(
         scenario,
         p,
         t_eval,
-        saved,
-        info,
+        saved[0],
+        info[0],
         wall,
         method,
-        extra={"nfev": int(sol.nfev), "solver_message": sol.message},
+        extra={"nfev": int(info[0, 3]), "solver_message": messages[0]},
     )

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 import threading
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -47,8 +48,9 @@ from numba.extending import intrinsic
 from quadsmc.controllers import asotbsmc as A
 from quadsmc.controllers.base import sgn
 from quadsmc.core.jit import FASTMATH, function_copy, jit
+from quadsmc.core.layout import Layout
 from quadsmc.core.vmath import _exp_reduced, vlog, vpow, vrfifth, vsin, vsincos
-from quadsmc.inputs.disturbances import DIST_PULSE, DIST_RATE_SINE, DIST_SINUSOID
+from quadsmc.inputs.disturbances import DIST_PULSE, DIST_RATE_SINE, DIST_SINUSOID, DR
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import E
@@ -147,16 +149,10 @@ _inline_into_callers = _function_attribute(
 LANES = 16
 L = LANES
 
-# ---- rows of the block array W (each row holds LANES values) -------------------------
+# ---- the block array W, declared once -------------------------------------------------
 NY = 12 + A.N_CSTATE  # closed-loop state
-R_Y = 0  # state
-R_K = R_Y + NY  # the previous stage's derivative
-R_A = R_K + NY  # k1 + 2 k2 + 2 k3 (+ k4)
-R_SB = R_A + NY  # held signs (sigma 0..3, differentiator 4..7)
-R_REF = R_SB + 8  # reference of roll, pitch, yaw, altitude, 4 orders each
-R_DT = R_REF + 16  # time-only disturbance per channel (6)
-R_RS = R_DT + 6  # summed rate_sine amplitude per channel (6)
-R_P = R_RS + 6  # plant parameters (13, order of _PLANT)
+#: The plant parameters a lane reads (13), in this order, for the plant and for the
+#: controller's design model; ``Q_*`` index them.
 _PLANT = (
     P_INV_C,
     P_INV_ARM,
@@ -173,36 +169,81 @@ _PLANT = (
     P_INV_MASS,
 )
 (Q_INV_C, Q_INV_ARM, Q_INV_K, Q_RX, Q_RY, Q_RZ, Q_GX, Q_GY, Q_G, Q_IIX, Q_IIY, Q_IIZ, Q_IM) = range(
-    13
+    len(_PLANT)
 )
-R_M = R_P + 13  # the controller's design model (13, same order)
-R_C = R_M + 13  # controller parameters:
-C4 = ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "thr")
-(LP_ALPHA, LP_ETA, LP_BETA, LP_GAMMA, LP_B1, LP_B2, LP_V, LP_LIP, LP_R1C, LP_R2C, LP_THR) = (
-    4 * k for k in range(len(C4))
+#: The controller's parameters in a lane (rows of `ROWS`'s ``controller``): the
+#: proposed controller's per-channel parameters (`quadsmc.controllers.asotbsmc.PARAMS`:
+#: v is adaptation_rate, lip the differentiator's Lipschitz constants), the singularity
+#: band's coefficients r1c, r2c and threshold thr (precomputed per run, `block_arrays`),
+#: then its scalars and the design model's inertias (not their inverses).
+LANE_CONTROLLER = Layout(
+    "LaneController",
+    (
+        *(
+            (f, 4)
+            for f in ("alpha", "eta", "beta", "gamma", "b1", "b2", "v", "lip", "r1c", "r2c", "thr")
+        ),
+        *(
+            (f, 1)
+            for f in (
+                "norm_epsilon",
+                "singularity_epsilon",
+                "adaptation_threshold",
+                "adaptation_floor",
+                "adaptation_leakage",
+                "lambda0",
+                "lambda1",
+                "use_norm_term",
+                "thrust_min",
+                "thrust_max",
+                "ix",
+                "iy",
+                "iz",
+            )
+        ),
+    ),
+    module=__name__,
+)
+C4 = tuple(f for f, w in LANE_CONTROLLER.fields if w == 4)
+(
+    LP_ALPHA, LP_ETA, LP_BETA, LP_GAMMA, LP_B1, LP_B2, LP_V, LP_LIP, LP_R1C, LP_R2C, LP_THR,
+    LP_NEPS, LP_SEPS, LP_ATHR, LP_AFLOOR, LP_ALEAK, LP_LAM0, LP_LAM1, LP_USE_UN, LP_TMIN,
+    LP_TMAX, LP_IX, LP_IY, LP_IZ,
+) = LANE_CONTROLLER.offsets  # fmt: skip
+N_C = LANE_CONTROLLER.size
+#: Rows of the block array W (each row holds LANES values, one per run of the block): the
+#: state, the previous stage's derivative, k1 + 2 k2 + 2 k3 (+ k4), the held signs (sigma
+#: 0..3, differentiator 4..7), the reference (roll, pitch, yaw, altitude, 4 orders each),
+#: the time-only disturbance and the summed rate_sine amplitude per channel (6 each), the
+#: plant's and the design model's parameters (`_PLANT`), the controller's
+#: (`LANE_CONTROLLER`), each state's divergence limit, 1 while the lane's run is alive and
+#: reported (else 0), the stage's sigma per channel (for the record), the step's
+#: RK4-weighted sum of the stage inputs and the saved interval's sum of those.
+ROWS = Layout(
+    "LaneRows",
+    (
+        ("state", NY),
+        ("stage_derivative", NY),
+        ("rk4_sum", NY),
+        ("held_signs", 8),
+        ("reference", 16),
+        ("time_disturbance", 6),
+        ("rate_sine_amplitude", 6),
+        ("plant", len(_PLANT)),
+        ("design_model", len(_PLANT)),
+        ("controller", N_C),
+        ("limits", NY),
+        ("live", 1),
+        ("stage_sigma", 4),
+        ("step_input_sum", 4),
+        ("interval_input_sum", 4),
+    ),
+    module=__name__,
 )
 (
-    LP_NEPS,
-    LP_SEPS,
-    LP_ATHR,
-    LP_AFLOOR,
-    LP_ALEAK,
-    LP_LAM0,
-    LP_LAM1,
-    LP_USE_UN,
-    LP_TMIN,
-    LP_TMAX,
-    LP_IX,
-    LP_IY,
-    LP_IZ,
-) = (4 * len(C4) + k for k in range(13))
-N_C = 4 * len(C4) + 13
-R_LIM = R_C + N_C  # divergence limit of each state (NY)
-R_LIVE = R_LIM + NY  # 1 while the lane's run is alive and reported, else 0
-R_SIG = R_LIVE + 1  # the stage's sigma per channel (4), for the record
-R_UB = R_SIG + 4  # the step's RK4-weighted sum of the stage inputs (4)
-R_UM = R_UB + 4  # the saved interval's sum of the steps' R_UB (4)
-N_ROWS = R_UM + 4
+    R_Y, R_K, R_A, R_SB, R_REF, R_DT, R_RS, R_P, R_M, R_C, R_LIM, R_LIVE, R_SIG, R_UB, R_UM,
+) = ROWS.offsets  # fmt: skip
+N_ROWS = ROWS.size
 N_W = N_ROWS * L
 
 ZO = 12
@@ -214,10 +255,43 @@ LANE_SOURCES = (0, 1, 2)
 
 
 # ---- eligibility and option set -------------------------------------------------------
+class RunOptions(NamedTuple):
+    """The compile-time options of one packed run (`option_key`)."""
+
+    source: int  #: acceleration source (`quadsmc.controllers.asotbsmc.ACC_SOURCES`)
+    remedy: int  #: singularity remedy (``SINGULARITY_REMEDIES``)
+    regularisation: int  #: norm regularisation (``NORM_REGULARISATIONS``)
+    law: int  #: adaptation law (``ADAPTATION_LAWS``)
+    adapt: int  #: 1 when the gain adapts
+    held: bool  #: sgn() held over each RK4 step
+    rate_sine_mask: int  #: bit per disturbance channel with a rate_sine term
+    same_residual: bool  #: the design model's residual rotor speed is the plant's
+    terminal_fifths: int  #: gamma = p/5 on every channel (p = 3 or 4), else 0
+
+
+class LaneOptions(NamedTuple):
+    """The compile-time options of a batch (`batch_key`, `chunk_key`): one lane kernel is
+    compiled per value (`kernel_for`; `_build` takes them in this order)."""
+
+    source: int
+    remedy: int
+    regularisation: int
+    law: int
+    adapt: int
+    held: bool
+    rate_sine_mask: int  #: the runs' masks merged
+    same_residual: bool  #: every run's
+    shared_reference: bool  #: every run has the same reference table (once per block)
+    terminal_fifths: int  #: every run's, else 0
+
+
+#: The options every run of a batch must share (the others are merged).
+_SHARED = RunOptions._fields[:6]
+
+
 def option_key(pack, held):
-    """The compile-time option set of one packed run, or None when the lane kernel cannot
-    run it: ``(source, remedy, regularisation, law, adapt, held, rate_sine channel mask,
-    same residual rotor speed in plant and model, terminal exponent in fifths)``."""
+    """The compile-time option set of one packed run (`RunOptions`), or None when the lane
+    kernel cannot run it."""
     pp, cp = pack.pp, pack.cp
     if pack.cid != A.ASOTBSMC.kernel_id or pp[E.ideal] != 1.0 or pack.y0.size != NY:
         return None
@@ -228,10 +302,10 @@ def option_key(pack, held):
     src = int(cp[A.C_ACC])
     if src not in LANE_SOURCES:
         return None
-    kinds = pack.dtab[:, 1].astype(int)
+    kinds = pack.dtab[:, DR.kind].astype(int)
     if np.any((kinds < 0) | (kinds > DIST_PULSE)):
         return None
-    chans = pack.dtab[:, 0].astype(int)
+    chans = pack.dtab[:, DR.channel].astype(int)
     mask = 0
     for ch, kind in zip(chans, kinds):
         if kind == DIST_RATE_SINE:
@@ -239,16 +313,16 @@ def option_key(pack, held):
     # The design model's residual rotor speed equals the plant's when both have the same
     # mixer and rotors and the thrust is unbounded (then the plant gets u itself).
     same = same_residual(pp[None], cp[None])
-    return (
-        src,
-        int(cp[A.C_SING]),
-        int(cp[A.C_NREG]),
-        int(cp[A.C_ALAW]),
-        int(cp[A.C_USE_ADAPT] != 0.0),
-        bool(held),
-        int(mask),
-        bool(same),
-        terminal_fifths(cp[None]),
+    return RunOptions(
+        source=src,
+        remedy=int(cp[A.C_SING]),
+        regularisation=int(cp[A.C_NREG]),
+        law=int(cp[A.C_ALAW]),
+        adapt=int(cp[A.C_USE_ADAPT] != 0.0),
+        held=bool(held),
+        rate_sine_mask=int(mask),
+        same_residual=bool(same),
+        terminal_fifths=terminal_fifths(cp[None]),
     )
 
 
@@ -276,33 +350,45 @@ def same_residual(pp, cp):
 
 
 def batch_key(packs, held):
-    """The option set shared by every run, or None: ``(source, remedy, regularisation, law,
-    adapt, held, rate_sine mask, same residual, shared reference, fifths)``, i.e.
-    `option_key` with the rate_sine masks merged, the residual rotor speed and the
-    terminal exponent in fifths kept only where every run has them, and, before the last
-    entry, whether every run has the same reference table (then evaluated once per
-    block). `kernel_for` takes it."""
+    """The option set shared by every run (`LaneOptions`), or None: `option_key` with the
+    rate_sine masks merged, the residual rotor speed and the terminal exponent in fifths
+    kept only where every run has them, and whether every run has the same reference
+    table. `kernel_for` takes it."""
     keys = [option_key(p, held) for p in packs]
     if any(k is None for k in keys):
         return None
     first = keys[0]
-    if any(k[:6] != first[:6] for k in keys):
+    if any(k[: len(_SHARED)] != first[: len(_SHARED)] for k in keys):
         return None
     mask = 0
     for k in keys:
-        mask |= k[6]
+        mask |= k.rate_sine_mask
     rshared = all(
         p.rtab.shape == packs[0].rtab.shape and np.array_equal(p.rtab, packs[0].rtab) for p in packs
     )
-    fifths = first[8] if all(k[8] == first[8] for k in keys) else 0
-    return first[:6] + (mask, all(k[7] for k in keys), rshared, fifths)
+    fifths = first.terminal_fifths
+    return LaneOptions(
+        *first[: len(_SHARED)],
+        rate_sine_mask=mask,
+        same_residual=all(k.same_residual for k in keys),
+        shared_reference=rshared,
+        terminal_fifths=fifths if all(k.terminal_fifths == fifths for k in keys) else 0,
+    )
 
 
 def chunk_key(key, pp, cp):
-    """The option set of a batch whose runs share the reference table and the option set
-    ``key`` (`option_key`) but for the values in their stacked plant (runs, ...) and
-    controller (runs, N_CPARAM) parameters: what `batch_key` gives them, from the arrays."""
-    return key[:7] + (same_residual(pp, cp), True, terminal_fifths(cp))
+    """The option set (`LaneOptions`) of a batch whose runs share the reference table and
+    the option set ``key`` (`option_key`) but for the values in their stacked plant
+    (runs, ...) and controller (runs, N_CPARAM) parameters: what `batch_key` gives them,
+    from the arrays."""
+    key = RunOptions(*key)
+    return LaneOptions(
+        *key[: len(_SHARED)],
+        rate_sine_mask=key.rate_sine_mask,
+        same_residual=same_residual(pp, cp),
+        shared_reference=True,
+        terminal_fifths=terminal_fifths(cp),
+    )
 
 
 def pack_blocks(packs):
@@ -316,11 +402,16 @@ def pack_blocks(packs):
     )
 
 
+def n_blocks(n_runs: int) -> int:
+    """Blocks of `LANES` runs that ``n_runs`` runs take (the last one padded)."""
+    return -(-n_runs // L)
+
+
 def block_arrays(y0, pp, cp, limits):
     """`pack_blocks` from the runs' stacked initial states (runs, NY), plant (runs, ...)
     and controller (runs, N_CPARAM) parameters and the batch's divergence limits (NY,)."""
     n = y0.shape[0]
-    nblk = -(-n // L)
+    nblk = n_blocks(n)
     pad = np.minimum(np.arange(nblk * L), n - 1)
     y0, pp, cp = y0[pad], pp[pad], cp[pad]
     W = np.zeros((nblk * L, N_ROWS))  # (run, row), transposed to (block, row, lane) below
@@ -391,19 +482,19 @@ def _time_inputs(W, t, rtab, dtab, r0, n_runs, rshared, dshared, tmp):
         for row in range(tab.shape[0]):
             f = _time_factor(tab[row], t)
             if f != 0.0:  # (x 1.0 is exact: the scalar kernel's sums, term by term)
-                ch = int(tab[row, 0])
-                o = ((R_RS if int(tab[row, 1]) == DIST_RATE_SINE else R_DT) + ch) * L
+                ch = int(tab[row, DR.channel])
+                o = ((R_RS if int(tab[row, DR.kind]) == DIST_RATE_SINE else R_DT) + ch) * L
                 for b in range(L):
-                    W[o + b] += dtab[min(r0 + b, last), row, 4] * f
+                    W[o + b] += dtab[min(r0 + b, last), row, DR.amplitude] * f
         return
     for b in range(L):
         tab = dtab[min(r0 + b, last)]
         for row in range(tab.shape[0]):
             f = _time_factor(tab[row], t)
             if f != 0.0:
-                ch = int(tab[row, 0])
-                o = ((R_RS if int(tab[row, 1]) == DIST_RATE_SINE else R_DT) + ch) * L
-                W[o + b] += tab[row, 4] * f
+                ch = int(tab[row, DR.channel])
+                o = ((R_RS if int(tab[row, DR.kind]) == DIST_RATE_SINE else R_DT) + ch) * L
+                W[o + b] += tab[row, DR.amplitude] * f
 
 
 @jit
@@ -411,13 +502,13 @@ def _time_factor(term, t):
     """What multiplies a disturbance term's amplitude at time t (one row of the table,
     `quadsmc.inputs.disturbances.disturbance`): its sine for a sinusoid, 1 while a step, rate_sine
     (whose sin(rate) the lane loop applies) or pulse is on, 0 outside its window."""
-    t0 = term[2]
-    if t < t0 or t >= term[3]:
+    t0 = term[DR.t_start]
+    if t < t0 or t >= term[DR.t_end]:
         return 0.0
-    kind = int(term[1])
+    kind = int(term[DR.kind])
     if kind == DIST_SINUSOID:
-        return math.sin(term[5] * t + term[6])
-    if kind == DIST_PULSE and not (t - t0) % term[7] < term[8]:
+        return math.sin(term[DR.angular_frequency] * t + term[DR.phase])
+    if kind == DIST_PULSE and not (t - t0) % term[DR.period] < term[DR.width]:
         return 0.0
     return 1.0
 
@@ -530,7 +621,7 @@ def _sign(W, b, k, v, held, h):
 
 
 def kernel_for(key):
-    """The compiled block integrator for one option set (`batch_key`'s tuple); compiled once
+    """The compiled block integrator for one option set (`LaneOptions`); compiled once
     per process and option set (cached on disk by numba). Its ``serial`` attribute is the
     same integrator on the calling thread only, the GIL released."""
     fn = _KERNELS.get(key)
@@ -971,11 +1062,11 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
         damp = np.zeros((nd, nblk * L))
         for row in range(nd):
             for r in range(nblk * L):
-                damp[row, r] = dtab[min(r, n_runs - 1), row, 4]
+                damp[row, r] = dtab[min(r, n_runs - 1), row, DR.amplitude]
         dofs = np.zeros(nd, dtype=np.int64)
         for row in range(nd):
-            ch = int(dtab[0, row, 0])
-            dofs[row] = ((R_RS if int(dtab[0, row, 1]) == DIST_RATE_SINE else R_DT) + ch) * L
+            ch = int(dtab[0, row, DR.channel])
+            dofs[row] = ((R_RS if int(dtab[0, row, DR.kind]) == DIST_RATE_SINE else R_DT) + ch) * L
         full = shared and ttab.shape[0] == n_steps
         tab = ttab if full else np.zeros((CHUNK if shared else 0, 3, 16 + nd))
         buf = np.zeros((nblk if rec.shape[0] == nblk else 1, REC_BUF, N_REC * L))

@@ -40,6 +40,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
 
 
 @dataclass(frozen=True)
@@ -108,30 +109,44 @@ class Sensors:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     def pack(self, dt: float) -> list:
-        """N_SENSOR_PARAM floats at the offsets S_*: the six 4-lists, the horizontal noise,
-        the draw rate (Hz), then the accelerometer's flag, noise and bias."""
-        out = []
-        for f in (
-            "position_noise",
-            "position_bias",
-            "rate_noise",
-            "rate_bias",
-            "acceleration_noise",
-            "acceleration_bias",
-        ):
-            out += [float(v) for v in getattr(self, f)]
-        out += [float(self.horizontal_noise), float(self.rate) if self.rate > 0 else 1.0 / dt]
-        return out + [
-            1.0 if self.accelerometer else 0.0,
-            *(float(v) for v in self.accelerometer_noise),
-            *(float(v) for v in self.accelerometer_bias),
-        ]
+        """N_SENSOR_PARAM floats in the layout `SENSOR_PARAMS`: the six 4-lists, the
+        horizontal noise, the draw rate (Hz; the step rate 1/dt where ``rate`` is 0), then
+        the accelerometer's flag, noise and bias."""
+        quads = {f: getattr(self, f) for f, w in SENSOR_PARAMS.fields if w == 4}
+        return SENSOR_PARAMS.pack(
+            **quads,
+            horizontal_noise=self.horizontal_noise,
+            rate=float(self.rate) if self.rate > 0 else 1.0 / dt,
+            accelerometer=1.0 if self.accelerometer else 0.0,
+            accelerometer_noise=self.accelerometer_noise,
+            accelerometer_bias=self.accelerometer_bias,
+        ).tolist()
 
 
-N_SENSOR_PARAM = 33
-S_POS_STD, S_POS_BIAS, S_RATE_STD, S_RATE_BIAS, S_ACC_STD, S_ACC_BIAS = 0, 4, 8, 12, 16, 20
-S_XY_STD, S_FS = 24, 25
-S_ACCEL_ON, S_ACCEL_STD, S_ACCEL_BIAS = 26, 27, 30
+#: The packed sensor parameters, declared once (`Sensors.pack`); they sit in the vehicle
+#: vector (`quadsmc.vehicle.assembly.VEHICLE`'s ``sensors``), so offsets are relative.
+SENSOR_PARAMS = Layout(
+    "SensorParams",
+    (
+        ("position_noise", 4),
+        ("position_bias", 4),
+        ("rate_noise", 4),
+        ("rate_bias", 4),
+        ("acceleration_noise", 4),
+        ("acceleration_bias", 4),
+        ("horizontal_noise", 1),
+        ("rate", 1),
+        ("accelerometer", 1),
+        ("accelerometer_noise", 3),
+        ("accelerometer_bias", 3),
+    ),
+    module=__name__,
+)
+N_SENSOR_PARAM = SENSOR_PARAMS.size
+(
+    S_POS_STD, S_POS_BIAS, S_RATE_STD, S_RATE_BIAS, S_ACC_STD, S_ACC_BIAS,
+    S_XY_STD, S_FS, S_ACCEL_ON, S_ACCEL_STD, S_ACCEL_BIAS,
+) = SENSOR_PARAMS.offsets  # fmt: skip
 #: Entries of the accelerometer's reading (body x, y, z).
 N_ACCEL = 3
 #: Signal indices of the noise draws (`gaussian`): view 0-9, channel accelerations
