@@ -33,7 +33,9 @@ returned as ``cmd_motor_thrusts`` and as ``cmd_thrust`` + ``cmd_moment``, so
 same matrix); the other abstractions would replace quadsmc's attitude control by
 RotorPy's and are not served.
 
-RotorPy is an optional dependency (``pip install rotorpy``), imported only to look a
+The named gain sets, RotorPy's vehicles by name and the controller and position loop made
+from names and overrides are `quadsmc.interop.rotorpy_setup` (its names are reachable here
+too). RotorPy is an optional dependency (``pip install rotorpy``), imported only to look a
 vehicle up by name and by `fly`.
 """
 
@@ -43,14 +45,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from quadsmc.controllers import CONTROLLERS
-from quadsmc.controllers.position import (
+from quadsmc.controllers import CONTROLLERS  # noqa: F401
+from quadsmc.controllers.position import (  # noqa: F401
     N_POSITION_STATE,
     POSITION_STATE_NAMES,
     Position,
     position_loop,
 )
-from quadsmc.core.schema import ConfigError, check_section
+from quadsmc.core.schema import ConfigError, check_section  # noqa: F401
 from quadsmc.inputs.disturbances import pack_disturbances
 from quadsmc.interop.python_control import controller_input, controller_rates, plant_derivative
 from quadsmc.interop.rotorpy_frames import (
@@ -66,7 +68,16 @@ from quadsmc.interop.rotorpy_frames import (
     wrap_angle,
     wrench_matrix,
 )
-from quadsmc.scenario.model import POSITION_SPECS
+from quadsmc.interop.rotorpy_setup import (  # noqa: F401
+    ROTORPY_VEHICLES,
+    TUNINGS,
+    _check_tuning,
+    make_controller,
+    make_position,
+    require_rotorpy,
+    rotorpy_quad_params,
+)
+from quadsmc.scenario.specs import POSITION_SPECS  # noqa: F401
 
 #: How the controller's channel accelerations (roll'', pitch'', yaw'', z'') are obtained:
 #: ``model``, the design model's f + g u at the measured state and the command (what
@@ -74,151 +85,6 @@ from quadsmc.scenario.model import POSITION_SPECS
 #: measured Euler rates and climb rate over the last control period (a flight computer
 #: differentiating its gyro, one period late; the first call uses ``model``).
 ACCELERATION_SOURCES = ("model", "difference")
-
-#: Named gain sets (the ``tuning`` option): controller fields per controller kind, and the
-#: position loop's fields. ``paper``: the paper's Section 5 gains and quadsmc's
-#: position-loop defaults, unchanged. ``rotorpy``: two changes for RotorPy's trajectories.
-#: (1) The pitch channel's first-layer gain eta takes the roll channel's 20 1/s (the paper's
-#: pitch value is 2): in the paper's manoeuvre pitch is only held at 0, but under the
-#: position loop it follows tilt commands as much as roll does, and at eta = 2 its
-#: virtual-control error decays ten times slower than roll's, so the vehicle lags the path
-#: along x. (2) The position loop is critically damped at 2 rad/s (kp = 4, kd = 4) with a
-#: 20 rad/s command filter: quadsmc's defaults (1 rad/s, 8 rad/s) suit its 20 s
-#: figure-eight, but at the 1.26 rad/s of RotorPy's default circle the 8 rad/s fourth-order
-#: filter alone delays the tilt command by 4 atan(1.26/8) = 0.62 rad (at 20 rad/s, 0.25 rad).
-TUNINGS: dict[str, dict] = {
-    "paper": {"controller": {}, "position": {}},
-    "rotorpy": {
-        "controller": {"asotbsmc": {"eta": (20.0, 20.0, 2.0, 20.0)}},
-        "position": {
-            "proportional": (4.0, 4.0),
-            "derivative": (4.0, 4.0),
-            "filter_bandwidth": 20.0,
-        },
-    },
-}
-
-#: Vehicles of RotorPy that can be named instead of passing their quad_params.
-ROTORPY_VEHICLES = {
-    "hummingbird": "rotorpy.vehicles.hummingbird_params",
-    "crazyflie": "rotorpy.vehicles.crazyflie_params",
-}
-
-
-def require_rotorpy():
-    """Import RotorPy.
-
-    Returns
-    -------
-    module
-        The ``rotorpy`` package.
-
-    Raises
-    ------
-    ImportError
-        When it is not installed; the message says ``pip install rotorpy``.
-    """
-    try:
-        import rotorpy
-    except ImportError as exc:
-        raise ImportError(
-            "quadsmc.interop.rotorpy_adapter needs RotorPy for this: pip install rotorpy "
-            "(or pip install 'quadsmc[rotorpy]')"
-        ) from exc
-    return rotorpy
-
-
-def rotorpy_quad_params(name: str) -> dict:
-    """RotorPy's parameters of a named vehicle.
-
-    Parameters
-    ----------
-    name : str
-        A key of `ROTORPY_VEHICLES`: ``hummingbird`` or ``crazyflie``.
-
-    Returns
-    -------
-    dict
-        RotorPy's ``quad_params`` (SI units; the entries used:
-        `quadsmc.interop.rotorpy_frames.REQUIRED_PARAMS`).
-    """
-    if name not in ROTORPY_VEHICLES:
-        raise ValueError(
-            f"unknown RotorPy vehicle {name!r}: known are "
-            f"{', '.join(ROTORPY_VEHICLES)} (or pass a quad_params dict)"
-        )
-    require_rotorpy()
-    import importlib
-
-    return importlib.import_module(ROTORPY_VEHICLES[name]).quad_params
-
-
-def make_controller(controller="asotbsmc", gains=None, tuning="paper"):
-    """A quadsmc controller from a registered name (or an instance) and field overrides.
-
-    Parameters
-    ----------
-    controller : str or controller instance
-        A name of `quadsmc.CONTROLLERS` (``asotbsmc``, ``pid``, ...), which starts
-        from its class defaults and the ``tuning``'s fields for that kind, or a controller
-        object such as ``quadsmc.ASOTBSMC(alpha=...)``, taken as it is.
-    gains : dict, optional
-        Fields to replace last, validated as a scenario's ``[controller]`` table is.
-    tuning : str
-        A key of `TUNINGS`.
-
-    Returns
-    -------
-    controller instance
-        A frozen dataclass of `quadsmc.controllers`.
-    """
-    _check_tuning(tuning)
-    if isinstance(controller, str):
-        if controller not in CONTROLLERS:
-            raise ConfigError(
-                f"unknown controller {controller!r}: registered controllers "
-                f"are {', '.join(CONTROLLERS)}"
-            )
-        preset = TUNINGS[tuning]["controller"].get(controller, {})
-        controller = CONTROLLERS[controller](**preset)
-    elif not hasattr(controller, "kernel_id"):
-        raise TypeError(
-            f"controller must be a registered name or a quadsmc controller, got {controller!r}"
-        )
-    if gains:
-        controller = replace(
-            controller, **check_section("controller", dict(gains), controller.specs)
-        )
-    return controller
-
-
-def make_position(position=None, tuning="paper") -> Position:
-    """The enabled position loop.
-
-    Parameters
-    ----------
-    position : Position or dict, optional
-        A `quadsmc.controllers.position.Position`, taken as given, or fields replacing the
-        ``tuning``'s (``proportional`` 1/s^2, ``derivative`` 1/s, ``filter_bandwidth``
-        rad/s, ``max_tilt`` rad), validated as a scenario's ``[position]`` table.
-    tuning : str
-        A key of `TUNINGS`.
-
-    Returns
-    -------
-    Position
-        With ``enabled`` true.
-    """
-    _check_tuning(tuning)
-    if isinstance(position, Position):
-        return replace(position, enabled=True)
-    fields = dict(TUNINGS[tuning]["position"]) | dict(position or {})
-    return Position(**(check_section("position", fields, POSITION_SPECS) | {"enabled": True}))
-
-
-def _check_tuning(tuning):
-    if tuning not in TUNINGS:
-        raise ConfigError(f"tuning = {tuning!r}: known gain sets are {', '.join(TUNINGS)}")
 
 
 class RotorPyController:
