@@ -1,0 +1,69 @@
+"""Command-line interface: parse, validate, call the library, write files.
+
+Exit status: 0 success, 2 bad input (one line on stderr), 3 a diverged run.
+
+The commands live one family to a module: `quadsmc.cli.parser` (the grammar),
+`quadsmc.cli.listing` (``scenarios``, ``show``, ``controllers``, ``metrics``),
+`quadsmc.cli.run` (``run``, ``errata``), `quadsmc.cli.compare`, `quadsmc.cli.montecarlo` and
+`quadsmc.cli.animate`; ``tune`` is `quadsmc.studies.tuning`'s. `main` is the console
+script's entry point (``quadsmc = "quadsmc.cli:main"``); ``python -m quadsmc.cli`` runs it
+too.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from quadsmc import __version__
+from quadsmc.cli.animate import _animate
+from quadsmc.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, _fail, _window  # noqa: F401
+from quadsmc.cli.compare import _compare
+from quadsmc.cli.listing import _controllers, _metrics, _scenarios, _show
+from quadsmc.cli.montecarlo import _montecarlo
+from quadsmc.cli.parser import _add_set, _parser  # noqa: F401
+from quadsmc.cli.run import _errata, _run
+from quadsmc.core.schema import ConfigError
+
+__all__ = ["main", "EXIT_BAD_INPUT", "EXIT_DIVERGED"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.version:
+        print(__version__)
+        return 0
+    if args.command is None:
+        _parser().print_help()
+        return 0
+    try:
+        return _dispatch(args, argv)
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        return _fail(str(exc).splitlines()[0])
+    except KeyboardInterrupt:
+        return _fail("interrupted", 130)
+
+
+def _dispatch(args: argparse.Namespace, argv: list[str] | None) -> int:
+    if args.command == "scenarios":
+        return _scenarios(args)
+    if args.command == "show":
+        return _show(args)
+    if args.command == "errata":
+        return _errata(args)
+    if args.command == "metrics":
+        return _metrics(args)
+    if args.command == "controllers":
+        return _controllers(args)
+    if args.command == "compare":
+        return _compare(args, argv)
+    if args.command == "animate":
+        return _animate(args)
+    if args.command == "montecarlo":
+        return _montecarlo(args)
+    if args.command == "tune":
+        from quadsmc.studies.tuning import run_cli  # the studies load only when asked for
+
+        return run_cli(args)
+    if args.command == "run":
+        return _run(args, argv)
+    raise AssertionError(args.command)

@@ -1,0 +1,66 @@
+"""The ``montecarlo`` command: a seeded robustness study, optionally on a Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from quadsmc.cli.common import _window
+from quadsmc.scenario import model as sc
+
+# The reports and studies are imported in the commands that use them (matplotlib, plotly,
+# pandas, pyarrow, dask): ``quadsmc --version`` and a mistyped option answer at once.
+
+
+def _montecarlo(args: argparse.Namespace) -> int:
+    """``quadsmc montecarlo``: run (or resume) the study, then write its report."""
+    from quadsmc.reports.montecarlo import report
+    from quadsmc.studies.comparison import parse_controllers
+    from quadsmc.studies.montecarlo import Study, parse_vary, run_study
+
+    scenario = sc.load_scenario(args.scenario, args.set)
+    if args.seed < 0:
+        raise ValueError(f"--seed = {args.seed} must be >= 0")
+    chunk = args.chunk
+    stored = Path(args.out) / "study.json"
+    if chunk is None and stored.exists():  # resuming: the chunking the study began with
+        chunk = json.loads(stored.read_text()).get("config", {}).get("chunk")
+    study = Study(
+        scenario,
+        tuple(parse_vary(v) for v in args.vary),
+        args.runs,
+        parse_controllers(args.controllers or "asotbsmc"),
+        args.seed,
+        chunk,
+        _window(args.window),
+    )
+    client = None
+    if args.scheduler or args.local_cluster:
+        from distributed import Client, LocalCluster
+
+        if args.scheduler:
+            try:
+                client = Client(args.scheduler, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise ValueError(f"--scheduler {args.scheduler!r} is unreachable: {exc}") from None
+        else:
+            if args.local_cluster < 1:
+                raise ValueError(f"--local-cluster = {args.local_cluster} must be >= 1")
+            client = Client(
+                LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, processes=True)
+            )
+    try:
+        done = run_study(study, args.out, log=lambda m: print(m, file=sys.stderr), client=client)
+    finally:
+        if client is not None:
+            client.close()
+    report(args.out)
+    print(
+        f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of "
+        f"{done['chunks_total']} "
+        "chunks run now, the rest kept)",
+        file=sys.stderr,
+    )
+    return 0

@@ -1,0 +1,79 @@
+"""The commands that simulate one scenario and report on it: ``run`` and ``errata``."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from quadsmc.cli.common import EXIT_DIVERGED, _fail
+from quadsmc.scenario import model as sc
+
+# The reports and studies are imported in the commands that use them (matplotlib, plotly,
+# pandas, pyarrow, dask): ``quadsmc --version`` and a mistyped option answer at once.
+
+
+def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
+    """``quadsmc run``: simulate, then write the result, figures, metrics and reports."""
+    # Validate everything before any work starts.
+    scenario = sc.load_scenario(args.scenario, args.set)
+    if args.controller and args.gains:
+        raise ValueError("give either --controller or --gains (a gains file names its controller)")
+    if args.controller:
+        from quadsmc.studies.comparison import controller_table, parse_controllers
+
+        parse_controllers(args.controller)
+        scenario = scenario.with_controller(controller_table(args.controller, scenario)[0])
+    if args.gains:
+        from quadsmc.studies.tuning import load_gains
+
+        scenario = scenario.with_controller(load_gains(args.gains))
+    if args.method:
+        scenario = scenario.with_overrides([f"solver.method={args.method}"])
+    if args.scipy_seconds < 0:
+        raise ValueError(f"--scipy-seconds = {args.scipy_seconds} must be >= 0")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {args.out!r} exists and is not a directory")
+    text = "\n".join(sc.scenario_texts(args.scenario))
+    if args.controller or args.gains:
+        from quadsmc.reports.run_report import without_section
+
+        # the file's [controller] assumptions are not those of the controller that ran
+        text = without_section(text, "controller")
+    from quadsmc.reports.run import run_and_report
+
+    command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
+    quick = args.quick or scenario.solver.method != "rk4"
+    results = run_and_report(
+        scenario,
+        out,
+        scenario_text=text,
+        command=command,
+        variants=not quick,
+        steps=not quick,
+        scipy_seconds=0 if quick else args.scipy_seconds,
+        log=lambda m: print(m, file=sys.stderr),
+    )
+    bad = [r for r in results if not r.ok]
+    if bad:
+        names = "; ".join(
+            f"{r.scenario.name} ({getattr(r.scenario.controller, 'acceleration_source', '')})"
+            f" {r.message}"
+            for r in bad
+        )
+        return _fail(names, EXIT_DIVERGED)
+    return 0
+
+
+def _errata(args: argparse.Namespace) -> int:
+    """``quadsmc errata``: the scenario once per printed form of the paper."""
+    from quadsmc.reports.errata import run_errata
+
+    scenario = sc.load_scenario(args.scenario, args.set)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {args.out!r} exists and is not a directory")
+    run_errata(scenario, out, log=lambda m: print(m, file=sys.stderr))
+    return 0
