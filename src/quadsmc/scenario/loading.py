@@ -22,7 +22,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 
-def builtin_scenarios() -> dict:
+def builtin_scenarios() -> dict[str, str]:
     """Name -> description of the scenarios shipped with the package.
 
     Returns
@@ -48,7 +48,7 @@ def builtin_scenarios() -> dict:
     return out
 
 
-def read_scenario_file(name_or_path: str, _chain=()) -> dict:
+def read_scenario_file(name_or_path: str, _chain: tuple[str, ...] = ()) -> dict:
     """Raw configuration of a built-in scenario name or a TOML file path.
 
     A file may start from another scenario with ``extends = "NAME_OR_PATH"`` (a relative
@@ -101,7 +101,7 @@ def pin_design_model(raw: dict) -> dict:
     return out
 
 
-def scenario_texts(name_or_path: str) -> list:
+def scenario_texts(name_or_path: str) -> list[str]:
     """The TOML texts a scenario is made of, base first (one unless it uses ``extends``),
     so its ``# ASSUMPTION:`` comments can be reported whichever file they are in."""
     raw = _read_one(name_or_path)

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # model imports this module: for the annotations only
+    from quadsmc.scenario.model import Scenario
+
 #: Units of the fields of `PlantParams`, for the mismatch between vehicle and model.
 PLANT_UNITS = {
     "mass": "kg",
@@ -17,7 +22,7 @@ PLANT_UNITS = {
 }
 
 
-def model_mismatch(scenario) -> list:
+def model_mismatch(scenario: Scenario) -> list[tuple[str, object, object, str]]:
     """Where the controller's design model differs from the simulated vehicle:
     ``[(field, model value, vehicle value, unit)]`` in field order, empty when they agree.
 
@@ -34,7 +39,7 @@ def model_mismatch(scenario) -> list:
     return [(k, model[k], plant[k], PLANT_UNITS.get(k, "")) for k in model if model[k] != plant[k]]
 
 
-def describe_mismatch(scenario) -> str:
+def describe_mismatch(scenario: Scenario) -> str:
     """One sentence stating the model-vehicle mismatch in numbers (`model_mismatch`).
 
     Examples

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 
 import tomli_w
@@ -222,7 +223,7 @@ class Scenario:
         """
         return cls(**validate(raw))
 
-    def with_overrides(self, overrides) -> Scenario:
+    def with_overrides(self, overrides: Iterable[str]) -> Scenario:
         """Same scenario with ``FIELD=VALUE`` overrides applied (validated again).
 
         Parameters
@@ -395,7 +396,7 @@ def _tomlable(obj):
     return obj
 
 
-def load_scenario(name_or_path: str, overrides=()) -> Scenario:
+def load_scenario(name_or_path: str, overrides: Iterable[str] = ()) -> Scenario:
     """Load, override and validate a scenario (built-in name or TOML path).
 
     Parameters

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import sys
+from collections.abc import Iterable
 
 from quadsmc.core.schema import ConfigError
 from quadsmc.scenario.loading import pin_design_model
@@ -24,7 +25,7 @@ def _parse_value(text: str):
         return text  # bare words (nominal, band, ...) are strings
 
 
-def apply_overrides(raw: dict, overrides) -> dict:
+def apply_overrides(raw: dict, overrides: Iterable[str] | None) -> dict:
     """Apply ``FIELD=VALUE`` strings to a raw configuration (a new dict is returned).
 
     An override of ``plant.*`` changes the true vehicle only: a configuration without
