@@ -31,6 +31,8 @@ import math
 from dataclasses import asdict, dataclass
 
 from quadsmc.core.jit import jit
+from quadsmc.core.layout import Layout
+from quadsmc.vehicle.assembly import N_VEHICLE_PARAM
 
 N_POSITION_STATE = 8
 POSITION_STATE_NAMES = tuple(
@@ -73,16 +75,33 @@ class Position:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
 
     def pack(self) -> list:
-        return [
-            1.0 if self.enabled else 0.0,
-            *map(float, self.proportional),
-            *map(float, self.derivative),
-            float(self.filter_bandwidth),
-            float(self.max_tilt),
-        ]
+        """The floats of `POSITION_PARAMS`."""
+        return POSITION_PARAMS.pack(
+            enabled=1.0 if self.enabled else 0.0,
+            proportional=self.proportional,
+            derivative=self.derivative,
+            filter_bandwidth=self.filter_bandwidth,
+            max_tilt=self.max_tilt,
+        ).tolist()
 
 
-N_POSITION_PARAM = 7
+#: The position loop's packed parameters, declared once; they follow the vehicle's in the
+#: packed plant vector (`quadsmc.vehicle.assembly.pack_vehicle`), so the offsets are
+#: absolute: ``pp[PQ.enabled]``; `position_loop` reads them relative to ``q = PQ.enabled``.
+POSITION_PARAMS = Layout(
+    "PositionParams",
+    (
+        ("enabled", 1),
+        ("proportional", 2),
+        ("derivative", 2),
+        ("filter_bandwidth", 1),
+        ("max_tilt", 1),
+    ),
+    start=N_VEHICLE_PARAM,
+    module=__name__,
+)
+PQ = POSITION_PARAMS.offsets
+N_POSITION_PARAM = POSITION_PARAMS.size
 
 
 @jit

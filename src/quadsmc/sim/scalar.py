@@ -19,7 +19,7 @@ from quadsmc.controllers._dispatch import (
     controller_output,
 )
 from quadsmc.controllers.base import HOLD_FRESH, HOLD_READ, HOLD_STORE
-from quadsmc.controllers.position import N_POSITION_STATE, position_loop
+from quadsmc.controllers.position import N_POSITION_STATE, PQ, position_loop
 from quadsmc.core.jit import alloc_jit, jit
 from quadsmc.core.layout import Layout
 from quadsmc.inputs.disturbances import disturbance
@@ -132,7 +132,7 @@ def _general_rhs(
     tdv = gw[W.true_view_dot : W.true_view_dot + 12]
     ctrig = gw[W.measured_trig : W.measured_trig + 4]
     n_plant = int(pp[E.nplant])
-    positioned = pp[E.position] != 0.0
+    positioned = pp[PQ.enabled] != 0.0
     n_pos = N_POSITION_STATE if positioned else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
     noisy = pp[E.noisy] != 0.0
@@ -159,7 +159,7 @@ def _general_rhs(
         # the outer loop's filter states sit after the controller's
         po = n_plant + n_ctrl
         dpos = gw[W.position_filter_dot : W.position_filter_dot + N_POSITION_STATE]
-        position_loop(cv, ref, y, po, pp, E.position, pp[P_G], pp[E.kind] != 0.0, dpos)
+        position_loop(cv, ref, y, po, pp, PQ.enabled, pp[P_G], pp[E.kind] != 0.0, dpos)
         for j in range(N_POSITION_STATE):
             dy[po + j] = 0.0 if sampled else dpos[j]
     controller_output(cid, t, cv, ref, ctrig, cp, u, hold, sbuf)
@@ -521,7 +521,7 @@ def _sample(
         scratch,
     )
     period = every * dt
-    n_pos = N_POSITION_STATE if pp[E.position] != 0.0 else 0
+    n_pos = N_POSITION_STATE if pp[PQ.enabled] != 0.0 else 0
     n_ctrl = y.shape[0] - n_plant - n_pos
     for j in range(n_ctrl):
         y[n_plant + j] += period * gw[W.controller_view_dot + 12 + j]

@@ -19,7 +19,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from quadsmc.controllers.position import N_POSITION_PARAM, Position
 from quadsmc.core.jit import jit
 from quadsmc.core.layout import Layout
 from quadsmc.vehicle.actuators import allocate, commanded_speed, rotor_thrust
@@ -50,8 +49,9 @@ from quadsmc.vehicle.wind import N_WIND_PARAM, Wind, wind_velocity
 #: (`quadsmc.vehicle.sensors`), the noise seed, the start time and whether any sensor is
 #: not ideal; sampled control (plant steps per control sample, 0: continuous; the delay in
 #: plant steps; where the held input starts in the plant's states); the wind (whether there
-#: is any, then `quadsmc.vehicle.wind`'s parameters); the position loop
-#: (`quadsmc.controllers.position`: enabled flag, then its parameters).
+#: is any, then `quadsmc.vehicle.wind`'s parameters). The position loop's parameters
+#: follow the vehicle's (`quadsmc.controllers.position.POSITION_PARAMS`, which starts at
+#: `N_VEHICLE_PARAM`): the outer loop is a controller, declared in its own layer.
 VEHICLE = Layout(
     "Vehicle",
     (
@@ -76,7 +76,6 @@ VEHICLE = Layout(
         ("held", 1),
         ("windy", 1),
         ("wind", N_WIND_PARAM),
-        ("position", N_POSITION_PARAM),
     ),
     start=N_PLANT_PARAM,
     module=__name__,
@@ -178,10 +177,14 @@ def pack_vehicle(
     dt=1e-3,
     control=Control(),
     wind=Wind(),
-    position=Position(),
+    position=None,
 ) -> np.ndarray:
     """Packed parameters of plant + dynamics + actuators + sensors + control + wind for the
-    kernel (``dt``: the RK4 step, the default noise sample period)."""
+    kernel (``dt``: the RK4 step, the default noise sample period), then, when
+    ``position`` (a `quadsmc.controllers.position.Position`) is given, the position loop's
+    (`quadsmc.controllers.position.POSITION_PARAMS`), which the kernel reads: the engine
+    always gives it."""
+    outer_loop = position is not None and position.enabled
     ideal = (
         dynamics.model == "paper"
         and actuators.ideal
@@ -189,7 +192,7 @@ def pack_vehicle(
         and control.rate <= 0
         and not any(dynamics.linear_drag)
         and wind.calm
-        and not position.enabled
+        and not outer_loop
     )
     held = n_model_states(dynamics) + (4 if actuators.motor_time_constant > 0 else 0)
     n = held + (4 if control.rate > 0 else 0)
@@ -218,9 +221,9 @@ def pack_vehicle(
         held=float(held),
         windy=0.0 if wind.calm else 1.0,
         wind=wind.pack(seed),
-        position=position.pack(),
     )
-    return np.concatenate([plant.pack(), rest])
+    loop = [] if position is None else position.pack()
+    return np.concatenate([plant.pack(), rest, loop])
 
 
 def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> np.ndarray:
