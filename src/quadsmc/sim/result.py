@@ -1,67 +1,34 @@
 """The result object: named signals, status, the scenario that made it and its provenance.
 
 Signals are 1-D arrays over the saved times, indexable by name (``result["roll"]``,
-``result["sigma_altitude"]``, ``result["thrust_1"]``); ``result.names`` lists them.
-
-What a sample means. States, references, disturbances, accelerations, the controller's
-internals (sigma, u', V2, ...) and, on the realistic vehicle, the rotor speeds are their
-values at the saved instant t_k (on the paper's plant, whose rotors are the mixer of the
-input, the rotor speeds and ``residual_rotor_speed`` are those that produce the recorded
-thrusts). The inputs (``roll_torque`` ... ``thrust``, the generalised input the plant, or on the
-realistic vehicle the actuators, received) and the rotor thrusts (``thrust_1`` ...) are the
-ones the plant integrated over the saved interval [t_k, t_(k+1)): the RK4-weighted average
-of every stage's input over the interval's steps (`quadsmc.sim.scalar.integrate_one`). A
-switching input (sgn() per RK4 stage) is thus recorded as what it did to the plant, not as
-the value its sign happened to have at t_k, and metrics of u (energy, total variation,
-power above 10 Hz) are of the input applied. The last sample, which has no interval after
-it, and scipy's results (adaptive steps) record the inputs at the instant.
+``result["sigma_altitude"]``, ``result["thrust_1"]``); ``result.names`` lists them. What a
+sample of each means (the value at the saved instant, or the input applied over the saved
+interval after it) is said in `quadsmc.sim.signals`, which derives them; its files are
+written by `quadsmc.sim.files`.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from quadsmc.scenario.model import Scenario
-
 import json
 import os
-import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from quadsmc.core.provenance import provenance
-from quadsmc.inputs.disturbances import DIST_CHANNELS
-from quadsmc.inputs.references import N_REF, REF_CHANNELS
-from quadsmc.sim import scalar as kernel
+from quadsmc.inputs.disturbances import DIST_CHANNELS as DIST_CHANNELS
+from quadsmc.inputs.references import N_REF as N_REF
+from quadsmc.inputs.references import REF_CHANNELS as REF_CHANNELS
+from quadsmc.scenario.model import Scenario, read_scenario_file
+from quadsmc.sim import scalar as kernel  # noqa: F401  (the name 0.x scripts read)
+from quadsmc.sim.files import _save_csv, _save_npz, atomic_write, atomic_write_text
+from quadsmc.sim.signals import derive_signals
 from quadsmc.sim.status import STATUS_NONFINITE, STATUS_OK, Status, status_of
-from quadsmc.vehicle.assembly import E
-from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
-
-
-def atomic_write(path, write) -> None:
-    """Write a file through ``write(tmp_path)`` then move it into place, so an interrupted
-    run never leaves a half-written file under the final name."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path, text: str) -> None:
-    atomic_write(path, lambda tmp: Path(tmp).write_text(text))
+from quadsmc.vehicle.assembly import E as E
+from quadsmc.vehicle.paper_model import CHANNELS, STATE_NAMES
+from quadsmc.vehicle.paper_model import INPUT_NAMES as INPUT_NAMES
 
 
 @dataclass
@@ -192,7 +159,7 @@ class Result:
         >>> df.shape == (r.t.size, len(r.names)), df.index.name, list(df.columns[:3])
         (True, 't', ['roll', 'pitch', 'yaw'])
         """
-        import pandas as pd
+        import pandas as pd  # optional and heavy: imported when asked for, as scipy below
 
         return pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
 
@@ -256,7 +223,7 @@ class Result:
         return written + [out / "scenario.toml", out / "provenance.json"]
 
     @classmethod
-    def load(cls, out_dir) -> Result:
+    def load(cls, out_dir: str | os.PathLike[str]) -> Result:
         """Read a result written by `save` (its NPZ and scenario).
 
         Parameters
@@ -283,8 +250,6 @@ class Result:
         >>> back.status, np.array_equal(back["roll"], r["roll"]), back.scenario == r.scenario
         ('ok', True, True)
         """
-        from quadsmc.scenario.model import Scenario, read_scenario_file
-
         out = Path(out_dir)
         npz = out / "result.npz"
         if not npz.is_file():
@@ -320,25 +285,7 @@ def _tumbled(t, signals, limit):
     return t[:first], {k: v[:first] for k, v in signals.items()}, Status.DIVERGED.value, message
 
 
-def _save_csv(path, result):
-    """``t`` then every signal, one row per saved time, each float in its shortest exact
-    decimal form (pyarrow's C++ writer: pandas' formatting took minutes for the paper's
-    runs)."""
-    import pyarrow as pa
-    import pyarrow.csv as pcsv
-
-    table = pa.table(
-        {"t": result.t, **{k: np.asarray(v, dtype=np.float64) for k, v in result.signals.items()}}
-    )
-    pcsv.write_csv(table, path, pcsv.WriteOptions(quoting_style="none"))
-
-
-def _save_npz(path, result, meta):
-    with open(path, "wb") as fh:
-        np.savez_compressed(fh, t=result.t, __provenance__=np.array(meta), **result.signals)
-
-
-def failure_message(info, labels, limits):
+def failure_message(info: np.ndarray, labels: Sequence[str], limits: np.ndarray) -> tuple[str, str]:
     """(status, message) of a run from the kernel's ``info`` row (status code, failing
     state, time, steps), its state ``labels`` and divergence ``limits``."""
     status_code, bad, t_fail, _ = info
@@ -351,87 +298,6 @@ def failure_message(info, labels, limits):
     return status, (
         f"diverged: |{name}| exceeded its limit {limits[int(bad)]:g} at t = {t_fail:.4f} s"
     )
-
-
-def derive_signals(scenario, packed, t, ys, means=None) -> dict:
-    """All named signals from the saved closed-loop states (re-evaluating the closed loop).
-
-    ``means`` (samples, `quadsmc.sim.scalar.N_MEANS`): the kernel's averages of the input the
-    plant integrated over each saved interval (`quadsmc.sim.scalar.integrate_one`), so that the
-    input (and the rotor thrusts) recorded at t_k are those applied over [t_k, t_(k+1));
-    rows it lacks (NaN, or no ``means`` at all: the last sample, a scipy result,
-    `quadsmc.sim.engine.evaluate`) get the values at the instant. Everything else (states,
-    accelerations, references, disturbances, the controller's internals, rotor speeds) is
-    the value at the instant t_k."""
-    n = t.size
-    ny = ys.shape[1]
-    dys = np.zeros((n, ny))
-    refs = np.zeros((n, N_REF))
-    dists = np.zeros((n, 6))
-    diags = np.zeros((n, kernel.MAX_DIAG))
-    views = np.zeros((n, 12))
-    dviews = np.zeros((n, 12))
-    accels = np.zeros((n, 3))
-    means = (
-        np.array(means[:n], dtype=np.float64, order="C")
-        if means is not None
-        else np.full((n, kernel.N_MEANS), np.nan)
-    )
-    if n:
-        kernel.observe(
-            t,
-            ys,
-            packed.cid,
-            packed.pp,
-            packed.cp,
-            packed.rtab,
-            packed.dtab,
-            dys,
-            refs,
-            dists,
-            diags,
-            views,
-            dviews,
-            accels,
-            means,
-        )
-        if packed.pp[E.ideal] == 1.0:
-            kernel.rotor_signals(means, packed.pp)
-    us = means[:, kernel.M_INPUT : kernel.M_INPUT + 4]
-    thrusts = means[:, kernel.M_THRUST : kernel.M_THRUST + 4]
-    speeds = means[:, kernel.M_SPEED : kernel.M_SPEED + 4]
-    sig = {}
-    # The paper-form state first (the rigid body's Euler-form view), then the plant's own
-    # states where they differ, then the controller's.
-    for j, name in enumerate(STATE_NAMES):
-        sig[name] = views[:, j]
-    for j, name in enumerate(packed.labels):
-        sig[name] = ys[:, j]
-    for j, name in enumerate(INPUT_NAMES):
-        # the input applied over the step from t (the plant's; on the realistic vehicle
-        # what the actuators were asked for, which the rotors may not follow)
-        sig[name] = np.ascontiguousarray(us[:, j])
-    for j in range(4):
-        sig[f"thrust_{j + 1}"] = np.ascontiguousarray(thrusts[:, j])
-        sig[f"rotor_speed_{j + 1}"] = np.ascontiguousarray(speeds[:, j])
-    sig["residual_rotor_speed"] = speeds[:, 1] + speeds[:, 3] - speeds[:, 0] - speeds[:, 2]
-    if scenario.sensors.accelerometer:
-        # the specific force as measured (noise and bias included), body axes, m/s^2
-        for j, axis in enumerate("xyz"):
-            sig[f"accelerometer_{axis}"] = accels[:, j]
-    for i, c in enumerate(CHANNELS):
-        for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
-            sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
-        sig[f"accel_{c}"] = dviews[:, 6 + i]
-    if scenario.position.enabled or any(r.channel in ("x", "y") for r in scenario.reference):
-        for i, c in enumerate(REF_CHANNELS[4:], start=4):
-            for d, suffix in enumerate(("", "_d1", "_d2", "_d3")):
-                sig[f"ref_{c}{suffix}"] = refs[:, 4 * i + d]
-    for j, c in enumerate(DIST_CHANNELS):
-        sig[f"dist_{c}"] = dists[:, j]
-    # The controller names its own diagnostics (each controller has its own internals).
-    sig.update(scenario.controller.diagnostics(diags, sig))
-    return sig
 
 
 __all__ = ["Result", "atomic_write", "atomic_write_text", "STATE_NAMES"]
