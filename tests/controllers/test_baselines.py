@@ -272,9 +272,10 @@ def test_ablations_are_options_of_the_proposed_controller():
 
 
 def test_packed_layouts_are_complete_and_disjoint():
-    """Each baseline packs every gain at the offset its compiled code reads (the offsets are
-    the module's own constants) and the design model after them: the gain blocks must not
-    overlap, must fill cp up to the model, and each gain must land at its offset."""
+    """Each baseline packs every gain at the offset its compiled code reads (the module's
+    C_* constants, unpacked from the layout its class packs with) and the design model
+    after them: the gain blocks must not overlap, must fill cp up to the model, each gain
+    must land at its offset, and every validated field but the initial gain is packed."""
     import importlib
 
     from quadsmc.controllers.base import ChannelGainController
@@ -284,16 +285,18 @@ def test_packed_layouts_are_complete_and_disjoint():
         if not issubclass(cls, ChannelGainController):
             continue
         mod = importlib.import_module(cls.__module__)
-        offsets = sorted(cls.packed_offsets.values())
-        assert offsets == list(range(0, cls.model_offset, 4)), name
-        assert cls.model_offset == mod.C_MODEL
+        layout = cls.params_layout
+        assert layout is mod.PARAMS, name
+        gains = dict(zip([f for f, _ in layout.fields], layout.offsets))
+        assert gains.pop("model") == mod.C_MODEL == mod.N_CPARAM - len(model.pack()), name
+        assert sorted(gains.values()) == list(range(0, mod.C_MODEL, 4)), name
         ctrl = cls()
         cp = ctrl.pack(model)
         assert cp.size == mod.N_CPARAM
         np.testing.assert_array_equal(cp[mod.C_MODEL :], model.pack())
-        for fname, off in cls.packed_offsets.items():
+        for fname, off in gains.items():
             np.testing.assert_array_equal(cp[off : off + 4], getattr(ctrl, fname), err_msg=name)
-        assert set(cls.packed_offsets) | {"initial_gain"} >= set(cls.specs), name
+        assert set(gains) | {"initial_gain"} >= set(cls.specs), name
 
 
 @pytest.mark.parametrize("name", BASELINES + ("asotbsmc_first_order",))
