@@ -1,241 +1,42 @@
-"""Assemble ``report.md``: assumptions, metrics, claims, source comparison, step study."""
+"""Assemble ``report.md``: assumptions, metrics, claims, source comparison, step study.
+
+The Markdown helpers are in `quadsmc.reports.markdown`, the reading of a scenario file's
+text in `quadsmc.reports.scenario_text` and the realistic counterpart's section in
+`quadsmc.reports.realistic`; their names stay importable from here.
+"""
 
 from __future__ import annotations
 
 import math
-import re
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from quadsmc.metrics.formulas import channel_metrics, position_metrics, window_mask
+from quadsmc.metrics.formulas import position_metrics
+from quadsmc.reports.markdown import _fmt as _fmt
+from quadsmc.reports.markdown import md_cell as md_cell
+from quadsmc.reports.markdown import md_table as md_table
+from quadsmc.reports.realistic import SATURATION_BAND as SATURATION_BAND
+from quadsmc.reports.realistic import _ratio_words as _ratio_words
+from quadsmc.reports.realistic import _span as _span
+from quadsmc.reports.realistic import realistic_section as realistic_section
+from quadsmc.reports.realistic import saturation as saturation
+from quadsmc.reports.scenario_text import assumptions_from_text
+from quadsmc.reports.scenario_text import without_section as without_section
 from quadsmc.scenario.model import describe_mismatch
-from quadsmc.studies.claims import adaptation_feed, disturbance_interval, evaluate_claims
+from quadsmc.studies.claims import evaluate_claims
+
+if TYPE_CHECKING:
+    from quadsmc.sim.result import Result
+    from quadsmc.studies.claims import Reference
 
 UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
 
 
-def md_cell(value) -> str:
-    """One Markdown table cell: a ``|`` escaped (it would end the cell), no line break."""
-    return str(value).replace("|", "\\|").replace("\n", " ")
-
-
-def md_table(head, rows) -> str:
-    """A Markdown table of ``head`` (column titles) and ``rows`` (lists of cells, each as
-    long as ``head``), every cell through `md_cell`.
-
-    Examples
-    --------
-    >>> print(md_table(["a", "b"], [["1", "max|e|"]]))
-    | a | b |
-    |---|---|
-    | 1 | max\\|e\\| |
-    """
-    head = list(head)
-    lines = ["| " + " | ".join(md_cell(h) for h in head) + " |", "|" + "---|" * len(head)]
-    for row in rows:
-        row = list(row)
-        if len(row) != len(head):
-            raise ValueError(f"table row has {len(row)} cells for {len(head)} columns: {row!r}")
-        lines.append("| " + " | ".join(md_cell(c) for c in row) + " |")
-    return "\n".join(lines)
-
-
-def _fmt(v) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "n/a"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, (int, float)):
-        a = abs(v)
-        if a != 0 and (a < 1e-3 or a >= 1e5):
-            return f"{v:.3e}"
-        return f"{v:.4g}"
-    return str(v)
-
-
-def assumptions_from_text(text: str) -> list:
-    """The ``# ASSUMPTION:`` comment blocks of a scenario file, each with the lines it
-    documents (up to the next blank line or comment block)."""
-    out = []
-    lines = text.splitlines()
-    i = 0
-    while i < len(lines):
-        line = lines[i].strip()
-        m = re.search(r"#\s*ASSUMPTION:?\s*(.*)", line)
-        if m and line.startswith("#"):
-            words = [m.group(1)]
-            i += 1
-            while i < len(lines) and lines[i].strip().startswith("#"):
-                words.append(lines[i].strip().lstrip("#").strip())
-                i += 1
-            out.append(" ".join(w for w in words if w))
-            continue
-        if m:  # trailing comment on a setting line
-            out.append(f"`{line.split('#')[0].strip()}`: {m.group(1)}")
-        i += 1
-    return out
-
-
-def without_section(text: str, section: str) -> str:
-    """``text`` (TOML) without the lines of table ``[section]`` (up to the next table)."""
-    out, skipping = [], False
-    for line in text.splitlines():
-        head = re.match(r"\s*\[\[?\s*([A-Za-z0-9_.]+)\s*\]\]?", line)
-        if head:
-            skipping = head.group(1) == section
-        if not skipping:
-            out.append(line)
-    return "\n".join(out)
-
-
-def _ratio_words(a, b, what) -> str:
-    """``b`` against ``a`` in words computed from the numbers: "3.2 times", "0.41 times"
-    or "equal to"."""
-    if not (np.isfinite(a) and np.isfinite(b)) or a == 0:
-        return f"{what} {_fmt(b)} against {_fmt(a)}"
-    r = b / a
-    if abs(r - 1.0) < 0.005:
-        return f"{what} equal to the paper model's ({_fmt(b)})"
-    return f"{what} {r:.3g} times the paper model's ({_fmt(b)} against {_fmt(a)})"
-
-
-#: A rotor's thrust counts as at a limit within this fraction of its range (idle k w_min^2
-#: to full k w_max^2) from it: a lagging motor approaches a limit its command sits at
-#: exponentially and never reaches it exactly.
-SATURATION_BAND = 0.05
-
-
-def saturation(result, window) -> dict | None:
-    """Per rotor, the percentage of the samples of ``window`` at which its recorded thrust
-    (averaged over the saved interval) is within `SATURATION_BAND` of its range from the
-    idle limit k w_min^2 or from the full limit k w_max^2 of ``[actuators]``:
-    ``{"idle": [4], "full": [4]}``; None on a vehicle without rotor limits."""
-    s = result.scenario
-    act = s.actuators
-    if not act.limited:
-        return None
-    k = s.plant.thrust_factor
-    lo, hi = k * act.min_rotor_speed**2, k * act.max_rotor_speed**2
-    m = window_mask(result.t, window)
-    thr = np.column_stack([result[f"thrust_{j}"][m] for j in range(1, 5)])
-    band = SATURATION_BAND * (hi - lo)
-    return {
-        "idle": (100.0 * np.mean(thr <= lo + band, axis=0)).tolist(),
-        "full": (100.0 * np.mean(thr >= hi - band, axis=0)).tolist(),
-    }
-
-
-def _span(values) -> str:
-    lo, hi = min(values), max(values)
-    return f"{lo:.0f} %" if round(lo) == round(hi) else f"{lo:.0f}-{hi:.0f} %"
-
-
-def realistic_section(main, real, folder, text, main_text="") -> list:
-    """Markdown lines comparing the run with its realistic counterpart (the same manoeuvre
-    on a realistic vehicle), with the numbers that change and sentences computed from them;
-    ``text`` and ``main_text`` are the two scenarios' TOML, so only the counterpart's added
-    assumptions are listed."""
-    rs = real.scenario
-    lines = [
-        f"## The realistic counterpart: `{rs.name}`",
-        "",
-        f"{rs.description}. Its full report, figures and data are in "
-        f"[`{folder}/`]({folder}/report.md). What it adds to the paper's model:",
-        "",
-    ]
-    lines += [
-        f"- {a}"
-        for a in assumptions_from_text(without_section(text, "reference"))
-        if a not in assumptions_from_text(main_text)
-    ]
-    lines.append("")
-    if not real.ok:
-        return lines + [f"It **diverged**: {real.message}.", ""]
-    t0, t1 = main.scenario.solver.t_start, min(main.scenario.solver.t_final, rs.solver.t_final)
-    d0, d1 = disturbance_interval(main.scenario) or (t1, t1)
-    windows = {"before d_z": (t0, d0), "while d_z acts": (d0, d1), "after d_z": (d1, t1)}
-    windows = {k: w for k, w in windows.items() if w[1] - w[0] > 1e-9}
-
-    def measure(r):
-        row = {}
-        for name, w in windows.items():
-            m = channel_metrics(r, w)
-            row[f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"] = m["altitude"]["rmse"]
-            row[f"largest altitude error {name} (m)"] = m["altitude"]["max_abs_error"]
-            row[f"roll RMSE {name} (rad)"] = m["roll"]["rmse"]
-            if "k_hat_altitude" in r.signals:
-                k = r["k_hat_altitude"][window_mask(r.t, w)]
-                row[f"growth of k_hat_4 {name}"] = float(k[-1] - k[0])
-        thr = np.column_stack([r[f"thrust_{j}"] for j in range(1, 5)])
-        row["smallest rotor thrust (N)"] = float(thr.min())
-        row["largest rotor thrust (N)"] = float(thr.max())
-        return row
-
-    a, b = measure(main), measure(real)
-    lines += [
-        md_table(
-            ["measure", "paper's model", "realistic"], [[k, _fmt(a[k]), _fmt(b[k])] for k in a]
-        ),
-        "",
-    ]
-    sat = {name: saturation(real, w) for name, w in windows.items()}
-    if any(v is not None for v in sat.values()):
-        lines += [
-            f"Time each rotor's thrust spends at its limits (within "
-            f"{100 * SATURATION_BAND:g} % of its range from idle k w_min^2 or full "
-            "k w_max^2), % of the window:",
-            "",
-        ]
-        lines += [
-            md_table(
-                ["window"]
-                + [f"rotor {j} idle" for j in range(1, 5)]
-                + [f"rotor {j} full" for j in range(1, 5)],
-                [
-                    [name] + [f"{x:.1f}" for x in v["idle"]] + [f"{x:.1f}" for x in v["full"]]
-                    for name, v in sat.items()
-                    if v is not None
-                ],
-            ),
-            "",
-        ]
-    words = []
-    for name, w in windows.items():
-        key = f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"
-        words.append(_ratio_words(a[key], b[key], f"{name}, the altitude RMSE is"))
-        v = sat.get(name)
-        if v is not None:
-            if max(v["idle"]) == 0 and max(v["full"]) == 0:
-                words.append(f"{name}, no rotor comes near a limit")
-            else:
-                words.append(
-                    f"{name}, the rotors are near idle for {_span(v['idle'])} and "
-                    f"near full for {_span(v['full'])} of the time"
-                )
-        if "k_hat_altitude" in real.signals:
-            grow = b[f"growth of k_hat_4 {name}"]
-            feed = adaptation_feed(real, "altitude", w)
-            if grow > feed:
-                times = f"{grow / feed:.3g} times" if feed > 0 else "more than"
-                words.append(
-                    f"{name}, k_hat_4 grows by {_fmt(grow)}, {times} what sliding "
-                    "feeds eq. (42) (sigma_4 is off its sliding band: the gain "
-                    "winds up)"
-                )
-            else:
-                words.append(
-                    f"{name}, k_hat_4 grows by {_fmt(grow)}, within what sliding "
-                    f"feeds eq. (42) ({_fmt(feed)})"
-                )
-        key = f"roll RMSE {name} (rad)"
-        words.append(_ratio_words(a[key], b[key], f"{name}, the roll RMSE is"))
-    lines += ["In numbers: " + "; ".join(words) + ".", ""]
-    return lines
-
-
 def metrics_table(
     metrics: dict,
-    names=(
+    names: Sequence[str] = (
         "rmse",
         "iae",
         "itae",
@@ -247,13 +48,15 @@ def metrics_table(
         "control_rate_tv",
     ),
 ) -> str:
+    """A Markdown table of ``metrics`` (channel -> metric name -> value): a row per channel
+    (with its unit), a column per metric of ``names``."""
     return md_table(
         ["channel"] + list(names),
         [[f"{c} ({UNITS.get(c, '')})"] + [_fmt(metrics[c][n]) for n in names] for c in metrics],
     )
 
 
-def claims_section(result, reference=None) -> tuple[str, list]:
+def claims_section(result: Result, reference: Reference | None = None) -> tuple[str, list]:
     """The claims table of ``result`` (`quadsmc.studies.claims.evaluate_claims`) and the claims."""
     claims = evaluate_claims(result, reference)
     rows = [
@@ -275,18 +78,18 @@ def claims_section(result, reference=None) -> tuple[str, list]:
 
 
 def build_report(
-    result,
+    result: Result,
     *,
-    metrics,
-    windows,
-    figures,
-    variants=None,
-    step_study=None,
-    cross_check=None,
-    scenario_text="",
-    command="",
-    realistic=None,
-    reference=None,
+    metrics: Mapping[str, dict],
+    windows: Mapping[str, tuple[float, float]],
+    figures: Sequence[tuple[str, str]],
+    variants: Mapping[str, tuple[Result, str]] | None = None,
+    step_study: dict | None = None,
+    cross_check: dict | None = None,
+    scenario_text: str = "",
+    command: str = "",
+    realistic: tuple[Result, str, str] | None = None,
+    reference: Reference | None = None,
 ) -> str:
     """Markdown text of the report for ``result`` and its companions; ``reference``: the
     corrected design's runs for its claims (`quadsmc.studies.claims.reference_runs`)."""

@@ -1,0 +1,164 @@
+"""The run report's section on the realistic counterpart: the same manoeuvre on a
+realistic vehicle, the numbers that change, the time each rotor spends at its limits, and
+sentences computed from them."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from quadsmc.metrics.formulas import channel_metrics, window_mask
+from quadsmc.reports.markdown import _fmt, md_table
+from quadsmc.reports.scenario_text import assumptions_from_text, without_section
+from quadsmc.studies.claims import adaptation_feed, disturbance_interval
+
+if TYPE_CHECKING:
+    from quadsmc.sim.result import Result
+
+
+def _ratio_words(a, b, what) -> str:
+    """``b`` against ``a`` in words computed from the numbers: "3.2 times", "0.41 times"
+    or "equal to"."""
+    if not (np.isfinite(a) and np.isfinite(b)) or a == 0:
+        return f"{what} {_fmt(b)} against {_fmt(a)}"
+    r = b / a
+    if abs(r - 1.0) < 0.005:
+        return f"{what} equal to the paper model's ({_fmt(b)})"
+    return f"{what} {r:.3g} times the paper model's ({_fmt(b)} against {_fmt(a)})"
+
+
+#: A rotor's thrust counts as at a limit within this fraction of its range (idle k w_min^2
+#: to full k w_max^2) from it: a lagging motor approaches a limit its command sits at
+#: exponentially and never reaches it exactly.
+SATURATION_BAND = 0.05
+
+
+def saturation(result: Result, window: tuple[float, float]) -> dict | None:
+    """Per rotor, the percentage of the samples of ``window`` at which its recorded thrust
+    (averaged over the saved interval) is within `SATURATION_BAND` of its range from the
+    idle limit k w_min^2 or from the full limit k w_max^2 of ``[actuators]``:
+    ``{"idle": [4], "full": [4]}``; None on a vehicle without rotor limits."""
+    s = result.scenario
+    act = s.actuators
+    if not act.limited:
+        return None
+    k = s.plant.thrust_factor
+    lo, hi = k * act.min_rotor_speed**2, k * act.max_rotor_speed**2
+    m = window_mask(result.t, window)
+    thr = np.column_stack([result[f"thrust_{j}"][m] for j in range(1, 5)])
+    band = SATURATION_BAND * (hi - lo)
+    return {
+        "idle": (100.0 * np.mean(thr <= lo + band, axis=0)).tolist(),
+        "full": (100.0 * np.mean(thr >= hi - band, axis=0)).tolist(),
+    }
+
+
+def _span(values) -> str:
+    lo, hi = min(values), max(values)
+    return f"{lo:.0f} %" if round(lo) == round(hi) else f"{lo:.0f}-{hi:.0f} %"
+
+
+def realistic_section(
+    main: Result, real: Result, folder: str, text: str, main_text: str = ""
+) -> list[str]:
+    """Markdown lines comparing the run with its realistic counterpart (the same manoeuvre
+    on a realistic vehicle), with the numbers that change and sentences computed from them;
+    ``text`` and ``main_text`` are the two scenarios' TOML, so only the counterpart's added
+    assumptions are listed."""
+    rs = real.scenario
+    lines = [
+        f"## The realistic counterpart: `{rs.name}`",
+        "",
+        f"{rs.description}. Its full report, figures and data are in "
+        f"[`{folder}/`]({folder}/report.md). What it adds to the paper's model:",
+        "",
+    ]
+    lines += [
+        f"- {a}"
+        for a in assumptions_from_text(without_section(text, "reference"))
+        if a not in assumptions_from_text(main_text)
+    ]
+    lines.append("")
+    if not real.ok:
+        return lines + [f"It **diverged**: {real.message}.", ""]
+    t0, t1 = main.scenario.solver.t_start, min(main.scenario.solver.t_final, rs.solver.t_final)
+    d0, d1 = disturbance_interval(main.scenario) or (t1, t1)
+    windows = {"before d_z": (t0, d0), "while d_z acts": (d0, d1), "after d_z": (d1, t1)}
+    windows = {k: w for k, w in windows.items() if w[1] - w[0] > 1e-9}
+
+    def measure(r):
+        row = {}
+        for name, w in windows.items():
+            m = channel_metrics(r, w)
+            row[f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"] = m["altitude"]["rmse"]
+            row[f"largest altitude error {name} (m)"] = m["altitude"]["max_abs_error"]
+            row[f"roll RMSE {name} (rad)"] = m["roll"]["rmse"]
+            if "k_hat_altitude" in r.signals:
+                k = r["k_hat_altitude"][window_mask(r.t, w)]
+                row[f"growth of k_hat_4 {name}"] = float(k[-1] - k[0])
+        thr = np.column_stack([r[f"thrust_{j}"] for j in range(1, 5)])
+        row["smallest rotor thrust (N)"] = float(thr.min())
+        row["largest rotor thrust (N)"] = float(thr.max())
+        return row
+
+    a, b = measure(main), measure(real)
+    lines += [
+        md_table(
+            ["measure", "paper's model", "realistic"], [[k, _fmt(a[k]), _fmt(b[k])] for k in a]
+        ),
+        "",
+    ]
+    sat = {name: saturation(real, w) for name, w in windows.items()}
+    if any(v is not None for v in sat.values()):
+        lines += [
+            f"Time each rotor's thrust spends at its limits (within "
+            f"{100 * SATURATION_BAND:g} % of its range from idle k w_min^2 or full "
+            "k w_max^2), % of the window:",
+            "",
+        ]
+        lines += [
+            md_table(
+                ["window"]
+                + [f"rotor {j} idle" for j in range(1, 5)]
+                + [f"rotor {j} full" for j in range(1, 5)],
+                [
+                    [name] + [f"{x:.1f}" for x in v["idle"]] + [f"{x:.1f}" for x in v["full"]]
+                    for name, v in sat.items()
+                    if v is not None
+                ],
+            ),
+            "",
+        ]
+    words = []
+    for name, w in windows.items():
+        key = f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"
+        words.append(_ratio_words(a[key], b[key], f"{name}, the altitude RMSE is"))
+        v = sat.get(name)
+        if v is not None:
+            if max(v["idle"]) == 0 and max(v["full"]) == 0:
+                words.append(f"{name}, no rotor comes near a limit")
+            else:
+                words.append(
+                    f"{name}, the rotors are near idle for {_span(v['idle'])} and "
+                    f"near full for {_span(v['full'])} of the time"
+                )
+        if "k_hat_altitude" in real.signals:
+            grow = b[f"growth of k_hat_4 {name}"]
+            feed = adaptation_feed(real, "altitude", w)
+            if grow > feed:
+                times = f"{grow / feed:.3g} times" if feed > 0 else "more than"
+                words.append(
+                    f"{name}, k_hat_4 grows by {_fmt(grow)}, {times} what sliding "
+                    "feeds eq. (42) (sigma_4 is off its sliding band: the gain "
+                    "winds up)"
+                )
+            else:
+                words.append(
+                    f"{name}, k_hat_4 grows by {_fmt(grow)}, within what sliding "
+                    f"feeds eq. (42) ({_fmt(feed)})"
+                )
+        key = f"roll RMSE {name} (rad)"
+        words.append(_ratio_words(a[key], b[key], f"{name}, the roll RMSE is"))
+    lines += ["In numbers: " + "; ".join(words) + ".", ""]
+    return lines
