@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from quadsmc.metrics.formulas import channel_metrics, window_mask
-from quadsmc.reports.markdown import _fmt, md_table
+from quadsmc.reports.md_format import _fmt, md_table
 from quadsmc.reports.scenario_text import assumptions_from_text, without_section
 from quadsmc.studies.claims import adaptation_feed, disturbance_interval
 

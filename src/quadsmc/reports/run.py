@@ -3,74 +3,44 @@
 Besides the scenario itself, the report reruns it under the other acceleration sources
 (``report.acceleration_sources``), at several step sizes (the step-size study) and
 through scipy for a short horizon (the cross-check).
+
+The metric windows and ``metrics.json`` are in `quadsmc.reports.run_metrics`, the
+step-size study and the cross-check in `quadsmc.reports.convergence`; their names stay
+importable from here.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from quadsmc.core.schema import ConfigError
-from quadsmc.metrics.formulas import WINDOW_EDGE_S, channel_metrics, jsonable, position_metrics
+from quadsmc.core.provenance import git_commit, package_version
+from quadsmc.reports.convergence import CONVERGENCE_TARGET as CONVERGENCE_TARGET
+from quadsmc.reports.convergence import ORDER_RANGE as ORDER_RANGE
+from quadsmc.reports.convergence import STEP_FACTORS as STEP_FACTORS
+from quadsmc.reports.convergence import cross_check as cross_check
+from quadsmc.reports.convergence import headline_measures as headline_measures
+from quadsmc.reports.convergence import richardson as richardson
+from quadsmc.reports.convergence import step_study
+from quadsmc.reports.html import write_html_report
+from quadsmc.reports.interactive import result_figures, tracking_figure
+from quadsmc.reports.run_metrics import clip_windows as clip_windows
+from quadsmc.reports.run_metrics import metric_windows, write_metrics
 from quadsmc.reports.run_report import build_report
+from quadsmc.scenario.model import Scenario, load_scenario, scenario_texts
 from quadsmc.sim.engine import simulate, simulate_batch
-from quadsmc.sim.result import atomic_write_text
-from quadsmc.studies.claims import calm_start, disturbance_interval, is_design, reference_runs
-
-STEP_FACTORS = (2.0, 1.0, 0.5, 0.25)
-
-
-def metric_windows(scenario) -> dict:
-    """Named windows for the metrics: the whole run, plus the disturbance interval and the
-    roll manoeuvre when the scenario has them."""
-    t0, t1 = scenario.solver.t_start, scenario.solver.t_final
-    win = {"whole run": tuple(scenario.report.get("metrics_window", (t0, t1)))}
-    dist = disturbance_interval(scenario)
-    if dist and dist[1] <= t1:
-        win["while d_z acts"] = dist
-    roll = [r for r in scenario.reference if r.channel == "roll" and r.kind == "sinusoid"]
-    if roll and roll[0].t_start + 3 < min(roll[0].t_end, t1):
-        win["roll manoeuvre"] = (roll[0].t_start + 3.0, min(roll[0].t_end, t1))
-    return win
-
-
-def clip_windows(windows, t) -> dict:
-    """The windows cut to the run's span (a diverged run stops early); windows left with
-    fewer than two samples are dropped."""
-    out = {}
-    for name, (t0, t1) in windows.items():
-        lo, hi = max(t0, float(t[0])) if t.size else t0, min(t1, float(t[-1])) if t.size else t0
-        if (
-            t.size >= 2
-            and hi > lo
-            and np.count_nonzero((t >= lo - WINDOW_EDGE_S) & (t < hi - WINDOW_EDGE_S)) >= 2
-        ):
-            out[name] = (lo, hi)
-    return out
-
-
-def write_metrics(result, out_dir, windows) -> dict:
-    windows = clip_windows(windows, result.t)
-    data = {
-        "status": result.status,
-        "message": result.message,
-        "windows": {k: list(v) for k, v in windows.items()},
-        "metrics": {k: channel_metrics(result, v) for k, v in windows.items()},
-        "position": {k: position_metrics(result, v) for k, v in windows.items()},
-        "provenance": result.provenance,
-        "scenario": result.scenario.to_dict(),
-    }
-    atomic_write_text(
-        Path(out_dir) / "metrics.json", json.dumps(jsonable(data), indent=2, default=str) + "\n"
-    )
-    return data
+from quadsmc.sim.result import Result, atomic_write_text
+from quadsmc.studies.claims import is_design, reference_runs
 
 
 def _write_run(result, out_dir, windows, figures=True):
+    # matplotlib is heavy: the figures are imported when a run writes them, not on import
     from quadsmc.reports.figures import PAPER_FIGURES, available_figures, save_paper_figures
 
     out = Path(out_dir)
@@ -100,9 +70,6 @@ def _write_run(result, out_dir, windows, figures=True):
 def _finished(out_dir, scenario):
     """The saved result in ``out_dir`` if a previous run of this very scenario (same
     configuration, package version and commit) completed there, else None."""
-    from quadsmc.core.provenance import git_commit, package_version
-    from quadsmc.sim.result import Result
-
     marker = Path(out_dir) / "complete.json"
     try:
         done = json.loads(marker.read_text())
@@ -125,8 +92,6 @@ def _write_reports(out, text, results):
     """``report.md`` and its interactive twin ``report.html`` (the first result's plots, the
     others' tracking: the acceleration-source variants)."""
     from quadsmc.reports.figures import acceleration_source
-    from quadsmc.reports.html import write_html_report
-    from quadsmc.reports.interactive import result_figures, tracking_figure
 
     atomic_write_text(out / "report.md", text)
     main = results[0]
@@ -143,144 +108,17 @@ def _write_reports(out, text, results):
     )
 
 
-#: The project's target for its headline numbers: within this fraction of their values as
-#: dt -> 0 at the default step (the step-size study reports how far each is).
-CONVERGENCE_TARGET = 0.02
-
-
-def headline_measures(scenario) -> dict:
-    """The headline numbers of a run of ``scenario``: name (with window and unit) ->
-    function of a Result. The altitude RMSE while d_z acts, the roll RMSE over the roll
-    manoeuvre, the larger pitch/yaw RMSE after the initial transient and the final k_hat_4,
-    where the scenario has them."""
-    win = metric_windows(scenario)
-    calm = (calm_start(scenario), scenario.solver.t_final)
-    out = {}
-
-    def rmse(c, w):
-        return lambda r: channel_metrics(r, w)[c]["rmse"]
-
-    if "while d_z acts" in win:
-        w = win["while d_z acts"]
-        out[f"altitude RMSE [{w[0]:g}, {w[1]:g}) s (m)"] = rmse("altitude", w)
-    if "roll manoeuvre" in win:
-        w = win["roll manoeuvre"]
-        out[f"roll RMSE [{w[0]:g}, {w[1]:g}) s (rad)"] = rmse("roll", w)
-    out[f"pitch/yaw RMSE [{calm[0]:g}, {calm[1]:g}) s (rad)"] = lambda r: max(
-        channel_metrics(r, calm)[c]["rmse"] for c in ("pitch", "yaw")
-    )
-    if scenario.controller.name == "asotbsmc":
-        out["k_hat_4 at the end"] = lambda r: float(r["k_hat_altitude"][-1])
-    return out
-
-
-#: Observed orders outside this range are not trusted for an extrapolation (the
-#: differences do not shrink like a power of the step there).
-ORDER_RANGE = (0.5, 6.0)
-
-
-def richardson(values):
-    """(observed order, converged value) from a measure at steps h, h/2, h/4 (coarse
-    first): p = log2((m1 - m2) / (m2 - m3)), m = m3 + (m3 - m2) / (2^p - 1). Where the
-    differences do not shrink like a power of the step (p outside `ORDER_RANGE`), p is NaN
-    and the finest value is returned.
-
-    Examples
-    --------
-    >>> p, m = richardson([1 + 0.5 * h for h in (4.0, 2.0, 1.0)])    # first order
-    >>> round(p, 12), round(m, 12)
-    (1.0, 1.0)
-    >>> p, m = richardson([3 - h ** 2 for h in (0.4, 0.2, 0.1)])      # second order
-    >>> round(p, 12), round(m, 12)
-    (2.0, 3.0)
-    """
-    m1, m2, m3 = values
-    d1, d2 = m1 - m2, m2 - m3
-    if d2 == 0.0 or not d1 / d2 > 0.0:
-        return float("nan"), m3
-    p = math.log2(d1 / d2)
-    if not ORDER_RANGE[0] <= p <= ORDER_RANGE[1]:
-        return float("nan"), m3
-    return p, m3 - d2 / (2.0**p - 1.0)
-
-
-def step_study(scenario, factors=STEP_FACTORS, runs=None) -> dict:
-    """Rerun ``scenario`` at ``dt * factor`` for each factor (saved at the scenario's own
-    instants where the step divides its interval; a coarser step than that is saved at
-    every step) and measure its headline numbers (`headline_measures`) at each step: each
-    number's observed order, its Richardson estimate as dt -> 0 from the three finest
-    steps, and the default step's relative error against it. ``runs``: step -> Result of
-    the steps the caller has already (the main run)."""
-    dt = scenario.solver.dt
-    interval = dt * scenario.solver.save_every  # every run saved at the scenario's instants
-    runs = dict(runs or {})
-    for f in factors:
-        if any(math.isclose(dt * f, h) for h in runs):
-            continue
-        every = max(1, int(round(interval / (dt * f))))
-        try:
-            s = scenario.with_overrides([f"solver.dt={dt * f!r}", f"solver.save_every={every}"])
-        except ConfigError:
-            continue  # e.g. a sensor or control rate this step cannot carry
-        runs[dt * f] = simulate(s)
-    measures = headline_measures(scenario)
-    ok = {h: r for h, r in runs.items() if r.ok}
-    values = {h: {k: fn(r) for k, fn in measures.items()} for h, r in ok.items()}
-    steps = sorted(values)
-    order, converged, error = {}, {}, {}
-    default = next((h for h in steps if math.isclose(h, dt)), None)
-    for k in measures:
-        if len(steps) >= 3:
-            p, m = richardson([values[h][k] for h in steps[2::-1]])
-        else:
-            p, m = float("nan"), values[steps[0]][k] if steps else float("nan")
-        order[k], converged[k] = p, m
-        error[k] = (values[default][k] - m) / m if default is not None and m != 0 else float("nan")
-    return {
-        "runs": runs,
-        "values": values,
-        "order": order,
-        "converged": converged,
-        "default_error": error,
-        "target": CONVERGENCE_TARGET,
-    }
-
-
-def cross_check(scenario, rk4_result, seconds=1.0, method="RK45") -> dict:
-    """Integrate the first ``seconds`` with scipy and compare with the RK4 result."""
-    t_final = min(scenario.solver.t_start + seconds, scenario.solver.t_final)
-    s = scenario.with_overrides([f"solver.t_final={t_final!r}"])
-    ref = simulate(s, method=method)
-    n = ref.t.size
-    diffs = {
-        k: float(np.max(np.abs(ref[k] - rk4_result[k][:n])))
-        for k in ("altitude", "roll", "pitch", "yaw", "thrust", "k_hat_roll")
-        if k in ref.signals
-    }
-    return {
-        "method": method,
-        "rtol": s.solver.rtol,
-        "atol": s.solver.atol,
-        "max_step": s.solver.max_step or s.solver.dt,
-        "t_final": t_final,
-        "nfev": ref.provenance.get("nfev"),
-        "wall_s": ref.provenance["wall_time_s"],
-        "rk4_wall_s": rk4_result.provenance["wall_time_s"],
-        "differences": diffs,
-    }
-
-
 def run_and_report(
-    scenario,
-    out_dir,
+    scenario: Scenario,
+    out_dir: str | os.PathLike,
     *,
-    scenario_text="",
-    command="",
-    variants=True,
-    steps=True,
-    scipy_seconds=1.0,
-    log=print,
-) -> list:
+    scenario_text: str = "",
+    command: str = "",
+    variants: bool = True,
+    steps: bool = True,
+    scipy_seconds: float = 1.0,
+    log: Callable[[str], object] = print,
+) -> list[Result]:
     """Run, write everything into ``out_dir``; returns the list of results (main first)."""
     from quadsmc.reports.figures import fig_source_comparison, fig_step_study, save_figure
 
@@ -332,8 +170,6 @@ def run_and_report(
     realistic = None
     counterpart = scenario.report.get("realistic") if variants else None
     if counterpart:
-        from quadsmc.scenario.model import load_scenario, scenario_texts
-
         real_scen = load_scenario(counterpart)
         real_text = "\n".join(scenario_texts(counterpart))
         real = simulate(real_scen)

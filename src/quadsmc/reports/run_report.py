@@ -1,6 +1,6 @@
 """Assemble ``report.md``: assumptions, metrics, claims, source comparison, step study.
 
-The Markdown helpers are in `quadsmc.reports.markdown`, the reading of a scenario file's
+The Markdown helpers are in `quadsmc.reports.md_format`, the reading of a scenario file's
 text in `quadsmc.reports.scenario_text` and the realistic counterpart's section in
 `quadsmc.reports.realistic`; their names stay importable from here.
 """
@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from quadsmc.metrics.formulas import position_metrics
-from quadsmc.reports.markdown import _fmt as _fmt
-from quadsmc.reports.markdown import md_cell as md_cell
-from quadsmc.reports.markdown import md_table as md_table
+from quadsmc.reports.md_format import _fmt as _fmt
+from quadsmc.reports.md_format import md_cell as md_cell
+from quadsmc.reports.md_format import md_table as md_table
 from quadsmc.reports.realistic import SATURATION_BAND as SATURATION_BAND
 from quadsmc.reports.realistic import _ratio_words as _ratio_words
 from quadsmc.reports.realistic import _span as _span
