@@ -1,0 +1,174 @@
+"""A study's store on disk: ``study.json`` (its configuration, fingerprinted, and
+provenance) and one Parquet file per chunk and controller, each written atomically, so a
+killed study resumes where it stopped and never duplicates or loses a run; read back whole
+(`load_study`), or one run's scenario rebuilt from the configuration alone (`regenerate`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from quadsmc.core.provenance import provenance
+from quadsmc.core.schema import ConfigError
+from quadsmc.scenario.model import Scenario
+from quadsmc.sim.result import atomic_write_text
+from quadsmc.studies.montecarlo.spec import Vary
+from quadsmc.studies.montecarlo.study import Study
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def _fingerprint(cfg: dict) -> str:
+    return hashlib.sha256(json.dumps(cfg, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def open_store(out: Path, study: Study) -> None:
+    """Write ``study``'s configuration and provenance to ``out/study.json``, or check that
+    the one there is the same (a resume).
+
+    Raises
+    ------
+    ConfigError
+        ``out`` holds a study with another configuration.
+    """
+    cfg = study.config()
+    fp = _fingerprint(cfg)
+    meta = out / "study.json"
+    if meta.exists():
+        old = json.loads(meta.read_text())
+        if old.get("fingerprint") != fp:
+            raise ConfigError(
+                f"{out} holds a study with another configuration; use another "
+                "--out or the same settings to resume it"
+            )
+    else:
+        atomic_write_text(
+            meta,
+            json.dumps(
+                {"fingerprint": fp, "config": cfg, "provenance": provenance(study.scenario)},
+                indent=1,
+                default=str,
+            ),
+        )
+
+
+def _write_parquet(path: Path, columns: dict):
+    """A chunk's ``columns`` (name -> values, one per run) to the Parquet file ``path``,
+    atomically (a temporary file, then a rename)."""
+    # heavy: imported with the first chunk written
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    try:
+        table = pa.Table.from_pydict(columns)
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_study(out: str | Path) -> pd.DataFrame:
+    """Every finished run of the study in ``out`` as a pandas DataFrame.
+
+    Parameters
+    ----------
+    out : str or Path
+        The study's folder (`run_study`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per run: ``controller``, ``run``, ``status``, ``message``, the drawn
+        ``vary.<field>`` values and the `quadsmc.metrics.flat_metrics` of finished runs.
+
+    Raises
+    ------
+    ConfigError
+        No finished run in ``out``.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.studies.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> from quadsmc.studies.montecarlo import load_study
+    >>> df = load_study(out)
+    >>> len(df), list(df.columns[:5]), set(df["status"])
+    (4, ['controller', 'run', 'status', 'message', 'vary.plant.mass'], {'ok'})
+    >>> tmp.cleanup()
+    """
+    import pandas as pd  # heavy: imported when a store is read
+
+    files = sorted(Path(out).glob("runs/*/chunk-*.parquet"))
+    if not files:
+        raise ConfigError(f"{out} holds no finished runs of a study")
+    return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+
+
+def regenerate(out: str | Path, controller: str, index: int) -> Scenario:
+    """The scenario of run ``index`` of ``controller`` in the study in ``out``, rebuilt from
+    the study's configuration and seed alone (to re-simulate a worst run, for example).
+
+    Parameters
+    ----------
+    out : str or Path
+        The study's folder (its ``study.json``).
+    controller : str
+        One of the study's controllers.
+    index : int
+        The run's index (column ``run`` of `load_study`), no unit.
+
+    Returns
+    -------
+    Scenario
+        With the run's sampled values and the controller's table, as the study ran it.
+
+    Examples
+    --------
+    >>> import tempfile, quadsmc
+    >>> from quadsmc.studies.montecarlo import Study, parse_vary, run_study
+    >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
+    >>> study = Study(s, (parse_vary("plant.mass=±10%"),), runs=4, controllers=("pid",),
+    ...               seed=1, chunk=4)
+    >>> tmp = tempfile.TemporaryDirectory()
+    >>> out = tmp.name
+    >>> run_study(study, out, progress=False)
+    {'chunks_run': 1, 'chunks_total': 1}
+    >>> from quadsmc.studies.montecarlo import load_study, regenerate
+    >>> again = regenerate(out, "pid", 3)
+    >>> df = load_study(out)
+    >>> again.plant.mass == df.loc[df["run"] == 3, "vary.plant.mass"].item()
+    True
+    >>> again.model.mass, again.controller.name       # the design model stays nominal
+    (0.65, 'pid')
+    >>> tmp.cleanup()
+    """
+    cfg = json.loads((Path(out) / "study.json").read_text())["config"]
+    study = Study(
+        Scenario.from_dict(cfg["scenario"]),
+        tuple(Vary(**v) for v in cfg["vary"]),
+        cfg["runs"],
+        tuple(cfg["controllers"]),
+        cfg["seed"],
+        cfg["chunk"],
+        tuple(cfg["window"]) if cfg["window"] else None,
+        cfg["save_every"],
+    )
+    return study.run_scenario(controller, index)[0]

@@ -1,0 +1,153 @@
+"""The ``quadsmc tune`` subcommand: its arguments (`add_parser`) and its run (`run_cli`)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from quadsmc.core.schema import ConfigError
+from quadsmc.studies.tuning.cost import CHATTERING_WEIGHT, ENERGY_WEIGHT
+from quadsmc.studies.tuning.scenario import prepare_scenario
+from quadsmc.studies.tuning.storage import default_storage
+from quadsmc.studies.tuning.study import tune
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add the ``tune`` subcommand to the ``quadsmc`` command line's subparsers."""
+    p = subparsers.add_parser(
+        "tune",
+        help="tune a controller's gains (Optuna TPE); write a gains file",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Search CONTROLLER's gains on a tuning scenario with Optuna's TPE "
+        "sampler and write the best as a gains file (TOML with a [controller] "
+        "table and [tuning] metadata).\n\n"
+        "cost = 1/4 sum over roll, pitch, yaw, altitude of ITAE/ITAE0 + w_e "
+        "energy/energy0 + w_c TV(u)/TV0(u),\nwhere 0 means the baseline gains "
+        "(the scenario's own controller table when it is of kind CONTROLLER, "
+        "else CONTROLLER's defaults) on the same scenario, so the baseline "
+        "scores 1 + w_e + w_c; a diverged run costs 1e6-2e6. The baseline is "
+        "trial 0.\n\n"
+        "The study is kept in SQLite beside the gains file: rerunning the same "
+        "command resumes it (--budget is the total; interrupted trials are "
+        "evaluated again).",
+        epilog="example: quadsmc tune pid --scenario tuning --budget 200 --out pid.toml\n"
+        "then in Python: scenario.with_controller(quadsmc.studies.tuning.load_gains("
+        "'pid.toml'))",
+    )
+    p.add_argument(
+        "controller",
+        metavar="CONTROLLER",
+        help="registered controller name (e.g. pid, asotbsmc; an unknown name lists them)",
+    )
+    p.add_argument(
+        "--scenario",
+        default="tuning",
+        metavar="S",
+        help="tuning scenario: built-in name or TOML path (default: tuning, "
+        "which differs from the paper scenario the gains are evaluated on)",
+    )
+    p.add_argument(
+        "--budget",
+        type=int,
+        required=True,
+        metavar="N",
+        help="total number of complete trials of the study (a resumed study "
+        "runs only the missing ones)",
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE.toml",
+        help="gains file to write (default: tuned-CONTROLLER-SCENARIO.toml)",
+    )
+    p.add_argument(
+        "--storage",
+        metavar="URL",
+        help="Optuna storage URL (default: sqlite:///FILE.db beside --out, "
+        "FILE being --out without .toml)",
+    )
+    p.add_argument(
+        "--study-name",
+        metavar="NAME",
+        help="study name in the storage (default: CONTROLLER-SCENARIO-seedK)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="K",
+        help="TPE sampler seed (default 0); a fresh study with the same seed, "
+        "budget and batch finds the same gains",
+    )
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=8,
+        metavar="B",
+        help="trials simulated per compiled batch call (default 8)",
+    )
+    p.add_argument(
+        "--fields",
+        metavar="a,b",
+        help="tune only these controller fields, comma-separated (default: "
+        "every tunable gain; an unknown name lists them)",
+    )
+    p.add_argument(
+        "--energy-weight",
+        type=float,
+        default=ENERGY_WEIGHT,
+        metavar="W",
+        help=f"w_e, weight of the control-energy term (default {ENERGY_WEIGHT})",
+    )
+    p.add_argument(
+        "--chattering-weight",
+        type=float,
+        default=CHATTERING_WEIGHT,
+        metavar="W",
+        help=f"w_c, weight of the control total-variation term (default {CHATTERING_WEIGHT})",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a field of the tuning scenario, e.g. --set "
+        "solver.t_final=10, or the baseline: --set controller."
+        "integral=[8,8,8,8] (repeatable)",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """Run ``quadsmc tune`` from parsed arguments; returns the exit status (0)."""
+    fields = None
+    if args.fields is not None:
+        fields = [f.strip() for f in args.fields.split(",") if f.strip()]
+        if not fields:
+            raise ConfigError(f"--fields {args.fields!r} names no field")
+    scenario = prepare_scenario(args.scenario, args.controller, args.set)
+    out = Path(args.out or f"tuned-{args.controller}-{scenario.name}.toml")
+    if out.is_dir():
+        raise ConfigError(f"--out {str(out)!r} is a directory; give a FILE.toml")
+    storage = args.storage or default_storage(out)
+    result = tune(
+        args.controller,
+        scenario,
+        args.budget,
+        storage=storage,
+        study_name=args.study_name,
+        seed=args.seed,
+        batch=args.batch,
+        fields=fields,
+        progress=not args.no_progress,
+        energy_weight=args.energy_weight,
+        chattering_weight=args.chattering_weight,
+    )
+    result.write(out)
+    print(
+        f"{args.controller} on {scenario.name!r}: best cost {result.best_cost:.6g} (baseline "
+        f"{result.baseline_cost:.6g}), trial {result.best_trial}; {result.n_complete} "
+        f"complete trials ({result.n_new} new, {result.n_diverged} diverged)"
+    )
+    print(f"wrote {out} (study {result.study_name!r} in {storage})")
+    return 0
