@@ -24,7 +24,7 @@ disturbance event), so the same claims apply to variants of the paper scenario.
 
 The package: `claim` (`Claim` and the tolerances), `reference` (the corrected design's
 runs), `measures` (what is measured, the windows) and `evaluate` (`evaluate_claims`).
-Every name of the former module is here.
+Every name the former module defined or used is here.
 
 Examples
 --------

@@ -14,13 +14,13 @@ configuration is refused. Sampled plant fields leave the controllers' design mod
 scenario's nominal plant (robustness to model error). Metrics use the saved samples at
 ``save_every`` (by default every `SAVE_INTERVAL_S`, 100 Hz), so chattering metrics differ
 from a full-rate run. No trajectory is kept: the proposed controller on the
-ideal plant takes the fast path (`quadsmc.studies.montecarlo.fast`); when every controller of a
+ideal plant takes the fast path (`quadsmc.studies.mc_fast`); when every controller of a
 study takes it, chunks run in one thread per core, else one chunk at a time on all cores.
 
 A store is reproducible bit for bit: every column of every run is the same whatever the
 chunk size, the number of threads, Dask or a resume after a kill (tests/studies/test_montecarlo.py
 compares them with the bits of the floats, NaN in the same places). On the fast path a
-run's row depends on the run alone (`quadsmc.studies.montecarlo.fast`: independent lanes, the
+run's row depends on the run alone (`quadsmc.studies.mc_fast`: independent lanes, the
 run's own kernel options, metrics compiled without reassociation, so whichever compiled copy a
 process runs gives the same bits); on the general path each run is simulated and measured
 on its own. One exception, across chunk sizes only: with ``solver.kernel = "auto"`` the
@@ -33,10 +33,11 @@ same statuses, messages and samples, and metrics that agree to the two kernels' 
 over 3 s; its resumes and Dask runs (the same chunks) are still bit for bit.
 
 The package, one way down: `spec` (``--vary`` parsed), `sampling` (a run's values),
-`fast` (the fast path, formerly ``quadsmc.studies.mc_fast``: that name is the same module),
-`study` (`Study`), `chunks` (a chunk's columns, either path), `threads` and
-`dask_workers` (where chunks run), `store` (study.json, the Parquet files, `load_study`,
-`regenerate`) and `run` (`run_study`). Every name of the former module is here.
+`study` (`Study`), `chunks` (a chunk's columns, by the fast path `quadsmc.studies.mc_fast`
+or the general path), `threads` and `dask_workers` (where chunks run), `store`
+(study.json, the Parquet files, `load_study`, `regenerate`) and `run` (`run_study`). The
+fast path imports nothing of the package. Every name the former module defined or used is
+here.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ worker): its runs simulated in one compiled batch and measured, as columns for i
 file.
 
 The proposed controller on the ideal plant takes the fast path
-(`quadsmc.studies.montecarlo.fast`); any other chunk the general path here: a `Scenario`
+(`quadsmc.studies.mc_fast`); any other chunk the general path here: a `Scenario`
 per run, `quadsmc.simulate_batch`, then `quadsmc.metrics.flat_metrics` of each run on its
 own. Metrics use the saved samples at ``save_every``, so chattering metrics differ from a
 full-rate run.
@@ -16,7 +16,7 @@ import threading
 
 from quadsmc.metrics.formulas import flat_metrics
 from quadsmc.sim.engine import simulate_batch
-from quadsmc.studies.montecarlo import fast
+from quadsmc.studies import mc_fast
 from quadsmc.studies.montecarlo.study import Study
 
 
@@ -30,16 +30,16 @@ def _columns(rows: list) -> dict:
 def chunk_rows(study: Study, controller: str, k: int, serial: bool = False) -> dict:
     """Simulate chunk ``k`` of ``controller`` (one compiled batch) and return its columns
     (name -> one value per run, the same shape on the fast path
-    `quadsmc.studies.montecarlo.fast` and the general path): the unit of work, in this
+    `quadsmc.studies.mc_fast` and the general path): the unit of work, in this
     process or on a Dask worker. ``serial``: the fast path's kernel and metrics on the
     calling thread only, the GIL released, so that several chunks run at once in threads
     (`quadsmc.studies.montecarlo.threads`); a chunk that falls back to the general path
     then waits for the general-path batches of the other threads (a parallel region
     each)."""
     idx = range(k * study.chunk, min((k + 1) * study.chunk, study.runs))
-    plan = fast.plan_for(study, controller)
+    plan = mc_fast.plan_for(study, controller)
     if plan is not None:  # sampled straight into the packed arrays, metrics compiled
-        cols = fast.chunk_columns(study, controller, list(idx), plan, serial)
+        cols = mc_fast.chunk_columns(study, controller, list(idx), plan, serial)
         if cols is not None:
             return cols
     pairs = [study.run_scenario(controller, i) for i in idx]

@@ -14,8 +14,9 @@ import numpy as np
 
 from quadsmc.core.schema import ConfigError
 from quadsmc.scenario.model import Scenario, pin_design_model
+from quadsmc.studies import mc_fast
 from quadsmc.studies.comparison import controller_table
-from quadsmc.studies.montecarlo import fast, sampling
+from quadsmc.studies.montecarlo import sampling
 from quadsmc.studies.montecarlo.spec import _nominal
 
 FAILURE = "a run fails when it diverges (a state leaves its limit or becomes non-finite)"
@@ -50,7 +51,7 @@ class Study:
     chunk : int or None
         Runs per compiled batch and per Parquet file, runs. Range [1, inf). None (the
         default): `FAST_CHUNK` when every controller takes the fast path
-        (`quadsmc.studies.montecarlo.fast`: 0.5 MB per run in flight), else
+        (`quadsmc.studies.mc_fast`: 0.5 MB per run in flight), else
         `GENERAL_CHUNK` (a trajectory and its derived signals per run in flight).
     window : (float, float) or None
         Metrics window, s (None: the scenario's ``report.metrics_window`` or the run).
@@ -134,14 +135,19 @@ class Study:
         s = s.with_controller(self.tables[controller])
         return s.with_overrides([f"{k}={v!r}" for k, v in ctrl.items()]) if ctrl else s
 
+    def values(self, index: int) -> dict:
+        """Field -> the value run ``index`` draws (`quadsmc.studies.montecarlo.samples`),
+        the same for every controller."""
+        # sampling.samples read at call time: patching montecarlo.samples reaches it (_seams)
+        return sampling.samples(self.seed, index, self.varies, self.nominals)
+
     def run_scenario(self, controller: str, index: int) -> tuple[Scenario, dict]:
         """(scenario, sampled values) of run ``index`` of ``controller``."""
-        # sampling.samples read at call time: patching montecarlo.samples reaches it (_seams)
-        vals = sampling.samples(self.seed, index, self.varies, self.nominals)
+        vals = self.values(index)
         return self.scenario_with(controller, vals), vals
 
 
 def _all_fast(study) -> bool:
     """Whether every controller of ``study`` takes the fast path
-    (`quadsmc.studies.montecarlo.fast`)."""
-    return all(fast.plan_for(study, c) is not None for c in study.controllers)
+    (`quadsmc.studies.mc_fast`)."""
+    return all(mc_fast.plan_for(study, c) is not None for c in study.controllers)

@@ -1,5 +1,5 @@
 """Chunks run in threads, one core each: when every controller of a study takes the fast
-path (`quadsmc.studies.montecarlo.fast`), whose kernel and metrics release the GIL, else one
+path (`quadsmc.studies.mc_fast`), whose kernel and metrics release the GIL, else one
 chunk at a time on all cores (`_chunk_threads` says which).
 """
 
@@ -9,7 +9,7 @@ from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
 import numba
 
-from quadsmc.studies.montecarlo import fast
+from quadsmc.studies import mc_fast
 from quadsmc.studies.montecarlo.chunks import chunk_rows
 from quadsmc.studies.montecarlo.study import _all_fast
 
@@ -53,7 +53,7 @@ def _release_records(study):
     runs), kept between chunks for reuse; the threads of `_chunks_in_threads` take theirs
     with them when they end."""
     for c in study.controllers:
-        fp = fast.plan_for(study, c)
+        fp = mc_fast.plan_for(study, c)
         if fp is not None:
             fp.scratch.__dict__.clear()
 

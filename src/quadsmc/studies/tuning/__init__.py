@@ -45,8 +45,8 @@ Every registered controller can be tuned without code of its own:
 
 The package: `space` (the search space), `cost` (the cost), `scenario` (the baseline and
 the trials' tables), `storage` (the study's storage and resume), `study` (`tune`), `gains`
-(`TuneResult`, gains files) and `cli` (``quadsmc tune``). Every name of the former module
-is here.
+(`TuneResult`, gains files) and `cli` (``quadsmc tune``). Every name the former module
+defined or used is here.
 
 Examples
 --------
