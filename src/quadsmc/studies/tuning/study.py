@@ -24,7 +24,7 @@ from quadsmc.studies.tuning.storage import (
 
 
 def _run_batch(scenarios) -> list:
-    # Indirection so tests can interrupt a batch.
+    # Indirection so tests can interrupt a batch (patching the package's name reaches it).
     return simulate_batch(scenarios)
 
 
