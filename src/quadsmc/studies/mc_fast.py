@@ -1,8 +1,9 @@
 """The fast path of a Monte Carlo chunk: sampled runs packed without scenarios, integrated
 by the lane kernel in record mode, their metrics compiled (`quadsmc.metrics.compiled`).
 
-`quadsmc.studies.montecarlo.chunk_rows` builds, validates and packs a `Scenario` per run and keeps
-its trajectory until its metrics are computed: about 1 ms of Python and 1 MB per run. Here
+The general path (`quadsmc.studies.montecarlo.chunks.chunk_rows`) builds, validates and
+packs a `Scenario` per run and keeps its trajectory until its metrics are computed: about
+1 ms of Python and 1 MB per run. Here
 each varied field gets a *setter* that writes the drawn values straight into the packed
 arrays of the nominal run, found when the plan is made:
 
@@ -27,6 +28,10 @@ block the run gets, the thread or the process (so a resumed study, or one run wi
 tests/studies/test_montecarlo.py): the lanes of a block are independent, the kernel's option set
 is the run's own (`chunk_columns` runs the runs of a chunk that differ in it apart), and
 the metrics are compiled without reassociation (`quadsmc.metrics.compiled`).
+
+The lane kernel is called in one place, `_run_lanes`. The study is read through its
+methods and attributes only (`quadsmc.studies.montecarlo.study.Study`): this module imports
+nothing of `quadsmc.studies.montecarlo`, which imports it.
 """
 
 from __future__ import annotations
@@ -177,9 +182,7 @@ def _setter(study, controller, base, vary):
 
 
 def _values(study, idx):
-    from quadsmc.studies.montecarlo import samples
-
-    return [samples(study.seed, i, study.varies, study.nominals) for i in idx]
+    return [study.values(i) for i in idx]
 
 
 def _arrays(study, fp, vals):
@@ -204,8 +207,9 @@ def _arrays(study, fp, vals):
 
 def chunk_columns(study, controller, idx, fp, serial=False):
     """Columns (name -> list or pyarrow array) of the runs ``idx`` of ``controller``: what
-    `quadsmc.studies.montecarlo.chunk_rows` returns, for the Parquet file; None when a drawn value
-    is outside its field's range (the general path then raises the scenario's error).
+    `quadsmc.studies.montecarlo.chunks.chunk_rows` returns, for the Parquet file; None when
+    a drawn value is outside its field's range (the general path then raises the
+    scenario's error).
     ``serial``: kernel and metrics on the calling thread, the GIL released."""
     vals = _values(study, idx)
     for v in study.varies:  # the schema's ranges, at the chunk's extremes (they are intervals)
@@ -241,7 +245,7 @@ def chunk_columns(study, controller, idx, fp, serial=False):
     }
     for v in study.varies:
         cols[f"vary.{v.field}"] = [row[v.field] for row in vals]
-    import pyarrow as pa
+    import pyarrow as pa  # heavy: imported with the first chunk's columns
 
     failed = np.array([s != "ok" for s in status])
     for j, name in enumerate(fastmetrics.NAMES):  # float64 even when every run failed
@@ -255,14 +259,35 @@ def _simulate(study, fp, key, arr, serial):
     `fastmetrics.batch_metrics`."""
     solver = study.base.solver
     n = arr["y0"].shape[0]
-    fn = lanes.kernel_for(key)
-    fn = fn.serial if serial else fn
     W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
     rtab = np.repeat(fp.base.rtab[None], n, axis=0)
     dtab = np.ascontiguousarray(arr["dtab"])
     dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
     rec = fp.record(W.shape[0])
     info = np.zeros((n, 4))
+    _run_lanes(
+        key,
+        serial,
+        W,
+        rtab,
+        dtab,
+        dshared,
+        n,
+        solver,
+        study.save_every,
+        info,
+        rec,
+        fp.ttab if dshared else lanes.no_table(),
+    )
+    return info, fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)
+
+
+def _run_lanes(key, serial, W, rtab, dtab, dshared, n, solver, save_every, info, rec, ttab):
+    """The one direct call into the lane kernel: the compiled kernel of the option set
+    ``key`` (its serial twin if ``serial``) over the blocks ``W``, in record mode (the
+    saved samples into ``rec``, the status of each run into ``info``; no means)."""
+    fn = lanes.kernel_for(key)
+    fn = fn.serial if serial else fn
     fn(
         W,
         rtab,
@@ -272,11 +297,10 @@ def _simulate(study, fp, key, arr, serial):
         float(solver.t_start),
         float(solver.dt),
         solver.n_steps,
-        study.save_every,
+        save_every,
         np.zeros((n, 1, lanes.NY)),
         lanes.no_means(),
         info,
         rec,
-        fp.ttab if dshared else lanes.no_table(),
+        ttab,
     )
-    return info, fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)
