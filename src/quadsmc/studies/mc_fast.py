@@ -29,7 +29,8 @@ tests/studies/test_montecarlo.py): the lanes of a block are independent, the ker
 is the run's own (`chunk_columns` runs the runs of a chunk that differ in it apart), and
 the metrics are compiled without reassociation (`quadsmc.metrics.compiled`).
 
-The lane kernel is called in one place, `_run_lanes`. The study is read through its
+The runs go through the engine (`quadsmc.sim.engine.run_record`), which saves the lane
+kernel's record of every sample instead of the trajectory. The study is read through its
 methods and attributes only (`quadsmc.studies.montecarlo.study.Study`): this module imports
 nothing of `quadsmc.studies.montecarlo`, which imports it.
 """
@@ -44,8 +45,10 @@ import weakref
 import numpy as np
 
 from quadsmc.core.schema import ConfigError
+from quadsmc.inputs.disturbances import DIST_AMPLITUDE
 from quadsmc.metrics import compiled as fastmetrics
 from quadsmc.sim import engine, lanes
+from quadsmc.sim.backends import Record
 from quadsmc.sim.result import failure_message
 
 _PLANS: dict = {}
@@ -55,7 +58,6 @@ _LOCK = threading.Lock()
 #: kernel integrates or what the metrics are of).
 _FAST_FIELDS = re.compile(r"(plant|initial|controller)\.[\w.]+|disturbance\.\d+\.amplitude")
 _ARRAYS = ("y0", "pp", "cp", "dtab")
-_AMPLITUDE = 4  # column of a disturbance table row (disturbances.pack_disturbances)
 
 
 @dataclasses.dataclass
@@ -175,7 +177,7 @@ def _setter(study, controller, base, vary):
         a, idx = moved[0][0], int(moved[0][1][0])
         if getattr(p, a).ravel()[idx] != value or (hit and hit != (a, idx)):
             return None
-        if a == "dtab" and idx % base.dtab.shape[1] != _AMPLITUDE:
+        if a == "dtab" and idx % base.dtab.shape[1] != DIST_AMPLITUDE:
             return None  # a time, frequency or phase: the shared plans would not hold
         hit = (a, idx)
     return ("entry",) + hit
@@ -254,53 +256,16 @@ def chunk_columns(study, controller, idx, fp, serial=False):
 
 
 def _simulate(study, fp, key, arr, serial):
-    """(info, metrics) of the runs of the packed arrays ``arr`` (name -> stacked array),
-    one call of the lane kernel for the option set ``key`` in record mode, then
-    `fastmetrics.batch_metrics`."""
-    solver = study.base.solver
+    """(info, metrics) of the runs of the packed arrays ``arr`` (name -> stacked array):
+    one run of the engine for the lane option set ``key`` saving the lane kernel's record
+    of every sample (`quadsmc.sim.engine.run_record`, what to save: a
+    `quadsmc.sim.backends.Record`), then `fastmetrics.batch_metrics` over it."""
     n = arr["y0"].shape[0]
-    W = lanes.block_arrays(arr["y0"], arr["pp"], arr["cp"], fp.base.limits)
-    rtab = np.repeat(fp.base.rtab[None], n, axis=0)
-    dtab = np.ascontiguousarray(arr["dtab"])
-    dshared = engine._shared_tables(dtab, free_cols=(_AMPLITUDE,))
-    rec = fp.record(W.shape[0])
-    info = np.zeros((n, 4))
-    _run_lanes(
-        key,
-        serial,
-        W,
-        rtab,
-        dtab,
-        dshared,
-        n,
-        solver,
-        study.save_every,
-        info,
-        rec,
-        fp.ttab if dshared else lanes.no_table(),
-    )
-    return info, fastmetrics.batch_metrics(W, rec, info, n, fp.t, fp.metrics, serial)
-
-
-def _run_lanes(key, serial, W, rtab, dtab, dshared, n, solver, save_every, info, rec, ttab):
-    """The one direct call into the lane kernel: the compiled kernel of the option set
-    ``key`` (its serial twin if ``serial``) over the blocks ``W``, in record mode (the
-    saved samples into ``rec``, the status of each run into ``info``; no means)."""
-    fn = lanes.kernel_for(key)
-    fn = fn.serial if serial else fn
-    fn(
-        W,
-        rtab,
-        dtab,
-        dshared,
-        n,
-        float(solver.t_start),
-        float(solver.dt),
-        solver.n_steps,
-        save_every,
-        np.zeros((n, 1, lanes.NY)),
-        lanes.no_means(),
-        info,
-        rec,
-        ttab,
-    )
+    arrays = {
+        **arr,
+        "rtab": np.repeat(fp.base.rtab[None], n, axis=0),
+        "limits": fp.base.limits,
+    }
+    record = Record(fp.record(lanes.n_blocks(n)), fp.ttab)
+    W, info = engine.run_record(arrays, study.base.solver, key, study.save_every, record, serial)
+    return info, fastmetrics.batch_metrics(W, record.buffer, info, n, fp.t, fp.metrics, serial)
