@@ -15,14 +15,15 @@ from pathlib import Path
 
 _HERE = Path(__file__).resolve().parents[1]  # the quadsmc package
 #: Modules whose functions are compiled (glob patterns, relative to the package); their
-#: sources key the cache, so a new module in these subpackages is covered unlisted.
+#: sources key the cache, so a new module in these subpackages (or in a package inside
+#: one, as `quadsmc.sim.lanes`) is covered unlisted.
 COMPILED_SOURCES = (
-    "core/*.py",
-    "vehicle/*.py",
-    "inputs/*.py",
-    "controllers/*.py",
-    "sim/*.py",
-    "metrics/*.py",  # formulas' constants are frozen into the compiled metrics
+    "core/**/*.py",
+    "vehicle/**/*.py",
+    "inputs/**/*.py",
+    "controllers/**/*.py",
+    "sim/**/*.py",
+    "metrics/**/*.py",  # formulas' constants are frozen into the compiled metrics
     "interop/python_control.py",
 )
 
