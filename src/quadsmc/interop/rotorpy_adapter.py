@@ -42,6 +42,7 @@ vehicle up by name and by `fly`.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -182,7 +183,7 @@ class RotorPyController:
             )
         self.quad_params = quad_params
         self.model = plant_params_from_rotorpy(quad_params, gravity)
-        ctrl = make_controller(controller, gains, tuning)
+        ctrl: Any = make_controller(controller, gains, tuning)  # a dataclass: replace()d below
         if anti_windup and hasattr(ctrl, "thrust_min"):
             k4 = 4.0 * self.model.thrust_factor
             ctrl = replace(

@@ -321,8 +321,10 @@ def shared_tables(tabs, free_cols=()) -> bool:
 
 #: The backends by name (``solver.kernel`` names a fixed-step one, or ``auto``; a
 #: ``solver.method`` other than rk4 takes ``scipy``).
+#: The lane backend (`run_record` saves a `Record` through it).
+LANES_BACKEND = LaneBackend()
 BACKENDS: dict[str, Backend] = {
     "scalar": ScalarBackend(),
-    "lanes": LaneBackend(),
+    "lanes": LANES_BACKEND,
     "scipy": ScipyBackend(),
 }

@@ -18,7 +18,7 @@ from quadsmc.inputs.disturbances import DIST_AMPLITUDE, pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
-from quadsmc.sim.backends import BACKENDS, scipy_times, shared_tables
+from quadsmc.sim.backends import BACKENDS, LANES_BACKEND, scipy_times, shared_tables
 from quadsmc.sim.result import Result
 from quadsmc.vehicle.assembly import initial_plant_state, pack_vehicle, plant_labels
 
@@ -189,8 +189,7 @@ def run_record(arrays, solver, key, save_every, record, serial=False):
     dtab = np.ascontiguousarray(arrays["dtab"])
     dshared = shared_tables(dtab, free_cols=(DIST_AMPLITUDE,))
     info = np.zeros((n, 4))
-    backend = BACKENDS["lanes"]
-    backend.record(
+    LANES_BACKEND.record(
         key, W, arrays["rtab"], dtab, dshared, n, solver, save_every, info, record, serial
     )
     return W, info

@@ -273,7 +273,8 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
         v: (scenario if v is None else scenario.with_overrides([f"{sweep[0]}={v}"])) for v in values
     }
     jobs = []
-    comp = Comparison(scenario, names, (sweep[0], values) if sweep else None, None)
+    # the window is set below, once the runs' solver settings are read
+    comp = Comparison(scenario, names, (sweep[0], values) if sweep else None, ())
     for name in names:
         table, source = controller_table(name, scenario, gains)
         comp.sources[name] = source
@@ -293,7 +294,7 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
             f"window {comp.window[0]:g}:{comp.window[1]:g} must lie within the "
             f"run, {sv.t_start:g}:{sv.t_final:g} s, with T0 < T1"
         )
-    groups = {}
+    groups: dict = {}
     for job in jobs:
         groups.setdefault(job[2].controller.kernel_id, []).append(job)
     for group in groups.values():

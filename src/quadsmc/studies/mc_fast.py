@@ -160,7 +160,7 @@ def _setter(study, controller, base, vary):
         return ("plant", f.split(".", 1)[1])
     # Probe with two drawn values: the field must move one packed number, to the value.
     draws = [vary.draw(np.random.default_rng(seed), study.nominals[f]) for seed in (1, 2)]
-    hit = None
+    hit: tuple | None = None
     for value in draws:
         try:
             p = engine.pack(study.scenario_with(controller, {f: value}))
@@ -180,7 +180,7 @@ def _setter(study, controller, base, vary):
         if a == "dtab" and idx % base.dtab.shape[1] != DIST_AMPLITUDE:
             return None  # a time, frequency or phase: the shared plans would not hold
         hit = (a, idx)
-    return ("entry",) + hit
+    return None if hit is None else ("entry", *hit)
 
 
 def _values(study, idx):
@@ -227,7 +227,7 @@ def chunk_columns(study, controller, idx, fp, serial=False):
     # together (lanes are independent), so no run's result depends on its chunk-mates
     # (with the set of the whole chunk, a run with gamma = 0.6 would take the fifth root
     # alone and log and exp beside a run with another gamma).
-    groups = {}
+    groups: dict = {}
     for r in range(n):
         key = lanes.chunk_key(fp.option_key, arr["pp"][r : r + 1], arr["cp"][r : r + 1])
         groups.setdefault(key, []).append(r)

@@ -4,6 +4,8 @@ limits, divergence mark and legends, and the figure that says why there is no da
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
@@ -23,10 +25,11 @@ from quadsmc.reports.figures.style import (
 def _new_figure(nrows=1, ncols=1, *, figsize=(7.0, 4.2), sharex=True, height_ratios=None):
     """A constrained-layout figure whose bottom strip is kept free for the footer."""
     fig = Figure(figsize=figsize, layout="constrained")
-    fig.get_layout_engine().set(rect=(0.0, 0.035, 1.0, 0.965), h_pad=0.03, w_pad=0.03)
+    engine: Any = fig.get_layout_engine()  # constrained: set() takes its own keywords
+    engine.set(rect=(0.0, 0.035, 1.0, 0.965), h_pad=0.03, w_pad=0.03)
     gs = {"height_ratios": height_ratios} if height_ratios is not None else None
-    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False, gridspec_kw=gs)
-    axes = list(axes.ravel())
+    grid = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False, gridspec_kw=gs)
+    axes = list(grid.ravel())
     for ax in axes:
         ax.tick_params(labelsize=_FONT)
         ax.grid(True, which="major", alpha=0.35, lw=0.6)

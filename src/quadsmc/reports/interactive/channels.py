@@ -155,7 +155,7 @@ def channel_figure(
 def _channel_buttons(fig, rows, trace_rows):
     n = len(rows)
     domains = {k: list(fig.layout[_axis("y", k)].domain) for k in range(1, n + 1)}
-    everything = {}
+    everything: dict = {}
     for k in range(1, n + 1):
         everything |= {
             f"{_axis('y', k)}.domain": domains[k],
@@ -171,7 +171,7 @@ def _channel_buttons(fig, rows, trace_rows):
         }
     ]
     for i, r in enumerate(rows, start=1):
-        lay = {}
+        lay: dict = {}
         for k in range(1, n + 1):
             lay |= {
                 f"{_axis('y', k)}.domain": [0.0, 1.0] if k == i else domains[k],

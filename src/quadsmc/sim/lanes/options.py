@@ -5,7 +5,7 @@ packed run (`RunOptions`), `batch_key` of a batch and `chunk_key` of a Monte Car
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -49,6 +49,12 @@ class LaneOptions(NamedTuple):
 
 #: The options every run of a batch must share (the others are merged).
 _SHARED = RunOptions._fields[:6]
+assert _SHARED == LaneOptions._fields[:6]  # the two share their leading fields
+
+
+def _shared_of(key: tuple) -> dict[str, Any]:
+    """The options of ``key`` that every run of a batch must share, by name."""
+    return dict(zip(_SHARED, key[: len(_SHARED)]))
 
 
 def option_key(pack, held):
@@ -130,7 +136,7 @@ def batch_key(packs, held):
     )
     fifths = first.terminal_fifths
     return LaneOptions(
-        *first[: len(_SHARED)],
+        **_shared_of(first),
         rate_sine_mask=mask,
         same_residual=all(k.same_residual for k in keys),
         shared_reference=rshared,
@@ -145,7 +151,7 @@ def chunk_key(key, pp, cp):
     from the arrays."""
     key = RunOptions(*key)
     return LaneOptions(
-        *key[: len(_SHARED)],
+        **_shared_of(key),
         rate_sine_mask=key.rate_sine_mask,
         same_residual=same_residual(pp, cp),
         shared_reference=True,
