@@ -26,6 +26,7 @@ import pytest
 
 import quadsmc
 from quadsmc.controllers import asotbsmc as A
+from quadsmc.inputs.disturbances import DIST_AMPLITUDE
 from quadsmc.metrics import compiled as fastmetrics
 from quadsmc.metrics.formulas import flat_metrics
 from quadsmc.sim import engine, lanes
@@ -473,10 +474,10 @@ def test_disturbance_amplitude_setter_is_its_dtab_entry(index):
     assert plan is not None
     (setter,) = plan.setters
     ncol = plan.base.dtab.shape[1]
-    assert setter == ("entry", "dtab", index * ncol + mcfast._AMPLITUDE)
+    assert setter == ("entry", "dtab", index * ncol + DIST_AMPLITUDE)
     vals = mcfast._values(study, [0, 1])
     arr = mcfast._arrays(study, plan, vals)
-    assert arr["dtab"][:, index, mcfast._AMPLITUDE].tolist() == [
+    assert arr["dtab"][:, index, DIST_AMPLITUDE].tolist() == [
         v[f"disturbance.{index}.amplitude"] for v in vals
     ]
 

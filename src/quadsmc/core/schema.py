@@ -60,6 +60,8 @@ class Spec:
     ``strs`` (a list of distinct strings from ``choices``, possibly empty).
     low/high: bounds (``None``: unbounded); ``low_open``/``high_open``: exclusive bounds.
     choices: allowed strings for ``str``.
+    infinite: whether +-inf is allowed (a window open at one end, a limit that is absent);
+    every other number must be finite.
     """
 
     kind: str
@@ -69,6 +71,7 @@ class Spec:
     high_open: bool = False
     choices: tuple = ()
     doc: str = ""
+    infinite: bool = False
 
     def describe(self) -> str:
         if self.kind == "strs":
@@ -92,6 +95,10 @@ class Spec:
             "floats": "a list of numbers, each in ",
             "int": "an integer in ",
         }.get(self.kind, "a number in ")
+        if self.kind != "int":
+            left = "[" if self.infinite and self.low is None else left
+            right = "]" if self.infinite and self.high is None else right
+            what = what.replace("number", "number" if self.infinite else "finite number")
         return f"{what}{left}{lo}, {hi}{right}"
 
 
@@ -99,6 +106,8 @@ def _number(field: str, value, spec: Spec) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{field} = {value!r} has the wrong type: expected {spec.describe()}")
     v = float(value)
+    if math.isinf(v) and not spec.infinite:
+        raise ConfigError(f"{field} = {value!r} is not finite: expected {spec.describe()}")
     bad = math.isnan(v)
     if spec.low is not None:
         bad |= v <= spec.low if spec.low_open else v < spec.low

@@ -219,9 +219,37 @@ class Scenario:
         >>> Scenario.from_dict({"solver": {"dt": 0}})  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        quadsmc.core.schema.ConfigError: solver.dt = 0 is outside the allowed range: a number ...
+        quadsmc.core.schema.ConfigError: solver.dt = 0 is outside the allowed range: a ...
         """
-        return cls(**validate(raw))
+        scenario = cls(**validate(raw))
+        object.__setattr__(scenario, "_validated", True)  # not a field: replace() drops it
+        return scenario
+
+    def check(self) -> Scenario:
+        """This scenario, after the checks every scenario made from a file passes: one made
+        another way (``dataclasses.replace``, a controller or plant built by hand) is
+        validated through its `to_dict` as a file would be. `quadsmc.simulate` calls it
+        before any work.
+
+        Raises
+        ------
+        ConfigError
+            The first invalid field, named as in a scenario file.
+
+        Examples
+        --------
+        >>> import dataclasses, quadsmc
+        >>> s = quadsmc.load_scenario("paper")
+        >>> bad = dataclasses.replace(s, solver=dataclasses.replace(s.solver, dt=-1.0))
+        >>> bad.check()  # doctest: +ELLIPSIS
+        Traceback (most recent call last):
+        ...
+        quadsmc.core.schema.ConfigError: solver.dt = -1.0 is outside the allowed range: ...
+        """
+        if not getattr(self, "_validated", False):
+            Scenario.from_dict(self.to_dict())
+            object.__setattr__(self, "_validated", True)
+        return self
 
     def with_overrides(self, overrides: Iterable[str]) -> Scenario:
         """Same scenario with ``FIELD=VALUE`` overrides applied (validated again).

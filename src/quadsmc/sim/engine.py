@@ -14,8 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from quadsmc.controllers.position import N_POSITION_STATE, POSITION_STATE_NAMES
+from quadsmc.core.schema import ConfigError
 from quadsmc.inputs.disturbances import DIST_AMPLITUDE, pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
+from quadsmc.scenario.model import Scenario
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
 from quadsmc.sim.backends import BACKENDS, LANES_BACKEND, scipy_times, shared_tables
@@ -173,6 +175,17 @@ def run_kernel(packs, solver, save_every=None, choice=None, means=None):
     return saved, info, wall
 
 
+def _checked(scenario, where: str):
+    """``scenario`` validated (`quadsmc.Scenario.check`), or a ConfigError saying what
+    ``where`` takes."""
+    if not isinstance(scenario, Scenario):
+        raise ConfigError(
+            f"{where}: expected a quadsmc.Scenario (quadsmc.load_scenario('paper') makes one; "
+            f"Scenario.from_dict a table), got {type(scenario).__name__} {scenario!r:.60}"
+        )
+    return scenario.check()
+
+
 def run_record(arrays, solver, key, save_every, record, serial=False):
     """Integrate stacked packed runs of one lane option set ``key``
     (`quadsmc.sim.lanes.chunk_key`) saving `quadsmc.sim.backends.Record` ``record``
@@ -224,6 +237,7 @@ def simulate(scenario, method: str | None = None) -> Result:
     >>> r.status, round(float(r["roll"][0]), 3)
     ('ok', 0.1)
     """
+    scenario = _checked(scenario, "simulate")
     method = method or scenario.solver.method
     if method == "rk4":
         return simulate_batch([scenario])[0]
@@ -265,7 +279,12 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
     >>> quadsmc.simulate_batch([s], save_every=s.solver.n_steps)[0].t.tolist()
     [0.0, 0.5]
     """
-    scenarios = list(scenarios)
+    if isinstance(scenarios, (str, bytes, dict)) or not hasattr(scenarios, "__iter__"):
+        raise ConfigError(
+            "simulate_batch: scenarios must be a list of quadsmc.Scenario, got "
+            f"{type(scenarios).__name__} {scenarios!r:.60}"
+        )
+    scenarios = [_checked(s, "simulate_batch") for s in scenarios]
     if not scenarios:
         return []
     solver = _common_solver(scenarios)

@@ -264,7 +264,14 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
     >>> [(r["sweep_value"], r["roll.max_abs_error"]) for r in comp.rows]
     [('0.05', 0.05), ('0.2', 0.2)]
     """
-    names = tuple(names or controller_names())
+    if isinstance(names, str) or (names is not None and not hasattr(names, "__iter__")):
+        raise ConfigError(
+            f"compare: names = {names!r} must be a list of controller names "
+            f"(e.g. [{names!r}]), or None for all of them"
+        )
+    if names is not None and not list(names):
+        raise ConfigError("compare: names = [] names no controller: give one, or None for all")
+    names = tuple(names) if names is not None else controller_names()
     # Every step saved: chattering metrics (total variation, power above the cut-off, sign
     # changes) depend on the sampling, and a decimated record would understate them.
     scenario = scenario.with_overrides(["solver.save_every=1"])
