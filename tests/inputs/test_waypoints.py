@@ -187,8 +187,7 @@ BAD = [
     ),
     (
         {"times": [5.0, float("inf"), 11.0]},
-        r"reference\.1\.times\[1\] = inf is outside the "
-        r"allowed range: a finite number",
+        r"reference\.1\.times\[1\] = inf is not finite: expected a finite number",
     ),
     ({"waypoints": [0.0, "a", 0.0]}, r"reference\.1\.waypoints\[1\] = 'a' has the wrong type"),
     ({"waypoints": 1.0}, r"reference\.1\.waypoints = 1\.0 must be a list of numbers"),

@@ -1,6 +1,8 @@
 """Command-line interface: parse, validate, call the library, write files.
 
-Exit status: 0 success, 2 bad input (one line on stderr), 3 a diverged run.
+Exit status: 0 success, 1 a fault (a full disk, a read-only or unreachable path, an internal
+error: one line on stderr; ``--debug`` prints an internal error's traceback), 2 bad input
+(one line on stderr, before any work), 3 a diverged run, 130 interrupted.
 
 The commands live one family to a module: `quadsmc.cli.parser` (the grammar),
 `quadsmc.cli.listing` (``scenarios``, ``show``, ``controllers``, ``metrics``),
@@ -16,7 +18,13 @@ import argparse
 
 from quadsmc import __version__
 from quadsmc.cli.animate import _animate
-from quadsmc.cli.common import EXIT_BAD_INPUT, EXIT_DIVERGED, _fail, _window  # noqa: F401
+from quadsmc.cli.common import (  # noqa: F401
+    EXIT_BAD_INPUT,
+    EXIT_DIVERGED,
+    EXIT_FAULT,
+    _fail,
+    _window,
+)
 from quadsmc.cli.compare import _compare
 from quadsmc.cli.listing import _controllers, _metrics, _scenarios, _show
 from quadsmc.cli.montecarlo import _montecarlo
@@ -24,7 +32,7 @@ from quadsmc.cli.parser import _add_set, _parser  # noqa: F401
 from quadsmc.cli.run import _errata, _run
 from quadsmc.core.schema import ConfigError
 
-__all__ = ["main", "EXIT_BAD_INPUT", "EXIT_DIVERGED"]
+__all__ = ["main", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_FAULT"]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,9 +46,24 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _dispatch(args, argv)
     except (ConfigError, ValueError, FileNotFoundError) as exc:
-        return _fail(str(exc).splitlines()[0])
+        return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
     except KeyboardInterrupt:
         return _fail("interrupted", 130)
+    except OSError as exc:
+        # the machine's faults: name the path and what the system said, no traceback
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        return _fail(f"{exc.strerror or exc}{where}", EXIT_FAULT)
+    except MemoryError:
+        return _fail("out of memory: a larger solver.save_every or a shorter run", EXIT_FAULT)
+    except Exception as exc:  # noqa: BLE001 (the last resort: one line, --debug for more)
+        if args.debug:
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        return _fail(
+            f"internal error: {type(exc).__name__}: {first} (quadsmc --debug ... prints the "
+            "traceback for a bug report)",
+            EXIT_FAULT,
+        )
 
 
 def _dispatch(args: argparse.Namespace, argv: list[str] | None) -> int:

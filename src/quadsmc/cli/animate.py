@@ -24,6 +24,11 @@ def _animate(args: argparse.Namespace) -> int:
     if not Path(args.result).is_dir():
         raise ValueError(f"result {args.result!r} is not a directory written by 'quadsmc run'")
     result = Result.load(args.result)
+    if args.frame is not None and not (result.t[0] <= args.frame <= result.t[-1]):
+        raise ValueError(
+            f"--frame {args.frame:g}: the run saved in {args.result!r} spans "
+            f"{result.t[0]:g} to {result.t[-1]:g} s"
+        )
     if args.frame is not None:
         out = Path(args.out or Path(args.result) / f"frame_{args.frame:g}s.png")
         if out.suffix.lower() != ".png":

@@ -3,8 +3,11 @@ option's parser."""
 
 from __future__ import annotations
 
+import argparse
+import math
 import sys
 
+EXIT_FAULT = 1  # the machine's: a full disk, a read-only or missing path, an internal error
 EXIT_BAD_INPUT = 2
 EXIT_DIVERGED = 3
 
@@ -24,3 +27,43 @@ def _window(text: str | None) -> tuple[float, float] | None:
     if not t0 < t1:
         raise ValueError(f"--window {text!r}: T0 must be smaller than T1")
     return t0, t1
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser whose errors are the project's one line (no usage block): the
+    option, the value and what is allowed, exit 2."""
+
+    def error(self, message: str):
+        raise SystemExit(_fail(f"{self.prog}: {message}"))
+
+
+def out_path(text: str) -> str:
+    """An ``--out`` value: a path, not empty (an empty one would write into the current
+    directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            f"--out {text!r} is empty: give the folder (or file) to write into"
+        )
+    return text
+
+
+def finite_float(text: str) -> float:
+    """A finite number (``nan`` and ``inf`` refused)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return v
+
+
+def positive_int(text: str) -> int:
+    """An integer of at least 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
+    return v

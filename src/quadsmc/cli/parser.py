@@ -8,14 +8,21 @@ from __future__ import annotations
 
 import argparse
 
+from quadsmc.cli.common import OneLineParser, finite_float, out_path, positive_int
+
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = OneLineParser(
         prog="quadsmc",
         description="Adaptive second-order terminal backstepping sliding-mode control of "
         "quadrotors: reproduce the paper, simulate, measure.",
     )
     p.add_argument("--version", action="store_true", help="print the version and exit")
+    p.add_argument(
+        "--debug",
+        action="store_true",
+        help="on an unexpected error, print its traceback (a bug report's) instead of one line",
+    )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser(
@@ -33,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "scenario", help="built-in scenario name (see 'quadsmc scenarios') or a path to a TOML file"
     )
-    run.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    run.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     _add_set(run)
     run.add_argument(
         "--method",
@@ -87,7 +94,7 @@ def _parser() -> argparse.ArgumentParser:
         "gains shipped with quadsmc.",
     )
     cmp_.add_argument("scenario", help="built-in scenario name or a TOML file")
-    cmp_.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    cmp_.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     cmp_.add_argument(
         "--controllers",
         metavar="A,B,...",
@@ -125,10 +132,11 @@ def _parser() -> argparse.ArgumentParser:
     ani.add_argument("result", help="directory written by 'quadsmc run'")
     ani.add_argument(
         "--out",
+        type=out_path,
         metavar="FILE",
         help="output file, .mp4 or .gif (default: RESULT/animation.mp4, or .gif without ffmpeg)",
     )
-    ani.add_argument("--fps", type=int, default=15, help="frames per second (default 15)")
+    ani.add_argument("--fps", type=positive_int, default=15, help="frames per second (default 15)")
     ani.add_argument(
         "--speed", type=float, default=2.0, help="playback speed, times real time (default 2)"
     )
@@ -140,7 +148,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     ani.add_argument(
         "--frame",
-        type=float,
+        type=finite_float,
         metavar="T",
         help="write only the frame at time T (s) as a PNG instead",
     )
@@ -155,7 +163,7 @@ def _parser() -> argparse.ArgumentParser:
         "report.html.",
     )
     mc.add_argument("scenario")
-    mc.add_argument("--runs", type=int, required=True, metavar="N")
+    mc.add_argument("--runs", type=positive_int, required=True, metavar="N")
     mc.add_argument(
         "--vary",
         action="append",
@@ -164,7 +172,7 @@ def _parser() -> argparse.ArgumentParser:
         help="sampled field: A..B (uniform), ±P%% (within P %% of the scenario's "
         "value) or N(MU,SIGMA) (normal); repeatable",
     )
-    mc.add_argument("--out", required=True, metavar="DIR")
+    mc.add_argument("--out", type=out_path, required=True, metavar="DIR")
     mc.add_argument(
         "--controllers",
         metavar="A,B,...",
@@ -186,7 +194,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     mc.add_argument(
         "--local-cluster",
-        type=int,
+        type=positive_int,
         metavar="WORKERS",
         help="start an in-process Dask LocalCluster with this many workers",
     )
@@ -218,7 +226,7 @@ def _parser() -> argparse.ArgumentParser:
         "figures/errata.png into DIR.",
     )
     err.add_argument("scenario", help="built-in scenario name (e.g. paper) or a TOML file")
-    err.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    err.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     _add_set(err)
 
     show = sub.add_parser(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from quadsmc.core.provenance import provenance
+from quadsmc.core.schema import ConfigError
 from quadsmc.inputs.disturbances import DIST_CHANNELS as DIST_CHANNELS
 from quadsmc.inputs.references import N_REF as N_REF
 from quadsmc.inputs.references import REF_CHANNELS as REF_CHANNELS
@@ -239,6 +241,9 @@ class Result:
         ------
         FileNotFoundError
             ``out_dir`` holds no ``result.npz``.
+        ConfigError
+            ``result.npz`` is truncated, corrupt or not one `save` wrote (the message names
+            the file).
 
         Examples
         --------
@@ -254,10 +259,17 @@ class Result:
         npz = out / "result.npz"
         if not npz.is_file():
             raise FileNotFoundError(f"{out} holds no result.npz (run 'quadsmc run' first)")
-        with np.load(npz, allow_pickle=False) as data:
-            t = data["t"]
-            meta = json.loads(str(data["__provenance__"]))
-            signals = {k: data[k] for k in data.files if not k.startswith("__") and k != "t"}
+        try:
+            with np.load(npz, allow_pickle=False) as data:
+                t = data["t"]
+                meta = json.loads(str(data["__provenance__"]))
+                signals = {k: data[k] for k in data.files if not k.startswith("__") and k != "t"}
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+            # a truncated or bit-flipped archive fails in zipfile, zlib or the npy header
+            raise ConfigError(
+                f"{npz} is truncated or corrupt ({type(exc).__name__}: {exc}): run "
+                "'quadsmc run' into its folder again"
+            ) from None
         scenario = Scenario.from_dict(read_scenario_file(str(out / "scenario.toml")))
         return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario, meta)
 

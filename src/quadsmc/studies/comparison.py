@@ -93,7 +93,7 @@ def controller_names() -> tuple:
 
 def parse_controllers(text) -> tuple:
     """``"a,b,c"`` (or None: all) -> validated names, with an error listing the valid ones."""
-    if text is None or text.strip() in ("", "all"):
+    if text is None or text.strip() == "all":
         return controller_names()
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     valid = controller_names()
