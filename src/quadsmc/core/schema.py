@@ -84,6 +84,8 @@ class Spec:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "bool":
             return "true or false"
+        if self.kind == "str":
+            return "a string"
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         left = "(" if (self.low_open or self.low is None) else "["
@@ -95,7 +97,7 @@ class Spec:
             "floats": "a list of numbers, each in ",
             "int": "an integer in ",
         }.get(self.kind, "a number in ")
-        if self.kind != "int":
+        if self.kind != "int":  # the float kinds
             left = "[" if self.infinite and self.low is None else left
             right = "]" if self.infinite and self.high is None else right
             what = what.replace("number", "number" if self.infinite else "finite number")

@@ -115,10 +115,23 @@ def scenario_texts(name_or_path: str) -> list[str]:
     return scenario_texts(base) + [text]
 
 
+def _file_text(p: Path) -> str:
+    """A scenario file's text: UTF-8 (a byte-order mark allowed, as some editors write
+    one); anything else is refused naming the file."""
+    try:
+        return p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"scenario file {str(p)!r} is not UTF-8 text (byte {exc.start}): save it as UTF-8"
+        ) from None
+    except OSError as exc:
+        raise ConfigError(f"scenario file {str(p)!r} cannot be read: {exc.strerror}") from None
+
+
 def _text_of(name_or_path: str) -> str:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
-        return p.read_text()
+        return _file_text(p)
     return (resources.files("quadsmc.scenario.builtin") / f"{name_or_path}.toml").read_text()
 
 
@@ -136,9 +149,11 @@ def _merge(base: dict, top: dict) -> dict:
 def _read_one(name_or_path: str) -> dict:
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
+        if p.is_dir():
+            raise ConfigError(f"scenario {name_or_path!r} is a directory, not a .toml file")
         if not p.is_file():
             raise ConfigError(f"scenario file {name_or_path!r} does not exist")
-        text = p.read_text()
+        text = _file_text(p)
     else:
         res = resources.files("quadsmc.scenario.builtin") / f"{name_or_path}.toml"
         if not res.is_file():
@@ -150,4 +165,6 @@ def _read_one(name_or_path: str) -> dict:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"scenario {name_or_path!r} is not valid TOML: {exc}") from None
+    except ValueError as exc:  # a NUL or lone surrogate the TOML parser refuses
         raise ConfigError(f"scenario {name_or_path!r} is not valid TOML: {exc}") from None

@@ -63,6 +63,11 @@ def apply_overrides(raw: dict, overrides: Iterable[str] | None) -> dict:
                         f"top-level fields are {', '.join(_TOP)}"
                     )
                 node = node.setdefault(key, {})
+            if not isinstance(node, (dict, list)):
+                raise ConfigError(
+                    f"--set {item!r}: {here} = {node!r} is a value, not a table: it has no "
+                    f"field {keys[depth + 1]!r}"
+                )
         last = keys[-1]
         value = _parse_value(text.strip())
         if isinstance(node, list):

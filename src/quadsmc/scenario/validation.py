@@ -12,6 +12,7 @@ import copy
 import math
 import os
 from dataclasses import replace
+from pathlib import Path
 
 from quadsmc.controllers import CONTROLLERS
 from quadsmc.controllers.asotbsmc import ACC_SOURCES
@@ -114,7 +115,7 @@ def validate(raw: dict) -> dict:
                 f"initial.{state} = {value!r} is outside the allowed range: "
                 f"|initial.{state}| <= solver.{which} = {limit:g}"
             )
-    report = _report(raw.get("report", {}))
+    report = _report(raw.get("report", {}), solver)
     dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}), DYNAMICS_SPECS))
     _check_printed_model(plant, model, dynamics)
     actuators = _actuators(raw.get("actuators", {}), plant)
@@ -355,7 +356,7 @@ def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
     return replace(start, **vals)
 
 
-def _report(raw: dict) -> dict:
+def _report(raw: dict, solver) -> dict:
     if not isinstance(raw, dict):
         raise ConfigError("report must be a table of fields")
     allowed = {"acceleration_sources", "metrics_window", "realistic"}
@@ -366,11 +367,38 @@ def _report(raw: dict) -> dict:
             f"{', '.join(sorted(allowed))}"
         )
     out = dict(raw)
-    for i, src in enumerate(out.get("acceleration_sources", [])):
-        check(f"report.acceleration_sources[{i}]", src, Spec("str", choices=tuple(ACC_SOURCES)))
+    if "acceleration_sources" in out:
+        out["acceleration_sources"] = list(
+            check(
+                "report.acceleration_sources",
+                out["acceleration_sources"],
+                Spec("strs", choices=tuple(ACC_SOURCES)),
+            )
+        )
     win = out.get("metrics_window")
-    if win is not None and (not isinstance(win, list) or len(win) != 2 or win[0] >= win[1]):
-        raise ConfigError(f"report.metrics_window = {win!r} must be [t0, t1] with t0 < t1")
+    if win is not None:
+        if not isinstance(win, (list, tuple)) or len(win) != 2:
+            raise ConfigError(f"report.metrics_window = {win!r} must be [t0, t1] with t0 < t1")
+        t0, t1 = (check(f"report.metrics_window[{i}]", v, Spec("float")) for i, v in enumerate(win))
+        if not t0 < t1:
+            raise ConfigError(f"report.metrics_window = {win!r} must be [t0, t1] with t0 < t1")
+        if t1 <= solver.t_start or t0 >= solver.t_final:
+            raise ConfigError(
+                f"report.metrics_window = {win!r} lies outside the run, solver.t_start = "
+                f"{solver.t_start:g} s to solver.t_final = {solver.t_final:g} s: no sample "
+                "would be measured (a window that overlaps the run is cut to it)"
+            )
+    real = out.get("realistic")
+    if real is not None:
+        check("report.realistic", real, Spec("str"))
+        # loading imports this module (its _plant): the built-in names are looked up here
+        from quadsmc.scenario.loading import builtin_scenarios
+
+        if real and real not in builtin_scenarios() and not Path(real).is_file():
+            raise ConfigError(
+                f"report.realistic = {real!r} names no scenario: a built-in name "
+                f'({", ".join(builtin_scenarios())}), a .toml file, or "" for none'
+            )
     return out
 
 
@@ -403,16 +431,17 @@ def _check_size(solver) -> None:
     than `MAX_STEPS`, and its saved samples in the memory available now (estimated at
     `FLOATS_PER_SAMPLE` floats each); the message names the fields that set it."""
     span = f"solver.t_start = {solver.t_start:g} s to solver.t_final = {solver.t_final:g} s"
+    steps = (solver.t_final - solver.t_start) / solver.dt  # a float: it may overflow
+    if not steps <= MAX_STEPS:
+        raise ConfigError(
+            f"solver.dt = {solver.dt:g} s gives {steps:.3g} RK4 steps from {span}: at most "
+            f"{MAX_STEPS:.3g} are allowed (a larger dt or a shorter run)"
+        )
     n = solver.n_steps
     if n < solver.save_every:
         raise ConfigError(
             f"solver.dt = {solver.dt:g} s gives {n} RK4 step(s) from {span}, fewer than "
             f"solver.save_every = {solver.save_every}: a smaller dt or save_every is needed"
-        )
-    if n > MAX_STEPS:
-        raise ConfigError(
-            f"solver.dt = {solver.dt:g} s gives {n:.3g} RK4 steps from {span}: at most "
-            f"{MAX_STEPS:.3g} are allowed (a larger dt or a shorter run)"
         )
     need = (n // solver.save_every + 1) * FLOATS_PER_SAMPLE * 8
     have = available_memory()

@@ -27,7 +27,8 @@ def samples(
     varies : sequence of Vary
         The sampled fields.
     nominals : dict
-        Field -> the scenario's value, in the field's unit (what ``relative`` scales).
+        Field -> the scenario's value, in the field's own unit (kg, s, rad, ... as its
+        docstring says; no unit for a gain): what ``relative`` scales.
 
     Returns
     -------
