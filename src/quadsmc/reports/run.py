@@ -132,6 +132,8 @@ def run_and_report(
         + f" ({main.provenance['wall_time_s'] * 1e3:.1f} ms)"
     )
     metrics, captions = _write_run(main, out, windows)
+    for name, why in metrics.get("windows_dropped", {}).items():
+        log(f"note: no metrics over the window {name!r}: {why}")
     results = [main]
 
     extra = {}

@@ -56,11 +56,20 @@ def write_metrics(
 ) -> dict:
     """Write ``metrics.json`` into ``out_dir``: status, the windows cut to the run's span,
     each window's channel and position metrics, provenance and scenario; returns its data."""
-    windows = clip_windows(windows, result.t)
+    kept = clip_windows(windows, result.t)
+    span = f"{result.t[0]:g} to {result.t[-1]:g} s" if result.t.size else "no sample"
+    dropped = {
+        k: f"[{v[0]:g}, {v[1]:g}] s holds fewer than two samples of the run ({span})"
+        for k, v in windows.items()
+        if k not in kept
+    }
+    windows = kept
     data = {
         "status": result.status,
         "message": result.message,
         "windows": {k: list(v) for k, v in windows.items()},
+        # a window outside the run is said so, not left out in silence
+        "windows_dropped": dropped,
         "metrics": {k: channel_metrics(result, v) for k, v in windows.items()},
         "position": {k: position_metrics(result, v) for k, v in windows.items()},
         "provenance": result.provenance,

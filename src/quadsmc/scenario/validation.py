@@ -115,7 +115,7 @@ def validate(raw: dict) -> dict:
                 f"initial.{state} = {value!r} is outside the allowed range: "
                 f"|initial.{state}| <= solver.{which} = {limit:g}"
             )
-    report = _report(raw.get("report", {}), solver)
+    report = _report(raw.get("report", {}))
     dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}), DYNAMICS_SPECS))
     _check_printed_model(plant, model, dynamics)
     actuators = _actuators(raw.get("actuators", {}), plant)
@@ -356,7 +356,7 @@ def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
     return replace(start, **vals)
 
 
-def _report(raw: dict, solver) -> dict:
+def _report(raw: dict) -> dict:
     if not isinstance(raw, dict):
         raise ConfigError("report must be a table of fields")
     allowed = {"acceleration_sources", "metrics_window", "realistic"}
@@ -382,12 +382,6 @@ def _report(raw: dict, solver) -> dict:
         t0, t1 = (check(f"report.metrics_window[{i}]", v, Spec("float")) for i, v in enumerate(win))
         if not t0 < t1:
             raise ConfigError(f"report.metrics_window = {win!r} must be [t0, t1] with t0 < t1")
-        if t1 <= solver.t_start or t0 >= solver.t_final:
-            raise ConfigError(
-                f"report.metrics_window = {win!r} lies outside the run, solver.t_start = "
-                f"{solver.t_start:g} s to solver.t_final = {solver.t_final:g} s: no sample "
-                "would be measured (a window that overlaps the run is cut to it)"
-            )
     real = out.get("realistic")
     if real is not None:
         check("report.realistic", real, Spec("str"))

@@ -88,6 +88,7 @@ class Result:
         signals = derive_signals(scenario, packed, t, ys, None if means is None else means[:n_ok])
         if status == "ok" and scenario.dynamics.model != "paper":
             t, signals, status, message = _tumbled(t, signals, scenario.solver.attitude_limit)
+        t, signals, status, message = _finite_only(t, signals, status, message)
         prov = provenance(scenario) | {
             "method": method,
             "dt": scenario.solver.dt,
@@ -295,6 +296,28 @@ def _tumbled(t, signals, limit):
         "tumbled)"
     )
     return t[:first], {k: v[:first] for k, v in signals.items()}, Status.DIVERGED.value, message
+
+
+def _finite_only(t, signals, status, message):
+    """A result holds only finite numbers: where a derived signal (a Lyapunov function,
+    ||sigma||^2, ...) overflows although the states stayed within their limits, the result
+    stops before the first such sample, and a run reported ok becomes diverged, naming the
+    signal and the time. Returns (t, signals, status, message)."""
+    first, culprit = t.size, ""
+    for name, v in signals.items():
+        a = np.asarray(v)
+        if a.dtype.kind != "f" or a.shape[:1] != t.shape or a.size == 0:
+            continue
+        bad = ~np.isfinite(a.reshape(t.size, -1)).all(axis=1)
+        if bad.any() and int(np.argmax(bad)) < first:
+            first, culprit = int(np.argmax(bad)), name
+    if not culprit:
+        return t, signals, status, message
+    what = f"{culprit} is not finite at t = {t[first]:.4f} s; the result stops before it"
+    signals = {k: (v[:first] if np.shape(v)[:1] == t.shape else v) for k, v in signals.items()}
+    if status == Status.OK.value:
+        return t[:first], signals, Status.DIVERGED.value, f"diverged: {what}"
+    return t[:first], signals, status, f"{message} ({what})"
 
 
 def failure_message(info: np.ndarray, labels: Sequence[str], limits: np.ndarray) -> tuple[str, str]:
