@@ -147,7 +147,7 @@ def test_bad_vary_specs_are_rejected_before_any_run(tmp_path, vary, expected):
 
 def test_negative_run_count_is_rejected(tmp_path):
     rc, _, err = run_cli(["montecarlo", "paper", "--runs", "-3", "--out", str(tmp_path)])
-    assert rc == 2 and "--runs = -3 must be >= 1" in err
+    assert rc == 2 and "--runs: '-3' must be at least 1" in err
 
 
 @pytest.mark.slow

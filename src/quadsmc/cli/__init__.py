@@ -36,7 +36,10 @@ __all__ = ["main", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_FAULT"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0), or a refused option (its one line is out)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     if args.version:
         print(__version__)
         return 0

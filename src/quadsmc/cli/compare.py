@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from quadsmc.cli.common import _window
+from quadsmc.core.outdir import claim
 from quadsmc.scenario import model as sc
 
 # The reports and studies are imported in the commands that use them (matplotlib, plotly,
@@ -42,12 +43,12 @@ def _compare(args: argparse.Namespace, argv: list[str] | None) -> int:
         for v in sweep[1]:  # validate every value before the first run
             scenario.with_overrides([f"{sweep[0]}={v}"])
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {args.out!r} exists and is not a directory")
     log = lambda m: print(m, file=sys.stderr)  # noqa: E731
-    comp = compare(scenario, names, gains=gains, sweep=sweep, window=_window(args.window), log=log)
+    window = _window(args.window)
     command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
-    write_comparison(comp, out, command=command, log=log)
+    with claim(out, "compare", force=args.force):
+        comp = compare(scenario, names, gains=gains, sweep=sweep, window=window, log=log)
+        write_comparison(comp, out, command=command, log=log)
     print(
         f"wrote {out}/report.md, report.html, table.md, metrics.csv, metrics.json, figures/",
         file=sys.stderr,

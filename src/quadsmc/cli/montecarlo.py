@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from quadsmc.cli.common import _window
+from quadsmc.core.outdir import claim
 from quadsmc.scenario import model as sc
 
 # The reports and studies are imported in the commands that use them (matplotlib, plotly,
@@ -26,7 +27,12 @@ def _montecarlo(args: argparse.Namespace) -> int:
     chunk = args.chunk
     stored = Path(args.out) / "study.json"
     if chunk is None and stored.exists():  # resuming: the chunking the study began with
-        chunk = json.loads(stored.read_text()).get("config", {}).get("chunk")
+        try:
+            chunk = json.loads(stored.read_text()).get("config", {}).get("chunk")
+        except (ValueError, AttributeError) as exc:
+            raise ValueError(
+                f"{stored} is corrupt ({exc}): move it away to start the study afresh"
+            ) from None
     study = Study(
         scenario,
         tuple(parse_vary(v) for v in args.vary),
@@ -52,11 +58,14 @@ def _montecarlo(args: argparse.Namespace) -> int:
                 LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, processes=True)
             )
     try:
-        done = run_study(study, args.out, log=lambda m: print(m, file=sys.stderr), client=client)
+        with claim(args.out, "montecarlo", force=args.force):
+            done = run_study(
+                study, args.out, log=lambda m: print(m, file=sys.stderr), client=client
+            )
+            report(args.out)
     finally:
         if client is not None:
             client.close()
-    report(args.out)
     print(
         f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of "
         f"{done['chunks_total']} "

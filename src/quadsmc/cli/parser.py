@@ -42,6 +42,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     _add_set(run)
+    _add_force(run)
     run.add_argument(
         "--method",
         choices=("rk4", "RK45", "DOP853", "LSODA"),
@@ -120,6 +121,7 @@ def _parser() -> argparse.ArgumentParser:
         help="metrics window in s (default: the scenario's report window)",
     )
     _add_set(cmp_)
+    _add_force(cmp_)
 
     ani = sub.add_parser(
         "animate",
@@ -199,6 +201,7 @@ def _parser() -> argparse.ArgumentParser:
         help="start an in-process Dask LocalCluster with this many workers",
     )
     _add_set(mc)
+    _add_force(mc)
 
     ctl = sub.add_parser(
         "controllers",
@@ -228,6 +231,7 @@ def _parser() -> argparse.ArgumentParser:
     err.add_argument("scenario", help="built-in scenario name (e.g. paper) or a TOML file")
     err.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     _add_set(err)
+    _add_force(err)
 
     show = sub.add_parser(
         "show",
@@ -244,6 +248,15 @@ def _parser() -> argparse.ArgumentParser:
 
     add_tune_parser(sub)
     return p
+
+
+def _add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into --out even when another command wrote it or it holds files "
+        "quadsmc did not write (quadsmc.core.outdir)",
+    )
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from quadsmc.cli.common import EXIT_DIVERGED, _fail
+from quadsmc.core.outdir import claim
 from quadsmc.scenario import model as sc
 
 # The reports and studies are imported in the commands that use them (matplotlib, plotly,
@@ -34,8 +35,6 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
     if args.scipy_seconds < 0:
         raise ValueError(f"--scipy-seconds = {args.scipy_seconds} must be >= 0")
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {args.out!r} exists and is not a directory")
     text = "\n".join(sc.scenario_texts(args.scenario))
     if args.controller or args.gains:
         from quadsmc.reports.run_report import without_section
@@ -46,16 +45,17 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
 
     command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
     quick = args.quick or scenario.solver.method != "rk4"
-    results = run_and_report(
-        scenario,
-        out,
-        scenario_text=text,
-        command=command,
-        variants=not quick,
-        steps=not quick,
-        scipy_seconds=0 if quick else args.scipy_seconds,
-        log=lambda m: print(m, file=sys.stderr),
-    )
+    with claim(out, "run", force=args.force):
+        results = run_and_report(
+            scenario,
+            out,
+            scenario_text=text,
+            command=command,
+            variants=not quick,
+            steps=not quick,
+            scipy_seconds=0 if quick else args.scipy_seconds,
+            log=lambda m: print(m, file=sys.stderr),
+        )
     bad = [r for r in results if not r.ok]
     if bad:
         names = "; ".join(
@@ -73,7 +73,6 @@ def _errata(args: argparse.Namespace) -> int:
 
     scenario = sc.load_scenario(args.scenario, args.set)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {args.out!r} exists and is not a directory")
-    run_errata(scenario, out, log=lambda m: print(m, file=sys.stderr))
+    with claim(out, "errata", force=args.force):
+        run_errata(scenario, out, log=lambda m: print(m, file=sys.stderr))
     return 0

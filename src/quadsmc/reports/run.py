@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -48,6 +49,9 @@ def _write_run(result, out_dir, windows, figures=True):
     metrics = write_metrics(result, out, windows)
     captions = []
     if figures:
+        # the folder's figures are this run's: a previous run's (another controller's, a
+        # full run's extras) must not stay beside them
+        shutil.rmtree(out / "figures", ignore_errors=True)
         keys = available_figures(result)  # no k_hat or sigma figures for a baseline
         paths = save_paper_figures(result, out / "figures", keys=keys)
         for key, path in zip(keys, paths):

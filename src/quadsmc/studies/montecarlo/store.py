@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from quadsmc.core.provenance import provenance
 from quadsmc.core.schema import ConfigError
 from quadsmc.scenario.model import Scenario
+from quadsmc.sim.files import atomic_write
 from quadsmc.sim.result import atomic_write_text
 from quadsmc.studies.montecarlo.spec import Vary
 from quadsmc.studies.montecarlo.study import Study
@@ -65,17 +64,8 @@ def _write_parquet(path: Path, columns: dict):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    try:
-        table = pa.Table.from_pydict(columns)
-        pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    # the project's atomic write: the usual permissions (0644 under the common umask)
+    atomic_write(path, lambda tmp: pq.write_table(pa.Table.from_pydict(columns), tmp))
 
 
 def load_study(out: str | Path) -> pd.DataFrame:

@@ -1,0 +1,87 @@
+"""Output folders (`quadsmc.core.outdir`): one writer at a time, a folder quadsmc owns, and
+a run's figures are its own."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from quadsmc.cli import main
+from quadsmc.core.outdir import LOCK, OWNER, claim
+from quadsmc.core.schema import ConfigError
+
+
+def test_a_second_writer_is_refused_and_a_killed_one_leaves_no_lock(tmp_path):
+    out = tmp_path / "out"
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(
+                f"""
+                import sys, time
+                from quadsmc.core.outdir import claim
+                with claim({str(out)!r}, "run"):
+                    print("held", flush=True)
+                    time.sleep(60)
+                """
+            ),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(ConfigError, match="being written by another quadsmc process"):
+            with claim(out, "run"):
+                pass
+    finally:
+        holder.kill()  # SIGKILL: the system drops its lock
+        holder.wait()
+    with claim(out, "run") as held:  # not stuck
+        assert (held / LOCK).exists()
+
+
+def test_a_folder_of_the_users_is_refused_unless_forced(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine\n")
+    code = main(["run", "paper", "--quick", "--set", "solver.t_final=0.2", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "holds files quadsmc did not write (notes.txt)" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]  # nothing written
+    with claim(tmp_path, "run", force=True):
+        pass
+    assert (tmp_path / "notes.txt").read_text() == "mine\n"
+
+
+def test_another_commands_folder_is_refused(tmp_path):
+    with claim(tmp_path, "compare"):
+        pass
+    assert json.loads((tmp_path / OWNER).read_text()) == {"command": "compare"}
+    with pytest.raises(ConfigError, match="written by 'quadsmc compare', not 'quadsmc run'"):
+        with claim(tmp_path, "run"):
+            pass
+    with claim(tmp_path, "compare"):  # the same command writes it again
+        pass
+
+
+def test_a_folder_from_an_earlier_quadsmc_is_its_own(tmp_path):
+    (tmp_path / "complete.json").write_text("{}")
+    (tmp_path / "result.npz").write_bytes(b"")
+    with claim(tmp_path, "run"):
+        pass
+
+
+@pytest.mark.slow
+def test_a_runs_figures_are_its_own(tmp_path, capsys):
+    """A PID run into a folder the proposed controller's run wrote keeps none of the
+    latter's figures (sliding surfaces, k_hat)."""
+    short = ["--quick", "--set", "solver.t_final=0.5", "--out", str(tmp_path)]
+    assert main(["run", "paper", *short]) == 0
+    before = {p.name for p in (tmp_path / "figures").iterdir()}
+    assert main(["run", "paper", "--controller", "pid", *short]) == 0
+    after = {p.name for p in (tmp_path / "figures").iterdir()}
+    assert after < before and after, (before, after)
