@@ -3,7 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # Python 3.10
+    import tomli as tomllib
 
 from quadsmc.core.schema import ConfigError
 from quadsmc.studies.tuning.cost import CHATTERING_WEIGHT, ENERGY_WEIGHT
@@ -115,6 +121,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         "integral=[8,8,8,8] (repeatable)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="overwrite --out even when it holds gains of another study",
+    )
     return p
 
 
@@ -127,15 +138,22 @@ def run_cli(args: argparse.Namespace) -> int:
             raise ConfigError(f"--fields {args.fields!r} names no field")
     scenario = prepare_scenario(args.scenario, args.controller, args.set)
     out = Path(args.out or f"tuned-{args.controller}-{scenario.name}.toml")
+    if args.out is not None and not args.out.strip():
+        raise ConfigError("--out '' is empty: give the gains FILE.toml to write")
     if out.is_dir():
         raise ConfigError(f"--out {str(out)!r} is a directory; give a FILE.toml")
+    if args.budget < 1:
+        raise ConfigError(f"--budget = {args.budget} must be at least 1")
     storage = args.storage or default_storage(out)
+    study_name = args.study_name or f"{args.controller}-{scenario.name}-seed{args.seed}"
+    if out.exists() and not args.force:
+        _check_own_gains(out, study_name, storage)
     result = tune(
         args.controller,
         scenario,
         args.budget,
         storage=storage,
-        study_name=args.study_name,
+        study_name=study_name,
         seed=args.seed,
         batch=args.batch,
         fields=fields,
@@ -151,3 +169,19 @@ def run_cli(args: argparse.Namespace) -> int:
     )
     print(f"wrote {out} (study {result.study_name!r} in {storage})")
     return 0
+
+
+def _check_own_gains(out: Path, study_name: str, storage: str) -> None:
+    """A gains file may be written over only by the study that wrote it (a resumed or
+    longer study rewrites its own file); anything else needs --force."""
+    try:
+        meta = tomllib.loads(out.read_text(encoding="utf-8")).get("tuning", {})
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        meta = {}
+    if meta.get("study_name") == study_name and meta.get("storage") in (storage, None):
+        return
+    raise ConfigError(
+        f"--out {str(out)!r} exists and holds gains of another study "
+        f"({meta.get('study_name', 'not a quadsmc gains file')!r}): give another --out, or "
+        "--force to overwrite it"
+    )

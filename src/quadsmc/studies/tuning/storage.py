@@ -6,8 +6,11 @@ it was made with (refused if they differ), and the trials a killed process left 
 from __future__ import annotations
 
 import contextlib
+import datetime as _dt
 import hashlib
 import json
+import os
+import socket
 from pathlib import Path
 
 from quadsmc.core.schema import ConfigError
@@ -61,12 +64,54 @@ def _check_study(study, fp: dict) -> None:
             )
 
 
-def _requeue_stale(study) -> int:
-    """Fail the trials a previous process asked but never told, and enqueue their
-    parameters again; returns how many."""
+#: The user attribute that names the process evaluating a trial (``host:pid``).
+WORKER = "worker"
+#: A running trial of another host (whose process cannot be asked) counts as abandoned
+#: after this long, s: a batch takes seconds to minutes.
+STALE_AFTER_S = 3600.0
+
+
+def this_worker() -> str:
+    """``host:pid`` of this process (what `WORKER` records)."""
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _abandoned(trial) -> bool:
+    """Whether a RUNNING trial's process is gone: on this host, its pid is not alive; on
+    another (or unnamed, from an older quadsmc), it started `STALE_AFTER_S` ago."""
+    host, _, pid = str(trial.user_attrs.get(WORKER, "")).rpartition(":")
+    if host == socket.gethostname() and pid.isdigit():
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            return True
+        except PermissionError:
+            return False  # alive, another user's
+        return False
+    start = trial.datetime_start
+    if start is None:
+        return True
+    now = _dt.datetime.now(start.tzinfo)
+    return (now - start).total_seconds() > STALE_AFTER_S
+
+
+def _requeue_stale(study, trials=None) -> int:
+    """Fail the running trials whose process is gone (`_abandoned`; or ``trials``, this
+    process's own, when it stops before telling them) and enqueue their parameters again,
+    so another worker or a resume evaluates them first; returns how many. A trial another
+    live process is evaluating is left alone: several ``quadsmc tune`` share a study."""
     from optuna.trial import TrialState  # heavy: imported with the study
 
-    stale = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+    if trials is None:
+        running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+        stale = [ft for ft in running if _abandoned(ft)]
+    else:
+        mine = {t.number for t in trials}
+        stale = [
+            ft
+            for ft in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+            if ft.number in mine
+        ]
     for ft in stale:
         study.tell(ft.number, state=TrialState.FAIL)
     for ft in stale:

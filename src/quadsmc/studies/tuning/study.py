@@ -4,11 +4,13 @@
 
 from __future__ import annotations
 
+import random
 import sys
+import time
 import warnings
 from collections.abc import Iterable
 
-from quadsmc.core.schema import Spec, check
+from quadsmc.core.schema import ConfigError, Spec, check
 from quadsmc.scenario.model import Scenario
 from quadsmc.sim.engine import simulate_batch
 from quadsmc.studies.tuning.cost import CHATTERING_WEIGHT, ENERGY_WEIGHT, _Cost, cost_definition
@@ -16,10 +18,12 @@ from quadsmc.studies.tuning.gains import TuneResult
 from quadsmc.studies.tuning.scenario import _trial_table, prepare_scenario
 from quadsmc.studies.tuning.space import search_space
 from quadsmc.studies.tuning.storage import (
+    WORKER,
     _check_study,
     _fingerprint,
     _quiet_optuna,
     _requeue_stale,
+    this_worker,
 )
 
 
@@ -130,13 +134,7 @@ def tune(
 
     with _quiet_optuna():
         sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=True)
-        study = optuna.create_study(
-            storage=storage,
-            study_name=study_name,
-            sampler=sampler,
-            direction="minimize",
-            load_if_exists=True,
-        )
+        study = _open_study(optuna, storage, study_name, sampler)
         _check_study(study, fp)
         _requeue_stale(study)
         if not study.trials:
@@ -150,6 +148,7 @@ def tune(
 
         n_done = len(complete())
         n_new = 0
+        worker = this_worker()
         bar = tqdm(
             total=budget,
             initial=min(n_done, budget),
@@ -166,6 +165,7 @@ def tune(
                 try:
                     for _ in range(min(batch, budget - n_done)):
                         tr = study.ask()
+                        tr.set_user_attr(WORKER, worker)  # whose it is, for _requeue_stale
                         trials.append(tr)
                         with warnings.catch_warnings():
                             # The baseline (trial 0) may lie outside a declared
@@ -181,13 +181,14 @@ def tune(
                     results = _run_batch(scenarios)
                     scored = [cost(r) for r in results]
                 except BaseException:
-                    _requeue_stale(study)  # leave the storage as a resume expects it
+                    _requeue_stale(study, trials)  # this process's: as a resume expects
                     raise
                 for tr, (value, attrs) in zip(trials, scored):
                     for k, v in attrs.items():
                         tr.set_user_attr(k, v)
                     study.tell(tr, value)
-                n_done += len(trials)
+                # other workers on the same study count too (they share the budget)
+                n_done = len(complete())
                 n_new += len(trials)
                 bar.update(len(trials))
                 bar.set_postfix(best=f"{study.best_value:.4g}")
@@ -202,7 +203,7 @@ def tune(
         scenario=scenario.name,
         table=_trial_table(base, space, best.params),
         best_params=dict(best.params),
-        best_cost=float(best.value),  # type: ignore[arg-type]  # a complete trial has one
+        best_cost=float(best.value),  # a complete trial has one
         baseline_cost=float(baseline[0].value) if baseline else float("nan"),
         best_trial=best.number,
         n_complete=len(done),
@@ -220,3 +221,31 @@ def tune(
         cost=cost_definition(energy_weight, chattering_weight),
         study=study,
     )
+
+
+def _open_study(optuna, storage, study_name, sampler):
+    """The study in ``storage`` (made if new). Several workers starting at once race to
+    create the storage's tables and the study: the loser retries (the tables and the study
+    are there by then); a storage that cannot be opened is one ConfigError."""
+    from sqlalchemy.exc import SQLAlchemyError  # optuna's RDB layer
+
+    for attempt in range(8):
+        try:
+            return optuna.create_study(
+                storage=storage,
+                study_name=study_name,
+                sampler=sampler,
+                direction="minimize",
+                load_if_exists=True,
+            )
+        except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError) as exc:
+            # another worker made the tables or the study meanwhile (SQLite's messages)
+            racing = any(m in str(exc) for m in ("already exists", "locked", "UNIQUE constraint"))
+            if attempt == 7 or not racing:
+                raise ConfigError(f"storage {storage!r} cannot hold the study: {exc}") from None
+            time.sleep(0.1 * (attempt + 1) + random.random() * 0.1)
+        except (ValueError, ImportError, ModuleNotFoundError) as exc:  # a malformed URL
+            raise ConfigError(
+                f"storage {storage!r} is not a storage URL Optuna opens: {exc}"
+            ) from None
+    raise AssertionError("unreachable")
