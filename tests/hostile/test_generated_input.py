@@ -124,11 +124,28 @@ def test_set_overrides_load_or_are_refused(field, value):
 @given(
     tables=st.dictionaries(
         st.sampled_from(
-            ["solver", "plant", "model", "controller", "initial", "sensors", "actuators",
-             "wind", "control", "position", "report", "dynamics", "nosuch"]
+            [
+                "solver",
+                "plant",
+                "model",
+                "controller",
+                "initial",
+                "sensors",
+                "actuators",
+                "wind",
+                "control",
+                "position",
+                "report",
+                "dynamics",
+                "nosuch",
+            ]
         ),
-        st.dictionaries(st.text(min_size=1, max_size=12) | st.sampled_from(FIELDS).map(
-            lambda f: f.split(".")[-1]), VALUES, max_size=4),
+        st.dictionaries(
+            st.text(min_size=1, max_size=12)
+            | st.sampled_from(FIELDS).map(lambda f: f.split(".")[-1]),
+            VALUES,
+            max_size=4,
+        ),
         max_size=4,
     ),
     extends=st.sampled_from([None, "paper", "no_disturbance", "nosuch"]),

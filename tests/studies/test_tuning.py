@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import socket
+import subprocess
+import sys
 
 import optuna
 import pytest
@@ -173,6 +176,10 @@ def test_a_trial_asked_but_never_told_is_failed_and_requeued(short, tmp_path):
     first = tune("pid", short, 4, storage=storage, batch=4, progress=False)
     study = optuna.load_study(study_name=first.study_name, storage=storage)
     orphan = study.ask()  # a process killed between ask and tell leaves this RUNNING
+    dead = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True
+    ).stdout.strip()
+    orphan.set_user_attr("worker", f"{socket.gethostname()}:{dead}")  # as tune names it
     params = {k: orphan.suggest_float(k, d.low, d.high, log=d.log) for k, d in first.space.items()}
     resumed = tune("pid", short, 6, storage=storage, batch=4, progress=False)
     assert (resumed.n_complete, resumed.n_new, resumed.n_failed) == (6, 2, 1)

@@ -33,6 +33,10 @@ def test_only_a_gone_workers_trials_are_abandoned():
     assert not storage._abandoned(_trial("elsewhere:1"))  # another host's, recent
     assert storage._abandoned(_trial("elsewhere:1", storage.STALE_AFTER_S + 60))
     assert storage._abandoned(SimpleNamespace(user_attrs={}, datetime_start=None))
+    unnamed = SimpleNamespace(user_attrs={}, datetime_start=dt.datetime.now())
+    assert not storage._abandoned(unnamed)  # a live worker may not have named it yet
+    unnamed.datetime_start -= dt.timedelta(seconds=storage.UNNAMED_AFTER_S + 1)
+    assert storage._abandoned(unnamed)
 
 
 def test_a_gains_file_is_overwritten_only_by_its_study(tmp_path):

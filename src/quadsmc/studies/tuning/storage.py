@@ -69,6 +69,9 @@ WORKER = "worker"
 #: A running trial of another host (whose process cannot be asked) counts as abandoned
 #: after this long, s: a batch takes seconds to minutes.
 STALE_AFTER_S = 3600.0
+#: ... and one that names no worker (an older quadsmc's) after this long, s: a live worker
+#: names its trial within microseconds of asking for it.
+UNNAMED_AFTER_S = 60.0
 
 
 def this_worker() -> str:
@@ -78,7 +81,8 @@ def this_worker() -> str:
 
 def _abandoned(trial) -> bool:
     """Whether a RUNNING trial's process is gone: on this host, its pid is not alive; on
-    another (or unnamed, from an older quadsmc), it started `STALE_AFTER_S` ago."""
+    another, it started `STALE_AFTER_S` ago; named by no worker, `UNNAMED_AFTER_S` ago."""
+    named = WORKER in trial.user_attrs
     host, _, pid = str(trial.user_attrs.get(WORKER, "")).rpartition(":")
     if host == socket.gethostname() and pid.isdigit():
         try:
@@ -92,7 +96,7 @@ def _abandoned(trial) -> bool:
     if start is None:
         return True
     now = _dt.datetime.now(start.tzinfo)
-    return (now - start).total_seconds() > STALE_AFTER_S
+    return (now - start).total_seconds() > (STALE_AFTER_S if named else UNNAMED_AFTER_S)
 
 
 def _requeue_stale(study, trials=None) -> int:
