@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from quadsmc.core.schema import ConfigError
+from quadsmc.core.schema import ConfigError, Spec, check
 from quadsmc.scenario.model import Scenario, pin_design_model
 from quadsmc.studies import mc_fast
 from quadsmc.studies.comparison import controller_table
@@ -86,12 +86,25 @@ class Study:
     save_every: int | None = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.scenario, Scenario):
+            raise ConfigError(
+                f"Study: scenario must be a quadsmc.Scenario, got {type(self.scenario).__name__}"
+            )
+        self.scenario.check()
+        check("runs", self.runs, Spec("int", low=1))
+        check("seed", self.seed, Spec("int", low=0))
+        if self.chunk is not None:
+            check("chunk", self.chunk, Spec("int", low=1))
+        if isinstance(self.controllers, str) or not self.controllers:
+            raise ConfigError(
+                f"Study: controllers = {self.controllers!r} must be a non-empty list of names"
+            )
+        fields = [v.field for v in self.varies]
+        twice = sorted({f for f in fields if fields.count(f) > 1})
+        if twice:
+            raise ConfigError(f"--vary {twice[0]} is given twice: give each field once")
         if self.save_every is None:
             self.save_every = max(1, int(round(SAVE_INTERVAL_S / self.scenario.solver.dt)))
-        if self.runs < 1:
-            raise ConfigError(f"--runs = {self.runs} must be >= 1")
-        if self.chunk is not None and self.chunk < 1:
-            raise ConfigError(f"--chunk = {self.chunk} must be >= 1")
         self.nominals = {v.field: _nominal(self.scenario, v.field) for v in self.varies}
         self.tables = {n: controller_table(n, self.scenario)[0] for n in self.controllers}
         # The controllers' design model stays the scenario's nominal plant (a scenario

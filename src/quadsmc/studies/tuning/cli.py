@@ -161,6 +161,12 @@ def run_cli(args: argparse.Namespace) -> int:
         energy_weight=args.energy_weight,
         chattering_weight=args.chattering_weight,
     )
+    if result.n_complete > args.budget and result.n_new == 0:
+        print(
+            f"quadsmc: note: the study already has {result.n_complete} complete trials, more "
+            f"than --budget {args.budget}: no new trial; the gains are its best",
+            file=sys.stderr,
+        )
     result.write(out)
     print(
         f"{args.controller} on {scenario.name!r}: best cost {result.best_cost:.6g} (baseline "
