@@ -38,8 +38,10 @@ __all__ = ["main", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_FAULT"]
 def main(argv: list[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
-    except SystemExit as exc:  # --help (0), or a refused option (its one line is out)
-        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    except SystemExit as exc:
+        if exc.code in (0, None):
+            raise  # --help and its usage: argparse's own exit
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT  # its line is out
     if args.version:
         print(__version__)
         return 0

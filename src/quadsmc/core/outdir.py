@@ -51,6 +51,7 @@ def claim(path: str | os.PathLike, command: str, *, force: bool = False) -> Iter
     foreign = [] if force else _foreign(out, command)
     if foreign:
         raise ConfigError(foreign[0])
+    made = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     fd = os.open(out / LOCK, os.O_CREAT | os.O_RDWR, 0o644)
     try:
@@ -66,6 +67,13 @@ def claim(path: str | os.PathLike, command: str, *, force: bool = False) -> Iter
         tmp.write_text(json.dumps({"command": command}) + "\n")
         os.replace(tmp, record)
         yield out
+    except BaseException:
+        if made and {p.name for p in out.iterdir()} <= {LOCK, OWNER}:
+            # refused or failed before writing anything: leave no folder behind
+            for name in (OWNER, LOCK):
+                (out / name).unlink(missing_ok=True)
+            out.rmdir()
+        raise
     finally:
         os.close(fd)  # releases the lock
 

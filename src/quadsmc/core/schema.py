@@ -28,7 +28,7 @@ class ConfigError(ValueError):
     ...     quadsmc.load_scenario("paper", ["solver.dt=-1"])
     ... except quadsmc.ConfigError as exc:
     ...     print(exc)
-    solver.dt = -1 is outside the allowed range: a number in (0, inf)
+    solver.dt = -1 is outside the allowed range: a finite number in (0, inf)
     """
 
     def __init__(self, message: str):
@@ -100,7 +100,7 @@ class Spec:
         if self.kind != "int":  # the float kinds
             left = "[" if self.infinite and self.low is None else left
             right = "]" if self.infinite and self.high is None else right
-            what = what.replace("number", "number" if self.infinite else "finite number")
+            what = what.replace("a number", "a number" if self.infinite else "a finite number")
         return f"{what}{left}{lo}, {hi}{right}"
 
 

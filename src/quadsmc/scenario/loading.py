@@ -57,6 +57,11 @@ def read_scenario_file(name_or_path: str, _chain: tuple[str, ...] = ()) -> dict:
     replaces the base's whole array, so ``disturbance = []`` removes every disturbance.
     """
     raw = _read_one(name_or_path)
+    if not raw:
+        raise ConfigError(
+            f"scenario {name_or_path!r} is empty: a scenario file gives at least a name or "
+            'extends = "paper" (every field left out takes its default)'
+        )
     base = raw.pop("extends", None)
     if base is None:
         return raw

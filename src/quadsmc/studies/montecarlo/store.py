@@ -40,7 +40,7 @@ def open_store(out: Path, study: Study) -> None:
     fp = _fingerprint(cfg)
     meta = out / "study.json"
     if meta.exists():
-        old = json.loads(meta.read_text())
+        old = _study_json(meta)
         if old.get("fingerprint") != fp:
             raise ConfigError(
                 f"{out} holds a study with another configuration; use another "
@@ -150,7 +150,9 @@ def regenerate(out: str | Path, controller: str, index: int) -> Scenario:
     (0.65, 'pid')
     >>> tmp.cleanup()
     """
-    cfg = json.loads((Path(out) / "study.json").read_text())["config"]
+    cfg = _study_json(Path(out) / "study.json").get("config")
+    if not isinstance(cfg, dict):
+        raise ConfigError(f"{Path(out) / 'study.json'} holds no study configuration")
     study = Study(
         Scenario.from_dict(cfg["scenario"]),
         tuple(Vary(**v) for v in cfg["vary"]),
@@ -162,3 +164,17 @@ def regenerate(out: str | Path, controller: str, index: int) -> Scenario:
         cfg["save_every"],
     )
     return study.run_scenario(controller, index)[0]
+
+
+def _study_json(path: Path) -> dict:
+    """A store's ``study.json``, or a ConfigError naming it when it is not readable JSON."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ConfigError(
+            f"{path} is corrupt or unreadable ({type(exc).__name__}: {exc}): move it away "
+            "to start the study afresh"
+        ) from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path} is not a study's configuration (a JSON object)")
+    return data
