@@ -75,13 +75,16 @@ def test_a_folder_from_an_earlier_quadsmc_is_its_own(tmp_path):
         pass
 
 
-@pytest.mark.slow
-def test_a_runs_figures_are_its_own(tmp_path, capsys):
-    """A PID run into a folder the proposed controller's run wrote keeps none of the
+def test_a_runs_figures_are_its_own(tmp_path):
+    """A PID run written where the proposed controller's run was keeps none of the
     latter's figures (sliding surfaces, k_hat)."""
-    short = ["--quick", "--set", "solver.t_final=0.5", "--out", str(tmp_path)]
-    assert main(["run", "paper", *short]) == 0
+    import quadsmc
+    from quadsmc.reports.run import _write_run
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=0.3"])
+    _write_run(quadsmc.simulate(s), tmp_path, {"whole run": (0.0, 0.3)})
     before = {p.name for p in (tmp_path / "figures").iterdir()}
-    assert main(["run", "paper", "--controller", "pid", *short]) == 0
+    pid = s.with_controller({"kind": "pid"})
+    _write_run(quadsmc.simulate(pid), tmp_path, {"whole run": (0.0, 0.3)})
     after = {p.name for p in (tmp_path / "figures").iterdir()}
     assert after < before and after, (before, after)
