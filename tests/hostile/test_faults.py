@@ -43,6 +43,7 @@ def test_out_on_a_read_only_filesystem_is_one_line(capsys):
     assert code in (1, 2)  # 2: the path cannot be made (a bad --out); 1: it cannot be written
 
 
+@pytest.mark.slow  # a process of its own: it compiles the kernel before its first write
 def test_a_full_disk_is_one_line(tmp_path):
     """ENOSPC from a 64 KiB tmpfs (where this machine lets the test mount one)."""
     disk = tmp_path / "disk"

@@ -75,6 +75,7 @@ def test_a_folder_from_an_earlier_quadsmc_is_its_own(tmp_path):
         pass
 
 
+@pytest.mark.slow
 def test_a_runs_figures_are_its_own(tmp_path):
     """A PID run written where the proposed controller's run was keeps none of the
     latter's figures (sliding surfaces, k_hat)."""
