@@ -270,6 +270,7 @@ def test_terminal_exponent_in_fifths_is_a_compile_time_option():
     assert lanes.batch_key([engine.pack(paper("controller.gamma=0.8"))], False)[9] == 4
 
 
+@pytest.mark.slow  # a lane specialisation (log and exp) compiled for it alone
 def test_log_exp_terminal_power_matches_scalar():
     """Exponents that are not fifths (the stage's log/exp power): derivatives at random
     states and 3 s trajectories against the scalar kernel (libm's pow)."""
