@@ -25,8 +25,11 @@ $(DOCS_STAMP): $(STAMP)
 paper: $(STAMP)
 	$(BIN)/quadsmc run paper --out $(OUT)
 
+# The suite runs on every core (at most 4: each worker compiles its own kernels), in
+# pytest-xdist workers; TEST_WORKERS=0 runs it in this process.
+TEST_WORKERS ?= auto
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --maxprocesses 4 --dist loadgroup
 
 # Lint, format, types and the layers (docs/architecture.md): ruff, mypy, import-linter.
 LINT_STAMP := $(VENV)/.installed-lint

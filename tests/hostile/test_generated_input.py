@@ -39,6 +39,9 @@ SETTINGS = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
 OUTCOMES: dict[str, Counter] = {}
+#: One worker runs the whole module under pytest-xdist (``--dist loadgroup``), so that its
+#: tally (written once, at the module's end) counts every case.
+pytestmark = pytest.mark.xdist_group("hostile-generated")
 ROOT = Path(__file__).resolve().parents[2]
 
 

@@ -89,3 +89,19 @@ def test_a_runs_figures_are_its_own(tmp_path):
     _write_run(quadsmc.simulate(pid), tmp_path, {"whole run": (0.0, 0.3)})
     after = {p.name for p in (tmp_path / "figures").iterdir()}
     assert after < before and after, (before, after)
+
+
+def test_a_quick_rerun_leaves_no_variant_of_the_full_run(tmp_path):
+    """The variant folders of an earlier full run (``acceleration-*``, ``realistic``) do not
+    stay beside a ``--quick`` rerun's results; a folder that is not a finished quadsmc run
+    is left alone."""
+    for name in ("acceleration-estimated", "realistic"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "complete.json").write_text("{}")
+    (tmp_path / "acceleration-mine").mkdir()  # no complete.json: not a finished run
+    (tmp_path / "complete.json").write_text("{}")  # an earlier run's folder
+    code = main(["run", "paper", "--quick", "--set", "solver.t_final=0.2", "--out", str(tmp_path)])
+    assert code == 0
+    names = {p.name for p in tmp_path.iterdir()}
+    assert "acceleration-estimated" not in names and "realistic" not in names, names
+    assert "acceleration-mine" in names and "report.md" in names

@@ -92,6 +92,19 @@ def _finished(out_dir, scenario):
         return None
 
 
+def _remove_stale_variants(out: Path, kept: set, realistic: bool) -> None:
+    """Remove the variant folders an earlier run wrote into ``out`` that this run does not
+    write (a full run's ``acceleration-*`` and ``realistic`` beside a ``--quick`` rerun, or
+    another source list's): the folder holds this run's results only. A folder is removed
+    only when it is a finished quadsmc run (its ``complete.json``)."""
+    stale = [p for p in out.glob("acceleration-*") if p.name not in kept]
+    if not realistic:
+        stale.append(out / "realistic")
+    for folder in stale:
+        if folder.is_dir() and (folder / "complete.json").is_file():
+            shutil.rmtree(folder)
+
+
 def _write_reports(out, text, results):
     """``report.md`` and its interactive twin ``report.html`` (the first result's plots, the
     others' tracking: the acceleration-source variants)."""
@@ -146,6 +159,8 @@ def run_and_report(
     sources = scenario.report.get("acceleration_sources", []) if variants and has_source else []
     main_source = getattr(scenario.controller, "acceleration_source", "main")
     others = [src for src in sources if src != main_source]
+    counterpart = scenario.report.get("realistic") if variants else None
+    _remove_stale_variants(out, {f"acceleration-{src}" for src in others}, bool(counterpart))
     if others:
         scen = {src: scenario.replace_controller(acceleration_source=src) for src in others}
         done = {src: _finished(out / f"acceleration-{src}", s) for src, s in scen.items()}
@@ -174,7 +189,6 @@ def run_and_report(
         )
 
     realistic = None
-    counterpart = scenario.report.get("realistic") if variants else None
     if counterpart:
         real_scen = load_scenario(counterpart)
         real_text = "\n".join(scenario_texts(counterpart))

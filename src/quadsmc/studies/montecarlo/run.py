@@ -40,7 +40,8 @@ def run_study(
         What to run.
     out : str or Path
         The study's folder: ``study.json`` (configuration and provenance) and
-        ``runs/<controller>/chunk-*.parquet``. Chunks already there are kept (resume).
+        ``runs/<controller>/chunk-*.parquet``. Chunks already there are kept (resume)
+        when whole (their recorded size and SHA-256); a corrupt one is run again.
     progress : bool
         Show a tqdm bar on stderr when it is a terminal.
     log : callable, optional
@@ -77,12 +78,19 @@ def run_study(
     out = Path(out)
     store.open_store(out, study)
     n_chunks = math.ceil(study.runs / study.chunk)
-    todo = [
-        (c, k)
-        for c in study.controllers
-        for k in range(n_chunks)
-        if not (out / "runs" / c / f"chunk-{k:05d}.parquet").exists()
-    ]
+    say = log or (lambda m: print(m, file=sys.stderr))
+    todo = []
+    for c in study.controllers:
+        for k in range(n_chunks):
+            path = out / "runs" / c / f"chunk-{k:05d}.parquet"
+            if not path.exists():
+                todo.append((c, k))
+                continue
+            fault = store.chunk_fault(path)
+            if fault:  # truncated or altered since it was written: run it again
+                say(f"note: {path} is corrupt ({fault}): it is run again")
+                path.unlink()
+                todo.append((c, k))
     bar = None
     if progress and todo and sys.stderr.isatty():
         bar = tqdm(total=len(todo) * study.chunk, unit="run", file=sys.stderr)

@@ -59,13 +59,61 @@ def open_store(out: Path, study: Study) -> None:
 
 def _write_parquet(path: Path, columns: dict):
     """A chunk's ``columns`` (name -> values, one per run) to the Parquet file ``path``,
-    atomically (a temporary file, then a rename)."""
+    atomically (a temporary file, then a rename), with its size and SHA-256 in
+    ``<path>.sha256``, written before the chunk is moved into place (so a chunk file
+    always has its checksum; `chunk_fault` checks it)."""
     # heavy: imported with the first chunk written
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    def write(tmp):
+        pq.write_table(pa.Table.from_pydict(columns), tmp)
+        atomic_write_text(_checksum_path(path), _checksum(Path(tmp)) + "\n")
+
     # the project's atomic write: the usual permissions (0644 under the common umask)
-    atomic_write(path, lambda tmp: pq.write_table(pa.Table.from_pydict(columns), tmp))
+    atomic_write(path, write)
+
+
+def _checksum_path(chunk: Path) -> Path:
+    return chunk.with_name(chunk.name + ".sha256")
+
+
+def _checksum(path: Path) -> str:
+    """``<sha256 hex> <size in bytes>`` of the file ``path``."""
+    data = path.read_bytes()
+    return f"{hashlib.sha256(data).hexdigest()} {len(data)}"
+
+
+def chunk_fault(chunk: Path) -> str | None:
+    """Why the stored chunk file ``chunk`` cannot be trusted (truncated, altered, not
+    Parquet), or None when it is whole: its size and SHA-256 are those recorded beside it
+    when it was written. A chunk from a store written before checksums were recorded is
+    whole when its Parquet footer reads."""
+    try:
+        recorded = _checksum_path(chunk).read_text().split()
+    except FileNotFoundError:
+        recorded = None
+    except (OSError, UnicodeDecodeError) as exc:
+        return f"its checksum file is unreadable ({exc})"
+    if recorded is None:
+        import pyarrow.parquet as pq
+
+        try:
+            pq.read_metadata(chunk)
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            return f"it is not a readable Parquet file ({type(exc).__name__})"
+        return None
+    try:
+        actual = _checksum(chunk).split()
+    except OSError as exc:
+        return f"it is unreadable ({exc})"
+    if len(recorded) != 2:
+        return "its checksum file is malformed"
+    if actual[1] != recorded[1]:
+        return f"it has {actual[1]} bytes, not the {recorded[1]} written"
+    if actual[0] != recorded[0]:
+        return "its SHA-256 differs from the one recorded when it was written"
+    return None
 
 
 def load_study(out: str | Path) -> pd.DataFrame:
@@ -109,6 +157,13 @@ def load_study(out: str | Path) -> pd.DataFrame:
     files = sorted(Path(out).glob("runs/*/chunk-*.parquet"))
     if not files:
         raise ConfigError(f"{out} holds no finished runs of a study")
+    for f in files:
+        fault = chunk_fault(f)
+        if fault:
+            raise ConfigError(
+                f"{f} is corrupt: {fault}; rerun the study with the same settings to "
+                "recompute it"
+            )
     return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
 
 
