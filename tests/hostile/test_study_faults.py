@@ -80,3 +80,50 @@ def test_a_full_disk_mid_study_is_one_line_and_the_rerun_finishes(tmp_path, monk
     rc, _, err = run_cli(argv)
     assert rc == 0, err
     assert sorted(load_study(tmp_path / "s")["run"]) == list(range(6))
+
+
+def _tune_argv(tmp_path, budget, *extra):
+    argv = ["tune", "pid", "--budget", str(budget), "--batch", "2", "--no-progress"]
+    argv += ["--set", "solver.t_final=0.5", "--fields", "proportional", "--out"]
+    return argv + [str(tmp_path / "g.toml"), *extra]
+
+
+def test_a_read_only_tuning_storage_is_one_line(tmp_path):
+    assert run_cli(_tune_argv(tmp_path, 2))[0] == 0
+    url = f"sqlite:///file:{tmp_path / 'g.db'}?mode=ro&uri=true"
+    rc, _, err = run_cli(_tune_argv(tmp_path, 4, "--storage", url, "--force"))
+    assert rc == 2 and "attempt to write a readonly database" in err and "Traceback" not in err
+
+
+def test_a_storage_that_fails_mid_study_keeps_its_trials(tmp_path, monkeypatch):
+    """The database fills up at the second batch's first tell: one line (exit 1), the
+    first batch's trials kept, the rerun finishes the budget."""
+    import sqlite3
+
+    import optuna
+
+    real = optuna.study.Study.tell
+    told = []
+
+    def tell(self, *args, **kwargs):
+        told.append(1)
+        if len(told) == 3:
+            try:
+                raise sqlite3.OperationalError("database or disk is full")
+            except sqlite3.OperationalError as exc:
+                raise optuna.exceptions.StorageInternalError("commit failed") from exc
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(optuna.study.Study, "tell", tell)
+    rc, _, err = run_cli(_tune_argv(tmp_path, 4))
+    errors = [line for line in err.splitlines() if line.startswith("quadsmc: error")]
+    assert rc == 1 and len(errors) == 1 and "database or disk is full" in errors[0], err
+    monkeypatch.setattr(optuna.study.Study, "tell", real)
+    url = f"sqlite:///{tmp_path / 'g.db'}"
+    names = optuna.get_all_study_names(url)
+    kept = optuna.load_study(study_name=names[0], storage=url).get_trials(
+        states=(optuna.trial.TrialState.COMPLETE,)
+    )
+    assert len(kept) == 2
+    rc, out, err = run_cli(_tune_argv(tmp_path, 4))
+    assert rc == 0 and "4 complete trials (2 new" in out, err

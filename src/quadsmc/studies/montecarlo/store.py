@@ -161,8 +161,7 @@ def load_study(out: str | Path) -> pd.DataFrame:
         fault = chunk_fault(f)
         if fault:
             raise ConfigError(
-                f"{f} is corrupt: {fault}; rerun the study with the same settings to "
-                "recompute it"
+                f"{f} is corrupt: {fault}; rerun the study with the same settings to recompute it"
             )
     return pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
 

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import random
 import sys
 import time
@@ -114,6 +115,7 @@ def tune(
     # heavy: optuna (and its tqdm) imported when a study runs
     import optuna
     from optuna.trial import TrialState
+    from sqlalchemy.exc import SQLAlchemyError  # optuna's RDB layer
     from tqdm.auto import tqdm
 
     budget = check("budget", budget, Spec("int", low=1))
@@ -181,7 +183,8 @@ def tune(
                     results = _run_batch(scenarios)
                     scored = [cost(r) for r in results]
                 except BaseException:
-                    _requeue_stale(study, trials)  # this process's: as a resume expects
+                    with contextlib.suppress(Exception):  # the storage may be what failed
+                        _requeue_stale(study, trials)  # this process's: as a resume expects
                     raise
                 for tr, (value, attrs) in zip(trials, scored):
                     for k, v in attrs.items():
@@ -192,6 +195,12 @@ def tune(
                 n_new += len(trials)
                 bar.update(len(trials))
                 bar.set_postfix(best=f"{study.best_value:.4g}")
+        except (SQLAlchemyError, optuna.exceptions.StorageInternalError) as exc:
+            # a full disk or a storage made read-only mid-study: the trials told are kept
+            raise OSError(
+                f"storage {storage!r} could not be written ({_storage_cause(exc)}); the "
+                "trials completed before are kept in it: rerun to resume"
+            ) from None
         finally:
             bar.close()
 
@@ -238,14 +247,30 @@ def _open_study(optuna, storage, study_name, sampler):
                 direction="minimize",
                 load_if_exists=True,
             )
-        except (SQLAlchemyError, optuna.exceptions.DuplicatedStudyError) as exc:
+        except (
+            SQLAlchemyError,
+            optuna.exceptions.DuplicatedStudyError,
+            optuna.exceptions.StorageInternalError,
+        ) as exc:
             # another worker made the tables or the study meanwhile (SQLite's messages)
             racing = any(m in str(exc) for m in ("already exists", "locked", "UNIQUE constraint"))
             if attempt == 7 or not racing:
-                raise ConfigError(f"storage {storage!r} cannot hold the study: {exc}") from None
+                raise ConfigError(
+                    f"storage {storage!r} cannot hold the study: {_storage_cause(exc)}"
+                ) from None
             time.sleep(0.1 * (attempt + 1) + random.random() * 0.1)
         except (ValueError, ImportError, ModuleNotFoundError) as exc:  # a malformed URL
             raise ConfigError(
                 f"storage {storage!r} is not a storage URL Optuna opens: {exc}"
             ) from None
     raise AssertionError("unreachable")
+
+
+def _storage_cause(exc: BaseException) -> str:
+    """The storage's own words for ``exc`` (Optuna wraps the database's error, such as
+    "attempt to write a readonly database" or "database or disk is full", in a generic
+    one), on one line."""
+    while exc.__cause__ is not None:
+        exc = exc.__cause__
+    text = str(getattr(exc, "orig", None) or exc)
+    return text.split("\n")[0].split(" (Background on this error")[0]
