@@ -53,7 +53,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         return _fail(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
     except KeyboardInterrupt:
-        return _fail("interrupted", 130)
+        return _fail(
+            "interrupted: every file written is whole (a folder's report.md comes last); "
+            "the same command again resumes or redoes the rest",
+            130,
+        )
     except OSError as exc:
         # the machine's faults: name the path and what the system said, no traceback
         where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""

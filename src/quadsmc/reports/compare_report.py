@@ -9,6 +9,7 @@ import csv
 import io
 import json
 import math
+import shutil
 from pathlib import Path
 
 from quadsmc.core.provenance import provenance
@@ -302,6 +303,11 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
     """Write every file of ``comp`` into ``out``; returns the paths written."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    # report.md, written last, marks the folder complete: a previous comparison's goes
+    # first, with its figures (another sweep's), so an interrupted rewrite never looks whole
+    for name in ("report.md", "report.html"):
+        (out / name).unlink(missing_ok=True)
+    shutil.rmtree(out / "figures", ignore_errors=True)
     written = []
 
     def put(name, text):
@@ -356,7 +362,6 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
         for v in comp.sweep[1]:
             fig(fig_metric_bars(comp, v), f"metric_bars_{v}", f"main metrics at {v}")
     text = report_text(comp, command, figs)
-    put("report.md", text)
     from quadsmc.reports.html import write_html_report
     from quadsmc.reports.interactive import comparison_figures
 
@@ -369,4 +374,5 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
             provenance=prov,
         )
     )
+    put("report.md", text)  # last: the folder is complete
     return written

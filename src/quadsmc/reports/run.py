@@ -45,6 +45,9 @@ def _write_run(result, out_dir, windows, figures=True):
     from quadsmc.reports.figures import PAPER_FIGURES, available_figures, save_paper_figures
 
     out = Path(out_dir)
+    # complete.json, written last, marks the folder complete: an earlier run's goes first,
+    # so that a rewrite cut short is never taken for a finished run
+    (out / "complete.json").unlink(missing_ok=True)
     result.save(out)
     metrics = write_metrics(result, out, windows)
     captions = []
@@ -141,6 +144,8 @@ def run_and_report(
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    for name in ("report.md", "report.html"):  # an earlier run's: written again at the end
+        (out / name).unlink(missing_ok=True)
     windows = metric_windows(scenario)
     t0 = time.perf_counter()
     main = simulate(scenario)

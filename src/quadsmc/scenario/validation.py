@@ -116,6 +116,14 @@ def validate(raw: dict) -> dict:
                 f"|initial.{state}| <= solver.{which} = {limit:g}"
             )
     report = _report(raw.get("report", {}))
+    win = report.get("metrics_window")
+    if win is not None and not (win[0] < solver.t_final and win[1] > solver.t_start):
+        # known before the run: a window the run never reaches would measure nothing
+        raise ConfigError(
+            f"report.metrics_window = {list(win)!r} lies outside the run "
+            f"[solver.t_start, solver.t_final] = [{solver.t_start:g}, {solver.t_final:g}] s: "
+            "give a window that overlaps it"
+        )
     dynamics = Dynamics(**check_section("dynamics", raw.get("dynamics", {}), DYNAMICS_SPECS))
     _check_printed_model(plant, model, dynamics)
     actuators = _actuators(raw.get("actuators", {}), plant)
