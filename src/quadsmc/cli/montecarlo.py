@@ -66,10 +66,11 @@ def _montecarlo(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    print(
-        f"wrote {args.out}/report.md and report.html ({done['chunks_run']} of "
-        f"{done['chunks_total']} "
-        "chunks run now, the rest kept)",
-        file=sys.stderr,
+    kept = done["chunks_total"] - done["chunks_run"]
+    how = (
+        f"{done['chunks_run']} chunks run now, {kept} kept from before"
+        if kept
+        else f"{done['chunks_run']} chunks"
     )
+    print(f"wrote {args.out}/report.md and report.html ({how})", file=sys.stderr)
     return 0

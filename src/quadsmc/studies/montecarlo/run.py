@@ -93,7 +93,9 @@ def run_study(
                 todo.append((c, k))
     bar = None
     if progress and todo and sys.stderr.isatty():
-        bar = tqdm(total=len(todo) * study.chunk, unit="run", file=sys.stderr)
+        # the runs left (the last chunk may be short): the bar ends at its total
+        left = sum(min(study.chunk, study.runs - k * study.chunk) for _, k in todo)
+        bar = tqdm(total=left, unit="run", file=sys.stderr)
 
     def done(c, k, rows):
         store._write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
