@@ -39,6 +39,37 @@ def test_only_a_gone_workers_trials_are_abandoned():
     assert storage._abandoned(unnamed)
 
 
+def test_another_hosts_trial_is_abandoned_when_its_heartbeat_stops():
+    import time
+
+    fresh = _trial("elsewhere:1", storage.STALE_AFTER_S + 60)
+    fresh.user_attrs[storage.HEARTBEAT] = time.time() - 5
+    assert not storage._abandoned(fresh)  # old, but it still beats: alive
+    fresh.user_attrs[storage.HEARTBEAT] = time.time() - storage.GRACE_S - 1
+    assert storage._abandoned(fresh)  # its beats stopped: gone
+
+
+def test_a_batch_beats_on_its_trials():
+    import threading
+
+    beats = []
+    seen = threading.Event()
+
+    class Trial:
+        def set_user_attr(self, key, value):
+            beats.append((key, value))
+            if len(beats) >= 3:
+                seen.set()
+
+    with storage.heartbeat([Trial()], every=0.01):
+        assert seen.wait(10)  # the first beat at once, then one per period
+    n = len(beats)
+    assert all(k == storage.HEARTBEAT for k, _ in beats)
+    assert [v for _, v in beats] == sorted(v for _, v in beats)
+    threading.Event().wait(0.05)
+    assert len(beats) == n  # stopped with the batch
+
+
 def test_a_gains_file_is_overwritten_only_by_its_study(tmp_path):
     own = tmp_path / "g.toml"
     own.write_text('[controller]\nkind = "pid"\n[tuning]\nstudy_name = "s1"\nstorage = "u"\n')

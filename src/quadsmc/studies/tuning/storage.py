@@ -11,6 +11,8 @@ import hashlib
 import json
 import os
 import socket
+import threading
+import time
 from pathlib import Path
 
 from quadsmc.core.schema import ConfigError
@@ -66,8 +68,17 @@ def _check_study(study, fp: dict) -> None:
 
 #: The user attribute that names the process evaluating a trial (``host:pid``).
 WORKER = "worker"
+#: The user attribute a worker refreshes on its running trials every `HEARTBEAT_S`: the
+#: time (Unix seconds, the worker's clock) it last said it is alive.
+HEARTBEAT = "heartbeat"
+#: How often a worker refreshes `HEARTBEAT` on the trials it evaluates, s.
+HEARTBEAT_S = 20.0
 #: A running trial of another host (whose process cannot be asked) counts as abandoned
-#: after this long, s: a batch takes seconds to minutes.
+#: when its last heartbeat is this old, s: several beats missed, with room for the hosts'
+#: clocks to differ by a minute or two.
+GRACE_S = 300.0
+#: ... and, when it has no heartbeat (an older quadsmc's), after this long since it
+#: started, s: a batch takes seconds to minutes.
 STALE_AFTER_S = 3600.0
 #: ... and one that names no worker (an older quadsmc's) after this long, s: a live worker
 #: names its trial within microseconds of asking for it.
@@ -81,7 +92,8 @@ def this_worker() -> str:
 
 def _abandoned(trial) -> bool:
     """Whether a RUNNING trial's process is gone: on this host, its pid is not alive; on
-    another, it started `STALE_AFTER_S` ago; named by no worker, `UNNAMED_AFTER_S` ago."""
+    another, its last heartbeat is `GRACE_S` old (with none, it started `STALE_AFTER_S`
+    ago); named by no worker, it started `UNNAMED_AFTER_S` ago."""
     named = WORKER in trial.user_attrs
     host, _, pid = str(trial.user_attrs.get(WORKER, "")).rpartition(":")
     if host == socket.gethostname() and pid.isdigit():
@@ -92,6 +104,9 @@ def _abandoned(trial) -> bool:
         except PermissionError:
             return False  # alive, another user's
         return False
+    beat = trial.user_attrs.get(HEARTBEAT)
+    if isinstance(beat, (int, float)):
+        return time.time() - float(beat) > GRACE_S
     start = trial.datetime_start
     if start is None:
         return True
@@ -123,6 +138,35 @@ def _requeue_stale(study, trials=None) -> int:
             dict(ft.params), user_attrs=dict(ft.user_attrs) | {"requeued_from": ft.number}
         )
     return len(stale)
+
+
+@contextlib.contextmanager
+def heartbeat(trials, every: float = HEARTBEAT_S):
+    """While the ``with`` block runs (a batch being evaluated), refresh `HEARTBEAT` on
+    ``trials`` every ``every`` seconds from a background thread, so that workers on other
+    hosts can tell a live worker's trials from a dead one's (`_abandoned`). A beat the
+    storage refuses (busy, or gone) is skipped: the batch's own writes report a storage
+    that has failed."""
+
+    def beat():
+        for tr in trials:
+            with contextlib.suppress(Exception):
+                tr.set_user_attr(HEARTBEAT, time.time())
+
+    stop = threading.Event()
+
+    def loop():
+        while not stop.wait(every):
+            beat()
+
+    beat()
+    thread = threading.Thread(target=loop, name="quadsmc-tune-heartbeat", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
 
 
 @contextlib.contextmanager

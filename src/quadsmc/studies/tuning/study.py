@@ -24,6 +24,7 @@ from quadsmc.studies.tuning.storage import (
     _fingerprint,
     _quiet_optuna,
     _requeue_stale,
+    heartbeat,
     this_worker,
 )
 
@@ -163,6 +164,8 @@ def tune(
             if n_done:
                 bar.set_postfix(best=f"{study.best_value:.4g}")
             while n_done < budget:
+                # a worker that died meanwhile (here or on another host): its trials first
+                _requeue_stale(study)
                 trials, scenarios = [], []
                 try:
                     for _ in range(min(batch, budget - n_done)):
@@ -180,7 +183,8 @@ def tune(
                         scenarios.append(
                             scenario.with_controller(_trial_table(base, space, params))
                         )
-                    results = _run_batch(scenarios)
+                    with heartbeat(trials):  # other hosts' workers see these are alive
+                        results = _run_batch(scenarios)
                     scored = [cost(r) for r in results]
                 except BaseException:
                     with contextlib.suppress(Exception):  # the storage may be what failed
