@@ -238,6 +238,7 @@ def test_command_line_fails_in_one_line(field, value, capsys):
         "report.realistic=false",
         "nosuch.field=1",
         "solver.t_final=1e300",
+        "report.metrics_window=[100, 200]",  # after the run's 40 s
     ],
 )
 def test_a_refused_run_writes_nothing(tmp_path, override, capsys):
