@@ -86,3 +86,22 @@ def test_a_signal_that_overflows_ends_the_result_before_it():
     assert all(np.isfinite(v).all() for v in s2.values())
     same = _finite_only(t, {"roll": np.zeros(11)}, "ok", "")
     assert same[0].size == 11 and same[2] == "ok"
+
+
+def test_a_finished_variant_with_a_truncated_result_is_run_again(tmp_path, monkeypatch):
+    """A variant folder whose ``complete.json`` is intact but whose ``result.npz`` was cut
+    short is not reused: the rerun simulates it again."""
+    import json
+
+    from quadsmc.reports import run as run_module
+
+    s = quadsmc.load_scenario("paper", ["solver.t_final=0.2"])
+    run_module._write_run(quadsmc.simulate(s), tmp_path, {"whole run": (0.0, 0.2)}, False)
+    marker = tmp_path / "complete.json"
+    done = json.loads(marker.read_text()) | {"git_commit": "0123abc"}
+    marker.write_text(json.dumps(done))
+    monkeypatch.setattr(run_module, "git_commit", lambda: "0123abc")  # a clean checkout
+    assert run_module._finished(tmp_path, s) is not None  # whole: reused
+    npz = tmp_path / "result.npz"
+    npz.write_bytes(npz.read_bytes()[:1000])
+    assert run_module._finished(tmp_path, s) is None  # truncated: run again
