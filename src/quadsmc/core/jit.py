@@ -82,3 +82,51 @@ def function_copy(fn, qualname=None, **extra_globals):
     out.__qualname__ = qualname or fn.__qualname__
     out.__doc__ = fn.__doc__
     return out
+
+
+#: ``QUADSMC_COMPILE_NOTICE``: ``1`` always announces a compile on stderr, ``0`` never; unset,
+#: only when stderr is a terminal (a log or a test's captured stderr stays as it was).
+COMPILE_NOTICE_ENV = "QUADSMC_COMPILE_NOTICE"
+
+
+class _CompileNotice(numba.core.event.Listener):
+    """Says on stderr, once per process, that quadsmc's kernels are being compiled (a cache
+    miss: the first run of this version, or of a new option set), how long that takes and
+    that it is cached; numba reports no event for a kernel loaded from its cache. Other
+    packages' numba functions are not announced."""
+
+    def __init__(self):
+        self.said = False
+
+    def wanted(self) -> bool:
+        import sys
+
+        env = os.environ.get(COMPILE_NOTICE_ENV)
+        if env in ("0", "1"):
+            return env == "1"
+        return bool(getattr(sys.stderr, "isatty", lambda: False)())
+
+    def on_start(self, event):
+        if self.said:
+            return
+        dispatcher = (event.data or {}).get("dispatcher")
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+        if not module.startswith("quadsmc.") or not self.wanted():
+            return
+        import sys
+
+        self.said = True
+        print(
+            "quadsmc: compiling the simulation kernels for this configuration (the first "
+            "run of this version or option set: 10 s to a minute; cached for the next runs "
+            f"in {numba.config.CACHE_DIR})",  # type: ignore[attr-defined]
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def on_end(self, event):
+        pass
+
+
+COMPILE_NOTICE = _CompileNotice()
+numba.core.event.register("numba:compile", COMPILE_NOTICE)
