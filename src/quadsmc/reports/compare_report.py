@@ -14,6 +14,8 @@ from pathlib import Path
 
 from quadsmc.core.provenance import provenance
 from quadsmc.metrics.formulas import HF_CUTOFF_HZ, jsonable
+from quadsmc.metrics.reaching import sliding_signal, transient_instants
+from quadsmc.metrics.units import metric_header, metric_unit, value_words
 from quadsmc.reports.compare_figures import (
     fig_control_zoom,
     fig_metric_bars,
@@ -21,6 +23,7 @@ from quadsmc.reports.compare_figures import (
     fig_sweep,
 )
 from quadsmc.reports.figures import save_figure
+from quadsmc.reports.md_format import md_table
 from quadsmc.scenario.model import describe_mismatch
 from quadsmc.sim.result import atomic_write_text
 from quadsmc.studies.comparison import (
@@ -37,25 +40,23 @@ from quadsmc.studies.comparison import (
 from quadsmc.vehicle.paper_model import CHANNELS
 
 _METRIC_WORDS = {
-    "rmse": ("RMSE", "{pos}"),
-    "itae": ("ITAE", "{pos} s^2"),
-    "max_abs_error": ("largest error", "{pos}"),
-    "control_energy": ("control energy", "{inp}^2 s"),
-    "control_tv": ("control total variation", "{inp}"),
-    "hf_power": (f"control power above {HF_CUTOFF_HZ:g} Hz", "{inp}^2"),
-    "udot_sign_changes_per_s": ("sign changes of du/dt", "1/s"),
+    "rmse": "RMSE",
+    "itae": "ITAE",
+    "max_abs_error": "largest error",
+    "control_energy": "control energy",
+    "control_tv": "control total variation",
+    "hf_power": f"control power above {HF_CUTOFF_HZ:g} Hz",
+    "udot_sign_changes_per_s": "sign changes of du/dt",
 }
-_POS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
-_INP = {"roll": "N m", "pitch": "N m", "yaw": "N m", "altitude": "N"}
 
 #: Columns of the verdicts, in reading order: (column, words, unit): every main metric
 #: of every channel (MAIN_METRICS), then the peak rotor thrust. Reaching times are left
 #: out: each controller's sliding variable is a different quantity.
 VERDICT_COLUMNS = tuple(
-    (f"{c}.{m}", f"{c} {_METRIC_WORDS[m][0]}", _METRIC_WORDS[m][1].format(pos=_POS[c], inp=_INP[c]))
+    (f"{c}.{m}", f"{c} {_METRIC_WORDS[m]}", metric_unit(f"{c}.{m}"))
     for c in CHANNELS
     for m in MAIN_METRICS
-) + (("vehicle.peak_rotor_thrust", "peak rotor thrust", "N"),)
+) + (("vehicle.peak_rotor_thrust", "peak rotor thrust", metric_unit("peak_rotor_thrust")),)
 
 #: Markdown table columns per channel.
 TABLE_METRICS = (
@@ -112,22 +113,39 @@ def csv_text(rows, header="") -> str:
     return buf.getvalue()
 
 
+def _cell(comp, row, channel, metric, value) -> str:
+    """One metric of one controller in words where its value is a statement: a reaching
+    time of NaN says why (no sliding variable, no transient in the window, or not
+    reached); a settling time of 0 that the error never left the band."""
+    words = value_words(metric, row.get(f"{channel}.{metric}"))
+    if metric == "reaching_time" and words == value_words(metric, float("nan")):
+        res = comp.results.get((row["controller"], value))
+        if res is not None and sliding_signal(res, channel) is None:
+            return "no sliding variable"
+        if res is not None and transient_instants(res, comp.window).size == 0:
+            return "no transient in the window"
+    return words or _fmt(row.get(f"{channel}.{metric}"))
+
+
 def markdown_tables(comp, value=None) -> str:
+    """The comparison's Markdown tables at sweep ``value``: per channel, a row per
+    controller and a column per metric of `TABLE_METRICS` (with its unit), then the
+    extreme rotor thrusts."""
     rows = rows_for(comp.rows, value)
     out = []
     for c in CHANNELS:
         cols = [m for m in TABLE_METRICS if any(f"{c}.{m}" in r for r in rows)]
         out.append(f"**{c}** (window {comp.window[0]:g}-{comp.window[1]:g} s)\n")
-        out.append("| controller | " + " | ".join(cols) + " |")
-        out.append("|---" * (len(cols) + 1) + "|")
-        for r in rows:
-            cells = (
-                [_fmt(r.get(f"{c}.{m}")) for m in cols]
+        body = [
+            [r["controller"]]
+            + (
+                [_cell(comp, r, c, m, value) for m in cols]
                 if r["status"] == "ok"
                 else [f"diverged: {r['message']}"] + [""] * (len(cols) - 1)
             )
-            out.append(f"| {r['controller']} | " + " | ".join(cells) + " |")
-        out.append("")
+            for r in rows
+        ]
+        out += [md_table(["controller"] + [metric_header(m, c) for m in cols], body), ""]
     vcols = [
         k
         for k in ("peak_rotor_thrust", "min_rotor_thrust")
@@ -135,14 +153,12 @@ def markdown_tables(comp, value=None) -> str:
     ]
     if vcols:
         out.append("**rotors**\n")
-        out.append("| controller | " + " | ".join(f"{k} (N)" for k in vcols) + " |")
-        out.append("|---" * (len(vcols) + 1) + "|")
-        for r in rows:
-            out.append(
-                f"| {r['controller']} | "
-                + " | ".join(_fmt(r.get(f"vehicle.{k}")) for k in vcols)
-                + " |"
+        out.append(
+            md_table(
+                ["controller"] + [metric_header(k) for k in vcols],
+                [[r["controller"]] + [_fmt(r.get(f"vehicle.{k}")) for k in vcols] for r in rows],
             )
+        )
         out.append("")
     return "\n".join(out)
 
@@ -209,14 +225,13 @@ def report_text(comp, command, figures) -> str:
         "acceleration from the robust exact differentiator of the measured rates, "
         "i.e. from the same states the baselines use. Compare the baselines with both.",
         "",
-        "| controller | what | gains |",
-        "|---|---|---|",
     ]
+    body = []
     for name in comp.names:
         ctrl = comp.result(name, _first(comp)).scenario.controller
         what = ABLATIONS[name][1] if name in ABLATIONS else ctrl.title
-        lines.append(f"| {name} | {what} | {comp.sources[name]} |")
-    lines.append("")
+        body.append([name, what, comp.sources[name]])
+    lines += [md_table(["controller", "what", "gains"], body), ""]
     values = comp.sweep[1] if comp.sweep else (None,)
     for v in values:
         head = "" if v is None else f" — {comp.sweep[0]} = {v}"
@@ -271,13 +286,18 @@ def _summary_lines(comp, value) -> list:
     ver = verdicts(comp, value)
     if not ver:
         return []
-    lines = ["| against | better | equal | worse | proposed is worse on |", "|---|---|---|---|---|"]
-    for name, g in ver.items():
-        worse = ", ".join(w for w, *_ in g["worse"]) or "-"
-        lines.append(
-            f"| {name} | {len(g['better'])} | {len(g['equal'])} | {len(g['worse'])} | {worse} |"
-        )
-    return lines + [""]
+    body = [
+        [
+            name,
+            len(g["better"]),
+            len(g["equal"]),
+            len(g["worse"]),
+            ", ".join(w for w, *_ in g["worse"]) or "-",
+        ]
+        for name, g in ver.items()
+    ]
+    head = ["against", "better", "equal", "worse", "proposed is worse on"]
+    return [md_table(head, body), ""]
 
 
 def _first(comp):

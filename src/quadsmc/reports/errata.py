@@ -18,7 +18,7 @@ import numpy as np
 from quadsmc.core.schema import ConfigError
 from quadsmc.metrics.formulas import jsonable
 from quadsmc.reports.figures import fig_errata, save_figure
-from quadsmc.reports.run_report import md_table
+from quadsmc.reports.md_format import md_table
 from quadsmc.scenario.errata import ERRATA, all_printed, printed_forms
 from quadsmc.sim.engine import simulate
 from quadsmc.sim.result import atomic_write_text

@@ -11,7 +11,48 @@ from pathlib import Path
 
 import numpy as np
 
+from quadsmc.metrics.units import metric_unit, value_words
+from quadsmc.reports.md_format import md_table
 from quadsmc.studies.montecarlo import FAILURE, load_study, regenerate
+
+
+def _unit(metric: str) -> str:
+    """The unit of a study column, or "-" for one the metrics declare none for."""
+    try:
+        return metric_unit(metric)
+    except KeyError:
+        return "-"
+
+
+def _quantiles(ok, metric: str) -> str:
+    """Median (5-95 % quantiles) of ``metric`` over the runs ``ok``; the runs whose value
+    is a statement (a settling time that never left the band, a reaching time not
+    reached: `quadsmc.metrics.units.value_words`) are counted in words, not taken as
+    numbers."""
+    if metric not in ok:
+        return "n/a"
+    col = ok[metric]
+    if metric.endswith(".reaching_time") and len(col) and col.isna().all():
+        # the study keeps no trajectory to tell a controller without a sliding variable
+        # from one whose sliding variable never came back
+        return "none (no sliding variable, or not reached in any run)"
+    said: dict[str, int] = {}
+    amounts = []
+    for x in col:
+        words = value_words(metric, x)
+        if words:
+            said[words] = said.get(words, 0) + 1
+        elif x is not None and np.isfinite(float(x)):
+            amounts.append(float(x))
+    text = (
+        "n/a"
+        if not amounts
+        else f"{np.median(amounts):.3g} ({np.quantile(amounts, 0.05):.3g}-"
+        f"{np.quantile(amounts, 0.95):.3g})"
+    )
+    if said:
+        text += "; " + ", ".join(f"{n} runs {w}" for w, n in said.items())
+    return text
 
 
 def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -> str:
@@ -85,38 +126,32 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
         )
         + ".",
         "",
-        "| controller | runs | success rate | "
-        + " | ".join(f"{m} median (5-95 %)" for m in metrics)
-        + " |",
-        "|---|---|---|" + "---|" * len(metrics),
     ]
+    body = []
     for c, g in df.groupby("controller", sort=False):
         ok = g[g["status"] == "ok"]
-        cells = []
-        for m in metrics:
-            v = ok[m].dropna() if m in ok else []
-            cells.append(
-                "n/a"
-                if len(v) == 0
-                else f"{np.median(v):.3g} ({np.quantile(v, 0.05):.3g}-{np.quantile(v, 0.95):.3g})"
-            )
-        lines.append(
-            f"| {c} | {len(g)} | {100 * len(ok) / len(g):.1f} % | " + " | ".join(cells) + " |"
+        body.append(
+            [c, len(g), f"{100 * len(ok) / len(g):.1f} %"] + [_quantiles(ok, m) for m in metrics]
         )
     lines += [
+        md_table(
+            ["controller", "runs", "success rate"]
+            + [f"{m} ({_unit(m)}): median (5-95 %)" for m in metrics],
+            body,
+        ),
         "",
         "## Sensitivity (Spearman rank correlation of metric with varied field)",
         "",
-        "| controller | metric | " + " | ".join(f[5:] for f in fields) + " |",
-        "|---|---|" + "---|" * len(fields),
     ]
+    body = []
     for c, g in df.groupby("controller", sort=False):
         ok = g[g["status"] == "ok"]
         for m in metrics:
             if m not in ok or len(ok) < 3:
                 continue
             rho = [spearmanr(ok[f], ok[m]).statistic for f in fields]
-            lines.append(f"| {c} | {m} | " + " | ".join(f"{r:+.2f}" for r in rho) + " |")
+            body.append([c, m] + [f"{r:+.2f}" for r in rho])
+    lines.append(md_table(["controller", "metric"] + [f[5:] for f in fields], body))
     lines += [
         "",
         "## Worst runs (regenerate with `quadsmc.studies.montecarlo.regenerate(DIR, "

@@ -120,8 +120,8 @@ def realistic_section(
         lines += [
             md_table(
                 ["window"]
-                + [f"rotor {j} idle" for j in range(1, 5)]
-                + [f"rotor {j} full" for j in range(1, 5)],
+                + [f"rotor {j} idle (%)" for j in range(1, 5)]
+                + [f"rotor {j} full (%)" for j in range(1, 5)],
                 [
                     [name] + [f"{x:.1f}" for x in v["idle"]] + [f"{x:.1f}" for x in v["full"]]
                     for name, v in sat.items()

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from quadsmc.metrics.formulas import position_metrics
+from quadsmc.metrics.formulas import SETTLING_FLOOR, position_metrics
+from quadsmc.metrics.units import OUTPUT_UNITS, metric_header, value_words
 from quadsmc.reports.md_format import _fmt as _fmt
 from quadsmc.reports.md_format import md_cell as md_cell
 from quadsmc.reports.md_format import md_table as md_table
@@ -31,7 +32,10 @@ if TYPE_CHECKING:
     from quadsmc.sim.result import Result
     from quadsmc.studies.claims import Reference
 
-UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
+#: Unit of each channel's output (`quadsmc.metrics.units.OUTPUT_UNITS`).
+UNITS = OUTPUT_UNITS
+#: Units of the signals of the scipy cross-check that are no channel's output.
+_SIGNAL_UNITS = {"thrust": "N"}
 
 
 def metrics_table(
@@ -49,10 +53,30 @@ def metrics_table(
     ),
 ) -> str:
     """A Markdown table of ``metrics`` (channel -> metric name -> value): a row per channel
-    (with its unit), a column per metric of ``names``."""
+    (with its unit), a column per metric of ``names`` (with its units on these channels,
+    `quadsmc.metrics.units.metric_unit`). A value that is a statement rather than an amount
+    (a settling time that never left the band, say) is written in words
+    (`quadsmc.metrics.units.value_words`).
+
+    Examples
+    --------
+    >>> nan = float("nan")
+    >>> print(metrics_table({"altitude": {"rmse": 0.5, "settling_time": 0.0, "overshoot": nan},
+    ...                      "roll": {"rmse": 0.1, "settling_time": nan, "overshoot": 4.0}},
+    ...                     names=("rmse", "settling_time", "overshoot")))
+    | channel | rmse (m or rad) | settling_time (s) | overshoot (%) |
+    |---|---|---|---|
+    | altitude (m) | 0.5 | never left the band | undefined |
+    | roll (rad) | 0.1 | not settled | 4 |
+    """
+    channels = list(metrics)
     return md_table(
-        ["channel"] + list(names),
-        [[f"{c} ({UNITS.get(c, '')})"] + [_fmt(metrics[c][n]) for n in names] for c in metrics],
+        ["channel"] + [metric_header(n, channels) for n in names],
+        [
+            [f"{c} ({UNITS.get(c, '')})"]
+            + [value_words(n, metrics[c][n]) or _fmt(metrics[c][n]) for n in names]
+            for c in channels
+        ],
     )
 
 
@@ -159,10 +183,17 @@ def build_report(
                 "",
             ]
     lines += [
-        "Errors in rad or m; `control_energy` is the integral of u^2 (torques in N m, "
-        "thrust in N, so the altitude channel includes the hover thrust); `control_tv` "
-        "and `control_rate_tv` are total variations of u and du/dt over the saved "
-        f"samples ({1 / (s.solver.dt * s.solver.save_every):g} Hz).",
+        "Each column's unit is that of the row's channel: rad or m for the errors, torques "
+        "in N m and the thrust in N for u. `control_energy` is the integral of u^2 (so the "
+        "altitude channel includes the hover thrust); `control_tv` and `control_rate_tv` "
+        "are total variations of u and du/dt over the saved samples "
+        f"({1 / (s.solver.dt * s.solver.save_every):g} Hz). `settling_time` is measured "
+        "from the window's start into the settling band (2 % of the reference's range or "
+        f"the initial error, at least {SETTLING_FLOOR['roll']:g} rad or "
+        f"{SETTLING_FLOOR['altitude']:g} m): *never left the band* means the error "
+        "stayed inside it throughout, *not settled* that it is outside at the window's end. "
+        "`overshoot` is *undefined* where the reference turns back (a sinusoid) or neither "
+        "its change nor the initial error exceeds the band.",
         "",
     ]
 
@@ -186,7 +217,10 @@ def build_report(
             "",
             md_table(
                 ["signal", "max abs difference RK4 vs scipy"],
-                [[k, _fmt(v)] for k, v in cross_check["differences"].items()],
+                [
+                    [_with_unit(k, UNITS.get(k) or _SIGNAL_UNITS.get(k)), _fmt(v)]
+                    for k, v in cross_check["differences"].items()
+                ],
             ),
             "",
         ]
@@ -195,6 +229,10 @@ def build_report(
         for caption, path in figures:
             lines += [f"**{caption}**", "", f"![{caption}]({path})", ""]
     return "\n".join(lines) + "\n"
+
+
+def _with_unit(name: str, unit: str | None) -> str:
+    return f"{name} ({unit})" if unit else name
 
 
 def _variants_section(main, variants, reference=None) -> list:
