@@ -117,14 +117,17 @@ def _cell(comp, row, channel, metric, value) -> str:
     """One metric of one controller in words where its value is a statement: a reaching
     time of NaN says why (no sliding variable, no transient in the window, or not
     reached); a settling time of 0 that the error never left the band."""
-    words = value_words(metric, row.get(f"{channel}.{metric}"))
+    key = f"{channel}.{metric}"
+    if row.get(key) is None:
+        return _fmt(None)
+    words = value_words(metric, row[key])
     if metric == "reaching_time" and words == value_words(metric, float("nan")):
         res = comp.results.get((row["controller"], value))
         if res is not None and sliding_signal(res, channel) is None:
             return "no sliding variable"
         if res is not None and transient_instants(res, comp.window).size == 0:
             return "no transient in the window"
-    return words or _fmt(row.get(f"{channel}.{metric}"))
+    return words or _fmt(row[key])
 
 
 def markdown_tables(comp, value=None) -> str:
@@ -136,16 +139,19 @@ def markdown_tables(comp, value=None) -> str:
     for c in CHANNELS:
         cols = [m for m in TABLE_METRICS if any(f"{c}.{m}" in r for r in rows)]
         out.append(f"**{c}** (window {comp.window[0]:g}-{comp.window[1]:g} s)\n")
+        head = ["controller"] + [metric_header(m, c) for m in cols]
+        if not cols:  # every run diverged: its status is the only column
+            head.append("status")
         body = [
             [r["controller"]]
             + (
                 [_cell(comp, r, c, m, value) for m in cols]
                 if r["status"] == "ok"
-                else [f"diverged: {r['message']}"] + [""] * (len(cols) - 1)
+                else [f"diverged: {r['message']}"] + [""] * (len(head) - 2)
             )
             for r in rows
         ]
-        out += [md_table(["controller"] + [metric_header(m, c) for m in cols], body), ""]
+        out += [md_table(head, body), ""]
     vcols = [
         k
         for k in ("peak_rotor_thrust", "min_rotor_thrust")

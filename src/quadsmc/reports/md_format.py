@@ -71,16 +71,16 @@ def md_table(head: Iterable[object], rows: Iterable[Iterable[object]]) -> str:
     ...
     ValueError: Markdown table row 1 has 1 cell for the 2 columns ['a', 'b']: ['1']
     """
-    head = [md_cell(h) for h in head]
-    if not head:
+    titles = [md_cell(h) for h in head]
+    if not titles:
         raise ValueError("a Markdown table needs at least one column")
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines = ["| " + " | ".join(titles) + " |", "|" + "---|" * len(titles)]
     for i, row in enumerate(rows, start=1):
         cells = list(row)
-        if len(cells) != len(head):
+        if len(cells) != len(titles):
             raise ValueError(
                 f"Markdown table row {i} has {len(cells)} cell{'s' * (len(cells) != 1)} "
-                f"for the {len(head)} columns {head!r}: {cells!r}"
+                f"for the {len(titles)} columns {titles!r}: {cells!r}"
             )
         lines.append("| " + " | ".join(md_cell(c) for c in cells) + " |")
     return "\n".join(lines)

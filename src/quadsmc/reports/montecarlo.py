@@ -180,7 +180,8 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
                 ax.hist(v, bins=30, alpha=0.6, label=c)
         ax.set_xlabel(m)
         ax.set_ylabel("runs")
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # a column with no number has no histogram
+            ax.legend(fontsize=7)
     axes[0].set_title(f"Monte Carlo: {cfg['scenario']['name']}, {cfg['runs']} runs")
     save_figure(fig, out / "figures" / "histograms.png")
     lines += ["", "![histograms](figures/histograms.png)", ""]

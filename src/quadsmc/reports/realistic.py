@@ -10,6 +10,7 @@ import numpy as np
 
 from quadsmc.metrics.formulas import channel_metrics, window_mask
 from quadsmc.reports.md_format import _fmt, md_table
+from quadsmc.reports.run_metrics import clip_windows
 from quadsmc.reports.scenario_text import assumptions_from_text, without_section
 from quadsmc.studies.claims import adaptation_feed, disturbance_interval
 
@@ -83,9 +84,11 @@ def realistic_section(
     if not real.ok:
         return lines + [f"It **diverged**: {real.message}.", ""]
     t0, t1 = main.scenario.solver.t_start, min(main.scenario.solver.t_final, rs.solver.t_final)
-    d0, d1 = disturbance_interval(main.scenario) or (t1, t1)
+    d0, d1 = (min(x, t1) for x in disturbance_interval(main.scenario) or (t1, t1))
     windows = {"before d_z": (t0, d0), "while d_z acts": (d0, d1), "after d_z": (d1, t1)}
     windows = {k: w for k, w in windows.items() if w[1] - w[0] > 1e-9}
+    # a run shorter than d_z's interval: the windows it reaches, cut to its span
+    windows = clip_windows(windows, main.t if main.t[-1] <= real.t[-1] else real.t)
 
     def measure(r):
         row = {}
