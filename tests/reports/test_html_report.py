@@ -110,6 +110,14 @@ def test_channel_buttons_show_one_channel_and_all():
     assert all(buttons[0].args[0]["visible"])
 
 
+def test_the_page_opens_with_the_report_and_puts_the_plots_below():
+    """The title, summary and claims come first; the interactive plots after them."""
+    r = quadsmc.simulate(paper("solver.t_final=1"))
+    text = page("# Title\n\nThe summary.\n", result_figures(r)[:1], title="t")
+    body = text[text.index("<body>") :]
+    assert body.index("<h1>Title</h1>") < body.index("The summary.") < body.index('id="plot-0"')
+
+
 def test_a_closing_script_tag_in_provenance_cannot_break_the_page():
     text = page("hi", title="t", provenance={"command": "</script><b>x"})
     assert "</script><b>x" not in text

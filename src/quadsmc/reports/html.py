@@ -128,9 +128,8 @@ def page(
 <script>{get_plotlyjs()}</script>
 </head>
 <body>
-{interactive}
-<h2>Report</h2>
 {body}
+{interactive}
 <details><summary>Provenance</summary><pre>{html.escape(prov)}</pre></details>
 <script type="application/json" id="provenance">{prov_json}</script>
 </body>
