@@ -110,6 +110,22 @@ def test_channel_buttons_show_one_channel_and_all():
     assert all(buttons[0].args[0]["visible"])
 
 
+def test_the_inputs_plot_names_each_row_by_its_input_and_unit():
+    r = quadsmc.simulate(paper("solver.t_final=1"))
+    fig = dict(result_figures(r))["generalised inputs"]
+    titles = [fig.layout[f"yaxis{i if i > 1 else ''}"].title.text for i in range(1, 5)]
+    assert titles == ["roll_torque (N m)", "pitch_torque (N m)", "yaw_torque (N m)", "thrust (N)"]
+
+
+def test_the_paper_disturbance_interval_is_shaded():
+    """d_z of eq. (63) acts from 20 s to 30 s: shaded in every interactive plot; the
+    rate_sine terms of eq. (62) act all along and are not."""
+    r = quadsmc.simulate(paper("solver.t_final=31"))
+    for _, fig in result_figures(r):
+        shapes = [(s.x0, s.x1) for s in fig.layout.shapes]
+        assert shapes and set(shapes) == {(20.0, 30.0)}, shapes
+
+
 def test_the_page_opens_with_the_report_and_puts_the_plots_below():
     """The title, summary and claims come first; the interactive plots after them."""
     r = quadsmc.simulate(paper("solver.t_final=1"))

@@ -50,7 +50,9 @@ def result_figures(result: Result, label: str = "") -> list[tuple[str, go.Figure
 
     def add(caption, panels, units):
         if any(panels.values()):
-            out.append((pre + caption, channel_figure(pre + caption, panels, units)))
+            fig = channel_figure(pre + caption, panels, units)
+            _shade_disturbances(fig, result)
+            out.append((pre + caption, fig))
 
     add("tracking", _tracking_panels(result), UNITS)
     add(
@@ -60,8 +62,13 @@ def result_figures(result: Result, label: str = "") -> list[tuple[str, go.Figure
     )
     add(
         "generalised inputs",
-        {c: [("input", t, sig[INPUT_OF[c][0]], {})] for c in CHANNELS if INPUT_OF[c][0] in sig},
-        {c: INPUT_OF[c][1] for c in CHANNELS},
+        # a row per input, named as it is (thrust in N, not "altitude (N)")
+        {
+            INPUT_OF[c][0]: [("input", t, sig[INPUT_OF[c][0]], {})]
+            for c in CHANNELS
+            if INPUT_OF[c][0] in sig
+        },
+        dict(INPUT_OF.values()),
     )
     sliding: dict[str, list] = {
         c: [(n, t, sig[f"{n}_{c}"], {}) for n in ("s", "sigma") if f"{n}_{c}" in sig]
@@ -115,3 +122,29 @@ def tracking_figure(result: Result, label: str = "") -> tuple[str, go.Figure]:
     """
     caption = f"{label}: tracking" if label else "tracking"
     return caption, channel_figure(caption, _tracking_panels(result), UNITS)
+
+
+def _shade_disturbances(fig: go.Figure, result: Result) -> None:
+    """Shade, in every row of ``fig``, the interval of each disturbance that acts over part
+    of the run (the paper's d_z of eq. (63) from 20 s to 30 s, a gust), labelled with its
+    channel; a term acting over the whole run (the rate_sine uncertainties of eq. (62))
+    is not shaded."""
+    if not result.t.size:
+        return
+    t0, t1 = float(result.t[0]), float(result.t[-1])
+    for d in result.scenario.disturbances:
+        a, b = max(float(d.t_start), t0), min(float(d.t_end), t1)
+        if not d.amplitude or b <= a or (a <= t0 and b >= t1):
+            continue
+        fig.add_vrect(
+            x0=a,
+            x1=b,
+            fillcolor="#999999",
+            opacity=0.12,
+            line_width=0,
+            annotation_text=f"{d.channel} disturbance ({d.kind})",
+            annotation_position="top left",
+            annotation_font_size=10,
+            row="all",
+            col=1,
+        )
