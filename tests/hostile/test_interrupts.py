@@ -16,10 +16,27 @@ from conftest import run_cli
 ARGS = ["compare", "paper", "--controllers", "pid,asotbsmc", "--set", "solver.t_final=0.5"]
 
 
+#: The comparison in a process whose second figure waits (a slow disk, say) until the signal
+#: comes: on a loaded machine the process could otherwise finish before the signal is sent.
+CHILD = """
+import sys, time
+import quadsmc.reports.compare_report as report
+from quadsmc.cli import main
+save, calls = report.save_figure, []
+def slow_save(*args, **kwargs):
+    calls.append(1)
+    if len(calls) == 2:
+        time.sleep(120)
+    return save(*args, **kwargs)
+report.save_figure = slow_save
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def _cut(out, sig):
-    """Start the comparison into ``out`` and send ``sig`` once it writes its figures."""
+    """Start the comparison into ``out`` and send ``sig`` while it writes its figures."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "quadsmc.cli", *ARGS, "--out", str(out)],
+        [sys.executable, "-c", CHILD, *ARGS, "--out", str(out)],
         stderr=subprocess.PIPE,
         text=True,
         env=os.environ | {"PYTHONUNBUFFERED": "1"},
