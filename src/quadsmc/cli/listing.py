@@ -16,10 +16,23 @@ from quadsmc.sim.result import Result
 # pandas, pyarrow, dask): ``quadsmc --version`` and a mistyped option answer at once.
 
 
+def _columns(rows: list[tuple[str, str]]) -> list[str]:
+    """``(name, text)`` rows as lines whose texts start in one column: the longest name
+    plus two spaces.
+
+    Examples
+    --------
+    >>> _columns([("paper", "Section 5"), ("model_error_minus30", "-30 %")])
+    ['paper                Section 5', 'model_error_minus30  -30 %']
+    """
+    width = max((len(name) for name, _ in rows), default=0) + 2
+    return [f"{name:<{width}}{text}".rstrip() for name, text in rows]
+
+
 def _scenarios(args: argparse.Namespace) -> int:
-    """``quadsmc scenarios``: the built-in scenarios, one a line."""
-    for name, desc in sc.builtin_scenarios().items():
-        print(f"{name:16s} {desc}")
+    """``quadsmc scenarios``: the built-in scenarios, one a line, descriptions aligned."""
+    for line in _columns(list(sc.builtin_scenarios().items())):
+        print(line)
     return 0
 
 
@@ -35,6 +48,7 @@ def _controllers(args: argparse.Namespace) -> int:
     """``quadsmc controllers``: every comparison entry and where its gains come from."""
     from quadsmc.studies.comparison import ABLATIONS, controller_names, shipped_gains
 
+    rows = []
     for name in controller_names():
         if name in ABLATIONS:
             what = ABLATIONS[name][1]
@@ -42,7 +56,9 @@ def _controllers(args: argparse.Namespace) -> int:
             what = CONTROLLERS[name].title + (
                 "  [tuned gains shipped]" if shipped_gains(name) else ""
             )
-        print(f"{name:24s} {what}")
+        rows.append((name, what))
+    for line in _columns(rows):
+        print(line)
     return 0
 
 

@@ -164,8 +164,14 @@ def _parser() -> argparse.ArgumentParser:
         "(a killed study resumes), and write report.md and "
         "report.html.",
     )
-    mc.add_argument("scenario")
-    mc.add_argument("--runs", type=positive_int, required=True, metavar="N")
+    mc.add_argument("scenario", help="built-in scenario name or a TOML file (the nominal scenario)")
+    mc.add_argument(
+        "--runs",
+        type=positive_int,
+        required=True,
+        metavar="N",
+        help="runs per controller (each on its own seeded sample)",
+    )
     mc.add_argument(
         "--vary",
         action="append",
@@ -174,7 +180,14 @@ def _parser() -> argparse.ArgumentParser:
         help="sampled field: A..B (uniform), ±P%% (within P %% of the scenario's "
         "value) or N(MU,SIGMA) (normal); repeatable",
     )
-    mc.add_argument("--out", type=out_path, required=True, metavar="DIR")
+    mc.add_argument(
+        "--out",
+        type=out_path,
+        required=True,
+        metavar="DIR",
+        help="study folder (study.json, runs/*.parquet, report.md, report.html); "
+        "the same command again resumes a killed study",
+    )
     mc.add_argument(
         "--controllers",
         metavar="A,B,...",
@@ -239,7 +252,9 @@ def _parser() -> argparse.ArgumentParser:
         description="Validate SCENARIO (with overrides) and print every "
         "field, defaults included, as TOML.",
     )
-    show.add_argument("scenario")
+    show.add_argument(
+        "scenario", help="built-in scenario name (see 'quadsmc scenarios') or a path to a TOML file"
+    )
     _add_set(show)
 
     # the tuning study declares its own command; imported here, at the end, to keep

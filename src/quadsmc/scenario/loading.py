@@ -41,7 +41,9 @@ def builtin_scenarios() -> dict[str, str]:
     'Section 5 of the paper: climb '
     """
     out = {}
-    for p in sorted(resources.files("quadsmc.scenario.builtin").iterdir(), key=lambda p: p.name):
+    # by the scenario's name, not the file's ("paper" before "paper-realistic")
+    files = resources.files("quadsmc.scenario.builtin").iterdir()
+    for p in sorted(files, key=lambda p: p.name.removesuffix(".toml")):
         if p.name.endswith(".toml"):
             raw = tomllib.loads(p.read_text())
             out[p.name[:-5]] = raw.get("description", "")
