@@ -37,10 +37,13 @@ def _scenarios(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    """``quadsmc show``: a scenario's full configuration as TOML."""
+    """``quadsmc show``: a scenario's full configuration as TOML, with the scenario file's
+    comments (`quadsmc.scenario.commented.commented_toml`)."""
+    from quadsmc.scenario.commented import commented_toml
+
     scenario = sc.load_scenario(args.scenario, args.set)
     print(f"# {sc.describe_mismatch(scenario)}")
-    print(scenario.to_toml(), end="")
+    print(commented_toml(args.scenario, args.set), end="")
     return 0
 
 

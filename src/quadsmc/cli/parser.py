@@ -248,9 +248,12 @@ def _parser() -> argparse.ArgumentParser:
 
     show = sub.add_parser(
         "show",
-        help="print a scenario's full configuration as TOML",
+        help="print a scenario's full configuration as TOML, with its file's comments",
         description="Validate SCENARIO (with overrides) and print every "
-        "field, defaults included, as TOML.",
+        "field, defaults included, as TOML: the scenario file's text (its bases' merged "
+        "in), its comments (the ASSUMPTIONs) kept, each --set field with its new value "
+        "marked '# --set', the defaults after the file's fields. The text loads back to "
+        "the same scenario.",
     )
     show.add_argument(
         "scenario", help="built-in scenario name (see 'quadsmc scenarios') or a path to a TOML file"
