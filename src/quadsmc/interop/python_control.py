@@ -9,7 +9,9 @@ one's ``measured`` source, assumption A1) evaluates them with the scenario's pla
 and its own output, exactly as the engine hands them over; routing them as plant outputs
 instead would make python-control see an algebraic loop (they depend on the input). `closed_loop`
 connects them with
-``control.interconnect``. Both evaluate the same compiled functions as the engine, so
+``control.interconnect``; `linearized_plant` is the plant linearised about an operating
+point. Every signal is named (``roll_torque``, ..., ``thrust`` in; ``roll``, ..., ``y_rate``
+out), never ``u[0]`` or ``y[0]``. Both evaluate the same compiled functions as the engine, so
 ``control.input_output_response`` reproduces ``quadsmc.simulate`` and ``control.linearize``
 linearises the very model quadsmc integrates.
 
@@ -250,8 +252,9 @@ def closed_loop(scenario):
     Returns
     -------
     system : control.InterconnectedSystem
-        States: the plant's twelve, then the controller's; outputs the twelve plant
-        states.
+        States: the plant's twelve, then the controller's (``plant_roll``, ...,
+        ``controller_zeta_roll``, ...); outputs the twelve plant states, named as
+        ``quadsmc.vehicle.paper_model.STATE_NAMES`` (``roll``, ..., ``y_rate``).
     y0 : ndarray
         The initial closed-loop state.
 
@@ -265,6 +268,8 @@ def closed_loop(scenario):
     >>> system, y0 = closed_loop(s)
     >>> system.nstates, system.ninputs, y0.shape
     (37, 0, (37,))
+    >>> system.output_labels[:4]
+    ['roll', 'pitch', 'yaw', 'altitude']
     >>> resp = control.input_output_response(system, np.linspace(0.0, 0.2, 21), 0, y0)
     >>> r = quadsmc.simulate(s)
     >>> roll = float(resp.outputs[0, -1])
@@ -276,9 +281,71 @@ def closed_loop(scenario):
     plant = plant_system(scenario)
     ctrl = controller_system(scenario)
     sys = control.interconnect(
-        [plant, ctrl], inplist=[], outlist=list(STATE_NAMES), name="closed_loop"
+        [plant, ctrl],
+        inplist=[],
+        outlist=list(STATE_NAMES),
+        outputs=list(STATE_NAMES),  # named as the plant's, not y[0] ... y[11]
+        name="closed_loop",
     )
     return sys, pack(scenario).y0
+
+
+def linearized_plant(scenario, state=None, inputs=None, t=0.0, name="plant_linearized"):
+    """The plant linearised about an operating point, as a ``control.StateSpace`` whose
+    inputs, states and outputs keep their names (``control.linearize`` of `plant_system`
+    names them ``u[0]``, ``x[0]``, ``y[0]`` unless given ``copy_names=True``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its plant parameters and disturbances are linearised (the ideal paper plant only,
+        as `plant_system`).
+    state : array_like of 12 float, optional
+        The operating state in the order of ``quadsmc.vehicle.paper_model.STATE_NAMES``
+        (rad, m, rad/s, m/s); default level and at rest at the origin.
+    inputs : array_like of 4 float, optional
+        The operating input: ``roll_torque``, ``pitch_torque``, ``yaw_torque`` (N m) and
+        ``thrust`` (N); default no torque and the hover thrust m g.
+    t : float
+        Time of the operating point, s (the disturbances' time functions are read there).
+    name : str
+        The system's name.
+
+    Returns
+    -------
+    control.StateSpace
+        A, B, C = I, D = 0 with inputs ``roll_torque`` ... ``thrust`` and states and
+        outputs ``roll`` ... ``y_rate``.
+
+    Raises
+    ------
+    ValueError
+        A scenario with realistic options, or an operating point of the wrong length.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> from quadsmc.interop.python_control import linearized_plant
+    >>> lin = linearized_plant(quadsmc.load_scenario("paper"))
+    >>> lin.input_labels, lin.output_labels[:4]
+    (['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'], ['roll', 'pitch', 'yaw', 'altitude'])
+    >>> round(float(lin.B[9, 3]), 4)          # altitude acceleration per newton: 1/m
+    1.5385
+    """
+    plant = plant_system(scenario)
+    x0 = np.zeros(N_STATE) if state is None else np.asarray(state, dtype=float)
+    u0 = (
+        np.array([0.0, 0.0, 0.0, scenario.plant.hover_thrust])
+        if inputs is None
+        else np.asarray(inputs, dtype=float)
+    )
+    if x0.shape != (N_STATE,) or u0.shape != (len(INPUT_NAMES),):
+        raise ValueError(
+            f"linearized_plant: state has shape {x0.shape} and inputs {u0.shape}; give "
+            f"{N_STATE} states ({', '.join(STATE_NAMES)}) and {len(INPUT_NAMES)} inputs "
+            f"({', '.join(INPUT_NAMES)})"
+        )
+    return plant.linearize(x0, u0, t=float(t), copy_names=True, name=name)
 
 
 __all__ = [
@@ -286,5 +353,6 @@ __all__ = [
     "controller_input",
     "controller_rates",
     "controller_system",
+    "linearized_plant",
     "plant_system",
 ]
