@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from quadsmc.core import notebook
 from quadsmc.core.provenance import provenance
 from quadsmc.core.schema import ConfigError
 from quadsmc.inputs.disturbances import DIST_CHANNELS as DIST_CHANNELS
@@ -26,7 +27,7 @@ from quadsmc.inputs.references import REF_CHANNELS as REF_CHANNELS
 from quadsmc.scenario.model import Scenario, read_scenario_file
 from quadsmc.sim import scalar as kernel  # noqa: F401  (the name 0.x scripts read)
 from quadsmc.sim.files import _save_csv, _save_npz, atomic_write, atomic_write_text
-from quadsmc.sim.signals import derive_signals
+from quadsmc.sim.signals import derive_signals, signal_unit, signal_units
 from quadsmc.sim.status import STATUS_NONFINITE, STATUS_OK, Status, status_of
 from quadsmc.vehicle.assembly import E as E
 from quadsmc.vehicle.paper_model import CHANNELS, STATE_NAMES
@@ -146,13 +147,23 @@ class Result:
         """
         return np.column_stack([self.signals[f"{field}_{c}"] for c in CHANNELS])
 
+    @property
+    def units(self) -> dict:
+        """``{signal: unit}`` (SI, e.g. ``"rad/s"``, ``"N m"``) of every signal whose unit
+        quadsmc declares (`quadsmc.sim.signals.signal_unit`: states, inputs, references,
+        disturbances, rotors, errors, s, sigma, k_hat; not the controllers' internals of
+        mixed units such as ``V2``), and ``t``, s."""
+        return {"t": "s"} | signal_units(self.signals)
+
     def to_pandas(self):
-        """Every signal as a column of a DataFrame indexed by time ``t`` (s).
+        """Every signal as a column of a DataFrame indexed by time ``t`` (s); the units
+        are in ``df.attrs["units"]``.
 
         Returns
         -------
         pandas.DataFrame
-            One row per saved time, one column per signal (`names`).
+            One row per saved time, one column per signal (`names`); ``attrs["units"]``
+            maps a column (and ``t``) to its unit, as `units`.
 
         Examples
         --------
@@ -161,10 +172,152 @@ class Result:
         >>> df = r.to_pandas()
         >>> df.shape == (r.t.size, len(r.names)), df.index.name, list(df.columns[:3])
         (True, 't', ['roll', 'pitch', 'yaw'])
+        >>> df.attrs["units"]["roll_rate"], df.attrs["units"]["thrust"], df.attrs["units"]["t"]
+        ('rad/s', 'N', 's')
         """
         import pandas as pd  # optional and heavy: imported when asked for, as scipy below
 
-        return pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
+        df = pd.DataFrame(self.signals, index=pd.Index(self.t, name="t"))
+        df.attrs["units"] = self.units
+        return df
+
+    # -------------------------------------------------------------- notebooks
+    def summary(self) -> list:
+        """The rows a notebook shows for this result (``_repr_html_``,
+        ``_repr_markdown_``): scenario, controller, status, message, time span, samples,
+        the integration's cost, and each tracked channel's RMS and largest error over the
+        run (as ``quadsmc metrics`` without ``--window`` measures them).
+
+        Returns
+        -------
+        list of (str, str)
+            Label and text of each row.
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> dict(r.summary())["status"], dict(r.summary())["samples"]
+        ('ok', '251 (every 8 steps of 0.25 ms)')
+        >>> dict(r.summary())["RMS error"]
+        'roll 0.0879 rad, pitch 0.093 rad, yaw 0.0931 rad, altitude 2.36e-09 m'
+        """
+        sc = self.scenario
+        rows = [
+            ("scenario", f"{sc.name}: {sc.description}" if sc.description else sc.name),
+            ("controller", f"{sc.controller.name} ({type(sc.controller).title})"),
+            ("status", self.status),
+        ]
+        if self.message:
+            rows.append(("message", self.message))
+        span = f"{self.t[0]:g} to {self.t[-1]:g} s" if self.t.size else "no samples"
+        if self.t.size and not self.ok:
+            span += f" (of {sc.solver.t_start:g} to {sc.solver.t_final:g} s)"
+        rows.append(("time", span))
+        every = sc.solver.save_every
+        rows.append(
+            (
+                "samples",
+                f"{self.t.size} (every {every} step{'s' if every > 1 else ''} of "
+                f"{sc.solver.dt * 1e3:g} ms)",
+            )
+        )
+        prov = self.provenance
+        if "wall_time_s" in prov and "steps" in prov:
+            rows.append(
+                (
+                    "computed",
+                    f"{prov['steps']} steps in {prov['wall_time_s']:.3g} s "
+                    f"({prov.get('method', sc.solver.method)})",
+                )
+            )
+        rms, worst = [], []
+        # the whole run as a metrics window: [t0, t_end), the last sample the next window's
+        # (quadsmc.metrics.windows), trapezoids over the samples
+        t = self.t[:-1]
+        for c in self._tracked() if t.size > 1 else ():
+            e = (self.signals[c] - self.signals[f"ref_{c}"])[:-1]
+            e2, unit = e * e, signal_unit(c)
+            ise = float(np.sum(0.5 * (e2[1:] + e2[:-1]) * np.diff(t)))
+            rms.append(f"{c} {np.sqrt(ise / (t[-1] - t[0])):.3g} {unit}")
+            worst.append(f"{c} {float(np.max(np.abs(e))):.3g} {unit}")
+        if rms:
+            rows.append(("RMS error", ", ".join(rms)))
+        if worst:
+            rows.append(("max |error|", ", ".join(worst)))
+        return rows
+
+    def _tracked(self) -> list:
+        """The channels with a reference among the signals (the four controlled ones, and
+        x and y under the position loop)."""
+        return [c for c in REF_CHANNELS if c in self.signals and f"ref_{c}" in self.signals]
+
+    def _title(self) -> str:
+        return f"quadsmc Result: {self.scenario.name}, {self.scenario.controller.name}, " + (
+            self.status
+        )
+
+    def _repr_markdown_(self) -> str:
+        return notebook.markdown(self._title(), self.summary())
+
+    def _repr_html_(self) -> str:
+        return notebook.html(self._title(), self.summary())
+
+    def plot(self, channels=None, *, inputs=True):
+        """The main channels against their references, and the inputs, as a figure.
+
+        Parameters
+        ----------
+        channels : sequence of str, optional
+            Signals to draw, one row each, each with its reference ``ref_NAME`` (dashed)
+            where the result has one; default the controlled channels (roll, pitch, yaw,
+            altitude), and x and y when they have references.
+        inputs : bool
+            Add a column with each controlled channel's generalised input
+            (``roll_torque``, ..., ``thrust``).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            Not attached to pyplot (a notebook shows it once; ``fig.savefig`` writes it).
+
+        Examples
+        --------
+        >>> import quadsmc
+        >>> r = quadsmc.simulate(quadsmc.load_scenario("paper", ["solver.t_final=0.5"]))
+        >>> fig = r.plot()
+        >>> len(fig.axes), fig.axes[0].get_ylabel(), fig.axes[1].get_ylabel()
+        (8, 'roll (rad)', 'roll_torque (N m)')
+        >>> len(r.plot(["altitude", "k_hat_altitude"], inputs=False).axes)
+        2
+        """
+        from matplotlib.figure import Figure  # imported when asked for: matplotlib is heavy
+
+        names = list(channels) if channels is not None else self._tracked()
+        for name in names:
+            self[name]  # an unknown name: the KeyError that lists the signals
+        input_of = dict(zip(CHANNELS, INPUT_NAMES))
+        cols = 2 if inputs and any(n in input_of for n in names) else 1
+        fig = Figure(figsize=(5.0 * cols, 1.9 * len(names) + 0.8), layout="constrained")
+        axes = fig.subplots(len(names), cols, sharex=True, squeeze=False)
+        for row, name in zip(axes, names):
+            ax = row[0]
+            ax.plot(self.t, self.signals[name], lw=1.2, label=name)
+            if f"ref_{name}" in self.signals:
+                ax.plot(self.t, self.signals[f"ref_{name}"], "k--", lw=1.0, label="reference")
+            ax.set_ylabel(_label(name))
+            if cols == 2:
+                if name in input_of:
+                    u = input_of[name]
+                    row[1].plot(self.t, self.signals[u], lw=1.0, color="#d62728")
+                    row[1].set_ylabel(_label(u))
+                else:
+                    row[1].set_visible(False)
+        axes[0][0].legend(fontsize=8, loc="best")
+        for ax in axes[-1]:
+            ax.set_xlabel("time (s)")
+        fig.suptitle(self._title() + (f": {self.message}" if self.message else ""), fontsize=9)
+        return fig
 
     # -------------------------------------------------------------- persistence
     def save(self, out_dir, formats=("npz", "csv", "mat")) -> list:
@@ -273,6 +426,11 @@ class Result:
             ) from None
         scenario = Scenario.from_dict(read_scenario_file(str(out / "scenario.toml")))
         return cls(t, signals, meta.get("status", "ok"), meta.get("message", ""), scenario, meta)
+
+
+def _label(name: str) -> str:
+    unit = signal_unit(name)
+    return f"{name} ({unit})" if unit else name
 
 
 def _tumbled(t, signals, limit):

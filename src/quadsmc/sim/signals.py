@@ -25,11 +25,85 @@ from quadsmc.inputs.disturbances import DIST_CHANNELS
 from quadsmc.inputs.references import N_REF, REF_CHANNELS
 from quadsmc.sim import scalar as kernel
 from quadsmc.vehicle.assembly import E
-from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES, STATE_NAMES
+from quadsmc.vehicle.paper_model import (
+    CHANNEL_UNITS,
+    CHANNELS,
+    INPUT_NAMES,
+    INPUT_UNITS,
+    STATE_NAMES,
+)
 
 if TYPE_CHECKING:
     from quadsmc.scenario.model import Scenario
     from quadsmc.sim.engine import Packed
+
+# ---------------------------------------------------------------------------- units
+# The units of the channels and of the inputs are the model's, declared with their names
+# (quadsmc.vehicle.paper_model.CHANNEL_UNITS, INPUT_UNITS): a signal of a channel has its
+# channel's unit per second to the power of its order of differentiation (`signal_unit`).
+#: Units of the signals that are no channel's: rotors, the rigid body's own states, the
+#: accelerometer.
+OTHER_UNITS = {
+    "residual_rotor_speed": "rad/s",
+    **{f"thrust_{i}": "N" for i in range(1, 5)},
+    **{f"{w}_speed_{i}": "rad/s" for w in ("rotor", "motor") for i in range(1, 5)},
+    **{f"world_{a}": "m" for a in "xyz"},
+    **{f"world_v{a}": "m/s" for a in "xyz"},
+    **{f"body_{a}": "rad/s" for a in "pqr"},
+    **{f"quat_{a}": "dimensionless" for a in "wxyz"},
+    **{f"accelerometer_{a}": "m/s^2" for a in "xyz"},
+}
+#: A per-channel signal ``{prefix}{channel}{suffix}`` -> its order of differentiation:
+#: states and their rates, references and their derivatives, the position loop's attitude
+#: commands, accelerations, disturbances (accelerations, `quadsmc.inputs.disturbances`),
+#: tracking errors, and of the controllers' internals those whose unit is the channel's:
+#: the sliding surfaces s (eq. 32), sigma (eq. 36) and the adaptive gain k_hat (a jerk,
+#: eqs. 40-42), as the figures label them. Other internals (V2, mu, ...) mix units and
+#: have none here.
+_ORDERS = {
+    ("", ""): 0,
+    ("", "_rate"): 1,
+    **{(p, ""): 0 for p in ("ref_", "cmd_", "e_")},
+    **{(p, f"_d{k}"): k for p in ("ref_", "cmd_") for k in (1, 2, 3)},
+    ("edot_", ""): 1,
+    ("s_", ""): 1,
+    ("accel_", ""): 2,
+    ("accel_used_", ""): 2,
+    ("dist_", ""): 2,
+    ("sigma_", ""): 2,
+    ("k_hat_", ""): 3,
+}
+_PER_TIME = ("", "/s", "/s^2", "/s^3")
+
+
+def signal_unit(name: str) -> str | None:
+    """The SI unit of the signal ``name`` (as `quadsmc.Result` names it), or None where
+    quadsmc declares none (controller internals of mixed units such as ``V2``).
+
+    Examples
+    --------
+    >>> signal_unit("roll_rate"), signal_unit("ref_altitude_d2"), signal_unit("thrust")
+    ('rad/s', 'm/s^2', 'N')
+    >>> signal_unit("held_roll_torque"), signal_unit("k_hat_yaw"), signal_unit("V2")
+    ('N m', 'rad/s^3', None)
+    """
+    if name in INPUT_UNITS:
+        return INPUT_UNITS[name]
+    if name.startswith("held_") and name[5:] in INPUT_UNITS:  # the sampled control's
+        return INPUT_UNITS[name[5:]]
+    if name in OTHER_UNITS:
+        return OTHER_UNITS[name]
+    for (prefix, suffix), order in _ORDERS.items():
+        if name.startswith(prefix) and name.endswith(suffix):
+            channel = name[len(prefix) : len(name) - len(suffix)]
+            if channel in CHANNEL_UNITS:
+                return CHANNEL_UNITS[channel] + _PER_TIME[order]
+    return None
+
+
+def signal_units(names) -> dict[str, str]:
+    """``{name: unit}`` of those of ``names`` that have a unit (`signal_unit`)."""
+    return {n: u for n in names if (u := signal_unit(n)) is not None}
 
 
 def derive_signals(

@@ -29,9 +29,11 @@ from importlib import resources
 import numpy as np
 
 from quadsmc.controllers import CONTROLLERS
+from quadsmc.core import notebook
 from quadsmc.core.schema import ConfigError
 from quadsmc.metrics.formulas import flat_metrics
 from quadsmc.sim.engine import simulate_batch
+from quadsmc.sim.signals import signal_unit
 from quadsmc.vehicle.paper_model import CHANNELS
 
 PROPOSED = "asotbsmc"
@@ -202,6 +204,11 @@ class Comparison:
     (('pid',), (0.0, 0.5), 'tuned (shipped with quadsmc)')
     >>> comp.result("pid").status, comp.rows[0]["controller"]
     ('ok', 'pid')
+
+    In a notebook it shows as a table (``_repr_html_``, ``_repr_markdown_``):
+
+    >>> comp._repr_markdown_().splitlines()[2].split(" | ")[1:3]
+    ['status', 'roll RMSE (rad)']
     """
 
     scenario: Scenario
@@ -215,6 +222,37 @@ class Comparison:
     def result(self, name, value=None):
         """The `quadsmc.Result` of entry ``name`` (at sweep value ``value``, as text)."""
         return self.results[(name, value)]
+
+    def _table(self) -> tuple[str, list, list]:
+        """(title, header, rows) of a notebook's view: one row per run, its status and
+        each channel's RMS error over the window."""
+        title = (
+            f"quadsmc Comparison: {self.scenario.name}, {len(self.names)} controllers, "
+            f"window {self.window[0]:g} to {self.window[1]:g} s"
+            if self.window
+            else f"quadsmc Comparison: {self.scenario.name}"
+        )
+        header = ["controller"] + (["sweep " + self.sweep[0]] if self.sweep else []) + ["status"]
+        header += [f"{c} RMSE ({signal_unit(c)})" for c in CHANNELS]
+        rows = []
+        for r in self.rows:
+            row = [r["controller"]] + ([r["sweep_value"]] if self.sweep else [])
+            row.append(r["status"] if not r.get("message") else f"{r['status']}: {r['message']}")
+            row += [_cell(r.get(f"{c}.rmse")) for c in CHANNELS]
+            rows.append(row)
+        return title, header, rows
+
+    def _repr_markdown_(self) -> str:
+        title, header, rows = self._table()
+        return notebook.markdown(title, rows, header)
+
+    def _repr_html_(self) -> str:
+        title, header, rows = self._table()
+        return notebook.html(title, rows, header)
+
+
+def _cell(v) -> str:
+    return f"{v:.4g}" if isinstance(v, (int, float)) and math.isfinite(v) else "-"
 
 
 def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=None):

@@ -41,6 +41,12 @@ STATE_NAMES = (
 )
 INPUT_NAMES = ("roll_torque", "pitch_torque", "yaw_torque", "thrust")
 CHANNELS = ("roll", "pitch", "yaw", "altitude")
+#: SI unit of each channel's own quantity (an Euler angle, a position); its rate has it per
+#: second. Every signal's unit derives from these and `INPUT_UNITS`
+#: (`quadsmc.sim.signals.signal_unit`); the figures and the reports take theirs from here.
+CHANNEL_UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m", "x": "m", "y": "m"}
+#: SI unit of each generalised input (`INPUT_NAMES`).
+INPUT_UNITS = {"roll_torque": "N m", "pitch_torque": "N m", "yaw_torque": "N m", "thrust": "N"}
 N_STATE = 12
 N_INPUT = 4
 

@@ -4,7 +4,7 @@ line styles, font sizes, axis labels and units of every figure of `quadsmc.repor
 
 from __future__ import annotations
 
-from quadsmc.vehicle.paper_model import CHANNELS
+from quadsmc.vehicle.paper_model import CHANNEL_UNITS, CHANNELS
 
 #: One colour per controlled channel (roll, pitch, yaw, altitude), used everywhere.
 CHANNEL_COLORS = {"roll": "#1f77b4", "pitch": "#ff7f0e", "yaw": "#2ca02c", "altitude": "#d62728"}
@@ -40,8 +40,9 @@ _LEGEND = dict(fontsize=_FONT - 1, framealpha=0.9)
 _TIME_LABEL = "time $t$ (s)"
 _SYMBOL = {"roll": r"\phi", "pitch": r"\theta", "yaw": r"\psi", "altitude": "z"}
 _INDEX = {c: i + 1 for i, c in enumerate(CHANNELS)}
-_POS_UNIT = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m"}
-_RATE_UNIT = {"roll": "rad/s", "pitch": "rad/s", "yaw": "rad/s", "altitude": "m/s"}
-_ACC_UNIT = {"roll": "rad/s$^2$", "pitch": "rad/s$^2$", "yaw": "rad/s$^2$", "altitude": "m/s$^2$"}
+# the channels' units, declared once (paper_model.CHANNEL_UNITS), per second^k in LaTeX
+_POS_UNIT = {c: CHANNEL_UNITS[c] for c in CHANNELS}
+_RATE_UNIT = {c: f"{CHANNEL_UNITS[c]}/s" for c in CHANNELS}
+_ACC_UNIT = {c: f"{CHANNEL_UNITS[c]}/s$^2$" for c in CHANNELS}
 # k_hat multiplies sgn(sigma) inside g u' (eqs. 40-42), whose terms are jerks.
-_JERK_UNIT = {"roll": "rad/s$^3$", "pitch": "rad/s$^3$", "yaw": "rad/s$^3$", "altitude": "m/s$^3$"}
+_JERK_UNIT = {c: f"{CHANNEL_UNITS[c]}/s$^3$" for c in CHANNELS}

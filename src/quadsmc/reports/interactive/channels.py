@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from quadsmc.vehicle.paper_model import CHANNELS
+from quadsmc.vehicle.paper_model import CHANNEL_UNITS, CHANNELS, INPUT_NAMES, INPUT_UNITS
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -19,13 +19,10 @@ if TYPE_CHECKING:
 #: Most samples a trace keeps in the page.
 MAX_POINTS = 4000
 
-UNITS = {"roll": "rad", "pitch": "rad", "yaw": "rad", "altitude": "m", "x": "m", "y": "m"}
-INPUT_OF = {
-    "roll": ("roll_torque", "N m"),
-    "pitch": ("pitch_torque", "N m"),
-    "yaw": ("yaw_torque", "N m"),
-    "altitude": ("thrust", "N"),
-}
+#: Each channel's unit (declared once, `quadsmc.vehicle.paper_model.CHANNEL_UNITS`).
+UNITS = dict(CHANNEL_UNITS)
+#: Each controlled channel's generalised input and its unit.
+INPUT_OF = {c: (name, INPUT_UNITS[name]) for c, name in zip(CHANNELS, INPUT_NAMES)}
 
 
 def _thin(t, y):

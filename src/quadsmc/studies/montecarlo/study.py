@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from quadsmc.core import notebook
 from quadsmc.core.schema import ConfigError, Spec, check
 from quadsmc.scenario.model import Scenario, pin_design_model
 from quadsmc.studies import mc_fast
@@ -73,6 +74,8 @@ class Study:
     {'chunks_run': 1, 'chunks_total': 1}
     >>> study.nominals, sorted(study.tables)
     ({'plant.mass': 0.65}, ['pid'])
+    >>> print(study._repr_markdown_().splitlines()[-1])    # what a notebook shows
+    | varies | plant.mass within ±10 % of 0.65 |
     >>> tmp.cleanup()
     """
 
@@ -124,6 +127,31 @@ class Study:
                     raise ConfigError(f"--vary {f} with controller {c}: {err}") from None
         if self.chunk is None:
             self.chunk = FAST_CHUNK if _all_fast(self) else GENERAL_CHUNK
+
+    def _summary(self) -> list:
+        """The rows of a notebook's view: what is varied, how often, for whom."""
+        vary = {
+            "uniform": lambda v: f"{v.field} uniform on [{v.a:g}, {v.b:g}]",
+            "relative": lambda v: (
+                f"{v.field} within ±{100 * v.a:g} % of {self.nominals[v.field]:g}"
+            ),
+            "normal": lambda v: f"{v.field} normal, mean {v.a:g}, sd {v.b:g}",
+        }
+        rows = [
+            ("scenario", self.scenario.name),
+            ("controllers", ", ".join(self.controllers)),
+            ("runs", f"{self.runs} per controller, seed {self.seed}, {self.chunk} per chunk"),
+        ]
+        rows += [("varies", vary.get(v.kind, lambda v: repr(v))(v)) for v in self.varies]
+        if self.window:
+            rows.append(("window", f"{self.window[0]:g} to {self.window[1]:g} s"))
+        return rows
+
+    def _repr_markdown_(self) -> str:
+        return notebook.markdown("quadsmc Monte Carlo study", self._summary())
+
+    def _repr_html_(self) -> str:
+        return notebook.html("quadsmc Monte Carlo study", self._summary())
 
     def config(self) -> dict:
         """The configuration as JSON-ready data: what a resume must match (`run_study`)."""
