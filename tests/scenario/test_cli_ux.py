@@ -194,3 +194,59 @@ def test_montecarlo_help_names_its_arguments(capsys):
     assert "runs per controller" in out
     assert "study folder" in out
     assert "the nominal scenario" in out
+
+
+# ------------------------------------------------------------------- shell completion
+def test_argcomplete_marker_and_scenario_completer(tmp_path, monkeypatch):
+    """The console script's module carries argcomplete's marker in its first 1024 bytes
+    (global completion looks for it there); scenario arguments complete to built-in names
+    and .toml files."""
+    import quadsmc.cli
+    from quadsmc.cli.parser import complete_scenario
+
+    with open(quadsmc.cli.__file__, "rb") as fh:
+        assert b"PYTHON_ARGCOMPLETE_OK" in fh.read(1024)
+    (tmp_path / "pap_mine.toml").write_text('extends = "paper"\n')
+    (tmp_path / "pap_notes.txt").write_text("")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "s.toml").write_text("")
+    monkeypatch.chdir(tmp_path)
+    assert complete_scenario("pap") == ["paper", "paper-realistic", "pap_mine.toml"]
+    assert complete_scenario("su") == ["sub/"]
+    assert complete_scenario("sub/") == ["sub/s.toml"]
+    scenario_actions = [
+        a for _, a in _actions(_parser(), "quadsmc") if getattr(a, "dest", "") == "scenario"
+    ]
+    assert len(scenario_actions) >= 6  # run, compare, montecarlo, errata, show, tune
+    assert all(getattr(a, "completer", None) is complete_scenario for a in scenario_actions)
+
+
+def test_shell_completion_answers_through_argcomplete(tmp_path):
+    """With argcomplete installed, the completion protocol (what ``register-python-
+    argcomplete quadsmc`` sets up) completes commands, options and scenario names."""
+    pytest.importorskip("argcomplete")
+    import os
+    import subprocess
+    import sys
+
+    def complete(line: str) -> list:
+        out = tmp_path / "completions"
+        env = os.environ | {
+            "_ARGCOMPLETE": "1",
+            "_ARGCOMPLETE_STDOUT_FILENAME": str(out),
+            "COMP_LINE": line,
+            "COMP_POINT": str(len(line)),
+        }
+        p = subprocess.run(
+            [sys.executable, "-m", "quadsmc.cli"],
+            env=env,
+            cwd=tmp_path,
+            capture_output=True,
+            timeout=120,
+        )
+        assert p.returncode == 0, p.stderr
+        return sorted(w.strip() for w in out.read_text().split("\v"))
+
+    assert complete("quadsmc mo") == ["montecarlo"]
+    assert complete("quadsmc show pap") == ["paper", "paper-realistic"]
+    assert "--runs" in complete("quadsmc montecarlo paper --r")

@@ -1,3 +1,4 @@
+# PYTHON_ARGCOMPLETE_OK (argcomplete's marker: shell completion where it is installed)
 """Command-line interface: parse, validate, call the library, write files.
 
 Exit status: 0 success, 1 a fault (a full disk, a read-only or unreachable path, an internal
@@ -10,11 +11,16 @@ The commands live one family to a module: `quadsmc.cli.parser` (the grammar),
 `quadsmc.cli.animate`; ``tune`` is `quadsmc.studies.tuning`'s. `main` is the console
 script's entry point (``quadsmc = "quadsmc.cli:main"``); ``python -m quadsmc.cli`` runs it
 too.
+
+Shell completion: with the optional argcomplete (``pip install 'quadsmc[completion]'``),
+``eval "$(register-python-argcomplete quadsmc)"`` in bash or zsh completes commands,
+options, choices and scenario names (`quadsmc.cli.parser.complete_scenario`).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 
 from quadsmc import __version__
 from quadsmc.cli.animate import _animate
@@ -36,8 +42,10 @@ __all__ = ["main", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_FAULT"]
 
 
 def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    _autocomplete(parser)
     try:
-        args = _parser().parse_args(argv)
+        args = parser.parse_args(argv)
     except SystemExit as exc:
         if exc.code in (0, None):
             raise  # --help and its usage: argparse's own exit
@@ -73,6 +81,18 @@ def main(argv: list[str] | None = None) -> int:
             "traceback for a bug report)",
             EXIT_FAULT,
         )
+
+
+def _autocomplete(parser: argparse.ArgumentParser) -> None:
+    """Answer the shell's completion request (and exit) when argcomplete asks for one; a
+    no-op otherwise, or without argcomplete installed."""
+    if "_ARGCOMPLETE" not in os.environ:  # not completing: argcomplete is not even imported
+        return
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    argcomplete.autocomplete(parser)
 
 
 def _dispatch(args: argparse.Namespace, argv: list[str] | None) -> int:

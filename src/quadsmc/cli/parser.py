@@ -265,7 +265,49 @@ def _parser() -> argparse.ArgumentParser:
     from quadsmc.studies.tuning import add_parser as add_tune_parser
 
     add_tune_parser(sub)
+    _add_completers(p)
     return p
+
+
+def complete_scenario(prefix: str, **kwargs) -> list[str]:
+    """Shell completions of a scenario argument (argcomplete's completer): the built-in
+    scenario names and the ``.toml`` files (and folders) that start with ``prefix``.
+
+    Examples
+    --------
+    >>> complete_scenario("paper")
+    ['paper', 'paper-realistic']
+    """
+    from pathlib import Path
+
+    from quadsmc.scenario.loading import builtin_scenarios
+
+    names = [n for n in builtin_scenarios() if n.startswith(prefix)]
+    folder, _, start = prefix.rpartition("/")
+    where = Path(folder or ".")
+    try:
+        entries = sorted(where.iterdir()) if where.is_dir() else []
+    except OSError:
+        entries = []
+    found = [
+        (f"{folder}/{e.name}" if folder else e.name) + ("/" if e.is_dir() else "")
+        for e in entries
+        if e.name.startswith(start)
+        and not e.name.startswith(".")
+        and (e.is_dir() or e.suffix == ".toml")
+    ]
+    return names + found
+
+
+def _add_completers(parser: argparse.ArgumentParser) -> None:
+    """Give every scenario argument (``SCENARIO``, ``tune --scenario``) `complete_scenario`
+    (an attribute argcomplete reads; argparse ignores it)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _add_completers(sub)
+        elif action.dest == "scenario":
+            action.completer = complete_scenario  # type: ignore[attr-defined]
 
 
 def _add_force(p: argparse.ArgumentParser) -> None:
