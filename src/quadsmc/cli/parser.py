@@ -164,8 +164,14 @@ def _parser() -> argparse.ArgumentParser:
         "(a killed study resumes), and write report.md and "
         "report.html.",
     )
-    mc.add_argument("scenario")
-    mc.add_argument("--runs", type=positive_int, required=True, metavar="N")
+    mc.add_argument("scenario", help="built-in scenario name or a TOML file (the nominal scenario)")
+    mc.add_argument(
+        "--runs",
+        type=positive_int,
+        required=True,
+        metavar="N",
+        help="runs per controller (each on its own seeded sample)",
+    )
     mc.add_argument(
         "--vary",
         action="append",
@@ -174,7 +180,14 @@ def _parser() -> argparse.ArgumentParser:
         help="sampled field: A..B (uniform), ±P%% (within P %% of the scenario's "
         "value) or N(MU,SIGMA) (normal); repeatable",
     )
-    mc.add_argument("--out", type=out_path, required=True, metavar="DIR")
+    mc.add_argument(
+        "--out",
+        type=out_path,
+        required=True,
+        metavar="DIR",
+        help="study folder (study.json, runs/*.parquet, report.md, report.html); "
+        "the same command again resumes a killed study",
+    )
     mc.add_argument(
         "--controllers",
         metavar="A,B,...",
@@ -235,11 +248,16 @@ def _parser() -> argparse.ArgumentParser:
 
     show = sub.add_parser(
         "show",
-        help="print a scenario's full configuration as TOML",
+        help="print a scenario's full configuration as TOML, with its file's comments",
         description="Validate SCENARIO (with overrides) and print every "
-        "field, defaults included, as TOML.",
+        "field, defaults included, as TOML: the scenario file's text (its bases' merged "
+        "in), its comments (the ASSUMPTIONs) kept, each --set field with its new value "
+        "marked '# --set', the defaults after the file's fields. The text loads back to "
+        "the same scenario.",
     )
-    show.add_argument("scenario")
+    show.add_argument(
+        "scenario", help="built-in scenario name (see 'quadsmc scenarios') or a path to a TOML file"
+    )
     _add_set(show)
 
     # the tuning study declares its own command; imported here, at the end, to keep
@@ -247,7 +265,49 @@ def _parser() -> argparse.ArgumentParser:
     from quadsmc.studies.tuning import add_parser as add_tune_parser
 
     add_tune_parser(sub)
+    _add_completers(p)
     return p
+
+
+def complete_scenario(prefix: str, **kwargs) -> list[str]:
+    """Shell completions of a scenario argument (argcomplete's completer): the built-in
+    scenario names and the ``.toml`` files (and folders) that start with ``prefix``.
+
+    Examples
+    --------
+    >>> complete_scenario("paper")
+    ['paper', 'paper-realistic']
+    """
+    from pathlib import Path
+
+    from quadsmc.scenario.loading import builtin_scenarios
+
+    names = [n for n in builtin_scenarios() if n.startswith(prefix)]
+    folder, _, start = prefix.rpartition("/")
+    where = Path(folder or ".")
+    try:
+        entries = sorted(where.iterdir()) if where.is_dir() else []
+    except OSError:
+        entries = []
+    found = [
+        (f"{folder}/{e.name}" if folder else e.name) + ("/" if e.is_dir() else "")
+        for e in entries
+        if e.name.startswith(start)
+        and not e.name.startswith(".")
+        and (e.is_dir() or e.suffix == ".toml")
+    ]
+    return names + found
+
+
+def _add_completers(parser: argparse.ArgumentParser) -> None:
+    """Give every scenario argument (``SCENARIO``, ``tune --scenario``) `complete_scenario`
+    (an attribute argcomplete reads; argparse ignores it)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                _add_completers(sub)
+        elif action.dest == "scenario":
+            action.completer = complete_scenario  # type: ignore[attr-defined]
 
 
 def _add_force(p: argparse.ArgumentParser) -> None:
