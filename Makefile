@@ -67,9 +67,13 @@ compare: $(STAMP)
 examples: $(STAMP)
 	for f in examples/[a-z]*.py; do echo "example $$f"; MPLBACKEND=Agg $(BIN)/python $$f || exit 1; done
 
-# The documentation site into out/site, warnings as errors (after the examples it shows).
+# The documentation site into out/site, warnings as errors (after the examples it shows);
+# then tools/check_docs_site.py: the site loads nothing from the network, and its formulas
+# render in headless Chromium with the network blocked (skipped without a Chromium unless
+# QUADSMC_REQUIRE_BROWSER=1, as .ci/run sets).
 docs: $(DOCS_STAMP) examples
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+	$(BIN)/python tools/check_docs_site.py out/site
 
 # The mutation harness (docs/mutants.md): every listed wrong version of the code must be
 # caught by the tests CI runs. Not part of `make test` (each mutant recompiles the kernels).

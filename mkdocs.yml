@@ -9,6 +9,8 @@ exclude_docs: |
 
 theme:
   name: material
+  # system fonts: Material's default loads Roboto from Google Fonts, which fails offline
+  font: false
   features:
     - navigation.sections
     - navigation.top
@@ -30,9 +32,14 @@ markdown_extensions:
       base_path: ["."]
       check_paths: true
 
+# MathJax ships with the site (tools/docs_hooks.py copies it from the docs extra's
+# django-static-mathjax): the site loads nothing from the network.
+hooks:
+  - tools/docs_hooks.py
+
 extra_javascript:
   - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+  - javascripts/mathjax/tex-svg.js
 
 plugins:
   - search
