@@ -82,10 +82,11 @@ class _References(HTMLParser):
     def _url(self, what: str, value: str | None):
         if not value:
             return
-        # srcset: "url 1x, url 2x"
-        for url in [part.split()[0] for part in value.split(",") if part.split()]:
-            if _EXTERNAL.match(url):
-                self.found.append(f"{what} {url}")
+        # a srcset lists "url 1x, url 2x"
+        urls = (
+            [p.split()[0] for p in value.split(",") if p.split()] if "srcset" in what else [value]
+        )
+        self.found += [f"{what} {url.strip()}" for url in urls if _EXTERNAL.match(url)]
 
     def handle_starttag(self, tag, attrs):
         a = dict(attrs)
@@ -176,10 +177,15 @@ async () => {
 
 
 def render_check(
-    site: Path, pages: list[Path], chromium: str, screenshots: Path | None = None
+    site: Path,
+    pages: list[Path],
+    chromium: str,
+    screenshots: Path | None = None,
+    timeout_ms: float = 30_000,
 ) -> tuple[list[str], list[str]]:
     """Open each page in headless Chromium from a server on 127.0.0.1, every other address
-    blocked, and check that its math rendered. Returns (problems, one summary line a page)."""
+    blocked, and check that its math rendered (MathJax started within `timeout_ms`).
+    Returns (problems, one summary line for each page whose MathJax started)."""
     from playwright.sync_api import sync_playwright
 
     handler = functools.partial(_Quiet, directory=str(site))
@@ -232,10 +238,10 @@ def render_check(
                 )
                 url = f"{origin}/{rel.as_posix()}"
                 try:
-                    pg.goto(url, wait_until="load", timeout=30_000)
+                    pg.goto(url, wait_until="load", timeout=timeout_ms)
                     pg.wait_for_function(
                         "window.MathJax && MathJax.startup && MathJax.startup.promise",
-                        timeout=30_000,
+                        timeout=timeout_ms,
                     )
                     seen = pg.evaluate(_INSPECT)
                     pg.wait_for_timeout(200)  # late requests (a lazily loaded part)
