@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import re
 from pathlib import Path
 
 import pytest
@@ -148,18 +149,18 @@ def test_the_browser_check_fails_raw_tex_errors_and_a_mathjax_from_the_network(t
         "</script></body>"
     )
     pages = [Path("derivation/index.html"), Path("index.html")]
-    problems, summary = check.render_check(tmp_path, pages, chromium, timeout_ms=3_000)
-    assert summary == [
-        "index.html: 2 math elements, 1 rendered formulas (0 in the table of contents)"
-    ]
-    cdn = [p for p in problems if p.startswith("derivation/index.html: ")]
-    assert "derivation/index.html: MathJax did not start" in "\n".join(cdn)
-    blocked = [p for p in cdn if "request to the network (blocked)" in p]
-    assert any("cdn.jsdelivr.net" in p for p in blocked)
-    assert any("fonts.googleapis.com" in p for p in blocked)
-    text = "\n".join(p for p in problems if p.startswith("index.html: "))
-    assert "raw TeX ['\\\\[', '\\\\begin{'] left in the page" in text
-    assert "1 rendered formulas for 2 math elements" in text
-    assert "not rendered: '\\\\[ \\\\begin{aligned}" in text
-    assert "TeX error: 'Undefined control sequence \\\\foo'" in text
-    assert "HTTP 404" in text and "missing.png" in text
+    problems, summary = check.render_check(tmp_path, pages, chromium, timeout_ms=2_000)
+    line = "2 math elements, 1 rendered formulas (0 in the table of contents)"
+    assert summary == [f"index.html (from 127.0.0.1): {line}", f"index.html (as a file): {line}"]
+    for how, missing in (("from 127.0.0.1", "HTTP 404: "), ("as a file", "request failed: ")):
+        cdn = "\n".join(p for p in problems if p.startswith(f"derivation/index.html ({how}): "))
+        assert "MathJax did not start" in cdn
+        assert "raw TeX ['\\\\(', '\\\\[', '\\\\begin{'] left in the page" in cdn
+        assert "request to the network (blocked): https://cdn.jsdelivr.net/npm/mathjax@3" in cdn
+        assert "request to the network (blocked): https://fonts.googleapis.com/css" in cdn
+        text = "\n".join(p for p in problems if p.startswith(f"index.html ({how}): "))
+        assert "raw TeX ['\\\\[', '\\\\begin{'] left in the page" in text
+        assert "1 rendered formulas for 2 math elements" in text
+        assert "not rendered: '\\\\[ \\\\begin{aligned}" in text
+        assert "TeX error: 'Undefined control sequence \\\\foo'" in text
+        assert re.search(f"{missing}[^\\n]*missing.png", text), (how, text)

@@ -11,7 +11,8 @@ Two checks, each printing what it found and failing the run on any problem:
    inline ``<style>`` and ``style=``) and every CSS file (``@import``, ``url(...)``) refers to
    no ``http(s)://`` or ``//host`` address: scripts, styles and fonts all come with the site.
 2. Headless Chromium opens every page with math (pymdownx.arithmatex's elements) from a
-   server on 127.0.0.1 with every other address blocked, and waits for MathJax: each math
+   server on 127.0.0.1 and as a file (``file://``, as the README's ``open out/site/index.html``
+   does), with every other address blocked, and waits for MathJax: each math
    element holds a rendered ``mjx-container`` (an SVG with a size), no TeX error box
    (``mjx-merror``) and no raw ``\\(``, ``\\[`` or ``\\begin{`` is left in the page's text
    (the table of contents included), no request left the machine or failed, and the console
@@ -153,8 +154,8 @@ class _Quiet(SimpleHTTPRequestHandler):
 
 #: run in the page once MathJax has typeset it: what a reader would see
 _INSPECT = r"""
-async () => {
-  await MathJax.startup.promise;
+async (started) => {
+  if (started) await MathJax.startup.promise;
   const math = [...document.querySelectorAll('.arithmatex')];
   const unrendered = math.filter(e => {
     const c = e.querySelector('mjx-container svg');
@@ -183,8 +184,8 @@ def render_check(
     screenshots: Path | None = None,
     timeout_ms: float = 30_000,
 ) -> tuple[list[str], list[str]]:
-    """Open each page in headless Chromium from a server on 127.0.0.1, every other address
-    blocked, and check that its math rendered (MathJax started within `timeout_ms`).
+    """Open each page in headless Chromium from a server on 127.0.0.1 and as a file, every
+    other address blocked, and check that its math rendered (MathJax started within `timeout_ms`).
     Returns (problems, one summary line for each page whose MathJax started)."""
     from playwright.sync_api import sync_playwright
 
@@ -204,14 +205,15 @@ def render_check(
 
             def route(r):
                 u = urlsplit(r.request.url)
-                if f"{u.scheme}://{u.netloc}" == origin or u.scheme in ("data", "blob"):
+                if f"{u.scheme}://{u.netloc}" == origin or u.scheme in ("file", "data", "blob"):
                     r.continue_()
                 else:
                     left.append(r.request.url)
                     r.abort("internetdisconnected")
 
             context.route("**/*", route)
-            for rel in pages:
+            for rel, how in [(rel, how) for rel in pages for how in ("http", "file")]:
+                label = f"{rel} ({'from 127.0.0.1' if how == 'http' else 'as a file'})"
                 page_problems: list[str] = []
                 left.clear()
                 pg = context.new_page()
@@ -236,18 +238,23 @@ def render_check(
                         out.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None
                     ),
                 )
-                url = f"{origin}/{rel.as_posix()}"
+                url = f"{origin}/{rel.as_posix()}" if how == "http" else (site / rel).as_uri()
                 try:
                     pg.goto(url, wait_until="load", timeout=timeout_ms)
                     pg.wait_for_function(
                         "window.MathJax && MathJax.startup && MathJax.startup.promise",
                         timeout=timeout_ms,
                     )
-                    seen = pg.evaluate(_INSPECT)
-                    pg.wait_for_timeout(200)  # late requests (a lazily loaded part)
+                    started = True
                 except Exception as e:  # a page that never loads MathJax: say so, go on
                     page_problems.append(f"MathJax did not start: {str(e).splitlines()[0]}")
+                    started = False
+                try:  # what a reader sees, rendered or not
+                    seen = pg.evaluate(_INSPECT, started)
+                except Exception as e:
+                    page_problems.append(f"could not inspect the page: {str(e).splitlines()[0]}")
                     seen = None
+                pg.wait_for_timeout(200)  # late requests (a lazily loaded part)
                 page_problems += [f"request to the network (blocked): {u}" for u in left]
                 if seen is not None:
                     raw = sorted({t for t in RAW_TEX if t in seen["text"]})
@@ -262,16 +269,17 @@ def render_check(
                         )
                     page_problems += [f"not rendered: {t!r}" for t in seen["unrendered"][:5]]
                     page_problems += [f"TeX error: {t!r}" for t in seen["errors"][:5]]
+                if seen is not None and started:
                     summary.append(
-                        f"{rel}: {seen['math']} math elements, {seen['containers']} rendered "
+                        f"{label}: {seen['math']} math elements, {seen['containers']} rendered "
                         f"formulas ({seen['tocMath']} in the table of contents)"
                     )
-                if screenshots is not None:
+                if screenshots is not None and how == "http":
                     screenshots.mkdir(parents=True, exist_ok=True)
                     name = rel.as_posix().replace("/", "_").removesuffix(".html")
                     pg.screenshot(path=str(screenshots / f"{name}.png"))
                 pg.close()
-                problems += [f"{rel}: {x}" for x in page_problems]
+                problems += [f"{label}: {x}" for x in page_problems]
             browser.close()
     finally:
         server.shutdown()
