@@ -238,7 +238,11 @@ def render_check(
                         out.append(f"HTTP {r.status}: {r.url}") if r.status >= 400 else None
                     ),
                 )
-                url = f"{origin}/{rel.as_posix()}" if how == "http" else (site / rel).as_uri()
+                url = (
+                    f"{origin}/{rel.as_posix()}"
+                    if how == "http"
+                    else (site / rel).resolve().as_uri()
+                )
                 try:
                     pg.goto(url, wait_until="load", timeout=timeout_ms)
                     pg.wait_for_function(
