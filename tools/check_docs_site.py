@@ -152,7 +152,7 @@ class _Quiet(SimpleHTTPRequestHandler):
         pass
 
 
-#: run in the page once MathJax has typeset it: what a reader would see
+#: run in the page (once MathJax has typeset it, where it started): what a reader would see
 _INSPECT = r"""
 async (started) => {
   if (started) await MathJax.startup.promise;
