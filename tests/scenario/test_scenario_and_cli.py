@@ -231,7 +231,9 @@ def diverged_run(tmp_path_factory):
     The first 10 s of the paper scenario."""
     out = tmp_path_factory.mktemp("diverged") / "run"
     rc, stdout, err = run_cli(
-        QUICK_PAPER + ["--out", str(out), "--set", "solver.t_final=10"] + LOW_LIPSCHITZ
+        QUICK_PAPER
+        + ["--out", str(out), "--set", "solver.t_final=10", "--format", "npz,csv"]
+        + LOW_LIPSCHITZ
     )
     return rc, stdout, err, out
 
@@ -643,3 +645,19 @@ def test_a_partial_design_model_does_not_follow_the_vehicle():
     changed = s.with_overrides(["plant.inertia_x=0.01"])
     assert changed.plant.inertia_x == 0.01
     assert changed.model.inertia_x == 0.0075 and changed.model.mass == 0.7
+
+
+def test_a_run_writes_npz_unless_asked_for_more(tmp_path):
+    """``--format``: the compact NPZ by default; CSV and MAT on request, and an earlier
+    run's CSV removed when the rerun does not write one; a wrong name is one line."""
+    from conftest import run_cli
+
+    out = tmp_path / "r"
+    base = ["run", "paper", "--quick", "--set", "solver.t_final=0.2", "--out", str(out)]
+    assert run_cli(base + ["--format", "csv"])[0] == 0
+    assert (out / "result.csv").is_file() and (out / "result.npz").is_file()
+    assert "`result.npz`, `result.csv`;" in (out / "report.md").read_text()
+    assert run_cli(base)[0] == 0
+    assert not (out / "result.csv").exists() and (out / "result.npz").is_file()
+    rc, _, err = run_cli(base + ["--format", "xlsx"])
+    assert rc == 2 and "the formats are npz, csv, mat" in err

@@ -144,7 +144,7 @@ def test_printed_forms_break_claims(paper_result, reference, form):
 def full_run(tmp_path_factory):
     """`quadsmc run paper --out DIR`, everything included."""
     out = tmp_path_factory.mktemp("full") / "paper"
-    rc, stdout, err = run_cli(["run", "paper", "--out", str(out)])
+    rc, stdout, err = run_cli(["run", "paper", "--out", str(out), "--format", "npz,csv,mat"])
     return rc, err, out
 
 

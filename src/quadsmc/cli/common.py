@@ -67,3 +67,19 @@ def positive_int(text: str) -> int:
     if v < 1:
         raise argparse.ArgumentTypeError(f"{text!r} must be at least 1")
     return v
+
+
+#: The result files `quadsmc run` can write (`quadsmc.sim.result.Result.save`).
+RESULT_FORMATS = ("npz", "csv", "mat")
+
+
+def result_formats(text: str) -> tuple[str, ...]:
+    """A ``--format`` value: comma-separated result formats; ``npz`` is always included
+    (what ``quadsmc metrics``, ``animate`` and a resumed run read back)."""
+    names = [n.strip().lower() for n in text.split(",") if n.strip()]
+    bad = [n for n in names if n not in RESULT_FORMATS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: the formats are {', '.join(RESULT_FORMATS)}, comma-separated"
+        )
+    return tuple(f for f in RESULT_FORMATS if f == "npz" or f in names)

@@ -8,7 +8,13 @@ from __future__ import annotations
 
 import argparse
 
-from quadsmc.cli.common import OneLineParser, finite_float, out_path, positive_int
+from quadsmc.cli.common import (
+    OneLineParser,
+    finite_float,
+    out_path,
+    positive_int,
+    result_formats,
+)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -73,6 +79,15 @@ def _parser() -> argparse.ArgumentParser:
         default=1.0,
         metavar="T",
         help="horizon of the scipy cross-check in s (0 skips it; default 1)",
+    )
+    run.add_argument(
+        "--format",
+        type=result_formats,
+        default=("npz",),
+        metavar="LIST",
+        help="result files besides scenario.toml and provenance.json: any of npz (compressed, "
+        "what 'quadsmc metrics' and Result.load read; always written), csv, mat, "
+        "comma-separated (default: npz)",
     )
 
     met = sub.add_parser(

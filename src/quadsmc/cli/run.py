@@ -54,6 +54,7 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
             variants=not quick,
             steps=not quick,
             scipy_seconds=0 if quick else args.scipy_seconds,
+            formats=args.format,
             log=lambda m: print(m, file=sys.stderr),
         )
     bad = [r for r in results if not r.ok]

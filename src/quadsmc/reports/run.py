@@ -40,7 +40,7 @@ from quadsmc.sim.result import Result, atomic_write_text
 from quadsmc.studies.claims import is_design, reference_runs
 
 
-def _write_run(result, out_dir, windows, figures=True):
+def _write_run(result, out_dir, windows, figures=True, formats=("npz",)):
     # matplotlib is heavy: the figures are imported when a run writes them, not on import
     from quadsmc.reports.figures import PAPER_FIGURES, available_figures, save_paper_figures
 
@@ -48,7 +48,10 @@ def _write_run(result, out_dir, windows, figures=True):
     # complete.json, written last, marks the folder complete: an earlier run's goes first,
     # so that a rewrite cut short is never taken for a finished run
     (out / "complete.json").unlink(missing_ok=True)
-    result.save(out)
+    for fmt in ("csv", "mat"):  # an earlier run's other formats: not this run's data
+        if fmt not in formats:
+            (out / f"result.{fmt}").unlink(missing_ok=True)
+    result.save(out, formats=formats)
     metrics = write_metrics(result, out, windows)
     captions = []
     if figures:
@@ -137,9 +140,12 @@ def run_and_report(
     variants: bool = True,
     steps: bool = True,
     scipy_seconds: float = 1.0,
+    formats: tuple[str, ...] = ("npz",),
     log: Callable[[str], object] = print,
 ) -> list[Result]:
-    """Run, write everything into ``out_dir``; returns the list of results (main first)."""
+    """Run, write everything into ``out_dir``; returns the list of results (main first).
+    ``formats``: the result files of each run (`Result.save`; ``npz`` is what a resumed
+    run and ``quadsmc metrics`` read)."""
     from quadsmc.reports.figures import fig_source_comparison, fig_step_study, save_figure
 
     out = Path(out_dir)
@@ -153,7 +159,7 @@ def run_and_report(
         f"{scenario.name}: {main.status} {main.message}".rstrip()
         + f" ({main.provenance['wall_time_s'] * 1e3:.1f} ms)"
     )
-    metrics, captions = _write_run(main, out, windows)
+    metrics, captions = _write_run(main, out, windows, formats=formats)
     for name, why in metrics.get("windows_dropped", {}).items():
         log(f"note: no metrics over the window {name!r}: {why}")
     results = [main]
@@ -175,7 +181,7 @@ def run_and_report(
             folder = f"acceleration-{src}"
             r = done[src] or fresh[src]
             if done[src] is None:
-                _write_run(r, out / folder, windows)
+                _write_run(r, out / folder, windows, formats=formats)
             extra[src] = (r, folder)
             results.append(r)
             log(
@@ -198,7 +204,9 @@ def run_and_report(
         real_scen = load_scenario(counterpart)
         real_text = "\n".join(scenario_texts(counterpart))
         real = simulate(real_scen)
-        r_metrics, r_captions = _write_run(real, out / "realistic", metric_windows(real_scen))
+        r_metrics, r_captions = _write_run(
+            real, out / "realistic", metric_windows(real_scen), formats=formats
+        )
         _write_reports(
             out / "realistic",
             build_report(
@@ -271,6 +279,7 @@ def run_and_report(
         command=command,
         realistic=realistic,
         reference=reference,
+        formats=formats,
     )
     _write_reports(out, text, [main] + [r for r, _ in extra.values()])
     log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")

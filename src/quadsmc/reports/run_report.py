@@ -114,9 +114,11 @@ def build_report(
     command: str = "",
     realistic: tuple[Result, str, str] | None = None,
     reference: Reference | None = None,
+    formats: Sequence[str] = ("npz",),
 ) -> str:
     """Markdown text of the report for ``result`` and its companions; ``reference``: the
-    corrected design's runs for its claims (`quadsmc.studies.claims.reference_runs`)."""
+    corrected design's runs for its claims (`quadsmc.studies.claims.reference_runs`);
+    ``formats``: the result files written (`quadsmc.sim.result.Result.save`)."""
 
     s = result.scenario
     p = result.provenance
@@ -138,8 +140,9 @@ def build_report(
     if command:
         lines.append(f"- regenerate with: `{command}`")
     lines += [
-        "- full configuration: `scenario.toml`; data: `result.npz`, `result.csv`, "
-        "`result.mat`; metrics: `metrics.json`",
+        "- full configuration: `scenario.toml`; data: "
+        + ", ".join(f"`result.{f}`" for f in formats)
+        + "; metrics: `metrics.json`",
         "",
     ]
 
