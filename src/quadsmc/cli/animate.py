@@ -39,7 +39,9 @@ def _animate(args: argparse.Namespace) -> int:
     out = Path(args.out or Path(args.result) / default)
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"--out {str(out)!r} must end in .mp4 or .gif")
-    written = animate(result, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames)
+    written = animate(
+        result, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames, progress=True
+    )
     note = "" if written == out else " (no ffmpeg here: GIF instead of MP4)"
     print(f"wrote {written}{note}", file=sys.stderr)
     return 0

@@ -169,7 +169,9 @@ def render_frame(result, time_s, path, *, scale=None):
     return save_figure(scene.fig, path)
 
 
-def animate(result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=None):
+def animate(
+    result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=None, progress=False
+):
     """Write the animation of ``result`` to ``path`` (``.mp4`` or ``.gif``; without ffmpeg an
     ``.mp4`` request falls back to ``.gif``, and the path written is returned). Written to a
     temporary file first, then moved into place.
@@ -190,6 +192,8 @@ def animate(result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=
         Enlargement of the drawn vehicle, dimensionless (see `render_frame`).
     fmt : str, optional
         ``gif`` or ``mp4`` (default: from the suffix, ``gif`` without one).
+    progress : bool
+        A tqdm bar of the frames written, on stderr when it is a terminal.
 
     Returns
     -------
@@ -237,8 +241,20 @@ def animate(result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".{fmt}", dir=path.parent)
     os.close(fd)
+    bar = None
+    if progress:
+        import sys
+
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(idx), unit="frame", desc=path.name, file=sys.stderr, disable=None)
     try:
-        anim.save(tmp, writer=writer, dpi=90)
+        anim.save(
+            tmp,
+            writer=writer,
+            dpi=90,
+            progress_callback=(lambda i, n: bar.update(1)) if bar is not None else None,
+        )
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600
@@ -247,6 +263,9 @@ def animate(result, path, *, fps=15, speed=2.0, max_frames=400, scale=None, fmt=
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    finally:
+        if bar is not None:
+            bar.close()
     return path
 
 
