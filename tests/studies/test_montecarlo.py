@@ -412,3 +412,23 @@ def test_general_path_lane_runs_agree_across_chunk_sizes_to_rounding(tmp_path):
             np.testing.assert_allclose(
                 y[f], x[f], rtol=1e-9, atol=1e-12 * np.abs(x[f]).max(), err_msg=c
             )
+
+
+def test_the_report_says_what_was_varied_and_over_which_window():
+    from quadsmc.reports.montecarlo import _described, _window_text
+
+    assert _described({"field": "plant.mass", "kind": "relative", "a": 0.2, "b": 0.0}) == (
+        "`plant.mass` uniform within ±20 % of its scenario value"
+    )
+    assert _described({"field": "initial.roll", "kind": "normal", "a": 0, "b": 0.1}) == (
+        "`initial.roll` normal (mean 0, standard deviation 0.1)"
+    )
+    assert "uniform on [10, 30]" in _described(
+        {"field": "disturbance.3.amplitude", "kind": "uniform", "a": 10, "b": 30}
+    )
+    scenario = {"report": {"metrics_window": [0.0, 6.0]}, "solver": {"t_final": 6.0}}
+    assert _window_text({"window": None, "scenario": scenario}) == "[0, 6] s"
+    assert _window_text({"window": [1.0, 2.0], "scenario": scenario}) == "[1, 2] s"
+    assert _window_text({"window": None, "scenario": {"solver": {"t_final": 3.0}}}) == (
+        "the whole run (to 3 s)"
+    )

@@ -115,8 +115,8 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
         f"# Monte Carlo study of `{cfg['scenario']['name']}`",
         "",
         f"{cfg['runs']} runs per controller, seed {cfg['seed']}; varied: "
-        + ", ".join(f"`{v['field']}` ({v['kind']} {v['a']:g}, {v['b']:g})" for v in cfg["vary"])
-        + f". Failure: {FAILURE}. Nominally {nominal}"
+        + ", ".join(_described(v) for v in cfg["vary"])
+        + f". Metrics over {_window_text(cfg)}. Failure: {FAILURE}. Nominally {nominal}"
         + (
             "; each run's vehicle differs from it by its sampled "
             + ", ".join(f"`{f}`" for f in plant_fields)
@@ -241,3 +241,23 @@ def _worst_runs_figure(out, df, metric):
 
 
 __all__ = ["report"]
+
+
+def _described(vary: dict) -> str:
+    """One varied field in words: ``plant.mass`` within ±20 % of its value, uniform on
+    [a, b], or normal with mean and standard deviation."""
+    f, a, b = f"`{vary['field']}`", vary["a"], vary["b"]
+    if vary["kind"] == "relative":
+        return f"{f} uniform within ±{100 * a:g} % of its scenario value"
+    if vary["kind"] == "normal":
+        return f"{f} normal (mean {a:g}, standard deviation {b:g})"
+    return f"{f} uniform on [{a:g}, {b:g}]"
+
+
+def _window_text(cfg: dict) -> str:
+    """The window the study's metrics are taken over, in words."""
+    w = cfg.get("window") or cfg["scenario"].get("report", {}).get("metrics_window")
+    if w:
+        return f"[{w[0]:g}, {w[1]:g}] s"
+    solver = cfg["scenario"].get("solver", {})
+    return f"the whole run (to {solver.get('t_final', float('nan')):g} s)"
