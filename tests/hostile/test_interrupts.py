@@ -19,7 +19,9 @@ ARGS = ["compare", "paper", "--controllers", "pid,asotbsmc", "--set", "solver.t_
 #: The comparison in a process whose second figure waits (a slow disk, say) until the signal
 #: comes: on a loaded machine the process could otherwise finish before the signal is sent.
 CHILD = """
-import sys, time
+import signal, sys, time
+# as from a shell: Ctrl-C raises KeyboardInterrupt (a test runner may pass SIGINT ignored)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 import quadsmc.reports.compare_report as report
 from quadsmc.cli import main
 save, calls = report.save_figure, []
