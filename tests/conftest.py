@@ -78,3 +78,32 @@ def paper_result():
     r = quadsmc.simulate(paper())
     assert r.status == "ok", r.message
     return r
+
+
+def load_tool(name):
+    """The module ``tools/<name>.py`` (the project's tools are scripts, not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def chromium_or_skip(exe):
+    """``exe`` (a Chromium found on PATH, or None) when the browser tests can run; else a
+    skip, or a failure under ``QUADSMC_REQUIRE_BROWSER=1`` (CI, which installs it)."""
+    import importlib.util
+
+    required = os.environ.get("QUADSMC_REQUIRE_BROWSER") == "1"
+    if importlib.util.find_spec("playwright") is None:
+        if required:
+            pytest.fail("QUADSMC_REQUIRE_BROWSER=1 but playwright is not installed")
+        pytest.skip("playwright is not installed")
+    if exe is None:
+        if required:
+            pytest.fail("QUADSMC_REQUIRE_BROWSER=1 but no chromium on PATH")
+        pytest.skip("no chromium on PATH (CI installs Debian's package)")
+    return exe

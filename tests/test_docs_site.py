@@ -8,23 +8,16 @@ playwright and a Chromium, and is skipped without them unless ``QUADSMC_REQUIRE_
 
 from __future__ import annotations
 
-import importlib.util
-import os
 import re
 from pathlib import Path
 
 import pytest
 import yaml
 
+from conftest import chromium_or_skip
+from conftest import load_tool as _tool
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _tool(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
 
 check = _tool("check_docs_site")
 
@@ -114,17 +107,7 @@ def test_mkdocs_config_asks_the_network_for_nothing():
 
 @pytest.fixture(scope="module")
 def chromium():
-    exe = check.find_chromium()
-    required = os.environ.get("QUADSMC_REQUIRE_BROWSER") == "1"
-    if importlib.util.find_spec("playwright") is None:
-        if required:
-            pytest.fail("QUADSMC_REQUIRE_BROWSER=1 but playwright is not installed")
-        pytest.skip("playwright is not installed")
-    if exe is None:
-        if required:
-            pytest.fail("QUADSMC_REQUIRE_BROWSER=1 but no chromium on PATH")
-        pytest.skip("no chromium on PATH (CI installs Debian's package)")
-    return exe
+    return chromium_or_skip(check.find_chromium())
 
 
 @pytest.mark.slow

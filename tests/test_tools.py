@@ -1,16 +1,10 @@
 """The project's tools stay in step with the code they act on."""
 
-import importlib.util
 from pathlib import Path
 
+from conftest import load_tool as _tool
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _tool(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_every_mutant_applies_once_and_names_tests_that_exist():

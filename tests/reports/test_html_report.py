@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import quadsmc
-from conftest import paper, run_cli
+from conftest import chromium_or_skip, paper, run_cli
 from quadsmc.reports.html import page
 from quadsmc.reports.interactive import MAX_POINTS, channel_figure, result_figures
 from quadsmc.reports.run import run_and_report
@@ -154,18 +154,9 @@ def _chromium():
 
 @pytest.fixture(scope="module")
 def browser():
-    exe = _chromium()
-    required = os.environ.get("QUADSMC_REQUIRE_BROWSER") == "1"
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        if required:
-            pytest.fail("QUADSMC_REQUIRE_BROWSER=1 but playwright is not installed")
-        pytest.skip("playwright is not installed")
-    if exe is None:
-        if required:
-            pytest.fail("QUADSMC_REQUIRE_BROWSER=1 but no chromium on PATH")
-        pytest.skip("no chromium on PATH (CI installs Debian's package)")
+    exe = chromium_or_skip(_chromium())
+    from playwright.sync_api import sync_playwright
+
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=exe, headless=True, args=["--no-sandbox"])
         yield b
