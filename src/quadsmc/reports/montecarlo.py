@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from quadsmc.metrics.units import metric_unit, value_words
+from quadsmc.metrics.units import metric_header, metric_unit, value_words
 from quadsmc.reports.md_format import md_table
 from quadsmc.studies.montecarlo import FAILURE, load_study, regenerate
 
@@ -100,6 +100,7 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
     from scipy.stats import spearmanr
 
     from quadsmc.reports.figures import save_figure
+    from quadsmc.reports.figures.footer import _footer
     from quadsmc.sim.result import atomic_write_text
 
     out = Path(out)
@@ -178,12 +179,19 @@ def report(out, metrics=("altitude.rmse", "roll.rmse", "altitude.control_tv")) -
             v = g.loc[g["status"] == "ok", m].dropna() if m in g else []
             if len(v):
                 ax.hist(v, bins=30, alpha=0.6, label=c)
-        ax.set_xlabel(m)
+        ax.set_xlabel(metric_header(m))
         ax.set_ylabel("runs")
+        # plain tick values: an offset ("1e-6+1.425e-2") hides what the runs measured
+        ax.ticklabel_format(axis="x", useOffset=False)
         if ax.get_legend_handles_labels()[0]:  # a column with no number has no histogram
             ax.legend(fontsize=7)
     axes[0].set_title(f"Monte Carlo: {cfg['scenario']['name']}, {cfg['runs']} runs")
-    save_figure(fig, out / "figures" / "histograms.png")
+    _footer(
+        fig,
+        scenario=cfg["scenario"]["name"],
+        extra=f"seed {cfg['seed']}, {cfg['runs']} runs per controller",
+    )
+    save_figure(fig, out / "figures" / "histograms.png", provenance=meta.get("provenance"))
     lines += ["", "![histograms](figures/histograms.png)", ""]
     worst = _worst_runs_figure(out, df, metrics[0])
     if worst:
@@ -215,6 +223,7 @@ def _worst_runs_figure(out, df, metric):
     from matplotlib.figure import Figure
 
     from quadsmc.reports.figures import save_figure
+    from quadsmc.reports.figures.footer import _footer
     from quadsmc.sim.engine import simulate
 
     fig = Figure(figsize=(7.0, 5.0), layout="constrained")
@@ -235,8 +244,9 @@ def _worst_runs_figure(out, df, metric):
     axes[1].set_ylabel("roll error (rad)")
     axes[1].set_xlabel("time t (s)")
     axes[0].legend(fontsize=7)
-    axes[0].set_title(f"Worst runs by {metric}")
-    save_figure(fig, Path(out) / "figures" / "worst_runs.png")
+    axes[0].set_title(f"Worst runs by {metric_header(metric)}")
+    _footer(fig, r)
+    save_figure(fig, Path(out) / "figures" / "worst_runs.png", provenance=r.provenance)
     return "figures/worst_runs.png"
 
 
