@@ -220,6 +220,8 @@ def test_report_html_zooms_hovers_and_toggles(browser, reports):
     pg, problems = _open(browser, reports["run"])
     try:
         plot = "plot-0"
+        # the plots come after the report: bring the first into the viewport
+        pg.query_selector(f"#{plot}").scroll_into_view_if_needed()
         box = pg.query_selector(f"#{plot} .nsewdrag").bounding_box()
         x0, y0 = box["x"] + box["width"] * 0.3, box["y"] + box["height"] * 0.5
         # hover: a value label appears

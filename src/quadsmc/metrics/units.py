@@ -106,6 +106,17 @@ def metric_unit(metric: str, channels: str | Iterable[str] | None = None) -> str
 def metric_header(metric: str, channels: str | Iterable[str] | None = None) -> str:
     """A table column's title: ``metric`` and its `metric_unit` in parentheses.
 
+    Parameters
+    ----------
+    metric : str
+        As for `metric_unit`.
+    channels : str or iterable of str, optional
+        As for `metric_unit`.
+
+    Returns
+    -------
+    str
+
     Examples
     --------
     >>> metric_header("overshoot"), metric_header("roll.control_tv")
@@ -129,6 +140,17 @@ VALUE_WORDS: dict[str, tuple[str | None, str | None]] = {
 
 def value_words(metric: str, value: object) -> str | None:
     """What a value of ``metric`` says when it is not an amount (`VALUE_WORDS`), else None.
+
+    Parameters
+    ----------
+    metric : str
+        A metric name (``"settling_time"``) or a flat column (``"altitude.settling_time"``).
+    value : object
+        The value, in the metric's unit; None or NaN reads as "no value".
+
+    Returns
+    -------
+    str or None
 
     Examples
     --------
