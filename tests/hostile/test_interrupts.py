@@ -53,7 +53,11 @@ def _cut(out, sig):
     return proc.wait(timeout=300), "".join(lines) + rest
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+@pytest.mark.parametrize(
+    "sig",
+    [signal.SIGINT, pytest.param(signal.SIGKILL, marks=pytest.mark.slow)],  # CI runs both
+    ids=["SIGINT", "SIGKILL"],
+)
 def test_a_comparison_cut_short_never_looks_finished(tmp_path, sig):
     out = tmp_path / "cmp"
     assert run_cli([*ARGS, "--out", str(out)])[0] == 0  # an earlier, finished comparison

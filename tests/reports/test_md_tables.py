@@ -184,6 +184,7 @@ def reports(tmp_path_factory):
     return base
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 @pytest.mark.parametrize("kind", ["run", "compare", "mc"])
 def test_every_table_of_every_report_is_square(reports, kind):
     md = (reports / kind / "report.md").read_text()
@@ -199,6 +200,7 @@ def _metric_columns(tables):
     return [h for rows in tables for h in rows[0] if h.split(" ", 1)[0].rsplit(".", 1)[-1] in names]
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 @pytest.mark.parametrize("kind", ["run", "compare", "mc"])
 def test_metric_columns_name_their_units(reports, kind):
     tables = md_tables((reports / kind / "report.md").read_text())
@@ -214,6 +216,7 @@ def test_metric_columns_name_their_units(reports, kind):
         assert "reaching_time (s)" in heads and "rmse (m)" in heads
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 def test_run_report_writes_statements_in_words(reports):
     """The 0.5 s run: the altitude's error never leaves its settling band (0 s would read as
     an instant settling), the attitude's do not settle (not NaN), roll overshoot of a
@@ -230,6 +233,7 @@ def test_run_report_writes_statements_in_words(reports):
     assert rows["altitude"][col["settling_time"]] == "never left the band"
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 def test_compare_report_says_why_a_reaching_time_is_missing(reports):
     tables = md_tables((reports / "compare" / "report.md").read_text())
     for rows in tables:
@@ -241,6 +245,7 @@ def test_compare_report_says_why_a_reaching_time_is_missing(reports):
         assert cells["asotbsmc"] not in ("n/a", "nan", "0")
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 def test_montecarlo_counts_statements_apart(reports):
     """A study column of settling or reaching times counts the runs whose value is a
     statement instead of taking it for a number."""
@@ -259,6 +264,7 @@ def test_montecarlo_counts_statements_apart(reports):
     assert table[2][5].startswith("none (no sliding variable")
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 def test_every_section_of_a_full_run_report_is_square(reports):
     """The sections a quick run leaves out (acceleration sources, realistic counterpart,
     step-size study, scipy cross-check) and a claims table whose cells hold ``|``,
@@ -312,6 +318,7 @@ def test_every_section_of_a_full_run_report_is_square(reports):
     assert_html_matches(page(text, title="t"), tables, "full run")
 
 
+@pytest.mark.slow  # the shared reports: a quick run, a compare and a study (CI runs it)
 def test_claims_table_keeps_its_columns_with_a_pipe(reports, monkeypatch):
     """A claim whose measure holds ``|`` (max|e_z|) keeps its verdict in the last column of
     report.html."""
