@@ -82,7 +82,7 @@ def run_study(
     todo = []
     for c in study.controllers:
         for k in range(n_chunks):
-            path = out / "runs" / c / f"chunk-{k:05d}.parquet"
+            path = store.chunk_path(out, c, k)
             if not path.exists():
                 todo.append((c, k))
                 continue
@@ -98,7 +98,7 @@ def run_study(
         bar = tqdm(total=left, unit="run", file=sys.stderr)
 
     def done(c, k, rows):
-        store._write_parquet(out / "runs" / c / f"chunk-{k:05d}.parquet", rows)
+        store._write_parquet(store.chunk_path(out, c, k), rows)
         n = len(rows["run"])
         if bar:
             bar.update(n)

@@ -74,6 +74,11 @@ def _write_parquet(path: Path, columns: dict):
     atomic_write(path, write)
 
 
+def chunk_path(out: Path, controller: str, k: int) -> Path:
+    """The file of chunk ``k`` of ``controller`` in the store ``out``."""
+    return out / "runs" / controller / f"chunk-{k:05d}.parquet"
+
+
 def _checksum_path(chunk: Path) -> Path:
     return chunk.with_name(chunk.name + ".sha256")
 
