@@ -97,6 +97,8 @@ class _CompileNotice(numba.core.event.Listener):
 
     def __init__(self):
         self.said = False
+        self.compiles = 0  # quadsmc compiles in this process (announced or not)
+        self.loaded_said = False
 
     def wanted(self) -> bool:
         import sys
@@ -107,11 +109,12 @@ class _CompileNotice(numba.core.event.Listener):
         return bool(getattr(sys.stderr, "isatty", lambda: False)())
 
     def on_start(self, event):
-        if self.said:
-            return
         dispatcher = (event.data or {}).get("dispatcher")
         module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
-        if not module.startswith("quadsmc.") or not self.wanted():
+        if not module.startswith("quadsmc."):
+            return
+        self.compiles += 1
+        if self.said or not self.wanted():
             return
         import sys
 
@@ -126,6 +129,24 @@ class _CompileNotice(numba.core.event.Listener):
 
     def on_end(self, event):
         pass
+
+    def warmed(self, seconds: float, compiles_before: int) -> None:
+        """Called after a kernel's first call in this process took ``seconds``: when no
+        compile happened meanwhile, it came from numba's cache; said once per process
+        where it is noticeable (over half a second), under the same rule as a compile."""
+        if self.loaded_said or self.compiles != compiles_before or seconds < 0.5:
+            return
+        if not self.wanted():
+            return
+        import sys
+
+        self.loaded_said = True
+        print(
+            f"quadsmc: loaded the compiled simulation kernels from the cache ({seconds:.1f} s, "
+            "once per process)",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 COMPILE_NOTICE = _CompileNotice()

@@ -4,15 +4,18 @@ Every command that writes ``report.md`` writes ``report.html`` beside it: the sa
 figures embedded as data URIs, and interactive Plotly plots (zoom, hover values, a legend
 that toggles traces, buttons that show one channel or all) built by
 `quadsmc.reports.interactive`. The Plotly library is inlined once, so the page opens offline
-from any folder, with no server, and keeps working when it is mailed on its own.
+from any folder, with no server, and keeps working when it is mailed on its own: plotly.js's
+*cartesian* bundle (1.5 MB, shipped in ``quadsmc/reports/assets``, MIT licence) where it
+draws every trace and matches the installed plotly's plotly.js version, else the full one
+(4.8 MB) that plotly ships; a page without plots has none.
 
 >>> import tempfile, pathlib
 >>> tmp = tempfile.TemporaryDirectory()
 >>> path = write_html_report(pathlib.Path(tmp.name) / "report.html",
 ...                          "# Title\\n\\nSome *text*.", [], title="demo")
 >>> html = path.read_text()
->>> "<em>text</em>" in html and "Plotly" in html
-True
+>>> "<em>text</em>" in html, "plotly.js" in html      # no plots: no plotting library
+(True, False)
 >>> tmp.cleanup()
 """
 
@@ -25,7 +28,7 @@ import mimetypes
 import re
 from pathlib import Path
 
-__all__ = ["page", "write_html_report"]
+__all__ = ["page", "plotly_js", "write_html_report"]
 
 _IMG = re.compile(r'(<img\b[^>]*?\bsrc=")([^"]+)(")')
 _LINK = re.compile(r'(<a\b[^>]*?\bhref=")([^"#:]+?)report\.md(")')
@@ -43,6 +46,40 @@ img { max-width: 100%; }
 .hint { color: #555; font-size: 0.9em; }
 details { margin: 1em 0; }
 """
+
+
+_ASSETS = Path(__file__).parent / "assets"
+#: The trace types plotly.js's cartesian bundle draws (its README).
+CARTESIAN_TRACES = frozenset(
+    "bar box contour heatmap histogram histogram2d histogram2dcontour image pie scatter "
+    "scatterternary violin".split()
+)
+_VERSION = re.compile(r"plotly\.js \(cartesian - minified\) v(\S+)")
+
+
+def plotly_js(figures=()) -> str:
+    """The plotly.js source a page with ``figures`` inlines: the shipped cartesian bundle
+    when it draws every trace and is the plotly.js version the installed plotly writes
+    for, else plotly's full bundle; ``""`` for a page without plots.
+
+    >>> import plotly.graph_objects as go
+    >>> len(plotly_js([go.Figure(go.Scatter(y=[1, 2]))])) < 2_000_000
+    True
+    >>> plotly_js([])
+    ''
+    """
+    from plotly.offline import get_plotlyjs, get_plotlyjs_version
+
+    if not figures:
+        return ""
+    bundle = _ASSETS / "plotly-cartesian.min.js"
+    types = {trace.type for fig in figures for trace in fig.data}
+    if types <= CARTESIAN_TRACES and bundle.is_file():
+        text = bundle.read_text(encoding="utf-8")
+        found = _VERSION.search(text[:300])
+        if found and found.group(1) == get_plotlyjs_version():
+            return text
+    return get_plotlyjs()
 
 
 def _embed_images(body: str, base_dir: Path | None) -> str:
@@ -93,7 +130,6 @@ def page(
     """
     import markdown
     import plotly.io as pio
-    from plotly.offline import get_plotlyjs
 
     body = markdown.markdown(markdown_text, extensions=["tables", "fenced_code"])
     body = _embed_images(body, Path(base_dir) if base_dir is not None else None)
@@ -118,6 +154,8 @@ def page(
             "reset, hover for values; click a legend entry to hide or show that trace; the "
             "buttons above a plot show one channel or all.</p>\n" + "\n".join(plots)
         )
+    js = plotly_js([fig for _, fig in figures])
+    script = f"<script>{js}</script>" if js else ""
     return f"""<!DOCTYPE html>
 <html lang="en">
 <head>
@@ -125,7 +163,7 @@ def page(
 <meta name="viewport" content="width=device-width, initial-scale=1">
 <title>{html.escape(title)}</title>
 <style>{_STYLE}</style>
-<script>{get_plotlyjs()}</script>
+{script}
 </head>
 <body>
 {body}

@@ -12,7 +12,9 @@ from quadsmc.metrics.formulas import channel_metrics, window_mask
 from quadsmc.reports.md_format import _fmt, md_table
 from quadsmc.reports.run_metrics import clip_windows
 from quadsmc.reports.scenario_text import assumptions_from_text, without_section
-from quadsmc.studies.claims import adaptation_feed, disturbance_interval
+from quadsmc.studies.claims import CLAIM_SIGNALS, adaptation_feed, disturbance_interval
+from quadsmc.vehicle.paper_model import CHANNELS, STATE_NAMES
+from quadsmc.vehicle.rigid_body import RB_STATE_NAMES
 
 if TYPE_CHECKING:
     from quadsmc.sim.result import Result
@@ -28,6 +30,18 @@ def _ratio_words(a, b, what) -> str:
         return f"{what} equal to the paper model's ({_fmt(b)})"
     return f"{what} {r:.3g} times the paper model's ({_fmt(b)} against {_fmt(a)})"
 
+
+#: What a realistic counterpart's folder keeps of its run by default (``quadsmc run``,
+#: ``report.variant_signals = "compared"``): what the report reads of it (its claims, the
+#: rotor thrusts of `saturation`, the sliding variables), the vehicle's state (the Euler view
+#: and the rigid body's) and the motor speeds. tests/reports/test_variant_files.py holds it.
+REALISTIC_SIGNALS = (
+    CLAIM_SIGNALS
+    | set(STATE_NAMES)
+    | set(RB_STATE_NAMES)
+    | {f"sliding_{c}" for c in CHANNELS}
+    | {f"{kind}_{j}" for kind in ("thrust", "rotor_speed", "motor_speed") for j in range(1, 5)}
+)
 
 #: A rotor's thrust counts as at a limit within this fraction of its range (idle k w_min^2
 #: to full k w_max^2) from it: a lagging motor approaches a limit its command sits at

@@ -31,16 +31,29 @@ from quadsmc.reports.convergence import richardson as richardson
 from quadsmc.reports.convergence import step_study
 from quadsmc.reports.html import write_html_report
 from quadsmc.reports.interactive import result_figures, tracking_figure
+from quadsmc.reports.realistic import REALISTIC_SIGNALS
 from quadsmc.reports.run_metrics import clip_windows as clip_windows
 from quadsmc.reports.run_metrics import metric_windows, write_metrics
 from quadsmc.reports.run_report import build_report
 from quadsmc.scenario.model import Scenario, load_scenario, scenario_texts
 from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import Result, atomic_write_text
-from quadsmc.studies.claims import is_design, reference_runs
+from quadsmc.studies.claims import CLAIM_SIGNALS, is_design, reference_runs
 
 
-def _write_run(result, out_dir, windows, figures=True, formats=("npz",)):
+#: How `run_and_report` stores its comparison runs (the acceleration-source variants and
+#: the realistic counterpart) unless ``report.variant_precision`` says otherwise: they are
+#: kept to be compared, and float32's 7 digits are a third of float64's compressed size.
+VARIANT_PRECISION = "float32"
+#: What an acceleration-source variant's folder keeps of its run: what the report reads of
+#: it (its claims, the tracking errors the source-comparison figure draws); its metrics
+#: (``metrics.json``) come from the whole run.
+VARIANT_SIGNALS = CLAIM_SIGNALS
+
+
+def _write_run(
+    result, out_dir, windows, figures=True, formats=("npz",), precision="float64", signals=None
+):
     # matplotlib is heavy: the figures are imported when a run writes them, not on import
     from quadsmc.reports.figures import PAPER_FIGURES, available_figures, save_paper_figures
 
@@ -51,13 +64,13 @@ def _write_run(result, out_dir, windows, figures=True, formats=("npz",)):
     for fmt in ("csv", "mat"):  # an earlier run's other formats: not this run's data
         if fmt not in formats:
             (out / f"result.{fmt}").unlink(missing_ok=True)
-    result.save(out, formats=formats)
-    metrics = write_metrics(result, out, windows)
+    result.save(out, formats=formats, precision=precision, signals=signals)
+    metrics = write_metrics(result, out, windows)  # from the run itself, not the file
     captions = []
+    # the folder's figures are this run's: a previous run's (another controller's, a full
+    # run's extras, a variant's from before variants had none) must not stay beside them
+    shutil.rmtree(out / "figures", ignore_errors=True)
     if figures:
-        # the folder's figures are this run's: a previous run's (another controller's, a
-        # full run's extras) must not stay beside them
-        shutil.rmtree(out / "figures", ignore_errors=True)
         keys = available_figures(result)  # no k_hat or sigma figures for a baseline
         paths = save_paper_figures(result, out / "figures", keys=keys)
         for key, path in zip(keys, paths):
@@ -171,6 +184,9 @@ def run_and_report(
     main_source = getattr(scenario.controller, "acceleration_source", "main")
     others = [src for src in sources if src != main_source]
     counterpart = scenario.report.get("realistic") if variants else None
+    # the comparison runs are stored compactly (documented default: float32)
+    precision = scenario.report.get("variant_precision", VARIANT_PRECISION)
+    every = scenario.report.get("variant_signals", "compared") == "all"
     _remove_stale_variants(out, {f"acceleration-{src}" for src in others}, bool(counterpart))
     if others:
         scen = {src: scenario.replace_controller(acceleration_source=src) for src in others}
@@ -181,7 +197,16 @@ def run_and_report(
             folder = f"acceleration-{src}"
             r = done[src] or fresh[src]
             if done[src] is None:
-                _write_run(r, out / folder, windows, formats=formats)
+                # no figure set: the comparison figure below draws every source
+                _write_run(
+                    r,
+                    out / folder,
+                    windows,
+                    figures=False,
+                    formats=formats,
+                    precision=precision,
+                    signals=None if every else VARIANT_SIGNALS,
+                )
             extra[src] = (r, folder)
             results.append(r)
             log(
@@ -205,7 +230,12 @@ def run_and_report(
         real_text = "\n".join(scenario_texts(counterpart))
         real = simulate(real_scen)
         r_metrics, r_captions = _write_run(
-            real, out / "realistic", metric_windows(real_scen), formats=formats
+            real,
+            out / "realistic",
+            metric_windows(real_scen),
+            formats=formats,
+            precision=precision,
+            signals=None if every else REALISTIC_SIGNALS,
         )
         _write_reports(
             out / "realistic",
@@ -216,6 +246,9 @@ def run_and_report(
                 figures=r_captions,
                 scenario_text=real_text,
                 command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick",
+                formats=formats,
+                precision=precision,
+                kept_signals="all" if every else "compared",
             ),
             [real],
         )

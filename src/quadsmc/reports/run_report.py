@@ -26,7 +26,7 @@ from quadsmc.reports.realistic import saturation as saturation
 from quadsmc.reports.scenario_text import assumptions_from_text
 from quadsmc.reports.scenario_text import without_section as without_section
 from quadsmc.scenario.model import describe_mismatch
-from quadsmc.studies.claims import evaluate_claims
+from quadsmc.studies.claims import design_scenario, evaluate_claims, is_design, reference_runs
 
 if TYPE_CHECKING:
     from quadsmc.sim.result import Result
@@ -115,10 +115,13 @@ def build_report(
     realistic: tuple[Result, str, str] | None = None,
     reference: Reference | None = None,
     formats: Sequence[str] = ("npz",),
+    precision: str = "float64",
+    kept_signals: str = "all",
 ) -> str:
     """Markdown text of the report for ``result`` and its companions; ``reference``: the
     corrected design's runs for its claims (`quadsmc.studies.claims.reference_runs`);
-    ``formats``: the result files written (`quadsmc.sim.result.Result.save`)."""
+    ``formats``, ``precision``, ``kept_signals`` (``all`` or ``compared``): the result
+    files written and how they store the signals (`quadsmc.sim.result.Result.save`)."""
 
     s = result.scenario
     p = result.provenance
@@ -142,7 +145,14 @@ def build_report(
     lines += [
         "- full configuration: `scenario.toml`; data: "
         + ", ".join(f"`result.{f}`" for f in formats)
-        + "; metrics: `metrics.json`",
+        + (f" (signals stored as {precision})" if precision != "float64" else "")
+        + (
+            " holding the signals the reports compare (`provenance.json`'s `saved_signals`; "
+            "`--set report.variant_signals=all` on the paper run keeps every one)"
+            if kept_signals != "all"
+            else ""
+        )
+        + "; metrics: `metrics.json` (from the run itself)",
         "",
     ]
 
@@ -158,7 +168,11 @@ def build_report(
         lines += [f"- {a}" for a in assumptions]
         lines.append("")
 
+    claims = None
     if result.ok:
+        if reference is None:
+            # made once here: the acceleration-source variants share it (same design)
+            reference = reference_runs(s, coarse=result if is_design(s) else None)
         table, claims = claims_section(result, reference)
         held = sum(c.holds for c in claims)
         lines += [
@@ -201,7 +215,7 @@ def build_report(
     ]
 
     if variants:
-        lines += _variants_section(result, variants, reference)
+        lines += _variants_section(result, variants, reference, claims)
     if realistic:
         real, folder, text = realistic
         lines += realistic_section(result, real, folder, text, main_text=scenario_text)
@@ -238,7 +252,7 @@ def _with_unit(name: str, unit: str | None) -> str:
     return f"{name} ({unit})" if unit else name
 
 
-def _variants_section(main, variants, reference=None) -> list:
+def _variants_section(main, variants, reference=None, main_claims=None) -> list:
     lines = [
         "## Acceleration source (erratum E8)",
         "",
@@ -256,9 +270,16 @@ def _variants_section(main, variants, reference=None) -> list:
     rows = [(main.scenario.controller.acceleration_source, main, ".")]
     rows += [(name, r, folder) for name, (r, folder) in variants.items()]
     body = []
+    design = design_scenario(main.scenario)
     for name, r, folder in rows:
         if r.ok:
-            claims = evaluate_claims(r, reference if r is main else None)
+            if r is main and main_claims is not None:
+                claims = main_claims
+            else:
+                # a variant differs from the run in its acceleration source only, which
+                # its design (the claims' reference) does not: the reference is shared
+                same = reference is not None and design_scenario(r.scenario) == design
+                claims = evaluate_claims(r, reference if same else None)
             alt = next((c.value for c in claims if c.figure == "Fig. 1"), float("nan"))
             roll = next((c.value for c in claims if c.figure == "Fig. 6"), float("nan"))
             held = f"{sum(c.holds for c in claims)}/{len(claims)}"
@@ -286,6 +307,15 @@ def _variants_section(main, variants, reference=None) -> list:
         ),
         "",
     ]
+    if variants:
+        name = next(iter(variants))
+        lines += [
+            "Each variant's folder holds its result, scenario and metrics (no figure set: "
+            "the figure *tracking errors under each acceleration source* draws them all); "
+            f"`quadsmc run {main.scenario.name} --set controller.acceleration_source={name}` "
+            "writes one variant's full report.",
+            "",
+        ]
     return lines
 
 

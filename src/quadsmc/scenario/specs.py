@@ -17,6 +17,17 @@ from quadsmc.vehicle.assembly import MODELS
 from quadsmc.vehicle.paper_model import STATE_NAMES
 from quadsmc.vehicle.params import PLANT_PRESETS, PLANT_RANGES, PRINTED_MODEL_FORMS
 
+#: How `quadsmc.sim.result.Result.save` may store signals (time is always float64).
+SAVED_PRECISIONS = ("float64", "float32")
+
+#: The [report] fields with a plain spec (the others are checked in `validation._report`).
+REPORT_SPECS = {
+    # the comparison runs of `quadsmc run` (acceleration sources, realistic counterpart)
+    "variant_precision": Spec("str", choices=SAVED_PRECISIONS),
+    # and which of their signals they keep: those the report reads, or every one
+    "variant_signals": Spec("str", choices=("compared", "all")),
+}
+
 SOLVER_SPECS = {
     "method": Spec("str", choices=("rk4", "RK45", "DOP853", "LSODA")),
     "dt": Spec("float", low=0.0, low_open=True),

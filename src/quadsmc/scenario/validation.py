@@ -34,6 +34,7 @@ from quadsmc.scenario.specs import (
     MODEL_SPECS,
     PLANT_SPECS,
     POSITION_SPECS,
+    REPORT_SPECS,
     SENSOR_SPECS,
     SOLVER_SPECS,
     WIND_SPECS,
@@ -367,7 +368,7 @@ def _plant(section: str, raw: dict, base: PlantParams) -> PlantParams:
 def _report(raw: dict) -> dict:
     if not isinstance(raw, dict):
         raise ConfigError("report must be a table of fields")
-    allowed = {"acceleration_sources", "metrics_window", "realistic"}
+    allowed = {"acceleration_sources", "metrics_window", "realistic"} | set(REPORT_SPECS)
     unknown = sorted(set(raw) - allowed)
     if unknown:
         raise ConfigError(
@@ -375,6 +376,9 @@ def _report(raw: dict) -> dict:
             f"{', '.join(sorted(allowed))}"
         )
     out = dict(raw)
+    for name, spec in REPORT_SPECS.items():
+        if name in out:
+            check(f"report.{name}", out[name], spec)
     if "acceleration_sources" in out:
         out["acceleration_sources"] = list(
             check(

@@ -43,9 +43,11 @@ def _save_csv(path, result):
     import pyarrow as pa
     import pyarrow.csv as pcsv
 
-    table = pa.table(
-        {"t": result.t, **{k: np.asarray(v, dtype=np.float64) for k, v in result.signals.items()}}
-    )
+    def column(v):  # float32 when saved so (`Result.save`'s precision), else float64
+        v = np.asarray(v)
+        return v if v.dtype == np.float32 else np.asarray(v, dtype=np.float64)
+
+    table = pa.table({"t": result.t, **{k: column(v) for k, v in result.signals.items()}})
     pcsv.write_csv(table, path, pcsv.WriteOptions(quoting_style="none"))
 
 

@@ -13,7 +13,7 @@ import json
 import os
 import zipfile
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +25,7 @@ from quadsmc.inputs.disturbances import DIST_CHANNELS as DIST_CHANNELS
 from quadsmc.inputs.references import N_REF as N_REF
 from quadsmc.inputs.references import REF_CHANNELS as REF_CHANNELS
 from quadsmc.scenario.model import Scenario, read_scenario_file
+from quadsmc.scenario.specs import SAVED_PRECISIONS
 from quadsmc.sim import scalar as kernel  # noqa: F401  (the name 0.x scripts read)
 from quadsmc.sim.files import _save_csv, _save_npz, atomic_write, atomic_write_text
 from quadsmc.sim.signals import derive_signals, signal_unit, signal_units
@@ -320,7 +321,9 @@ class Result:
         return fig
 
     # -------------------------------------------------------------- persistence
-    def save(self, out_dir, formats=("npz", "csv", "mat")) -> list:
+    def save(
+        self, out_dir, formats=("npz", "csv", "mat"), precision="float64", signals=None
+    ) -> list:
         """Write the result (each file atomically) into ``out_dir``; returns the paths.
 
         Parameters
@@ -331,6 +334,15 @@ class Result:
         formats : iterable of str
             Any of ``npz`` (what `load` reads), ``csv`` and ``mat`` (MATLAB). The scenario
             (``scenario.toml``) and the provenance (``provenance.json``) are always written.
+        precision : {"float64", "float32"}
+            How the signals are stored (time is always float64). ``float64`` keeps every
+            bit the integrator produced; ``float32`` (7 significant digits, a third of the
+            compressed size) is for runs kept for comparison. Recorded as
+            ``saved_precision`` in the provenance; `load` returns float64 either way.
+        signals : collection of str, optional
+            Store only these signals (those the result has; time always): a run kept for
+            what a report compares. Every signal when not given. The provenance's
+            ``saved_signals`` says ``all`` or lists them.
 
         Returns
         -------
@@ -345,15 +357,31 @@ class Result:
         ...     [p.name for p in r.save(d, formats=("npz", "csv"))]
         ['result.npz', 'result.csv', 'scenario.toml', 'provenance.json']
         """
+        if precision not in SAVED_PRECISIONS:
+            raise ConfigError(
+                f"precision = {precision!r}: allowed are {', '.join(SAVED_PRECISIONS)}"
+            )
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         written = []
-        meta = json.dumps(self.provenance, indent=2, default=str)
+        kept = {k: v for k, v in self.signals.items() if signals is None or k in signals}
+        if precision != "float64":
+            kept = {
+                k: np.asarray(v, dtype=precision) if np.asarray(v).dtype.kind == "f" else v
+                for k, v in kept.items()
+            }
+        data = replace(self, signals=kept)
+        saved = "all" if signals is None else sorted(kept)
+        meta = json.dumps(
+            {**self.provenance, "saved_precision": precision, "saved_signals": saved},
+            indent=2,
+            default=str,
+        )
         if "npz" in formats:
-            atomic_write(out / "result.npz", lambda p: _save_npz(p, self, meta))
+            atomic_write(out / "result.npz", lambda p: _save_npz(p, data, meta))
             written.append(out / "result.npz")
         if "csv" in formats:
-            atomic_write(out / "result.csv", lambda p: _save_csv(p, self))
+            atomic_write(out / "result.csv", lambda p: _save_csv(p, data))
             written.append(out / "result.csv")
         if "mat" in formats:
             from scipy.io import savemat
@@ -363,10 +391,10 @@ class Result:
                     savemat(
                         fh,
                         {
-                            "t": self.t,
-                            **self.signals,
-                            "status": self.status,
-                            "message": self.message,
+                            "t": data.t,
+                            **data.signals,
+                            "status": data.status,
+                            "message": data.message,
                             "provenance": meta,
                         },
                         do_compression=True,
@@ -417,7 +445,13 @@ class Result:
             with np.load(npz, allow_pickle=False) as data:
                 t = data["t"]
                 meta = json.loads(str(data["__provenance__"]))
-                signals = {k: data[k] for k in data.files if not k.startswith("__") and k != "t"}
+                # float64 in memory whatever was stored (`save`'s precision)
+                signals = {
+                    k: np.asarray(data[k], dtype=np.float64) if data[k].dtype.kind == "f"
+                    else data[k]
+                    for k in data.files
+                    if not k.startswith("__") and k != "t"
+                }
         except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
             # a truncated or bit-flipped archive fails in zipfile, zlib or the npy header
             raise ConfigError(

@@ -49,7 +49,7 @@ from quadsmc.studies.claims.claim import (  # noqa: F401
     _claim,
     _labelled,
 )
-from quadsmc.studies.claims.evaluate import evaluate_claims  # noqa: F401
+from quadsmc.studies.claims.evaluate import CLAIM_SIGNALS, evaluate_claims  # noqa: F401
 from quadsmc.studies.claims.measures import (  # noqa: F401
     _JUMP_SAMPLES,
     SMOOTHING_S,

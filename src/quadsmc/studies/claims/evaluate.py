@@ -27,8 +27,19 @@ from quadsmc.studies.claims.measures import (
 )
 from quadsmc.studies.claims.reference import Reference, is_design, reference_runs
 
+from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES
+
 if TYPE_CHECKING:
     from quadsmc.sim.result import Result
+
+
+#: Every signal `evaluate_claims` reads (tests/studies/test_claim_signals.py holds it true):
+#: a result kept with these alone (`quadsmc.sim.result.Result.save`'s ``signals``, as
+#: ``quadsmc run`` keeps its acceleration-source variants) has the same claims.
+CLAIM_SIGNALS = frozenset(
+    {*CHANNELS, *INPUT_NAMES}
+    | {f"{kind}_{c}" for kind in ("ref", "e", "k_hat", "dist", "z1") for c in CHANNELS}
+)
 
 
 def evaluate_claims(result: Result, reference: Reference | None = None) -> list[Claim]:
