@@ -131,16 +131,17 @@ class _CompileNotice(numba.core.event.Listener):
         pass
 
     def warmed(self, seconds: float, compiles_before: int) -> None:
-        """Called after a kernel's first call in this process took ``seconds``: when no
-        compile happened meanwhile, it came from numba's cache; said once per process
-        where it is noticeable (over half a second), under the same rule as a compile."""
-        if self.loaded_said or self.compiles != compiles_before or seconds < 0.5:
+        """Called after the first batch of this process spent ``seconds`` beyond its
+        integration: when no compile happened meanwhile, that was numba's cache loading;
+        said where it is noticeable (over half a second), under the same rule as a
+        compile. Only the first call counts."""
+        if self.loaded_said:
             return
-        if not self.wanted():
+        self.loaded_said = True
+        if self.compiles != compiles_before or seconds < 0.5 or not self.wanted():
             return
         import sys
 
-        self.loaded_said = True
         print(
             f"quadsmc: loaded the compiled simulation kernels from the cache ({seconds:.1f} s, "
             "once per process)",

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from quadsmc.core.progress import Progress
 from quadsmc.core.provenance import git_commit, package_version
 from quadsmc.reports.convergence import CONVERGENCE_TARGET as CONVERGENCE_TARGET
 from quadsmc.reports.convergence import ORDER_RANGE as ORDER_RANGE
@@ -29,6 +30,7 @@ from quadsmc.reports.convergence import cross_check as cross_check
 from quadsmc.reports.convergence import headline_measures as headline_measures
 from quadsmc.reports.convergence import richardson as richardson
 from quadsmc.reports.convergence import step_study
+from quadsmc.reports.figure_jobs import FigureJobs
 from quadsmc.reports.html import write_html_report
 from quadsmc.reports.interactive import result_figures, tracking_figure
 from quadsmc.reports.realistic import REALISTIC_SIGNALS
@@ -39,7 +41,6 @@ from quadsmc.scenario.model import Scenario, load_scenario, scenario_texts
 from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import Result, atomic_write_text
 from quadsmc.studies.claims import CLAIM_SIGNALS, is_design, reference_runs
-
 
 #: How `run_and_report` stores its comparison runs (the acceleration-source variants and
 #: the realistic counterpart) unless ``report.variant_precision`` says otherwise: they are
@@ -52,10 +53,64 @@ VARIANT_SIGNALS = CLAIM_SIGNALS
 
 
 def _write_run(
-    result, out_dir, windows, figures=True, formats=("npz",), precision="float64", signals=None
+    result,
+    out_dir,
+    windows,
+    figures=True,
+    formats=("npz",),
+    precision="float64",
+    signals=None,
+    progress=None,
 ):
+    """Write a run's folder (`_start_run`, then wait for its figures): (metrics, captions)."""
+    pending = _start_run(result, out_dir, windows, figures, formats, precision, signals, progress)
+    pending.finish()
+    return pending.metrics, pending.captions
+
+
+class _PendingRun:
+    """A run folder whose data and metrics are written and whose figures may still be being
+    drawn (`FigureJobs`); `finish` waits for them, then writes ``complete.json``."""
+
+    def __init__(self, result, out, metrics, captions, wait):
+        self.result, self.out, self.metrics, self.captions = result, out, metrics, captions
+        self._wait = wait
+
+    def finish(self):
+        if self._wait is not None:
+            self._wait()
+            self._wait = None
+        # Written last: its presence marks the folder complete for a resumed rerun.
+        atomic_write_text(
+            self.out / "complete.json",
+            json.dumps(
+                {
+                    "scenario_toml": self.result.scenario.to_toml(),
+                    "git_commit": self.result.provenance.get("git_commit"),
+                    "version": self.result.provenance.get("version"),
+                }
+            )
+            + "\n",
+        )
+        return self
+
+
+def _start_run(
+    result,
+    out_dir,
+    windows,
+    figures=True,
+    formats=("npz",),
+    precision="float64",
+    signals=None,
+    progress=None,
+    jobs=None,
+) -> _PendingRun:
+    """Write ``result`` (`Result.save`: ``formats``, ``precision``, ``signals``) and its
+    ``metrics.json`` into ``out_dir``, and start its figure set (in ``jobs``, a
+    `FigureJobs`, or here)."""
     # matplotlib is heavy: the figures are imported when a run writes them, not on import
-    from quadsmc.reports.figures import PAPER_FIGURES, available_figures, save_paper_figures
+    from quadsmc.reports.figures.registry import PAPER_FIGURES, available_figures
 
     out = Path(out_dir)
     # complete.json, written last, marks the folder complete: an earlier run's goes first,
@@ -70,24 +125,18 @@ def _write_run(
     # the folder's figures are this run's: a previous run's (another controller's, a full
     # run's extras, a variant's from before variants had none) must not stay beside them
     shutil.rmtree(out / "figures", ignore_errors=True)
+    wait = None
     if figures:
         keys = available_figures(result)  # no k_hat or sigma figures for a baseline
-        paths = save_paper_figures(result, out / "figures", keys=keys)
-        for key, path in zip(keys, paths):
-            captions.append((PAPER_FIGURES[key][2], str(path.relative_to(out))))
-    # Written last: its presence marks the folder complete for a resumed rerun.
-    atomic_write_text(
-        out / "complete.json",
-        json.dumps(
-            {
-                "scenario_toml": result.scenario.to_toml(),
-                "git_commit": result.provenance.get("git_commit"),
-                "version": result.provenance.get("version"),
-            }
-        )
-        + "\n",
-    )
-    return metrics, captions
+        on_saved = None
+        if progress is not None:
+            progress.grow(len(keys))
+            on_saved = lambda stem: progress.advance(what=stem)  # noqa: E731
+        for key in keys:
+            _fn, stem, caption = PAPER_FIGURES[key]
+            captions.append((caption, f"figures/{stem}.png"))
+        wait = (jobs or FigureJobs(workers=0)).submit(result, out / "figures", keys, on_saved)
+    return _PendingRun(result, out, metrics, captions, wait)
 
 
 def _finished(out_dir, scenario):
@@ -155,10 +204,45 @@ def run_and_report(
     scipy_seconds: float = 1.0,
     formats: tuple[str, ...] = ("npz",),
     log: Callable[[str], object] = print,
+    progress: Progress | None = None,
+    figure_workers: int | None = None,
 ) -> list[Result]:
     """Run, write everything into ``out_dir``; returns the list of results (main first).
     ``formats``: the result files of each run (`Result.save`; ``npz`` is what a resumed
-    run and ``quadsmc metrics`` read)."""
+    run and ``quadsmc metrics`` read). ``progress``: where each phase is said (a bar on a
+    terminal, `quadsmc.core.progress`); by default a line per phase through ``log``.
+    ``figure_workers``: processes that draw the figure sets meanwhile
+    (`quadsmc.reports.figure_jobs`; default one where there is a second core)."""
+    with FigureJobs(figure_workers) as jobs:
+        return _run_and_report(
+            scenario,
+            out_dir,
+            scenario_text=scenario_text,
+            command=command,
+            variants=variants,
+            steps=steps,
+            scipy_seconds=scipy_seconds,
+            formats=formats,
+            log=log,
+            progress=progress,
+            jobs=jobs,
+        )
+
+
+def _run_and_report(
+    scenario,
+    out_dir,
+    *,
+    scenario_text,
+    command,
+    variants,
+    steps,
+    scipy_seconds,
+    formats,
+    log,
+    progress,
+    jobs,
+):
     from quadsmc.reports.figures import fig_source_comparison, fig_step_study, save_figure
 
     out = Path(out_dir)
@@ -167,23 +251,35 @@ def run_and_report(
         (out / name).unlink(missing_ok=True)
     windows = metric_windows(scenario)
     t0 = time.perf_counter()
-    main = simulate(scenario)
-    log(
-        f"{scenario.name}: {main.status} {main.message}".rstrip()
-        + f" ({main.provenance['wall_time_s'] * 1e3:.1f} ms)"
-    )
-    metrics, captions = _write_run(main, out, windows, formats=formats)
-    for name, why in metrics.get("windows_dropped", {}).items():
-        log(f"note: no metrics over the window {name!r}: {why}")
-    results = [main]
-
-    extra = {}
-    # Only controllers that take an acceleration source have variants to run.
+    if progress is None:
+        progress = Progress(log=log)
+    log = progress.say
     has_source = hasattr(scenario.controller, "acceleration_source")
     sources = scenario.report.get("acceleration_sources", []) if variants and has_source else []
     main_source = getattr(scenario.controller, "acceleration_source", "main")
     others = [src for src in sources if src != main_source]
     counterpart = scenario.report.get("realistic") if variants else None
+    # the phases of one step each: the run and its files; the variants and their figure;
+    # the counterpart run and its report; the reports (the figures are added as known)
+    progress.grow(2 + 2 * bool(others) + 2 * bool(counterpart) + 1)
+    main = simulate(scenario)
+    progress.advance(what="the run")
+    do_steps = steps and main.ok
+    do_check = bool(scipy_seconds) and main.ok and scenario.control.rate <= 0
+    progress.grow(int(do_steps) + int(do_check))
+    log(
+        f"{scenario.name}: {main.status} {main.message}".rstrip()
+        + f" ({main.provenance['wall_time_s'] * 1e3:.1f} ms)"
+    )
+    with progress.phase("result and metrics written, figures started"):
+        pending = _start_run(main, out, windows, formats=formats, progress=progress, jobs=jobs)
+    metrics, captions = pending.metrics, list(pending.captions)
+    for name, why in metrics.get("windows_dropped", {}).items():
+        log(f"note: no metrics over the window {name!r}: {why}")
+    results = [main]
+
+    extra = {}
+    # Only controllers that take an acceleration source have variants to run (above).
     # the comparison runs are stored compactly (documented default: float32)
     precision = scenario.report.get("variant_precision", VARIANT_PRECISION)
     every = scenario.report.get("variant_signals", "compared") == "all"
@@ -193,6 +289,7 @@ def run_and_report(
         done = {src: _finished(out / f"acceleration-{src}", s) for src, s in scen.items()}
         todo = [src for src in others if done[src] is None]
         fresh = dict(zip(todo, simulate_batch([scen[src] for src in todo])))
+        progress.advance(what="the acceleration sources")
         for src in others:
             folder = f"acceleration-{src}"
             r = done[src] or fresh[src]
@@ -213,10 +310,11 @@ def run_and_report(
                 f"  acceleration {src}: {r.status} {r.message}".rstrip()
                 + (" (kept from a previous run)" if done[src] is not None else "")
             )
-        fig = fig_source_comparison({main_source: main} | {k: v[0] for k, v in extra.items()})
-        save_figure(
-            fig, out / "figures" / "extra_source_comparison.png", provenance=main.provenance
-        )
+        with progress.phase("acceleration-source variants written, their figure drawn"):
+            fig = fig_source_comparison({main_source: main} | {k: v[0] for k, v in extra.items()})
+            save_figure(
+                fig, out / "figures" / "extra_source_comparison.png", provenance=main.provenance
+            )
         captions.append(
             (
                 "Extra: tracking errors under each acceleration source (erratum E8).",
@@ -229,77 +327,119 @@ def run_and_report(
         real_scen = load_scenario(counterpart)
         real_text = "\n".join(scenario_texts(counterpart))
         real = simulate(real_scen)
-        r_metrics, r_captions = _write_run(
+        progress.advance(what="the realistic counterpart")
+        log(f"  realistic counterpart {counterpart!r}: {real.status} {real.message}".rstrip())
+        real_pending = _start_run(
             real,
             out / "realistic",
             metric_windows(real_scen),
             formats=formats,
             precision=precision,
             signals=None if every else REALISTIC_SIGNALS,
-        )
-        _write_reports(
-            out / "realistic",
-            build_report(
-                real,
-                metrics=r_metrics["metrics"],
-                windows={k: tuple(v) for k, v in r_metrics["windows"].items()},
-                figures=r_captions,
-                scenario_text=real_text,
-                command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick",
-                formats=formats,
-                precision=precision,
-                kept_signals="all" if every else "compared",
-            ),
-            [real],
+            progress=progress,
+            jobs=jobs,
         )
         realistic = (real, "realistic", real_text)
         results.append(real)
-        log(f"  realistic counterpart {counterpart!r}: {real.status} {real.message}".rstrip())
 
     study = None
     reference = None
-    if steps and main.ok:
-        study = step_study(scenario, runs={scenario.solver.dt: main})
-        half = next(
-            (r for h, r in study["runs"].items() if math.isclose(h, scenario.solver.dt / 2)), None
-        )
-        if is_design(scenario) and half is not None and half.ok:
-            # the claims' reference: the run and its half-step rerun are already there
-            reference = reference_runs(scenario, coarse=main, fine=half)
-        names = list(study["converged"])
-        dts = sorted(h for h in study["values"])
-        errs = {k: [abs(study["values"][h][k] - study["converged"][k]) for h in dts] for k in names}
-        save_figure(
-            fig_step_study(dts, errs, scenario=scenario, ylabel="|value - converged value|"),
-            out / "figures" / "extra_step_study.png",
-            provenance=main.provenance,
-        )
-        captions.append(
-            (
-                "Extra: step-size study (each headline number's distance to its "
-                "Richardson estimate as dt -> 0).",
-                "figures/extra_step_study.png",
+    if do_steps:
+        with progress.phase("step study") as ph:
+            study = step_study(scenario, runs={scenario.solver.dt: main})
+            half = next(
+                (r for h, r in study["runs"].items() if math.isclose(h, scenario.solver.dt / 2)),
+                None,
             )
-        )
-        worst = max(
-            names,
-            key=lambda k: (
-                abs(study["default_error"][k]) if np.isfinite(study["default_error"][k]) else -1.0
-            ),
-        )
-        log(
-            f"  step study: {len(dts)} steps; at the default step the largest error against "
-            f"the converged value is {100 * study['default_error'][worst]:+.2g} % ({worst})"
-        )
+            if is_design(scenario) and half is not None and half.ok:
+                # the claims' reference: the run and its half-step rerun are already there
+                reference = reference_runs(scenario, coarse=main, fine=half)
+            names = list(study["converged"])
+            dts = sorted(h for h in study["values"])
+            errs = {
+                k: [abs(study["values"][h][k] - study["converged"][k]) for h in dts] for k in names
+            }
+            save_figure(
+                fig_step_study(dts, errs, scenario=scenario, ylabel="|value - converged value|"),
+                out / "figures" / "extra_step_study.png",
+                provenance=main.provenance,
+            )
+            captions.append(
+                (
+                    "Extra: step-size study (each headline number's distance to its "
+                    "Richardson estimate as dt -> 0).",
+                    "figures/extra_step_study.png",
+                )
+            )
+            default_error = study["default_error"]
+            worst = max(
+                names,
+                key=lambda k: abs(default_error[k]) if np.isfinite(default_error[k]) else -1.0,
+            )
+            ph.line = (
+                f"step study: {len(dts)} steps; at the default step the largest error against "
+                f"the converged value is {100 * default_error[worst]:+.2g} % ({worst})"
+            )
 
     check = None
-    if scipy_seconds and main.ok and scenario.control.rate <= 0:
-        check = cross_check(scenario, main, scipy_seconds)
-        log(
-            f"  scipy {check['method']} cross-check over {check['t_final']:g} s: "
-            f"{check['wall_s']:.1f} s"
-        )
+    if do_check:
+        with progress.phase("scipy cross-check") as ph:
+            check = cross_check(scenario, main, scipy_seconds)
+            ph.line = f"scipy {check['method']} cross-check over {check['t_final']:g} s"
 
+    if counterpart:
+        with progress.phase("realistic counterpart: figures and report written"):
+            real_pending.finish()
+            _write_reports(
+                out / "realistic",
+                build_report(
+                    real,
+                    metrics=real_pending.metrics["metrics"],
+                    windows={k: tuple(v) for k, v in real_pending.metrics["windows"].items()},
+                    figures=real_pending.captions,
+                    scenario_text=real_text,
+                    command=f"quadsmc run {counterpart} --out {out / 'realistic'} --quick",
+                    formats=formats,
+                    precision=precision,
+                    kept_signals="all" if every else "compared",
+                ),
+                [real],
+            )
+    with progress.phase("figures, claims, report.md and report.html written"):
+        pending.finish()
+        _final_reports(
+            out,
+            main,
+            metrics,
+            captions,
+            extra,
+            study,
+            check,
+            scenario_text,
+            command,
+            realistic,
+            reference,
+            formats,
+        )
+    progress.close()
+    log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")
+    return results
+
+
+def _final_reports(
+    out,
+    main,
+    metrics,
+    captions,
+    extra,
+    study,
+    check,
+    scenario_text,
+    command,
+    realistic,
+    reference,
+    formats,
+):
     text = build_report(
         main,
         metrics=metrics["metrics"],
@@ -315,5 +455,3 @@ def run_and_report(
         formats=formats,
     )
     _write_reports(out, text, [main] + [r for r, _ in extra.values()])
-    log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")
-    return results

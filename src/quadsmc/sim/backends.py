@@ -30,7 +30,6 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from quadsmc.core.jit import COMPILE_NOTICE
 from quadsmc.inputs.disturbances import DIST_AMPLITUDE
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
@@ -87,7 +86,6 @@ class ScalarBackend:
         if ("scalar", key) in _COMPILE:
             return _COMPILE[("scalar", key)]
         p = packs[0]
-        before = COMPILE_NOTICE.compiles
         t0 = time.perf_counter()
         kernel.integrate_batch(
             p.y0[None],
@@ -107,7 +105,6 @@ class ScalarBackend:
             np.zeros((1, 4)),
         )
         _COMPILE[("scalar", key)] = time.perf_counter() - t0
-        COMPILE_NOTICE.warmed(_COMPILE[("scalar", key)], before)
         return _COMPILE[("scalar", key)]
 
     def run(self, packs, solver, key, rtab, dtab, save_every, saved, means, info) -> float:
@@ -149,7 +146,6 @@ class LaneBackend:
     def warm_up(self, packs, solver, key) -> float:
         if key in _COMPILE:
             return _COMPILE[key]
-        before = COMPILE_NOTICE.compiles
         t0 = time.perf_counter()
         fn = lanes.kernel_for(key)
         p = packs[:1]
@@ -170,7 +166,6 @@ class LaneBackend:
             lanes.no_table(),
         )
         _COMPILE[key] = time.perf_counter() - t0
-        COMPILE_NOTICE.warmed(_COMPILE[key], before)
         return _COMPILE[key]
 
     def run(self, packs, solver, key, rtab, dtab, save_every, saved, means, info) -> float:

@@ -8,12 +8,14 @@ through `scipy.integrate.solve_ivp`, for cross-checks.
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from quadsmc.controllers.position import N_POSITION_STATE, POSITION_STATE_NAMES
+from quadsmc.core.jit import COMPILE_NOTICE
 from quadsmc.core.schema import ConfigError
 from quadsmc.inputs.disturbances import DIST_AMPLITUDE, pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
@@ -292,6 +294,8 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
         raise ValueError(
             f"simulate_batch runs the compiled RK4 kernel; solver.method is {solver.method!r}"
         )
+    before = COMPILE_NOTICE.compiles
+    t0 = time.perf_counter()
     packs = [pack(s) for s in scenarios]
     every = save_every or solver.save_every
     which, key = choose_kernel(packs, solver)
@@ -305,10 +309,14 @@ def simulate_batch(scenarios, save_every: int | None = None) -> list:
         "kernel": which,
         "compile_or_load_s": BACKENDS[which].warm_up(packs, solver, key),  # (cached)
     }
-    return [
+    results = [
         Result.from_run(s, p, t, saved[r], info[r], per_run, "rk4", extra=extra, means=means[r])
         for r, (s, p) in enumerate(zip(scenarios, packs))
     ]
+    # the first batch of a process loads the compiled functions from numba's cache: said
+    # once where noticeable (the time beyond the integration itself)
+    COMPILE_NOTICE.warmed(time.perf_counter() - t0 - wall, before)
+    return results
 
 
 def _simulate_scipy(scenario, method: str) -> Result:

@@ -447,7 +447,8 @@ class Result:
                 meta = json.loads(str(data["__provenance__"]))
                 # float64 in memory whatever was stored (`save`'s precision)
                 signals = {
-                    k: np.asarray(data[k], dtype=np.float64) if data[k].dtype.kind == "f"
+                    k: np.asarray(data[k], dtype=np.float64)
+                    if data[k].dtype.kind == "f"
                     else data[k]
                     for k in data.files
                     if not k.startswith("__") and k != "t"

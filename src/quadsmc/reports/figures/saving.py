@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Collection, Sequence
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -64,9 +64,11 @@ def save_paper_figures(
     *,
     formats: Sequence[str] = ("png",),
     keys: Collection[str] | None = None,
+    on_saved: Callable[[str], object] | None = None,
 ) -> list[Path]:
     """Build every figure of `PAPER_FIGURES` (or those in ``keys``) for ``result``
-    and save each as ``out_dir/<stem>.<format>``; returns the paths written."""
+    and save each as ``out_dir/<stem>.<format>``; returns the paths written.
+    ``on_saved(stem)`` is called after each figure (a progress bar's step)."""
     out = Path(out_dir)
     written = []
     for key, (fn, stem, _caption) in PAPER_FIGURES.items():
@@ -79,4 +81,6 @@ def save_paper_figures(
                     fig, out / f"{stem}.{fmt.lstrip('.')}", provenance=_figure_provenance(result)
                 )
             )
+        if on_saved is not None:
+            on_saved(stem)
     return written

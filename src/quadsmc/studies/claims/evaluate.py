@@ -26,7 +26,6 @@ from quadsmc.studies.claims.measures import (
     rate_error_ratio,
 )
 from quadsmc.studies.claims.reference import Reference, is_design, reference_runs
-
 from quadsmc.vehicle.paper_model import CHANNELS, INPUT_NAMES
 
 if TYPE_CHECKING:
