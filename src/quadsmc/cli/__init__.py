@@ -56,6 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         _parser().print_help()
         return 0
+    from quadsmc.core.jit import COMPILE_NOTICE
+
+    if getattr(args, "quiet", False):
+        COMPILE_NOTICE.silenced = True  # for this command
     try:
         return _dispatch(args, argv)
     except (ConfigError, ValueError, FileNotFoundError) as exc:
@@ -81,6 +85,8 @@ def main(argv: list[str] | None = None) -> int:
             "traceback for a bug report)",
             EXIT_FAULT,
         )
+    finally:
+        COMPILE_NOTICE.silenced = False
 
 
 def _autocomplete(parser: argparse.ArgumentParser) -> None:

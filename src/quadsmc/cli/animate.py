@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from quadsmc.cli.common import say
 from quadsmc.sim.result import Result
 
 # The reports and studies are imported in the commands that use them (matplotlib, plotly,
@@ -33,15 +33,20 @@ def _animate(args: argparse.Namespace) -> int:
         out = Path(args.out or Path(args.result) / f"frame_{args.frame:g}s.png")
         if out.suffix.lower() != ".png":
             raise ValueError(f"--out {str(out)!r}: a single frame is written as .png")
-        print(f"wrote {render_frame(result, args.frame, out)}", file=sys.stderr)
+        say(args)(f"wrote {render_frame(result, args.frame, out)}")
         return 0
     default = "animation.mp4" if ffmpeg_available() else "animation.gif"
     out = Path(args.out or Path(args.result) / default)
     if out.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"--out {str(out)!r} must end in .mp4 or .gif")
     written = animate(
-        result, out, fps=args.fps, speed=args.speed, max_frames=args.max_frames, progress=True
+        result,
+        out,
+        fps=args.fps,
+        speed=args.speed,
+        max_frames=args.max_frames,
+        progress=not args.quiet,
     )
     note = "" if written == out else " (no ffmpeg here: GIF instead of MP4)"
-    print(f"wrote {written}{note}", file=sys.stderr)
+    say(args)(f"wrote {written}{note}")
     return 0

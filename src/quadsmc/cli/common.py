@@ -83,3 +83,24 @@ def result_formats(text: str) -> tuple[str, ...]:
             f"{text!r}: the formats are {', '.join(RESULT_FORMATS)}, comma-separated"
         )
     return tuple(f for f in RESULT_FORMATS if f == "npz" or f in names)
+
+
+def say(args: argparse.Namespace):
+    """Where a command's progress lines go: stderr, or nowhere under ``--quiet``."""
+    if getattr(args, "quiet", False):
+        return lambda message: None
+    return lambda message: print(message, file=sys.stderr, flush=True)
+
+
+def emit_json(args: argparse.Namespace, summary: dict) -> None:
+    """Under ``--json``, ``summary`` (with the version and commit) as one line on stdout."""
+    if not getattr(args, "json", False):
+        return
+    import json
+
+    from quadsmc.core.provenance import git_commit, package_version
+    from quadsmc.metrics.formulas import jsonable
+
+    body = {"command": args.command, **summary, "version": package_version()}
+    body["git_commit"] = git_commit()
+    print(json.dumps(jsonable(body), default=str), flush=True)

@@ -7,7 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from quadsmc.cli.common import _window
+from quadsmc.cli.common import _window, emit_json
 from quadsmc.core.outdir import claim
 from quadsmc.scenario import model as sc
 
@@ -43,17 +43,30 @@ def _compare(args: argparse.Namespace, argv: list[str] | None) -> int:
         for v in sweep[1]:  # validate every value before the first run
             scenario.with_overrides([f"{sweep[0]}={v}"])
     out = Path(args.out)
-    log = lambda m: print(m, file=sys.stderr)  # noqa: E731
+    from quadsmc.core.progress import Progress
+
+    progress = Progress(quiet=args.quiet, unit="run")
+    log = progress.say
     window = _window(args.window)
     command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
     with claim(out, "compare", force=args.force):
-        comp = compare(scenario, names, gains=gains, sweep=sweep, window=window, log=log)
-        write_comparison(comp, out, command=command, log=log)
-    print(
-        f"wrote {out}/report.md, report.html, table.md, metrics.csv, metrics.json, figures/",
-        file=sys.stderr,
-    )
+        comp = compare(
+            scenario, names, gains=gains, sweep=sweep, window=window, log=log, progress=progress
+        )
+        write_comparison(comp, out, command=command, log=log, progress=progress)
+    progress.close()
+    log(f"wrote {out}/report.md, report.html, table.md, metrics.csv, metrics.json, figures/")
     bad = [r for r in comp.rows if r["status"] != "ok"]
     for r in bad:
-        print(f"quadsmc: note: {r['controller']} diverged: {r['message']}", file=sys.stderr)
+        log(f"quadsmc: note: {r['controller']} diverged: {r['message']}")
+    emit_json(
+        args,
+        {
+            "out": str(out),
+            "report": str(out / "report.md"),
+            "scenario": scenario.name,
+            "window": list(comp.window),
+            "rows": comp.rows,
+        },
+    )
     return 0

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-from quadsmc.cli.common import _window
+from quadsmc.cli.common import _window, emit_json, say
 from quadsmc.core.outdir import claim
 from quadsmc.scenario import model as sc
 
@@ -59,9 +58,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
             )
     try:
         with claim(args.out, "montecarlo", force=args.force):
-            done = run_study(
-                study, args.out, log=lambda m: print(m, file=sys.stderr), client=client
-            )
+            done = run_study(study, args.out, log=say(args), client=client, progress=not args.quiet)
             report(args.out)
     finally:
         if client is not None:
@@ -72,5 +69,6 @@ def _montecarlo(args: argparse.Namespace) -> int:
         if kept
         else f"{done['chunks_run']} chunks"
     )
-    print(f"wrote {args.out}/report.md and report.html ({how})", file=sys.stderr)
+    say(args)(f"wrote {args.out}/report.md and report.html ({how})")
+    emit_json(args, {"out": str(args.out), "report": f"{args.out}/report.md", **done})
     return 0

@@ -49,6 +49,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     _add_set(run)
     _add_force(run)
+    _add_output_mode(run)
     run.add_argument(
         "--method",
         choices=("rk4", "RK45", "DOP853", "LSODA"),
@@ -137,6 +138,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_set(cmp_)
     _add_force(cmp_)
+    _add_output_mode(cmp_)
 
     ani = sub.add_parser(
         "animate",
@@ -147,6 +149,7 @@ def _parser() -> argparse.ArgumentParser:
         "ffmpeg is installed, GIF otherwise.",
     )
     ani.add_argument("result", help="directory written by 'quadsmc run'")
+    _add_output_mode(ani, json=False)
     ani.add_argument(
         "--out",
         type=out_path,
@@ -230,6 +233,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_set(mc)
     _add_force(mc)
+    _add_output_mode(mc)
 
     ctl = sub.add_parser(
         "controllers",
@@ -260,6 +264,7 @@ def _parser() -> argparse.ArgumentParser:
     err.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
     _add_set(err)
     _add_force(err)
+    _add_output_mode(err, json=False)
 
     show = sub.add_parser(
         "show",
@@ -323,6 +328,24 @@ def _add_completers(parser: argparse.ArgumentParser) -> None:
                 _add_completers(sub)
         elif action.dest == "scenario":
             action.completer = complete_scenario  # type: ignore[attr-defined]
+
+
+def _add_output_mode(p: argparse.ArgumentParser, json: bool = True) -> None:
+    """``--quiet`` (only errors on stderr) and, where a command has a summary to give,
+    ``--json`` (that summary as one JSON object on stdout, for scripts)."""
+    p.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="say nothing but errors: no progress bar, phase lines or compile notice",
+    )
+    if json:
+        p.add_argument(
+            "--json",
+            action="store_true",
+            help="print a summary as one JSON object on stdout when done (what ran, its "
+            "status, the files written); stderr keeps the progress unless --quiet",
+        )
 
 
 def _add_force(p: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from quadsmc.cli.common import EXIT_DIVERGED, _fail
+from quadsmc.cli.common import EXIT_DIVERGED, _fail, emit_json, say
 from quadsmc.core.outdir import claim
 from quadsmc.scenario import model as sc
 
@@ -45,6 +45,9 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
 
     command = "quadsmc " + " ".join(shlex.quote(a) for a in (argv or sys.argv[1:]))
     quick = args.quick or scenario.solver.method != "rk4"
+    from quadsmc.core.progress import Progress
+
+    progress = Progress(quiet=args.quiet)
     with claim(out, "run", force=args.force):
         results = run_and_report(
             scenario,
@@ -55,8 +58,28 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
             steps=not quick,
             scipy_seconds=0 if quick else args.scipy_seconds,
             formats=args.format,
-            log=lambda m: print(m, file=sys.stderr),
+            progress=progress,
         )
+    emit_json(
+        args,
+        {
+            "out": str(out),
+            "report": str(out / "report.md"),
+            "formats": list(args.format),
+            "results": [
+                {
+                    "scenario": r.scenario.name,
+                    "controller": r.scenario.controller.name,
+                    "acceleration_source": getattr(
+                        r.scenario.controller, "acceleration_source", None
+                    ),
+                    "status": r.status,
+                    "message": r.message,
+                }
+                for r in results
+            ],
+        },
+    )
     bad = [r for r in results if not r.ok]
     if bad:
         names = "; ".join(
@@ -75,5 +98,5 @@ def _errata(args: argparse.Namespace) -> int:
     scenario = sc.load_scenario(args.scenario, args.set)
     out = Path(args.out)
     with claim(out, "errata", force=args.force):
-        run_errata(scenario, out, log=lambda m: print(m, file=sys.stderr))
+        run_errata(scenario, out, log=say(args))
     return 0

@@ -99,10 +99,13 @@ class _CompileNotice(numba.core.event.Listener):
         self.said = False
         self.compiles = 0  # quadsmc compiles in this process (announced or not)
         self.loaded_said = False
+        self.silenced = False  # a command's --quiet
 
     def wanted(self) -> bool:
         import sys
 
+        if self.silenced:
+            return False
         env = os.environ.get(COMPILE_NOTICE_ENV)
         if env in ("0", "1"):
             return env == "1"

@@ -69,12 +69,18 @@ class Progress:
         self.stream = stream if stream is not None else sys.stderr
         self.done = 0
         self._phase_steps = 0
+        self.unit = unit
         self._bar: Any = None
         tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        if not quiet and log is None and self.total > 0 and (tty if bar is None else bar):
+        self._want_bar = not quiet and log is None and (tty if bar is None else bar)
+        self._open()
+
+    def _open(self) -> None:
+        if self._want_bar and self._bar is None and self.total > 0:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=self.total, unit=unit, file=self.stream, leave=False)
+            self._bar = tqdm(total=self.total, unit=self.unit, file=self.stream, leave=False)
+            self._bar.update(self.done)
 
     def say(self, message: str) -> None:
         """One line (above the bar when there is one)."""
@@ -93,6 +99,8 @@ class Progress:
         if self._bar is not None:
             self._bar.total = self.total
             self._bar.refresh()
+        else:
+            self._open()
 
     def advance(self, n: int = 1, what: str = "") -> None:
         """``n`` more steps done; ``what`` names the one under way on the bar."""
@@ -119,7 +127,8 @@ class Progress:
         self.say(f"  {ph.line} ({time.perf_counter() - t0:.1f} s)")
 
     def close(self) -> None:
-        """Remove the bar (the lines stay)."""
+        """Remove the bar (the lines stay); no bar is shown after."""
+        self._want_bar = False
         if self._bar is not None:
             self._bar.close()
             self._bar = None

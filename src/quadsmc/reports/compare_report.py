@@ -325,8 +325,9 @@ def _ranking_lines(comp, value) -> list:
     return lines
 
 
-def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> list:
-    """Write every file of ``comp`` into ``out``; returns the paths written."""
+def write_comparison(comp, out, *, command="", formats=("png",), log=None, progress=None) -> list:
+    """Write every file of ``comp`` into ``out``; returns the paths written. ``progress``
+    (`quadsmc.core.progress.Progress`) counts each figure and the report pages."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     # report.md, written last, marks the folder complete: a previous comparison's goes
@@ -370,7 +371,13 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
     figs = []
     prov = provenance(comp.scenario) | {"command": command}
 
+    n_figs = len(CHANNELS) + 2 if comp.sweep is None else 1 + len(comp.sweep[1])
+    if progress is not None:
+        progress.grow(n_figs + 1)
+
     def fig(f, stem, caption):
+        if progress is not None:
+            progress.advance(what=stem)
         for ext in formats:
             p = save_figure(f, out / "figures" / f"{stem}.{ext}", provenance=prov)
             written.append(p)
@@ -401,4 +408,6 @@ def write_comparison(comp, out, *, command="", formats=("png",), log=None) -> li
         )
     )
     put("report.md", text)  # last: the folder is complete
+    if progress is not None:
+        progress.advance(what="report")
     return written

@@ -255,7 +255,7 @@ def _cell(v) -> str:
     return f"{v:.4g}" if isinstance(v, (int, float)) and math.isfinite(v) else "-"
 
 
-def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=None):
+def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=None, progress=None):
     """Run ``scenario`` under each controller in ``names`` (default: all) and measure them.
 
     Parameters
@@ -273,6 +273,8 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
         Metrics window, s (default: the scenario's ``report.metrics_window`` or the run).
     log : callable, optional
         Called with one line of progress per batch of runs (e.g. ``print``).
+    progress : quadsmc.core.progress.Progress, optional
+        Counts the runs as each batch ends (a bar on a terminal).
 
     Returns
     -------
@@ -339,6 +341,8 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
             f"window {comp.window[0]:g}:{comp.window[1]:g} must lie within the "
             f"run, {sv.t_start:g}:{sv.t_final:g} s, with T0 < T1"
         )
+    if progress is not None:
+        progress.grow(len(jobs))
     groups: dict = {}
     for job in jobs:
         groups.setdefault(job[2].controller.kernel_id, []).append(job)
@@ -350,6 +354,8 @@ def compare(scenario, names=None, *, gains=None, sweep=None, window=None, log=No
             )
         for (name, v, _), res in zip(group, simulate_batch([j[2] for j in group])):
             comp.results[(name, v)] = res
+        if progress is not None:
+            progress.advance(len(group), what=group[0][0])
     for name, v, _ in jobs:
         comp.rows.append(_row(name, v, comp.results[(name, v)], comp.window, comp.sources))
     return comp

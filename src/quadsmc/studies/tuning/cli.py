@@ -122,6 +122,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        help="say nothing but errors (no progress bar, no summary lines)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the outcome (best cost, trials, gains file) as one JSON object on stdout",
+    )
+    p.add_argument(
         "--force",
         action="store_true",
         help="overwrite --out even when it holds gains of another study",
@@ -157,23 +168,42 @@ def run_cli(args: argparse.Namespace) -> int:
         seed=args.seed,
         batch=args.batch,
         fields=fields,
-        progress=not args.no_progress,
+        progress=not (args.no_progress or args.quiet),
         energy_weight=args.energy_weight,
         chattering_weight=args.chattering_weight,
     )
-    if result.n_complete > args.budget and result.n_new == 0:
+    if result.n_complete > args.budget and result.n_new == 0 and not args.quiet:
         print(
             f"quadsmc: note: the study already has {result.n_complete} complete trials, more "
             f"than --budget {args.budget}: no new trial; the gains are its best",
             file=sys.stderr,
         )
     result.write(out)
-    print(
-        f"{args.controller} on {scenario.name!r}: best cost {result.best_cost:.6g} (baseline "
-        f"{result.baseline_cost:.6g}), trial {result.best_trial}; {result.n_complete} "
-        f"complete trials ({result.n_new} new, {result.n_diverged} diverged)"
-    )
-    print(f"wrote {out} (study {result.study_name!r} in {storage})")
+    summary = {
+        "command": "tune",
+        "controller": args.controller,
+        "scenario": scenario.name,
+        "best_cost": result.best_cost,
+        "baseline_cost": result.baseline_cost,
+        "best_trial": result.best_trial,
+        "trials_complete": result.n_complete,
+        "trials_new": result.n_new,
+        "trials_diverged": result.n_diverged,
+        "gains": str(out),
+        "study": result.study_name,
+        "storage": storage,
+    }
+    if args.json:
+        import json
+
+        print(json.dumps(summary, default=str), flush=True)
+    elif not args.quiet:
+        print(
+            f"{args.controller} on {scenario.name!r}: best cost {result.best_cost:.6g} (baseline "
+            f"{result.baseline_cost:.6g}), trial {result.best_trial}; {result.n_complete} "
+            f"complete trials ({result.n_new} new, {result.n_diverged} diverged)"
+        )
+        print(f"wrote {out} (study {result.study_name!r} in {storage})")
     return 0
 
 
