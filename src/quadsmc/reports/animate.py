@@ -75,6 +75,8 @@ class _Scene:
         self.scale = scale if scale is not None else 0.1 * span / arm
         self.arm = arm * self.scale
         self.fig = Figure(figsize=(6.4, 5.6), layout="constrained")
+        # the bottom strip is the footer's: the 3-D axes' tick labels stay above it
+        self.fig.get_layout_engine().set(rect=(0.0, 0.045, 1.0, 0.955))  # type: ignore[union-attr,call-arg]
         self.ax = self.fig.add_subplot(projection="3d")
         ax = self.ax
         ax.set_xlim(*self.lims[0])

@@ -53,37 +53,78 @@ def _footer_for(fig, comp, extra=None):
     _footer(fig, None, scenario=comp.scenario.name, extra=extra)
 
 
+#: More controllers than this and an overlay draws two columns (`fig_overlay`).
+OVERLAY_MAX_TRACES = 6
+
+
+def overlay_groups(names) -> list[tuple[str, list[str]]]:
+    """The columns of an overlay: one when few controllers are compared; else the proposed
+    controller with its ablations, and the baselines with the proposed one beside them (so
+    every column has the reference it is read against)."""
+    names = list(names)
+    if len(names) <= OVERLAY_MAX_TRACES:
+        return [("", names)]
+    own = [n for n in names if n == PROPOSED or n in ABLATIONS]
+    others = [n for n in names if n not in own]
+    if not own or not others:
+        return [("", names)]
+    lead = [PROPOSED] if PROPOSED in names else own[:1]
+    return [("proposed and ablations", own), ("baselines", lead + others)]
+
+
 def fig_overlay(comp, channel, value=None) -> Figure:
-    """Three panels for ``channel``: output with its reference, tracking error, control."""
-    fig, axes = _new_figure(3, 1, figsize=(7.5, 7.0))
+    """Three panels for ``channel``: output with its reference, tracking error, control;
+    in two columns (`overlay_groups`) when more than `OVERLAY_MAX_TRACES` controllers are
+    compared, so no panel tangles a dozen traces."""
+    groups = overlay_groups(comp.names)
+    fig, axes = _new_figure(
+        3, len(groups), figsize=(7.5 if len(groups) == 1 else 12.0, 7.0), sharex=True
+    )
     sym, unit = _SYMBOL[channel], _POS_UNIT[channel]
-    ref_drawn = False
-    for name in comp.names:
-        res = comp.result(name, value)
-        t = res.t
-        st = style(name)
-        if not ref_drawn:
-            _plot(
-                axes[0],
-                t,
-                res[f"ref_{channel}"],
-                color="#000000",
-                ls=(0, (4, 3)),
-                lw=1.0,
-                label="reference",
-                zorder=6,
+    thresh = _linthresh(comp, channel, value)
+    for col, (heading, names) in enumerate(groups):
+        column = axes[col :: len(groups)]
+        ref_drawn = False
+        for name in names:
+            res = comp.result(name, value)
+            t = res.t
+            st = style(name)
+            if not ref_drawn:
+                _plot(
+                    column[0],
+                    t,
+                    res[f"ref_{channel}"],
+                    color="#000000",
+                    ls=(0, (4, 3)),
+                    lw=1.0,
+                    label="reference",
+                    zorder=6,
+                )
+                ref_drawn = True
+            _plot(column[0], t, res[channel], label=name, **st)
+            _plot(column[1], t, res[channel] - res[f"ref_{channel}"], **st)
+            _plot(column[2], t, res[INPUT_NAMES[CHANNELS.index(channel)]], **st)
+        column[0].set_ylabel(f"${sym}$ ({unit})", fontsize=_FONT)
+        column[1].set_ylabel(f"$e = {sym} - {sym}_d$ ({unit})", fontsize=_FONT)
+        column[1].set_yscale("symlog", linthresh=thresh)
+        column[2].set_ylabel(f"${_INPUT_SYMBOL[channel]}$ ({_INPUT_UNIT[channel]})", fontsize=_FONT)
+        column[2].set_xlabel(_TIME_LABEL, fontsize=_FONT)
+        if heading:
+            # above the column, titled by it: inside, the legend would hide the reference
+            column[0].legend(
+                loc="lower center",
+                bbox_to_anchor=(0.5, 1.0),
+                ncols=3,
+                title=heading,
+                fontsize=_FONT - 2,
+                frameon=False,
             )
-            ref_drawn = True
-        _plot(axes[0], t, res[channel], label=name, **st)
-        _plot(axes[1], t, res[channel] - res[f"ref_{channel}"], **st)
-        _plot(axes[2], t, res[INPUT_NAMES[CHANNELS.index(channel)]], **st)
-    axes[0].set_ylabel(f"${sym}$ ({unit})", fontsize=_FONT)
-    axes[1].set_ylabel(f"$e = {sym} - {sym}_d$ ({unit})", fontsize=_FONT)
-    axes[1].set_yscale("symlog", linthresh=_linthresh(comp, channel, value))
-    axes[2].set_ylabel(f"${_INPUT_SYMBOL[channel]}$ ({_INPUT_UNIT[channel]})", fontsize=_FONT)
-    axes[-1].set_xlabel(_TIME_LABEL, fontsize=_FONT)
-    axes[0].set_title(f"Comparison — {channel}: tracking, error and control", fontsize=_FONT + 2)
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right upper", **_LEGEND)
+    what = f"Comparison — {channel}: tracking, error and control"
+    if len(groups) == 1:
+        axes[0].set_title(what, fontsize=_FONT + 2)
+        fig.legend(*axes[0].get_legend_handles_labels(), loc="outside right upper", **_LEGEND)
+    else:
+        fig.suptitle(what, fontsize=_FONT + 2)
     _footer_for(fig, comp, _value_text(comp, value))
     return fig
 

@@ -37,6 +37,7 @@ from quadsmc.reports.figures.extra import _auto_linthresh as _auto_linthresh
 from quadsmc.reports.figures.extra import _per_channel as _per_channel
 from quadsmc.reports.figures.extra import (
     fig_lyapunov,
+    fig_position,
     fig_rotor_thrusts,
     fig_second_layer,
     fig_sliding_surfaces,
@@ -121,6 +122,7 @@ __all__ = [
     "fig_lyapunov",
     "fig_pitch_yaw",
     "fig_roll",
+    "fig_position",
     "fig_rotor_thrusts",
     "fig_second_layer",
     "fig_sliding_surfaces",

@@ -163,8 +163,39 @@ def fig_lyapunov(result: Result, *, shade: bool = True) -> Figure:
         if gam is not None:
             txt += r", $\Gamma$ = (" + ", ".join(f"{g:g}" for g in gam) + ")"
         _note(ax, txt, loc="lower left")
-    handle = _shade(axes, disturbance_intervals(result)) if shade else None
+    intervals = disturbance_intervals(result)
+    _mark_disturbance_edges(ax, t, _sig(result, "V2"), intervals)
+    handle = _shade(axes, intervals) if shade else None
     return _finish(fig, axes, result, title=title, shade_handle=handle, legend_loc="center right")
+
+
+def _mark_disturbance_edges(ax, t, v2, intervals, settle=1.0) -> None:
+    """At each edge of a disturbance interval, V2's jump: the largest V2 over the next
+    ``settle`` seconds against its value just before. A disturbance switching on or off
+    pushes the sliding variables off their band until k_hat adapts (eq. 42), so V2 rises
+    there; the label gives by how much, from the run."""
+    if v2 is None or t.size < 2:
+        return
+    for t0, t1 in intervals:
+        for edge, word in ((t0, "on"), (t1, "off")):
+            before = np.flatnonzero(t < edge)
+            after = np.flatnonzero((t >= edge) & (t < edge + settle))
+            if not before.size or not after.size:
+                continue
+            v_before = float(v2[before[-1]])
+            k = after[int(np.argmax(v2[after]))]
+            if not (v_before > 0 and np.isfinite(v2[k])):
+                continue
+            ax.annotate(
+                f"$d_z$ {word} at {edge:.4g} s:\n$V_2$ x{float(v2[k]) / v_before:.3g} "
+                f"within {settle:g} s",
+                xy=(float(t[k]), float(v2[k])),
+                xytext=(8, -42),  # below the curve: above it is the title
+                textcoords="offset points",
+                fontsize=_FONT - 2,
+                color="#444444",
+                arrowprops=dict(arrowstyle="->", color="#777777", lw=0.8),
+            )
 
 
 def negative_thrust_fraction(result: Result) -> float:
@@ -212,3 +243,71 @@ def fig_rotor_thrusts(result: Result, *, shade: bool = True) -> Figure:
     ax.set_ylabel("rotor thrust $f_i$ (N)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
     return _finish(fig, axes, result, title=title, shade_handle=handle, legend_loc="upper left")
+
+
+def fig_position(result: Result) -> Figure:
+    """The horizontal path: the top view (y against x, with the reference path and its
+    waypoints where the scenario has them) and x, y against time. The paper controls
+    attitude and altitude only: without ``[position]`` the vehicle drifts, and the note
+    gives how far (from the run's numbers)."""
+    title = "Horizontal position: path seen from above, x and y against time"
+    if not _enough(result):
+        return _no_data_figure(result, title, "position (m)")
+    t = _time(result)
+    fig = Figure(figsize=(9.0, 4.6), layout="constrained")
+    engine = fig.get_layout_engine()
+    engine.set(rect=(0.0, 0.035, 1.0, 0.965), h_pad=0.03, w_pad=0.03)  # type: ignore[call-arg]
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.3))
+    top = fig.add_subplot(grid[:, 0])
+    ax_x = fig.add_subplot(grid[0, 1])
+    ax_y = fig.add_subplot(grid[1, 1], sharex=ax_x)
+    x, y = _sig(result, "x"), _sig(result, "y")
+    rx, ry = _sig(result, "ref_x"), _sig(result, "ref_y")
+    if x is None or y is None:
+        _missing(top, ["x", "y"])
+        return _finish(fig, [top], result, title=title, xlim=False)
+    has_ref = rx is not None and ry is not None
+    if has_ref:
+        top.plot(rx, ry, color="#000000", ls=(0, (4, 3)), lw=1.0, label="reference path")
+        marks = {
+            term.channel: term.waypoints
+            for term in result.scenario.reference
+            if term.channel in ("x", "y") and getattr(term, "waypoints", None)
+        }
+        if "x" in marks and "y" in marks and len(marks["x"]) == len(marks["y"]):
+            top.plot(marks["x"], marks["y"], "o", color="#000000", ms=4, label="waypoints")
+    top.plot(x, y, color=CHANNEL_COLORS["roll"], lw=1.3, label="flown path")
+    top.plot(x[0], y[0], "^", color="#2ca02c", ms=7, label=f"start ({t[0]:g} s)")
+    top.plot(x[-1], y[-1], "s", color=DIVERGED_COLOR, ms=6, label=f"end ({t[-1]:g} s)")
+    top.set_xlabel("x (m)", fontsize=_FONT)
+    top.set_ylabel("y (m)", fontsize=_FONT)
+    top.set_aspect("equal", adjustable="datalim")
+    top.legend(loc="upper left", fontsize=_FONT - 2, framealpha=0.85)
+    for ax, sig, ref, name in ((ax_x, x, rx, "x"), (ax_y, y, ry, "y")):
+        ax.plot(t, sig, color=CHANNEL_COLORS["roll"], lw=1.2, label=name)
+        if ref is not None:
+            ax.plot(t, ref, color="#000000", ls=(0, (4, 3)), lw=1.0, label=f"{name} reference")
+        ax.set_ylabel(f"{name} (m)", fontsize=_FONT)
+        ax.grid(True, alpha=0.35, lw=0.6)
+        ax.tick_params(labelsize=_FONT)
+    top.grid(True, alpha=0.35, lw=0.6)
+    top.tick_params(labelsize=_FONT)
+    ax_x.tick_params(labelbottom=False)
+    ax_y.set_xlabel("time (s)", fontsize=_FONT)
+    ax_x.set_xlim(t[0], t[-1])
+    drift = float(np.max(np.hypot(x - x[0], y - y[0])))
+    if not getattr(result.scenario.position, "enabled", False):
+        _note(
+            top,
+            f"no position loop\n(the paper's design):\ndrift up to {drift:.3g} m;\nat {t[-1]:g} s"
+            f"\nx = {x[-1]:.3g} m\ny = {y[-1]:.3g} m",
+            loc="lower right",
+        )
+    elif has_ref:
+        miss = float(np.max(np.hypot(x - rx, y - ry)))
+        _note(ax_x, f"largest distance from the reference path: {miss:.3g} m", loc="upper left")
+    top.set_title(title, fontsize=_FONT + 1, loc="left")
+    from quadsmc.reports.figures.footer import _footer
+
+    _footer(fig, result)
+    return fig

@@ -87,10 +87,12 @@ def _finish(
     title,
     legend_axes=None,
     shade_handle=None,
-    legend_loc="upper right",
+    legend_loc="best",
     xlim=True,
 ):
-    """Title, time limits, divergence mark, legends and footer."""
+    """Title, time limits, divergence mark, legends and footer. A legend goes where it hides
+    the least data (``best``: a few tenths of a second per figure; tests/reports/
+    test_figure_checks.py holds every figure's legends to covering almost none)."""
     axes[0].set_title(title, fontsize=_FONT + 2)
     axes[-1].set_xlabel(_TIME_LABEL, fontsize=_FONT)
     if xlim:

@@ -75,7 +75,6 @@ def fig_altitude(result: Result, *, show_error: bool = True, shade: bool = True)
         title=title,
         legend_axes=axes[:1],
         shade_handle=handle,
-        legend_loc="upper right",
     )
 
 
@@ -135,11 +134,16 @@ def fig_attitude_torques(result: Result, *, shade: bool = True) -> Figure:
     for ax, c in zip(axes, ("roll", "pitch", "yaw")):
         name = f"{c}_torque"
         sym = {"roll": r"\tau_\phi", "pitch": r"\tau_\theta", "yaw": r"\tau_\psi"}[c]
-        if not _plot(ax, t, _sig(result, name), color=CHANNEL_COLORS[c], label=f"${sym}$ ({c})"):
+        if not _plot(ax, t, _sig(result, name), color=CHANNEL_COLORS[c]):
             _missing(ax, [name])
-        ax.set_ylabel(f"${sym}$ (N m)", fontsize=_FONT)
+        ax.set_ylabel(f"${sym}$ {c} (N m)", fontsize=_FONT)
     handle = _shade(axes, disturbance_intervals(result)) if shade else None
-    return _finish(fig, axes, result, title=title, shade_handle=handle)
+    # each row's label names its torque; the one legend entry (the shading) goes above
+    # the plots, where it hides no peak (the roll torque's at 30 s sat under it)
+    _finish(fig, axes, result, title=title, legend_axes=[])
+    if handle is not None:
+        fig.legend([handle], [handle.get_label()], loc="outside upper right", **_LEGEND)
+    return fig
 
 
 def fig_thrust(result: Result, *, shade: bool = True) -> Figure:

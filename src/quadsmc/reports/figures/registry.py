@@ -7,6 +7,7 @@ from collections import OrderedDict
 from typing import TYPE_CHECKING
 
 from quadsmc.reports.figures.extra import (
+    fig_position,
     fig_lyapunov,
     fig_rotor_thrusts,
     fig_second_layer,
@@ -120,7 +121,9 @@ PAPER_FIGURES = OrderedDict(
             (
                 fig_lyapunov,
                 "extra_lyapunov",
-                "Extra: Lyapunov function V2 = V1 + V3 (eq. 47), log scale.",
+                "Extra: Lyapunov function V2 = V1 + V3 (eq. 47), log scale; where the "
+                "disturbance d_z switches on or off V2 rises (labelled: by how much) until "
+                "k_hat adapts (eq. 42).",
             ),
         ),
         (
@@ -129,6 +132,15 @@ PAPER_FIGURES = OrderedDict(
                 fig_tracking_errors,
                 "extra_tracking_errors",
                 "Extra: tracking errors e_i (eq. 26) per channel.",
+            ),
+        ),
+        (
+            "position",
+            (
+                fig_position,
+                "extra_position",
+                "Extra: horizontal position, the path seen from above and x, y against "
+                "time (the paper has no position loop: without one the vehicle drifts).",
             ),
         ),
         (
@@ -154,6 +166,7 @@ REQUIRED_SIGNALS = {
     "sliding_surfaces": "s_roll",
     "second_layer": "sigma_roll",
     "lyapunov": "V2",
+    "position": "x",
 }
 
 
