@@ -7,8 +7,8 @@ from collections import OrderedDict
 from typing import TYPE_CHECKING
 
 from quadsmc.reports.figures.extra import (
-    fig_position,
     fig_lyapunov,
+    fig_position,
     fig_rotor_thrusts,
     fig_second_layer,
     fig_sliding_surfaces,
