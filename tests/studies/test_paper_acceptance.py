@@ -18,7 +18,7 @@ import quadsmc
 from conftest import paper, run_cli, window
 from quadsmc.reports.figures import PAPER_FIGURES
 from quadsmc.scenario.errata import all_printed, printed_forms
-from quadsmc.studies.claims import CONVERGED_RTOL, evaluate_claims, reference_runs
+from quadsmc.studies.claims import CLAIM_SIGNALS, CONVERGED_RTOL, evaluate_claims, reference_runs
 
 SOURCES = ("measured", "nominal", "estimated")
 
@@ -176,10 +176,29 @@ def test_full_run_writes_every_file(full_run):
         sub = out / f"acceleration-{src}"
         for name in RESULT_FILES + ("metrics.json",):
             assert (sub / name).is_file(), (src, name)
-        for stem in stems:
-            assert (sub / "figures" / f"{stem}.png").is_file(), (src, stem)
-        assert quadsmc.Result.load(sub).scenario.controller.acceleration_source == src
+        # a variant keeps what the report reads of it, as float32, and no figure set
+        assert not (sub / "figures").exists(), src
+        back = quadsmc.Result.load(sub)
+        assert back.scenario.controller.acceleration_source == src
+        assert set(back.signals) == set(CLAIM_SIGNALS) & set(back.signals)
+        assert back.provenance["saved_precision"] == "float32"
+        assert back["roll"].dtype == np.float64  # loaded as float64
+    main = quadsmc.Result.load(out)
+    assert main.provenance["saved_precision"] == "float64"
+    assert main.provenance["saved_signals"] == "all"
     assert not list(out.rglob("*.part"))
+
+
+@pytest.mark.slow
+def test_full_run_is_lean(full_run):
+    """Issue 18: out/paper about 30 MB. Without the CSV and MAT files this run also wrote
+    (the default writes NPZ only), the folder holds at most 40 MB: the run in float64 (15 MB),
+    two self-contained report pages, the figures, the thin variants and the counterpart."""
+    _, _, out = full_run
+    size = sum(
+        p.stat().st_size for p in out.rglob("*") if p.is_file() and p.suffix not in (".csv", ".mat")
+    )
+    assert size < 40e6, f"{size / 1e6:.1f} MB"
 
 
 @pytest.mark.slow
