@@ -10,9 +10,12 @@ OUT ?= out/paper
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 
+# The install ends by compiling the common simulation kernels into numba's cache (a minute
+# or a few, once per version): every later command, and every test worker, loads them.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"
+	$(BIN)/quadsmc compile
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -25,7 +28,8 @@ $(DOCS_STAMP): $(STAMP)
 paper: $(STAMP)
 	$(BIN)/quadsmc run paper --out $(OUT)
 
-# The suite runs on every core (at most 4: each worker compiles its own kernels), in
+# The suite runs on every core (at most 4: each worker loads the kernels the install compiled,
+# and compiles those of rarer option sets itself), in
 # pytest-xdist workers; TEST_WORKERS=0 runs it in this process.
 TEST_WORKERS ?= auto
 test: $(STAMP)

@@ -220,3 +220,16 @@ def test_run_says_each_phase_with_its_time(tmp_path):
         line.startswith("  figures, claims, report.md and report.html written (") for line in lines
     )
     assert lines[-1].startswith("wrote ")
+
+
+def test_compile_warms_the_cache_quietly():
+    """``quadsmc compile`` (what ``make install`` ends with) runs its short simulations and,
+    with ``--quiet``, says nothing; without it, a line per kernel family."""
+    rc, stdout, err = run_cli(["compile", "--quiet"])
+    assert (rc, stdout, err) == (0, "", "")
+    rc, _, err = run_cli(["compile"])
+    assert rc == 0
+    lines = err.splitlines()
+    assert lines[0].startswith("quadsmc: compiling the simulation kernels into ")
+    assert any(line.startswith("  the lane kernel (") for line in lines)
+    assert lines[-1].startswith("quadsmc: kernels ready (")

@@ -112,6 +112,10 @@ def _dispatch(args: argparse.Namespace, argv: list[str] | None) -> int:
         return _metrics(args)
     if args.command == "controllers":
         return _controllers(args)
+    if args.command == "compile":
+        from quadsmc.cli.compile import _compile
+
+        return _compile(args)
     if args.command == "compare":
         return _compare(args, argv)
     if args.command == "animate":

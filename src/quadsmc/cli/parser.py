@@ -235,6 +235,14 @@ def _parser() -> argparse.ArgumentParser:
     _add_force(mc)
     _add_output_mode(mc)
 
+    cmpl = sub.add_parser(
+        "compile",
+        help="compile the simulation kernels into the cache now (make install does)",
+        description="Compile the common simulation kernels into numba's cache, so the "
+        "next commands load them in about a second (quadsmc.cli.compile).",
+    )
+    _add_output_mode(cmpl, json=False)
+
     ctl = sub.add_parser(
         "controllers",
         help="list the controllers and ablations to compare",
