@@ -4,7 +4,7 @@ surfaces, tracking errors per channel, the Lyapunov functions and the rotor thru
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -255,8 +255,8 @@ def fig_position(result: Result) -> Figure:
         return _no_data_figure(result, title, "position (m)")
     t = _time(result)
     fig = Figure(figsize=(9.0, 4.6), layout="constrained")
-    engine = fig.get_layout_engine()
-    engine.set(rect=(0.0, 0.035, 1.0, 0.965), h_pad=0.03, w_pad=0.03)  # type: ignore[call-arg]
+    engine: Any = fig.get_layout_engine()  # constrained: set() takes its own keywords
+    engine.set(rect=(0.0, 0.035, 1.0, 0.965), h_pad=0.03, w_pad=0.03)
     grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.3))
     top = fig.add_subplot(grid[:, 0])
     ax_x = fig.add_subplot(grid[0, 1])
