@@ -231,5 +231,5 @@ def test_compile_warms_the_cache_quietly():
     assert rc == 0
     lines = err.splitlines()
     assert lines[0].startswith("quadsmc: compiling the simulation kernels into ")
-    assert any(line.startswith("  the lane kernel (") for line in lines)
+    assert any(line.startswith("  the lane kernel and a Monte Carlo") for line in lines)
     assert lines[-1].startswith("quadsmc: kernels ready (")

@@ -9,6 +9,7 @@ in hover reads +g along body z and one in free fall reads zero.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -360,10 +361,11 @@ def test_every_compiled_module_keys_the_kernel_cache():
 
     here = Path(_jit.__file__).parents[1]  # the package: the patterns are relative to it
     covered = {p for pattern in _jit.COMPILED_SOURCES for p in here.glob(pattern)}
-    compiled = {
-        p
-        for p in here.rglob("*.py")
-        if "quadsmc.core.jit import" in p.read_text() or "numba.njit" in p.read_text()
-    }
+    # a module compiles when it imports a compiling name of core.jit (not its notices)
+    compiling = re.compile(
+        r"from quadsmc\.core\.jit import \(?[^)\n]*\b(jit|alloc_jit|function_copy|FASTMATH)\b"
+        r"|numba\.njit"
+    )
+    compiled = {p for p in here.rglob("*.py") if compiling.search(p.read_text())}
     assert len(compiled) > 20  # the detection finds the compiled modules
     assert compiled <= covered, sorted(str(p.relative_to(here)) for p in compiled - covered)

@@ -3,57 +3,79 @@
 ``make install`` (and so ``make paper`` and ``make test`` on a fresh clone) runs it once, so
 that the first real command loads the kernels from the cache in about a second instead of
 compiling them for a minute or more, and the test workers do not each compile the same
-kernels. What it runs is a few short simulations that reach every commonly used kernel: the
-scalar RK4 kernel with and without held sgn(), the realistic vehicle, the lane kernel of the
-paper's batches, the compiled metrics of a Monte Carlo chunk and scipy's right-hand side.
+kernels. What it runs is a few short simulations that reach every commonly used kernel
+(`FAMILIES`), in two processes where there are two cores.
 A kernel of a rarer option set still compiles when first used (with the notice).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
 
+_SHORT = ["solver.t_final=0.05", "report.metrics_window=[0,0.05]"]
 
-def warm_up(log=None) -> float:
-    """Run the short simulations that compile (or load) the common kernels; the seconds."""
+
+def _scalar_family():
     from quadsmc.scenario.model import load_scenario
-    from quadsmc.sim.engine import simulate, simulate_batch
+    from quadsmc.sim.engine import simulate
+
+    simulate(load_scenario("paper", _SHORT))
+    simulate(load_scenario("paper", [*_SHORT, "solver.sign_evaluation=held"]))
+    simulate(load_scenario("paper-realistic", _SHORT))
+    simulate(load_scenario("paper", _SHORT), "RK45")
+
+
+def _lane_family():
+    from quadsmc.scenario.model import load_scenario
+    from quadsmc.sim.engine import simulate_batch
     from quadsmc.studies.montecarlo import Study, parse_vary, run_study
 
-    say = log or (lambda message: None)
+    simulate_batch([load_scenario("paper", [*_SHORT, "solver.kernel=lanes"])] * 2)
+    vary = (parse_vary("plant.mass=±10%"),)
+    study = Study(load_scenario("paper", _SHORT), vary, 4, ("asotbsmc",), 0)
+    with tempfile.TemporaryDirectory() as out:
+        run_study(study, out, progress=False)
+
+
+#: What `warm_up` runs, in two families that share little compiled code (so two processes
+#: compile them side by side): the scalar kernel (the paper's and the realistic vehicle's
+#: runs, sgn() per stage and held, scipy's right-hand side), and the lane kernel with the
+#: compiled metrics of a Monte Carlo chunk.
+FAMILIES = {
+    "the scalar kernel, the realistic vehicle and scipy's right-hand side": _scalar_family,
+    "the lane kernel and a Monte Carlo chunk's compiled metrics": _lane_family,
+}
+
+
+def _timed(name):
     t0 = time.perf_counter()
-    short = ["solver.t_final=0.05", "report.metrics_window=[0,0.05]"]
-    steps = [
-        ("the scalar kernel", lambda: simulate(load_scenario("paper", short))),
-        (
-            "the scalar kernel, sgn() held",
-            lambda: simulate(load_scenario("paper", [*short, "solver.sign_evaluation=held"])),
-        ),
-        (
-            "the realistic vehicle",
-            lambda: simulate(load_scenario("paper-realistic", short)),
-        ),
-        (
-            "the lane kernel",
-            lambda: simulate_batch([load_scenario("paper", [*short, "solver.kernel=lanes"])] * 2),
-        ),
-        ("scipy's right-hand side", lambda: simulate(load_scenario("paper", short), "RK45")),
-    ]
+    FAMILIES[name]()
+    return time.perf_counter() - t0
 
-    def monte_carlo():
-        vary = (parse_vary("plant.mass=±10%"),)
-        study = Study(load_scenario("paper", short), vary, 4, ("asotbsmc",), 0)
-        with tempfile.TemporaryDirectory() as out:
-            run_study(study, out, progress=False)
 
-    steps.append(("a Monte Carlo chunk and its compiled metrics", monte_carlo))
-    for what, step in steps:
-        s0 = time.perf_counter()
-        step()
-        say(f"  {what} ({time.perf_counter() - s0:.1f} s)")
+def warm_up(log=None, workers: int | None = None) -> float:
+    """Compile (or load) the common kernels by short runs of each family of `FAMILIES`,
+    in ``workers`` processes (default: two where there are two cores); the seconds."""
+    say = log or (lambda message: None)
+    if workers is None:
+        workers = 2 if (os.cpu_count() or 1) >= 2 else 1
+    t0 = time.perf_counter()
+    if workers <= 1:
+        for name in FAMILIES:
+            say(f"  {name} ({_timed(name):.1f} s)")
+        return time.perf_counter() - t0
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        jobs = {pool.submit(_timed, name): name for name in FAMILIES}
+        for job in as_completed(jobs):
+            say(f"  {jobs[job]} ({job.result():.1f} s)")
     return time.perf_counter() - t0
 
 
