@@ -52,18 +52,10 @@ VARIANT_PRECISION = "float32"
 VARIANT_SIGNALS = CLAIM_SIGNALS
 
 
-def _write_run(
-    result,
-    out_dir,
-    windows,
-    figures=True,
-    formats=("npz",),
-    precision="float64",
-    signals=None,
-    progress=None,
-):
-    """Write a run's folder (`_start_run`, then wait for its figures): (metrics, captions)."""
-    pending = _start_run(result, out_dir, windows, figures, formats, precision, signals, progress)
+def _write_run(result, out_dir, windows, *args, **kwargs):
+    """Write a run's folder (`_start_run`, the same arguments, then wait for its figures):
+    (metrics, captions)."""
+    pending = _start_run(result, out_dir, windows, *args, **kwargs)
     pending.finish()
     return pending.metrics, pending.captions
 
@@ -407,51 +399,21 @@ def _run_and_report(
             )
     with progress.phase("figures, claims, report.md and report.html written"):
         pending.finish()
-        _final_reports(
-            out,
+        text = build_report(
             main,
-            metrics,
-            captions,
-            extra,
-            study,
-            check,
-            scenario_text,
-            command,
-            realistic,
-            reference,
-            formats,
+            metrics=metrics["metrics"],
+            windows={k: tuple(v) for k, v in metrics["windows"].items()},
+            figures=captions,
+            variants=extra,
+            step_study=study,
+            cross_check=check,
+            scenario_text=scenario_text,
+            command=command,
+            realistic=realistic,
+            reference=reference,
+            formats=formats,
         )
+        _write_reports(out, text, [main] + [r for r, _ in extra.values()])
     progress.close()
     log(f"wrote {out / 'report.md'} and report.html ({time.perf_counter() - t0:.1f} s)")
     return results
-
-
-def _final_reports(
-    out,
-    main,
-    metrics,
-    captions,
-    extra,
-    study,
-    check,
-    scenario_text,
-    command,
-    realistic,
-    reference,
-    formats,
-):
-    text = build_report(
-        main,
-        metrics=metrics["metrics"],
-        windows={k: tuple(v) for k, v in metrics["windows"].items()},
-        figures=captions,
-        variants=extra,
-        step_study=study,
-        cross_check=check,
-        scenario_text=scenario_text,
-        command=command,
-        realistic=realistic,
-        reference=reference,
-        formats=formats,
-    )
-    _write_reports(out, text, [main] + [r for r, _ in extra.values()])
