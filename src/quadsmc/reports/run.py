@@ -36,20 +36,16 @@ from quadsmc.reports.interactive import result_figures, tracking_figure
 from quadsmc.reports.realistic import REALISTIC_SIGNALS
 from quadsmc.reports.run_metrics import clip_windows as clip_windows
 from quadsmc.reports.run_metrics import metric_windows, write_metrics
-from quadsmc.reports.run_report import build_report
+from quadsmc.reports.run_report import VARIANT_PRECISION, VARIANT_SIGNALS, build_report
 from quadsmc.scenario.model import Scenario, load_scenario, scenario_texts
 from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import Result, atomic_write_text
 from quadsmc.studies.claims import CLAIM_SIGNALS, is_design, reference_runs
 
-#: How `run_and_report` stores its comparison runs (the acceleration-source variants and
-#: the realistic counterpart) unless ``report.variant_precision`` says otherwise: they are
-#: kept to be compared, and float32's 7 digits are a third of float64's compressed size.
-VARIANT_PRECISION = "float32"
-#: What an acceleration-source variant's folder keeps of its run: what the report reads of
-#: it (its claims, the tracking errors the source-comparison figure draws); its metrics
-#: (``metrics.json``) come from the whole run.
-VARIANT_SIGNALS = CLAIM_SIGNALS
+#: What an acceleration-source variant's folder keeps of its run by default (``compared``):
+#: what the report reads of it (its claims, the tracking errors the source-comparison figure
+#: draws); its metrics (``metrics.json``) come from the whole run.
+VARIANT_KEPT_SIGNALS = CLAIM_SIGNALS
 
 
 def _write_run(result, out_dir, windows, *args, **kwargs):
@@ -274,7 +270,7 @@ def _run_and_report(
     # Only controllers that take an acceleration source have variants to run (above).
     # the comparison runs are stored compactly (documented default: float32)
     precision = scenario.report.get("variant_precision", VARIANT_PRECISION)
-    every = scenario.report.get("variant_signals", "compared") == "all"
+    every = scenario.report.get("variant_signals", VARIANT_SIGNALS) == "all"
     _remove_stale_variants(out, {f"acceleration-{src}" for src in others}, bool(counterpart))
     if others:
         scen = {src: scenario.replace_controller(acceleration_source=src) for src in others}
@@ -294,7 +290,7 @@ def _run_and_report(
                     figures=False,
                     formats=formats,
                     precision=precision,
-                    signals=None if every else VARIANT_SIGNALS,
+                    signals=None if every else VARIANT_KEPT_SIGNALS,
                 )
             extra[src] = (r, folder)
             results.append(r)

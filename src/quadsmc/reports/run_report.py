@@ -248,6 +248,14 @@ def build_report(
     return "\n".join(lines) + "\n"
 
 
+#: How `quadsmc run` keeps its comparison runs (the acceleration-source variants and the
+#: realistic counterpart) unless ``report.variant_precision`` / ``report.variant_signals``
+#: say otherwise: they are kept to be compared, and float32's 7 digits take a third of
+#: float64's compressed size; "compared" keeps the signals the reports read of them.
+VARIANT_PRECISION = "float32"
+VARIANT_SIGNALS = "compared"
+
+
 def _with_unit(name: str, unit: str | None) -> str:
     return f"{name} ({unit})" if unit else name
 
@@ -309,9 +317,18 @@ def _variants_section(main, variants, reference=None, main_claims=None) -> list:
     ]
     if variants:
         name = next(iter(variants))
+        report = main.scenario.report
+        precision = report.get("variant_precision", VARIANT_PRECISION)
+        kept = (
+            "every signal of its run"
+            if report.get("variant_signals", VARIANT_SIGNALS) == "all"
+            else "the signals this table reads of its run"
+        )
         lines += [
-            "Each variant's folder holds its result, scenario and metrics (no figure set: "
-            "the figure *tracking errors under each acceleration source* draws them all); "
+            f"Each variant's folder holds its scenario, its metrics (from the whole run) and "
+            f"`result.npz` with {kept} in {precision} (`report.variant_signals`, "
+            "`report.variant_precision`), and no figure set: the figure *tracking errors "
+            "under each acceleration source* draws them all; "
             f"`quadsmc run {main.scenario.name} --set controller.acceleration_source={name}` "
             "writes one variant's full report.",
             "",
