@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 import tempfile
 import time
+
+from quadsmc.cli.common import say
 
 _SHORT = ["solver.t_final=0.05", "report.metrics_window=[0,0.05]"]
 
@@ -60,13 +61,13 @@ def _timed(name):
 def warm_up(log=None, workers: int | None = None) -> float:
     """Compile (or load) the common kernels by short runs of each family of `FAMILIES`,
     in ``workers`` processes (default: two where there are two cores); the seconds."""
-    say = log or (lambda message: None)
+    tell = log or (lambda message: None)
     if workers is None:
         workers = 2 if (os.cpu_count() or 1) >= 2 else 1
     t0 = time.perf_counter()
     if workers <= 1:
         for name in FAMILIES:
-            say(f"  {name} ({_timed(name):.1f} s)")
+            tell(f"  {name} ({_timed(name):.1f} s)")
         return time.perf_counter() - t0
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -75,20 +76,21 @@ def warm_up(log=None, workers: int | None = None) -> float:
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         jobs = {pool.submit(_timed, name): name for name in FAMILIES}
         for job in as_completed(jobs):
-            say(f"  {jobs[job]} ({job.result():.1f} s)")
+            tell(f"  {jobs[job]} ({job.result():.1f} s)")
     return time.perf_counter() - t0
 
 
 def _compile(args: argparse.Namespace) -> int:
     """``quadsmc compile``: compile the common kernels into the cache, saying each."""
-    say = (lambda m: None) if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     import numba
 
-    say(
+    log = say(args)
+
+    log(
         "quadsmc: compiling the simulation kernels into "
         f"{numba.config.CACHE_DIR} (once per version: a minute or two; "  # type: ignore[attr-defined]
         "seconds when they are cached already)"
     )
-    seconds = warm_up(say)
-    say(f"quadsmc: kernels ready ({seconds:.0f} s)")
+    seconds = warm_up(log)
+    log(f"quadsmc: kernels ready ({seconds:.0f} s)")
     return 0

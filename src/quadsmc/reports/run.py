@@ -36,7 +36,7 @@ from quadsmc.reports.interactive import result_figures, tracking_figure
 from quadsmc.reports.realistic import REALISTIC_SIGNALS
 from quadsmc.reports.run_metrics import clip_windows as clip_windows
 from quadsmc.reports.run_metrics import metric_windows, write_metrics
-from quadsmc.reports.run_report import VARIANT_PRECISION, VARIANT_SIGNALS, build_report
+from quadsmc.reports.run_report import build_report, variant_storage
 from quadsmc.scenario.model import Scenario, load_scenario, scenario_texts
 from quadsmc.sim.engine import simulate, simulate_batch
 from quadsmc.sim.result import Result, atomic_write_text
@@ -269,8 +269,7 @@ def _run_and_report(
     extra = {}
     # Only controllers that take an acceleration source have variants to run (above).
     # the comparison runs are stored compactly (documented default: float32)
-    precision = scenario.report.get("variant_precision", VARIANT_PRECISION)
-    every = scenario.report.get("variant_signals", VARIANT_SIGNALS) == "all"
+    precision, every = variant_storage(scenario)
     _remove_stale_variants(out, {f"acceleration-{src}" for src in others}, bool(counterpart))
     if others:
         scen = {src: scenario.replace_controller(acceleration_source=src) for src in others}

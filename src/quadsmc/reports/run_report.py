@@ -256,6 +256,14 @@ VARIANT_PRECISION = "float32"
 VARIANT_SIGNALS = "compared"
 
 
+def variant_storage(scenario) -> tuple[str, bool]:
+    """How ``quadsmc run`` keeps ``scenario``'s comparison runs: (the precision, whether
+    every signal is kept), from its ``[report]`` table or the defaults above."""
+    report = scenario.report
+    precision = report.get("variant_precision", VARIANT_PRECISION)
+    return precision, report.get("variant_signals", VARIANT_SIGNALS) == "all"
+
+
 def _with_unit(name: str, unit: str | None) -> str:
     return f"{name} ({unit})" if unit else name
 
@@ -317,13 +325,8 @@ def _variants_section(main, variants, reference=None, main_claims=None) -> list:
     ]
     if variants:
         name = next(iter(variants))
-        report = main.scenario.report
-        precision = report.get("variant_precision", VARIANT_PRECISION)
-        kept = (
-            "every signal of its run"
-            if report.get("variant_signals", VARIANT_SIGNALS) == "all"
-            else "the signals this table reads of its run"
-        )
+        precision, every = variant_storage(main.scenario)
+        kept = "every signal of its run" if every else "the signals this table reads of its run"
         lines += [
             f"Each variant's folder holds its scenario, its metrics (from the whole run) and "
             f"`result.npz` with {kept} in {precision} (`report.variant_signals`, "

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from quadsmc.reports.figures.footer import _footer
 from quadsmc.reports.figures.layout import (
     _finish,
     _missing,
@@ -307,7 +308,5 @@ def fig_position(result: Result) -> Figure:
         miss = float(np.max(np.hypot(x - rx, y - ry)))
         _note(ax_x, f"largest distance from the reference path: {miss:.3g} m", loc="upper left")
     top.set_title(title, fontsize=_FONT + 1, loc="left")
-    from quadsmc.reports.figures.footer import _footer
-
     _footer(fig, result)
     return fig
