@@ -286,8 +286,10 @@ def test_paper_realistic_flies_on_the_accelerometer():
     differentiator bound of REALISTIC_LIPSCHITZ: stable; altitude RMSE below 5 mm while
     the roll sinusoid runs at 10 m (10-20 s) and below 5 cm once back (37-40 s); roll RMSE
     below 5e-3 rad on 10-20 s; and the altitude is tracked better than with the
-    differentiator's estimate of it (``estimated``, same bound)."""
-    common = [REALISTIC_LIPSCHITZ]
+    differentiator's estimate of it (``estimated``, same bound). Eq. (42) as the paper has it
+    (paper-realistic's conditional adaptation recovers slower from d_z's excursion, see
+    tests/vehicle/test_realistic_flight.py)."""
+    common = [REALISTIC_LIPSCHITZ, "controller.adaptation_saturation=integrate"]
     r = _run(*ACCEL, "sensors.accelerometer_noise=[0.1, 0.1, 0.1]", *common, base="paper-realistic")
     est = _run("controller.acceleration_source=estimated", *common, base="paper-realistic")
     assert _altitude_rmse(r, 10, 20) < 5e-3

@@ -527,13 +527,22 @@ def test_wind_without_drag_is_rejected():
 
 
 # ------------------------------------------------------------------ anti-windup, scenario
+#: paper-realistic with the paper's law where the scenario has flight-ready defaults.
+PAPER_LAW = [
+    "controller.acceleration_source=measured",
+    "controller.adaptation_saturation=integrate",
+]
+
+
 def test_anti_windup_lets_the_paper_controller_survive_non_negative_thrust():
     """With the rotors' limits as thrust bounds (idle 50 rad/s, full 450 rad/s) the paper's
     d_z still lifts the vehicle (tens of metres: the upward half cannot be rejected) but
     nothing winds up: the thrust output stays within its bounds and the altitude is back
     on its reference (|e| < 0.1 m) over the last 4 s; without anti-windup the same run
-    diverges (test above)."""
-    r = quadsmc.simulate(quadsmc.load_scenario("paper-realistic"))
+    diverges (test above). The paper's law throughout: true accelerations (A1) and eq.
+    (42) integrating at the bounds (paper-realistic's own defaults are tested in
+    tests/vehicle/test_realistic_flight.py)."""
+    r = quadsmc.simulate(quadsmc.load_scenario("paper-realistic", PAPER_LAW))
     assert r.ok, r.message
     ctrl = r.scenario.controller
     assert r["thrust"].min() >= ctrl.thrust_min - 1e-12
@@ -549,15 +558,21 @@ def test_gust_scenario_shows_the_gust_and_holds_hover():
     """Against the same run without the gust (same seed, same turbulence): identical until
     the gust starts at 8 s; then the lateral gust pushes the vehicle sideways (y rate
     changes by the drag impulse, ~1 m/s) and, through the centre-of-pressure lever, moves
-    roll; the attitude loop rejects it (the change stays below 1e-3 rad) and altitude
-    holds within 5 cm of its reference from 4 s on."""
+    roll; the attitude loop rejects it (the change stays below 5e-3 rad with the
+    observer's accelerations, below 1e-3 with the true ones of A1: the observer's lag is
+    what the gust gets through) and altitude holds within 5 cm of its reference from 4 s
+    on."""
     r = quadsmc.simulate(quadsmc.load_scenario("gust"))
     calm = quadsmc.simulate(quadsmc.load_scenario("gust", ["wind.gust_amplitude=[0, 0, 0]"]))
     assert r.ok and calm.ok
     before = r.t < 8.0
     np.testing.assert_array_equal(r["roll"][before], calm["roll"][before])
     d_roll = np.abs(r["roll"] - calm["roll"])[(r.t > 8.0) & (r.t < 11.0)]
-    assert 1e-6 < np.max(d_roll) < 1e-3
+    assert 1e-6 < np.max(d_roll) < 5e-3
+    a1 = ["controller.acceleration_source=measured"]
+    r1 = quadsmc.simulate(quadsmc.load_scenario("gust", a1))
+    calm1 = quadsmc.simulate(quadsmc.load_scenario("gust", [*a1, "wind.gust_amplitude=[0, 0, 0]"]))
+    assert np.max(np.abs(r1["roll"] - calm1["roll"])[(r.t > 8.0) & (r.t < 11.0)]) < 1e-3
     d_vy = (r["y_rate"] - calm["y_rate"])[np.searchsorted(r.t, 10.5)]
     assert 0.5 < abs(d_vy) < 3.0
     late = r.t > 4.0

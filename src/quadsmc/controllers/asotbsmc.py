@@ -20,11 +20,13 @@ current time inside the integral (erratum E10). The control u itself is a state,
 plant input is a function of the state and the measured acceleration needs no algebraic loop.
 See docs/derivation.md for the derivation and every option.
 
-Controller state (25): zeta (4), integral of z1 (4), u (4), k_hat (4), the robust exact
+Controller state (33): zeta (4), integral of z1 (4), u (4), k_hat (4), the robust exact
 differentiator's two states per channel (8; frozen on the channels whose acceleration does
 not come from it: all but with ``acceleration_source='estimated'``, the altitude's with
-``'accelerometer'``), and the integral of eq. (43)'s altitude term that its printed form
-needs (1; frozen at 0 unless ``as_printed`` has ``eq43_outside_integral``).
+``'accelerometer'``), the integral of eq. (43)'s altitude term that its printed form
+needs (1; frozen at 0 unless ``as_printed`` has ``eq43_outside_integral``), and the
+extended-state observer's rate and disturbance estimates per channel (8; frozen unless
+``acceleration_source='observer'``).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from quadsmc.controllers import asotbsmc_law as _law
 from quadsmc.controllers.asotbsmc_fields import (
     ACC_SOURCES,
     ADAPTATION_LAWS,
+    ADAPTATION_SATURATION,
     C_ALPHA,
     C_BETA,
     C_ETA,
@@ -56,6 +59,7 @@ from quadsmc.controllers.asotbsmc_fields import (
     SINGULARITY_REMEDIES,
     SPECS,
     STATE,
+    Z_ESO0,
     Z_K,
     Z_RED0,
     Z_RED1,
@@ -99,6 +103,13 @@ class ASOTBSMC:
         initial_gain). Range [0, inf).
     adaptation_leakage : float
         Leakage rate, 1/s. Range [0, inf).
+    adaptation_saturation : str
+        What eq. (42) does while the integrated thrust is held at ``thrust_min`` or
+        ``thrust_max`` (the anti-windup below): ``integrate`` (the paper's law, which has no
+        bounds: k_hat_4 grows with |sigma_4| whatever the rotors can do) or ``freeze``
+        (conditional adaptation: k_hat_4' = 0 while u_4 is at a bound and u_4' pushes
+        further, like the altitude channel's integrators). No effect with the paper's
+        infinite bounds. Default ``integrate``; ``paper-realistic`` uses ``freeze``.
     acceleration_source : str
         Where the controller's channel acceleration x_{2i}' comes from (erratum E8):
         ``measured`` (the plant's true acceleration, assumption A1 read literally),
@@ -108,7 +119,16 @@ class ASOTBSMC:
         the accelerometer's specific force, rotated to the world frame with the measured
         roll and pitch, gravity of the design model added back; the angular accelerations,
         which no sensor measures, from the differentiator as ``estimated``; needs
-        ``sensors.accelerometer``, see `quadsmc.vehicle.sensors`).
+        ``sensors.accelerometer``, see `quadsmc.vehicle.sensors`) or ``observer`` (a
+        linear extended-state observer per channel, Han 2009, on the measured rates and
+        the commanded input: the design model's f + g u plus the observed lumped
+        disturbance, with both observer poles at -``observer_bandwidth``; what a flight
+        computer can run, see docs/realistic.md).
+    observer_bandwidth : tuple of 4 float
+        omega_o of the extended-state observer (``acceleration_source = "observer"``):
+        gains 2 omega_o and omega_o^2 (Gao 2003), rad/s. The disturbance estimate lags
+        by about 2 / omega_o and the rate noise reaches the acceleration estimate
+        amplified by about omega_o. Range (0, inf).
     norm_regularisation : str
         Regularisation of 1/||sigma||^2 in eq. (43) (erratum E12): ``additive``
         (1/(||sigma||^2 + norm_epsilon)) or ``floor`` (1/max(||sigma||^2, norm_epsilon)).
@@ -181,7 +201,7 @@ class ASOTBSMC:
     >>> import quadsmc
     >>> c = quadsmc.ASOTBSMC(acceleration_source="estimated")
     >>> c.alpha, c.gamma[0], c.acceleration_source, len(c.state_labels)
-    ((10.0, 2.0, 2.0, 3.0), 0.6, 'estimated', 25)
+    ((10.0, 2.0, 2.0, 3.0), 0.6, 'estimated', 33)
 
     The paper scenario runs it with the paper's gains:
 
@@ -204,6 +224,7 @@ class ASOTBSMC:
     adaptation_threshold: float = 0.05
     adaptation_floor: float = 0.1
     adaptation_leakage: float = 0.1
+    adaptation_saturation: str = "integrate"
     acceleration_source: str = "measured"
     norm_regularisation: str = "additive"
     norm_epsilon: float = 1e-2
@@ -213,6 +234,7 @@ class ASOTBSMC:
     differentiator_lipschitz: tuple = (200.0, 200.0, 200.0, 500.0)
     differentiator_lambda0: float = 1.1
     differentiator_lambda1: float = 1.5
+    observer_bandwidth: tuple = (50.0, 50.0, 50.0, 50.0)
     initial_control: str = "hover"
     use_norm_term: bool = True
     use_adaptation: bool = True
@@ -258,6 +280,7 @@ class ASOTBSMC:
         z = np.zeros(N_CSTATE)
         z[Z_K : Z_K + 4] = four_floats(self.initial_gain)
         z[Z_RED0 : Z_RED0 + 4] = x0[6:10]
+        z[Z_ESO0 : Z_ESO0 + 4] = x0[6:10]  # the observer starts at the rates, no disturbance
         p = model_params
         if self.initial_control == "hover":
             z[Z_U + 3] = p.mass * p.gravity / (math.cos(x0[0]) * math.cos(x0[1]))
@@ -303,6 +326,7 @@ class ASOTBSMC:
             b2=four_floats(self.b2),
             adaptation_rate=four_floats(self.adaptation_rate),
             differentiator_lipschitz=four_floats(self.differentiator_lipschitz),
+            observer_bandwidth=four_floats(self.observer_bandwidth),
             acceleration_source=ACC_SOURCES[self.acceleration_source],
             norm_regularisation=NORM_REGULARISATIONS[self.norm_regularisation],
             norm_epsilon=self.norm_epsilon,
@@ -312,6 +336,7 @@ class ASOTBSMC:
             adaptation_threshold=self.adaptation_threshold,
             adaptation_floor=self.adaptation_floor,
             adaptation_leakage=self.adaptation_leakage,
+            adaptation_saturation=ADAPTATION_SATURATION[self.adaptation_saturation],
             rotor_rate_model=ROTOR_RATE_MODELS[self.rotor_rate_model],
             differentiator_lambda0=self.differentiator_lambda0,
             differentiator_lambda1=self.differentiator_lambda1,

@@ -24,6 +24,7 @@ PARAMS = Layout(
     (
         *((f, 4) for f in ("alpha", "eta", "beta", "gamma", "b1", "b2", "adaptation_rate")),
         ("differentiator_lipschitz", 4),
+        ("observer_bandwidth", 4),
         ("acceleration_source", 1),
         ("norm_regularisation", 1),
         ("norm_epsilon", 1),
@@ -33,6 +34,7 @@ PARAMS = Layout(
         ("adaptation_threshold", 1),
         ("adaptation_floor", 1),
         ("adaptation_leakage", 1),
+        ("adaptation_saturation", 1),
         ("rotor_rate_model", 1),
         ("differentiator_lambda0", 1),
         ("differentiator_lambda1", 1),
@@ -51,8 +53,8 @@ PARAMS = Layout(
     module=__name__,
 )
 (
-    C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V, C_LIP,
-    C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS, C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK,
+    C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V, C_LIP, C_OBW,
+    C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS, C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK, C_ASAT,
     C_ORATE, C_RED0, C_RED1, C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER, C_TMIN, C_TMAX,
     C_PR_ZETA, C_PR_F, C_PR_MUDDOT, C_PR_UNREG, C_PR_OUTSIDE,
     C_MODEL,
@@ -62,18 +64,20 @@ N_CPARAM = PARAMS.size
 # ---- state layout (offsets from ZO, where the controller's states start in y) -------
 ZO = N_STATE
 #: zeta (eq. 25), the integral of z1, u (the integrated control), k_hat (eq. 42), the
-#: differentiator's rate and acceleration estimates, and the integral of
+#: differentiator's rate and acceleration estimates, the integral of
 #: b sigma_4 / ||sigma||^2 that the printed eq. (43) divides by g_4 outside the integral
-#: (erratum E10; frozen at 0 otherwise).
+#: (erratum E10; frozen at 0 otherwise), and the extended-state observer's rate and
+#: lumped-disturbance estimates (``acceleration_source = "observer"``; frozen otherwise).
 STATE = Layout(
     "ASOTBSMCState",
     (
         *((f, 4) for f in ("zeta", "int_z1", "u", "k_hat", "red_rate", "red_acc")),
         ("int_norm_term_altitude", 1),
+        *((f, 4) for f in ("eso_rate", "eso_disturbance")),
     ),
     module=__name__,
 )
-Z_ZETA, Z_INT, Z_U, Z_K, Z_RED0, Z_RED1, Z_UN = STATE.offsets
+Z_ZETA, Z_INT, Z_U, Z_K, Z_RED0, Z_RED1, Z_UN, Z_ESO0, Z_ESO1 = STATE.offsets
 N_CSTATE = STATE.size
 
 # ---- diagnostics layout (per channel blocks of 4, then two scalars) ---------------------
@@ -108,10 +112,12 @@ DIAG = Layout(
 N_DIAG = DIAG.size
 CHANNEL_NAMES = ("roll", "pitch", "yaw", "altitude")
 
-ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2, "accelerometer": 3}
+ACC_SOURCES = {"measured": 0, "nominal": 1, "estimated": 2, "accelerometer": 3, "observer": 4}
 NORM_REGULARISATIONS = {"additive": 0, "floor": 1}
 SINGULARITY_REMEDIES = {"band": 0, "threshold": 1, "paper": 2}
 ADAPTATION_LAWS = {"paper": 0, "plestan": 1, "deadzone": 2, "leakage": 3}
+#: What eq. (42) does while the thrust is held at a bound (`ASOTBSMC.adaptation_saturation`).
+ADAPTATION_SATURATION = {"integrate": 0, "freeze": 1}
 ROTOR_RATE_MODELS = {"neglect": 0, "exact": 1}
 INITIAL_CONTROLS = ("hover", "zero", "sliding")
 #: Printed forms of the control law (`ASOTBSMC.as_printed`): name -> (erratum of
@@ -143,6 +149,7 @@ SPECS = {
     "adaptation_threshold": Spec("float", **POSITIVE),
     "adaptation_floor": Spec("float", **NONNEGATIVE),
     "adaptation_leakage": Spec("float", **NONNEGATIVE),
+    "adaptation_saturation": Spec("str", choices=tuple(ADAPTATION_SATURATION)),
     "acceleration_source": Spec("str", choices=tuple(ACC_SOURCES)),
     "norm_regularisation": Spec("str", choices=tuple(NORM_REGULARISATIONS)),
     "norm_epsilon": Spec("float", **POSITIVE),
@@ -150,6 +157,7 @@ SPECS = {
     "singularity_epsilon": Spec("float", **POSITIVE),
     "rotor_rate_model": Spec("str", choices=tuple(ROTOR_RATE_MODELS)),
     "differentiator_lipschitz": Spec("vec4", **POSITIVE),
+    "observer_bandwidth": Spec("vec4", **POSITIVE),
     "differentiator_lambda0": Spec("float", **POSITIVE),
     "differentiator_lambda1": Spec("float", **POSITIVE),
     "initial_control": Spec("str", choices=INITIAL_CONTROLS),

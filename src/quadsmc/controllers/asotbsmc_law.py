@@ -13,6 +13,7 @@ from quadsmc.controllers.asotbsmc_fields import (
     C_ALAW,
     C_ALEAK,
     C_ALPHA,
+    C_ASAT,
     C_ATHR,
     C_B1,
     C_B2,
@@ -23,6 +24,7 @@ from quadsmc.controllers.asotbsmc_fields import (
     C_MODEL,
     C_NEPS,
     C_NREG,
+    C_OBW,
     C_ORATE,
     C_PR_F,
     C_PR_MUDDOT,
@@ -59,6 +61,8 @@ from quadsmc.controllers.asotbsmc_fields import (
     D_Z2,
     N_DIAG,
     ROTOR_THRUST_FLOOR,
+    Z_ESO0,
+    Z_ESO1,
     Z_INT,
     Z_K,
     Z_RED0,
@@ -188,6 +192,8 @@ def _first_order_derivative(y, ref, cp, dy, diag):
         dy[ZO + Z_U + i] = 0.0
         dy[ZO + Z_RED0 + i] = 0.0
         dy[ZO + Z_RED1 + i] = 0.0
+        dy[ZO + Z_ESO0 + i] = 0.0
+        dy[ZO + Z_ESO1 + i] = 0.0
         dy[ZO + Z_K + i] = _adaptation(cp, i, y[ZO + Z_K + i], abs(s))
         dy[ZO + Z_UN] = 0.0
         for k in range(N_DIAG // 4):
@@ -243,6 +249,15 @@ def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
         cw[1] = fn1 + gn1 * u1
         cw[2] = fn2 + gn2 * u2
         cw[3] = fn3 + gn3 * u3
+    elif src == 4:
+        # extended-state observer: the design model's f + g u with the input the plant is
+        # commanded (the thrust as held within its bounds), plus the observed lumped
+        # disturbance (Delta f + d and every model error)
+        u3c = min(max(u3, cp[C_TMIN]), cp[C_TMAX])
+        cw[0] = fn0 + gn0 * u0 + y[ZO + Z_ESO1]
+        cw[1] = fn1 + gn1 * u1 + y[ZO + Z_ESO1 + 1]
+        cw[2] = fn2 + gn2 * u2 + y[ZO + Z_ESO1 + 2]
+        cw[3] = fn3 + gn3 * u3c + y[ZO + Z_ESO1 + 3]
     else:
         for i in range(4):
             cw[i] = y[ZO + Z_RED1 + i]
@@ -278,6 +293,18 @@ def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
         else:
             dy[ZO + Z_RED0 + i] = 0.0
             dy[ZO + Z_RED1 + i] = 0.0
+        if src == 4:
+            # Linear extended-state observer of channel i (Han 2009; Gao 2003's bandwidth
+            # parameterisation, both observer poles at -observer_bandwidth): the rate
+            # estimate follows the model plus the disturbance estimate, corrected by the
+            # measured rate; the disturbance estimate integrates what the model misses.
+            wo = cp[C_OBW + i]
+            err = y[6 + i] - y[ZO + Z_ESO0 + i]
+            dy[ZO + Z_ESO0 + i] = cw[i] + 2.0 * wo * err
+            dy[ZO + Z_ESO1 + i] = wo * wo * err
+        else:
+            dy[ZO + Z_ESO0 + i] = 0.0
+            dy[ZO + Z_ESO1 + i] = 0.0
 
     # Backstepping errors and the two sliding layers, eqs. (26)-(38).
     sing = int(cp[C_SING])
@@ -442,6 +469,13 @@ def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
         dy[ZO + Z_U + 3] = 0.0
         dy[ZO + Z_ZETA + 3] = 0.0
         dy[ZO + Z_INT + 3] = 0.0
+        if cp[C_ASAT] != 0.0:
+            # adaptation_saturation = freeze: eq. (42) integrates |sigma_4| only while the
+            # thrust can act on it; held at a bound, |sigma_4| grows with whatever the
+            # rotors cannot oppose, and a gain grown on that keeps switching idle <-> full
+            # after the disturbance is gone (conditional adaptation, as the conditional
+            # integration above; Karason & Annaswamy 1994 for adaptation under input limits)
+            dy[ZO + Z_K + 3] = 0.0
     for i in range(4):
         diag[D_UDOT + i] = dy[ZO + Z_U + i]
         diag[D_G + i] = cw[4 + i]

@@ -208,7 +208,7 @@ def controller_system(scenario, name="controller"):
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.5"])
     >>> ctrl = controller_system(s)
     >>> ctrl.nstates, ctrl.ninputs, ctrl.output_labels
-    (25, 12, ['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'])
+    (33, 12, ['roll_torque', 'pitch_torque', 'yaw_torque', 'thrust'])
     >>> controller_system(s.with_controller({"kind": "pid"})).state_labels
     ['zeta_roll', 'zeta_pitch', 'zeta_yaw', 'zeta_altitude']
     """
@@ -267,7 +267,7 @@ def closed_loop(scenario):
     >>> s = quadsmc.load_scenario("paper", ["solver.t_final=0.2"])
     >>> system, y0 = closed_loop(s)
     >>> system.nstates, system.ninputs, y0.shape
-    (37, 0, (37,))
+    (45, 0, (45,))
     >>> system.output_labels[:4]
     ['roll', 'pitch', 'yaw', 'altitude']
     >>> resp = control.input_output_response(system, np.linspace(0.0, 0.2, 21), 0, y0)

@@ -60,3 +60,29 @@ def vehicle_metrics(result: Result, window: tuple[float, float] | None = None) -
     """
     f = _rotor_thrusts(result, window)
     return {"peak_rotor_thrust": float(f.max()), "min_rotor_thrust": float(f.min())}
+
+
+def _thrust_bounds(result: Result) -> tuple[float, float]:
+    c = result.scenario.controller
+    return float(getattr(c, "thrust_min", -np.inf)), float(getattr(c, "thrust_max", np.inf))
+
+
+def thrust_leaves_bounds_after(result: Result, t0: float, tol: float = 1e-6) -> float:
+    """Seconds from ``t0`` until the recorded thrust is first off the controller's thrust
+    bounds (``thrust_min``, ``thrust_max``, within ``tol`` N); 0 when it is off them at
+    ``t0``, the time to the run's end when it never leaves them. s."""
+    lo, hi = _thrust_bounds(result)
+    thrust = result["thrust"]
+    at_bound = (thrust <= lo + tol) | (thrust >= hi - tol)
+    j = int(np.searchsorted(result.t, t0))
+    off = np.flatnonzero(~at_bound[j:])
+    end = j + int(off[0]) if off.size else result.t.size - 1
+    return float(result.t[end] - t0)
+
+
+def thrust_variation(result: Result, window: tuple[float, float]) -> float:
+    """Total variation of the recorded thrust over ``window`` per second of it, N/s: how
+    much the collective thrust moves, whatever its frequency (switching between idle and
+    full at 100 Hz reads thousands; a smooth hover a few)."""
+    m = window_mask(result.t, window)
+    return float(np.sum(np.abs(np.diff(result["thrust"][m]))) / (window[1] - window[0]))

@@ -4,11 +4,13 @@ sentences computed from them."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from quadsmc.metrics.formulas import channel_metrics, window_mask
+from quadsmc.metrics.rotors import thrust_leaves_bounds_after, thrust_variation
 from quadsmc.reports.md_format import _fmt, md_table
 from quadsmc.reports.run_metrics import clip_windows
 from quadsmc.reports.scenario_text import assumptions_from_text, without_section
@@ -69,18 +71,115 @@ def saturation(result: Result, window: tuple[float, float]) -> dict | None:
     }
 
 
+#: The paper's own choice for each flight-ready option a realistic counterpart may make:
+#: controller field -> (the paper's value, what that value is). The report runs the
+#: counterpart with each undone alone (`paper_choice_overrides`) and prints what it costs.
+PAPER_CHOICES = {
+    "acceleration_source": ("measured", "the true channel accelerations of assumption A1"),
+    "adaptation_saturation": ("integrate", "eq. (42) integrating at the thrust bounds"),
+}
+
+
+def paper_choice_overrides(scenario) -> dict[str, list[str]]:
+    """For each `PAPER_CHOICES` field on which ``scenario``'s controller departs from the
+    paper, ``"field = paper value"`` -> the ``--set`` overrides that undo it alone."""
+    c = scenario.controller
+    return {
+        f"{field} = {paper}": [f"controller.{field}={paper}"]
+        for field, (paper, _) in PAPER_CHOICES.items()
+        if getattr(c, field, paper) != paper
+    }
+
+
+def _flight_row(r: Result, d1: float, t1: float) -> dict:
+    """The measures of `choices_section` for one run; d_z ends at d1, the run at t1."""
+    after = (min(d1 + 1.0, t1), t1)
+    row = {
+        "status": r.status,
+        "largest k_hat_4": float(np.max(r["k_hat_altitude"]))
+        if "k_hat_altitude" in r.signals
+        else np.nan,
+        f"thrust leaves its bounds after d_z ends at {d1:g} s (s)": thrust_leaves_bounds_after(
+            r, d1
+        ),
+        f"thrust variation over [{after[0]:g}, {after[1]:g}] s (N/s)": thrust_variation(r, after),
+    }
+    for name, w in (("at 10 m", (10.0, 20.0)), ("back at 0 m", (max(t1 - 3.0, d1), t1))):
+        if r.t[-1] >= w[1] - 1e-9 and w[1] > w[0]:
+            m = channel_metrics(r, w)
+            row[f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"] = m["altitude"]["rmse"]
+            row[f"roll RMSE {name} (rad)"] = m["roll"]["rmse"]
+        else:
+            row[f"altitude RMSE {name}, [{w[0]:g}, {w[1]:g}) s (m)"] = np.nan
+            row[f"roll RMSE {name} (rad)"] = np.nan
+    return row
+
+
+def choices_section(real: Result, alternatives: Mapping[str, Result]) -> list[str]:
+    """Markdown lines on what the counterpart's flight-ready choices change against the
+    paper's own (`PAPER_CHOICES`): the counterpart and each alternative (one choice undone,
+    ``alternatives``: label -> its run) side by side, and sentences from those numbers."""
+    if not alternatives:
+        return []
+    dz = disturbance_interval(real.scenario)
+    t1 = float(real.scenario.solver.t_final)
+    d1 = min(dz[1], t1) if dz else t1
+    c = real.scenario.controller
+    mine = ", ".join(f"{f} = {getattr(c, f)}" for f in PAPER_CHOICES if hasattr(c, f))
+    rows = {"as configured": _flight_row(real, d1, t1)}
+    rows |= {label: _flight_row(r, d1, t1) for label, r in alternatives.items()}
+    keys = list(rows["as configured"])
+    lines = [
+        "### What the flight-ready choices change",
+        "",
+        f"The counterpart runs with {mine}. Each column after the first undoes one of them "
+        "(the paper's value); same seed, same vehicle:",
+        "",
+        md_table(
+            ["measure", *rows],
+            [[k, *(v[k] if k == "status" else _fmt(v[k]) for v in rows.values())] for k in keys],
+        ),
+        "",
+    ]
+    base = rows["as configured"]
+    words = []
+    for label, row in list(rows.items())[1:]:
+        if row["status"] != "ok":
+            words.append(
+                f"With {label} the run ends {row['status']} at {alternatives[label].t[-1]:.4g} s"
+            )
+            continue
+        parts = []
+        for k in keys[1:]:
+            a, b = base[k], row[k]
+            if np.isfinite(a) and np.isfinite(b) and a != 0:
+                if abs(b / a - 1.0) < 0.005:
+                    parts.append(f"{k} the same ({_fmt(b)})")
+                else:
+                    parts.append(f"{k} {b / a:.3g} times ({_fmt(b)} against {_fmt(a)})")
+        words.append(f"With {label}: " + "; ".join(parts))
+    lines += ["In numbers: " + ". ".join(words) + ".", ""]
+    return lines
+
+
 def _span(values) -> str:
     lo, hi = min(values), max(values)
     return f"{lo:.0f} %" if round(lo) == round(hi) else f"{lo:.0f}-{hi:.0f} %"
 
 
 def realistic_section(
-    main: Result, real: Result, folder: str, text: str, main_text: str = ""
+    main: Result,
+    real: Result,
+    folder: str,
+    text: str,
+    main_text: str = "",
+    alternatives: Mapping[str, Result] | None = None,
 ) -> list[str]:
     """Markdown lines comparing the run with its realistic counterpart (the same manoeuvre
     on a realistic vehicle), with the numbers that change and sentences computed from them;
     ``text`` and ``main_text`` are the two scenarios' TOML, so only the counterpart's added
-    assumptions are listed."""
+    assumptions are listed; ``alternatives``: the counterpart with one flight-ready choice
+    undone each (`choices_section`)."""
     rs = real.scenario
     lines = [
         f"## The realistic counterpart: `{rs.name}`",
@@ -178,4 +277,4 @@ def realistic_section(
         key = f"roll RMSE {name} (rad)"
         words.append(_ratio_words(a[key], b[key], f"{name}, the roll RMSE is"))
     lines += ["In numbers: " + "; ".join(words) + ".", ""]
-    return lines
+    return lines + choices_section(real, alternatives or {})

@@ -33,7 +33,7 @@ from quadsmc.reports.convergence import step_study
 from quadsmc.reports.figure_jobs import FigureJobs
 from quadsmc.reports.html import write_html_report
 from quadsmc.reports.interactive import result_figures, tracking_figure
-from quadsmc.reports.realistic import REALISTIC_SIGNALS
+from quadsmc.reports.realistic import REALISTIC_SIGNALS, paper_choice_overrides
 from quadsmc.reports.run_metrics import clip_windows as clip_windows
 from quadsmc.reports.run_metrics import metric_windows, write_metrics
 from quadsmc.reports.run_report import build_report, variant_storage
@@ -310,6 +310,7 @@ def _run_and_report(
         )
 
     realistic = None
+    realistic_choices: dict = {}
     if counterpart:
         real_scen = load_scenario(counterpart)
         real_text = "\n".join(scenario_texts(counterpart))
@@ -328,6 +329,11 @@ def _run_and_report(
         )
         realistic = (real, "realistic", real_text)
         results.append(real)
+        # what its flight-ready choices change: each undone alone (numbers in the report)
+        realistic_choices = {
+            label: simulate(real_scen.with_overrides(ov))
+            for label, ov in paper_choice_overrides(real_scen).items()
+        }
 
     study = None
     reference = None
@@ -405,6 +411,7 @@ def _run_and_report(
             scenario_text=scenario_text,
             command=command,
             realistic=realistic,
+            realistic_choices=realistic_choices,
             reference=reference,
             formats=formats,
         )

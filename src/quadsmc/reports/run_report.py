@@ -113,6 +113,7 @@ def build_report(
     scenario_text: str = "",
     command: str = "",
     realistic: tuple[Result, str, str] | None = None,
+    realistic_choices: Mapping[str, Result] | None = None,
     reference: Reference | None = None,
     formats: Sequence[str] = ("npz",),
     precision: str = "float64",
@@ -121,7 +122,9 @@ def build_report(
     """Markdown text of the report for ``result`` and its companions; ``reference``: the
     corrected design's runs for its claims (`quadsmc.studies.claims.reference_runs`);
     ``formats``, ``precision``, ``kept_signals`` (``all`` or ``compared``): the result
-    files written and how they store the signals (`quadsmc.sim.result.Result.save`)."""
+    files written and how they store the signals (`quadsmc.sim.result.Result.save`);
+    ``realistic_choices``: the realistic counterpart with each flight-ready choice undone
+    (`quadsmc.reports.realistic.paper_choice_overrides`)."""
 
     s = result.scenario
     p = result.provenance
@@ -218,7 +221,9 @@ def build_report(
         lines += _variants_section(result, variants, reference, claims)
     if realistic:
         real, folder, text = realistic
-        lines += realistic_section(result, real, folder, text, main_text=scenario_text)
+        lines += realistic_section(
+            result, real, folder, text, main_text=scenario_text, alternatives=realistic_choices
+        )
     if step_study:
         lines += _step_section(step_study, s.solver.dt)
     if cross_check:
