@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: lint paper test bench bench-rotorpy install clean gains compare docs examples mutants golden
+.PHONY: lint paper test bench bench-rotorpy install clean gains compare docs examples mutants golden firmware-check
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -107,5 +107,10 @@ clean:
 
 # The golden numbers (tools/golden.py): the paper run, a comparison table and a 512-run Monte
 # Carlo store, checked bit for bit against tests/golden (the tests hold them to 1e-9).
+# The C flight code cross-compiled for a Cortex-M4F: size, stack, operation count
+# (needs Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi; docs/flight.md).
+firmware-check: $(STAMP)
+	$(BIN)/python tools/firmware_check.py
+
 golden: $(STAMP)
 	$(BIN)/python tools/golden.py

@@ -108,7 +108,8 @@ def test_observer_estimates_the_true_acceleration_on_the_ideal_plant():
     """On the paper's plant (no noise) the observer's acceleration follows the true one
     within its lag: the RMS error (t > 1 s) is below 2 / omega_o times the RMS jerk on every
     channel, and its disturbance estimate lags d_z = 20 sin t (eq. 63) by at most the
-    steady ramp error of two poles at -omega_o, 2 max|d_z'| / omega_o = 0.8 m/s^2."""
+    steady ramp error of two poles at -omega_o, 2 max|d_z'| / omega_o = 0.8 m/s^2, following
+    -(2 / omega_o) d_z' (the observer's designed lag) within 0.05 m/s^2."""
     r = quadsmc.simulate(
         quadsmc.load_scenario(
             "paper", ["controller.acceleration_source=observer", "solver.t_final=25"]
@@ -123,5 +124,31 @@ def test_observer_estimates_the_true_acceleration_on_the_ideal_plant():
         err = np.sqrt(np.mean((r[f"accel_used_{ch}"] - true)[m] ** 2))
         assert err < lag * np.sqrt(np.mean(jerk[m] ** 2)), ch
     late = (r.t > 22.0) & (r.t < 25.0)
-    dz = 20.0 * np.sin(r.t[late])
-    assert np.max(np.abs(r["eso_disturbance_altitude"][late] - dz)) < 1.02 * lag * 20.0
+    t = r.t[late]
+    lagging = r["eso_disturbance_altitude"][late] - 20.0 * np.sin(t)
+    assert np.max(np.abs(lagging)) < 1.02 * lag * 20.0
+    # and it lags as designed: d_hat - d = -(2 / omega_o) d' to first order (the second-order
+    # term, 6 d'' / omega_o^2, is below 0.05 m/s^2 here)
+    assert np.max(np.abs(lagging + lag * 20.0 * np.cos(t))) < 0.05
+
+
+@pytest.mark.parametrize("u_altitude, held", [(30.0, 25.35), (-2.0, 0.313), (10.0, 10.0)])
+def test_observer_models_the_thrust_the_rotors_are_commanded(u_altitude, held):
+    """The observer's model input is the thrust as held within thrust_min, thrust_max (what
+    the plant is commanded), not the integrated state beyond them: at a state with u_4 =
+    ``u_altitude`` and d_hat_4 = 0.7 m/s^2, a_4 = c phi c theta held / m - g + d_hat_4."""
+    from quadsmc.sim.engine import evaluate, pack
+
+    s = quadsmc.load_scenario(
+        "paper",
+        ["controller.acceleration_source=observer", "controller.thrust_min=0.313",
+         "controller.thrust_max=25.35"],
+    )  # fmt: skip
+    p = pack(s)
+    y = p.y0.copy()
+    labels = list(p.labels)
+    y[labels.index("u_altitude")] = u_altitude
+    y[labels.index("eso_disturbance_altitude")] = 0.7
+    a = evaluate(s, [0.0], y[None])["accel_used_altitude"][0]
+    c = np.cos(s.initial[0]) * np.cos(s.initial[1])
+    assert a == pytest.approx(c * held / s.model.mass - s.model.gravity + 0.7, rel=1e-12)

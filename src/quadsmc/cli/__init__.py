@@ -112,6 +112,10 @@ def _dispatch(args: argparse.Namespace, argv: list[str] | None) -> int:
         return _metrics(args)
     if args.command == "controllers":
         return _controllers(args)
+    if args.command == "export-c":
+        from quadsmc.cli.run import _export_c
+
+        return _export_c(args)
     if args.command == "compile":
         from quadsmc.cli.compile import _compile
 

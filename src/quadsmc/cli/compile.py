@@ -28,6 +28,32 @@ def _scalar_family():
     simulate(load_scenario("paper", [*_SHORT, "solver.sign_evaluation=held"]))
     simulate(load_scenario("paper-realistic", _SHORT))
     simulate(load_scenario("paper", _SHORT), "RK45")
+    _loop_family()
+
+
+def _loop_family():
+    """The compiled pieces of the C flight code's loop (`quadsmc.interop.flight_c`): the
+    closed loop's right-hand side called from Python and its RK4 helpers."""
+    import numpy as np
+
+    from quadsmc.controllers._dispatch import MAX_DIAG
+    from quadsmc.inputs.references import N_REF
+    from quadsmc.interop import flight_c
+    from quadsmc.scenario.model import load_scenario
+    from quadsmc.sim.engine import pack
+    from quadsmc.sim.scalar.closed_loop import N_GENERAL, closed_loop_rhs
+    from quadsmc.vehicle.sensors import N_ACCEL
+
+    p = pack(load_scenario("paper-realistic", _SHORT))
+    y, dy = p.y0.copy(), np.zeros(p.y0.size)
+    closed_loop_rhs(
+        0.0, 0.0, y, p.cid, p.pp, p.cp, p.rtab, p.dtab, 0, np.zeros(N_REF), np.zeros(4),
+        np.zeros(4), np.zeros(6), np.zeros(N_ACCEL), np.zeros(16), np.zeros(8),
+        np.zeros(MAX_DIAG), np.zeros(N_GENERAL), dy,
+    )  # fmt: skip
+    flight_c._stage_state(dy.copy(), y, 0.0, dy)
+    flight_c._euler_update(y.copy(), 0, 1, 0.0, dy, 0)
+    flight_c._rk4_update(y.copy(), 0.0, dy, dy, dy, dy)
 
 
 def _lane_family():

@@ -243,6 +243,22 @@ def _parser() -> argparse.ArgumentParser:
     )
     _add_output_mode(cmpl, json=False)
 
+    exc = sub.add_parser(
+        "export-c",
+        help="write the proposed controller as C flight code with a scenario's gains",
+        description="Check that SCENARIO's controller is one the C flight code implements "
+        "(the proposed law with the observer, a fixed control.rate), then write into DIR "
+        "the C99 sources, quadsmc_gains.h with its gains, a Crazyflie out-of-tree "
+        "controller app and a README (quadsmc.interop.flight_c).",
+    )
+    exc.add_argument(
+        "scenario", help="built-in scenario name (e.g. paper-realistic) or a TOML file"
+    )
+    exc.add_argument("--out", type=out_path, required=True, metavar="DIR", help="output directory")
+    _add_set(exc)
+    _add_force(exc)
+    _add_output_mode(exc, json=False)
+
     ctl = sub.add_parser(
         "controllers",
         help="list the controllers and ablations to compare",

@@ -91,6 +91,19 @@ def _run(args: argparse.Namespace, argv: list[str] | None) -> int:
     return 0
 
 
+def _export_c(args: argparse.Namespace) -> int:
+    """``quadsmc export-c``: the C flight code with the scenario's gains."""
+    from quadsmc.interop.flight_c import c_params, export_c
+
+    scenario = sc.load_scenario(args.scenario, args.set)
+    c_params(scenario)  # what the C code lacks is refused before the folder is touched
+    out = Path(args.out)
+    with claim(out, "export-c", force=args.force):
+        files = export_c(scenario, out)
+    say(args)(f"wrote {len(files)} files to {out} (README.md says how to build them)")
+    return 0
+
+
 def _errata(args: argparse.Namespace) -> int:
     """``quadsmc errata``: the scenario once per printed form of the paper."""
     from quadsmc.reports.errata import run_errata
