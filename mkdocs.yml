@@ -74,6 +74,8 @@ nav:
       - Architecture: architecture.md
       - Comparing controllers: comparison.md
       - Realistic flight: realistic.md
+      - Flight code: flight.md
+      - Choosing the gains: gains.md
       - RotorPy adapter: rotorpy.md
       - Performance: performance.md
   - API reference:

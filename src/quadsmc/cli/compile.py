@@ -33,14 +33,15 @@ def _scalar_family():
 
 def _loop_family():
     """The compiled pieces of the C flight code's loop (`quadsmc.interop.flight_c`): the
-    closed loop's right-hand side called from Python and its RK4 helpers."""
+    closed loop's right-hand side called from Python and the RK4 helpers
+    (`quadsmc.sim.scalar.stepping`)."""
     import numpy as np
 
     from quadsmc.controllers._dispatch import MAX_DIAG
     from quadsmc.inputs.references import N_REF
-    from quadsmc.interop import flight_c
     from quadsmc.scenario.model import load_scenario
     from quadsmc.sim.engine import pack
+    from quadsmc.sim.scalar import stepping
     from quadsmc.sim.scalar.closed_loop import N_GENERAL, closed_loop_rhs
     from quadsmc.vehicle.sensors import N_ACCEL
 
@@ -51,9 +52,9 @@ def _loop_family():
         np.zeros(4), np.zeros(6), np.zeros(N_ACCEL), np.zeros(16), np.zeros(8),
         np.zeros(MAX_DIAG), np.zeros(N_GENERAL), dy,
     )  # fmt: skip
-    flight_c._stage_state(dy.copy(), y, 0.0, dy)
-    flight_c._euler_update(y.copy(), 0, 1, 0.0, dy, 0)
-    flight_c._rk4_update(y.copy(), 0.0, dy, dy, dy, dy)
+    stepping.stage_state(dy.copy(), y, 0.0, dy)
+    stepping.euler_update(y.copy(), 0, 1, 0.0, dy, 0)
+    stepping.rk4_update(y.copy(), 0.0, dy, dy, dy, dy)
 
 
 def _lane_family():

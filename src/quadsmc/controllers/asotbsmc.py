@@ -84,6 +84,12 @@ class ASOTBSMC:
         Terminal gains beta_i, eq. (35), (unit of s)^(1-gamma)/s. Range (0, inf).
     gamma : tuple of 4 float
         Terminal exponents gamma_i, eq. (35), dimensionless. Range (0.5, 1).
+    zeta_gain : tuple of 4 float
+        kappa_i, the weight of zeta_i in the virtual control of eq. (28), mu = -kappa zeta +
+        r' - alpha e, 1/s^2. The paper's is 1 (the default), which leaves the error
+        dynamics e'' + alpha e' + kappa e = 0 at most 1 rad/s fast (the slow pole of the
+        paper's roll alpha = 10 is at -0.10 rad/s); alpha = 2 omega, kappa = omega^2 put
+        both poles at -omega (docs/gains.md). Range (0, inf).
     b1, b2 : tuple of 4 float
         Weights of |zeta_i| and |e_i| in b, eq. (45), 1/s^3 per unit. Range [0, inf).
     adaptation_rate : tuple of 4 float
@@ -216,6 +222,7 @@ class ASOTBSMC:
     eta: tuple = (20.0, 2.0, 2.0, 20.0)
     beta: tuple = (2.0, 2.0, 2.0, 20.0)
     gamma: tuple = (0.6, 0.6, 0.6, 0.6)
+    zeta_gain: tuple = (1.0, 1.0, 1.0, 1.0)
     b1: tuple = (1.0, 1.0, 1.0, 1.0)
     b2: tuple = (1.0, 1.0, 1.0, 1.0)
     adaptation_rate: tuple = (0.5, 0.5, 0.5, 0.5)
@@ -327,6 +334,7 @@ class ASOTBSMC:
             adaptation_rate=four_floats(self.adaptation_rate),
             differentiator_lipschitz=four_floats(self.differentiator_lipschitz),
             observer_bandwidth=four_floats(self.observer_bandwidth),
+            zeta_gain=four_floats(self.zeta_gain),
             acceleration_source=ACC_SOURCES[self.acceleration_source],
             norm_regularisation=NORM_REGULARISATIONS[self.norm_regularisation],
             norm_epsilon=self.norm_epsilon,
@@ -378,7 +386,7 @@ def _sliding_control(ctrl, x0, ref0, model_params) -> np.ndarray:
             e = x0[i] - r0
             edot = x0[6 + i] - r1
             mu = r1 - alpha * e  # zeta(0) = 0
-            mudot = -e + r2 - alpha * edot
+            mudot = -ctrl.zeta_gain[i] * e + r2 - alpha * edot
             z1 = x0[6 + i] - mu
             s = z1  # integral of z1 starts at 0
             target = mudot - eta * z1 - beta * _phi(s, gam, ctrl)

@@ -25,6 +25,7 @@ PARAMS = Layout(
         *((f, 4) for f in ("alpha", "eta", "beta", "gamma", "b1", "b2", "adaptation_rate")),
         ("differentiator_lipschitz", 4),
         ("observer_bandwidth", 4),
+        ("zeta_gain", 4),
         ("acceleration_source", 1),
         ("norm_regularisation", 1),
         ("norm_epsilon", 1),
@@ -53,7 +54,7 @@ PARAMS = Layout(
     module=__name__,
 )
 (
-    C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V, C_LIP, C_OBW,
+    C_ALPHA, C_ETA, C_BETA, C_GAMMA, C_B1, C_B2, C_V, C_LIP, C_OBW, C_ZG,
     C_ACC, C_NREG, C_NEPS, C_SING, C_SEPS, C_ALAW, C_ATHR, C_AFLOOR, C_ALEAK, C_ASAT,
     C_ORATE, C_RED0, C_RED1, C_USE_UN, C_USE_ADAPT, C_SECOND_LAYER, C_TMIN, C_TMAX,
     C_PR_ZETA, C_PR_F, C_PR_MUDDOT, C_PR_UNREG, C_PR_OUTSIDE,
@@ -158,6 +159,7 @@ SPECS = {
     "rotor_rate_model": Spec("str", choices=tuple(ROTOR_RATE_MODELS)),
     "differentiator_lipschitz": Spec("vec4", **POSITIVE),
     "observer_bandwidth": Spec("vec4", **POSITIVE),
+    "zeta_gain": Spec("vec4", **POSITIVE),
     "differentiator_lambda0": Spec("float", **POSITIVE),
     "differentiator_lambda1": Spec("float", **POSITIVE),
     "initial_control": Spec("str", choices=INITIAL_CONTROLS),

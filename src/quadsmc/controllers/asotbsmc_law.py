@@ -41,6 +41,7 @@ from quadsmc.controllers.asotbsmc_fields import (
     C_USE_ADAPT,
     C_USE_UN,
     C_V,
+    C_ZG,
     D_ACC,
     D_B,
     D_E,
@@ -120,10 +121,11 @@ def _first_layer(y, ref, cp, i):
     """(e, e', mu, mu', z1, s) of eqs. (26)-(32): everything that needs no acceleration."""
     r1 = ref[4 * i + 1]
     alpha = cp[C_ALPHA + i]
+    kz = cp[C_ZG + i]
     e = y[i] - ref[4 * i]
     edot = y[6 + i] - r1
-    mu = -y[ZO + Z_ZETA + i] + r1 - alpha * e
-    mudot = -e + ref[4 * i + 2] - alpha * edot
+    mu = -kz * y[ZO + Z_ZETA + i] + r1 - alpha * e
+    mudot = -kz * e + ref[4 * i + 2] - alpha * edot
     z1 = y[6 + i] - mu
     return e, edot, mu, mudot, z1, z1 + cp[C_ETA + i] * y[ZO + Z_INT + i]
 
@@ -319,6 +321,7 @@ def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
         r2 = ref[4 * i + 2]
         r3 = ref[4 * i + 3]
         alpha = cp[C_ALPHA + i]
+        kz = cp[C_ZG + i]  # eq. (28)'s weight of zeta (the paper's is 1: zeta_gain)
         eta = cp[C_ETA + i]
         beta = cp[C_BETA + i]
         gam = cp[C_GAMMA + i]
@@ -329,14 +332,14 @@ def derivative(t, y, ref, trig, cp, dy, accel, cw, hold, sbuf, diag):
         if zeta_is_e:
             # erratum E6 as printed: "zeta_i = e_i", the error itself, so zeta' = e'
             zeta = e
-            mu = -zeta + r1 - alpha * e
-            mudot = -edot + r2 - alpha * edot
-            muddot = -eddot + r3 - alpha * eddot
+            mu = -kz * zeta + r1 - alpha * e
+            mudot = -kz * edot + r2 - alpha * edot
+            muddot = -kz * eddot + r3 - alpha * eddot
         else:
             zeta = y[ZO + Z_ZETA + i]
-            mu = -zeta + r1 - alpha * e
-            mudot = -e + r2 - alpha * edot
-            muddot = -edot + r3 - alpha * eddot
+            mu = -kz * zeta + r1 - alpha * e
+            mudot = -kz * e + r2 - alpha * edot
+            muddot = -kz * edot + r3 - alpha * eddot
         z1 = y[6 + i] - mu
         z2 = acc - mudot
         s = z1 + eta * y[ZO + Z_INT + i]

@@ -52,7 +52,6 @@ from quadsmc.controllers.asotbsmc_fields import (
     Z_U,
     Z_ZETA,
 )
-from quadsmc.core.jit import jit
 from quadsmc.core.schema import ConfigError
 
 #: The C files, in the package (``quadsmc/interop/c``).
@@ -93,7 +92,7 @@ class _Model(ctypes.Structure):
 
 _PARAM_FIELDS: list = [
     *((f, _F4) for f in ("alpha", "eta", "beta", "gamma", "b1", "b2")),
-    *((f, _F4) for f in ("adaptation_rate", "initial_gain", "observer_bandwidth")),
+    *((f, _F4) for f in ("adaptation_rate", "initial_gain", "observer_bandwidth", "zeta_gain")),
     ("norm_regularisation", ctypes.c_int),
     ("norm_epsilon", ctypes.c_float),
     ("singularity_remedy", ctypes.c_int),
@@ -145,12 +144,36 @@ class _Controller(ctypes.Structure):
 
 # ---- what the C code implements --------------------------------------------------------
 def c_params(scenario) -> dict:
-    """The C struct ``qsmc_params`` for ``scenario``'s controller, as a dict of plain values
-    (per-channel fields as 4-tuples, the design model as a dict). Raises `ConfigError`
-    naming the first field the C code does not implement: it is the proposed controller
-    (``controller.kind = "asotbsmc"``) with the observer as acceleration source, the
-    corrected law, the second layer and the terminal exponent, ``rotor_rate_model =
-    "neglect"``, and a fixed control rate (``control.rate`` > 0, its period the step)."""
+    """The C struct ``qsmc_params`` for ``scenario``'s controller.
+
+    The C code is the proposed controller (``controller.kind = "asotbsmc"``) with the
+    observer as acceleration source, the corrected law, the second layer and the terminal
+    exponent, ``rotor_rate_model = "neglect"``, at a fixed control rate (``control.rate`` >
+    0 Hz, whose period is its step).
+
+    Parameters
+    ----------
+    scenario : quadsmc.Scenario
+        The scenario whose controller, design model and control rate are exported.
+
+    Returns
+    -------
+    dict
+        The struct's fields as plain values: per-channel fields as 4-tuples, the design
+        model (``model``) as a dict; ``period`` in s.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first field the C code does not implement, its value and what it has.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> p = c_params(quadsmc.load_scenario("paper-realistic"))
+    >>> p["period"], p["adaptation_freeze"], p["observer_bandwidth"]
+    (0.002, 1, (50.0, 50.0, 50.0, 50.0))
+    """
     c = scenario.controller
     if getattr(c, "name", None) != "asotbsmc":
         raise ConfigError(
@@ -210,6 +233,7 @@ def c_params(scenario) -> dict:
         "adaptation_rate": four(c.adaptation_rate),
         "initial_gain": four(c.initial_gain),
         "observer_bandwidth": four(c.observer_bandwidth),
+        "zeta_gain": four(c.zeta_gain),
         "norm_regularisation": NORM_REGULARISATIONS[c.norm_regularisation],
         "norm_epsilon": float(c.norm_epsilon),
         "singularity_remedy": C_SINGULARITY[c.singularity_remedy],
@@ -270,8 +294,29 @@ C_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-ffp
 
 
 def build_library(cache: Path | None = None) -> Path:
-    """Compile the C sources into a shared library (once per source hash) and return its
-    path; `FlightCodeError` when no C compiler is found or the build fails."""
+    """Compile the C sources into a shared library, once per source hash.
+
+    Parameters
+    ----------
+    cache : pathlib.Path, optional
+        Folder of the built libraries (default ``$XDG_CACHE_HOME/quadsmc``, else
+        ``~/.cache/quadsmc``); each build goes to ``c/<hash>/`` under it.
+
+    Returns
+    -------
+    pathlib.Path
+        The shared library (``libquadsmc_asotbsmc.so``).
+
+    Raises
+    ------
+    FlightCodeError
+        No C compiler found, or the build failed (with the compiler's message).
+
+    Examples
+    --------
+    >>> build_library().name
+    'libquadsmc_asotbsmc.so'
+    """
     cc = compiler()
     if cc is None:
         raise FlightCodeError("no C compiler found (set CC, or install cc, gcc or clang)")
@@ -336,7 +381,24 @@ class CController:
     (4 angles, 4 rates, the 16 reference values r, r', r'', r''' per channel) returns the
     input to hold (float64 copies of its float32 output); ``state`` reads and writes the
     states in the Python law's order (`C_STATE_BLOCKS`), ``sigma`` and ``accel`` are the
-    last step's diagnostics."""
+    last step's diagnostics.
+
+    Parameters
+    ----------
+    scenario : quadsmc.Scenario
+        Whose controller the C code runs (checked by `c_params`).
+    library : pathlib.Path, optional
+        A built library (default: `build_library`'s).
+
+    Examples
+    --------
+    >>> import numpy as np, quadsmc
+    >>> c = CController(quadsmc.load_scenario("paper-realistic"))
+    >>> c.reset([0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0])
+    >>> u = c.step([0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], np.zeros(16))
+    >>> round(float(u[3]), 3)      # hover thrust m g, N
+    6.377
+    """
 
     def __init__(self, scenario, library: Path | None = None):
         self.params = c_params(scenario)
@@ -397,6 +459,14 @@ class CController:
 class LoopRun:
     """A flight of `fly_in_the_loop`, one row per control sample.
 
+    Examples
+    --------
+    >>> import quadsmc
+    >>> s = quadsmc.load_scenario("paper-realistic", ["solver.t_final=0.1"])
+    >>> run = fly_in_the_loop(s)
+    >>> run.t.size, run.c_input.shape, run.applied
+    (51, (51, 4), 'c')
+
     Attributes
     ----------
     t : ndarray (n,)
@@ -433,27 +503,6 @@ class LoopRun:
         return self.view[:, channel] - self.reference[:, 4 * channel]
 
 
-@jit
-def _stage_state(out, y, a, k):
-    """out = y + a k, compiled as the scalar kernel's RK4 stages are (the same
-    floating-point contractions: the loop then reproduces `quadsmc.simulate` bit for bit)."""
-    for j in range(y.shape[0]):
-        out[j] = y[j] + a * k[j]
-
-
-@jit
-def _euler_update(y, start, count, period, dy, dy_start):
-    """y[start:start+count] += period dy[dy_start:...], compiled as `_sample`'s update."""
-    for j in range(count):
-        y[start + j] += period * dy[dy_start + j]
-
-
-@jit
-def _rk4_update(y, dt, k1, k2, k3, k4):
-    for j in range(y.shape[0]):
-        y[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-
-
 def fly_in_the_loop(
     scenario, applied: str = "c", sync: bool = False, library: Path | None = None
 ) -> LoopRun:
@@ -465,13 +514,38 @@ def fly_in_the_loop(
 
     The C controller starts with ``qsmc_reset`` at the first measurement, as on a vehicle;
     with ``sync`` it is given the Python controller's state before every sample instead,
-    so that each sample compares one step of the two (`LoopRun.c_state`)."""
+    so that each sample compares one step of the two (`LoopRun.c_state`).
+
+    Parameters
+    ----------
+    scenario : quadsmc.Scenario
+        A sampled scenario (``control.rate`` > 0 Hz) whose controller `c_params` accepts.
+    applied : {"c", "python"}
+        Whose input the vehicle flies.
+    sync : bool
+        Start each sample's C step from the Python controller's state.
+    library : pathlib.Path, optional
+        A built library (default: `build_library`'s).
+
+    Returns
+    -------
+    LoopRun
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> s = quadsmc.load_scenario("paper-realistic", ["solver.t_final=0.2"])
+    >>> run = fly_in_the_loop(s, "python", sync=True)
+    >>> run.status, bool(abs(run.c_input - run.python_input).max() < 1e-5)
+    ('ok', True)
+    """
     from quadsmc.controllers._dispatch import MAX_DIAG
     from quadsmc.controllers.base import HOLD_FRESH
     from quadsmc.controllers.position import N_POSITION_STATE, PQ
     from quadsmc.inputs.references import N_REF
     from quadsmc.sim.engine import pack
     from quadsmc.sim.scalar.closed_loop import N_GENERAL, W, closed_loop_rhs
+    from quadsmc.sim.scalar.stepping import euler_update, rk4_update, stage_state
     from quadsmc.vehicle.assembly import E
     from quadsmc.vehicle.sensors import N_ACCEL
 
@@ -526,9 +600,9 @@ def fly_in_the_loop(
             rows_c.append(uc)
             rows_py.append(up)
             # the Python controller's own discrete update (as _sample), on the same sample
-            _euler_update(y, n_plant, n_ctrl, period, gw, W.controller_view_dot + 12)
+            euler_update(y, n_plant, n_ctrl, period, gw, W.controller_view_dot + 12)
             if n_pos:
-                _euler_update(y, n_plant + n_ctrl, n_pos, period, gw, W.position_filter_dot)
+                euler_update(y, n_plant + n_ctrl, n_pos, period, gw, W.position_filter_dot)
             rows_cs.append(ctrl.state)
             rows_ps.append(y[n_plant : n_plant + n_ctrl].copy())
             chosen = uc if applied == "c" else up
@@ -540,13 +614,13 @@ def fly_in_the_loop(
             break
         half = 0.5 * dt
         rhs(t, t, y, k[0])
-        _stage_state(stage, y, half, k[0])
+        stage_state(stage, y, half, k[0])
         rhs(t + half, t, stage, k[1])
-        _stage_state(stage, y, half, k[1])
+        stage_state(stage, y, half, k[1])
         rhs(t + half, t, stage, k[2])
-        _stage_state(stage, y, dt, k[2])
+        stage_state(stage, y, dt, k[2])
         rhs(t + dt, t, stage, k[3])
-        _rk4_update(y, dt, k[0], k[1], k[2], k[3])
+        rk4_update(y, dt, k[0], k[1], k[2], k[3])
         if not np.all(np.isfinite(y)) or np.any(np.abs(y) > p.limits):
             status = "diverged"
             break
@@ -583,7 +657,28 @@ def _c_value(v) -> str:
 
 def gains_header(scenario, provenance: str = "") -> str:
     """``quadsmc_gains.h``: ``QSMC_GAINS``, the ``qsmc_params`` of ``scenario``
-    (`c_params`), as a C99 designated initializer, with what made it."""
+    (`c_params`), as a C99 designated initializer (each float the shortest decimal that
+    rounds to it in single precision).
+
+    Parameters
+    ----------
+    scenario : quadsmc.Scenario
+        Whose gains are written.
+    provenance : str
+        Lines for the header's comment (what made it).
+
+    Returns
+    -------
+    str
+        The header's text.
+
+    Examples
+    --------
+    >>> import quadsmc
+    >>> text = gains_header(quadsmc.load_scenario("paper-realistic"))
+    >>> [line for line in text.splitlines() if ".alpha" in line]
+    ['    .alpha = {10.0f, 2.0f, 2.0f, 3.0f},']
+    """
     params = c_params(scenario)
     body = ",\n".join(f"    .{k} = {_c_value(v)}" for k, v in params.items())
     return (
@@ -666,8 +761,30 @@ tether.
 
 
 def export_c(scenario, out: Path) -> list[Path]:
-    """Write the C flight code with ``scenario``'s gains into ``out`` (`c_params` checks
-    first; nothing is written when it refuses). Returns the files written."""
+    """Write the C flight code with ``scenario``'s gains into ``out`` (``quadsmc
+    export-c``): the sources, ``quadsmc_gains.h``, the Crazyflie app, a README and the
+    provenance. `c_params` checks first: nothing is written when it refuses.
+
+    Parameters
+    ----------
+    scenario : quadsmc.Scenario
+        Whose controller is exported.
+    out : pathlib.Path
+        The folder (made if absent; its files of the same names are replaced whole).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, quadsmc
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     files = export_c(quadsmc.load_scenario("paper-realistic"), pathlib.Path(d))
+    ...     sorted(f.name for f in files)[:4]
+    ['Kbuild', 'Makefile', 'README.md', 'app-config']
+    """
     import json
 
     from quadsmc.core.provenance import provenance

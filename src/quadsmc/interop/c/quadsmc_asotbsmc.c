@@ -35,7 +35,7 @@ int qsmc_init(qsmc_controller *c, const qsmc_params *p)
         if (!(p->adaptation_rate[i] > 0.0f && p->adaptation_rate[i] < 1.0f)) return 3;
         if (!(p->b1[i] >= 0.0f && p->b2[i] >= 0.0f && p->initial_gain[i] >= 0.0f)) return 4;
     }
-    if (!positive4(p->observer_bandwidth)) return 5;
+    if (!positive4(p->observer_bandwidth) || !positive4(p->zeta_gain)) return 5;
     if (!(p->norm_epsilon > 0.0f && p->singularity_epsilon > 0.0f)) return 6;
     if (p->norm_regularisation < 0 || p->norm_regularisation > 1) return 7;
     if (p->singularity_remedy < 0 || p->singularity_remedy > 1) return 8;
@@ -147,9 +147,10 @@ void qsmc_step(qsmc_controller *c, const qsmc_measurement *m, const qsmc_referen
         const float alpha = p->alpha[i], eta = p->eta[i], beta = p->beta[i], gam = p->gamma[i];
         const float e = m->angle[i] - r0, edot = m->rate[i] - r1, eddot = acc[i] - r2;
         const float zeta = x->zeta[i];
-        const float mu = -zeta + r1 - alpha * e;            /* eq. (28), zeta' = e (E6) */
-        const float mudot = -e + r2 - alpha * edot;
-        const float muddot = -edot + r3 - alpha * eddot;
+        const float kz = p->zeta_gain[i];
+        const float mu = -kz * zeta + r1 - alpha * e;       /* eq. (28), zeta' = e (E6) */
+        const float mudot = -kz * e + r2 - alpha * edot;
+        const float muddot = -kz * edot + r3 - alpha * eddot;
         const float z1 = m->rate[i] - mu;
         const float z2 = acc[i] - mudot;                    /* eq. (34) */
         const float s = z1 + eta * x->int_z1[i];            /* eq. (32) */

@@ -52,6 +52,7 @@ typedef struct {
     float adaptation_rate[4];                  /* v_i of eq. (42) */
     float initial_gain[4];                     /* k_hat_i(0) */
     float observer_bandwidth[4];               /* omega_o, rad/s */
+    float zeta_gain[4];                        /* kappa of eq. (28); the paper's is 1 */
     int norm_regularisation;                   /* QSMC_NORM_* (eq. 43) */
     float norm_epsilon;
     int singularity_remedy;                    /* QSMC_SINGULARITY_* (eq. 37) */

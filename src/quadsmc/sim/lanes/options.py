@@ -67,6 +67,8 @@ def option_key(pack, held):
         return None
     if np.any(cp[A.C_PR_ZETA : A.C_PR_OUTSIDE + 1] != 0.0):
         return None  # the printed forms of the law (docs/errata.md) run on the scalar kernel
+    if np.any(cp[A.C_ZG : A.C_ZG + 4] != 1.0):
+        return None  # eq. (28) with zeta_gain (the lane kernel has the paper's weight 1)
     if cp[A.C_ASAT] != 0.0 and (math.isfinite(cp[A.C_TMIN]) or math.isfinite(cp[A.C_TMAX])):
         return None  # conditional adaptation at a finite thrust bound: the scalar kernel's
     src = int(cp[A.C_ACC])
