@@ -23,6 +23,8 @@ SMOOTH = (
     "controller.rotor_rate_model=exact",
     "controller.initial_gain=0",
     "controller.use_adaptation=false",
+    # eq. (28)'s zeta weighted (zeta_gain, the paper's is 1): its derivatives carry it too
+    "controller.zeta_gain=[4, 2, 3, 1.5]",
     "disturbance.3.amplitude=0",
     "solver.dt=1e-4",
     "solver.save_every=1",
