@@ -80,15 +80,26 @@ PAPER_CHOICES = {
 }
 
 
+#: The realistic vehicle's aerodynamics options the report turns on one at a time where the
+#: counterpart has them off: ``[dynamics]`` field -> its value when on.
+AERODYNAMICS = {"ground_effect": "true"}
+
+
 def paper_choice_overrides(scenario) -> dict[str, list[str]]:
     """For each `PAPER_CHOICES` field on which ``scenario``'s controller departs from the
-    paper, ``"field = paper value"`` -> the ``--set`` overrides that undo it alone."""
+    paper, ``"field = paper value"`` -> the ``--set`` overrides that undo it alone; then
+    for each `AERODYNAMICS` option the rigid-body counterpart has off, ``"dynamics.field =
+    on"`` -> the override that turns it on alone."""
     c = scenario.controller
-    return {
+    out = {
         f"{field} = {paper}": [f"controller.{field}={paper}"]
         for field, (paper, _) in PAPER_CHOICES.items()
         if getattr(c, field, paper) != paper
     }
+    for field, on in AERODYNAMICS.items():
+        if not getattr(scenario.dynamics, field):
+            out[f"dynamics.{field} = {on}"] = [f"dynamics.{field}={on}"]
+    return out
 
 
 def _flight_row(r: Result, d1: float, t1: float) -> dict:
@@ -130,10 +141,11 @@ def choices_section(real: Result, alternatives: Mapping[str, Result]) -> list[st
     rows |= {label: _flight_row(r, d1, t1) for label, r in alternatives.items()}
     keys = list(rows["as configured"])
     lines = [
-        "### What the flight-ready choices change",
+        "### What the flight-ready choices and the aerodynamics options change",
         "",
-        f"The counterpart runs with {mine}. Each column after the first undoes one of them "
-        "(the paper's value); same seed, same vehicle:",
+        f"The counterpart runs with {mine}. Each column after the first changes one thing "
+        "alone: one of those choices undone (the paper's value), or one aerodynamics "
+        "option of the vehicle turned on; same seed:",
         "",
         md_table(
             ["measure", *rows],

@@ -139,6 +139,9 @@ SENSOR_SPECS = {
 DYNAMICS_SPECS = {
     "model": Spec("str", choices=tuple(MODELS)),
     "linear_drag": Spec("vec3", low=0.0),
+    "ground_effect": Spec("bool"),
+    "rotor_radius": Spec("float", low=0.0, low_open=True),
+    "rotor_height": Spec("float", low=0.0, low_open=True),
 }
 ACTUATOR_SPECS = {
     "max_rotor_speed": Spec("float", low=0.0, low_open=True, infinite=True),

@@ -60,6 +60,9 @@ VEHICLE = Layout(
         ("drag_x", 1),
         ("drag_y", 1),
         ("drag_z", 1),
+        ("ground_effect", 1),
+        ("rotor_radius", 1),
+        ("rotor_height", 1),
         ("limited", 1),
         ("wmin", 1),
         ("wmax", 1),
@@ -110,10 +113,24 @@ class Dynamics:
     linear_drag : tuple of 3 float
         Linear drag D per axis (x, y, z), N s/m: a force -D v on the vehicle's velocity
         relative to the air, through which wind acts (`quadsmc.vehicle.wind`). Range [0, inf).
+    ground_effect : bool
+        Rotor thrust in ground effect (Cheeseman & Bennett 1955): each rotor's thrust is
+        its out-of-ground-effect thrust times 1 / (1 - (R / (4 h))^2), h the rotor's height
+        above the ground at z = 0 (``rotor_height`` + altitude), taken no lower than R / 2
+        (where the formula gives 4/3; it is not valid closer). The paper's flight starts on
+        the ground (z = 0). Default false.
+    rotor_radius : float
+        R of the ground-effect model, m. Range (0, inf).
+    rotor_height : float
+        Height of the rotor discs above the ground when the vehicle is at altitude 0, m.
+        Range (0, inf).
     """
 
     model: str = "paper"
     linear_drag: tuple = (0.0, 0.0, 0.0)
+    ground_effect: bool = False
+    rotor_radius: float = 0.1
+    rotor_height: float = 0.1
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -191,6 +208,7 @@ def pack_vehicle(
         and sensors.ideal
         and control.rate <= 0
         and not any(dynamics.linear_drag)
+        and not dynamics.ground_effect
         and wind.calm
         and not outer_loop
     )
@@ -205,6 +223,9 @@ def pack_vehicle(
         drag_x=drag_x,
         drag_y=drag_y,
         drag_z=drag_z,
+        ground_effect=1.0 if dynamics.ground_effect else 0.0,
+        rotor_radius=float(dynamics.rotor_radius),
+        rotor_height=float(dynamics.rotor_height),
         limited=limited,
         wmin=wmin,
         wmax=wmax,
@@ -272,6 +293,15 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
         else:
             w[j] = wc
         f[j] = rotor_thrust(w[j], pp)
+    if pp[E.ground_effect] != 0.0:
+        # in ground effect each rotor gives more thrust for its speed (Cheeseman & Bennett
+        # 1955), at the rotors' height above the ground at z = 0 (view's altitude cv[3])
+        radius = pp[E.rotor_radius]
+        h = max(cv[3] + pp[E.rotor_height], 0.5 * radius)
+        q = radius / (4.0 * h)
+        gain = 1.0 / (1.0 - q * q)
+        for j in range(4):
+            f[j] *= gain
     omega = w[1] + w[3] - w[0] - w[2]
     if pp[E.kind] == 0.0:
         plant_rhs_with_residual(y, f, omega, dist, pp, trig, dy)
