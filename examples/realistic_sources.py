@@ -50,9 +50,7 @@ def _accel_error(r, a=10.0, b=20.0):
     m = (r.t >= a) & (r.t < b)
     out = []
     for ch in ("altitude", "roll"):
-        true = np.gradient(
-            r[f"{ch}_rate_true"] if f"{ch}_rate_true" in r.signals else r[f"{ch}_rate"], r.t
-        )
+        true = np.gradient(r[f"{ch}_rate"], r.t)  # the vehicle's true rate
         out.append(float(np.sqrt(np.mean((r[f"accel_used_{ch}"][m] - true[m]) ** 2))))
     return out
 

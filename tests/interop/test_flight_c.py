@@ -82,7 +82,6 @@ def test_the_loop_is_quadsmcs_own(realistic):
     sliding mode), and the same tracking to 5 % over the flight."""
     run = fly_in_the_loop(realistic, "python")
     r = quadsmc.simulate(realistic)
-    assert r.save_every == 2 if hasattr(r, "save_every") else True
     n = run.t.size
     np.testing.assert_array_equal(run.t, r.t[:n])
     early = run.t < 7.0

@@ -44,6 +44,7 @@ import numpy as np
 
 from quadsmc.controllers.asotbsmc_fields import (
     ADAPTATION_LAWS,
+    N_CSTATE,
     NORM_REGULARISATIONS,
     Z_ESO0,
     Z_ESO1,
@@ -53,6 +54,7 @@ from quadsmc.controllers.asotbsmc_fields import (
     Z_ZETA,
 )
 from quadsmc.core.schema import ConfigError
+from quadsmc.vehicle import paper_model as P
 
 #: The C files, in the package (``quadsmc/interop/c``).
 C_FILES = ("quadsmc_asotbsmc.h", "quadsmc_asotbsmc.c")
@@ -209,21 +211,6 @@ def c_params(scenario) -> dict:
             "fixed control rate; allowed: a rate > 0 Hz"
         )
     m = scenario.model.pack()
-    from quadsmc.vehicle.paper_model import (
-        P_G,
-        P_GYRO_X,
-        P_GYRO_Y,
-        P_INV_ARM,
-        P_INV_C,
-        P_INV_IX,
-        P_INV_IY,
-        P_INV_IZ,
-        P_INV_K,
-        P_INV_MASS,
-        P_RATIO_X,
-        P_RATIO_Y,
-        P_RATIO_Z,
-    )
 
     def four(v):
         return tuple(float(x) for x in v)
@@ -249,14 +236,14 @@ def c_params(scenario) -> dict:
         "thrust_max": float(c.thrust_max),
         "period": 1.0 / rate,
         "model": {
-            "gravity": float(m[P_G]),
-            "inv_inertia": (float(m[P_INV_IX]), float(m[P_INV_IY]), float(m[P_INV_IZ])),
-            "inv_mass": float(m[P_INV_MASS]),
-            "ratio": (float(m[P_RATIO_X]), float(m[P_RATIO_Y]), float(m[P_RATIO_Z])),
-            "gyro": (float(m[P_GYRO_X]), float(m[P_GYRO_Y])),
-            "inv_arm": float(m[P_INV_ARM]),
-            "inv_moment": float(m[P_INV_C]),
-            "inv_thrust": float(m[P_INV_K]),
+            "gravity": float(m[P.P_G]),
+            "inv_inertia": (float(m[P.P_INV_IX]), float(m[P.P_INV_IY]), float(m[P.P_INV_IZ])),
+            "inv_mass": float(m[P.P_INV_MASS]),
+            "ratio": (float(m[P.P_RATIO_X]), float(m[P.P_RATIO_Y]), float(m[P.P_RATIO_Z])),
+            "gyro": (float(m[P.P_GYRO_X]), float(m[P.P_GYRO_Y])),
+            "inv_arm": float(m[P.P_INV_ARM]),
+            "inv_moment": float(m[P.P_INV_C]),
+            "inv_thrust": float(m[P.P_INV_K]),
         },
     }
 
@@ -433,8 +420,6 @@ class CController:
     def state(self) -> np.ndarray:
         """The states as one float64 vector of the Python law's state layout (the 24 the C
         code has; the differentiator's and eq. 43's printed-form states stay 0)."""
-        from quadsmc.controllers.asotbsmc_fields import N_CSTATE
-
         z = np.zeros(N_CSTATE)
         for name, at in C_STATE_BLOCKS:
             z[at : at + 4] = getattr(self._c.x, name)[:]

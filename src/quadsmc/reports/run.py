@@ -330,10 +330,16 @@ def _run_and_report(
         realistic = (real, "realistic", real_text)
         results.append(real)
         # what its flight-ready choices change: each undone alone (numbers in the report)
-        realistic_choices = {
-            label: simulate(real_scen.with_overrides(ov))
-            for label, ov in paper_choice_overrides(real_scen).items()
-        }
+        alternatives = paper_choice_overrides(real_scen)
+        # one batch: the scalar kernel runs them side by side on the cores
+        realistic_choices = dict(
+            zip(
+                alternatives,
+                simulate_batch([real_scen.with_overrides(ov) for ov in alternatives.values()])
+                if alternatives
+                else [],
+            )
+        )
 
     study = None
     reference = None
