@@ -80,9 +80,17 @@ PAPER_CHOICES = {
 }
 
 
-#: The realistic vehicle's aerodynamics options the report turns on one at a time where the
-#: counterpart has them off: ``[dynamics]`` field -> its value when on.
-AERODYNAMICS = {"ground_effect": "true"}
+#: The realistic vehicle's aerodynamics options (`quadsmc.vehicle.aerodynamics`) the report
+#: turns on one at a time where the counterpart has them off: ``[dynamics]`` field -> the
+#: ``[dynamics]`` assignments that turn it on. ASSUMPTION (coefficients): RotorPy's
+#: Hummingbird (0.5 kg, the paper's vehicle's class) rotor drag k_d = 1.19e-4 and
+#: k_z = 2.32e-4 kg/rad; a disc tilt of 0.01 rad per m/s with hubs 5 cm above the centre of
+#: mass.
+AERODYNAMICS = {
+    "ground_effect": ("ground_effect=true",),
+    "rotor_drag": ("rotor_drag=[1.19e-4,2.32e-4]",),
+    "blade_flapping": ("blade_flapping=0.01", "hub_height=0.05"),
+}
 
 
 def paper_choice_overrides(scenario) -> dict[str, list[str]]:
@@ -97,8 +105,10 @@ def paper_choice_overrides(scenario) -> dict[str, list[str]]:
         if getattr(c, field, paper) != paper
     }
     for field, on in AERODYNAMICS.items():
-        if not getattr(scenario.dynamics, field):
-            out[f"dynamics.{field} = {on}"] = [f"dynamics.{field}={on}"]
+        value = getattr(scenario.dynamics, field)
+        if not (any(value) if isinstance(value, tuple) else value):
+            label = ", ".join(f"dynamics.{x}".replace("=", " = ") for x in on)
+            out[label] = [f"dynamics.{x}" for x in on]
     return out
 
 

@@ -142,6 +142,9 @@ DYNAMICS_SPECS = {
     "ground_effect": Spec("bool"),
     "rotor_radius": Spec("float", low=0.0, low_open=True),
     "rotor_height": Spec("float", low=0.0, low_open=True),
+    "rotor_drag": Spec("vec2", low=0.0),
+    "blade_flapping": Spec("float", low=0.0),
+    "hub_height": Spec("float", low=0.0),
 }
 ACTUATOR_SPECS = {
     "max_rotor_speed": Spec("float", low=0.0, low_open=True, infinite=True),

@@ -138,11 +138,11 @@ def validate(raw: dict) -> dict:
     _check_accelerometer(sensors, controller, report)
     control = _control(raw.get("control", {}), solver, sensors)
     wind = Wind(**check_section("wind", raw.get("wind", {}), WIND_SPECS))
-    if not wind.calm and not any(dynamics.linear_drag):
+    if not wind.calm and not any(dynamics.linear_drag) and not dynamics.rotor_aerodynamics:
         raise ConfigError(
-            "[wind] acts through drag, but dynamics.linear_drag is [0, 0, 0]:"
-            " give the vehicle's drag (N s/m per axis, e.g. [0.25, 0.25, "
-            "0.25])"
+            "[wind] acts through drag, but dynamics.linear_drag is [0, 0, 0] and there is"
+            " no rotor drag or blade flapping: give the vehicle's drag (N s/m per axis,"
+            " e.g. [0.25, 0.25, 0.25])"
         )
     position = Position(**check_section("position", raw.get("position", {}), POSITION_SPECS))
     if not position.enabled:

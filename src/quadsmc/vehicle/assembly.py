@@ -22,10 +22,18 @@ import numpy as np
 from quadsmc.core.jit import jit
 from quadsmc.core.layout import Layout
 from quadsmc.vehicle.actuators import allocate, commanded_speed, rotor_thrust
+from quadsmc.vehicle.aerodynamics import (
+    body_airspeed,
+    body_rotation,
+    ground_effect_gain,
+    rotor_drag_wrench,
+)
 from quadsmc.vehicle.paper_model import (
     N_PLANT_PARAM,
+    P_ARM,
     P_INV_IX,
     P_INV_IY,
+    P_INV_IZ,
     P_INV_K,
     P_INV_MASS,
     STATE_NAMES,
@@ -44,6 +52,8 @@ from quadsmc.vehicle.wind import N_WIND_PARAM, Wind, wind_velocity
 
 #: The packed vehicle vector after the plant's `N_PLANT_PARAM`, declared once: the model
 #: (`MODELS`), whether the plant is the ideal paper plant, the linear drag per axis, the
+#: rotor aerodynamics (`quadsmc.vehicle.aerodynamics`: ground effect and its geometry,
+#: whether rotor drag or blade flapping acts, k_d, k_z, A_flap, the hubs' height), the
 #: rotors (`quadsmc.vehicle.actuators.Actuators.pack`: limited, w_min, w_max, tau_m,
 #: quantum, allocation), the plant's state count; the sensors
 #: (`quadsmc.vehicle.sensors`), the noise seed, the start time and whether any sensor is
@@ -63,6 +73,11 @@ VEHICLE = Layout(
         ("ground_effect", 1),
         ("rotor_radius", 1),
         ("rotor_height", 1),
+        ("rotor_aero", 1),
+        ("rotor_drag_inplane", 1),
+        ("rotor_drag_axial", 1),
+        ("blade_flapping", 1),
+        ("hub_height", 1),
         ("limited", 1),
         ("wmin", 1),
         ("wmax", 1),
@@ -124,6 +139,20 @@ class Dynamics:
     rotor_height : float
         Height of the rotor discs above the ground when the vehicle is at altitude 0, m.
         Range (0, inf).
+    rotor_drag : tuple of 2 float
+        (k_d, k_z) of each rotor's drag (`quadsmc.vehicle.aerodynamics`; Mahony, Kumar &
+        Corke 2012): rotor j at speed w_j gets the in-plane force -k_d w_j (v_x, v_y) and
+        the thrust change -k_z w_j v_z for the vehicle's body-frame velocity v relative
+        to the air; N per (m/s) per (rad/s), i.e. kg/rad. Default (0, 0): none. Range
+        [0, inf) each.
+    blade_flapping : float
+        A_flap of the rotor discs' tilt away from the in-plane airspeed (Hoffmann et al.
+        2007), rad per m/s: each thrust f_j gets the in-plane component
+        -f_j A_flap (v_x, v_y). Default 0: none. Range [0, inf).
+    hub_height : float
+        Height of the rotor hubs above the centre of mass, m: the lever of the rotors'
+        in-plane forces (rotor drag, blade flapping), which pitch the vehicle away from
+        its motion through it. Default 0. Range [0, inf).
     """
 
     model: str = "paper"
@@ -131,6 +160,14 @@ class Dynamics:
     ground_effect: bool = False
     rotor_radius: float = 0.1
     rotor_height: float = 0.1
+    rotor_drag: tuple = (0.0, 0.0)
+    blade_flapping: float = 0.0
+    hub_height: float = 0.0
+
+    @property
+    def rotor_aerodynamics(self) -> bool:
+        """Whether rotor drag or blade flapping acts."""
+        return bool(any(self.rotor_drag) or self.blade_flapping)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -209,6 +246,7 @@ def pack_vehicle(
         and control.rate <= 0
         and not any(dynamics.linear_drag)
         and not dynamics.ground_effect
+        and not dynamics.rotor_aerodynamics
         and wind.calm
         and not outer_loop
     )
@@ -226,6 +264,11 @@ def pack_vehicle(
         ground_effect=1.0 if dynamics.ground_effect else 0.0,
         rotor_radius=float(dynamics.rotor_radius),
         rotor_height=float(dynamics.rotor_height),
+        rotor_aero=1.0 if dynamics.rotor_aerodynamics else 0.0,
+        rotor_drag_inplane=float(dynamics.rotor_drag[0]),
+        rotor_drag_axial=float(dynamics.rotor_drag[1]),
+        blade_flapping=float(dynamics.blade_flapping),
+        hub_height=float(dynamics.hub_height),
         limited=limited,
         wmin=wmin,
         wmax=wmax,
@@ -265,10 +308,11 @@ def initial_plant_state(x12, plant, dynamics, actuators, control=Control()) -> n
 
 
 @jit
-def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
+def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, wind, dy):
     """Plant derivative ``dy[0:n_plant]`` for the commanded input ``u``; leaves the rotor
     thrusts and speeds actually produced in ``f`` and ``w`` and the derivative of the view
-    ``cv[0:12]`` (already filled by `view`) in ``cdv[0:12]``."""
+    ``cv[0:12]`` (the true view, already filled by `view`) in ``cdv[0:12]``; ``wind`` is
+    the wind velocity (paper axes, m/s) the rotors' drag sees."""
     allocate(
         u[0],
         u[1],
@@ -294,14 +338,33 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
             w[j] = wc
         f[j] = rotor_thrust(w[j], pp)
     if pp[E.ground_effect] != 0.0:
-        # in ground effect each rotor gives more thrust for its speed (Cheeseman & Bennett
-        # 1955), at the rotors' height above the ground at z = 0 (view's altitude cv[3])
-        radius = pp[E.rotor_radius]
-        h = max(cv[3] + pp[E.rotor_height], 0.5 * radius)
-        q = radius / (4.0 * h)
-        gain = 1.0 / (1.0 - q * q)
+        # in ground effect each rotor gives more thrust for its speed, at the rotors'
+        # height above the ground at z = 0 (the view's altitude cv[3])
+        gain = ground_effect_gain(cv[3], pp[E.rotor_radius], pp[E.rotor_height])
         for j in range(4):
             f[j] *= gain
+    aero = pp[E.rotor_aero] != 0.0
+    fx = fy = mx = my = mz = 0.0
+    rot = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    if aero:
+        # rotor drag and blade flapping: the axial part changes the thrusts f, the
+        # in-plane force and its moment are added to the body's below
+        rot = body_rotation(cv)
+        air = body_airspeed(cv, wind, rot)
+        fx, fy, mx, my, mz = rotor_drag_wrench(
+            f,
+            w,
+            air,
+            pp[P_ARM],
+            pp[E.rotor_drag_inplane],
+            pp[E.rotor_drag_axial],
+            pp[E.blade_flapping],
+            pp[E.hub_height],
+        )
+    # the in-plane force in the world frame (x, y along minus the paper's, z up)
+    gx = rot[0] * fx + rot[1] * fy
+    gy = rot[3] * fx + rot[4] * fy
+    gz = rot[6] * fx + rot[7] * fy
     omega = w[1] + w[3] - w[0] - w[2]
     if pp[E.kind] == 0.0:
         plant_rhs_with_residual(y, f, omega, dist, pp, trig, dy)
@@ -309,6 +372,13 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
         dy[9] -= pp[E.drag_z] * pp[P_INV_MASS] * y[9]
         dy[10] -= pp[E.drag_x] * pp[P_INV_MASS] * y[10]
         dy[11] -= pp[E.drag_y] * pp[P_INV_MASS] * y[11]
+        if aero:
+            dy[6] += mx * pp[P_INV_IX]
+            dy[7] += my * pp[P_INV_IY]
+            dy[8] += mz * pp[P_INV_IZ]
+            dy[9] += gz * pp[P_INV_MASS]
+            dy[10] -= gx * pp[P_INV_MASS]
+            dy[11] -= gy * pp[P_INV_MASS]
         for j in range(12):
             cdv[j] = dy[j]
     else:
@@ -327,16 +397,31 @@ def vehicle_rhs(y, u, dist, pp, trig, f, w, cv, cdv, dy):
             pp[E.drag_z],
             dy,
         )
+        if aero:
+            dy[3] += gx * pp[P_INV_MASS]
+            dy[4] += gy * pp[P_INV_MASS]
+            dy[5] += gz * pp[P_INV_MASS]
+            dy[10] += mx * pp[P_INV_IX]
+            dy[11] += my * pp[P_INV_IY]
+            dy[12] += mz * pp[P_INV_IZ]
         euler_accelerations(y, 0, dy, cv, cdv)
 
 
 @jit
-def add_wind(t, pp, v, dist):
-    """The wind's accelerations through drag (see `quadsmc.vehicle.wind`) added to ``dist``;
-    ``v`` is the true view (its x, y rates give the air-relative velocity of the torque)."""
-    wx = wind_velocity(t, pp, E.wind, 0)
-    wy = wind_velocity(t, pp, E.wind, 1)
-    wz = wind_velocity(t, pp, E.wind, 2)
+def wind_now(t, pp):
+    """The wind velocity (x, y, up in the paper's axes, m/s) at time t."""
+    return (
+        wind_velocity(t, pp, E.wind, 0),
+        wind_velocity(t, pp, E.wind, 1),
+        wind_velocity(t, pp, E.wind, 2),
+    )
+
+
+@jit
+def add_wind_drag(pp, v, dist, wx, wy, wz):
+    """The accelerations of the wind (wx, wy, wz) through the linear drag (see
+    `quadsmc.vehicle.wind`) added to ``dist``; ``v`` is the true view (its x, y rates give
+    the air-relative velocity of the torque)."""
     inv_m = pp[P_INV_MASS]
     h = pp[E.wind + 8]
     dist[4] += pp[E.drag_x] * wx * inv_m
@@ -346,6 +431,14 @@ def add_wind(t, pp, v, dist):
     # -x and -y of the paper's axes, hence the signs.
     dist[0] += h * pp[E.drag_y] * (wy - v[11]) * pp[P_INV_IX]
     dist[1] += -h * pp[E.drag_x] * (wx - v[10]) * pp[P_INV_IY]
+
+
+@jit
+def add_wind(t, pp, v, dist):
+    """The wind's accelerations at time t through the linear drag added to ``dist``
+    (`wind_now`, then `add_wind_drag`)."""
+    wx, wy, wz = wind_now(t, pp)
+    add_wind_drag(pp, v, dist, wx, wy, wz)
 
 
 @jit
@@ -366,10 +459,13 @@ def view(y, pp, cv, trig):
 __all__ = [
     "Dynamics",
     "MODELS",
+    "add_wind",
+    "add_wind_drag",
     "N_VEHICLE_PARAM",
     "initial_plant_state",
     "pack_vehicle",
     "plant_labels",
     "vehicle_rhs",
     "view",
+    "wind_now",
 ]

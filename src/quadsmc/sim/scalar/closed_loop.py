@@ -20,7 +20,7 @@ from quadsmc.core.jit import alloc_jit, jit
 from quadsmc.core.layout import Layout
 from quadsmc.inputs.disturbances import disturbance
 from quadsmc.inputs.references import N_REF, reference
-from quadsmc.vehicle.assembly import E, add_wind, vehicle_rhs, view
+from quadsmc.vehicle.assembly import E, add_wind_drag, vehicle_rhs, view, wind_now
 from quadsmc.vehicle.paper_model import P_G, attitude_trig, plant_rhs
 from quadsmc.vehicle.sensors import (
     N_ACCEL,
@@ -42,7 +42,7 @@ N_VIEW = 12 + MAX_CSTATE
 #: integrator and `observe` to read: the controller's (measured) view and its derivative
 #: (the controller's state derivative from entry 12 on), the rotor thrusts and speeds, the
 #: true view and its derivative, the measured attitude's trig, the position loop's filter
-#: derivatives. Nothing here carries over from one evaluation to the next.
+#: derivatives, the wind velocity. Nothing here carries over from one evaluation to the next.
 STAGE = Layout(
     "StageWork",
     (
@@ -54,6 +54,7 @@ STAGE = Layout(
         ("true_view_dot", 12),
         ("measured_trig", 4),
         ("position_filter_dot", N_POSITION_STATE),
+        ("wind_velocity", 3),
     ),
     module=__name__,
 )
@@ -66,7 +67,7 @@ N_GENERAL = STAGE.size
 
 
 # the offsets' former names, for scripts written against 0.x
-WK_CV, WK_CDV, WK_F, WK_W, WK_TV, WK_TDV, WK_CTRIG, WK_DPOS = W
+WK_CV, WK_CDV, WK_F, WK_W, WK_TV, WK_TDV, WK_CTRIG, WK_DPOS = W[:8]
 
 
 @jit
@@ -114,6 +115,7 @@ def _general_rhs(
     w = gw[W.rotor_speed : W.rotor_speed + 4]
     tv = gw[W.true_view : W.true_view + 12]
     tdv = gw[W.true_view_dot : W.true_view_dot + 12]
+    wind = gw[W.wind_velocity : W.wind_velocity + 3]
     ctrig = gw[W.measured_trig : W.measured_trig + 4]
     n_plant = int(pp[E.nplant])
     positioned = pp[PQ.enabled] != 0.0
@@ -123,8 +125,14 @@ def _general_rhs(
     seed = int(pp[E.seed])
     view(y, pp, tv, trig)
     disturbance(t, tv, dtab, dist)
+    wx = wy = wz = 0.0
     if pp[E.windy] != 0.0:
-        add_wind(t, pp, tv, dist)
+        wx, wy, wz = wind_now(t, pp)
+        add_wind_drag(pp, tv, dist, wx, wy, wz)
+    # the rotors' drag sees the same wind (`quadsmc.vehicle.aerodynamics`)
+    wind[0] = wx
+    wind[1] = wy
+    wind[2] = wz
     for j in range(12):
         cv[j] = tv[j]
     for j in range(4):
@@ -151,11 +159,11 @@ def _general_rhs(
         # The plant gets the held input (a state); the output u is what the controller
         # would command now, used only at a sample (see _integrate_sampled).
         held = int(pp[E.held])
-        vehicle_rhs(y, y[held : held + 4], dist, pp, trig, f, w, tv, tdv, dy)
+        vehicle_rhs(y, y[held : held + 4], dist, pp, trig, f, w, tv, tdv, wind, dy)
         for j in range(4):
             dy[held + j] = 0.0
     else:
-        vehicle_rhs(y, u, dist, pp, trig, f, w, tv, tdv, dy)
+        vehicle_rhs(y, u, dist, pp, trig, f, w, tv, tdv, wind, dy)
     for j in range(12):
         cdv[j] = tdv[j]
     if noisy:
