@@ -35,6 +35,8 @@ def hover(quad_params, rate, **options):
     start = hover_state(quad_params, position=(0.1, -0.1, 0.05), roll=0.1, pitch=0.1, yaw=0.1)
     r = fly(HoverTraj(), start, 6.0, quad_params, rate, **options)
     late = r["time"] >= 5.0
+    if not late.any():  # the flight ended (crashed, out of bounds) before 5 s
+        return r["exit"].name, float("nan"), float("nan")
     err = np.linalg.norm(r["state"]["x"] - r["flat"]["x"], axis=1)[late]
     angles = np.abs(Rotation.from_quat(r["state"]["q"][late]).as_euler("ZYX"))
     return r["exit"].name, float(err.max()), float(angles.max())
@@ -43,12 +45,19 @@ def hover(quad_params, rate, **options):
 def circle(quad_params, rate, **options):
     r = fly(ThreeDCircularTraj(), None, 6.0, quad_params, rate, **options)
     late = r["time"] >= 2.0
+    if not late.any():
+        return r["exit"].name, float("nan")
     err = r["state"]["x"][late] - r["flat"]["x"][late]
     return r["exit"].name, float(np.sqrt(np.mean(np.sum(err**2, axis=1))))
 
 
-def rows(rate, quick):
+def rows(rate, quick, only=None):
     hb = "hummingbird"
+    if only == "crazyflie":
+        yield "crazyflie", rate, {}
+        yield "crazyflie", 500, {}
+        yield "crazyflie", 500, {"tuning": "crazyflie"}
+        return
     yield hb, rate, {}
     if quick:
         return
@@ -60,18 +69,22 @@ def rows(rate, quick):
             yield hb, rate, {"controller": name}
     yield "crazyflie", rate, {}
     yield "crazyflie", 500, {}
+    # docs/gains.md's procedure for its 72 ms motors (the crazyflie-* scenarios' gains)
+    yield "crazyflie", 500, {"tuning": "crazyflie"}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rate", type=float, default=100.0, help="RotorPy sim_rate, Hz")
     ap.add_argument("--quick", action="store_true", help="the default row only")
+    ap.add_argument("--crazyflie", action="store_true", help="the Crazyflie rows only")
     args = ap.parse_args(argv)
     print(
         f"{'vehicle':12} {'Hz':>4} {'options':45} {'hover err':>9} {'angle':>7} "
         f"{'circle rmse':>11} {'exits':16} {'wall s':>6}"
     )
-    for vehicle, rate, options in rows(args.rate, args.quick):
+    only = "crazyflie" if args.crazyflie else None
+    for vehicle, rate, options in rows(args.rate, args.quick, only):
         qp = rotorpy_quad_params(vehicle)
         t0 = time.perf_counter()
         h_exit, h_err, h_ang = hover(qp, rate, **options)

@@ -20,7 +20,12 @@ from scipy.spatial.transform import Rotation  # noqa: E402
 from quadsmc import ConfigError  # noqa: E402
 from quadsmc.inputs.disturbances import pack_disturbances  # noqa: E402
 from quadsmc.interop.python_control import controller_rates, plant_derivative  # noqa: E402
-from quadsmc.interop.rotorpy_adapter import RotorPyController, fly, require_rotorpy  # noqa: E402
+from quadsmc.interop.rotorpy_adapter import (  # noqa: E402
+    RotorPyController,
+    fly,
+    require_rotorpy,
+    rotorpy_quad_params,
+)
 from quadsmc.interop.rotorpy_frames import (
     euler_state,
     hover_state,
@@ -178,13 +183,15 @@ def test_missing_rotorpy_says_how_to_install(monkeypatch):
 
 
 # ---- flights in RotorPy -------------------------------------------------------------------
-HOVER_SETTLE_S, HOVER_BOUND_M = 5.0, 0.05
+#: the `rotorpy` tuning's critically damped 5 rad/s error dynamics; the paper's kappa = 1
+#: left 0.041 m after 5 s (a -0.1 rad/s pole in roll)
+HOVER_SETTLE_S, HOVER_BOUND_M = 5.0, 0.025
 CIRCLE_SKIP_S, CIRCLE_RMSE_M = 2.0, 0.06
 
 
 def test_hover_from_an_offset_position_and_the_papers_initial_attitude():
     """From rest 0.1 m off in x and y, 0.05 m in z, at the paper's initial attitude
-    (roll = pitch = yaw = 0.1 rad): after 5 s the position error stays below 0.05 m and the
+    (roll = pitch = yaw = 0.1 rad): after 5 s the position error stays below 0.025 m and the
     attitude within 0.01 rad; the tilt never exceeds its start."""
     start = hover_state(HUMMINGBIRD, position=(0.1, -0.1, 0.05), roll=0.1, pitch=0.1, yaw=0.1)
     r = fly(HoverTraj(), start, 6.0, HUMMINGBIRD, SIM_RATE)
@@ -210,3 +217,19 @@ def test_follows_rotorpys_circular_trajectory():
     assert rmse < CIRCLE_RMSE_M, rmse
     # the path is really flown, not approached from the centre
     assert np.ptp(r["state"]["x"][late, 2]) > 1.5
+
+
+@pytest.mark.slow
+def test_the_crazyflie_tuning_hovers_rotorpys_crazyflie():
+    """RotorPy's Crazyflie (72 ms motors) at 500 Hz with ``tuning="crazyflie"`` (docs/gains.md's
+    procedure): after 5 s of the hover flight the position error is below 0.05 m and the
+    attitude within 0.03 rad (docs/rotorpy.md: 0.027 m, 0.016 rad)."""
+    qp = rotorpy_quad_params("crazyflie")
+    start = hover_state(qp, position=(0.1, -0.1, 0.05), roll=0.1, pitch=0.1, yaw=0.1)
+    r = fly(HoverTraj(), start, 6.0, qp, 500.0, tuning="crazyflie")
+    assert r["exit"].name == "TIMEOUT"
+    late = r["time"] >= HOVER_SETTLE_S
+    err = np.linalg.norm(r["state"]["x"] - r["flat"]["x"], axis=1)[late]
+    angles = np.abs(Rotation.from_quat(r["state"]["q"][late]).as_euler("ZYX"))
+    assert err.max() < 0.05, err.max()
+    assert angles.max() < 0.03, angles.max()

@@ -22,19 +22,47 @@ from quadsmc.scenario.specs import POSITION_SPECS
 
 #: Named gain sets (the ``tuning`` option): controller fields per controller kind, and the
 #: position loop's fields. ``paper``: the paper's Section 5 gains and quadsmc's
-#: position-loop defaults, unchanged. ``rotorpy``: two changes for RotorPy's trajectories.
-#: (1) The pitch channel's first-layer gain eta takes the roll channel's 20 1/s (the paper's
-#: pitch value is 2): in the paper's manoeuvre pitch is only held at 0, but under the
-#: position loop it follows tilt commands as much as roll does, and at eta = 2 its
-#: virtual-control error decays ten times slower than roll's, so the vehicle lags the path
-#: along x. (2) The position loop is critically damped at 2 rad/s (kp = 4, kd = 4) with a
+#: position-loop defaults, unchanged. ``crazyflie``: ``rotorpy``'s position loop with gains
+#: for slow motors (below). ``rotorpy``: two changes for RotorPy's trajectories.
+#: (1) The gains of docs/gains.md's procedure for RotorPy's 100 Hz default rate: the
+#: first-layer rate eta = 20 1/s = 0.2 / T (forward Euler accurate at the control period
+#: T = 10 ms), so an error bandwidth omega_e = eta / 4 = 5 rad/s per channel, placed by
+#: alpha = 2 omega_e = 10 and eq. (28)'s zeta gain kappa = omega_e^2 = 25 (both poles at
+#: -5 rad/s; the paper's kappa = 1 with its roll alpha = 10 leaves a pole at -0.1 rad/s,
+#: and its pitch eta = 2 let pitch lag the tilt commands of the position loop ten times
+#: behind roll). (2) The position loop is critically damped at 2 rad/s (kp = 4, kd = 4) with a
 #: 20 rad/s command filter: quadsmc's defaults (1 rad/s, 8 rad/s) suit its 20 s
 #: figure-eight, but at the 1.26 rad/s of RotorPy's default circle the 8 rad/s fourth-order
 #: filter alone delays the tilt command by 4 atan(1.26/8) = 0.62 rad (at 20 rad/s, 0.25 rad).
 TUNINGS: dict[str, dict] = {
     "paper": {"controller": {}, "position": {}},
     "rotorpy": {
-        "controller": {"asotbsmc": {"eta": (20.0, 20.0, 2.0, 20.0)}},
+        "controller": {
+            "asotbsmc": {
+                "alpha": (10.0, 10.0, 10.0, 10.0),
+                "zeta_gain": (25.0, 25.0, 25.0, 25.0),
+                "eta": (20.0, 20.0, 20.0, 20.0),
+            }
+        },
+        "position": {
+            "proportional": (4.0, 4.0),
+            "derivative": (4.0, 4.0),
+            "filter_bandwidth": 20.0,
+        },
+    },
+    # the same procedure for the Crazyflie's 72 ms motors (omega_e <= 1 / (5 tau_m)), at
+    # 500 Hz: the gains of the crazyflie-* scenarios (docs/gains.md, "Two vehicles")
+    "crazyflie": {
+        "controller": {
+            "asotbsmc": {
+                "alpha": (5.0, 5.0, 5.0, 5.0),
+                "zeta_gain": (6.25, 6.25, 6.25, 6.25),
+                "eta": (10.0, 10.0, 10.0, 10.0),
+                "beta": (2.0, 2.0, 2.0, 2.0),
+                "adaptation_rate": (0.05, 0.05, 0.05, 0.05),
+                "adaptation_law": "leakage",
+            }
+        },
         "position": {
             "proportional": (4.0, 4.0),
             "derivative": (4.0, 4.0),

@@ -56,7 +56,9 @@ def read_scenario_file(name_or_path: str, _chain: tuple[str, ...] = ()) -> dict:
     A file may start from another scenario with ``extends = "NAME_OR_PATH"`` (a relative
     path is taken from the file's folder): its tables are merged field by field into the
     base's, and an array it gives (``[[disturbance]]``, ``[[reference]]``, a vec4)
-    replaces the base's whole array, so ``disturbance = []`` removes every disturbance.
+    replaces the base's whole array, so ``disturbance = []`` removes every disturbance. A
+    ``[plant]`` or ``[model]`` table with a ``preset`` replaces the base's table whole
+    (the preset is a whole vehicle; the fields beside it change it).
     """
     raw = _read_one(name_or_path)
     if not raw:
@@ -84,6 +86,11 @@ def read_scenario_file(name_or_path: str, _chain: tuple[str, ...] = ()) -> dict:
     if "plant" in raw:
         # a file that changes the base's vehicle changes the true vehicle only
         start = pin_design_model(start)
+    for section in ("plant", "model"):
+        if isinstance(raw.get(section), dict) and "preset" in raw[section]:
+            # a preset names a whole vehicle: it replaces the base's table, and the
+            # fields beside it change that vehicle
+            start = {k: v for k, v in start.items() if k != section}
     return _merge(start, raw)
 
 

@@ -10,7 +10,7 @@ from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
-__all__ = ["PlantParams", "PAPER_2015", "PLANT_PRESETS"]
+__all__ = ["CRAZYFLIE_2", "HUMMINGBIRD", "PlantParams", "PAPER_2015", "PLANT_PRESETS"]
 
 
 @dataclass(frozen=True)
@@ -158,7 +158,37 @@ PLANT_RANGES = {
 #: Table 1 of the paper, completed with the OS4 thrust and drag factors (erratum E2).
 PAPER_2015 = PlantParams()
 
-PLANT_PRESETS = {"PAPER_2015": PAPER_2015}
+#: A Crazyflie 2.x (about 30 g): RotorPy's ``crazyflie_params`` (mass, inertia, arm, k_eta,
+#: k_m after Forster 2015, "System identification of the Crazyflie 2.0 nano quadrocopter",
+#: ETH Zurich), flown as the + vehicle of eq. (10) with the arm to each rotor. ASSUMPTION:
+#: rotor inertia 3.5e-8 kg m^2 (a 0.2 g, 23 mm blade pair; RotorPy has no gyroscopic term).
+CRAZYFLIE_2 = PlantParams(
+    mass=0.03,
+    arm_length=0.043,
+    inertia_x=1.43e-5,
+    inertia_y=1.43e-5,
+    inertia_z=2.89e-5,
+    rotor_inertia=3.5e-8,
+    thrust_factor=2.3e-8,
+    drag_factor=7.8e-10,
+)
+
+#: An AscTec Hummingbird (0.5 kg): RotorPy's ``hummingbird_params`` (mass, inertia, arm,
+#: k_eta, k_m), flown as the + vehicle of eq. (10). ASSUMPTION: rotor inertia 3e-5 kg m^2
+#: (8-inch propellers; half the paper's vehicle's).
+HUMMINGBIRD = PlantParams(
+    mass=0.5,
+    arm_length=0.17,
+    inertia_x=3.65e-3,
+    inertia_y=3.68e-3,
+    inertia_z=7.03e-3,
+    rotor_inertia=3e-5,
+    thrust_factor=5.57e-6,
+    drag_factor=1.36e-7,
+)
+
+#: Named vehicles for ``[plant] preset`` (and ``[model] preset``).
+PLANT_PRESETS = {"PAPER_2015": PAPER_2015, "CRAZYFLIE_2": CRAZYFLIE_2, "HUMMINGBIRD": HUMMINGBIRD}
 
 #: Printed forms of the model (`PlantParams.as_printed`): name -> erratum (docs/errata.md).
 PRINTED_MODEL_FORMS = {"eq18_gyro_signs": "E3", "eq20_input_gains": "E4"}
