@@ -85,7 +85,8 @@ mutants: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 $(BIN)/python tools/mutants.py
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_engine.py
+	mkdir -p out
+	$(BIN)/python benchmarks/bench_engine.py --json out/bench.json
 
 # Against RotorPy's batched simulator (docs/performance.md, "Against RotorPy"). Only this
 # target installs PyTorch and RotorPy's batched extras into .venv. TORCH names the torch

@@ -19,6 +19,11 @@ One run measures, on this machine:
   `quadsmc.studies.montecarlo.run_study` into a temporary folder: the best of ``--mc-repeat``
   timings, every repeat printed.
 
+Then the targets of the issue "Speed for every study" (`speed_targets`): a table of each
+target, its value, a reference measured in the same run and PASS, MISS or "not measured";
+the CPU model, the vector width numba targets and the steal time over the run; ``--json``
+keeps them all (`make bench` writes out/bench.json).
+
 Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
 scipy; batch >= 5e6 steps/s; (issue "At scale") the 10,000-run study <= 30 s. The script
 prints each number, its target and the verdict.
@@ -85,6 +90,177 @@ def _subprocess_compile(cache_dir: str, probe: str = "_compile_probe") -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def machine_info() -> dict:
+    """CPU model, the vector width numba's LLVM targets on it, the core count."""
+    model = "unknown"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        import llvmlite.binding as llvm
+
+        features = llvm.get_host_cpu_features()
+        width = 512 if features.get("avx512f") else 256 if features.get("avx2") else 128
+    except Exception:  # noqa: BLE001 - an old llvmlite: report it unknown
+        width = 0
+    return {
+        "cpu_model": model,
+        "vector_bits": width,
+        "doubles_per_vector": width // 64,
+        "cpus": os.cpu_count(),
+        "python": sys.version.split()[0],
+    }
+
+
+def cpu_times() -> list[int]:
+    """The aggregate jiffies of /proc/stat's ``cpu`` line (user ... steal), or []."""
+    try:
+        with open("/proc/stat") as fh:
+            return [int(v) for v in fh.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return []
+
+
+def steal_percent(before: list[int], after: list[int]) -> float:
+    """Time stolen by the hypervisor between two `cpu_times`, % of all CPU time."""
+    if len(before) < 8 or len(after) < 8:
+        return float("nan")
+    d = [b - a for a, b in zip(before, after)]
+    return 100.0 * d[7] / max(1, sum(d))
+
+
+def batch_throughput(scenarios, kernel: str, repeat: int = 1) -> tuple[float, str]:
+    """(RK4 steps per second, the kernel that ran) of one batch of scenarios, end states
+    only, the best of ``repeat`` timings (the first call compiles or loads)."""
+    from quadsmc.sim import engine
+
+    packs = [engine.pack(s) for s in scenarios]
+    solver = scenarios[0].with_overrides([f"solver.kernel={kernel}"]).solver
+    ran = engine.choose_kernel(packs, solver)[0]
+    engine.run_kernel(packs[:2], solver, save_every=solver.n_steps)  # warm-up
+    best = math.inf
+    for _ in range(max(1, repeat)):
+        _, _, wall = engine.run_kernel(packs, solver, save_every=solver.n_steps)
+        best = min(best, wall)
+    return len(packs) * solver.n_steps / best, ran
+
+
+def speed_targets(res: dict, args) -> list[tuple]:
+    """The targets of the issue "Speed for every study", measured in this run: rows of
+    (target, measured, reference measured in the same run, verdict: PASS, MISS or "not
+    measured")."""
+    import quadsmc
+    from quadsmc import CONTROLLERS
+    from quadsmc.studies.comparison import shipped_gains
+    from quadsmc.studies.tuning import load_gains
+
+    avx512 = res["machine"]["vector_bits"] >= 512
+    batch_goal = 3e7 if avx512 else 1.5e7
+    rows = []
+    lanes, scalar = res["batch_steps_per_s"], res["batch_scalar_steps_per_s"]
+    rows.append(
+        (
+            f"paper batch >= {batch_goal:.1e} RK4 steps/s (2 cores; half on AVX2)",
+            f"{lanes:.3g} steps/s (lanes)",
+            f"scalar kernel {scalar:.3g} steps/s ({lanes / scalar:.2f} x)",
+            "PASS" if lanes >= batch_goal else "MISS",
+        )
+    )
+    real = quadsmc.load_scenario("paper-realistic")
+    n = args.realistic_batch
+    rate, ran = batch_throughput([real.with_overrides([f"seed={k}"]) for k in range(n)], "auto")
+    res["realistic_batch_steps_per_s"], res["realistic_batch_kernel"] = rate, ran
+    rows.append(
+        (
+            "paper-realistic batch >= 1e7 steps/s",
+            f"{rate:.3g} steps/s ({ran} kernel, {n} runs)",
+            f"paper batch {lanes:.3g} steps/s ({rate / lanes:.2f} x)",
+            "PASS" if rate >= 1e7 else "MISS",
+        )
+    )
+    paper = quadsmc.load_scenario("paper", BENCH_STEP)
+    overrides = batch_overrides(args.baseline_batch)
+    res["baselines"] = {}
+    for name in CONTROLLERS:
+        if name == "asotbsmc":
+            continue
+        # the shipped gains, as `quadsmc compare` flies them
+        try:
+            table = load_gains(shipped_gains(name))
+        except (FileNotFoundError, KeyError, ValueError):
+            table = {"kind": name}
+        base = paper.with_controller(table)
+        runs = [base.with_overrides(o) for o in overrides]
+        auto, ran = batch_throughput(runs, "auto")
+        ref, _ = batch_throughput(runs, "scalar")
+        res["baselines"][name] = {"auto_steps_per_s": auto, "kernel": ran, "scalar": ref}
+        rows.append(
+            (
+                f"{name} batch >= 5 x its scalar kernel",
+                f"{auto:.3g} steps/s ({ran} kernel)",
+                f"scalar kernel {ref:.3g} steps/s ({auto / ref:.2f} x)",
+                "PASS" if auto >= 5 * ref else "MISS",
+            )
+        )
+    single = res["paper_rk4_s"]
+    rows.append(
+        (
+            "single paper run (40,000 steps) <= 10 ms",
+            f"{single * 1e3:.1f} ms",
+            f"the paper batch's per-run time {res['paper_steps'] / lanes * 1e3:.2f} ms",
+            "PASS" if single <= 0.010 else "MISS",
+        )
+    )
+    if "compile_cold_s" in res:
+        rows.append(
+            (
+                "first run's compile (cold cache) <= 10 s",
+                f"{res['compile_cold_s']:.1f} s",
+                f"the lane kernel alone {res['compile_cold_lanes_s']:.1f} s",
+                "PASS" if res["compile_cold_s"] <= 10.0 else "MISS",
+            )
+        )
+        rows.append(
+            (
+                "first run's load (warm cache) <= 0.5 s",
+                f"{res['load_cached_s']:.2f} s",
+                f"the paper run itself {single:.3f} s",
+                "PASS" if res["load_cached_s"] <= 0.5 else "MISS",
+            )
+        )
+    if args.montecarlo == 10000:
+        wall = res["montecarlo_wall_s"]
+        rows.append(
+            (
+                "Monte Carlo 10,000 paper runs <= 12 s",
+                f"{wall:.1f} s (best of {len(res['montecarlo_repeats_wall_s'])})",
+                f"the paper batch alone {10000 * res['paper_steps'] / lanes:.1f} s",
+                "PASS" if wall <= 12.0 else "MISS",
+            )
+        )
+    else:
+        rows.append(("Monte Carlo 10,000 paper runs <= 12 s", "-", "-", "not measured"))
+    rows.append(
+        (
+            "Monte Carlo 10,000 paper-realistic runs <= 60 s",
+            "-",
+            f"its batch at {rate:.3g} steps/s would take "
+            f"{10000 * real.solver.n_steps / rate:.0f} s without the study",
+            "not measured",
+        )
+    )
+    rows.append(("Dask LocalCluster, 1 and 2 workers", "-", "-", "not measured"))
+    rows.append(
+        ("GPU batch >= 1e9 steps/s (one H100)", "-", "no GPU backend, no GPU", "not measured")
+    )
+    return rows
+
+
 def batch_overrides(n, seed=1):
     """Overrides of the randomised batch: mass +-20 %, d_z amplitude in [10, 30] m/s^2."""
     rng = np.random.default_rng(seed)
@@ -110,6 +286,12 @@ def main(argv=None) -> int:
         "--skip-compile", action="store_true", help="do not measure the cold-cache compile time"
     )
     ap.add_argument("--json", help="also write the numbers to this file")
+    ap.add_argument(
+        "--realistic-batch", type=int, default=32, metavar="N", help="paper-realistic runs timed"
+    )
+    ap.add_argument(
+        "--baseline-batch", type=int, default=64, metavar="N", help="runs per baseline batch"
+    )
     ap.add_argument(
         "--montecarlo",
         type=int,
@@ -138,7 +320,8 @@ def main(argv=None) -> int:
     import quadsmc
     from quadsmc.sim import engine
 
-    res = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+    res = {"machine": machine_info()}
+    ticks = cpu_times()
     if not args.skip_compile:
         with tempfile.TemporaryDirectory() as cache:
             res["compile_cold_s"] = _subprocess_compile(cache)
@@ -241,6 +424,9 @@ def main(argv=None) -> int:
         res["montecarlo_runs_per_s"] = args.montecarlo / best[0]
         res["montecarlo_steps_per_s"] = args.montecarlo * paper.solver.n_steps / best[0]
 
+    targets = speed_targets(res, args)
+    res["steal_percent"] = steal_percent(ticks, cpu_times())
+    res["targets"] = [dict(zip(("target", "measured", "reference", "verdict"), r)) for r in targets]
     verdict = {
         "paper run <= 50 ms": single <= TARGET_SINGLE_S,
         "paper run >= 30x scipy RK45": res["ratio_scipy_over_rk4"] >= TARGET_SCIPY_RATIO,
@@ -249,7 +435,12 @@ def main(argv=None) -> int:
     if args.montecarlo == 10000:
         verdict["Monte Carlo 10,000 runs <= 30 s"] = res["montecarlo_wall_s"] <= 30.0
     res["verdict"] = verdict
-    print(f"quadsmc {quadsmc.__version__} on {os.cpu_count()} cores")
+    m = res["machine"]
+    print(
+        f"quadsmc {quadsmc.__version__} on {m['cpus']} cores of {m['cpu_model']}; vectors of "
+        f"{m['vector_bits']} bits ({m['doubles_per_vector']} doubles) for the lane kernel; "
+        f"steal time {res['steal_percent']:.1f} % over the benchmark"
+    )
     if "compile_cold_s" in res:
         print(
             f"compile (cold cache)            {res['compile_cold_s']:8.2f} s;"
@@ -302,6 +493,11 @@ def main(argv=None) -> int:
         )
     for k, ok in verdict.items():
         print(f"  {'PASS' if ok else 'MISS'}  {k}")
+    print("\nSpeed for every study: each target, measured, against a reference of this run")
+    print(f"| target | measured | reference (same run) | verdict |\n|---|---|---|---|")
+    for row in targets:
+        print("| " + " | ".join(row) + " |")
+    print(f"load average at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=2)
