@@ -494,7 +494,7 @@ def main(argv=None) -> int:
     for k, ok in verdict.items():
         print(f"  {'PASS' if ok else 'MISS'}  {k}")
     print("\nSpeed for every study: each target, measured, against a reference of this run")
-    print(f"| target | measured | reference (same run) | verdict |\n|---|---|---|---|")
+    print("| target | measured | reference (same run) | verdict |\n|---|---|---|---|")
     for row in targets:
         print("| " + " | ".join(row) + " |")
     print(f"load average at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
