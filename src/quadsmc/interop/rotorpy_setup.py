@@ -34,6 +34,10 @@ from quadsmc.scenario.specs import POSITION_SPECS
 #: 20 rad/s command filter: quadsmc's defaults (1 rad/s, 8 rad/s) suit its 20 s
 #: figure-eight, but at the 1.26 rad/s of RotorPy's default circle the 8 rad/s fourth-order
 #: filter alone delays the tilt command by 4 atan(1.26/8) = 0.62 rad (at 20 rad/s, 0.25 rad).
+#: The position loop of the ``rotorpy`` and ``crazyflie`` tunings: critically damped at
+#: 2 rad/s with a 20 rad/s command filter (see `TUNINGS`).
+ROTORPY_POSITION = {"proportional": (4.0, 4.0), "derivative": (4.0, 4.0), "filter_bandwidth": 20.0}
+
 TUNINGS: dict[str, dict] = {
     "paper": {"controller": {}, "position": {}},
     "rotorpy": {
@@ -44,11 +48,7 @@ TUNINGS: dict[str, dict] = {
                 "eta": (20.0, 20.0, 20.0, 20.0),
             }
         },
-        "position": {
-            "proportional": (4.0, 4.0),
-            "derivative": (4.0, 4.0),
-            "filter_bandwidth": 20.0,
-        },
+        "position": ROTORPY_POSITION,
     },
     # the same procedure for the Crazyflie's 72 ms motors (omega_e <= 1 / (5 tau_m)), at
     # 500 Hz: the gains of the crazyflie-* scenarios (docs/gains.md, "Two vehicles")
@@ -63,11 +63,7 @@ TUNINGS: dict[str, dict] = {
                 "adaptation_law": "leakage",
             }
         },
-        "position": {
-            "proportional": (4.0, 4.0),
-            "derivative": (4.0, 4.0),
-            "filter_bandwidth": 20.0,
-        },
+        "position": ROTORPY_POSITION,
     },
 }
 
