@@ -21,7 +21,9 @@ One run measures, on this machine:
 
 Then the targets of the issue "Speed for every study" (`speed_targets`): a table of each
 target, its value, a reference measured in the same run and PASS, MISS or "not measured";
-the CPU model, the vector width numba targets and the steal time over the run; ``--json``
+the Monte Carlo study in-process and on Dask LocalClusters of 1 and 2 workers
+(``--dask-runs``); the CPU model, the vector width numba targets and the steal time over
+the run; ``--json``
 keeps them all (`make bench` writes out/bench.json).
 
 Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
@@ -254,11 +256,55 @@ def speed_targets(res: dict, args) -> list[tuple]:
             "not measured",
         )
     )
-    rows.append(("Dask LocalCluster, 1 and 2 workers", "-", "-", "not measured"))
+    if "dask" in res:
+        d = res["dask"]
+        base = d["in_process_wall_s"]
+        for n in (1, 2):
+            wall = d[f"local_cluster_{n}_wall_s"]
+            rows.append(
+                (
+                    f"Dask LocalCluster of {n} worker{'s' * (n > 1)}, {d['runs']} paper runs",
+                    f"{wall:.1f} s, {d['runs'] / wall:.0f} runs/s",
+                    f"in-process (2 chunk threads) {base:.1f} s ({base / wall:.2f} x)",
+                    "measured",
+                )
+            )
+    else:
+        rows.append(("Dask LocalCluster, 1 and 2 workers", "-", "-", "not measured"))
     rows.append(
         ("GPU batch >= 1e9 steps/s (one H100)", "-", "no GPU backend, no GPU", "not measured")
     )
     return rows
+
+
+def dask_scaling(paper, runs: int) -> dict:
+    """The same Monte Carlo study (``runs`` paper runs, mass +-20 %, d_z amplitude 10..30)
+    in this process, then on a Dask ``LocalCluster`` of 1 and of 2 worker processes (one
+    thread each), each after a warm-up study on the same cluster (its workers load the
+    compiled kernels once): the wall time of each, s."""
+    from distributed import Client, LocalCluster
+
+    from quadsmc.studies.montecarlo import Study, parse_vary, run_study
+
+    varies = (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30"))
+    study = Study(paper, varies, runs, ("asotbsmc",), seed=0)
+    warm = Study(paper, varies, 64, ("asotbsmc",), seed=1, chunk=16)
+    out = {"runs": runs, "chunk": study.chunk}
+    with tempfile.TemporaryDirectory() as d:
+        run_study(warm, os.path.join(d, "warm"), progress=False)
+        t0 = time.perf_counter()
+        run_study(study, os.path.join(d, "in-process"), progress=False)
+        out["in_process_wall_s"] = time.perf_counter() - t0
+        for n in (1, 2):
+            cluster = LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+            )
+            with cluster, Client(cluster) as client:
+                run_study(warm, os.path.join(d, f"warm-{n}"), progress=False, client=client)
+                t0 = time.perf_counter()
+                run_study(study, os.path.join(d, f"cluster-{n}"), progress=False, client=client)
+                out[f"local_cluster_{n}_wall_s"] = time.perf_counter() - t0
+    return out
 
 
 def batch_overrides(n, seed=1):
@@ -291,6 +337,14 @@ def main(argv=None) -> int:
     )
     ap.add_argument(
         "--baseline-batch", type=int, default=64, metavar="N", help="runs per baseline batch"
+    )
+    ap.add_argument(
+        "--dask-runs",
+        type=int,
+        default=2000,
+        metavar="N",
+        help="paper runs of the study timed in-process and on LocalClusters of 1 and 2 "
+        "workers (0 skips it)",
     )
     ap.add_argument(
         "--montecarlo",
@@ -424,6 +478,8 @@ def main(argv=None) -> int:
         res["montecarlo_runs_per_s"] = args.montecarlo / best[0]
         res["montecarlo_steps_per_s"] = args.montecarlo * paper.solver.n_steps / best[0]
 
+    if args.dask_runs:
+        res["dask"] = dask_scaling(paper, args.dask_runs)
     targets = speed_targets(res, args)
     res["steal_percent"] = steal_percent(ticks, cpu_times())
     res["targets"] = [dict(zip(("target", "measured", "reference", "verdict"), r)) for r in targets]
