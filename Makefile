@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: lint paper test bench bench-rotorpy install clean gains compare docs examples mutants golden firmware-check
+.PHONY: lint paper test bench bench-rotorpy install clean gains compare docs examples mutants golden firmware-check gpu-check bench-gpu
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -112,6 +112,27 @@ clean:
 # (needs Debian's gcc-arm-none-eabi and libnewlib-arm-none-eabi; docs/flight.md).
 firmware-check: $(STAMP)
 	$(BIN)/python tools/firmware_check.py
+
+# The GPU backend (quadsmc.sim.gpu) needs NVIDIA's numba-cuda and the CUDA 12 compiler
+# libraries (about 750 MB): a venv of its own, so that make test keeps numba's own CUDA
+# simulator. gpu-check compiles the device code for a Hopper GPU without one; bench-gpu
+# measures it where a GPU is (and says "not measured" where none is). GPU_PYTHON=python3
+# uses an interpreter that has them already (a GPU machine's image) instead of the venv.
+GPU_VENV := .venv-gpu
+GPU_PYTHON ?= $(GPU_VENV)/bin/python
+$(GPU_VENV)/.installed: pyproject.toml
+	$(PYTHON) -m venv $(GPU_VENV)
+	$(GPU_VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(GPU_VENV)/bin/python -m pip install --quiet -e ".[gpu]"
+	touch $@
+
+GPU_DEPS := $(if $(filter $(GPU_VENV)/bin/python,$(GPU_PYTHON)),$(GPU_VENV)/.installed)
+gpu-check: $(GPU_DEPS)
+	$(GPU_PYTHON) tools/gpu_check.py
+
+bench-gpu: $(GPU_DEPS)
+	mkdir -p out
+	$(GPU_PYTHON) benchmarks/bench_gpu.py --json out/bench-gpu.json
 
 golden: $(STAMP)
 	$(BIN)/python tools/golden.py

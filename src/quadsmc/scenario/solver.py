@@ -41,6 +41,9 @@ class SolverSettings:
         ``scalar``) or ``auto`` (``lanes`` for an eligible batch of at least
         `quadsmc.sim.engine.AUTO_LANES_MIN_RUNS` runs, else ``scalar``). The two kernels agree
         to rounding (about 1e-10 relative over the paper's 40 s, tests/sim/test_lanes.py).
+        ``gpu`` (`quadsmc.sim.gpu`): the scalar kernel's source compiled for a CUDA GPU, one
+        thread per run, every option; never chosen by ``auto``, and refused before any
+        work where neither a GPU nor numba's CUDA simulator is there.
     divergence_limit : float
         A run stops with status ``diverged`` when any state's magnitude exceeds this, in
         the unit of that state (rad, m, rad/s, m/s, or the controller state's own).

@@ -38,7 +38,7 @@ SOLVER_SPECS = {
     "rtol": Spec("float", low=0.0, low_open=True),
     "atol": Spec("float", low=0.0, low_open=True),
     "max_step": Spec("float", low=0.0),
-    "kernel": Spec("str", choices=("auto", "scalar", "lanes")),
+    "kernel": Spec("str", choices=("auto", "scalar", "lanes", "gpu")),
     "divergence_limit": Spec("float", low=0.0, low_open=True),
     "attitude_limit": Spec("float", low=0.0, high=math.pi / 2, low_open=True),
 }

@@ -1,4 +1,4 @@
-"""The integrators behind `quadsmc.sim.engine`: one protocol, three backends.
+"""The integrators behind `quadsmc.sim.engine`: one protocol, four backends.
 
 A backend integrates a batch of packed runs (`quadsmc.sim.engine.Packed`). It says
 whether it can run a batch (`Backend.option_key`: its compile-time option set, or None),
@@ -17,6 +17,8 @@ of every saved sample from which the Monte Carlo metrics are computed (`Record`,
 - `LaneBackend` (`quadsmc.sim.lanes`): RK4 on the ideal paper plant under the proposed
   controller, 16 runs per SIMD block, specialised per option set; the measured speed win,
   held equal to the scalar kernel by tests/sim/test_lanes.py.
+- `quadsmc.sim.gpu.GpuBackend`: the scalar kernel's source compiled for a CUDA GPU (or
+  run in numba's CUDA simulator), one thread per run; only when ``solver.kernel = "gpu"``.
 - `ScipyBackend`: `scipy.integrate.solve_ivp` (RK45, DOP853, LSODA) over the same
   compiled right-hand side, one run at a time, for cross-checks; it saves the states on
   the same grid and leaves the interval means to the instant (NaN).
@@ -33,6 +35,7 @@ import numpy as np
 from quadsmc.inputs.disturbances import DIST_AMPLITUDE
 from quadsmc.sim import lanes
 from quadsmc.sim import scalar as kernel
+from quadsmc.sim.gpu import GpuBackend
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import E
 
@@ -327,4 +330,5 @@ BACKENDS: dict[str, Backend] = {
     "scalar": ScalarBackend(),
     "lanes": LANES_BACKEND,
     "scipy": ScipyBackend(),
+    "gpu": GpuBackend(),
 }

@@ -20,7 +20,7 @@ from quadsmc.core.schema import ConfigError
 from quadsmc.inputs.disturbances import DIST_AMPLITUDE, pack_disturbances
 from quadsmc.inputs.references import evaluate_reference, pack_reference
 from quadsmc.scenario.model import Scenario
-from quadsmc.sim import lanes
+from quadsmc.sim import gpu, lanes
 from quadsmc.sim import scalar as kernel
 from quadsmc.sim.backends import BACKENDS, LANES_BACKEND, scipy_times, shared_tables
 from quadsmc.sim.result import Result
@@ -136,10 +136,13 @@ AUTO_LANES_MIN_RUNS = lanes.LANES
 
 
 def choose_kernel(packs, solver):
-    """``("lanes", option set)`` or ``("scalar", None)``: the backend
+    """``("lanes", option set)``, ``("scalar", None)`` or ``("gpu", key)``: the backend
     (`quadsmc.sim.backends`) that ``solver.kernel`` selects for these packed runs (see
     `SolverSettings`)."""
     choice = solver.kernel
+    if choice == "gpu":
+        gpu.require()  # one line naming what is missing, before any work
+        return "gpu", BACKENDS["gpu"].option_key(packs, solver)
     if choice == "scalar" or (choice == "auto" and len(packs) < AUTO_LANES_MIN_RUNS):
         return "scalar", None
     key = BACKENDS["lanes"].option_key(packs, solver)

@@ -153,6 +153,15 @@ class Dynamics:
         Height of the rotor hubs above the centre of mass, m: the lever of the rotors'
         in-plane forces (rotor drag, blade flapping), which pitch the vehicle away from
         its motion through it. Default 0. Range [0, inf).
+
+    Examples
+    --------
+    A scenario's ``[dynamics]`` table fills these fields:
+
+    >>> import quadsmc
+    >>> d = quadsmc.load_scenario("paper-realistic", ["dynamics.rotor_drag=[1e-4,2e-4]"]).dynamics
+    >>> d.model, d.rotor_drag, d.rotor_aerodynamics
+    ('rigid_body', (0.0001, 0.0002), True)
     """
 
     model: str = "paper"

@@ -5,6 +5,8 @@ declared in `SAMPLED`)."""
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -292,7 +294,7 @@ def integrate_one(
             )
         bad = _check(y, limits)
         if bad >= 0:
-            info[0] = STATUS_NONFINITE if not np.isfinite(y[bad]) else STATUS_LIMIT
+            info[0] = STATUS_NONFINITE if not math.isfinite(y[bad]) else STATUS_LIMIT
             info[1] = bad
             info[2] = t + dt
             info[3] = n + 1
