@@ -271,10 +271,36 @@ def speed_targets(res: dict, args) -> list[tuple]:
             )
     else:
         rows.append(("Dask LocalCluster, 1 and 2 workers", "-", "-", "not measured"))
-    rows.append(
-        ("GPU batch >= 1e9 steps/s (one H100)", "-", "no GPU backend, no GPU", "not measured")
-    )
+    rows.append(gpu_row())
     return rows
+
+
+def gpu_row() -> tuple:
+    """The GPU target's row: measured by ``make bench-gpu`` (`bench_gpu.py`, its own
+    interpreter with numba-cuda), read from out/bench-gpu.json when it ran on this commit,
+    else "not measured"."""
+    from quadsmc.sim import gpu
+
+    goal = "GPU batch >= 1e9 steps/s (one H100)"
+    path = os.path.join("out", "bench-gpu.json")
+    try:
+        with open(path) as fh:
+            got = json.load(fh)
+    except (OSError, ValueError):
+        got = {}
+    from bench_gpu import _commit
+
+    if got.get("verdict") in ("PASS", "MISS") and got.get("commit") == _commit():
+        ref = got["cpu_lanes"]["best_steps_per_s"]
+        return (
+            goal,
+            f"{got['best_steps_per_s']:.3g} steps/s on {got['device']}",
+            f"CPU lanes on its host {ref:.3g} steps/s",
+            got["verdict"],
+        )
+    ok, found = gpu.availability()
+    why = "make bench-gpu measures it" if ok else f"no GPU here: {found}"
+    return goal, "-", why, "not measured"
 
 
 def dask_scaling(paper, runs: int) -> dict:

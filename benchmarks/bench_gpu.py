@@ -36,6 +36,10 @@ GOAL = 1e9
 
 
 def _commit() -> str:
+    """The commit measured: ``QUADSMC_COMMIT`` when set (a GPU machine gets a copy of the
+    working tree without its git history), else git's."""
+    if os.environ.get("QUADSMC_COMMIT"):
+        return os.environ["QUADSMC_COMMIT"]
     try:
         return subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
@@ -57,8 +61,8 @@ def _scenarios(n: int, t_final: float | None = None):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", default="4096,16384,65536", help="batch sizes, comma-separated")
-    ap.add_argument("--threads", default="32,64,128", help="threads per block to try")
+    ap.add_argument("--runs", default="4096,32768", help="batch sizes, comma-separated")
+    ap.add_argument("--threads", default="64,128", help="threads per block to try")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cpu-runs", type=int, default=512)
     ap.add_argument("--json", default="out/bench-gpu.json")

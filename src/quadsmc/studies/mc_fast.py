@@ -98,8 +98,8 @@ def plan_for(study, controller):
 
 def _make_plan(study, controller):
     solver = study.base.solver
-    if solver.kernel == "scalar" or solver.method != "rk4":
-        return None
+    if solver.kernel in ("scalar", "gpu") or solver.method != "rk4":
+        return None  # the study's chunks run through simulate_batch, on the kernel named
     nominal = study.scenario_with(controller, {})
     base = engine.pack(nominal)
     held = solver.sign_evaluation == "held"
