@@ -288,9 +288,9 @@ def gpu_row() -> tuple:
             got = json.load(fh)
     except (OSError, ValueError):
         got = {}
-    from bench_gpu import _commit
+    from bench_gpu import measured_commit
 
-    if got.get("verdict") in ("PASS", "MISS") and got.get("commit") == _commit():
+    if got.get("verdict") in ("PASS", "MISS") and got.get("commit") == measured_commit():
         ref = got["cpu_lanes"]["best_steps_per_s"]
         return (
             goal,

@@ -25,7 +25,6 @@ import dataclasses
 import json
 import os
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -35,17 +34,12 @@ import numpy as np
 GOAL = 1e9
 
 
-def _commit() -> str:
+def measured_commit() -> str:
     """The commit measured: ``QUADSMC_COMMIT`` when set (a GPU machine gets a copy of the
-    working tree without its git history), else git's."""
-    if os.environ.get("QUADSMC_COMMIT"):
-        return os.environ["QUADSMC_COMMIT"]
-    try:
-        return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+    working tree without its git history), else `quadsmc.core.provenance.git_commit`'s."""
+    from quadsmc.core.provenance import git_commit
+
+    return os.environ.get("QUADSMC_COMMIT") or git_commit()
 
 
 def _scenarios(n: int, t_final: float | None = None):
@@ -79,7 +73,7 @@ def main(argv=None) -> int:
 
     res: dict = {
         "version": quadsmc.__version__,
-        "commit": _commit(),
+        "commit": measured_commit(),
         "load_average_before": os.getloadavg(),
         "target": f"paper batch >= {GOAL:.0e} RK4 steps/s on one GPU",
     }

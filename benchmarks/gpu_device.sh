@@ -5,7 +5,7 @@
 # pure-Python dependency:
 #   python3 -m pip download --no-deps --only-binary=:all: -d .whl tomli-w==1.2.0
 # and run it there with .whl carried (the tree there has no git history, so name the commit):
-#   QUADSMC_COMMIT=<git rev-parse --short HEAD, run here> sh benchmarks/gpu_device.sh
+#   QUADSMC_COMMIT=<git rev-parse HEAD, run here> sh benchmarks/gpu_device.sh
 # It prints the device, the compile time and every timing, and writes bench-gpu.json to
 # $OUT (or out/). About 5 minutes: the CUDA compile (~2-3 min), the CPU lane kernel's
 # compile for the reference, then 2 batch sizes x 2 block sizes x 3 repeats.
