@@ -218,6 +218,23 @@ def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
 
 
 @pytest.mark.slow
+def test_dask_worker_with_two_threads_runs_chunks_side_by_side(tmp_path):
+    """One worker with two threads runs two chunks at once, each on its thread alone
+    (`quadsmc.studies.montecarlo.dask_workers.dask_chunk`): the single-process store."""
+    distributed = pytest.importorskip("distributed")
+    single = tmp_path / "single"
+    run_study(_study(runs=8, chunk=2), single, progress=False)
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        run_study(_study(runs=8, chunk=2), tmp_path / "dask", progress=False, client=client)
+    _assert_same_store(_sorted_store(single), _sorted_store(tmp_path / "dask"))
+
+
+@pytest.mark.slow
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     pytest.importorskip("distributed")
     rc, _, err = run_cli(
