@@ -229,7 +229,8 @@ def _parser() -> argparse.ArgumentParser:
         "--local-cluster",
         type=positive_int,
         metavar="WORKERS",
-        help="start an in-process Dask LocalCluster with this many workers",
+        help="start an in-process Dask LocalCluster with this many worker processes, one "
+        "thread (one core) each",
     )
     _add_set(mc)
     _add_force(mc)
