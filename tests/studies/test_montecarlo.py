@@ -198,21 +198,29 @@ def test_sigkill_then_rerun_gives_exactly_the_uninterrupted_study(tmp_path):
     _assert_same_store(a, b)
 
 
-@pytest.mark.slow
-def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
-    """The same study on a Dask LocalCluster with two worker processes and in this process:
-    identical stores."""
+def _single_and_dask(tmp_path, n_workers, threads_per_worker):
+    """The stores of one study run in this process and on a Dask LocalCluster."""
     distributed = pytest.importorskip("distributed")
     single = tmp_path / "single"
     run_study(_study(runs=8, chunk=2), single, progress=False)
     with (
         distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=n_workers,
+            threads_per_worker=threads_per_worker,
+            processes=True,
+            dashboard_address=None,
         ) as cluster,
         distributed.Client(cluster) as client,
     ):
         run_study(_study(runs=8, chunk=2), tmp_path / "dask", progress=False, client=client)
-    a, b = _sorted_store(single), _sorted_store(tmp_path / "dask")
+    return _sorted_store(single), _sorted_store(tmp_path / "dask")
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
+    """The same study on a Dask LocalCluster with two worker processes and in this process:
+    identical stores."""
+    a, b = _single_and_dask(tmp_path, 2, 1)
     assert list(b["run"]) == list(range(8))
     _assert_same_store(a, b)
 
@@ -221,17 +229,7 @@ def test_dask_local_cluster_gives_the_single_process_results(tmp_path):
 def test_dask_worker_with_two_threads_runs_chunks_side_by_side(tmp_path):
     """One worker with two threads runs two chunks at once, each on its thread alone
     (`quadsmc.studies.montecarlo.dask_workers.dask_chunk`): the single-process store."""
-    distributed = pytest.importorskip("distributed")
-    single = tmp_path / "single"
-    run_study(_study(runs=8, chunk=2), single, progress=False)
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
-        run_study(_study(runs=8, chunk=2), tmp_path / "dask", progress=False, client=client)
-    _assert_same_store(_sorted_store(single), _sorted_store(tmp_path / "dask"))
+    _assert_same_store(*_single_and_dask(tmp_path, 1, 2))
 
 
 @pytest.mark.slow
