@@ -41,22 +41,12 @@ def _montecarlo(args: argparse.Namespace) -> int:
         chunk,
         _window(args.window),
     )
-    client = None
-    if args.scheduler or args.local_cluster:
-        from distributed import Client, LocalCluster
-
-        if args.scheduler:
-            try:
-                client = Client(args.scheduler, timeout=10)
-            except (OSError, TimeoutError) as exc:
-                raise ValueError(f"--scheduler {args.scheduler!r} is unreachable: {exc}") from None
-        else:
-            if args.local_cluster < 1:
-                raise ValueError(f"--local-cluster = {args.local_cluster} must be >= 1")
-            client = Client(
-                LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, processes=True)
-            )
+    client = _dask_client(args)
     try:
+        if client is not None:  # before the folder is claimed: nothing written
+            from quadsmc.studies.montecarlo.dask_workers import check_workers
+
+            check_workers(client)
         with claim(args.out, "montecarlo", force=args.force):
             done = run_study(study, args.out, log=say(args), client=client, progress=not args.quiet)
             report(args.out)
@@ -72,3 +62,41 @@ def _montecarlo(args: argparse.Namespace) -> int:
     say(args)(f"wrote {args.out}/report.md and report.html ({how})")
     emit_json(args, {"out": str(args.out), "report": f"{args.out}/report.md", **done})
     return 0
+
+
+def _dask_client(args: argparse.Namespace):
+    """The Dask client of ``--scheduler``, ``--scheduler-file`` or ``--local-cluster`` (at
+    most one of them), or None: the chunks then run in this process."""
+    given = [
+        f"--{name.replace('_', '-')}"
+        for name in ("scheduler", "scheduler_file", "local_cluster")
+        if getattr(args, name, None)
+    ]
+    if not given:
+        return None
+    if len(given) > 1:
+        raise ValueError(f"{' and '.join(given)} were both given: choose one of them")
+    from distributed import Client, LocalCluster
+
+    if args.local_cluster:
+        return Client(
+            LocalCluster(n_workers=args.local_cluster, threads_per_worker=1, processes=True)
+        )
+    if args.scheduler_file:
+        path = Path(args.scheduler_file)
+        if not path.is_file():
+            raise ValueError(
+                f"--scheduler-file {str(path)!r} does not exist: it is the file that "
+                "`dask scheduler --scheduler-file FILE` writes"
+            )
+        try:
+            return Client(scheduler_file=str(path), timeout=10)
+        except (OSError, TimeoutError, ValueError, KeyError) as exc:
+            raise ValueError(
+                f"--scheduler-file {str(path)!r}: its scheduler is unreachable or the file is "
+                f"not a scheduler file ({type(exc).__name__}: {exc})"
+            ) from None
+    try:
+        return Client(args.scheduler, timeout=10)
+    except (OSError, TimeoutError) as exc:
+        raise ValueError(f"--scheduler {args.scheduler!r} is unreachable: {exc}") from None

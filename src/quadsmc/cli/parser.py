@@ -226,6 +226,12 @@ def _parser() -> argparse.ArgumentParser:
         help="run the chunks on an existing Dask cluster (e.g. tcp://host:8786)",
     )
     mc.add_argument(
+        "--scheduler-file",
+        metavar="FILE",
+        help="run the chunks on the Dask cluster whose scheduler wrote FILE (`dask "
+        "scheduler --scheduler-file FILE`; docs/cluster.md)",
+    )
+    mc.add_argument(
         "--local-cluster",
         type=positive_int,
         metavar="WORKERS",

@@ -58,7 +58,9 @@ def run_study(
     Raises
     ------
     ConfigError
-        ``out`` holds a study with another configuration.
+        ``out`` holds a study with another configuration, or a worker of ``client`` runs
+        other software than this process
+        (`quadsmc.studies.montecarlo.dask_workers.check_software`).
 
     Examples
     --------
@@ -76,6 +78,8 @@ def run_study(
     >>> tmp.cleanup()
     """
     out = Path(out)
+    if client is not None:  # before anything is written: a worker with other software
+        dask_workers.check_workers(client)
     store.open_store(out, study)
     n_chunks = math.ceil(study.runs / study.chunk)
     say = log or (lambda m: print(m, file=sys.stderr))
