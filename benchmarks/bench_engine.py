@@ -247,15 +247,67 @@ def speed_targets(res: dict, args) -> list[tuple]:
         )
     else:
         rows.append(("Monte Carlo 10,000 paper runs <= 12 s", "-", "-", "not measured"))
-    rows.append(
-        (
-            "Monte Carlo 10,000 paper-realistic runs <= 60 s",
-            "-",
-            f"its batch at {rate:.3g} steps/s would take "
-            f"{10000 * real.solver.n_steps / rate:.0f} s without the study",
-            "not measured",
+    if "realistic_mc" not in res:
+        rows.append(
+            (
+                "Monte Carlo 10,000 paper-realistic runs <= 60 s",
+                "-",
+                f"its batch at {rate:.3g} steps/s would take "
+                f"{10000 * real.solver.n_steps / rate:.0f} s without the study",
+                "not measured",
+            )
         )
-    )
+    if "realistic_mc" in res:
+        r = res["realistic_mc"]
+        at_rate = 10000 * r["wall_s"] / r["runs"]
+        rows.append(
+            (
+                "Monte Carlo 10,000 paper-realistic runs <= 60 s",
+                f"{r['runs']} runs in {r['wall_s']:.1f} s ({r['runs'] / r['wall_s']:.1f} runs/s; "
+                f"10,000 at that rate: {at_rate:.0f} s)",
+                f"its batch at {rate:.3g} steps/s: "
+                f"{10000 * real.solver.n_steps / rate:.0f} s for 10,000 without the study",
+                "PASS" if at_rate <= 60.0 else "MISS",
+            )
+        )
+    if "cluster" in res:
+        from cluster_costs import describe, plan
+
+        c = res["cluster"]
+        p = res["cluster_plan"] = plan(c)
+        rows.append(
+            (
+                "Dask per-chunk cost, dask scheduler + dask worker over TCP",
+                f"{c['dask_per_chunk_s'] * 1e3:.1f} ms per chunk of one 50-step run (CPU: "
+                f"client {c['client_cpu_per_chunk_s'] * 1e3:.1f}, scheduler "
+                f"{c['scheduler_cpu_per_chunk_s'] * 1e3:.1f}, worker "
+                f"{c['worker_cpu_per_chunk_s'] * 1e3:.1f} ms)",
+                f"in-process {c['in_process_per_chunk_s'] * 1e3:.1f} ms per chunk; a 128-run "
+                f"chunk of 40 s runs {c['dask_chunk128_s']:.2f} s on the worker",
+                "measured",
+            )
+        )
+        rows.append(
+            (
+                "store write rate (the client)",
+                f"{c['write_chunk128_s'] * 1e3:.1f} ms per 128-run chunk, "
+                f"{c['store_bytes_per_run']:.0f} B per run",
+                f"one run's chunk {c['write_chunk1_s'] * 1e3:.1f} ms",
+                "measured",
+            )
+        )
+        rows.append(
+            (
+                f"plan: 1,000,000 paper runs on {p['nodes']} nodes x {p['cores_per_node']} cores",
+                f"{p['wall_s'] / 60:.1f} min ({p['bound']} bound), "
+                f"{p['memory_per_node_gb']:.1f} GB per node, store {p['store_gb']:.2f} GB",
+                f"model of docs/cluster.md on this run's costs: {p['core_hours']:.1f} "
+                f"core-hours; the client keeps up with {p['workers_client_keeps_up_with']} "
+                "workers",
+                "measured",
+            )
+        )
+        res["cluster_lines"] = describe(c, p)
     if "dask" in res:
         d = res["dask"]
         base = d["in_process_wall_s"]
@@ -333,6 +385,24 @@ def dask_scaling(paper, runs: int) -> dict:
     return out
 
 
+def realistic_study(runs: int) -> dict:
+    """A Monte Carlo study of ``runs`` paper-realistic runs (mass +-20 %, d_z amplitude
+    10..30), end to end in this process after a warm-up study: wall time, s."""
+    import quadsmc
+    from quadsmc.studies.montecarlo import Study, parse_vary, run_study
+
+    real = quadsmc.load_scenario("paper-realistic")
+    varies = (parse_vary("plant.mass=±20%"), parse_vary("disturbance.3.amplitude=10..30"))
+    study = Study(real, varies, runs, ("asotbsmc",), seed=0)
+    with tempfile.TemporaryDirectory() as d:
+        short = real.with_overrides(["solver.t_final=1.0", "report.metrics_window=[0.0, 1.0]"])
+        run_study(Study(short, varies, 2, ("asotbsmc",), seed=1, chunk=1), d + "/w", progress=False)
+        t0 = time.perf_counter()
+        run_study(study, os.path.join(d, "study"), progress=False)
+        wall = time.perf_counter() - t0
+    return {"runs": runs, "chunk": study.chunk, "wall_s": wall}
+
+
 def batch_overrides(n, seed=1):
     """Overrides of the randomised batch: mass +-20 %, d_z amplitude in [10, 30] m/s^2."""
     rng = np.random.default_rng(seed)
@@ -371,6 +441,21 @@ def main(argv=None) -> int:
         metavar="N",
         help="paper runs of the study timed in-process and on LocalClusters of 1 and 2 "
         "workers (0 skips it)",
+    )
+    ap.add_argument(
+        "--realistic-mc",
+        type=int,
+        default=64,
+        metavar="N",
+        help="paper-realistic runs of a Monte Carlo study timed end to end (0 skips it)",
+    )
+    ap.add_argument(
+        "--cluster-chunks",
+        type=int,
+        default=200,
+        metavar="N",
+        help="chunks of the per-chunk cost study on a dask scheduler and worker over TCP "
+        "(benchmarks/cluster_costs.py; 0 skips it)",
     )
     ap.add_argument(
         "--montecarlo",
@@ -504,8 +589,14 @@ def main(argv=None) -> int:
         res["montecarlo_runs_per_s"] = args.montecarlo / best[0]
         res["montecarlo_steps_per_s"] = args.montecarlo * paper.solver.n_steps / best[0]
 
+    if args.realistic_mc:
+        res["realistic_mc"] = realistic_study(args.realistic_mc)
     if args.dask_runs:
         res["dask"] = dask_scaling(paper, args.dask_runs)
+    if args.cluster_chunks:
+        from cluster_costs import cluster_costs
+
+        res["cluster"] = cluster_costs(args.cluster_chunks)
     targets = speed_targets(res, args)
     res["steal_percent"] = steal_percent(ticks, cpu_times())
     res["targets"] = [dict(zip(("target", "measured", "reference", "verdict"), r)) for r in targets]
@@ -579,6 +670,8 @@ def main(argv=None) -> int:
     print("| target | measured | reference (same run) | verdict |\n|---|---|---|---|")
     for row in targets:
         print("| " + " | ".join(row) + " |")
+    for line in res.get("cluster_lines", ()):
+        print(line)
     print(f"load average at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if args.json:
         with open(args.json, "w") as fh:

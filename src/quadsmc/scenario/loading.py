@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import sys
+from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
@@ -40,14 +41,22 @@ def builtin_scenarios() -> dict[str, str]:
     >>> names["paper"][:30]
     'Section 5 of the paper: climb '
     """
-    out = {}
+    return dict(_builtin_table())
+
+
+@lru_cache(maxsize=1)
+def _builtin_table() -> tuple[tuple[str, str], ...]:
+    """`builtin_scenarios` read once per process: the package's files do not change while
+    it runs, and validating a scenario looks the names up (``report.realistic``), which
+    parsing every file took 21 ms of (a Monte Carlo chunk validates four scenarios)."""
+    out = []
     # by the scenario's name, not the file's ("paper" before "paper-realistic")
     files = resources.files("quadsmc.scenario.builtin").iterdir()
     for p in sorted(files, key=lambda p: p.name.removesuffix(".toml")):
         if p.name.endswith(".toml"):
             raw = tomllib.loads(p.read_text())
-            out[p.name[:-5]] = raw.get("description", "")
-    return out
+            out.append((p.name[:-5], raw.get("description", "")))
+    return tuple(out)
 
 
 def read_scenario_file(name_or_path: str, _chain: tuple[str, ...] = ()) -> dict:
