@@ -21,10 +21,13 @@ One run measures, on this machine:
 
 Then the targets of the issue "Speed for every study" (`speed_targets`): a table of each
 target, its value, a reference measured in the same run and PASS, MISS or "not measured";
-the Monte Carlo study in-process and on Dask LocalClusters of 1 and 2 workers
-(``--dask-runs``); the CPU model, the vector width numba targets and the steal time over
-the run; ``--json``
-keeps them all (`make bench` writes out/bench.json).
+``quadsmc compile`` (the install's) into an empty cache and the first run after it; a
+paper-realistic Monte Carlo study (``--realistic-mc``); the Monte Carlo study in-process
+and on Dask LocalClusters of 1 and 2 workers (``--dask-runs``); the cost of a chunk on a
+``dask scheduler`` and ``dask worker`` over TCP, the store's write rate, a worker's memory
+and the 1,000,000-run plan made of them (``--cluster-chunks``, `cluster_costs`); the CPU
+model, the vector width numba targets and the steal time over the run; ``--json`` keeps
+them all (`make bench` writes out/bench.json).
 
 Targets (issue "The paper, end to end", 2 cores): paper run <= 50 ms and >= 30x faster than
 scipy; batch >= 5e6 steps/s; (issue "At scale") the 10,000-run study <= 30 s. The script
@@ -79,6 +82,15 @@ def _compile_probe_lanes() -> float:
     packs = [engine.pack(scen)] * 8
     t0 = time.perf_counter()
     engine.run_kernel(packs, scen.solver)
+    return time.perf_counter() - t0
+
+
+def _install_compile(cache_dir: str) -> float:
+    """``quadsmc compile`` (what ``make install`` ends with) into an empty cache: wall, s."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    exe = os.path.join(os.path.dirname(sys.executable), "quadsmc")
+    t0 = time.perf_counter()
+    subprocess.run([exe, "compile", "-q"], env=env, check=True, capture_output=True)
     return time.perf_counter() - t0
 
 
@@ -227,6 +239,16 @@ def speed_targets(res: dict, args) -> list[tuple]:
                 "PASS" if res["compile_cold_s"] <= 10.0 else "MISS",
             )
         )
+        if "install_compile_s" in res:
+            after = res["first_run_after_install_s"]
+            rows.append(
+                (
+                    "first run after the install's `quadsmc compile` <= 10 s compiling",
+                    f"{after:.2f} s in all (a load: the warm cache's {res['load_cached_s']:.2f} s)",
+                    f"the install's compile {res['install_compile_s']:.0f} s, once per version",
+                    "PASS" if after <= 10.0 else "MISS",
+                )
+            )
         rows.append(
             (
                 "first run's load (warm cache) <= 0.5 s",
@@ -493,6 +515,10 @@ def main(argv=None) -> int:
             res["load_cached_s"] = _subprocess_compile(cache)
         with tempfile.TemporaryDirectory() as cache:
             res["compile_cold_lanes_s"] = _subprocess_compile(cache, "_compile_probe_lanes")
+        # the install's compile, then the first run in a process of its own
+        with tempfile.TemporaryDirectory() as cache:
+            res["install_compile_s"] = _install_compile(cache)
+            res["first_run_after_install_s"] = _subprocess_compile(cache)
 
     # The targets were set for the paper's 40 s at dt = 1 ms (40,000 steps); the paper
     # scenario itself now runs at 0.25 ms (its headline numbers within 2 % of dt -> 0), so
