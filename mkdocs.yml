@@ -78,6 +78,7 @@ nav:
       - Choosing the gains: gains.md
       - RotorPy adapter: rotorpy.md
       - Performance: performance.md
+      - Studies on a cluster: cluster.md
   - API reference:
       - quadsmc: api/index.md
       - Scenarios: api/scenario.md

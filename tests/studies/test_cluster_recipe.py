@@ -23,22 +23,23 @@ BIN = Path(sys.executable).parent
 ARGS = ["paper", "--runs", "6", "--chunk", "3", "--set", "solver.t_final=0.5", "-q"]
 
 
-def _dask(*argv, log):
+def _dask(*argv, log, env=None):
     """A ``dask`` command of the recipe, in its own process group."""
-    exe = BIN / "dask"
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "distributed.cli.dask_worker"]
     return subprocess.Popen(
-        [*cmd, *argv],
+        [str(BIN / "dask"), *argv],
         stdout=log,
         stderr=subprocess.STDOUT,
         start_new_session=True,
+        env=None if env is None else {**os.environ, **env},
     )
 
 
 @pytest.mark.slow
 def test_scheduler_and_worker_commands_run_a_study_as_this_process_does(tmp_path):
-    """The recipe's three commands: the store written through the cluster holds the runs,
-    statuses and metrics that the same study stores in this process, value for value."""
+    """The recipe's three commands (two single-thread workers under one ``dask worker``, as
+    docs/cluster.md starts one per core): the store written through the cluster holds the
+    runs, statuses and metrics that the same study stores in this process, value for
+    value."""
     if shutil.which("dask", path=str(BIN)) is None:
         pytest.skip("the dask command is not installed beside this interpreter")
     from test_montecarlo import _assert_same_store, _sorted_store
@@ -58,14 +59,17 @@ def test_scheduler_and_worker_commands_run_a_study_as_this_process_does(tmp_path
                 "worker",
                 "--scheduler-file",
                 str(sched),
+                "--nworkers",
+                "2",
                 "--nthreads",
                 "1",
                 "--no-dashboard",
                 log=log,
+                env={"NUMBA_NUM_THREADS": "1"},  # docs/cluster.md: one core per worker
             )
         )
         with distributed.Client(scheduler_file=str(sched), timeout=30) as client:
-            client.wait_for_workers(1, timeout=60)
+            client.wait_for_workers(2, timeout=120)
         rc, _, err = run_cli(
             ["montecarlo", *ARGS, "--scheduler-file", str(sched), "--out", str(tmp_path / "c")]
         )

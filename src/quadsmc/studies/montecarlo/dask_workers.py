@@ -24,10 +24,12 @@ def chunks_on_dask(
     study: Study,
     todo: Iterable[tuple[str, int]],
     done: Callable[[str, int, dict], None],
+    log: Callable[[str], object] | None = None,
 ) -> None:
     """Run the chunks ``todo`` ((controller, chunk index) pairs) of ``study`` on the workers
     of ``client`` and hand each finished chunk's columns to ``done``, in this thread, in the
-    order they finish.
+    order they finish. A cluster without workers is waited for (``log`` says so): the
+    scheduler may be up before the workers (a batch system starts them later).
 
     Raises
     ------
@@ -39,6 +41,11 @@ def chunks_on_dask(
     from distributed import as_completed  # heavy: imported when a cluster is used
 
     mine = check_workers(client)
+    if not client.scheduler_info().get("workers"):
+        if log is not None:
+            log("waiting for a Dask worker to join the scheduler")
+        client.wait_for_workers(1)
+        mine = check_workers(client)
     remote = client.scatter(study, broadcast=True)
     futures = {client.submit(_checked_chunk, remote, c, k, pure=False): (c, k) for c, k in todo}
     try:

@@ -120,7 +120,7 @@ def run_study(
     elif client is None:
         threads._chunks_in_threads(study, todo, n_threads, done)
     else:
-        dask_workers.chunks_on_dask(client, study, todo, done)
+        dask_workers.chunks_on_dask(client, study, todo, done, log=say)
     if bar:
         bar.close()
     return {"chunks_run": len(todo), "chunks_total": n_chunks * len(study.controllers)}
