@@ -86,28 +86,23 @@ def cluster_costs(chunks: int = 200) -> dict:
         d = Path(d)
         sched = d / "scheduler.json"
         log = open(d / "dask.log", "w")  # noqa: SIM115 - closed below
-        dask = _dask_command()
-        common = ["--no-dashboard"]
         procs = []
+
+        def start(*argv):  # a dask command of the recipe, in its own process group
+            procs.append(
+                subprocess.Popen(
+                    [*_dask_command(), *argv, "--scheduler-file", str(sched), "--no-dashboard"],
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
+            )
+
         try:
             t0 = time.perf_counter()
-            procs.append(
-                subprocess.Popen(
-                    [*dask, "scheduler", "--scheduler-file", str(sched), "--port", "0", *common],
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    start_new_session=True,
-                )
-            )
+            start("scheduler", "--port", "0")
             _wait_for(sched, 60)
-            procs.append(
-                subprocess.Popen(
-                    [*dask, "worker", "--scheduler-file", str(sched), "--nthreads", "1", *common],
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    start_new_session=True,
-                )
-            )
+            start("worker", "--nthreads", "1")
             with Client(scheduler_file=str(sched), timeout=30) as client:
                 client.wait_for_workers(1, timeout=120)
                 out["cluster_start_s"] = time.perf_counter() - t0

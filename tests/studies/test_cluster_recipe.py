@@ -97,6 +97,27 @@ def test_a_missing_scheduler_file_is_one_line_and_nothing_is_written(tmp_path):
     assert rc == 2 and "--scheduler-file and --local-cluster" in err and not out.exists()
 
 
+def _workers_report(monkeypatch, **other):
+    """Make the workers of a cluster of threads in this process report ``other`` software
+    entries (the client, on the main thread, its own); returns the real `worker_software`."""
+    from quadsmc.studies.montecarlo import dask_workers
+
+    real = dask_workers.worker_software
+
+    def reported():
+        got = real()
+        return got if threading.current_thread() is threading.main_thread() else {**got, **other}
+
+    monkeypatch.setattr(dask_workers, "worker_software", reported)
+    return real
+
+
+def _thread_cluster():
+    return distributed.LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    )
+
+
 def test_a_worker_with_other_software_is_refused_before_anything_is_written(tmp_path, monkeypatch):
     """A worker whose numba differs from the client's: ``quadsmc montecarlo`` exits 2 with
     one line naming the worker and both versions, and writes nothing; through the Python
@@ -105,23 +126,10 @@ def test_a_worker_with_other_software_is_refused_before_anything_is_written(tmp_
     from test_montecarlo import _study
 
     from quadsmc.core.schema import ConfigError
-    from quadsmc.studies.montecarlo import dask_workers, run_study
+    from quadsmc.studies.montecarlo import run_study
 
-    real = dask_workers.worker_software
-
-    def other_on_workers():
-        got = real()
-        if threading.current_thread() is threading.main_thread():  # the client
-            return got
-        return {**got, "numba": "0.1.0"}
-
-    monkeypatch.setattr(dask_workers, "worker_software", other_on_workers)
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
+    _workers_report(monkeypatch, numba="0.1.0")
+    with _thread_cluster() as cluster, distributed.Client(cluster) as client:
         out = tmp_path / "cli"
         rc, _, err = run_cli(
             ["montecarlo", *ARGS, "--scheduler", cluster.scheduler_address, "--out", str(out)]
@@ -143,22 +151,9 @@ def test_a_worker_joining_with_other_software_has_no_chunk_stored(tmp_path, monk
     from quadsmc.core.schema import ConfigError
     from quadsmc.studies.montecarlo import dask_workers, run_study
 
-    real = dask_workers.worker_software
-
-    def other_on_workers():
-        got = real()
-        if threading.current_thread() is threading.main_thread():
-            return got
-        return {**got, "numpy": "0.0.1"}
-
-    monkeypatch.setattr(dask_workers, "worker_software", other_on_workers)
+    real = _workers_report(monkeypatch, numpy="0.0.1")
     monkeypatch.setattr(dask_workers, "check_workers", lambda client: real())
-    with (
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
-        ) as cluster,
-        distributed.Client(cluster) as client,
-    ):
+    with _thread_cluster() as cluster, distributed.Client(cluster) as client:
         out = tmp_path / "s"
         with pytest.raises(ConfigError, match="numpy 0.0.1"):
             run_study(_study(runs=4, chunk=2), out, progress=False, client=client)

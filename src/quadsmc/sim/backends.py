@@ -15,8 +15,9 @@ of every saved sample from which the Monte Carlo metrics are computed (`Record`,
 - `ScalarBackend` (`quadsmc.sim.scalar`): RK4, every option of the vehicle, every
   controller.
 - `LaneBackend` (`quadsmc.sim.lanes`): RK4 on the ideal paper plant under the proposed
-  controller, 16 runs per SIMD block, specialised per option set; the measured speed win,
-  held equal to the scalar kernel by tests/sim/test_lanes.py.
+  controller or a baseline (`quadsmc.sim.lanes.baselines`), 16 runs per SIMD block,
+  specialised per option set; the measured speed win, held equal to the scalar kernel by
+  tests/sim/test_lanes.py and tests/sim/test_lane_baselines.py.
 - `quadsmc.sim.gpu.GpuBackend`: the scalar kernel's source compiled for a CUDA GPU (or
   run in numba's CUDA simulator), one thread per run; only when ``solver.kernel = "gpu"``.
 - `ScipyBackend`: `scipy.integrate.solve_ivp` (RK45, DOP853, LSODA) over the same
@@ -144,16 +145,33 @@ class LaneBackend:
     saves = frozenset({SAVE_TRAJECTORY, SAVE_RECORD})
 
     def option_key(self, packs, solver) -> Any:
-        return lanes.batch_key(packs, solver.sign_evaluation == "held")
+        """`quadsmc.sim.lanes.batch_key` (the proposed controller), else
+        `quadsmc.sim.lanes.baseline_key` (a baseline law), else None."""
+        held = solver.sign_evaluation == "held"
+        return lanes.batch_key(packs, held) or lanes.baseline_key(packs, held)
+
+    @staticmethod
+    def kernel(key):
+        """The compiled kernel of ``key``: the proposed controller's or a baseline's."""
+        if isinstance(key, tuple) and key and key[0] == "baseline":
+            return lanes.baseline_kernel_for(key)
+        return lanes.kernel_for(key)
+
+    @staticmethod
+    def blocks(key, packs):
+        """The block arrays of ``packs`` for the kernel of ``key``."""
+        if isinstance(key, tuple) and key and key[0] == "baseline":
+            return lanes.baseline_blocks(packs)
+        return lanes.pack_blocks(packs)
 
     def warm_up(self, packs, solver, key) -> float:
         if key in _COMPILE:
             return _COMPILE[key]
         t0 = time.perf_counter()
-        fn = lanes.kernel_for(key)
+        fn = self.kernel(key)
         p = packs[:1]
         fn(
-            lanes.pack_blocks(p),
+            self.blocks(key, p),
             p[0].rtab[None],
             p[0].dtab[None],
             True,
@@ -173,10 +191,10 @@ class LaneBackend:
 
     def run(self, packs, solver, key, rtab, dtab, save_every, saved, means, info) -> float:
         self.warm_up(packs, solver, key)
-        W = lanes.pack_blocks(packs)
+        W = self.blocks(key, packs)
         dshared = shared_tables(dtab, free_cols=(DIST_AMPLITUDE,))  # amplitudes may differ
         t0 = time.perf_counter()
-        lanes.kernel_for(key)(
+        self.kernel(key)(
             W,
             rtab,
             dtab,

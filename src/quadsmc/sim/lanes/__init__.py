@@ -32,11 +32,20 @@ Eligible (`option_key`, `batch_key`): the ideal plant (``dynamics.model = "paper
 ideal actuators and sensors, continuous control, no wind, no position loop), controller
 ``asotbsmc`` with the second layer, ``rotor_rate_model = "neglect"`` and an acceleration
 source ``measured``, ``nominal`` or ``estimated``; disturbances of the four built-in
-kinds. Everything else runs the scalar kernel.
+kinds. The baselines on the same ideal plant have a lane kernel of their own
+(`quadsmc.sim.lanes.baselines`: the same plant, block loop and driver, each law's control
+written for the lanes). Everything else runs the scalar kernel.
 """
 
 from __future__ import annotations
 
+from quadsmc.sim.lanes.baselines import (  # noqa: F401
+    LANE_LAWS,
+    BaselineLaneOptions,
+    baseline_blocks,
+    baseline_kernel_for,
+    baseline_key,
+)
 from quadsmc.sim.lanes.blocks import (  # noqa: F401
     block_arrays,
     n_blocks,
@@ -178,5 +187,6 @@ from quadsmc.sim.lanes.vector import (  # noqa: F401
 
 # The package's modules, one concept each: rows (the layouts), options (which runs, the
 # option sets), blocks (packing), vector (the lane loop's pieces), steps (the scalar code
-# around it), kernel (the specialised integrator). Every name stays reachable here.
+# around it), plant (the ideal plant in one lane), kernel (the specialised integrator and
+# its drivers), baselines (the baselines' stages). Every name stays reachable here.
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK  # noqa: F401

@@ -12,9 +12,10 @@ import numba
 import numpy as np
 
 from quadsmc.core.jit import FASTMATH, function_copy
-from quadsmc.core.vmath import vsin, vsincos
+from quadsmc.core.vmath import vsincos
 from quadsmc.inputs.disturbances import DIST_RATE_SINE, DR
 from quadsmc.inputs.references import N_REF
+from quadsmc.sim.lanes.plant import _disturbances, _ideal_plant, _plant_state, _put_plant
 from quadsmc.sim.lanes.rows import (
     CHUNK,
     LP_B1,
@@ -121,7 +122,6 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
     RS4 = (MASK & 16) != 0
     RS5 = (MASK & 32) != 0
 
-    @numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
     def stage(W, dt, c_in, st, h, q):
         """One RK4 stage of every lane: the closed loop at Y + c_in K, then the stage's
         share of the update (st 0..3: A = k1, A += 2 k, A += 2 k, Y += dt/6 (A + k4)).
@@ -132,16 +132,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
         dt6 = dt / 6.0
         (q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15) = q
         for b in range(L):
-            y0 = W[(R_Y + 0) * L + b] + c_in * W[(R_K + 0) * L + b]
-            y1 = W[(R_Y + 1) * L + b] + c_in * W[(R_K + 1) * L + b]
-            y2 = W[(R_Y + 2) * L + b] + c_in * W[(R_K + 2) * L + b]
-            y3 = W[(R_Y + 3) * L + b] + c_in * W[(R_K + 3) * L + b]
-            y6 = W[(R_Y + 6) * L + b] + c_in * W[(R_K + 6) * L + b]
-            y7 = W[(R_Y + 7) * L + b] + c_in * W[(R_K + 7) * L + b]
-            y8 = W[(R_Y + 8) * L + b] + c_in * W[(R_K + 8) * L + b]
-            y9 = W[(R_Y + 9) * L + b] + c_in * W[(R_K + 9) * L + b]
-            y10 = W[(R_Y + 10) * L + b] + c_in * W[(R_K + 10) * L + b]
-            y11 = W[(R_Y + 11) * L + b] + c_in * W[(R_K + 11) * L + b]
+            y0, y1, y2, y3, y6, y7, y8, y9, y10, y11 = _plant_state(W, b, c_in)
             zt0 = W[(R_Y + LS_ZETA) * L + b] + c_in * W[(R_K + LS_ZETA) * L + b]
             zt1 = W[(R_Y + LS_ZETA + 1) * L + b] + c_in * W[(R_K + LS_ZETA + 1) * L + b]
             zt2 = W[(R_Y + LS_ZETA + 2) * L + b] + c_in * W[(R_K + LS_ZETA + 2) * L + b]
@@ -167,42 +158,11 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             # controller output: the integrated control, thrust held within its bounds
             uo3 = min(max(u3, W[c + LP_TMIN * L]), W[c + LP_TMAX * L])
 
-            # disturbances: the time-only part plus the rate_sine terms (eq. 62)
-            d0 = W[(R_DT + 0) * L + b]
-            d1 = W[(R_DT + 1) * L + b]
-            d2 = W[(R_DT + 2) * L + b]
-            d3 = W[(R_DT + 3) * L + b]
-            d4 = W[(R_DT + 4) * L + b]
-            d5 = W[(R_DT + 5) * L + b]
-            if RS0:
-                d0 = d0 + W[(R_RS + 0) * L + b] * vsin(y6)
-            if RS1:
-                d1 = d1 + W[(R_RS + 1) * L + b] * vsin(y7)
-            if RS2:
-                d2 = d2 + W[(R_RS + 2) * L + b] * vsin(y8)
-            if RS3:
-                d3 = d3 + W[(R_RS + 3) * L + b] * vsin(y9)
-            if RS4:
-                d4 = d4 + W[(R_RS + 4) * L + b] * vsin(y10)
-            if RS5:
-                d5 = d5 + W[(R_RS + 5) * L + b] * vsin(y11)
-
-            # the plant, eqs. (16)-(20)
-            om = _residual(
-                u0, u1, u2, uo3, W[p + Q_INV_C * L], W[p + Q_INV_ARM * L], W[p + Q_INV_K * L]
+            # disturbances (eq. 62) and the plant, eqs. (16)-(20)
+            dist = _disturbances(W, b, y6, y7, y8, y9, y10, y11, RS0, RS1, RS2, RS3, RS4, RS5)
+            om, a0, a1, a2, a3, a4, a5 = _ideal_plant(
+                W, p, y6, y7, y8, u0, u1, u2, uo3, dist, sphi, cphi, stheta, ctheta
             )
-            f0 = y7 * y8 * W[p + Q_RX * L] - W[p + Q_GX * L] * y7 * om
-            f1 = y6 * y8 * W[p + Q_RY * L] + W[p + Q_GY * L] * y6 * om
-            f2 = y6 * y7 * W[p + Q_RZ * L]
-            f3 = -W[p + Q_G * L]
-            g3 = ctheta * cphi * W[p + Q_IM * L]
-            a0 = f0 + W[p + Q_IIX * L] * u0 + d0
-            a1 = f1 + W[p + Q_IIY * L] * u1 + d1
-            a2 = f2 + W[p + Q_IIZ * L] * u2 + d2
-            a3 = f3 + g3 * uo3 + d3
-            thrust_acc = uo3 * W[p + Q_IM * L]
-            a4 = -stheta * thrust_acc + d4
-            a5 = ctheta * sphi * thrust_acc + d5
 
             # the controller (asotbsmc.derivative, second layer, Omega' neglected)
             if SAME_OMEGA:
@@ -343,18 +303,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             _weigh(W, b, 3, uo3, st)
 
             # the stage's derivative, and its share of the RK4 update
-            _put(W, b, 0, y6, st, dt6)
-            _put(W, b, 1, y7, st, dt6)
-            _put(W, b, 2, y8, st, dt6)
-            _put(W, b, 3, y9, st, dt6)
-            _put(W, b, 4, y10, st, dt6)
-            _put(W, b, 5, y11, st, dt6)
-            _put(W, b, 6, a0, st, dt6)
-            _put(W, b, 7, a1, st, dt6)
-            _put(W, b, 8, a2, st, dt6)
-            _put(W, b, 9, a3, st, dt6)
-            _put(W, b, 10, a4, st, dt6)
-            _put(W, b, 11, a5, st, dt6)
+            _put_plant(W, b, y6, y7, y8, y9, y10, y11, a0, a1, a2, a3, a4, a5, st, dt6)
             _put(W, b, LS_ZETA, e0, st, dt6)
             _put(W, b, LS_ZETA + 1, e1, st, dt6)
             _put(W, b, LS_ZETA + 2, e2, st, dt6)
@@ -382,6 +331,27 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 _put(W, b, LS_RED1 + 3, dr13, st, dt6)
 
     KEY = (SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
+    stage = numba.njit(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)(
+        function_copy(stage, cache_name(stage, KEY))
+    )
+    return drivers(stage, NA, HELD, RSHARED, KEY)
+
+
+def cache_name(fn, key) -> str:
+    """``fn``'s qualified name with the option set ``key`` (numbers) in it: each option
+    set's compiled functions get cache files of their own. numba keeps one index of cache
+    entries per function name, and two processes that compile different option sets of one
+    name at once (the test workers, `quadsmc compile`'s two processes) can cross-link the
+    index and the machine code (measured: one baseline law's kernel loaded another's)."""
+    return fn.__qualname__ + "_" + "_".join(str(int(k)) for k in key)
+
+
+def drivers(stage, NA, HELD, RSHARED, KEY, NS=NY):
+    """The block loop and the batch driver around a lane ``stage`` (its option set's, or
+    a baseline's: `quadsmc.sim.lanes.baselines`): compiled per ``KEY``, which keys
+    numba's cache. ``NA``: the states that move (the update's rows); ``NS``: the states
+    checked against their limits (a baseline's 12 + N_CSTATE); ``HELD``: sgn() held over
+    each step; ``RSHARED``: every run has the same reference table."""
 
     def block(
         W,
@@ -462,7 +432,7 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
                 if st == 0 and recording and n % save_every == 0:
                     _record(W, n // save_every, buf)  # f(t_n, y_n) is the sample's
             done = n % save_every  # steps of this saved interval before this one
-            if _update(W, NA, dt / 6.0) > 0:
+            if _update(W, NA, NS, dt / 6.0) > 0:
                 # lanes that fail now get the average of the interval's earlier steps
                 n_live = _diverged(
                     W,
@@ -582,16 +552,16 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
     # cache on a function's closure variables, and a dispatcher pickles differently in
     # every process (the cache would never hit). KEY, a closure variable, keys it instead.
     block = numba.njit(cache=True, error_model="numpy", _nrt=False)(
-        function_copy(block, _stage_=stage)
+        function_copy(block, cache_name(block, KEY), _stage_=stage)
     )
     parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(
-        function_copy(integrate, _block_=block)
+        function_copy(integrate, cache_name(integrate, KEY), _block_=block)
     )
     # the same driver on the calling thread only, the GIL released: several such calls run
     # at once in threads (quadsmc.studies.montecarlo runs its chunks so), which numba's threading
     # layers do not all allow for parallel regions
     parallel.serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
-        function_copy(integrate, integrate.__qualname__ + "_serial", _block_=block)
+        function_copy(integrate, cache_name(integrate, KEY) + "_serial", _block_=block)
     )
     parallel.stage = stage
     parallel.block = block

@@ -168,16 +168,16 @@ def _table_inputs(W, tab, i, k, damp, dofs, r0):
 
 
 @jit
-def _update(W, na, dt6):
+def _update(W, na, ny, dt6):
     """y += dt/6 (k1 + 2 k2 + 2 k3 + k4) for the first na states of every lane, and how
-    many states of the block are then outside their limits or not finite (one vectorised
-    pass; which lane and state only when there are any)."""
+    many of its first ny states (NY, or a baseline's fewer) are then outside their limits
+    or not finite (one vectorised pass; which lane and state only when there are any)."""
     nb = 0
     for k in range(na * L):
         y = W[R_Y * L + k] + dt6 * (W[R_A * L + k] + W[R_K * L + k])
         W[R_Y * L + k] = y
         nb += 0 if abs(y) <= W[R_LIM * L + k] else 1
-    for k in range(na * L, NY * L):
+    for k in range(na * L, ny * L):
         nb += 0 if abs(W[R_Y * L + k]) <= W[R_LIM * L + k] else 1
     return nb
 
@@ -211,7 +211,7 @@ def _start(W, b, r, saved, info):
     info[r, 1] = -1.0
     info[r, 2] = np.nan
     info[r, 3] = 0.0
-    for j in range(NY):
+    for j in range(saved.shape[2]):  # NY, or a baseline's fewer states (the rest unused)
         saved[r, 0, j] = W[(R_Y + j) * L + b]
 
 
@@ -299,5 +299,5 @@ def _save(W, r0, row, saved):
     for b in range(L):
         if W[R_LIVE * L + b] != 0.0:
             r = r0 + b
-            for j in range(NY):
+            for j in range(saved.shape[2]):
                 saved[r, row, j] = W[(R_Y + j) * L + b]
