@@ -41,7 +41,7 @@ from quadsmc.core.jit import FASTMATH, function_copy, jit
 from quadsmc.core.vmath import vsincos
 from quadsmc.inputs.disturbances import DIST_PULSE, DIST_RATE_SINE, DR
 from quadsmc.sim.lanes.kernel import cache_name, drivers
-from quadsmc.sim.lanes.plant import _disturbances, _ideal_plant, _plant_state, _put_plant
+from quadsmc.sim.lanes.plant import _disturbances, _ideal_plant
 from quadsmc.sim.lanes.rows import (
     _PLANT,
     N_C,
@@ -251,7 +251,16 @@ def _build_baseline(FAMILY, LAW, HELD, MASK, RSHARED):
         dt6 = dt / 6.0
         (q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15) = q
         for b in range(L):
-            y0, y1, y2, y3, y6, y7, y8, y9, y10, y11 = _plant_state(W, b, c_in)
+            y0 = W[(R_Y + 0) * L + b] + c_in * W[(R_K + 0) * L + b]
+            y1 = W[(R_Y + 1) * L + b] + c_in * W[(R_K + 1) * L + b]
+            y2 = W[(R_Y + 2) * L + b] + c_in * W[(R_K + 2) * L + b]
+            y3 = W[(R_Y + 3) * L + b] + c_in * W[(R_K + 3) * L + b]
+            y6 = W[(R_Y + 6) * L + b] + c_in * W[(R_K + 6) * L + b]
+            y7 = W[(R_Y + 7) * L + b] + c_in * W[(R_K + 7) * L + b]
+            y8 = W[(R_Y + 8) * L + b] + c_in * W[(R_K + 8) * L + b]
+            y9 = W[(R_Y + 9) * L + b] + c_in * W[(R_K + 9) * L + b]
+            y10 = W[(R_Y + 10) * L + b] + c_in * W[(R_K + 10) * L + b]
+            y11 = W[(R_Y + 11) * L + b] + c_in * W[(R_K + 11) * L + b]
             z0 = z1 = z2 = z3 = 0.0
             if NC:
                 z0 = W[(R_Y + 12) * L + b] + c_in * W[(R_K + 12) * L + b]
@@ -317,7 +326,18 @@ def _build_baseline(FAMILY, LAW, HELD, MASK, RSHARED):
             _weigh(W, b, 1, u1, st)
             _weigh(W, b, 2, u2, st)
             _weigh(W, b, 3, u3, st)
-            _put_plant(W, b, y6, y7, y8, y9, y10, y11, ac0, ac1, ac2, ac3, ac4, ac5, st, dt6)
+            _put(W, b, 0, y6, st, dt6)
+            _put(W, b, 1, y7, st, dt6)
+            _put(W, b, 2, y8, st, dt6)
+            _put(W, b, 3, y9, st, dt6)
+            _put(W, b, 4, y10, st, dt6)
+            _put(W, b, 5, y11, st, dt6)
+            _put(W, b, 6, ac0, st, dt6)
+            _put(W, b, 7, ac1, st, dt6)
+            _put(W, b, 8, ac2, st, dt6)
+            _put(W, b, 9, ac3, st, dt6)
+            _put(W, b, 10, ac4, st, dt6)
+            _put(W, b, 11, ac5, st, dt6)
             if NC:
                 _put(W, b, 12, dz0, st, dt6)
                 _put(W, b, 13, dz1, st, dt6)

@@ -15,7 +15,7 @@ from quadsmc.core.jit import FASTMATH, function_copy
 from quadsmc.core.vmath import vsincos
 from quadsmc.inputs.disturbances import DIST_RATE_SINE, DR
 from quadsmc.inputs.references import N_REF
-from quadsmc.sim.lanes.plant import _disturbances, _ideal_plant, _plant_state, _put_plant
+from quadsmc.sim.lanes.plant import _disturbances, _ideal_plant
 from quadsmc.sim.lanes.rows import (
     CHUNK,
     LP_B1,
@@ -132,7 +132,16 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
         dt6 = dt / 6.0
         (q0, q1, q2, q3, q4, q5, q6, q7, q8, q9, q10, q11, q12, q13, q14, q15) = q
         for b in range(L):
-            y0, y1, y2, y3, y6, y7, y8, y9, y10, y11 = _plant_state(W, b, c_in)
+            y0 = W[(R_Y + 0) * L + b] + c_in * W[(R_K + 0) * L + b]
+            y1 = W[(R_Y + 1) * L + b] + c_in * W[(R_K + 1) * L + b]
+            y2 = W[(R_Y + 2) * L + b] + c_in * W[(R_K + 2) * L + b]
+            y3 = W[(R_Y + 3) * L + b] + c_in * W[(R_K + 3) * L + b]
+            y6 = W[(R_Y + 6) * L + b] + c_in * W[(R_K + 6) * L + b]
+            y7 = W[(R_Y + 7) * L + b] + c_in * W[(R_K + 7) * L + b]
+            y8 = W[(R_Y + 8) * L + b] + c_in * W[(R_K + 8) * L + b]
+            y9 = W[(R_Y + 9) * L + b] + c_in * W[(R_K + 9) * L + b]
+            y10 = W[(R_Y + 10) * L + b] + c_in * W[(R_K + 10) * L + b]
+            y11 = W[(R_Y + 11) * L + b] + c_in * W[(R_K + 11) * L + b]
             zt0 = W[(R_Y + LS_ZETA) * L + b] + c_in * W[(R_K + LS_ZETA) * L + b]
             zt1 = W[(R_Y + LS_ZETA + 1) * L + b] + c_in * W[(R_K + LS_ZETA + 1) * L + b]
             zt2 = W[(R_Y + LS_ZETA + 2) * L + b] + c_in * W[(R_K + LS_ZETA + 2) * L + b]
@@ -303,7 +312,18 @@ def _build(SRC, SING, NREG, LAW, ADAPT, HELD, MASK, SAME_OMEGA, RSHARED, FIFTHS)
             _weigh(W, b, 3, uo3, st)
 
             # the stage's derivative, and its share of the RK4 update
-            _put_plant(W, b, y6, y7, y8, y9, y10, y11, a0, a1, a2, a3, a4, a5, st, dt6)
+            _put(W, b, 0, y6, st, dt6)
+            _put(W, b, 1, y7, st, dt6)
+            _put(W, b, 2, y8, st, dt6)
+            _put(W, b, 3, y9, st, dt6)
+            _put(W, b, 4, y10, st, dt6)
+            _put(W, b, 5, y11, st, dt6)
+            _put(W, b, 6, a0, st, dt6)
+            _put(W, b, 7, a1, st, dt6)
+            _put(W, b, 8, a2, st, dt6)
+            _put(W, b, 9, a3, st, dt6)
+            _put(W, b, 10, a4, st, dt6)
+            _put(W, b, 11, a5, st, dt6)
             _put(W, b, LS_ZETA, e0, st, dt6)
             _put(W, b, LS_ZETA + 1, e1, st, dt6)
             _put(W, b, LS_ZETA + 2, e2, st, dt6)

@@ -1,7 +1,9 @@
 """The ideal paper plant in one lane, shared by every lane stage (the proposed controller's,
-`quadsmc.sim.lanes.kernel`, and the baselines', `quadsmc.sim.lanes.baselines`): its state
-at the stage (`_plant_state`), the disturbance (`_disturbances`), the accelerations of
-eqs. (16)-(20) (`_ideal_plant`) and their share of the RK4 update (`_put_plant`).
+`quadsmc.sim.lanes.kernel`, and the baselines', `quadsmc.sim.lanes.baselines`): the
+disturbance of the stage (`_disturbances`) and the accelerations of eqs. (16)-(20)
+(`_ideal_plant`). The stages read their states and write their derivatives themselves:
+moving those 22 loads and 12 stores into functions here cost the lane kernel its
+vectorisation (measured: the paper batch 2.5 -> 1.4 x 10^6 steps/s on AVX2).
 Straight-line code on scalars, inlined into the stage by LLVM; the ``rs*`` flags are
 compile-time constants of the calling stage, folded after inlining."""
 
@@ -24,49 +26,10 @@ from quadsmc.sim.lanes.rows import (
     Q_RY,
     Q_RZ,
     R_DT,
-    R_K,
     R_RS,
-    R_Y,
     L,
 )
-from quadsmc.sim.lanes.steps import _put
 from quadsmc.sim.lanes.vector import _residual
-
-
-@jit
-def _plant_state(W, b, c_in):
-    """Lane b's plant state at the stage, Y + c_in K: the angles, the altitude and the
-    six rates (the horizontal positions drive nothing)."""
-    return (
-        W[(R_Y + 0) * L + b] + c_in * W[(R_K + 0) * L + b],
-        W[(R_Y + 1) * L + b] + c_in * W[(R_K + 1) * L + b],
-        W[(R_Y + 2) * L + b] + c_in * W[(R_K + 2) * L + b],
-        W[(R_Y + 3) * L + b] + c_in * W[(R_K + 3) * L + b],
-        W[(R_Y + 6) * L + b] + c_in * W[(R_K + 6) * L + b],
-        W[(R_Y + 7) * L + b] + c_in * W[(R_K + 7) * L + b],
-        W[(R_Y + 8) * L + b] + c_in * W[(R_K + 8) * L + b],
-        W[(R_Y + 9) * L + b] + c_in * W[(R_K + 9) * L + b],
-        W[(R_Y + 10) * L + b] + c_in * W[(R_K + 10) * L + b],
-        W[(R_Y + 11) * L + b] + c_in * W[(R_K + 11) * L + b],
-    )
-
-
-@jit
-def _put_plant(W, b, y6, y7, y8, y9, y10, y11, a0, a1, a2, a3, a4, a5, st, dt6):
-    """The plant's stage derivative (the rates, then the accelerations) into the update
-    (`quadsmc.sim.lanes.steps._put`)."""
-    _put(W, b, 0, y6, st, dt6)
-    _put(W, b, 1, y7, st, dt6)
-    _put(W, b, 2, y8, st, dt6)
-    _put(W, b, 3, y9, st, dt6)
-    _put(W, b, 4, y10, st, dt6)
-    _put(W, b, 5, y11, st, dt6)
-    _put(W, b, 6, a0, st, dt6)
-    _put(W, b, 7, a1, st, dt6)
-    _put(W, b, 8, a2, st, dt6)
-    _put(W, b, 9, a3, st, dt6)
-    _put(W, b, 10, a4, st, dt6)
-    _put(W, b, 11, a5, st, dt6)
 
 
 @jit
