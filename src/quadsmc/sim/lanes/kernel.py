@@ -571,8 +571,15 @@ def drivers(stage, NA, HELD, RSHARED, KEY, NS=NY):
     # The callees are globals of these two functions, not closure variables: numba keys its
     # cache on a function's closure variables, and a dispatcher pickles differently in
     # every process (the cache would never hit). KEY, a closure variable, keys it instead.
+    # The serial twin has a block of its own: the two drivers pass it arrays typed apart
+    # (layouts), and one cached function with two signatures shares one cache index, whose
+    # entries two processes compiling at once can cross-link (see `cache_name`).
+    name = cache_name(block, KEY)
+    block_serial = numba.njit(cache=True, error_model="numpy", _nrt=False)(
+        function_copy(block, name + "_serial", _stage_=stage)
+    )
     block = numba.njit(cache=True, error_model="numpy", _nrt=False)(
-        function_copy(block, cache_name(block, KEY), _stage_=stage)
+        function_copy(block, name, _stage_=stage)
     )
     parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(
         function_copy(integrate, cache_name(integrate, KEY), _block_=block)
@@ -581,7 +588,7 @@ def drivers(stage, NA, HELD, RSHARED, KEY, NS=NY):
     # at once in threads (quadsmc.studies.montecarlo runs its chunks so), which numba's threading
     # layers do not all allow for parallel regions
     parallel.serial = numba.njit(cache=True, nogil=True, error_model="numpy")(
-        function_copy(integrate, cache_name(integrate, KEY) + "_serial", _block_=block)
+        function_copy(integrate, cache_name(integrate, KEY) + "_serial", _block_=block_serial)
     )
     parallel.stage = stage
     parallel.block = block
