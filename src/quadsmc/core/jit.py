@@ -49,9 +49,52 @@ import numba  # noqa: E402  (after the cache directory is chosen)
 # numba may have been imported before us, having read its configuration already.
 numba.config.CACHE_DIR = os.environ["NUMBA_CACHE_DIR"]  # type: ignore[attr-defined]
 
-#: Floating-point freedoms granted to LLVM. Not 'reassoc': it would undo the Cody-Waite
-#: range reductions of _vmath; not 'nnan'/'ninf': divergence is detected by NaN/inf checks.
-FASTMATH = {"nsz", "arcp", "contract"}
+
+def _numpy_support_without_blas_probe() -> None:
+    """Import numba's NumPy support (`numba.np.arraymath`, which numba itself imports at
+    the first compilation or cache load) with ``scipy.linalg.cython_blas`` hidden.
+
+    Why: at import, that module probes for a BLAS by importing ``scipy.linalg``, whose
+    package import took 0.26-0.41 s of the 0.77 s a warm first run spent loading
+    (measured by ``make bench``'s warm-load row, profiled). No compiled function here
+    calls a BLAS. What the probe decides (``_HAVE_BLAS``) only picks the inner loop of
+    ``np.correlate`` and ``np.convolve`` in compiled code (a plain loop instead of a BLAS
+    dot: the same sums); ``np.dot`` and ``np.linalg`` still import scipy when a function
+    using them is compiled (``numba.np.linalg.ensure_blas``), after the name is shown
+    again below. Nothing is hidden when numba's NumPy support or scipy.linalg is already
+    imported (an interactive session that imported them first keeps numba's own probe)."""
+    import sys
+
+    hidden = "scipy.linalg.cython_blas"
+    if "numba.np.arraymath" in sys.modules or hidden in sys.modules:
+        return
+    sys.modules[hidden] = None  # type: ignore[assignment]  # an import of it now fails at once
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if sys.modules.get(hidden, 0) is None:
+            del sys.modules[hidden]
+
+
+_numpy_support_without_blas_probe()
+
+#: Floating-point freedoms granted to LLVM: none, every operation rounded as written (IEEE).
+#: Why: with any freedom, what LLVM makes of a function depends on where it is compiled.
+#: numba keeps a function's code on its own and linked into each caller, re-optimised
+#: there, and which copy a process runs depends on its history (compiled in it, or loaded
+#: from numba's cache). With 'contract' (fused multiply-add), a Monte Carlo study's
+#: kernel compiled in the process and the same kernel loaded from the cache differed in
+#: one metric of 14 x 58 by 2.5e-16 relative (reproduced), and a study's parallel and
+#: serial twins in 1 to 3 values by up to 6e-13 under pytest-xdist: a resumed study was
+#: not bit-identical to an uninterrupted one. Without freedoms, every copy gives the same
+#: bits (measured: 0 of 14 x 58 differ, cold or warm, either twin). The price, measured
+#: with the paper batch of 64 runs on a 2-core AMD EPYC (AVX2), best of 3, twice each
+#: side by side: the lane kernel 2.16-2.19 -> 1.98-1.99 x 10^6 steps/s (-9 %), the
+#: scalar kernel 6.27-6.28 -> 5.85-6.15 x 10^5 (-2 to -7 %, within the machine's noise),
+#: the single paper run unchanged (123-126 ms). Dropping 'contract' alone cost the same as
+#: dropping all three ('nsz', 'arcp', 'contract'), so none is kept. ('reassoc' was never
+#: granted: it would undo the Cody-Waite range reductions of `quadsmc.core.vmath`.)
+FASTMATH = False
 
 #: The hot path: compiled, cached, no Python objects, and no numba runtime (``_nrt=False``),
 #: so passing an array to a helper costs no atomic reference count. Measured: those counts
