@@ -113,30 +113,43 @@ def test_all_claims_hold_with_measured_acceleration(paper_result, reference):
 
 
 #: The printed forms that change the paper run's behaviour, and the claims each breaks
-#: (docs/errata.md, "What the printed forms do").
+#: (docs/errata.md, "What the printed forms do"): broken whatever the last bits, measured
+#: with the plant mass moved by -2, -1, 0, +1 and +2 ulp (the five runs break these).
 BREAKS = {
     "E4 eq20_input_gains": {"Fig. 5", "Fig. 7"},
     "E6 eq25_zeta": {"Fig. 1", "Fig. 5", "Fig. 6"},
     "E9 eq40_f": {"Fig. 1"},
     "E9 eq40_mu_ddot_sign": {"Fig. 1", "Fig. 2b", "Fig. 5", "Fig. 6", "Fig. 7"},
-    "E12 eq43_unregularised": {"Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 7", "Fig. 8"},
+    "E12 eq43_unregularised": {"Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 7"},
     "E13 eq61_singularity": {"Fig. 1"},
-    "all printed forms": {"Fig. 1", "Fig. 2b", "Fig. 3", "Fig. 5", "Fig. 6", "Fig. 7"},
+    "all printed forms": {"Fig. 1", "Fig. 5", "Fig. 6", "Fig. 7"},
+}
+
+#: Claims that a printed form breaks in some of those five runs and not in others: the
+#: singular forms (E12, E13, and all together) amplify rounding until a measure crosses its
+#: tolerance or not (E12's Fig. 8 measure: 0.18 to 2.5 against 1; E13's Fig. 2b: 0.0049
+#: to 0.0105 against 0.0038-0.013). Which way they fall depends on the last bits of the
+#: arithmetic (the CPU, the compiler's fused multiply-adds), so neither is asserted.
+FRAGILE = {
+    "E12 eq43_unregularised": {"Fig. 8"},
+    "E13 eq61_singularity": {"Fig. 2b"},
+    "all printed forms": {"Fig. 2b", "Fig. 3"},
 }
 
 
 @pytest.mark.parametrize("form", [name for name, _ in printed_forms()] + ["all printed forms"])
 def test_printed_forms_break_claims(paper_result, reference, form):
     """Each printed form of the paper that changes the behaviour breaks the claims listed in
-    `BREAKS`; E3 (gyroscopic signs) and E10 (g_4^-1 outside eq. 43's integral) change
-    nothing measurable in this scenario and show all nine. The claims' reference is the
-    corrected design either way."""
+    `BREAKS`, and no others but the rounding-sensitive ones of `FRAGILE`; E3 (gyroscopic
+    signs) and E10 (g_4^-1 outside eq. 43's integral) change nothing measurable in this
+    scenario and show all nine. The claims' reference is the corrected design either way."""
     overrides = dict(printed_forms()).get(form) or all_printed()
     r = quadsmc.simulate(paper(*overrides))
     assert r.ok, r.message
     claims = evaluate_claims(r, reference)
     broken = {c.label for c in claims if not c.holds}
-    assert broken == BREAKS.get(form, set()), broken
+    robust = BREAKS.get(form, set())
+    assert robust <= broken <= robust | FRAGILE.get(form, set()), broken
 
 
 # ---------------------------------------------------------------- 21. full quadsmc run
