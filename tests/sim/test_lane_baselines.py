@@ -29,11 +29,6 @@ from conftest import paper
 from quadsmc.inputs.references import N_REF, reference
 from quadsmc.sim import engine, lanes
 
-# In the Monte Carlo tests' worker: compiled beside them in another process (a cold cache),
-# the fast path's stores were no longer bit-identical between its parallel and serial twins
-# (reproduced twice, not in one process; the cause is not found: docs/performance.md)
-pytestmark = pytest.mark.xdist_group("lanes-and-studies")
-
 RTOL = 1e-11
 KINDS = (
     "pid", "backstepping", "integral_backstepping", "smc", "smc_boundary_layer",

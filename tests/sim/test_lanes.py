@@ -2,8 +2,10 @@
 
 The lane kernel evaluates the same closed loop with arithmetic-only sin/cos and |s|^gamma
 (`quadsmc.core.vmath`, a few ulp from libm), so the two agree to rounding, not bit for bit.
-Measured over the paper's 40 s: about 1e-14 of each signal's range (the sgn() switching
-does not amplify it at dt = 1e-3); the tolerance asserted is 1e-9.
+Measured over the paper's 40 s: 1e-15 to 2e-11 of each state's range, and 5.8e-9 for the
+altitude rate of the shipped run, which starts in exact hover balance; the tolerance
+asserted is 1e-9, or ten times the scalar kernel's own one-ulp sensitivity where that is
+larger (`test_single_paper_run_on_lanes_matches`).
 
 One option set (the paper's) is compiled here (about 15 s on a cold numba cache). The
 other sources and ``held`` signs compile one kernel each: they run with
@@ -25,6 +27,9 @@ from quadsmc.vehicle.paper_model import STATE_NAMES
 
 RTOL = 1e-9
 STATES = STATE_NAMES  # the paper plant's 12 states, in the kernels' order
+#: A start off the altitude's exact balance, where the comparison of whole runs is well
+#: posed (see `test_other_option_sets_match_scalar`).
+OFF_BALANCE = "initial.altitude=0.001"
 
 
 def _batch(n, *overrides, seed=3):
@@ -165,12 +170,26 @@ def test_single_run_keeps_scalar_kernel():
 
 
 def test_single_paper_run_on_lanes_matches(paper_result):
-    """The shipped paper run, asked for on the lane kernel (one block, 15 padding lanes)."""
+    """The shipped paper run, asked for on the lane kernel (one block, 15 padding lanes):
+    each state within RTOL of its range, or within ten times what the scalar kernel itself
+    moves by when the mass moves by one ulp (the smaller of the two directions), where
+    that is larger. Measured: the lanes differ by 5.8e-9 of the altitude rate's range and
+    by at most 2e-11 elsewhere; one ulp of mass moves the scalar kernel's own altitude rate
+    by 1.3e-9 (up) and 3.9e-8 (down) of its range: the run starts in exact hover balance
+    (sigma_z = 0), where sgn() is decided by the last bit, so no kernel reproduces that
+    state below that level."""
     r = quadsmc.simulate(paper("solver.kernel=lanes"))
     assert r.provenance["kernel"] == "lanes" and r.status == "ok"
+    mass = paper().plant.mass
+    moved = [
+        quadsmc.simulate(paper(f"plant.mass={float(np.nextafter(mass, to))!r}"))
+        for to in (np.inf, 0.0)
+    ]
     for name in STATES:
         scale = max(np.max(np.abs(paper_result[name])), 1e-3)
-        assert np.max(np.abs(r[name] - paper_result[name])) <= RTOL * scale, name
+        ulp = min(np.max(np.abs(m[name] - paper_result[name])) for m in moved)
+        bound = max(RTOL * scale, 10.0 * ulp)
+        assert np.max(np.abs(r[name] - paper_result[name])) <= bound, (name, ulp / scale)
 
 
 def test_divergence_reported_identically():
@@ -306,8 +325,12 @@ def test_other_option_sets_match_scalar(overrides):
     """The derivatives agree at random states; trajectories over 1 s only: with the
     differentiator's sgn() (estimated) or the plestan law, a sign taken on the other side
     of zero by one rounding grows into differences of 1e-9 within seconds (and of the
-    chattering's own size after 5 s with the differentiator), in either kernel."""
-    scens = _batch(11, "solver.t_final=1", *overrides)
+    chattering's own size after 5 s with the differentiator), in either kernel. The runs
+    start 1 mm off the altitude reference (`OFF_BALANCE`): from the paper's start, the
+    nominal source's model sees its altitude exactly balanced (sigma_z = 0 and its rate 0),
+    so sgn() is decided by the last bit, which the two kernels round differently (2.8e-6
+    of the altitude rate's range after 1 s, measured with strict IEEE kernels)."""
+    scens = _batch(11, "solver.t_final=1", OFF_BALANCE, *overrides)
     _assert_same_derivatives(scens)
     a, ia = _run(scens, "lanes")
     b, ib = _run(scens, "scalar")

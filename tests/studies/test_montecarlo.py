@@ -9,9 +9,6 @@ import quadsmc
 from conftest import run_cli
 from quadsmc.studies.montecarlo import Study, load_study, parse_vary, regenerate, run_study, samples
 
-# with tests/sim/test_lane_baselines.py (see there)
-pytestmark = pytest.mark.xdist_group("lanes-and-studies")
-
 SHORT = ["solver.t_final=6", "report.metrics_window=[0.0, 6.0]"]
 
 

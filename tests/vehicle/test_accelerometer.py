@@ -265,9 +265,11 @@ def test_noise_is_seeded_and_reproducible(noisy):
 
 def test_an_accelerometer_nobody_reads_changes_nothing():
     """On: the general path; with the measured source the run is the fast path's to 1e-9
-    (the model only observes)."""
-    s = quadsmc.load_scenario("paper", ["solver.t_final=5", "sensors.accelerometer=true"])
-    ref = quadsmc.load_scenario("paper", ["solver.t_final=5"])
+    (the model only observes). Off the exact hover balance of the paper's start (a plant
+    mass off the design's: tests/vehicle/test_realistic.py, ``OFF_BALANCE``, says why)."""
+    off = "plant.mass=0.66"
+    s = quadsmc.load_scenario("paper", ["solver.t_final=5", "sensors.accelerometer=true", off])
+    ref = quadsmc.load_scenario("paper", ["solver.t_final=5", off])
     p = engine.pack(s)
     assert p.pp[E.ideal] == 0.0
     a, _, _ = engine.run_kernel([engine.pack(ref)], ref.solver)

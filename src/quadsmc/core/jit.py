@@ -78,19 +78,25 @@ def _numpy_support_without_blas_probe() -> None:
 
 _numpy_support_without_blas_probe()
 
-#: Floating-point freedoms granted to LLVM. Not 'reassoc': it would undo the Cody-Waite
-#: range reductions of _vmath; not 'nnan'/'ninf': divergence is detected by NaN/inf checks.
-#: Known cost of 'contract' (fused multiply-add), measured: what LLVM fuses depends on where
-#: a function was compiled (numba keeps its code on its own and linked into each caller,
-#: re-optimised there, and which copy runs depends on the process's history), so a Monte
-#: Carlo study's fast path computed by a process that compiled its kernels and by one
-#: that loaded them from numba's cache differed in 1 value of 14 x 58 (2.5e-16 relative),
-#: and its two twins under pytest-xdist in 1-3 values (up to 6e-13). Strict IEEE
-#: (``False``) removes that (0 differ, measured) at 9 % of the lane kernel's speed, but
-#: moves rounding at exactly balanced states (hover: sigma = 0 at t = 0, where sgn()
-#: decides) so that six tests that compare two code paths at 1e-9 or pin the claims a
-#: printed form breaks no longer hold as written: docs/performance.md, "reproducible".
-FASTMATH = {"nsz", "arcp", "contract"}
+#: Floating-point freedoms granted to LLVM: none, every operation rounded as written (IEEE).
+#: Why: with any freedom, what LLVM makes of a function depends on where it is compiled.
+#: numba keeps a function's code on its own and linked into each caller, re-optimised
+#: there, and which copy a process runs depends on its history (compiled in it, or loaded
+#: from numba's cache). With 'contract' (fused multiply-add), a Monte Carlo study's
+#: kernel compiled in the process and the same kernel loaded from the cache differed in
+#: one metric of 14 x 58 by 2.5e-16 relative (reproduced), and a study's parallel and
+#: serial twins in 1 to 3 values by up to 6e-13 under pytest-xdist: a resumed study was
+#: not bit-identical to an uninterrupted one. Without freedoms, every copy gives the same
+#: bits (measured: 0 of 14 x 58 differ, cold or warm, either twin). The price, measured
+#: with the paper batch of 64 runs on a 2-core AMD EPYC (AVX2), best of 3, twice each
+#: side by side: the lane kernel 2.16-2.19 -> 1.98-1.99 x 10^6 steps/s (-9 %), the
+#: scalar kernel 6.27-6.28 -> 5.85-6.15 x 10^5 (-2 to -7 %, within the machine's noise),
+#: the single paper run unchanged (123-126 ms). Dropping 'contract' alone cost the same as
+#: dropping all three ('nsz', 'arcp', 'contract'), so none is kept. ('reassoc' was never
+#: granted: it would undo the Cody-Waite range reductions of `quadsmc.core.vmath`.)
+#: What it moved, and the tests that had relied on two paths rounding alike:
+#: docs/performance.md, "Found next".
+FASTMATH = False
 
 #: The hot path: compiled, cached, no Python objects, and no numba runtime (``_nrt=False``),
 #: so passing an array to a helper costs no atomic reference count. Measured: those counts

@@ -25,8 +25,9 @@ What depends on time only is evaluated by scalar code before each stage, so it i
 the scalar kernel's: the reference (`quadsmc.inputs.references.reference`, once per block and
 passed to the lane loop as values when every run has the same table) and the time-only
 disturbance terms. Runs differ
-from the scalar kernel's only by the rounding of `quadsmc.core.vmath` (a few ulp) and of
-floating-point contraction; see tests/sim/test_lanes.py for the agreement measured.
+from the scalar kernel's only by the rounding of `quadsmc.core.vmath` (a few ulp; nothing
+is contracted or reordered: `quadsmc.core.jit.FASTMATH`); see tests/sim/test_lanes.py for
+the agreement measured.
 
 Eligible (`option_key`, `batch_key`): the ideal plant (``dynamics.model = "paper"``,
 ideal actuators and sensors, continuous control, no wind, no position loop), controller
