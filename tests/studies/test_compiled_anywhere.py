@@ -35,7 +35,8 @@ def metrics(serial):
     fp = mc_fast.plan_for(study, "asotbsmc")
     rows = []
     for i0 in range(0, 14, 4):
-        cols = mc_fast.chunk_columns(study, "asotbsmc", list(range(i0, min(i0 + 4, 14))), fp, serial)
+        idx = list(range(i0, min(i0 + 4, 14)))
+        cols = mc_fast.chunk_columns(study, "asotbsmc", idx, fp, serial)
         rows.append([cols[n].to_pylist() for n in mc_fast.fastmetrics.NAMES])
     return np.concatenate([np.array(r, dtype=float).T for r in rows])
 
