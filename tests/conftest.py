@@ -24,6 +24,12 @@ ATTITUDE = ("roll", "pitch", "yaw")
 NO_DISTURBANCE = tuple(f"disturbance.{i}.amplitude=0" for i in range(4))
 #: Overrides that hold every reference of the paper scenario at zero.
 NO_REFERENCE = tuple(f"reference.{i}.amplitude=0" for i in range(3))
+#: A plant mass off the design's 0.65 kg, for comparing two code paths over a whole run:
+#: the paper scenario starts in exact hover balance with sigma_z = 0, where sgn() is
+#: decided by the last bit of the vertical acceleration, which two correct paths round
+#: differently (0 and -3e-19 after one step, measured with strict IEEE kernels; 1e-7 apart
+#: two steps later). Off balance the comparison is well-posed and exercises every term.
+OFF_BALANCE_MASS = "plant.mass=0.66"
 
 
 #: Set to 1 to run the tests marked ``slow`` too (`.ci/run` and the mutation harness do):

@@ -29,7 +29,7 @@ RTOL = 1e-9
 STATES = STATE_NAMES  # the paper plant's 12 states, in the kernels' order
 #: A start off the altitude's exact balance, where the comparison of whole runs is well
 #: posed (see `test_other_option_sets_match_scalar`).
-OFF_BALANCE = "initial.altitude=0.001"
+OFF_BALANCE_START = "initial.altitude=0.001"
 
 
 def _batch(n, *overrides, seed=3):
@@ -326,11 +326,11 @@ def test_other_option_sets_match_scalar(overrides):
     differentiator's sgn() (estimated) or the plestan law, a sign taken on the other side
     of zero by one rounding grows into differences of 1e-9 within seconds (and of the
     chattering's own size after 5 s with the differentiator), in either kernel. The runs
-    start 1 mm off the altitude reference (`OFF_BALANCE`): from the paper's start, the
+    start 1 mm off the altitude reference (`OFF_BALANCE_START`): from the paper's start, the
     nominal source's model sees its altitude exactly balanced (sigma_z = 0 and its rate 0),
     so sgn() is decided by the last bit, which the two kernels round differently (2.8e-6
     of the altitude rate's range after 1 s, measured with strict IEEE kernels)."""
-    scens = _batch(11, "solver.t_final=1", OFF_BALANCE, *overrides)
+    scens = _batch(11, "solver.t_final=1", OFF_BALANCE_START, *overrides)
     _assert_same_derivatives(scens)
     a, ia = _run(scens, "lanes")
     b, ib = _run(scens, "scalar")

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import quadsmc
-from conftest import NO_DISTURBANCE, NO_REFERENCE
+from conftest import NO_DISTURBANCE, NO_REFERENCE, OFF_BALANCE_MASS
 from quadsmc.sim import engine
 from quadsmc.vehicle.assembly import E
 from quadsmc.vehicle.paper_model import plant_rhs
@@ -266,8 +266,8 @@ def test_noise_is_seeded_and_reproducible(noisy):
 def test_an_accelerometer_nobody_reads_changes_nothing():
     """On: the general path; with the measured source the run is the fast path's to 1e-9
     (the model only observes). Off the exact hover balance of the paper's start (a plant
-    mass off the design's: tests/vehicle/test_realistic.py, ``OFF_BALANCE``, says why)."""
-    off = "plant.mass=0.66"
+    mass off the design's: ``conftest.OFF_BALANCE_MASS`` says why)."""
+    off = OFF_BALANCE_MASS
     s = quadsmc.load_scenario("paper", ["solver.t_final=5", "sensors.accelerometer=true", off])
     ref = quadsmc.load_scenario("paper", ["solver.t_final=5", off])
     p = engine.pack(s)

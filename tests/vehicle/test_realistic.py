@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import quadsmc
+from conftest import OFF_BALANCE_MASS
 from quadsmc.sim import engine
 from quadsmc.vehicle.actuators import allocate
 from quadsmc.vehicle.assembly import E
@@ -182,19 +183,11 @@ def test_rigid_body_run_keeps_a_valid_rotation_and_names_both_states():
     assert m["altitude"]["rmse"] <= 0.05
 
 
-#: A plant mass off the design's 0.65 kg: the paper scenario starts in exact hover balance
-#: with sigma_z = 0, where sgn() is decided by the last bit of the vertical acceleration,
-#: which two correct code paths round differently (0 and -3e-19 after one step, measured
-#: with strict IEEE kernels; 1e-7 apart two steps later). Off balance the comparison is
-#: well-posed and still exercises every term.
-OFF_BALANCE = "plant.mass=0.66"
-
-
 def test_the_general_path_reproduces_the_ideal_paper_plant():
     """The vehicle path (actuators + model) with every actuator option off is the paper's
-    plant: forcing it on the paper scenario (`OFF_BALANCE`) reproduces the fast path to
+    plant: forcing it on the paper scenario (`OFF_BALANCE_MASS`) reproduces the fast path to
     1e-9."""
-    s = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=25", OFF_BALANCE])
+    s = quadsmc.load_scenario("paper", [*KHZ, "solver.t_final=25", OFF_BALANCE_MASS])
     fast = engine.pack(s)
     general = engine.pack(s)
     general.pp[E.ideal] = 0.0
