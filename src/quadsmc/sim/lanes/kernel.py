@@ -52,6 +52,7 @@ from quadsmc.sim.lanes.rows import (
     Q_RX,
     Q_RY,
     Q_RZ,
+    R_A,
     R_C,
     R_DT,
     R_K,
@@ -60,6 +61,7 @@ from quadsmc.sim.lanes.rows import (
     R_P,
     R_RS,
     R_SIG,
+    R_UB,
     R_Y,
     REC_BUF,
     L,
@@ -413,6 +415,9 @@ def drivers(stage, NA, HELD, RSHARED, KEY, NS=NY):
                     _start(W, b, r0 + b, saved, info)
             for k in range(NA * L):
                 W[R_K * L + k] = 0.0
+                W[R_A * L + k] = 0.0  # the RK4 sums start empty (`_put`, `_weigh`)
+            for k in range(4 * L):
+                W[R_UB * L + k] = 0.0
         n_live = 0
         for b in range(L):
             if W[R_LIVE * L + b] == 1.0:

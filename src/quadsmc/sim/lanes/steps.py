@@ -96,19 +96,21 @@ def _time_factor(term, t):
 
 @jit
 def _weigh(W, b, j, v, st):
-    """Add stage st's value v of input j to the step's RK4-weighted sum (row R_UB + j):
-    v at the first stage, + 2 v at the middle two, + v at the last (selects, as `_put`)."""
+    """Add stage st's value v of input j to the step's RK4-weighted sum (row R_UB + j,
+    which `_interval` empties): weight 1 at the first and last stage, 2 at the middle two
+    (one unconditional store, as `_put`)."""
     o = (R_UB + j) * L + b
-    acc = W[o]
-    W[o] = v if st == 0 else (acc + 2.0 * v if st < 3 else acc + v)
+    W[o] = W[o] + (2.0 if st == 1 or st == 2 else 1.0) * v
 
 
 @jit
 def _interval(W, n):
-    """Add the step's input sums (R_UB) to the saved interval's (R_UM), which the step
-    that starts an interval (``n`` = its steps so far, 0) replaces."""
+    """Add the step's input sums (R_UB, then emptied for the next step) to the saved
+    interval's (R_UM), which the step that starts an interval (``n`` = its steps so far,
+    0) replaces."""
     for k in range(4 * L):
         W[R_UM * L + k] = (0.0 if n == 0 else W[R_UM * L + k]) + W[R_UB * L + k]
+        W[R_UB * L + k] = 0.0
 
 
 @jit
@@ -122,14 +124,17 @@ def _save_means(W, r0, row, scale, means):
 
 @jit
 def _put(W, b, j, k, st, dt6):
-    """Row j's stage derivative k: kept for the next stage's input (and, at the last stage,
-    for `_update`) and added to the RK4 sum k1 + 2 k2 + 2 k3. Every store is unconditional
-    (selects), so the stage number may be a run-time value."""
+    """Row j's stage derivative k: kept for the next stage's input and added to the RK4
+    sum k1 + 2 k2 + 2 k3 + k4 (row R_A + j, which `_update` empties). Both stores are
+    unconditional and the weight a loop-invariant select, so the stage number may be a
+    run-time value: a store that depends on the stage (k1 replacing the sum, the last
+    stage leaving it) is one that LLVM predicates on it, and it vectorised those as masked
+    stores (vmaskmovpd, slow on AMD's cores: measured 17 % of the lane kernel's time on a
+    Zen AVX2 machine, 2026-12-18)."""
     ok = (R_K + j) * L + b
     oa = (R_A + j) * L + b
-    acc = W[oa]
     W[ok] = k
-    W[oa] = k if st == 0 else (acc + 2.0 * k if st < 3 else acc)
+    W[oa] = W[oa] + (2.0 if st == 1 or st == 2 else 1.0) * k
 
 
 @jit
@@ -169,13 +174,15 @@ def _table_inputs(W, tab, i, k, damp, dofs, r0):
 
 @jit
 def _update(W, na, ny, dt6):
-    """y += dt/6 (k1 + 2 k2 + 2 k3 + k4) for the first na states of every lane, and how
+    """y += dt/6 (k1 + 2 k2 + 2 k3 + k4) (the sum `_put` adds up, emptied here for the next
+    step) for the first na states of every lane, and how
     many of its first ny states (NY, or a baseline's fewer) are then outside their limits
     or not finite (one vectorised pass; which lane and state only when there are any)."""
     nb = 0
     for k in range(na * L):
-        y = W[R_Y * L + k] + dt6 * (W[R_A * L + k] + W[R_K * L + k])
+        y = W[R_Y * L + k] + dt6 * W[R_A * L + k]
         W[R_Y * L + k] = y
+        W[R_A * L + k] = 0.0
         nb += 0 if abs(y) <= W[R_LIM * L + k] else 1
     for k in range(na * L, ny * L):
         nb += 0 if abs(W[R_Y * L + k]) <= W[R_LIM * L + k] else 1
