@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out/paper
 
-.PHONY: lint paper test bench bench-rotorpy install clean gains compare docs examples mutants golden firmware-check gpu-check bench-gpu
+.PHONY: lint paper test bench profile-lanes bench-rotorpy install clean gains compare docs examples mutants golden firmware-check gpu-check bench-gpu
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -87,6 +87,10 @@ mutants: $(STAMP)
 bench: $(STAMP)
 	mkdir -p out
 	$(BIN)/python benchmarks/bench_engine.py --json out/bench.json
+
+# Where the lane kernel's time goes, by instruction (Linux perf and objdump; one core).
+profile-lanes: $(STAMP)
+	$(BIN)/python benchmarks/profile_lanes.py
 
 # Against RotorPy's batched simulator (docs/performance.md, "Against RotorPy"). Only this
 # target installs PyTorch and RotorPy's batched extras into .venv. TORCH names the torch
