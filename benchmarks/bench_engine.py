@@ -105,14 +105,23 @@ def _subprocess_compile(cache_dir: str, probe: str = "_compile_probe") -> float:
 
 
 def machine_info() -> dict:
-    """CPU model, the vector width numba's LLVM targets on it, the core count."""
-    model = "unknown"
+    """CPU model (with its family and model numbers: a virtual machine may name only the
+    vendor, and AMD's family 23 models below 0x30, Zen and Zen+, execute every 256-bit
+    instruction as two 128-bit halves), the vector width numba's LLVM targets on it, the
+    core count."""
+    model, ident = "unknown", {}
     try:
         with open("/proc/cpuinfo") as fh:
             for line in fh:
-                if line.startswith("model name"):
-                    model = line.split(":", 1)[1].strip()
-                    break
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key in ("model name", "cpu family", "model") and key not in ident:
+                    ident[key] = value.strip()
+                if not line.strip():
+                    break  # the first processor's entry is enough
+        model = ident.get("model name", model)
+        if "cpu family" in ident:
+            model += f" (family {ident['cpu family']}, model {ident.get('model', '?')})"
     except OSError:
         pass
     try:
