@@ -175,6 +175,37 @@ def _general_rhs(
         dy[n_plant + j] = 0.0 if sampled else cdv[12 + j]
 
 
+@jit
+def between_samples_rhs(t, y, pp, dtab, trig, dist, gw, dy):
+    """dy/dt of the closed loop between the samples of sampled control: the vehicle under
+    its held input, the controller's and the position loop's states constant (their dy 0).
+    The plant's part of `_general_rhs`, bit for bit, without the rest: between samples
+    nothing the controller would compute (its noisy view, law, derivative, the position
+    loop) reaches the plant, and `quadsmc.sim.scalar.integrate`'s ``_sample`` evaluates the
+    whole loop at each sample itself. Leaves the rotor thrusts and speeds, the true view
+    and its derivative and the wind in ``gw`` as `_general_rhs` does."""
+    f = gw[W.rotor_thrust : W.rotor_thrust + 4]
+    w = gw[W.rotor_speed : W.rotor_speed + 4]
+    tv = gw[W.true_view : W.true_view + 12]
+    tdv = gw[W.true_view_dot : W.true_view_dot + 12]
+    wind = gw[W.wind_velocity : W.wind_velocity + 3]
+    view(y, pp, tv, trig)
+    disturbance(t, tv, dtab, dist)
+    wx = wy = wz = 0.0
+    if pp[E.windy] != 0.0:
+        wx, wy, wz = wind_now(t, pp)
+        add_wind_drag(pp, tv, dist, wx, wy, wz)
+    wind[0] = wx
+    wind[1] = wy
+    wind[2] = wz
+    held = int(pp[E.held])
+    vehicle_rhs(y, y[held : held + 4], dist, pp, trig, f, w, tv, tdv, wind, dy)
+    for j in range(4):
+        dy[held + j] = 0.0
+    for j in range(int(pp[E.nplant]), y.shape[0]):
+        dy[j] = 0.0  # the controller's states, then the position loop's
+
+
 @alloc_jit
 def rhs_single(t, y, cid, pp, cp, rtab, dtab):
     """Allocating dy/dt for scipy's integrators (the same closed loop, sgn per call)."""

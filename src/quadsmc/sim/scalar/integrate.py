@@ -16,7 +16,7 @@ from quadsmc.controllers.position import N_POSITION_STATE, PQ
 from quadsmc.core.jit import jit
 from quadsmc.core.layout import Layout
 from quadsmc.inputs.references import N_REF
-from quadsmc.sim.scalar.closed_loop import N_GENERAL, W, closed_loop_rhs
+from quadsmc.sim.scalar.closed_loop import N_GENERAL, W, between_samples_rhs, closed_loop_rhs
 from quadsmc.sim.status import STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK
 from quadsmc.vehicle.assembly import E
 from quadsmc.vehicle.sensors import N_ACCEL
@@ -148,6 +148,9 @@ def integrate_one(
     n_avg = N_KERNEL_MEANS if general else 4  # the ideal plant's thrusts: rotor_signals
     sampled = every > 0
     held_at = int(pp[E.held])
+    # between samples only the vehicle moves: the stages skip the controller (its noisy
+    # view, law and derivative), which `_sample` evaluates at each sample
+    plant_only = sampled and general
     for j in range(ny):
         y[j] = y0[j]
     # A sample's discrete update happens at its instant, before that instant is saved, so
@@ -189,13 +192,33 @@ def integrate_one(
     count = 0  # steps summed in acc
     for n in range(n_steps):
         t = t0 + n * dt
-        closed_loop_rhs(
-            t, t, y, cid, pp, cp, rtab, dtab, h1, ref, trig, u, dist, accel, cw, sbuf, diag, gw, k1
+        _stage_rhs(
+            plant_only,
+            t,
+            t,
+            y,
+            cid,
+            pp,
+            cp,
+            rtab,
+            dtab,
+            h1,
+            ref,
+            trig,
+            u,
+            dist,
+            accel,
+            cw,
+            sbuf,
+            diag,
+            gw,
+            k1,
         )
         _accumulate(sacc, first, 1.0, general, sampled, held_at, y, u, gw, count == 0)
         for j in range(ny):
             ytmp[j] = y[j] + half * k1[j]
-        closed_loop_rhs(
+        _stage_rhs(
+            plant_only,
             t + half,
             t,
             ytmp,
@@ -219,7 +242,8 @@ def integrate_one(
         _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + half * k2[j]
-        closed_loop_rhs(
+        _stage_rhs(
+            plant_only,
             t + half,
             t,
             ytmp,
@@ -243,7 +267,8 @@ def integrate_one(
         _accumulate(sacc, first, 2.0, general, sampled, held_at, ytmp, u, gw, False)
         for j in range(ny):
             ytmp[j] = y[j] + dt * k3[j]
-        closed_loop_rhs(
+        _stage_rhs(
+            plant_only,
             t + dt,
             t,
             ytmp,
@@ -314,6 +339,23 @@ def integrate_one(
     if count > 0:
         _write_means(means, n_steps // save_every, acc, first, 1.0 / (6.0 * count), n_avg)
     info[3] = n_steps
+
+
+@jit
+def _stage_rhs(
+    plant_only, t, ts, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, accel, cw, sbuf,
+    diag, gw, dy,
+):  # fmt: skip
+    """One RK4 stage's dy/dt: `closed_loop_rhs`, or between the samples of sampled control
+    (``plant_only``) `between_samples_rhs`, the same dy (the controller's states and the
+    held input constant) for a fraction of the cost (docs/performance.md)."""
+    if plant_only:
+        between_samples_rhs(t, y, pp, dtab, trig, dist, gw, dy)
+    else:
+        closed_loop_rhs(
+            t, ts, y, cid, pp, cp, rtab, dtab, hold, ref, trig, u, dist, accel, cw, sbuf, diag,
+            gw, dy,
+        )  # fmt: skip
 
 
 @jit
