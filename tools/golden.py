@@ -17,7 +17,10 @@ The sets (`SETS`), each small enough for the test suite:
   first 21 s (one second of the d_z disturbance), every step saved as `compare` does;
 - ``montecarlo``: a 512-run store of the proposed controller (the lane kernel's fast
   path) and a 32-run store of pid (the general path), plant mass +-20 % and the initial
-  roll drawn, 3 s each: every numeric column of every run.
+  roll drawn, 3 s each: every numeric column of every run;
+- ``realistic``: the realistic vehicle's sampled control (`REALISTIC`: paper-realistic's
+  noise, motor lag, delay and observer, and crazyflie-gust's gust and turbulence), 8 s
+  each: every saved signal, every 25th saved sample, and the digests.
 """
 
 from __future__ import annotations
@@ -40,6 +43,11 @@ MC_OVERRIDES = ("solver.t_final=3",)
 MC_VARY = ("plant.mass=±20%", "initial.roll=-0.2..0.2")
 MC_STUDIES = (("asotbsmc",), 512), (("pid",), 32)  # the fast (lane) path, the general path
 MC_SEED = 2015
+#: The realistic set's runs: scenario, overrides.
+REALISTIC = (
+    ("paper-realistic", ("solver.t_final=8",)),
+    ("crazyflie-gust", ("solver.t_final=8", "report.metrics_window=[0.0, 8.0]")),
+)
 
 
 def _digest(a: np.ndarray) -> str:
@@ -95,7 +103,26 @@ def montecarlo_set() -> dict:
     return out
 
 
-SETS = {"paper": paper_set, "compare": compare_set, "montecarlo": montecarlo_set}
+def realistic_set() -> dict:
+    """The realistic runs' signals: "scenario|signal" -> (decimated array, digest)."""
+    import quadsmc
+
+    out = {}
+    for name, overrides in REALISTIC:
+        res = quadsmc.simulate(quadsmc.load_scenario(name, list(overrides)))
+        assert res.ok, res.message
+        for k, v in {"t": res.t, **res.signals}.items():
+            a = np.asarray(v, dtype=float)
+            out[f"{name}|{k}"] = (a[::DECIMATE], _digest(a))
+    return out
+
+
+SETS = {
+    "paper": paper_set,
+    "compare": compare_set,
+    "montecarlo": montecarlo_set,
+    "realistic": realistic_set,
+}
 
 
 def write(name: str, values: dict) -> None:

@@ -1,5 +1,6 @@
-"""The numbers a refactor must not change: the paper run, the comparison table and a 512-run
-Monte Carlo store, recomputed and held to the values recorded in tests/golden by
+"""The numbers a refactor must not change: the paper run, the comparison table, a 512-run
+Monte Carlo store and two runs of the realistic vehicle's sampled control, recomputed and
+held to the values recorded in tests/golden by
 ``tools/golden.py --write`` (``make golden`` checks them bit for bit on one machine)."""
 
 import importlib.util

@@ -3,8 +3,10 @@
 numba's on-disk cache is invalidated only when the decorated function's own file changes,
 not when a function it calls (in another module) changes. The cache directory is therefore
 keyed by a hash of every compiled module's source, so a stale kernel can never be loaded.
-A read-only install works too because the cache lives under the user's cache directory
-unless ``NUMBA_CACHE_DIR`` is set.
+A read-only install works too because the cache lives under the user's cache directory;
+where ``NUMBA_CACHE_DIR`` is set (a cluster's writable scratch, say), the cache lives in
+a folder of that hash inside it (``quadsmc-<hash>``): the same folder in every process of
+one version, a new one after any change of a compiled source.
 """
 
 from __future__ import annotations
@@ -41,8 +43,22 @@ def _cache_dir() -> str:
     return os.path.join(base, "quadsmc", "numba", _source_hash())
 
 
-if "NUMBA_CACHE_DIR" not in os.environ:
-    os.environ["NUMBA_CACHE_DIR"] = _cache_dir()
+def _keyed_cache_dir() -> str:
+    """Where the compiled kernels live: `_cache_dir`, or with ``NUMBA_CACHE_DIR`` set, its
+    ``quadsmc-<hash>`` folder. Keyed either way: numba checks only a cached function's own
+    file, so a kernel cached before a change of a function it inlines from another module
+    (a stage of the lane kernel from `quadsmc.sim.lanes.steps`, say) would load stale."""
+    user = os.environ.get("NUMBA_CACHE_DIR")
+    if not user:
+        return _cache_dir()
+    key = _source_hash()
+    # already keyed: set by this module in a parent process, whose children inherit it
+    if os.path.basename(os.path.normpath(user)) in (key, "quadsmc-" + key):
+        return user
+    return os.path.join(user, "quadsmc-" + key)
+
+
+os.environ["NUMBA_CACHE_DIR"] = _keyed_cache_dir()
 
 import numba  # noqa: E402  (after the cache directory is chosen)
 
