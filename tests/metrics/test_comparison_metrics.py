@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import quadsmc
+from conftest import OFF_BALANCE_MASS
 from quadsmc.metrics.formulas import (
     COMPARISON_METRICS,
     METRICS,
@@ -252,14 +253,16 @@ def _smc(*overrides):
 def test_smc_records_the_hover_thrust(evaluation):
     """The recorded input is the one the plant integrated: the first-order sliding mode
     (sgn() in u itself) in steady hover, 1-7 s, records a mean thrust within 1 % of the
-    thrust the hover needs, m g / (cos roll cos pitch) (its altitude error stays below a
-    micrometre there), with sgn() evaluated per RK4 stage or held over the step. A sample of
+    thrust the hover needs, m g / (cos roll cos pitch) (its altitude error stays below
+    0.1 mm there), with sgn() evaluated per RK4 stage or held over the step. A sample of
     the input at the instants alone would alias its step-rate switching (22.8 N of a 6.4 N
-    hover once did)."""
-    r = _smc(f"solver.sign_evaluation={evaluation}")
+    hover once did). The plant's mass is off the design's (`OFF_BALANCE_MASS`): at the
+    design's, the start is an exact hover balance, sigma_z stays exactly 0 and the smc
+    never switches (its altitude error 0), which no sampling can alias."""
+    r = _smc(f"solver.sign_evaluation={evaluation}", OFF_BALANCE_MASS)
     m = (r.t >= 1.0) & (r.t < 7.0)
     need = r.scenario.plant.hover_thrust / (np.cos(r["roll"][m]) * np.cos(r["pitch"][m]))
-    assert np.max(np.abs(r["altitude"][m] - r["ref_altitude"][m])) < 1e-5
+    assert np.max(np.abs(r["altitude"][m] - r["ref_altitude"][m])) < 1e-4
     assert abs(np.mean(r["thrust"][m]) / np.mean(need) - 1.0) <= 0.01
 
 
@@ -271,7 +274,10 @@ def test_recorded_input_is_what_the_plant_integrated():
     hover thrust, for the switching smc; and the proposed controller's recorded input is
     the average of its (continuous) control state over the interval, which differs from
     the state at the interval's start by about half the interval's change."""
-    r = _smc("solver.save_every=8")
+    # off the design's mass: at it the paper's start is an exact hover balance, sigma_z
+    # stays exactly 0 and the smc never switches, and a smooth thrust averages alike
+    # under any stage weights (mutant M20 survived that)
+    r = _smc("solver.save_every=8", OFF_BALANCE_MASS)
     t = r.t
     dt = np.diff(t)
     g, m = r.scenario.plant.gravity, r.scenario.plant.mass
