@@ -60,3 +60,23 @@ def test_profile_lanes_puts_samples_on_their_instructions(capsys):
     assert " 20.0 %  masked moves (vmaskmov)" in out
     assert " 20.0 %  operands on the stack" in out
     assert " 50.0 %  vmulpd" in out.split("mnemonics")[1]
+
+
+def test_a_mutant_whose_tests_cannot_run_is_not_caught():
+    """pytest's exit codes: 1 (a test failed) is a catch; 2-4 (collection error,
+    interrupted, usage) and 5 (no tests) are not, whatever the mutant; a timeout is."""
+    mutants = _tool("mutants")
+    m = {"id": "M", "tests": []}
+    assert mutants.verdict(m, {"returncode": 1}) == "caught"
+    assert mutants.verdict(m, {"returncode": 0}) == "SURVIVED"
+    for code in (2, 3, 4):
+        assert mutants.verdict(m, {"returncode": code}) == "TESTS DID NOT RUN"
+    assert mutants.verdict(m, {"returncode": 5}) == "NO TESTS RAN"
+    assert mutants.verdict(m, {"returncode": -1}) == "caught (timeout)"
+    # exit 1 with a module that could not be collected: nothing ran (M77's first verdict)
+    tail = ["ERROR tests/sim/test_golden.py - FileNotFoundError: [Errno 2] No such", "1 error"]
+    assert mutants.verdict(m, {"returncode": 1, "tail": tail}) == "TESTS DID NOT RUN"
+    # an error in a test's own set-up is the mutant's doing: caught
+    tail = ["ERROR tests/a.py::test_b - ValueError: mutated", "1 error"]
+    assert mutants.verdict(m, {"returncode": 1, "tail": tail}) == "caught"
+    assert "tools" in mutants.COPIED  # tests that load a tool (test_golden) run in the copy

@@ -48,7 +48,7 @@ LIST = ROOT / "tools" / "mutants.toml"
 OUT = ROOT / "out" / "mutants"
 DOC = ROOT / "docs" / "mutants.md"
 #: What a copy needs to run the tests.
-COPIED = ("src", "tests", "conftest.py", "pyproject.toml")
+COPIED = ("src", "tests", "tools", "conftest.py", "pyproject.toml")
 
 
 def load_mutants(path=LIST) -> list:
@@ -134,7 +134,7 @@ def run_tests(mutant, timeout) -> dict:
             proc = subprocess.run(
                 cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout
             )
-            code, tail = proc.returncode, (proc.stdout + proc.stderr).strip().splitlines()[-3:]
+            code, tail = proc.returncode, (proc.stdout + proc.stderr).strip().splitlines()[-6:]
         except subprocess.TimeoutExpired:
             code, tail = -1, [f"timed out after {timeout} s"]
         return {"returncode": code, "seconds": round(time.perf_counter() - t0, 1), "tail": tail}
@@ -152,10 +152,20 @@ def mutant_union() -> list:
 def verdict(mutant, outcome) -> str:
     """``caught``, ``equivalent`` (listed so, and its tests stayed green), or a failure of
     the harness's promise: ``SURVIVED``, ``NO TESTS RAN`` (pytest's exit 5: a mistyped test
-    id proves nothing), ``NOT EQUIVALENT`` (listed as equivalent, yet its tests failed)."""
+    id proves nothing), ``TESTS DID NOT RUN`` (exit 2-4, or a module that could not be
+    collected: a file the copy lacks, a usage error: no test failed, so nothing was
+    caught; M77 was "caught" so once, its test unable to load tools/golden.py), ``NOT EQUIVALENT``
+    (listed as equivalent, yet its tests failed)."""
     code = outcome["returncode"]
     if code == 5:
         return "NO TESTS RAN"
+    # a module that could not be collected is named without a test id ("ERROR path - ...")
+    uncollected = any(
+        line.startswith("ERROR ") and "::" not in line.split(" - ")[0]
+        for line in outcome.get("tail", [])
+    )
+    if code in (2, 3, 4) or (code != 0 and uncollected):
+        return "TESTS DID NOT RUN"
     if code == -1:
         return "caught (timeout)"
     failed = code != 0
